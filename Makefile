@@ -1,0 +1,27 @@
+# optgait: two commands do all set-up.  `make demo` and `make test` create .venv when it is missing.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/optgait solve problems/seed001_human_like.toml --out out/seed001_human_like --force
+
+test: $(STAMP)
+	$(BIN)/ruff check optgait tests benchmarks
+	$(BIN)/mypy
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/nlp_scaling.py
+
+clean:
+	rm -rf out .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,219 @@
+"""Independent check of a solution: every constraint recomputed in NumPy from saved arrays.
+
+Nothing here reads the CasADi expressions or the solver's constraint values. The ZMP is
+recomputed from the CoM arrays, the support polygon from the ankles, contacts and soles,
+the sinusoid from the problem's timing. The result is what ``report.json`` calls
+``violations``: for each constraint family its worst violation (0 when satisfied), where it
+happens, and the tightest margin.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait import geometry
+from optgait.problem import BoundaryKind, GaitProblem
+from optgait.solution import Solution
+
+Array = NDArray[np.float64]
+
+TOLERANCE = 1e-5
+"""Largest violation accepted as satisfied, in each family's unit (m, rad, or fractions of
+the weight): two orders above Ipopt's constraint tolerance, far below anything physical."""
+
+
+@dataclass(frozen=True)
+class FamilyCheck:
+    """Outcome of one constraint family."""
+
+    name: str
+    violation: float
+    """Worst violation (0 when satisfied) in ``unit``."""
+    t: float | None
+    """Time of the worst violation, or of the tightest margin when satisfied [s]."""
+    where: str
+    """Which component (edge, leg, axis...)."""
+    unit: str
+    margin: float
+    """Tightest slack over the family (negative when violated)."""
+    enabled: bool
+
+    @property
+    def ok(self) -> bool:
+        """Violation within :data:`TOLERANCE` (a disabled family is reported, never failed)."""
+        return not self.enabled or self.violation <= TOLERANCE
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return {"violation": self.violation, "t": self.t, "where": self.where, "unit": self.unit,
+                "margin": self.margin, "enabled": self.enabled, "ok": self.ok}
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """All family checks and the key figures sweeps record."""
+
+    families: dict[str, FamilyCheck]
+    zmp_min_margin: float
+    """Smallest distance of the recomputed ZMP inside the support polygon [m]."""
+    friction_max_usage: float
+    """Largest |F_t| / (mu F_n) (1: on the cone)."""
+    stability_min_margin: float
+    """Smallest distance of a stance hip from the annulus boundary [m]."""
+
+    @property
+    def ok(self) -> bool:
+        """Every enabled family satisfied."""
+        return all(fc.ok for fc in self.families.values())
+
+    def violated(self) -> list[FamilyCheck]:
+        """The enabled families that fail."""
+        return [fc for fc in self.families.values() if not fc.ok]
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return {name: fc.to_dict() for name, fc in self.families.items()}
+
+
+def _worst(slack: Array, t: Array, labels: list[str], unit: str, name: str,
+           enabled: bool) -> FamilyCheck:
+    """Family result from slack values (>= 0 satisfied), shape (N, K) with K labels."""
+    if slack.size == 0:
+        return FamilyCheck(name, 0.0, None, "", unit, math.inf, enabled)
+    slack = slack.reshape(len(t), -1)
+    flat = int(np.argmin(slack))
+    node, comp = divmod(flat, slack.shape[1])
+    margin = float(slack[node, comp])
+    return FamilyCheck(name, max(0.0, -margin), float(t[node]), labels[comp], unit, margin,
+                       enabled)
+
+
+def recomputed_zmp(sol: Solution) -> Array:
+    """ZMP from the CoM arrays by the point-mass moment balance (seed 001 eq. 3) [m]."""
+    c, a, g = sol.com, sol.com_acc, sol.gravity
+    return c[:, :2] - c[:, 2:3] * a[:, :2] / (g + a[:, 2:3])
+
+
+def height_shape(problem: GaitProblem, t: Array) -> Array:
+    """1 - cos(2 pi tau / T) within steps, 0 while standing, from the problem's timing."""
+    gait = problem.gait
+    tau = t - gait.standing_start
+    walking = (tau >= -1e-9) & (tau <= gait.n_steps * gait.step_period + 1e-9)
+    return np.where(walking, 1.0 - np.cos(2.0 * np.pi * tau / gait.step_period), 0.0)
+
+
+def hip_flexion(hip: Array, ankle: Array, thigh: float, shank: float) -> Array:
+    """Sagittal hip flexion [rad] of a two-link leg reaching from ``hip`` to ``ankle``."""
+    v = ankle - hip
+    d = np.linalg.norm(v, axis=1)
+    cos_beta = np.clip((thigh**2 + d**2 - shank**2) / (2.0 * thigh * d), -1.0, 1.0)
+    return np.arctan2(v[:, 0], -v[:, 2]) + np.arccos(cos_beta)
+
+
+def check(sol: Solution, problem: GaitProblem) -> CheckReport:
+    """Recompute every constraint family of ``problem`` on ``sol``."""
+    cons = problem.constraints
+    t = sol.t
+    g = sol.gravity
+    fams: dict[str, FamilyCheck] = {}
+
+    # integrator: states consistent with the jerk held over each interval
+    h = np.diff(t)[:, None]
+    c0, v0, a0, u = sol.com[:-1], sol.com_vel[:-1], sol.com_acc[:-1], sol.com_jerk[:-1]
+    gap = np.hstack([(sol.com[1:] - (c0 + h * v0 + h**2 / 2 * a0 + h**3 / 6 * u)) / h,
+                     sol.com_vel[1:] - (v0 + h * a0 + h**2 / 2 * u),
+                     h * (sol.com_acc[1:] - (a0 + h * u))])
+    labels = [f"{q}_{axis}" for q in ("pos", "vel", "acc") for axis in "xyz"]
+    fams["integrator"] = _worst(-np.abs(gap), t[:-1], labels, "m/s", "integrator", True)
+
+    # dynamics: the saved ZMP against the one the CoM implies
+    p_rec = recomputed_zmp(sol)
+    dyn = -np.abs((sol.com[:, :2] - sol.zmp) * (g + sol.com_acc[:, 2:3])
+                  - sol.com[:, 2:3] * sol.com_acc[:, :2]) / g
+    fams["dynamics"] = _worst(dyn, t, ["x", "y"], "m", "dynamics", cons.dynamics.enabled)
+
+    # zmp: recomputed ZMP inside the support polygon rebuilt from ankles and soles
+    inside = np.empty(len(t))
+    cache: dict[tuple[object, ...], tuple[Array, Array]] = {}
+    for k in range(len(t)):
+        feet = []
+        if sol.contact_left[k]:
+            feet.append((sol.ankle_left[k], sol.sole_left))
+        if sol.contact_right[k]:
+            feet.append((sol.ankle_right[k], sol.sole_right))
+        key = (*((float(a[0]), float(a[1])) for a, _ in feet), bool(sol.contact_left[k]))
+        if key not in cache:
+            vertices = geometry.support_vertices([a for a, _ in feet], [s for _, s in feet])
+            cache[key] = geometry.halfplanes(vertices)
+        a_k, b_k = cache[key]
+        inside[k] = geometry.distance_inside(p_rec[k], a_k, b_k)
+    margin = cons.zmp.margin if cons.zmp.enabled else 0.0
+    fams["zmp"] = _worst(inside[:, None] - margin, t, ["polygon"], "m", "zmp", cons.zmp.enabled)
+
+    # stability circle: stance hips inside the annulus and the hip range
+    r_min, r_max = (float(x) for x in sol.annulus)
+    sc_margin = cons.stability_circle.margin
+    slacks, stance_slack = [], []
+    for hip, ankle, contact in ((sol.hip_left, sol.ankle_left, sol.contact_left),
+                                (sol.hip_right, sol.ankle_right, sol.contact_right)):
+        d = np.linalg.norm(hip - ankle, axis=1)
+        theta = hip_flexion(hip, ankle, float(sol.leg_lengths[0]), float(sol.leg_lengths[1]))
+        cols = [d - r_min - sc_margin, r_max - sc_margin - d]
+        if cons.stability_circle.hip_angle:
+            cols += [theta - sol.hip_range[0], sol.hip_range[1] - theta]
+        block = np.column_stack(cols)
+        block[~contact] = np.inf
+        slacks.append(block)
+        ring = np.minimum(d - r_min, r_max - d)
+        stance_slack.append(np.where(contact, ring, np.inf))
+    labels = ["inner", "outer", "hip_extension", "hip_flexion"]
+    names = [f"{side}_{lab}" for side in ("left", "right")
+             for lab in labels[: slacks[0].shape[1]]]
+    fams["stability_circle"] = _worst(np.hstack(slacks), t, names, "m or rad",
+                                      "stability_circle", cons.stability_circle.enabled)
+
+    # friction: resultant ground force m (c'' + g e_z)
+    force = sol.mass * (sol.com_acc + np.array([0.0, 0.0, g]))
+    weight = sol.mass * g
+    f_t = np.linalg.norm(force[:, :2], axis=1)
+    mu_eff = cons.friction.mu - cons.friction.margin
+    cone = (mu_eff * force[:, 2] - f_t) / weight
+    normal = (force[:, 2] - cons.friction.min_normal_force) / weight
+    fams["friction"] = _worst(np.column_stack([cone, normal]), t, ["cone", "normal_force"],
+                              "weight", "friction", cons.friction.enabled)
+
+    # vertical CoM sinusoid
+    target = sol.com_height + sol.D * height_shape(problem, t)
+    fams["com_height"] = _worst(-np.abs(sol.com[:, 2] - target)[:, None], t, ["z"], "m",
+                                "com_height", cons.com_height.enabled)
+
+    # boundary conditions
+    fams["boundary"] = _boundary(sol, problem)
+
+    usage = f_t / np.maximum(cons.friction.mu * force[:, 2], 1e-12)
+    return CheckReport(families=fams, zmp_min_margin=float(np.min(inside)),
+                       friction_max_usage=float(np.max(usage)),
+                       stability_min_margin=float(np.min(np.minimum(*stance_slack))))
+
+
+def _boundary(sol: Solution, problem: GaitProblem) -> FamilyCheck:
+    cons = problem.constraints.boundary
+    t0, t1 = float(sol.t[0]), float(sol.t[-1])
+    if cons.kind is BoundaryKind.REST_TO_REST:
+        parts = {"start_vel": sol.com_vel[0], "start_acc": sol.com_acc[0],
+                 "end_vel": sol.com_vel[-1], "end_acc": sol.com_acc[-1]}
+    else:
+        mirror = np.array([1.0, -1.0 if problem.gait.n_steps % 2 else 1.0, 1.0])
+        shift = np.array([problem.gait.n_steps * problem.gait.step_length, 0.0, 0.0])
+        parts = {"pos": sol.com[-1] - (mirror * sol.com[0] + shift),
+                 "vel": sol.com_vel[-1] - mirror * sol.com_vel[0],
+                 "acc": sol.com_acc[-1] - mirror * sol.com_acc[0],
+                 "zmp": sol.zmp[-1] - (mirror[:2] * sol.zmp[0] + shift[:2])}
+    worst_name, worst = max(((k, float(np.max(np.abs(v)))) for k, v in parts.items()),
+                            key=lambda kv: kv[1])
+    t = t0 if worst_name.startswith("start") else t1
+    return FamilyCheck("boundary", worst, t, worst_name, "SI", -worst, cons.enabled)

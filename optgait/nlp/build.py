@@ -1,0 +1,311 @@
+"""build_nlp: a pure function from a problem to an inspectable NLP.
+
+The NLP is assembled from per-node CasADi SX functions, one per constraint family, each
+mapped over the family's nodes with ``Function.map`` and called on whole-trajectory MX
+matrices: no Python loop adds constraints node by node, and the derivatives CasADi builds
+are maps of per-node derivative functions, so their construction does not grow with the
+grid the way an expanded SX graph does (measured in ``benchmarks/nlp_scaling.py``). Nothing
+is solved here; see :func:`optgait.nlp.solve.solve`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait.nlp import objective
+from optgait.nlp.constraints.base import ConstraintFamily, Symbols
+from optgait.nlp.constraints.boundary import Boundary
+from optgait.nlp.constraints.com_height import ComHeight, height_shape
+from optgait.nlp.constraints.dynamics import Dynamics
+from optgait.nlp.constraints.friction import FrictionCone
+from optgait.nlp.constraints.integrator import Integrator
+from optgait.nlp.constraints.stability_circle import StabilityCircle
+from optgait.nlp.constraints.zmp import ZmpPolygon
+from optgait.nlp.derivatives import Block
+from optgait.nlp.layout import Layout
+from optgait.patterns import human_like, lip
+from optgait.problem import GaitProblem, Side, WarmStart, ZmpReference, annulus
+from optgait.schedule import Schedule, build_schedule, support_centre
+
+if TYPE_CHECKING:
+    from optgait.solution import Solution
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RowInfo:
+    """Where each constraint row comes from: family, node and component label."""
+
+    families: tuple[str, ...]
+    labels: tuple[str, ...]
+    family: NDArray[np.int16]
+    """Index into ``families`` of each row."""
+    label: NDArray[np.int16]
+    """Index into ``labels`` of each row."""
+    node: NDArray[np.int32]
+    """Node of each row."""
+
+    def rows_of(self, family: str) -> NDArray[np.int_]:
+        """Row indices of one family."""
+        return np.flatnonzero(self.family == self.families.index(family))
+
+
+@dataclass(frozen=True)
+class Nlp:
+    """An NLP for ``casadi.nlpsol``: min f(w, p) s.t. lbg <= g(w, p) <= ubg, lbw <= w <= ubw."""
+
+    problem: GaitProblem
+    schedule: Schedule
+    layout: Layout
+    w: ca.MX
+    f: ca.MX
+    g: ca.MX
+    p: ca.MX
+    lbw: Array
+    ubw: Array
+    lbg: Array
+    ubg: Array
+    p_value: Array
+    """Numeric parameter values of this problem."""
+    w0: Array
+    """Initial guess."""
+    zmp_ref: Array
+    """ZMP reference of the tracking term (N, 2)."""
+    rows: RowInfo
+    blocks: tuple[Block, ...]
+    """Per-family node functions, for the assembled derivatives."""
+    build_s: float = field(default=0.0)
+    """Wall time to build [s]."""
+
+    def structure_key(self) -> tuple[object, ...]:
+        """Identifies NLPs that share one solver: same sizes and sparsity-relevant switches."""
+        return (self.layout.n, self.layout.nw, self.layout.np_, int(self.g.shape[0]),
+                self.rows.families, tuple(np.flatnonzero(self.schedule.contact_left)),
+                tuple(np.flatnonzero(self.schedule.contact_right)))
+
+
+def families_of(problem: GaitProblem) -> list[ConstraintFamily]:
+    """The constraint families switched on in ``problem``, in a fixed order."""
+    cons = problem.constraints
+    out: list[ConstraintFamily] = [Integrator()]
+    if cons.dynamics.enabled:
+        out.append(Dynamics())
+    if cons.zmp.enabled:
+        out.append(ZmpPolygon(with_slack=problem.objective.zmp_margin > 0.0))
+    if cons.stability_circle.enabled:
+        out += [StabilityCircle(side, cons.stability_circle.hip_angle) for side in Side]
+    if cons.friction.enabled:
+        out.append(FrictionCone())
+    if cons.com_height.enabled:
+        out.append(ComHeight())
+    if cons.boundary.enabled:
+        out.append(Boundary())
+    return out
+
+
+def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
+    """Build the gait NLP of ``problem``.
+
+    Args:
+        problem: A validated problem.
+        warm: Optional initial guess (a decision vector of the same layout, e.g. a previous
+            solution's ``w``); default: the closed-form pattern named by ``solver.warm_start``.
+
+    """
+    start = time.perf_counter()
+    schedule = build_schedule(problem)
+    with_slack = problem.objective.zmp_margin > 0.0 and problem.constraints.zmp.enabled
+    d_free = problem.constraints.com_height.enabled and problem.constraints.com_height.D_free
+    layout = Layout.create(schedule.n, zmp_slack=with_slack, d_free=d_free)
+
+    w = ca.MX.sym("w", layout.nw)
+    p = ca.MX.sym("p", layout.np_)
+    stage = layout.stage_matrix(w)
+    node_par = layout.node_param_matrix(p)
+    glob = ca.vertcat(p[layout.node_params.size * layout.n:],
+                      w[layout.stage.size * layout.n:])
+
+    families = families_of(problem)
+    g_parts: list[ca.MX] = []
+    lbg: list[Array] = []
+    ubg: list[Array] = []
+    fam_names: list[str] = []
+    label_names: list[str] = []
+    row_family: list[Array] = []
+    row_label: list[Array] = []
+    row_node: list[Array] = []
+    blocks: list[Block] = []
+    n_rows = 0
+    for fam in families:
+        nodes = fam.nodes(problem, schedule)
+        if len(nodes) == 0:
+            continue
+        partners = fam.partners(problem, schedule)
+        sym = Symbols.create(layout)
+        rows = fam.rows(sym, problem)
+        fun = ca.Function(fam.name, [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
+                          [rows.residual])
+        values = fun.map(len(nodes))(_columns(stage, nodes), _columns(node_par, nodes), glob,
+                                     _columns(stage, partners), _columns(node_par, partners))
+        m = len(rows.labels)
+        blocks.append(Block(fam.name, fun, nodes, partners, n_rows, m))
+        n_rows += m * len(nodes)
+        g_parts.append(ca.vec(values))
+        lbg.append(np.tile(rows.lb, len(nodes)))
+        ubg.append(np.tile(rows.ub, len(nodes)))
+        if fam.name not in fam_names:
+            fam_names.append(fam.name)
+        label_ids = []
+        for label in rows.labels:
+            if label not in label_names:
+                label_names.append(label)
+            label_ids.append(label_names.index(label))
+        row_family.append(np.full(m * len(nodes), fam_names.index(fam.name)))
+        row_label.append(np.tile(label_ids, len(nodes)))
+        row_node.append(np.repeat(nodes, m))
+
+    sym = Symbols.create(layout)
+    cost = ca.Function("cost", [sym.x, sym.q, sym.z], [objective.node_cost(sym, with_slack)])
+    f = ca.sum2(cost.map(layout.n)(stage, node_par, glob))
+    all_nodes = np.arange(layout.n)
+    cost_node = ca.Function("cost_node", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
+                            [objective.node_cost(sym, with_slack)])
+    blocks.append(Block("cost", cost_node, all_nodes, all_nodes, None, 1))
+
+    zmp_ref = _zmp_reference(problem, schedule)
+    p_value = layout.pack_params(_node_params(problem, schedule, layout, zmp_ref),
+                                 _global_params(problem, schedule))
+    lbw, ubw = _variable_bounds(problem, layout)
+    if warm is None:
+        warm = initial_guess(problem, schedule, layout, zmp_ref)
+    rows_info = RowInfo(tuple(fam_names), tuple(label_names),
+                        np.concatenate(row_family).astype(np.int16),
+                        np.concatenate(row_label).astype(np.int16),
+                        np.concatenate(row_node).astype(np.int32))
+    return Nlp(problem=problem, schedule=schedule, layout=layout, w=w, f=f,
+               g=ca.vertcat(*g_parts), p=p, lbw=lbw, ubw=ubw, lbg=np.concatenate(lbg),
+               ubg=np.concatenate(ubg), p_value=p_value, w0=np.clip(warm, lbw, ubw),
+               zmp_ref=zmp_ref, rows=rows_info, blocks=tuple(blocks),
+               build_s=time.perf_counter() - start)
+
+
+def _columns(matrix: ca.MX, nodes: NDArray[np.int_]) -> ca.MX:
+    if len(nodes) and nodes[-1] - nodes[0] + 1 == len(nodes) and np.all(np.diff(nodes) == 1):
+        return matrix[:, int(nodes[0]):int(nodes[-1]) + 1]
+    return matrix[:, [int(k) for k in nodes]]
+
+
+def _zmp_reference(problem: GaitProblem, schedule: Schedule) -> Array:
+    if problem.objective.zmp_reference is ZmpReference.HUMAN_LIKE:
+        return human_like.zmp_reference(problem, schedule)
+    return support_centre(schedule)
+
+
+def _node_params(problem: GaitProblem, schedule: Schedule, layout: Layout,
+                 zmp_ref: Array) -> Array:
+    n = schedule.n
+    out = np.zeros((layout.node_params.size, n))
+    np_ = layout.node_params
+    out[np_["polygon_a"]] = schedule.polygon_a.transpose(0, 2, 1).reshape(n, -1).T
+    out[np_["polygon_b"]] = schedule.polygon_b.T
+    out[np_["ankle_left"]] = schedule.ankle_left.T
+    out[np_["ankle_right"]] = schedule.ankle_right.T
+    out[np_["zmp_ref"]] = zmp_ref.T
+    out[np_["load_left"]] = schedule.load_left
+    out[np_["height_shape"]] = height_shape(schedule.tau, problem.gait.step_period,
+                                            schedule.step_index >= 0)
+    return out
+
+
+def _global_params(problem: GaitProblem, schedule: Schedule) -> dict[str, float]:
+    robot, cons, obj = problem.robot, problem.constraints, problem.objective
+    r_min, r_max = annulus(robot)
+    margin = cons.stability_circle.margin
+    return {
+        "h": schedule.h, "gravity": problem.environment.gravity, "mass": robot.mass,
+        "com_height": robot.com_height, "D": problem.gait.D,
+        "mu": cons.friction.mu - cons.friction.margin,
+        "min_normal_force": cons.friction.min_normal_force,
+        "advance": problem.gait.n_steps * problem.gait.step_length,
+        "r_min": r_min + margin, "r_max": r_max - margin,
+        "hip_offset": robot.hip_offset, "hip_half_width": 0.5 * robot.hip_width,
+        "thigh": robot.thigh_length, "shank": robot.shank_length,
+        "hip_min": math.radians(robot.hip_flexion_min),
+        "hip_max": math.radians(robot.hip_flexion_max),
+        "zmp_margin": cons.zmp.margin, "w_zmp": obj.zmp_tracking, "w_jerk": obj.jerk,
+        "w_ankle": obj.ankle_torque, "w_margin": obj.zmp_margin,
+    }
+
+
+def _variable_bounds(problem: GaitProblem, layout: Layout) -> tuple[Array, Array]:
+    lo = np.full((layout.stage.size, layout.n), -np.inf)
+    hi = np.full((layout.stage.size, layout.n), np.inf)
+    lo[layout.stage["jerk"], -1] = 0.0  # the last node starts no interval
+    hi[layout.stage["jerk"], -1] = 0.0
+    if "zmp_slack" in layout.stage:
+        lo[layout.stage["zmp_slack"]] = 0.0
+    glob_lo: dict[str, float] = {}
+    glob_hi: dict[str, float] = {}
+    if "D" in layout.globals:
+        glob_lo["D"] = problem.constraints.com_height.D_min
+        glob_hi["D"] = problem.constraints.com_height.D_max
+    lbw = layout.pack(lo, glob_lo)
+    ubw = layout.pack(hi, glob_hi)
+    if not glob_lo:
+        return lbw, ubw
+    return lbw, ubw
+
+
+def initial_guess(problem: GaitProblem, schedule: Schedule, layout: Layout,
+                  zmp_ref: Array) -> Array:
+    """Closed-form initial guess: the bounded LIP solution over the ZMP reference."""
+    n = schedule.n
+    shape = height_shape(schedule.tau, problem.gait.step_period, schedule.step_index >= 0)
+    cz = problem.robot.com_height + problem.gait.D * shape
+    if problem.solver.warm_start is WarmStart.LIP:
+        omega = math.sqrt(problem.environment.gravity / problem.robot.com_height)
+        cxy = lip.bounded_solution(zmp_ref, schedule.h, omega)
+    else:
+        cxy = zmp_ref.copy()
+    com = np.column_stack([cxy, cz])
+    vel = np.gradient(com, schedule.h, axis=0)
+    acc = np.gradient(vel, schedule.h, axis=0)
+    jerk = np.zeros_like(acc)
+    jerk[:-1] = np.diff(acc, axis=0) / schedule.h
+    stage = np.zeros((layout.stage.size, n))
+    stage[layout.stage["com"]] = com.T
+    stage[layout.stage["com_vel"]] = vel.T
+    stage[layout.stage["com_acc"]] = acc.T
+    stage[layout.stage["zmp"]] = zmp_ref.T
+    stage[layout.stage["jerk"]] = jerk.T
+    glob = {"D": problem.gait.D} if "D" in layout.globals else {}
+    return layout.pack(stage, glob)
+
+
+def guess_from_solution(problem: GaitProblem, solution: Solution) -> Array:
+    """Initial guess from a previous solution, resampled onto ``problem``'s grid.
+
+    The arrays are interpolated in normalised time, so a solution of a neighbouring problem
+    (another step length, or another grid) also serves as a warm start.
+    """
+    schedule = build_schedule(problem)
+    d_free = problem.constraints.com_height.enabled and problem.constraints.com_height.D_free
+    with_slack = problem.objective.zmp_margin > 0.0 and problem.constraints.zmp.enabled
+    layout = Layout.create(schedule.n, zmp_slack=with_slack, d_free=d_free)
+    s_old = solution.t / solution.t[-1]
+    s_new = schedule.t / schedule.t[-1]
+    stage = np.zeros((layout.stage.size, layout.n))
+    for name, values in (("com", solution.com), ("com_vel", solution.com_vel),
+                         ("com_acc", solution.com_acc), ("zmp", solution.zmp),
+                         ("jerk", solution.com_jerk)):
+        stage[layout.stage[name]] = np.array([np.interp(s_new, s_old, col) for col in values.T])
+    glob = {"D": solution.D} if d_free else {}
+    return layout.pack(stage, glob)

@@ -1,0 +1,1 @@
+"""Constraint families, one module each, sharing :mod:`optgait.nlp.constraints.base`."""

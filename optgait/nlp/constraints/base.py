@@ -1,0 +1,114 @@
+"""The one small interface every constraint family implements.
+
+A family evaluates a residual at a set of nodes from three symbolic inputs: the node's
+variable block ``x`` (see :class:`optgait.nlp.layout.Layout`), the node's parameters ``q``
+and the global vector ``z = [global parameters, global variables]``. Its rows carry
+component labels and bounds, so a diagnostic can say "friction cone violated by 0.03 at
+t = 4.21 s" instead of "constraint 18421".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait.nlp.layout import Layout
+from optgait.problem import GaitProblem
+from optgait.schedule import Schedule
+
+
+@dataclass(frozen=True)
+class Symbols:
+    """Symbolic inputs of a node function, with named views into them."""
+
+    layout: Layout
+    x: ca.SX
+    """One node's variable block."""
+    q: ca.SX
+    """One node's parameters."""
+    z: ca.SX
+    """Global parameters followed by global variables."""
+    x_partner: ca.SX
+    """The variable block of the family's partner node (the next node for the integrator,
+    the last node for the boundary conditions; the node itself otherwise)."""
+    q_partner: ca.SX
+    """The partner node's parameters."""
+
+    def var(self, name: str) -> ca.SX:
+        """A block of the node's variables, e.g. ``com``."""
+        return self.x[self.layout.stage[name]]
+
+    def partner_var(self, name: str) -> ca.SX:
+        """A block of the partner node's variables."""
+        return self.x_partner[self.layout.stage[name]]
+
+    def par(self, name: str) -> ca.SX:
+        """A block of the node's parameters, e.g. ``ankle_left``."""
+        return self.q[self.layout.node_params[name]]
+
+    def glob(self, name: str) -> ca.SX:
+        """A global parameter, or the global variable ``D`` when it is free."""
+        if name in self.layout.globals:
+            offset = self.layout.global_params.size
+            return self.z[offset + self.layout.globals[name].start]
+        return self.z[self.layout.global_params[name].start]
+
+    @staticmethod
+    def create(layout: Layout) -> Symbols:
+        """Fresh symbols for one node."""
+        return Symbols(layout, ca.SX.sym("x", layout.stage.size),
+                       ca.SX.sym("q", layout.node_params.size),
+                       ca.SX.sym("z", layout.global_params.size + layout.globals.size),
+                       ca.SX.sym("x_partner", layout.stage.size),
+                       ca.SX.sym("q_partner", layout.node_params.size))
+
+
+@dataclass(frozen=True)
+class NodeRows:
+    """What a family imposes at each of its nodes: ``lb <= residual <= ub``."""
+
+    residual: ca.SX
+    """Residual rows at one node, as a function of :class:`Symbols`."""
+    labels: tuple[str, ...]
+    """One label per row, e.g. ``("x", "y")`` or ``("left",)``."""
+    lb: NDArray[np.float64]
+    ub: NDArray[np.float64]
+    unit: str
+    """Unit of the residual, used in diagnostics."""
+
+
+class ConstraintFamily(Protocol):
+    """A switchable family of constraints with a stable name."""
+
+    name: str
+    """Stable name used in problem files, diagnostics and reports."""
+
+    def nodes(self, problem: GaitProblem, schedule: Schedule) -> NDArray[np.int_]:
+        """Indices of the nodes where the family applies."""
+        ...
+
+    def partners(self, problem: GaitProblem, schedule: Schedule) -> NDArray[np.int_]:
+        """The partner node of each node in :meth:`nodes`."""
+        ...
+
+    def rows(self, s: Symbols, problem: GaitProblem) -> NodeRows:
+        """Residual and bounds at one node."""
+        ...
+
+
+class NodeFamily:
+    """Base of the families that read one node only (their partner is the node itself)."""
+
+    name = "node"
+
+    def nodes(self, problem: GaitProblem, schedule: Schedule) -> NDArray[np.int_]:
+        """Every node of the grid."""
+        return np.arange(schedule.n)
+
+    def partners(self, problem: GaitProblem, schedule: Schedule) -> NDArray[np.int_]:
+        """The nodes themselves."""
+        return self.nodes(problem, schedule)

@@ -1,0 +1,47 @@
+"""Transcription: exact discretisation of the CoM triple integrator (always on).
+
+The CoM position, velocity and acceleration are states at the nodes and the jerk is held
+constant over each interval (multiple shooting). The integrator c''' = u is linear, so its
+exact flow over one interval is a closed form and the shooting gaps carry no integration
+error: between nodes the CoM is the cubic polynomial the states define. The nonlinear ZMP
+relation is then imposed at the nodes (``dynamics``).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait.nlp.constraints.base import NodeRows, Symbols
+from optgait.problem import GaitProblem
+from optgait.schedule import Schedule
+
+
+def flow(c: ca.SX, v: ca.SX, a: ca.SX, u: ca.SX, h: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """State after ``h`` seconds of constant jerk ``u`` from (c, v, a)."""
+    return (c + h * v + h**2 / 2 * a + h**3 / 6 * u, v + h * a + h**2 / 2 * u, a + h * u)
+
+
+class Integrator:
+    """Shooting gaps x_{k+1} - Phi(x_k, u_k) = 0 over the intervals."""
+
+    name = "integrator"
+
+    def nodes(self, problem: GaitProblem, schedule: Schedule) -> NDArray[np.int_]:
+        """The start node of every interval."""
+        return np.arange(schedule.n - 1)
+
+    def partners(self, problem: GaitProblem, schedule: Schedule) -> NDArray[np.int_]:
+        """The end node of every interval."""
+        return np.arange(1, schedule.n)
+
+    def rows(self, s: Symbols, problem: GaitProblem) -> NodeRows:
+        """Gaps in position [m], velocity [m/s] and acceleration [m/s^2]; scaled by h^-k."""
+        h = s.glob("h")
+        c1, v1, a1 = flow(s.var("com"), s.var("com_vel"), s.var("com_acc"), s.var("jerk"), h)
+        residual = ca.vertcat((s.partner_var("com") - c1) / h,
+                              s.partner_var("com_vel") - v1,
+                              h * (s.partner_var("com_acc") - a1))
+        labels = tuple(f"{q}_{axis}" for q in ("pos", "vel", "acc") for axis in "xyz")
+        return NodeRows(residual, labels, np.zeros(9), np.zeros(9), "m/s")

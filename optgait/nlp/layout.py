@@ -1,0 +1,142 @@
+"""Named layout of decision variables and parameters over the time grid.
+
+Decision variables are ordered stage-wise: node k's block ``[com(3), com_vel(3), com_acc(3),
+zmp(2), jerk(3), (zmp_slack(1))]`` follows node k-1's, then come the global variables (the
+vertical amplitude ``D`` when it is free). Stage-wise ordering keeps the KKT matrix banded.
+
+Parameters hold every number the NLP reads, per node (support polygons, ankle positions,
+references) or global (gravity, mass, friction, annulus, weights), so that a change of values
+that keeps the structure (same grid and contact timing) re-solves without rebuilding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Block:
+    """A named run of rows in a stacked vector or matrix."""
+
+    name: str
+    start: int
+    size: int
+
+    @property
+    def slice(self) -> slice:
+        """The rows as a slice."""
+        return slice(self.start, self.start + self.size)
+
+
+class Stack:
+    """An ordered set of named blocks; ``stack["com"]`` is the slice of that block."""
+
+    def __init__(self, items: list[tuple[str, int]]) -> None:
+        self.blocks: dict[str, Block] = {}
+        start = 0
+        for name, size in items:
+            self.blocks[name] = Block(name, start, size)
+            start += size
+        self.size = start
+
+    def __getitem__(self, name: str) -> slice:
+        return self.blocks[name].slice
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.blocks
+
+    def names(self) -> list[str]:
+        """Block names in order."""
+        return list(self.blocks)
+
+
+STAGE_ITEMS = [("com", 3), ("com_vel", 3), ("com_acc", 3), ("zmp", 2), ("jerk", 3)]
+NODE_PARAMS = [("polygon_a", 16), ("polygon_b", 8), ("ankle_left", 3), ("ankle_right", 3),
+               ("zmp_ref", 2), ("load_left", 1), ("height_shape", 1)]
+GLOBAL_PARAMS = ["h", "gravity", "mass", "com_height", "D", "mu", "min_normal_force", "advance",
+                 "r_min", "r_max", "hip_offset", "hip_half_width", "thigh", "shank",
+                 "hip_min", "hip_max", "zmp_margin", "w_zmp", "w_jerk", "w_ankle", "w_margin"]
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where every quantity lives in the decision vector ``w`` and parameter vector ``p``."""
+
+    n: int
+    """Number of nodes."""
+    stage: Stack
+    """Rows of one node's variable block."""
+    globals: Stack
+    """Global variables after the node blocks."""
+    node_params: Stack
+    global_params: Stack
+
+    @staticmethod
+    def create(n: int, zmp_slack: bool, d_free: bool) -> Layout:
+        """Layout for ``n`` nodes with the optional variables switched on."""
+        stage = STAGE_ITEMS + ([("zmp_slack", 1)] if zmp_slack else [])
+        glob = [("D", 1)] if d_free else []
+        return Layout(n=n, stage=Stack(stage), globals=Stack(glob),
+                      node_params=Stack(NODE_PARAMS),
+                      global_params=Stack([(name, 1) for name in GLOBAL_PARAMS]))
+
+    @property
+    def nw(self) -> int:
+        """Number of decision variables."""
+        return self.stage.size * self.n + self.globals.size
+
+    @property
+    def np_(self) -> int:
+        """Number of parameters."""
+        return self.node_params.size * self.n + self.global_params.size
+
+    def stage_matrix(self, w: Any) -> Any:
+        """The node blocks of ``w`` as a (stage.size, n) matrix (CasADi or NumPy)."""
+        head = w[: self.stage.size * self.n]
+        if isinstance(head, np.ndarray):
+            return head.reshape(self.n, self.stage.size).T
+        import casadi as ca
+
+        return ca.reshape(head, self.stage.size, self.n)
+
+    def global_var(self, w: Any, name: str) -> Any:
+        """A global variable of ``w``."""
+        return w[self.stage.size * self.n + self.globals[name].start]
+
+    def pack(self, stage: Array, glob: dict[str, float] | None = None) -> Array:
+        """Decision vector from a (stage.size, n) matrix and global values."""
+        out = np.zeros(self.nw)
+        out[: self.stage.size * self.n] = np.asarray(stage, float).T.reshape(-1)
+        for name, value in (glob or {}).items():
+            out[self.stage.size * self.n + self.globals[name].start] = value
+        return out
+
+    def node_param_matrix(self, p: Any) -> Any:
+        """Per-node parameters of ``p`` as a (node_params.size, n) matrix."""
+        head = p[: self.node_params.size * self.n]
+        if isinstance(head, np.ndarray):
+            return head.reshape(self.n, self.node_params.size).T
+        import casadi as ca
+
+        return ca.reshape(head, self.node_params.size, self.n)
+
+    def global_param(self, p: Any, name: str) -> Any:
+        """A global parameter of ``p``."""
+        return p[self.node_params.size * self.n + self.global_params[name].start]
+
+    def pack_params(self, node: Array, glob: dict[str, float]) -> Array:
+        """Parameter vector from a (node_params.size, n) matrix and all global values."""
+        missing = set(self.global_params.names()) - set(glob)
+        if missing:
+            raise KeyError(f"missing global parameters: {sorted(missing)}")
+        out = np.zeros(self.np_)
+        out[: self.node_params.size * self.n] = np.asarray(node, float).T.reshape(-1)
+        for name, value in glob.items():
+            out[self.node_params.size * self.n + self.global_params[name].start] = value
+        return out

@@ -1,0 +1,97 @@
+"""Solve a built NLP with Ipopt through ``casadi.nlpsol``.
+
+The solver object (derivative functions and sparsity) costs more to create than a solve at
+coarse grids, so :class:`SolverCache` keeps one per NLP structure: NLPs whose values differ
+(step length, D, mu, weights...) but whose structure matches reuse it, with the new values
+passed as parameters.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait.nlp.build import Nlp
+from optgait.nlp.derivatives import derivative_functions
+from optgait.problem import Solver
+
+Array = NDArray[np.float64]
+
+SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
+              "Converged_To_Local_Infeasibility"}
+
+
+@dataclass(frozen=True)
+class SolverResult:
+    """What the solver returned, before any independent check."""
+
+    w: Array
+    """Decision vector at the solver's last iterate."""
+    objective: float
+    lam_g: Array
+    """Constraint multipliers."""
+    success: bool
+    infeasible: bool
+    """Ipopt reported local infeasibility (or could not restore feasibility)."""
+    return_status: str
+    iterations: int
+    setup_s: float
+    """Time to create the solver (0 when it came from the cache) [s]."""
+    solve_s: float
+    """Time inside the solver call [s]."""
+    solver: str = "ipopt"
+
+
+def ipopt_options(options: Solver) -> dict[str, Any]:
+    """CasADi options for Ipopt from the problem's solver section."""
+    return {
+        "print_time": False,
+        "ipopt.print_level": options.print_level,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": options.max_iter,
+        "ipopt.tol": options.tol,
+        "ipopt.constr_viol_tol": max(options.tol, 1e-9),
+        "ipopt.linear_solver": options.linear_solver.value,
+    }
+
+
+class SolverCache:
+    """Solvers keyed by NLP structure and options. Hold one per process (not shared)."""
+
+    def __init__(self) -> None:
+        self._solvers: dict[tuple[object, ...], ca.Function] = {}
+
+    def get(self, nlp: Nlp) -> tuple[ca.Function, float]:
+        """A solver for ``nlp`` and the time spent creating it (0 when cached) [s]."""
+        opts = ipopt_options(nlp.problem.solver)
+        key = (nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())))
+        if key in self._solvers:
+            return self._solvers[key], 0.0
+        start = time.perf_counter()
+        derivs = derivative_functions(nlp.layout, list(nlp.blocks), nlp.w, nlp.p, nlp.g)
+        solver = ca.nlpsol("gait", "ipopt", {"x": nlp.w, "f": nlp.f, "g": nlp.g, "p": nlp.p},
+                           {**opts, **derivs})
+        self._solvers[key] = solver
+        return solver, time.perf_counter() - start
+
+
+def solve(nlp: Nlp, cache: SolverCache | None = None, w0: Array | None = None) -> SolverResult:
+    """Solve ``nlp`` from its initial guess (or ``w0``)."""
+    solver, setup_s = (cache or SolverCache()).get(nlp)
+    start = time.perf_counter()
+    out = solver(x0=nlp.w0 if w0 is None else w0, p=nlp.p_value, lbx=nlp.lbw, ubx=nlp.ubw,
+                 lbg=nlp.lbg, ubg=nlp.ubg)
+    solve_s = time.perf_counter() - start
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    return SolverResult(w=np.asarray(out["x"]).ravel(), objective=float(out["f"]),
+                        lam_g=np.asarray(out["lam_g"]).ravel(), success=status in SUCCESS,
+                        infeasible=status in INFEASIBLE, return_status=status,
+                        iterations=int(stats.get("iter_count", -1)), setup_s=setup_s,
+                        solve_s=solve_s)

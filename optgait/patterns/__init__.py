@@ -1,0 +1,1 @@
+"""Closed-form gait patterns: references and warm starts for the NLP."""

@@ -1,0 +1,130 @@
+"""Problem to results in one call: build, solve, check, report; and writing them out.
+
+Used by the command line, the sweeps and the notebooks, so that all of them produce the same
+``solution.npz`` and ``report.json``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from optgait import __version__
+from optgait.check import CheckReport, check
+from optgait.io import atomic_directory, write_json
+from optgait.nlp.build import Nlp, build_nlp
+from optgait.nlp.solve import SolverCache, SolverResult, solve
+from optgait.problem import GaitProblem
+from optgait.solution import Solution, from_result
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Everything one solve produced."""
+
+    problem: GaitProblem
+    nlp: Nlp
+    result: SolverResult
+    solution: Solution
+    check: CheckReport
+
+    @property
+    def status(self) -> str:
+        """``solved``, ``infeasible`` or ``failed``.
+
+        ``solved`` needs both Ipopt's success and the independent check; a solver success
+        that the check contradicts is ``failed``.
+        """
+        if self.result.success and self.check.ok:
+            return "solved"
+        if self.result.infeasible:
+            return "infeasible"
+        return "failed"
+
+    def message(self) -> str:
+        """One line for people."""
+        if self.status == "solved":
+            return (f"solved in {self.result.iterations} iterations; objective "
+                    f"{self.result.objective:.6g}")
+        parts = [f"Ipopt: {self.result.return_status}"]
+        if self.result.success and not self.check.ok:
+            parts.append("the solver reported success but the independent check disagrees")
+        parts += [describe(fc) for fc in self.check.violated()]
+        return "; ".join(parts)
+
+    def report(self) -> dict[str, Any]:
+        """The content of ``report.json``."""
+        sol, res, chk = self.solution, self.result, self.check
+        return {
+            "status": self.status,
+            "message": self.message(),
+            "solver": {"name": res.solver, "iterations": res.iterations,
+                       "return_status": res.return_status},
+            "timing": {"build_s": self.nlp.build_s + res.setup_s, "solve_s": res.solve_s,
+                       "nlp_build_s": self.nlp.build_s, "solver_setup_s": res.setup_s},
+            "objective": res.objective,
+            "violations": chk.to_dict(),
+            "violated": [describe(fc) for fc in chk.violated()],
+            "key_figures": {
+                "zmp_min_margin_m": chk.zmp_min_margin,
+                "friction_max_usage": chk.friction_max_usage,
+                "stability_min_margin_m": chk.stability_min_margin,
+                "D_m": sol.D,
+                "duration_s": float(sol.t[-1]),
+                "distance_m": float(sol.com[-1, 0] - sol.com[0, 0]),
+            },
+            "grid": {"nodes": len(sol.t), "dt_s": float(np.diff(sol.t[:2])[0]),
+                     "variables": self.nlp.layout.nw, "constraints": int(self.nlp.g.shape[0])},
+            "problem": self.problem.to_dict(),
+            "version": __version__,
+        }
+
+    def summary(self) -> str:
+        """A short human summary for the terminal."""
+        chk, res = self.check, self.result
+        lines = [
+            f"{self.problem.name}: {self.status} ({res.return_status}, {res.iterations} "
+            f"iterations)",
+            f"  grid      {len(self.solution.t)} nodes over {self.solution.t[-1]:.2f} s",
+            f"  time      build {self.nlp.build_s + res.setup_s:.2f} s, solve "
+            f"{res.solve_s:.2f} s",
+            f"  objective {res.objective:.6g}",
+            f"  margins   ZMP {1e3 * chk.zmp_min_margin:.1f} mm, stability circle "
+            f"{1e3 * chk.stability_min_margin:.1f} mm, friction usage "
+            f"{100 * chk.friction_max_usage:.0f} %",
+        ]
+        lines += [f"  violated  {describe(fc)}" for fc in chk.violated()]
+        return "\n".join(lines)
+
+
+def describe(fc: Any) -> str:
+    """'friction violated by 0.03 weight at t = 4.21 s (cone)'."""
+    when = f" at t = {fc.t:.3f} s" if fc.t is not None else ""
+    return f"{fc.name} violated by {fc.violation:.3g} {fc.unit}{when} ({fc.where})"
+
+
+def run(problem: GaitProblem, cache: SolverCache | None = None,
+        warm: np.ndarray | None = None) -> Outcome:
+    """Build, solve and check ``problem``."""
+    nlp = build_nlp(problem, warm=warm)
+    result = solve(nlp, cache)
+    solution = from_result(nlp, result)
+    return Outcome(problem, nlp, result, solution, check(solution, problem))
+
+
+def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False,
+                  figures: bool = True) -> Path:
+    """Write ``solution.npz``, ``report.json`` and figures atomically into ``out_dir``."""
+    out_dir = Path(out_dir)
+    with atomic_directory(out_dir, overwrite) as tmp:
+        outcome.solution.save(tmp / "solution.npz")
+        report = outcome.report()
+        if figures:
+            from optgait.plot import gait_figures
+
+            report["figures"] = gait_figures(outcome.solution, tmp / "figures")
+        write_json(tmp / "report.json", report)
+    return out_dir

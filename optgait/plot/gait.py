@@ -1,0 +1,384 @@
+"""Figures of one gait: footprints, time series and the stability circle.
+
+Every figure is a function of a :class:`~optgait.solution.Solution` only. Figures are built
+on :class:`matplotlib.figure.Figure` with the Agg canvas and never touch ``pyplot``, so they
+hold no global state, need no display and are safe in parallel workers.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Annulus, Circle, Polygon
+from numpy.typing import NDArray
+
+from optgait import geometry
+from optgait.solution import Solution
+
+Array = NDArray[np.float64]
+
+DPI = 150
+"""Resolution of the saved PNG files [dots per inch]."""
+
+LEFT_COLOUR = "tab:blue"
+RIGHT_COLOUR = "tab:red"
+LEFT_SHADE = "#dbe8f6"
+RIGHT_SHADE = "#f8dcdc"
+SUPPORT_COLOUR = "0.55"
+COM_COLOUR = "tab:green"
+ZMP_COLOUR = "black"
+REF_COLOUR = "tab:orange"
+
+SOLE_GID = "sole"
+"""Prefix of the ``gid`` of every drawn sole outline ("sole-left", "sole-right")."""
+
+_SAME_POINT = 1e-9
+"""Ankle displacement [m] below which two contact nodes stand on the same foothold."""
+
+
+def footholds(contact: NDArray[np.bool_], ankle: Array) -> list[tuple[int, int]]:
+    """Footholds of one foot as half-open node ranges ``(start, stop)``, in time order.
+
+    A foothold is a run of consecutive nodes in contact (``contact``, shape (N,)) with the
+    ankle at one ground position (``ankle``, shape (N, 2) or (N, 3), only x and y are read).
+    Nodes ``start .. stop - 1`` are in contact, so ``contact[start:stop]`` is all True. A
+    contact run is also split where the ankle's xy moves: it does not in schedules built by
+    :mod:`optgait.schedule`, but two footholds of one foot could in principle touch without
+    a swing node between them.
+    """
+    flags = np.asarray(contact, dtype=bool).ravel()
+    xy = np.asarray(ankle, dtype=float)[:, :2]
+    runs: list[tuple[int, int]] = []
+    start: int | None = None
+    for i, on in enumerate(flags):
+        if start is not None and (not on or np.any(np.abs(xy[i] - xy[start]) > _SAME_POINT)):
+            runs.append((start, i))
+            start = None
+        if on and start is None:
+            start = i
+    if start is not None:
+        runs.append((start, len(flags)))
+    return runs
+
+
+def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """Half-open ``(start, stop)`` ranges of the True runs of a boolean array."""
+    padded = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _sole_outline(ankle: Array, sole: Array) -> Array:
+    """Sole polygon in world coordinates: ankle xy plus the sole vertices [m]."""
+    return np.asarray(ankle, dtype=float)[:2] + np.asarray(sole, dtype=float)
+
+
+def _double_support_polygons(sol: Solution) -> list[Array]:
+    """Support polygon of every distinct double-support phase (both feet in contact)."""
+    both = np.asarray(sol.contact_left, bool) & np.asarray(sol.contact_right, bool)
+    polygons: list[Array] = []
+    seen: set[tuple[float, ...]] = set()
+    for start, _ in _runs(both):
+        key = tuple(np.round(np.concatenate([sol.ankle_left[start, :2],
+                                             sol.ankle_right[start, :2]]), 6))
+        if key in seen:
+            continue
+        seen.add(key)
+        polygons.append(geometry.support_vertices(
+            [sol.ankle_left[start], sol.ankle_right[start]], [sol.sole_left, sol.sole_right]))
+    return polygons
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    """Create a constrained-layout figure with an Agg canvas attached."""
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as a PNG (parents created) and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI, format="png")
+    return path
+
+
+# --------------------------------------------------------------------------------------
+# Footprints
+# --------------------------------------------------------------------------------------
+
+
+def footprints_figure(sol: Solution) -> Figure:
+    """Top view of the walk: soles, double-support polygons, ZMP and CoM ground paths.
+
+    Sole outlines carry ``gid`` "sole-left" / "sole-right", one patch per foothold.
+    """
+    corners = [sol.zmp, sol.zmp_ref, sol.com[:, :2]]
+    for ankle, contact, sole in ((sol.ankle_left, sol.contact_left, sol.sole_left),
+                                 (sol.ankle_right, sol.contact_right, sol.sole_right)):
+        corners += [_sole_outline(ankle[a], sole) for a, _ in footholds(contact, ankle)]
+    pts = np.vstack(corners)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    span = np.ptp(pts, axis=0) if len(pts) else np.ones(2)
+    width = 10.0
+    height = float(np.clip(width * (span[1] + 0.1) / (span[0] + 0.1) + 1.6, 3.6, 8.0))
+    fig = _new_figure(width, height)
+    ax = fig.add_subplot()
+
+    for k, poly in enumerate(_double_support_polygons(sol)):
+        if len(poly) >= 3:
+            ax.add_patch(Polygon(poly, closed=True, facecolor=SUPPORT_COLOUR, alpha=0.15,
+                                 edgecolor=SUPPORT_COLOUR, linewidth=0.6, zorder=1,
+                                 label="double-support polygon" if k == 0 else None))
+
+    for side, colour, ankle, contact, sole in (
+            ("left", LEFT_COLOUR, sol.ankle_left, sol.contact_left, sol.sole_left),
+            ("right", RIGHT_COLOUR, sol.ankle_right, sol.contact_right, sol.sole_right)):
+        for k, (start, _) in enumerate(footholds(contact, ankle)):
+            ax.add_patch(Polygon(_sole_outline(ankle[start], sole), closed=True,
+                                 facecolor=colour, alpha=0.25, edgecolor=colour,
+                                 linewidth=1.4, zorder=2, gid=f"{SOLE_GID}-{side}",
+                                 label=f"{side} sole" if k == 0 else None))
+
+    ax.plot(sol.com[:, 0], sol.com[:, 1], color=COM_COLOUR, linewidth=1.4, zorder=3,
+            label="CoM ground path")
+    ax.plot(sol.zmp_ref[:, 0], sol.zmp_ref[:, 1], color=REF_COLOUR, linestyle="--",
+            linewidth=1.2, zorder=4, label="ZMP reference")
+    ax.plot(sol.zmp[:, 0], sol.zmp[:, 1], color=ZMP_COLOUR, linewidth=1.0, zorder=5,
+            label="ZMP")
+
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    ax.set_xlabel("x (forward) [m]")
+    ax.set_ylabel("y (left) [m]")
+    ax.set_title("Footprints, support polygons, ZMP and CoM (top view)")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    fig.legend(loc="outside lower center", ncol=6, frameon=False)
+    return fig
+
+
+def plot_footprints(sol: Solution, path: Path) -> Path:
+    """Write the footprints figure (:func:`footprints_figure`) to ``path``; return ``path``."""
+    return _save(footprints_figure(sol), path)
+
+
+# --------------------------------------------------------------------------------------
+# Time series
+# --------------------------------------------------------------------------------------
+
+
+def _node_edges(t: Array) -> Array:
+    """Cell boundaries of the nodes: midpoints, the first and last node at the ends."""
+    t = np.asarray(t, dtype=float)
+    if len(t) < 2:
+        return np.concatenate([t, t])
+    return np.concatenate([[t[0]], 0.5 * (t[1:] + t[:-1]), [t[-1]]])
+
+
+def _shade_single_support(ax: Axes, sol: Solution, label: bool) -> None:
+    """Shade left and right single-support intervals on ``ax``."""
+    edges = _node_edges(sol.t)
+    left = np.asarray(sol.contact_left, bool)
+    right = np.asarray(sol.contact_right, bool)
+    for mask, shade, name in ((left & ~right, LEFT_SHADE, "left single support"),
+                              (right & ~left, RIGHT_SHADE, "right single support")):
+        for k, (start, stop) in enumerate(_runs(mask)):
+            ax.axvspan(float(edges[start]), float(edges[stop]), color=shade, zorder=0,
+                       linewidth=0, label=name if label and k == 0 else None)
+
+
+def time_series_figure(sol: Solution) -> Figure:
+    """CoM, ZMP and ZMP reference against time: x, y and CoM z on three shared axes."""
+    fig = _new_figure(10.0, 7.5)
+    axes = fig.subplots(3, 1, sharex=True)
+    for i, (ax, name) in enumerate(zip(axes[:2], ("x", "y"), strict=True)):
+        _shade_single_support(ax, sol, label=i == 0)
+        ax.plot(sol.t, sol.com[:, i], color=COM_COLOUR, linewidth=1.4, label="CoM")
+        ax.plot(sol.t, sol.zmp[:, i], color=ZMP_COLOUR, linewidth=1.0, label="ZMP")
+        ax.plot(sol.t, sol.zmp_ref[:, i], color=REF_COLOUR, linestyle="--", linewidth=1.2,
+                label="ZMP reference")
+        ax.set_ylabel(f"{name} [m]")
+    _shade_single_support(axes[2], sol, label=False)
+    axes[2].plot(sol.t, sol.com[:, 2], color=COM_COLOUR, linewidth=1.4)
+    axes[2].set_ylabel("CoM z [m]")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.margins(x=0.0)
+    axes[0].set_title("CoM and ZMP (shaded: single support)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=5, frameon=False)
+    return fig
+
+
+def plot_time_series(sol: Solution, path: Path) -> Path:
+    """Write the time-series figure (:func:`time_series_figure`) to ``path``; return ``path``."""
+    return _save(time_series_figure(sol), path)
+
+
+# --------------------------------------------------------------------------------------
+# Stability circle
+# --------------------------------------------------------------------------------------
+
+
+def _window(rel: Array, r_min: float, r_max: float) -> tuple[float, float, float, float]:
+    """View limits (x0, x1, z0, z1) [m] around the hip path and its nearest circle.
+
+    The stability margin is the gap between the path and the circles, so the view is the
+    path's bounding box grown to the arc of r_max above it and, when the path comes closer
+    to it, the arc of r_min below it. Without data the whole upper half annulus is shown.
+    """
+    pts = rel[np.all(np.isfinite(rel), axis=1)]
+    if len(pts) == 0 or r_max <= 0.0:
+        pad = 0.08 * max(r_max, 0.5)
+        return -r_max - pad, r_max + pad, -pad, r_max + pad
+    x0, x1 = float(pts[:, 0].min()), float(pts[:, 0].max())
+    z0, z1 = float(pts[:, 1].min()), float(pts[:, 1].max())
+    rho = np.hypot(pts[:, 0], pts[:, 1])
+    xs = np.linspace(x0, x1, 25)
+    arcs = [r_max]
+    if r_min > 0.0 and float(rho.min()) - r_min < r_max - float(rho.max()):
+        arcs.append(r_min)
+    for r in arcs:
+        inside = np.abs(xs) < r
+        if inside.any():
+            arc = np.sqrt(r * r - xs[inside] ** 2)
+            z0, z1 = min(z0, float(arc.min())), max(z1, float(arc.max()))
+    span = max(x1 - x0, z1 - z0, 0.05)
+    pad = 0.12 * span
+    x0, x1, z0, z1 = x0 - pad, x1 + pad, z0 - pad, z1 + pad
+    # Keep the panel no flatter or taller than 2:1 under the equal aspect.
+    for _ in range(2):
+        w, h = x1 - x0, z1 - z0
+        if w < 0.5 * h:
+            x0, x1 = 0.5 * (x0 + x1) - 0.25 * h, 0.5 * (x0 + x1) + 0.25 * h
+        elif h < 0.5 * w:
+            z0, z1 = 0.5 * (z0 + z1) - 0.25 * w, 0.5 * (z0 + z1) + 0.25 * w
+    return x0, x1, z0, z1
+
+
+def _sagittal(hip: Array, ankle: Array) -> Array:
+    """Hip relative to the ankle in the sagittal plane: (N, 2) of (x, z) [m]."""
+    return (np.asarray(hip, dtype=float) - np.asarray(ankle, dtype=float))[:, [0, 2]]
+
+
+def _stance_points(rel: Array, contact: NDArray[np.bool_], ankle: Array) -> Array:
+    """Rows of ``rel`` at the nodes where the foot is in contact."""
+    holds = footholds(contact, ankle)
+    return np.concatenate([rel[a:b] for a, b in holds]) if holds else np.empty((0, 2))
+
+
+def _stability_panel(ax: Axes, sol: Solution, side: str, colour: str,
+                     contact: NDArray[np.bool_], ankle: Array, hip: Array,
+                     window: tuple[float, float, float, float]) -> None:
+    """One leg's hip-relative-to-stance-ankle path in the sagittal plane."""
+    r_min, r_max = (float(r) for r in sol.annulus)
+    rel = _sagittal(hip, ankle)
+    x0, x1, z0, z1 = window
+
+    if r_max > r_min:
+        ax.add_patch(Annulus((0.0, 0.0), r_max, r_max - r_min, facecolor="0.6", alpha=0.15,
+                             edgecolor="none", zorder=0, label="annulus r_min..r_max"))
+    ax.add_patch(Circle((0.0, 0.0), r_max, fill=False, edgecolor="0.3", linestyle="--",
+                        linewidth=1.1, zorder=1, label=f"r_max = {r_max:.3f} m"))
+    ax.add_patch(Circle((0.0, 0.0), r_min, fill=False, edgecolor="0.3", linestyle=":",
+                        linewidth=1.1, zorder=1, label=f"r_min = {r_min:.3f} m"))
+    if x0 <= 0.0 <= x1 and z0 <= 0.0 <= z1:
+        ax.plot([0.0], [0.0], marker="^", color="0.2", linestyle="none", markersize=7,
+                label="stance ankle", zorder=3)
+
+    for k, (start, stop) in enumerate(footholds(contact, ankle)):
+        ax.plot(rel[start:stop, 0], rel[start:stop, 1], color=colour, linewidth=1.5,
+                zorder=4, label=f"{side} hip, {side} foot in contact" if k == 0 else None)
+
+    on = np.asarray(contact, dtype=bool)
+    own_flags, other_flags = ((sol.touchdown_left, sol.touchdown_right) if side == "left"
+                              else (sol.touchdown_right, sol.touchdown_left))
+    own = np.flatnonzero(np.asarray(own_flags, dtype=bool) & on)
+    other = np.flatnonzero(np.asarray(other_flags, dtype=bool) & on)
+    if len(own):
+        ax.plot(rel[own, 0], rel[own, 1], marker="o", color=colour, linestyle="none",
+                markersize=7, zorder=5)
+    if len(other):
+        ax.plot(rel[other, 0], rel[other, 1], marker="o", markerfacecolor="white",
+                markeredgecolor=colour, linestyle="none", markersize=7, zorder=5)
+
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(z0, z1)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("hip x - ankle x [m]")
+    ax.set_ylabel("hip z - ankle z [m]")
+    ax.set_title(f"{side.capitalize()} leg")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+
+
+def stability_circle_figure(sol: Solution) -> Figure:
+    """Hip relative to the stance ankle (sagittal plane) inside the stability annulus.
+
+    One panel per leg, only at nodes where that foot is in contact; both panels share one
+    view, zoomed on the paths and the nearest circle (see :func:`_window`).
+    """
+    r_min, r_max = (float(r) for r in sol.annulus)
+    legs = (("left", LEFT_COLOUR, sol.contact_left, sol.ankle_left, sol.hip_left),
+            ("right", RIGHT_COLOUR, sol.contact_right, sol.ankle_right, sol.hip_right))
+    stance = np.concatenate([_stance_points(_sagittal(hip, ankle), contact, ankle)
+                             for _, _, contact, ankle, hip in legs])
+    window = _window(stance, r_min, r_max)
+
+    x0, x1, z0, z1 = window
+    height = float(np.clip(4.5 * (z1 - z0) / max(x1 - x0, 1e-9) + 1.7, 3.5, 8.0))
+    fig = _new_figure(11.0, height)
+    axes = fig.subplots(1, 2)
+    for ax, (side, colour, contact, ankle, hip) in zip(axes, legs, strict=True):
+        _stability_panel(ax, sol, side, colour, contact, ankle, hip, window)
+    handles, labels = axes[0].get_legend_handles_labels()
+    right_handles, right_labels = axes[1].get_legend_handles_labels()
+    handles += [h for h, lab in zip(right_handles, right_labels, strict=True)
+                if lab.startswith("right")]
+    labels += [lab for lab in right_labels if lab.startswith("right")]
+    handles += [Line2D([], [], marker="o", color="0.3", linestyle="none", markersize=7),
+                Line2D([], [], marker="o", markerfacecolor="white", markeredgecolor="0.3",
+                       linestyle="none", markersize=7)]
+    labels += ["touchdown: this foot lands", "touchdown: the other foot lands"]
+    fig.legend(handles, labels, loc="outside lower center", ncol=4, frameon=False,
+               fontsize="small")
+    fig.suptitle(f"Stability circle: r_min = {r_min:.3f} m, r_max = {r_max:.3f} m")
+    return fig
+
+
+def plot_stability_circle(sol: Solution, path: Path) -> Path:
+    """Write the stability-circle figure (:func:`stability_circle_figure`); return ``path``."""
+    return _save(stability_circle_figure(sol), path)
+
+
+# --------------------------------------------------------------------------------------
+# All figures
+# --------------------------------------------------------------------------------------
+
+FIGURES = {
+    "footprints": plot_footprints,
+    "time_series": plot_time_series,
+    "stability_circle": plot_stability_circle,
+}
+"""Figure name -> function writing it; the file is ``<name>.png``."""
+
+
+def gait_figures(sol: Solution, out_dir: Path) -> dict[str, str]:
+    """Write every figure of :data:`FIGURES` as ``out_dir/<name>.png`` (dirs created).
+
+    Return figure name -> PNG path relative to ``out_dir``'s parent, POSIX style, e.g.
+    ``{"footprints": "figures/footprints.png", ...}`` for ``out_dir = run/figures``.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: dict[str, str] = {}
+    for name, draw in FIGURES.items():
+        path = draw(sol, out_dir / f"{name}.png")
+        written[name] = path.relative_to(out_dir.parent).as_posix()
+    return written

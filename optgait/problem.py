@@ -1,0 +1,627 @@
+"""Gait problems: typed, frozen configuration loaded from TOML files.
+
+A problem file has one table per section below. Every physical quantity is in SI units
+(metres, seconds, kilograms, newtons) except joint ranges of motion, which are in degrees
+because that is how they are measured and published. Field docstrings say what each value
+does to the solution.
+
+Loading is strict: unknown keys (with the closest valid key suggested), wrong types,
+non-finite or out-of-range values and inconsistent combinations raise
+:class:`optgait.errors.ProblemError`, which names the file and the dotted field path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import enum
+import math
+import sys
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from optgait.errors import ProblemError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+
+def _num(default: float, unit: str, **bounds: float) -> Any:
+    """Declare a numeric field with its unit and allowed range (``gt``, ``ge``, ``lt``, ``le``)."""
+    return field(default=default, metadata={"unit": unit, **bounds})
+
+
+class Side(str, enum.Enum):
+    """A side of the body."""
+
+    LEFT = "left"
+    RIGHT = "right"
+
+    def other(self) -> Side:
+        """The opposite side."""
+        return Side.RIGHT if self is Side.LEFT else Side.LEFT
+
+
+class InitialStance(str, enum.Enum):
+    """How the feet stand before the first step."""
+
+    STAGGERED = "staggered"
+    """The first swing foot stands one step length behind the stance foot (seeds 001, 002)."""
+    PARALLEL = "parallel"
+    """Both feet side by side; the first step is a full step length from the stance foot."""
+
+
+class BoundaryKind(str, enum.Enum):
+    """Boundary conditions of the trajectory."""
+
+    REST_TO_REST = "rest_to_rest"
+    """CoM at rest (zero velocity and acceleration) at both ends, as in seed 002."""
+    PERIODIC = "periodic"
+    """Final CoM state equals the initial one shifted by the walk (mirrored for odd steps)."""
+
+
+class ZmpReference(str, enum.Enum):
+    """Which ZMP path the tracking term of the objective follows."""
+
+    SUPPORT_CENTRE = "support_centre"
+    """Centre of the stance sole in single support, moving linearly across double support."""
+    HUMAN_LIKE = "human_like"
+    """Seed 001 eqs. 1-2: heel to toe in single support (see ``optgait.patterns.human_like``)."""
+
+
+class SolverName(str, enum.Enum):
+    """NLP solver backends."""
+
+    IPOPT = "ipopt"
+
+
+class LinearSolver(str, enum.Enum):
+    """Ipopt linear solvers available without a licence."""
+
+    MUMPS = "mumps"
+
+
+class WarmStart(str, enum.Enum):
+    """Initial guess of the NLP."""
+
+    LIP = "lip"
+    """Closed-form pattern: CoM on the ZMP reference smoothed by the pendulum time constant."""
+    NONE = "none"
+    """CoM resting over the ZMP reference at the nominal height; no smoothing."""
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Point-mass robot with two two-link legs (seed 000 Fig. 3)."""
+
+    mass: float = _num(48.0, "kg", gt=0.0)
+    """Total mass [kg]. Scales the ground force of the friction cone and the ankle-torque proxy."""
+    com_height: float = _num(0.8, "m", gt=0.0)
+    """c_z(0): CoM height above the ground while standing [m] (seed 001 eq. 14)."""
+    hip_offset: float = _num(0.0, "m")
+    """l_h: vertical distance from the CoM down to the hip joints [m] (seed 000 eq. 8).
+    Positive when the hips are below the CoM. Raises or lowers the hips inside the stability
+    circle."""
+    hip_width: float = _num(0.2, "m", ge=0.0)
+    """Lateral distance between the two hip joints [m]."""
+    thigh_length: float = _num(0.4, "m", gt=0.0)
+    """l1: hip-to-knee link length [m]."""
+    shank_length: float = _num(0.4, "m", gt=0.0)
+    """l2: knee-to-ankle link length [m]."""
+    knee_flexion_min: float = _num(0.0, "deg", ge=0.0, lt=180.0)
+    """Most extended knee angle [deg], 0 = straight. Sets the outer radius r_max of the
+    stability circle; above 0 it keeps the leg from locking straight."""
+    knee_flexion_max: float = _num(140.0, "deg", gt=0.0, le=180.0)
+    """Most flexed knee angle [deg]. Sets the inner radius r_min (180 gives |l1 - l2|)."""
+    hip_flexion_min: float = _num(-20.0, "deg", ge=-90.0, le=90.0)
+    """Largest hip extension as a negative flexion angle [deg] (thigh behind the vertical)."""
+    hip_flexion_max: float = _num(100.0, "deg", ge=-90.0, le=150.0)
+    """Largest hip flexion [deg] (thigh ahead of the vertical)."""
+    urdf: str | None = None
+    """Optional URDF of the whole-body model used for verification (not read by the NLP)."""
+
+
+@dataclass(frozen=True)
+class Foot:
+    """Rectangular sole around the ankle (seed 001 Fig. 3: l_f, l_b)."""
+
+    heel: float = _num(0.06, "m", ge=0.0)
+    """l_b: distance from the ankle back to the heel edge [m]."""
+    toe: float = _num(0.12, "m", ge=0.0)
+    """l_f: distance from the ankle forward to the toe edge [m]."""
+    inner: float = _num(0.04, "m", ge=0.0)
+    """Distance from the ankle to the inner (medial) sole edge [m]."""
+    outer: float = _num(0.06, "m", ge=0.0)
+    """Distance from the ankle to the outer (lateral) sole edge [m]."""
+    ankle_height: float = _num(0.08, "m", ge=0.0)
+    """l_n: ankle joint height above the sole [m]; the leg ends at the ankle."""
+
+
+@dataclass(frozen=True)
+class Gait:
+    """Timing and footholds.
+
+    Each step lasts ``step_period``: double support for ``takeoff``, single support, then
+    double support for the last ``landing`` seconds (seed 001 Fig. 4).
+    """
+
+    n_steps: int = field(default=4, metadata={"ge": 1, "le": 1000})
+    """Number of steps."""
+    step_length: float = _num(0.2, "m")
+    """Distance between consecutive footholds along x [m] (2B in seed 001)."""
+    step_width: float = _num(0.2, "m", gt=0.0)
+    """Lateral distance between the left and right footholds [m] (2A in seed 001)."""
+    step_period: float = _num(1.0, "s", gt=0.0)
+    """T: duration of one step [s]."""
+    takeoff: float = _num(0.1, "s", ge=0.0)
+    """t_d: time after the step start at which the swing foot leaves the ground [s]."""
+    landing: float = _num(0.1, "s", ge=0.0)
+    """t_c: time before the step end at which the swing foot lands [s]."""
+    D: float = _num(0.0, "m")
+    """Vertical CoM amplitude [m]: c_z = c_z0 + D (1 - cos(2 pi tau / T)) (seed 001 eq. 14,
+    corrected). The initial value when ``constraints.com_height.D_free``."""
+    standing_start: float = _num(0.0, "s", ge=0.0)
+    """Double-support standing time before the first step [s]."""
+    standing_end: float = _num(0.0, "s", ge=0.0)
+    """Double-support standing time after the last step [s]."""
+    first_swing: Side = Side.LEFT
+    """Which foot swings first."""
+    initial_stance: InitialStance = InitialStance.STAGGERED
+    """How the feet stand before the first step."""
+    swing_height: float = _num(0.05, "m", ge=0.0)
+    """Peak clearance of the swing ankle above its standing height [m]."""
+
+
+@dataclass(frozen=True)
+class Environment:
+    """The world."""
+
+    gravity: float = _num(9.81, "m/s^2", gt=0.0)
+    """Magnitude g of the gravitational acceleration (0, 0, -g) [m/s^2]."""
+
+
+@dataclass(frozen=True)
+class DynamicsConstraint:
+    """Point-mass ZMP relation (c_xy - p)(g + c_z'') = c_z c_xy'' (seed 001 eq. 3)."""
+
+    enabled: bool = True
+    """Impose the relation at every node. Off only for diagnosis."""
+
+
+@dataclass(frozen=True)
+class ZmpConstraint:
+    """ZMP inside the support polygon: the stance sole, or the convex hull of both soles."""
+
+    enabled: bool = True
+    """Impose the support polygon."""
+    margin: float = _num(0.01, "m", ge=0.0)
+    """Distance the ZMP keeps from every polygon edge [m]."""
+
+
+@dataclass(frozen=True)
+class StabilityCircleConstraint:
+    """Hip-to-ankle distance of each stance leg in the annulus [r_min, r_max] (seed 000)."""
+
+    enabled: bool = True
+    """Impose the annulus and the hip flexion range on every leg in contact."""
+    margin: float = _num(0.005, "m", ge=0.0)
+    """Distance the hip keeps from both circles of the annulus [m]."""
+    hip_angle: bool = True
+    """Also bound the hip flexion angle by the robot's hip range of motion."""
+
+
+@dataclass(frozen=True)
+class FrictionConstraint:
+    """Friction cone on the resultant ground force m (c'' + g e_z)."""
+
+    enabled: bool = True
+    """Impose |F_t| <= (mu - margin) F_n and F_n >= min_normal_force."""
+    mu: float = _num(0.7, "1", gt=0.0)
+    """Static friction coefficient."""
+    margin: float = _num(0.0, "1", ge=0.0)
+    """Reduction of mu used by the constraint (a safety factor)."""
+    min_normal_force: float = _num(1.0, "N", ge=0.0)
+    """Smallest total normal force [N]: keeps both feet from leaving the ground."""
+
+
+@dataclass(frozen=True)
+class ComHeightConstraint:
+    """Vertical CoM follows the sinusoid of seed 001 eq. 14 (corrected)."""
+
+    enabled: bool = True
+    """Impose the sinusoid at every node. Off: c_z is free."""
+    D_free: bool = False
+    """Make the amplitude D a decision variable in [D_min, D_max]."""
+    D_min: float = _num(0.0, "m")
+    """Lower bound of D when free [m]."""
+    D_max: float = _num(0.05, "m")
+    """Upper bound of D when free [m]."""
+
+
+@dataclass(frozen=True)
+class BoundaryConstraint:
+    """Boundary conditions."""
+
+    enabled: bool = True
+    """Impose the boundary conditions."""
+    kind: BoundaryKind = BoundaryKind.REST_TO_REST
+    """Rest-to-rest (seed 002) or periodic (seed 001)."""
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Constraint families; each can be switched off and has its margin."""
+
+    dynamics: DynamicsConstraint = field(default_factory=DynamicsConstraint)
+    zmp: ZmpConstraint = field(default_factory=ZmpConstraint)
+    stability_circle: StabilityCircleConstraint = field(default_factory=StabilityCircleConstraint)
+    friction: FrictionConstraint = field(default_factory=FrictionConstraint)
+    com_height: ComHeightConstraint = field(default_factory=ComHeightConstraint)
+    boundary: BoundaryConstraint = field(default_factory=BoundaryConstraint)
+
+
+@dataclass(frozen=True)
+class Objective:
+    """Weights of the objective terms; each term is integrated over time."""
+
+    zmp_reference: ZmpReference = ZmpReference.SUPPORT_CENTRE
+    """Which reference the ZMP tracking term follows."""
+    zmp_tracking: float = _num(1.0, "1/(m^2 s)", ge=0.0)
+    """Weight of |p - p_ref|^2. Larger: the ZMP follows the reference more closely."""
+    jerk: float = _num(1e-6, "s^5/m^2", ge=0.0)
+    """Weight of |c'''|^2. Larger: smoother CoM, ZMP further from its reference."""
+    ankle_torque: float = _num(0.0, "1/(N^2 m^2 s)", ge=0.0)
+    """Weight of the ankle-torque proxy (F_n |p - ankle|)^2 with the load shared between the
+    ankles across double support."""
+    zmp_margin: float = _num(0.0, "1/(m s)", ge=0.0)
+    """Weight of the reward for ZMP distance beyond the required margin (pushes the ZMP
+    towards the inside of the support polygon)."""
+
+
+@dataclass(frozen=True)
+class Discretisation:
+    """Time grid."""
+
+    dt: float = _num(0.01, "s", gt=0.0)
+    """Target node spacing [s]; the grid is uniform and spans the whole motion exactly."""
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Solver options."""
+
+    name: SolverName = SolverName.IPOPT
+    """NLP solver."""
+    linear_solver: LinearSolver = LinearSolver.MUMPS
+    """Ipopt linear solver."""
+    max_iter: int = field(default=300, metadata={"ge": 1})
+    """Iteration limit."""
+    tol: float = _num(1e-7, "1", gt=0.0)
+    """Ipopt convergence tolerance."""
+    print_level: int = field(default=0, metadata={"ge": 0, "le": 12})
+    """Ipopt print level (0: silent)."""
+    warm_start: WarmStart = WarmStart.LIP
+    """Initial guess."""
+
+
+@dataclass(frozen=True)
+class GaitProblem:
+    """A complete gait design problem."""
+
+    name: str = "gait"
+    """Short name used in reports."""
+    description: str = ""
+    """Free text."""
+    robot: Robot = field(default_factory=Robot)
+    foot: Foot = field(default_factory=Foot)
+    gait: Gait = field(default_factory=Gait)
+    environment: Environment = field(default_factory=Environment)
+    constraints: Constraints = field(default_factory=Constraints)
+    objective: Objective = field(default_factory=Objective)
+    discretisation: Discretisation = field(default_factory=Discretisation)
+    solver: Solver = field(default_factory=Solver)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved problem as plain TOML/JSON-compatible values (enums as strings)."""
+        return _to_plain(self)
+
+    def replace(self, overrides: dict[str, Any], source: str = "--set") -> GaitProblem:
+        """A copy with dotted-key overrides applied and the result validated again."""
+        raw = self.to_dict()
+        for key, value in overrides.items():
+            _set_path(raw, key, value, source)
+        return problem_from_dict(raw, source)
+
+
+# --------------------------------------------------------------------------------------
+# Derived quantities shared by validation, the NLP and the checks
+
+
+def annulus(robot: Robot) -> tuple[float, float]:
+    """[r_min, r_max] of the stability circle from link lengths and the knee range [m].
+
+    The hip-to-ankle distance of a two-link leg with knee flexion theta is
+    sqrt(l1^2 + l2^2 + 2 l1 l2 cos theta) (law of cosines, seed 000 eq. 15 with the
+    knee angle measured from the straight leg). The pure annulus of seed 000 eq. 27 is the
+    case of an unlimited knee (0 to 180 degrees).
+    """
+    l1, l2 = robot.thigh_length, robot.shank_length
+
+    def reach(theta_deg: float) -> float:
+        c = math.cos(math.radians(theta_deg))
+        return math.sqrt(max(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * c, 0.0))
+
+    return reach(robot.knee_flexion_max), reach(robot.knee_flexion_min)
+
+
+def sole_polygon(foot: Foot, side: Side) -> list[tuple[float, float]]:
+    """Sole vertices relative to the ankle, counter-clockwise [m]. Outer is +y on the left."""
+    y_lo, y_hi = (-foot.inner, foot.outer) if side is Side.LEFT else (-foot.outer, foot.inner)
+    return [(-foot.heel, y_lo), (foot.toe, y_lo), (foot.toe, y_hi), (-foot.heel, y_hi)]
+
+
+# --------------------------------------------------------------------------------------
+# Loading
+
+
+def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> GaitProblem:
+    """Load and validate a problem file, applying ``--set`` style dotted overrides."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ProblemError(source, "", "no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemError(source, "", f"cannot read the file ({exc})") from None
+    try:
+        raw = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
+        raise ProblemError(source, "", f"not valid TOML ({exc})") from None
+    for key, value in (overrides or {}).items():
+        _set_path(raw, key, value, "--set")
+    return problem_from_dict(raw, source)
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse ``key.path=value``; the value is read as a TOML value, else as a bare string."""
+    if "=" not in text:
+        raise ProblemError("--set", text, "expected KEY=VALUE, e.g. gait.step_length=0.3")
+    key, _, value_text = text.partition("=")
+    key = key.strip()
+    value_text = value_text.strip()
+    if not key:
+        raise ProblemError("--set", text, "the key before '=' is empty")
+    if "\n" in text or "\r" in text:
+        raise ProblemError("--set", repr(text), "must be a single line")
+    try:
+        value = tomllib.loads(f"v = {value_text}")["v"]
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError):
+        value = value_text
+    return key, value
+
+
+def problem_from_dict(raw: dict[str, Any], source: str = "<dict>") -> GaitProblem:
+    """Build and validate a :class:`GaitProblem` from nested plain values."""
+    problem = _build(GaitProblem, raw, source, "")
+    validate(problem, source)
+    return problem
+
+
+def _set_path(raw: dict[str, Any], key: str, value: Any, source: str) -> None:
+    parts = key.split(".")
+    cls: Any = GaitProblem
+    node = raw
+    for i, part in enumerate(parts):
+        names = {f.name: f for f in dataclasses.fields(cls)}
+        prefix = ".".join(parts[:i])
+        if part not in names:
+            raise ProblemError(source, key, _unknown_key_message(part, list(names), prefix))
+        hint = typing.get_type_hints(cls)[part]
+        if i == len(parts) - 1:
+            if dataclasses.is_dataclass(hint):
+                raise ProblemError(source, key, "is a section; set one of its fields")
+            node[part] = value
+            return
+        if not dataclasses.is_dataclass(hint):
+            raise ProblemError(source, key, f"'{prefix + '.' if prefix else ''}{part}' is a value, "
+                               "not a section")
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ProblemError(source, ".".join(parts[: i + 1]), "must be a table")
+        node = child
+        cls = hint
+
+
+def _unknown_key_message(name: str, valid: list[str], prefix: str) -> str:
+    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.5)
+    where = f"in [{prefix}]" if prefix else "at the top level"
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    return f"unknown key {name!r} {where}{hint} (valid: {', '.join(sorted(valid))})"
+
+
+def _build(cls: Any, raw: Any, source: str, prefix: str) -> Any:
+    if not isinstance(raw, dict):
+        raise ProblemError(source, prefix or "<top>", f"must be a table, got {_type_name(raw)}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in raw:
+        if key not in fields:
+            raise ProblemError(source, _join(prefix, str(key)),
+                               _unknown_key_message(str(key), list(fields), prefix))
+    values: dict[str, Any] = {}
+    for name, f in fields.items():
+        if name not in raw:
+            continue
+        path = _join(prefix, name)
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            values[name] = _build(hint, raw[name], source, path)
+        else:
+            values[name] = _convert(hint, raw[name], f.metadata, source, path)
+    return cls(**values)
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def _type_name(value: Any) -> str:
+    names = {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+             dict: "a table", list: "an array"}
+    return names.get(type(value), type(value).__name__)
+
+
+def _convert(hint: Any, value: Any, meta: Any, source: str, path: str) -> Any:
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if value is None:
+            return None
+        return _convert(args[0], value, meta, source, path)
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        allowed = [m.value for m in hint]
+        if not isinstance(value, str) or value not in allowed:
+            raise ProblemError(source, path, f"got {value!r}; allowed: "
+                               + ", ".join(repr(a) for a in allowed))
+        return hint(value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ProblemError(source, path, f"must be true or false, got {_type_name(value)}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ProblemError(source, path, f"must be an integer, got {_type_name(value)}")
+        if abs(value) > 2**53:
+            raise ProblemError(source, path, f"must be an integer of at most 2^53 in size, got "
+                               f"one with {len(str(abs(value)))} digits")
+        _check_range(float(value), meta, source, path)
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ProblemError(source, path, f"must be a number, got {_type_name(value)}")
+        try:
+            number = float(value)
+        except OverflowError:
+            raise ProblemError(source, path, "is too large to be a float") from None
+        if not math.isfinite(number):
+            raise ProblemError(source, path, f"must be finite, got {number}")
+        _check_range(number, meta, source, path)
+        return number
+    if hint is str:
+        if not isinstance(value, str):
+            raise ProblemError(source, path, f"must be a string, got {_type_name(value)}")
+        return value
+    raise TypeError(f"unsupported field type {hint!r} for {path}")  # pragma: no cover
+
+
+def _check_range(value: float, meta: Any, source: str, path: str) -> None:
+    unit = meta.get("unit", "")
+    unit_text = f" {unit}" if unit and unit != "1" else ""
+    tests = [("gt", lambda b: value > b, ">"), ("ge", lambda b: value >= b, ">="),
+             ("lt", lambda b: value < b, "<"), ("le", lambda b: value <= b, "<=")]
+    for key, ok, symbol in tests:
+        if key in meta and not ok(meta[key]):
+            raise ProblemError(source, path, f"must be {symbol} {meta[key]:g}{unit_text}, "
+                               f"got {value:g}")
+
+
+def _to_plain(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                if getattr(obj, f.name) is not None}
+    if isinstance(obj, enum.Enum):
+        return obj.value
+    return obj
+
+
+# --------------------------------------------------------------------------------------
+# Consistency checks across fields
+
+
+def total_duration(problem: GaitProblem) -> float:
+    """Duration of the whole motion [s]."""
+    g = problem.gait
+    return g.standing_start + g.n_steps * g.step_period + g.standing_end
+
+
+MAX_NODES = 200_000
+
+
+def validate(problem: GaitProblem, source: str = "<problem>") -> None:
+    """Check combinations of fields that single-field ranges cannot express."""
+    robot, foot, gait = problem.robot, problem.foot, problem.gait
+    cons = problem.constraints
+
+    if foot.heel + foot.toe <= 0.0:
+        raise ProblemError(source, "foot.toe", "the sole has no length: foot.heel + foot.toe "
+                           "must be > 0 m")
+    if foot.inner + foot.outer <= 0.0:
+        raise ProblemError(source, "foot.outer", "the sole has no width: foot.inner + "
+                           "foot.outer must be > 0 m")
+    half_size = 0.5 * min(foot.heel + foot.toe, foot.inner + foot.outer)
+    if cons.zmp.enabled and cons.zmp.margin >= half_size:
+        raise ProblemError(source, "constraints.zmp.margin",
+                           f"{cons.zmp.margin:g} m leaves no area of the sole; must be < "
+                           f"{half_size:g} m (half the sole's smaller dimension)")
+    if gait.takeoff + gait.landing >= gait.step_period:
+        raise ProblemError(source, "gait.landing",
+                           f"double support gait.takeoff + gait.landing = "
+                           f"{gait.takeoff + gait.landing:g} s does not fit in gait.step_period "
+                           f"= {gait.step_period:g} s (single support needs time)")
+    if robot.knee_flexion_min >= robot.knee_flexion_max:
+        raise ProblemError(source, "robot.knee_flexion_max",
+                           f"must be > robot.knee_flexion_min ({robot.knee_flexion_min:g} deg)")
+    if robot.hip_flexion_min >= robot.hip_flexion_max:
+        raise ProblemError(source, "robot.hip_flexion_max",
+                           f"must be > robot.hip_flexion_min ({robot.hip_flexion_min:g} deg)")
+    if cons.friction.enabled and cons.friction.margin >= cons.friction.mu:
+        raise ProblemError(source, "constraints.friction.margin",
+                           f"must be < constraints.friction.mu ({cons.friction.mu:g})")
+    height = cons.com_height
+    if height.D_min > height.D_max:
+        raise ProblemError(source, "constraints.com_height.D_max",
+                           f"must be >= constraints.com_height.D_min ({height.D_min:g} m)")
+    if height.enabled and height.D_free and not height.D_min <= gait.D <= height.D_max:
+        raise ProblemError(source, "gait.D",
+                           f"{gait.D:g} m is outside [constraints.com_height.D_min, D_max] = "
+                           f"[{height.D_min:g}, {height.D_max:g}] m")
+    if cons.boundary.enabled and cons.boundary.kind is BoundaryKind.PERIODIC and (
+            gait.standing_start > 0.0 or gait.standing_end > 0.0):
+        raise ProblemError(source, "constraints.boundary.kind",
+                           "'periodic' needs gait.standing_start = gait.standing_end = 0 s")
+    nodes = total_duration(problem) / problem.discretisation.dt
+    if nodes < 4:
+        raise ProblemError(source, "discretisation.dt",
+                           f"{problem.discretisation.dt:g} s gives fewer than 4 nodes over the "
+                           f"{total_duration(problem):g} s motion")
+    if nodes > MAX_NODES:
+        raise ProblemError(source, "discretisation.dt",
+                           f"{problem.discretisation.dt:g} s gives {nodes:.0f} nodes; at most "
+                           f"{MAX_NODES} are allowed")
+    _validate_reach(problem, source)
+
+
+def _validate_reach(problem: GaitProblem, source: str) -> None:
+    """The standing pose must put each hip inside the stability circle of its leg."""
+    robot, foot, gait = problem.robot, problem.foot, problem.gait
+    r_min, r_max = annulus(robot)
+    lateral = abs(0.5 * gait.step_width - 0.5 * robot.hip_width)
+    sagittal = 0.5 * abs(gait.step_length) if gait.initial_stance is InitialStance.STAGGERED \
+        else 0.0
+    vertical = robot.com_height - robot.hip_offset - foot.ankle_height
+    if vertical <= 0.0:
+        raise ProblemError(source, "robot.com_height",
+                           f"{robot.com_height:g} m puts the hips {vertical:g} m above the "
+                           "ankles: they must be above them")
+    distance = math.hypot(vertical, lateral, sagittal)
+    if not r_min <= distance <= r_max:
+        raise ProblemError(source, "robot.com_height",
+                           f"{robot.com_height:g} m puts the hips {distance:.3f} m from the "
+                           f"ankles while standing, outside the legs' reach [{r_min:.3f}, "
+                           f"{r_max:.3f}] m (from the link lengths and the knee range)")

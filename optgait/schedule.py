@@ -1,0 +1,225 @@
+"""Contact schedule: time grid, footholds, contacts, ankle paths and support polygons.
+
+Each step k starts at ``t_k = standing_start + k T``. Its swing foot stays on the ground for
+``takeoff`` seconds (double support), swings, and lands ``landing`` seconds before the step
+ends (double support again), as in seed 001 Fig. 4. The swing foot lands one
+``step_length`` ahead of the stance foot. Everything here is plain NumPy and depends only
+on the problem, so the NLP, the check and the figures share it.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait import geometry
+from optgait.problem import GaitProblem, InitialStance, Side, sole_polygon, total_duration
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """One period of contact of one foot."""
+
+    side: Side
+    position: tuple[float, float]
+    """Ankle position on the ground plane (x, y) [m]."""
+    t_on: float
+    """Time the foot lands (or the start of the motion) [s]."""
+    t_off: float
+    """Time the foot lifts off (or the end of the motion) [s]."""
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """The problem's contact schedule sampled on the time grid (N nodes)."""
+
+    t: Array
+    """Node times (N,) [s]."""
+    h: float
+    """Node spacing [s]."""
+    footholds: tuple[Foothold, ...]
+    contact_left: NDArray[np.bool_]
+    """Left foot on the ground (N,)."""
+    contact_right: NDArray[np.bool_]
+    ankle_left: Array
+    """Left ankle position (N, 3) [m]; on the ground its z is the ankle height."""
+    ankle_right: Array
+    step_index: NDArray[np.int_]
+    """Index of the step a node belongs to (N,), -1 while standing."""
+    tau: Array
+    """Time since the start of the node's step (N,) [s]; 0 while standing."""
+    load_left: Array
+    """Share of the weight on the left foot (N,): 1 in left single support, 0 in right,
+    linear across double support. Used by the ankle-torque proxy."""
+    touchdown_left: NDArray[np.bool_]
+    """(N,) the first node of each left foothold after the start: where the left foot lands."""
+    touchdown_right: NDArray[np.bool_]
+    polygon_a: Array
+    """Support polygon outward unit normals (N, K, 2), padded with zero rows."""
+    polygon_b: Array
+    """Support polygon offsets (N, K) [m]: the polygon is {p : a p <= b}."""
+    sole_left: Array
+    """Left sole vertices relative to the ankle (4, 2) [m]."""
+    sole_right: Array
+
+    @property
+    def n(self) -> int:
+        """Number of nodes."""
+        return len(self.t)
+
+    def contact(self, side: Side) -> NDArray[np.bool_]:
+        """Contact flags of one foot."""
+        return self.contact_left if side is Side.LEFT else self.contact_right
+
+    def ankle(self, side: Side) -> Array:
+        """Ankle positions of one foot."""
+        return self.ankle_left if side is Side.LEFT else self.ankle_right
+
+
+def build_schedule(problem: GaitProblem) -> Schedule:
+    """Sample the problem's contact schedule on a uniform grid."""
+    gait, foot = problem.gait, problem.foot
+    duration = total_duration(problem)
+    n = max(round(duration / problem.discretisation.dt) + 1, 4)
+    t = np.linspace(0.0, duration, n)
+    h = duration / (n - 1)
+
+    footholds = _footholds(problem, duration)
+    eps = 1e-9 * max(duration, 1.0)
+    contact = {side: np.zeros(n, dtype=bool) for side in Side}
+    ankle = {side: np.full((n, 3), np.nan) for side in Side}
+    for fh in footholds:
+        mask = (t >= fh.t_on - eps) & (t <= fh.t_off + eps)
+        contact[fh.side] |= mask
+        ankle[fh.side][mask] = (fh.position[0], fh.position[1], foot.ankle_height)
+    for side in Side:
+        holds = [fh for fh in footholds if fh.side is side]
+        for before, after in itertools.pairwise(holds):
+            mask = (t > before.t_off + eps) & (t < after.t_on - eps)
+            ankle[side][mask] = swing_path(t[mask], before, after, foot.ankle_height,
+                                           gait.swing_height)
+
+    start = t - gait.standing_start
+    step_index = np.floor(start / gait.step_period + 1e-9).astype(int)
+    walking = (start >= -eps) & (step_index < gait.n_steps) & (step_index >= 0)
+    step_index = np.where(walking, step_index, -1)
+    tau = np.where(walking, start - step_index * gait.step_period, 0.0)
+    tau = np.clip(tau, 0.0, gait.step_period)
+
+    touchdown = {side: np.zeros(n, dtype=bool) for side in Side}
+    for fh in footholds:
+        if fh.t_on > eps:
+            touchdown[fh.side][int(np.argmax(t >= fh.t_on - eps))] = True
+
+    soles = {side: np.array(sole_polygon(foot, side)) for side in Side}
+    load_left = _load_share(problem, t)
+    poly_a, poly_b = _support_polygons(contact, ankle, soles)
+    return Schedule(t=t, h=h, footholds=tuple(footholds), contact_left=contact[Side.LEFT],
+                    contact_right=contact[Side.RIGHT], ankle_left=ankle[Side.LEFT],
+                    ankle_right=ankle[Side.RIGHT], step_index=step_index, tau=tau,
+                    load_left=load_left, touchdown_left=touchdown[Side.LEFT],
+                    touchdown_right=touchdown[Side.RIGHT], polygon_a=poly_a,
+                    polygon_b=poly_b, sole_left=soles[Side.LEFT], sole_right=soles[Side.RIGHT])
+
+
+def _footholds(problem: GaitProblem, duration: float) -> list[Foothold]:
+    gait = problem.gait
+    half_width = 0.5 * gait.step_width
+    y = {Side.LEFT: half_width, Side.RIGHT: -half_width}
+    swing = gait.first_swing
+    x = {swing.other(): 0.0,
+         swing: -gait.step_length if gait.initial_stance is InitialStance.STAGGERED else 0.0}
+    t_on = {Side.LEFT: 0.0, Side.RIGHT: 0.0}
+    holds: list[Foothold] = []
+    for k in range(gait.n_steps):
+        t_step = gait.standing_start + k * gait.step_period
+        lift = t_step + gait.takeoff
+        land = t_step + gait.step_period - gait.landing
+        holds.append(Foothold(swing, (x[swing], y[swing]), t_on[swing], lift))
+        x[swing] = x[swing.other()] + gait.step_length
+        t_on[swing] = land
+        swing = swing.other()
+    for side in Side:
+        holds.append(Foothold(side, (x[side], y[side]), t_on[side], duration))
+    holds.sort(key=lambda fh: (fh.t_on, fh.side.value))
+    return holds
+
+
+def swing_path(t: Array, before: Foothold, after: Foothold, ankle_height: float,
+               clearance: float) -> Array:
+    """Default swing-ankle path (M, 3) between two footholds of one foot.
+
+    Horizontal: minimum-jerk blend 10 s^3 - 15 s^4 + 6 s^5. Vertical: ankle height plus
+    ``clearance * 64 s^3 (1 - s)^3``, which peaks at mid-swing. Both start and end with zero
+    velocity and acceleration.
+    """
+    s = (t - before.t_off) / (after.t_on - before.t_off)
+    blend = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+    p0, p1 = np.asarray(before.position), np.asarray(after.position)
+    xy = p0[None, :] + blend[:, None] * (p1 - p0)[None, :]
+    z = ankle_height + clearance * 64.0 * s**3 * (1.0 - s) ** 3
+    return np.column_stack([xy, z])
+
+
+def _load_share(problem: GaitProblem, t: Array) -> Array:
+    gait = problem.gait
+    knots_t = [0.0]
+    knots_v = [0.5]
+    swing = gait.first_swing
+    for k in range(gait.n_steps):
+        t_step = gait.standing_start + k * gait.step_period
+        share = 0.0 if swing is Side.LEFT else 1.0  # the stance foot carries the weight
+        knots_t += [t_step + gait.takeoff, t_step + gait.step_period - gait.landing]
+        knots_v += [share, share]
+        swing = swing.other()
+    knots_t.append(float(t[-1]))
+    knots_v.append(0.5)
+    return np.interp(t, knots_t, knots_v)
+
+
+def _support_polygons(contact: dict[Side, NDArray[np.bool_]], ankle: dict[Side, Array],
+                      soles: dict[Side, Array]) -> tuple[Array, Array]:
+    n = len(contact[Side.LEFT])
+    poly_a = np.zeros((n, geometry.MAX_EDGES, 2))
+    poly_b = np.ones((n, geometry.MAX_EDGES))
+    cache: dict[tuple[object, ...], tuple[Array, Array]] = {}
+    for k in range(n):
+        sides = [s for s in Side if contact[s][k]]
+        key = tuple((s.value, float(ankle[s][k, 0]), float(ankle[s][k, 1])) for s in sides)
+        if not sides:  # flight: no support (walking problems never have it)
+            poly_a[k, 0] = (1.0, 0.0)
+            poly_b[k, 0] = -np.inf
+            continue
+        if key not in cache:
+            vertices = geometry.support_vertices([ankle[s][k] for s in sides],
+                                                 [soles[s] for s in sides])
+            cache[key] = geometry.padded_halfplanes(vertices)
+        poly_a[k], poly_b[k] = cache[key]
+    return poly_a, poly_b
+
+
+def support_centre(schedule: Schedule) -> Array:
+    """ZMP reference (N, 2): the stance sole's centre, blended by the load share."""
+    centre = {}
+    for side, sole in ((Side.LEFT, schedule.sole_left), (Side.RIGHT, schedule.sole_right)):
+        offset = sole.mean(axis=0)
+        anchor = _ground_anchor(schedule, side)
+        centre[side] = anchor + offset
+    w = schedule.load_left[:, None]
+    return w * centre[Side.LEFT] + (1.0 - w) * centre[Side.RIGHT]
+
+
+def _ground_anchor(schedule: Schedule, side: Side) -> Array:
+    """Ankle xy of a foot, held at its last (or next) foothold while it swings."""
+    ankle = schedule.ankle(side)[:, :2].copy()
+    on = schedule.contact(side)
+    idx = np.arange(schedule.n)
+    last_on = np.maximum.accumulate(np.where(on, idx, -1))
+    next_on = np.minimum.accumulate(np.where(on, idx, schedule.n)[::-1])[::-1]
+    source = np.where(last_on >= 0, last_on, next_on)
+    return ankle[source]
