@@ -201,11 +201,13 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
 
 
 def _boundary(sol: Solution, problem: GaitProblem) -> FamilyCheck:
+    """Boundary rows recomputed from the arrays (all rows, including implied ones)."""
     cons = problem.constraints.boundary
     t0, t1 = float(sol.t[0]), float(sol.t[-1])
     if cons.kind is BoundaryKind.REST_TO_REST:
-        parts = {"start_vel": sol.com_vel[0], "start_acc": sol.com_acc[0],
-                 "end_vel": sol.com_vel[-1], "end_acc": sol.com_acc[-1]}
+        axes = slice(0, 2) if problem.constraints.com_height.enabled else slice(0, 3)
+        parts = {"start_vel": sol.com_vel[0, axes], "start_acc": sol.com_acc[0, axes],
+                 "end_vel": sol.com_vel[-1, axes], "end_acc": sol.com_acc[-1, axes]}
     else:
         mirror = np.array([1.0, -1.0 if problem.gait.n_steps % 2 else 1.0, 1.0])
         shift = np.array([problem.gait.n_steps * problem.gait.step_length, 0.0, 0.0])

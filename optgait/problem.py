@@ -113,9 +113,10 @@ class Robot:
     """l1: hip-to-knee link length [m]."""
     shank_length: float = _num(0.4, "m", gt=0.0)
     """l2: knee-to-ankle link length [m]."""
-    knee_flexion_min: float = _num(0.0, "deg", ge=0.0, lt=180.0)
+    knee_flexion_min: float = _num(5.0, "deg", ge=0.0, lt=180.0)
     """Most extended knee angle [deg], 0 = straight. Sets the outer radius r_max of the
-    stability circle; above 0 it keeps the leg from locking straight."""
+    stability circle. At least 1 deg when the hip angle is constrained: at a straight knee
+    the thigh angle is not differentiable in the leg length."""
     knee_flexion_max: float = _num(140.0, "deg", gt=0.0, le=180.0)
     """Most flexed knee angle [deg]. Sets the inner radius r_min (180 gives |l1 - l2|)."""
     hip_flexion_min: float = _num(-20.0, "deg", ge=-90.0, le=90.0)
@@ -577,6 +578,13 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
     if robot.knee_flexion_min >= robot.knee_flexion_max:
         raise ProblemError(source, "robot.knee_flexion_max",
                            f"must be > robot.knee_flexion_min ({robot.knee_flexion_min:g} deg)")
+    if cons.stability_circle.enabled and cons.stability_circle.hip_angle and \
+            robot.knee_flexion_min < 1.0:
+        raise ProblemError(source, "robot.knee_flexion_min",
+                           f"{robot.knee_flexion_min:g} deg lets the knee lock straight, where "
+                           "the hip angle of constraints.stability_circle.hip_angle changes "
+                           "infinitely fast with the leg length; use >= 1 deg (5 deg is "
+                           "typical of stance) or set hip_angle = false")
     if robot.hip_flexion_min >= robot.hip_flexion_max:
         raise ProblemError(source, "robot.hip_flexion_max",
                            f"must be > robot.hip_flexion_min ({robot.hip_flexion_min:g} deg)")

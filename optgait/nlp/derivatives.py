@@ -72,7 +72,9 @@ def _assemble(rows: IntArray, cols: IntArray, shape: tuple[int, int]) -> tuple[c
     sparsity = ca.Sparsity(shape[0], shape[1], colind.tolist(), u_rows.tolist())
     summation = sp.csc_matrix((np.ones(len(inverse)), (inverse, np.arange(len(inverse)))),
                               shape=(len(unique), len(inverse)))
-    return sparsity, ca.DM(summation)
+    pattern = ca.Sparsity(summation.shape[0], summation.shape[1], summation.indptr.tolist(),
+                          summation.indices.tolist())
+    return sparsity, ca.DM(pattern, summation.data.tolist())
 
 
 def derivative_functions(layout: Layout, blocks: list[Block], w: ca.MX, p: ca.MX,

@@ -52,6 +52,7 @@ def ipopt_options(options: Solver) -> dict[str, Any]:
     """CasADi options for Ipopt from the problem's solver section."""
     return {
         "print_time": False,
+        "calc_lam_p": False,
         "ipopt.print_level": options.print_level,
         "ipopt.sb": "yes",
         "ipopt.max_iter": options.max_iter,
@@ -62,9 +63,16 @@ def ipopt_options(options: Solver) -> dict[str, Any]:
 
 
 class SolverCache:
-    """Solvers keyed by NLP structure and options. Hold one per process (not shared)."""
+    """Solvers keyed by NLP structure and options. Hold one per process (not shared).
 
-    def __init__(self) -> None:
+    Args:
+        assembled_derivatives: Hand Ipopt the Jacobian and Hessian assembled from per-node
+            derivatives (:mod:`optgait.nlp.derivatives`); ``False`` lets CasADi differentiate
+            the whole graph (the baseline of ``benchmarks/nlp_scaling.py``).
+    """
+
+    def __init__(self, assembled_derivatives: bool = True) -> None:
+        self.assembled_derivatives = assembled_derivatives
         self._solvers: dict[tuple[object, ...], ca.Function] = {}
 
     def get(self, nlp: Nlp) -> tuple[ca.Function, float]:
@@ -74,7 +82,8 @@ class SolverCache:
         if key in self._solvers:
             return self._solvers[key], 0.0
         start = time.perf_counter()
-        derivs = derivative_functions(nlp.layout, list(nlp.blocks), nlp.w, nlp.p, nlp.g)
+        derivs = (derivative_functions(nlp.layout, list(nlp.blocks), nlp.w, nlp.p, nlp.g)
+                  if self.assembled_derivatives else {})
         solver = ca.nlpsol("gait", "ipopt", {"x": nlp.w, "f": nlp.f, "g": nlp.g, "p": nlp.p},
                            {**opts, **derivs})
         self._solvers[key] = solver

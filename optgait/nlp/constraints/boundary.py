@@ -4,6 +4,16 @@ Rest-to-rest: CoM velocity and acceleration are zero at the first and the last n
 relation then puts the ZMP under the CoM). Periodic: the last node's CoM state and ZMP equal
 the first node's shifted forward by the walk's advance, mirrored left-right when the number
 of steps is odd (the feet have swapped roles).
+
+Rows that other families already imply are left out, because linearly dependent equality
+constraints make the KKT matrix singular (Ipopt then regularises every iteration and its
+multipliers grow without bound):
+
+- with ``com_height`` on, the heights are prescribed at every node: the periodic height row
+  is implied, and the vertical rest rows would over-determine the cubic spline through the
+  prescribed heights (it has two free end conditions, which the periodic vertical velocity
+  and acceleration rows, or the jerk objective, settle);
+- with ``dynamics`` on, the periodic ZMP rows follow from the CoM rows.
 """
 
 from __future__ import annotations
@@ -32,21 +42,43 @@ class Boundary:
 
     def rows(self, s: Symbols, problem: GaitProblem) -> NodeRows:
         """Equality rows in SI units of the quantity."""
+        rows, labels = [], []
+        for name, value in boundary_residuals(s, problem).items():
+            rows.append(value)
+            labels.append(name)
+        residual = ca.vertcat(*rows)
+        n = len(labels)
+        return NodeRows(residual, tuple(labels), np.zeros(n), np.zeros(n), "SI")
+
+
+def boundary_rows(problem: GaitProblem) -> list[str]:
+    """Names of the boundary rows imposed for ``problem`` (see the module docstring)."""
+    cons = problem.constraints
+    axes = "xy" if cons.com_height.enabled else "xyz"
+    if cons.boundary.kind is BoundaryKind.REST_TO_REST:
+        return [f"{end}_{q}_{a}" for end in ("start", "end") for q in ("vel", "acc")
+                for a in axes]
+    rows = [f"pos_{a}" for a in axes] + [f"{q}_{a}" for q in ("vel", "acc") for a in "xyz"]
+    if not cons.dynamics.enabled:
+        rows += ["zmp_x", "zmp_y"]
+    return rows
+
+
+def boundary_residuals(s: Symbols, problem: GaitProblem) -> dict[str, ca.SX]:
+    """Residual of each imposed boundary row, by name."""
+    axis = {"x": 0, "y": 1, "z": 2}
+    mirror = [1.0, -1.0 if problem.gait.n_steps % 2 else 1.0, 1.0]
+    shift = [s.glob("advance"), 0.0, 0.0]
+    out = {}
+    for name in boundary_rows(problem):
+        parts = name.split("_")
+        k = axis[parts[-1]]
         if problem.constraints.boundary.kind is BoundaryKind.REST_TO_REST:
-            residual = ca.vertcat(s.var("com_vel"), s.var("com_acc"),
-                                  s.partner_var("com_vel"), s.partner_var("com_acc"))
-            labels = tuple(f"{end}_{q}_{axis}" for end in ("start", "end")
-                           for q in ("vel", "acc") for axis in "xyz")
+            end, quantity = parts[0], {"vel": "com_vel", "acc": "com_acc"}[parts[1]]
+            value = s.var(quantity) if end == "start" else s.partner_var(quantity)
+            out[name] = value[k]
         else:
-            mirror = -1.0 if problem.gait.n_steps % 2 else 1.0
-            m3 = ca.DM([1.0, mirror, 1.0])
-            shift = ca.vertcat(s.glob("advance"), 0.0, 0.0)
-            residual = ca.vertcat(
-                s.partner_var("com") - (m3 * s.var("com") + shift),
-                s.partner_var("com_vel") - m3 * s.var("com_vel"),
-                s.partner_var("com_acc") - m3 * s.var("com_acc"),
-                s.partner_var("zmp") - (m3[0:2] * s.var("zmp") + shift[0:2]))
-            labels = (*(f"{q}_{axis}" for q in ("pos", "vel", "acc") for axis in "xyz"),
-                      "zmp_x", "zmp_y")
-        n = residual.shape[0]
-        return NodeRows(residual, labels, np.zeros(n), np.zeros(n), "SI")
+            quantity = {"pos": "com", "vel": "com_vel", "acc": "com_acc", "zmp": "zmp"}[parts[0]]
+            offset = shift[k] if parts[0] in ("pos", "zmp") else 0.0
+            out[name] = s.partner_var(quantity)[k] - (mirror[k] * s.var(quantity)[k] + offset)
+    return out

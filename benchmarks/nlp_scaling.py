@@ -1,0 +1,96 @@
+"""Build and solve time of the seed 002 walk against the grid (1,600 to 16,000 nodes).
+
+For each grid: time to build the NLP expressions, to set up the Ipopt solver (derivatives,
+sparsity), to solve, and Ipopt's iterations; medians over ``--repeats`` runs in this one
+process. The baseline, in the same process, lets CasADi differentiate the whole graph
+instead of assembling per-node derivatives (``--baseline-max-nodes`` limits it to the grids
+where it finishes in reasonable time).
+
+    python benchmarks/nlp_scaling.py                # 10, 4 and 1 ms grids
+    python benchmarks/nlp_scaling.py --smoke        # coarse grids, seconds (run by the tests)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+from optgait.nlp import build_nlp
+from optgait.nlp.solve import SolverCache, solve
+from optgait.problem import load_problem
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEM = ROOT / "problems" / "seed002_biped14_walk.toml"
+
+
+def measure(dt: float, repeats: int, assembled: bool) -> dict[str, float]:
+    """Median build, set-up and solve times for one grid."""
+    problem = load_problem(PROBLEM, {"discretisation.dt": dt})
+    build, setup, solve_s, iters, status = [], [], [], [], ""
+    nodes = 0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        nlp = build_nlp(problem)
+        build.append(time.perf_counter() - start)
+        cache = SolverCache(assembled_derivatives=assembled)
+        _, setup_s = cache.get(nlp)
+        setup.append(setup_s)
+        result = solve(nlp, cache)
+        solve_s.append(result.solve_s)
+        iters.append(result.iterations)
+        status = result.return_status
+        nodes = nlp.layout.n
+    total = [b + s + v for b, s, v in zip(build, setup, solve_s, strict=True)]
+    return {"dt_s": dt, "nodes": nodes, "build_s": statistics.median(build),
+            "setup_s": statistics.median(setup), "solve_s": statistics.median(solve_s),
+            "total_s": statistics.median(total), "iterations": statistics.median(iters),
+            "status": status, "assembled_derivatives": assembled, "repeats": repeats}
+
+
+def machine() -> dict[str, object]:
+    """What this ran on."""
+    return {"platform": platform.platform(), "python": platform.python_version(),
+            "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dt", type=float, nargs="+", default=[0.01, 0.004, 0.001])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--baseline-max-nodes", type=int, default=4001,
+                        help="run the CasADi-AD baseline up to this many nodes")
+    parser.add_argument("--smoke", action="store_true", help="coarse grids, one run each")
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" /
+                        "nlp_scaling.json")
+    args = parser.parse_args()
+    if args.smoke:
+        args.dt, args.repeats, args.baseline_max_nodes = [0.1, 0.05], 1, 400
+
+    rows = []
+    for dt in args.dt:
+        rows.append(measure(dt, args.repeats, assembled=True))
+        if rows[-1]["nodes"] <= args.baseline_max_nodes:
+            rows.append(measure(dt, args.repeats, assembled=False))
+    print(f"seed 002 walk, {PROBLEM.name}; medians of {args.repeats} run(s); "
+          f"{machine()['cpus']} CPUs, {machine()['platform']}")
+    print(f"{'dt [ms]':>8} {'nodes':>7} {'derivatives':>12} {'build [s]':>10} {'setup [s]':>10} "
+          f"{'solve [s]':>10} {'total [s]':>10} {'iters':>6} {'us/node':>8}  status")
+    for r in rows:
+        per_node = 1e6 * float(r["total_s"]) / float(r["nodes"])
+        kind = "assembled" if r["assembled_derivatives"] else "casadi AD"
+        print(f"{1e3 * float(r['dt_s']):8.1f} {r['nodes']:7d} {kind:>12} {r['build_s']:10.3f} "
+              f"{r['setup_s']:10.3f} {r['solve_s']:10.3f} {r['total_s']:10.3f} "
+              f"{r['iterations']:6.0f} {per_node:8.0f}  {r['status']}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"machine": machine(), "date": time.strftime("%Y-%m-%d"),
+                                    "rows": rows}, indent=2) + "\n")
+    print(f"written {args.out}")
+
+
+if __name__ == "__main__":
+    main()
