@@ -29,7 +29,7 @@ from optgait.nlp.constraints.integrator import Integrator
 from optgait.nlp.constraints.stability_circle import StabilityCircle
 from optgait.nlp.constraints.zmp import ZmpPolygon
 from optgait.nlp.derivatives import Block
-from optgait.nlp.layout import Layout
+from optgait.nlp.layout import Layout, columns
 from optgait.patterns import human_like, lip
 from optgait.problem import GaitProblem, Side, WarmStart, ZmpReference, annulus
 from optgait.schedule import Schedule, build_schedule, support_centre
@@ -92,6 +92,13 @@ class Nlp:
                 tuple(np.flatnonzero(self.schedule.contact_right)))
 
 
+def layout_for(problem: GaitProblem, n: int) -> Layout:
+    """The variable layout of ``problem`` on ``n`` nodes (optional variables as switched on)."""
+    with_slack = problem.objective.zmp_margin > 0.0 and problem.constraints.zmp.enabled
+    d_free = problem.constraints.com_height.enabled and problem.constraints.com_height.D_free
+    return Layout.create(n, zmp_slack=with_slack, d_free=d_free)
+
+
 def families_of(problem: GaitProblem) -> list[ConstraintFamily]:
     """The constraint families switched on in ``problem``, in a fixed order."""
     cons = problem.constraints
@@ -122,9 +129,8 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
     """
     start = time.perf_counter()
     schedule = build_schedule(problem)
-    with_slack = problem.objective.zmp_margin > 0.0 and problem.constraints.zmp.enabled
-    d_free = problem.constraints.com_height.enabled and problem.constraints.com_height.D_free
-    layout = Layout.create(schedule.n, zmp_slack=with_slack, d_free=d_free)
+    layout = layout_for(problem, schedule.n)
+    with_slack = "zmp_slack" in layout.stage
 
     w = ca.MX.sym("w", layout.nw)
     p = ca.MX.sym("p", layout.np_)
@@ -153,8 +159,8 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
         rows = fam.rows(sym, problem)
         fun = ca.Function(fam.name, [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
                           [rows.residual])
-        values = fun.map(len(nodes))(_columns(stage, nodes), _columns(node_par, nodes), glob,
-                                     _columns(stage, partners), _columns(node_par, partners))
+        values = fun.map(len(nodes))(columns(stage, nodes), columns(node_par, nodes), glob,
+                                     columns(stage, partners), columns(node_par, partners))
         m = len(rows.labels)
         blocks.append(Block(fam.name, fun, nodes, partners, n_rows, m))
         n_rows += m * len(nodes)
@@ -173,12 +179,11 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
         row_node.append(np.repeat(nodes, m))
 
     sym = Symbols.create(layout)
-    cost = ca.Function("cost", [sym.x, sym.q, sym.z], [objective.node_cost(sym, with_slack)])
-    f = ca.sum2(cost.map(layout.n)(stage, node_par, glob))
+    cost = ca.Function("cost", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
+                       [objective.node_cost(sym, with_slack)])
+    f = ca.sum2(cost.map(layout.n)(stage, node_par, glob, stage, node_par))
     all_nodes = np.arange(layout.n)
-    cost_node = ca.Function("cost_node", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
-                            [objective.node_cost(sym, with_slack)])
-    blocks.append(Block("cost", cost_node, all_nodes, all_nodes, None, 1))
+    blocks.append(Block("cost", cost, all_nodes, all_nodes, None, 1))
 
     zmp_ref = _zmp_reference(problem, schedule)
     p_value = layout.pack_params(_node_params(problem, schedule, layout, zmp_ref),
@@ -195,12 +200,6 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                ubg=np.concatenate(ubg), p_value=p_value, w0=np.clip(warm, lbw, ubw),
                zmp_ref=zmp_ref, rows=rows_info, blocks=tuple(blocks),
                build_s=time.perf_counter() - start)
-
-
-def _columns(matrix: ca.MX, nodes: NDArray[np.int_]) -> ca.MX:
-    if len(nodes) and nodes[-1] - nodes[0] + 1 == len(nodes) and np.all(np.diff(nodes) == 1):
-        return matrix[:, int(nodes[0]):int(nodes[-1]) + 1]
-    return matrix[:, [int(k) for k in nodes]]
 
 
 def _zmp_reference(problem: GaitProblem, schedule: Schedule) -> Array:
@@ -257,11 +256,7 @@ def _variable_bounds(problem: GaitProblem, layout: Layout) -> tuple[Array, Array
     if "D" in layout.globals:
         glob_lo["D"] = problem.constraints.com_height.D_min
         glob_hi["D"] = problem.constraints.com_height.D_max
-    lbw = layout.pack(lo, glob_lo)
-    ubw = layout.pack(hi, glob_hi)
-    if not glob_lo:
-        return lbw, ubw
-    return lbw, ubw
+    return layout.pack(lo, glob_lo), layout.pack(hi, glob_hi)
 
 
 def initial_guess(problem: GaitProblem, schedule: Schedule, layout: Layout,
@@ -297,9 +292,7 @@ def guess_from_solution(problem: GaitProblem, solution: Solution) -> Array:
     (another step length, or another grid) also serves as a warm start.
     """
     schedule = build_schedule(problem)
-    d_free = problem.constraints.com_height.enabled and problem.constraints.com_height.D_free
-    with_slack = problem.objective.zmp_margin > 0.0 and problem.constraints.zmp.enabled
-    layout = Layout.create(schedule.n, zmp_slack=with_slack, d_free=d_free)
+    layout = layout_for(problem, schedule.n)
     s_old = solution.t / solution.t[-1]
     s_new = schedule.t / schedule.t[-1]
     stage = np.zeros((layout.stage.size, layout.n))
@@ -307,5 +300,5 @@ def guess_from_solution(problem: GaitProblem, solution: Solution) -> Array:
                          ("com_acc", solution.com_acc), ("zmp", solution.zmp),
                          ("jerk", solution.com_jerk)):
         stage[layout.stage[name]] = np.array([np.interp(s_new, s_old, col) for col in values.T])
-    glob = {"D": solution.D} if d_free else {}
+    glob = {"D": solution.D} if "D" in layout.globals else {}
     return layout.pack(stage, glob)

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from optgait.nlp.layout import Layout
+from optgait.nlp.layout import Layout, columns
 
 IntArray = NDArray[np.int_]
 
@@ -99,8 +99,8 @@ def derivative_functions(layout: Layout, blocks: list[Block], w: ca.MX, p: ca.MX
         x, q, _, _, xp, qp = args
         residual = block.fun(x, q, z, xp, qp)
         n = len(block.nodes)
-        inputs = [_cols(stage, block.nodes), _cols(node_par, block.nodes), zp, zv,
-                  _cols(stage, block.partners), _cols(node_par, block.partners)]
+        inputs = [columns(stage, block.nodes), columns(node_par, block.nodes), zp, zv,
+                  columns(stage, block.partners), columns(node_par, block.partners)]
         if block.row_offset is not None:
             jac = ca.jacobian(residual, v)
             r_loc, c_loc = (np.array(a, dtype=np.int64) for a in jac.sparsity().get_triplet())
@@ -139,8 +139,3 @@ def derivative_functions(layout: Layout, blocks: list[Block], w: ca.MX, p: ca.MX
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
 
-
-def _cols(matrix: ca.MX, nodes: IntArray) -> ca.MX:
-    if len(nodes) and np.array_equal(nodes, np.arange(nodes[0], nodes[0] + len(nodes))):
-        return matrix[:, int(nodes[0]):int(nodes[0]) + len(nodes)]
-    return matrix[:, [int(k) for k in nodes]]

@@ -140,3 +140,10 @@ class Layout:
         for name, value in glob.items():
             out[self.node_params.size * self.n + self.global_params[name].start] = value
         return out
+
+
+def columns(matrix: Any, nodes: NDArray[np.int_]) -> Any:
+    """The columns ``nodes`` of a CasADi matrix, as a slice when they are contiguous."""
+    if len(nodes) and np.array_equal(nodes, np.arange(nodes[0], nodes[0] + len(nodes))):
+        return matrix[:, int(nodes[0]):int(nodes[0]) + len(nodes)]
+    return matrix[:, [int(k) for k in nodes]]

@@ -69,6 +69,7 @@ class SolverCache:
         assembled_derivatives: Hand Ipopt the Jacobian and Hessian assembled from per-node
             derivatives (:mod:`optgait.nlp.derivatives`); ``False`` lets CasADi differentiate
             the whole graph (the baseline of ``benchmarks/nlp_scaling.py``).
+
     """
 
     def __init__(self, assembled_derivatives: bool = True) -> None:

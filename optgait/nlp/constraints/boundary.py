@@ -68,7 +68,7 @@ def boundary_residuals(s: Symbols, problem: GaitProblem) -> dict[str, ca.SX]:
     """Residual of each imposed boundary row, by name."""
     axis = {"x": 0, "y": 1, "z": 2}
     mirror = [1.0, -1.0 if problem.gait.n_steps % 2 else 1.0, 1.0]
-    shift = [s.glob("advance"), 0.0, 0.0]
+    shift = ca.vertcat(s.glob("advance"), 0.0, 0.0)
     out = {}
     for name in boundary_rows(problem):
         parts = name.split("_")
