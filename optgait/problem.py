@@ -603,6 +603,11 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
             gait.standing_start > 0.0 or gait.standing_end > 0.0):
         raise ProblemError(source, "constraints.boundary.kind",
                            "'periodic' needs gait.standing_start = gait.standing_end = 0 s")
+    if cons.boundary.enabled and cons.boundary.kind is BoundaryKind.PERIODIC and \
+            gait.initial_stance is not InitialStance.STAGGERED:
+        raise ProblemError(source, "gait.initial_stance",
+                           "'periodic' needs 'staggered': only then do the footholds at the end "
+                           "repeat those at the start shifted by the walk")
     nodes = total_duration(problem) / problem.discretisation.dt
     if nodes < 4:
         raise ProblemError(source, "discretisation.dt",

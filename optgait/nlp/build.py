@@ -86,10 +86,26 @@ class Nlp:
     """Wall time to build [s]."""
 
     def structure_key(self) -> tuple[object, ...]:
-        """Identifies NLPs that share one solver: same sizes and sparsity-relevant switches."""
+        """Identifies NLPs that can share one solver.
+
+        Two NLPs share a solver when they differ only in parameter values: same grid and
+        contact nodes, and the same switches that change the constraint expressions
+        themselves (see :func:`structure_settings`).
+        """
         return (self.layout.n, self.layout.nw, self.layout.np_, int(self.g.shape[0]),
-                self.rows.families, tuple(np.flatnonzero(self.schedule.contact_left)),
-                tuple(np.flatnonzero(self.schedule.contact_right)))
+                self.rows.families, self.rows.labels,
+                tuple(np.flatnonzero(self.schedule.contact_left)),
+                tuple(np.flatnonzero(self.schedule.contact_right)),
+                structure_settings(self.problem))
+
+
+def structure_settings(problem: GaitProblem) -> tuple[object, ...]:
+    """Problem settings that change the NLP's expressions rather than its parameter values."""
+    cons = problem.constraints
+    return (cons.dynamics.enabled, cons.zmp.enabled, cons.stability_circle.enabled,
+            cons.stability_circle.hip_angle, cons.friction.enabled, cons.com_height.enabled,
+            cons.com_height.D_free, cons.boundary.enabled, cons.boundary.kind.value,
+            problem.gait.n_steps % 2, problem.objective.zmp_margin > 0.0)
 
 
 def layout_for(problem: GaitProblem, n: int) -> Layout:

@@ -1,0 +1,59 @@
+"""Shared fixtures: the bundled problems on a coarse grid, each solved once per session."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from optgait.pipeline import Outcome, run
+from optgait.problem import GaitProblem, load_problem
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEM_DIR = ROOT / "problems"
+BUNDLED = ("seed000_wap2_exo", "seed001_human_like", "seed001_human_like_sec4",
+           "seed002_biped14_walk")
+COARSE: dict[str, Any] = {"discretisation.dt": 0.05}
+"""A 50 ms grid: every bundled problem solves in about a second."""
+
+
+def coarse_problem(name: str, overrides: dict[str, Any] | None = None) -> GaitProblem:
+    """A bundled problem on the coarse grid, with extra dotted overrides."""
+    return load_problem(PROBLEM_DIR / f"{name}.toml", {**COARSE, **(overrides or {})})
+
+
+@dataclass(frozen=True)
+class Solved:
+    """A bundled problem, its outcome and the ``solution.npz`` it saved."""
+
+    name: str
+    problem: GaitProblem
+    outcome: Outcome
+    npz: Path
+
+
+@pytest.fixture(scope="session")
+def coarse() -> Callable[..., GaitProblem]:
+    """:func:`coarse_problem`, for tests that need another variant."""
+    return coarse_problem
+
+
+@pytest.fixture(scope="session")
+def bundled(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Solved]:
+    """Every bundled problem solved once on the coarse grid, its solution saved to disk.
+
+    ``run`` is bound at import, so a test module that monkeypatches
+    ``optgait.pipeline.run`` cannot break this fixture.
+    """
+    out = tmp_path_factory.mktemp("bundled")
+    solved = {}
+    for name in BUNDLED:
+        problem = coarse_problem(name)
+        outcome = run(problem)
+        npz = out / f"{name}.npz"
+        outcome.solution.save(npz)
+        solved[name] = Solved(name, problem, outcome, npz)
+    return solved
