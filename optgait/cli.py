@@ -1,12 +1,14 @@
-"""Command line: ``optgait solve | problems``.
+"""Command line: ``optgait solve | precheck | problems``.
 
 Exit codes: 0 success, 1 the gait is infeasible or the solve failed (the report is still
-written), 2 bad input (one line on stderr, no traceback, nothing written).
+written), or the pre-step check finds the step unstable, 2 bad input (one line on stderr, no
+traceback, nothing written).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,8 +36,73 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--no-figures", action="store_true", help="skip the figures")
     solve.add_argument("--quiet", action="store_true", help="print nothing on success")
 
+    pre = sub.add_parser("precheck", help="judge one step before it starts: the hip inside "
+                         "the stability circle over a LIP step (seed 000)")
+    pre.add_argument("problem", help="problem file (TOML): the robot, gravity and step timing")
+    pre.add_argument("--hip-height", type=float, required=True, metavar="H",
+                     help="hip height above the stance foot at step start [m]")
+    pre.add_argument("--hip-x", type=float, required=True, metavar="X",
+                     help="hip position forward of the stance foot at step start [m]")
+    pre.add_argument("--hip-vx", type=float, metavar="V",
+                     help="initial hip (CoM) velocity [m/s] (default: the velocity that "
+                     "carries the hip symmetrically over the foot, x(T) = -x(0))")
+    pre.add_argument("--step-time", type=float, metavar="T",
+                     help="step duration [s] (default: the problem's single support, "
+                     "gait.step_period - gait.takeoff - gait.landing)")
+    pre.add_argument("--set", dest="overrides", action="append", default=[],
+                     metavar="KEY=VALUE",
+                     help="override a field, e.g. --set robot.knee_flexion_max=140 (repeatable)")
+
     sub.add_parser("problems", help="list the bundled problem files")
     return parser
+
+
+def _precheck(args: argparse.Namespace) -> int:
+    from optgait.leg import precheck
+    from optgait.problem import load_problem, parse_override
+
+    overrides = dict(parse_override(text) for text in args.overrides)
+    problem = load_problem(args.problem, overrides)
+    robot, gait = problem.robot, problem.gait
+    step_time = gait.step_period - gait.takeoff - gait.landing if args.step_time is None \
+        else args.step_time
+    given = {"--hip-height": args.hip_height, "--hip-x": args.hip_x,
+             "--hip-vx": args.hip_vx, "--step-time": step_time}
+    for flag, value in given.items():
+        if value is not None and not math.isfinite(value):
+            raise ProblemError(flag, "", f"must be a finite number, got {value}")
+    if args.hip_height <= 0.0:
+        raise ProblemError("--hip-height", "", f"must be > 0 (the hip above the foot), got "
+                           f"{args.hip_height:g} m")
+    if args.hip_height + robot.hip_offset <= 0.0:
+        raise ProblemError("--hip-height", "", f"{args.hip_height:g} m puts the CoM "
+                           f"(robot.hip_offset = {robot.hip_offset:g} m above the hip) at or "
+                           "below the foot")
+    if step_time <= 0.0:
+        raise ProblemError("--step-time", "", f"must be > 0, got {step_time:g} s")
+    res = precheck(robot, args.hip_x, args.hip_height, args.hip_vx, step_time,
+                   problem.environment.gravity)
+    rule = "given" if res.velocity_given else "symmetric over the foot"
+    print(f"{problem.name}: {res.step_time:g} s step from hip x = {res.hip_x0:+.4f} m, "
+          f"z = {res.hip_z:.4f} m, vx = {res.hip_vx:+.4f} m/s ({rule}); CoM height "
+          f"{res.com_height:.4f} m, T_c = {res.time_constant:.4f} s")
+    print(f"  circle      r_min {res.r_min:.4f} m, r_max {res.r_max:.4f} m (knee "
+          f"{robot.knee_flexion_min:g} to {robot.knee_flexion_max:g} deg, hip "
+          f"{robot.hip_flexion_min:g} to {robot.hip_flexion_max:g} deg)")
+    print(f"  verdict     {res.verdict}" + (f": {res.reason}" if res.reason else ""))
+    print(f"  margin      {res.min_margin:+.4f} m at t = {res.min_margin_time:.3f} s")
+    if not res.stable:
+        if res.height_change is None:
+            print("  correction  no initial CoM height makes this step stable")
+        else:
+            verb = "raise" if res.height_change > 0 else "lower"
+            print(f"  correction  {verb} the CoM by {abs(res.height_change):.4f} m (hip height "
+                  f"{res.hip_z + res.height_change:.4f} m)")
+        if res.position_change is not None:
+            verb = "forward" if res.position_change > 0 else "back"
+            print(f"  or          move the CoM {verb} by {abs(res.position_change):.4f} m "
+                  f"(hip x {res.hip_x0 + res.position_change:+.4f} m)")
+    return 0 if res.stable else 1
 
 
 def _solve(args: argparse.Namespace) -> int:
@@ -86,6 +153,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "solve":
             return _solve(args)
+        if args.command == "precheck":
+            return _precheck(args)
         return _problems()
     except OptgaitError as exc:
         print(f"optgait: error: {exc}", file=sys.stderr)

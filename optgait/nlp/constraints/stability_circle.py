@@ -5,7 +5,10 @@ the link lengths and the knee range of motion (see :func:`optgait.problem.annulu
 hip flexion angle stays in the hip range of motion. The nodes include every touchdown node,
 so the swing leg must also reach its new foothold when it lands.
 
-Hip flexion is measured in the sagittal plane from the downward vertical, positive forward:
+Hip flexion is measured in the sagittal plane from the downward vertical, positive forward
+(the sagittal projection: with the hip displaced sideways from the ankle it differs from the
+angle measured in the leg's own plane, by about 0.14 deg for the 0.13 m lateral sway of the
+seed 001 walk):
 theta = psi + beta, where psi = atan2(v_x, -v_z) is the angle of the hip-to-ankle vector v
 and beta = acos((l1^2 + d^2 - l2^2) / (2 l1 d)) is the angle between thigh and leg axis for a
 knee that flexes forward (law of cosines). beta is evaluated as atan2(sin, cos) with
