@@ -184,7 +184,7 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
     cone = (mu_eff * force[:, 2] - f_t) / weight
     normal = (force[:, 2] - cons.friction.min_normal_force) / weight
     fams["friction"] = _worst(np.column_stack([cone, normal]), t, ["cone", "normal_force"],
-                              "weight", "friction", cons.friction.enabled)
+                              "x weight", "friction", cons.friction.enabled)
 
     # vertical CoM sinusoid
     target = sol.com_height + sol.D * height_shape(problem, t)

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 from optgait.errors import OptgaitError, ProblemError
 
@@ -129,13 +131,38 @@ def _solve(args: argparse.Namespace) -> int:
             raise ProblemError("--warm-start", str(path), f"cannot read a solution ({exc})") \
                 from None
         warm = guess_from_solution(problem, previous)
-    outcome = run(problem, warm=warm)
+    outcome = _interruptible(lambda: run(problem, warm=warm))
     write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures)
     if not args.quiet or outcome.status != "solved":
         print(outcome.summary())
         print(f"  results   {out}/ (solution.npz, report.json"
               f"{', figures/' if not args.no_figures else ''})")
     return 0 if outcome.status == "solved" else 1
+
+
+T = TypeVar("T")
+
+
+def _interruptible(task: Callable[[], T]) -> T:
+    """Run ``task``; a Ctrl-C during it raises KeyboardInterrupt afterwards.
+
+    Ipopt turns an interrupt inside a callback into a failed solve that returns normally;
+    without this, that half-finished iterate would be written over a good result.
+    """
+    interrupted = []
+
+    def handler(signum: int, frame: object) -> None:
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        result = task()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if interrupted:
+        raise KeyboardInterrupt
+    return result
 
 
 def _problems() -> int:
@@ -160,7 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"optgait: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("optgait: interrupted", file=sys.stderr)
+        print("optgait: interrupted; nothing was written", file=sys.stderr)
         return 130
 
 

@@ -38,6 +38,9 @@ def atomic_directory(target: str | Path, overwrite: bool) -> Iterator[Path]:
         raise OutputError(f"{target}: already exists (use --force to replace it)")
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
     try:
         yield tmp
         backup = None

@@ -92,7 +92,8 @@ class Outcome:
             f"  time      build {self.nlp.build_s + res.setup_s:.2f} s, solve "
             f"{res.solve_s:.2f} s",
             f"  objective {res.objective:.6g}",
-            f"  margins   ZMP {1e3 * chk.zmp_min_margin:.1f} mm, stability circle "
+            f"  margins   (to the physical limits, before safety margins) ZMP "
+            f"{1e3 * chk.zmp_min_margin:.1f} mm, stability circle "
             f"{1e3 * chk.stability_min_margin:.1f} mm, friction usage "
             f"{100 * chk.friction_max_usage:.0f} %",
         ]

@@ -165,7 +165,8 @@ class Gait:
     """t_c: time before the step end at which the swing foot lands [s]."""
     D: float = _num(0.0, "m")
     """Vertical CoM amplitude [m]: c_z = c_z0 + D (1 - cos(2 pi tau / T)) (seed 001 eq. 14,
-    corrected). The initial value when ``constraints.com_height.D_free``."""
+    corrected), so the CoM rises from c_z0 to c_z0 + 2 D at mid-step. The initial value when
+    ``constraints.com_height.D_free``."""
     standing_start: float = _num(0.0, "s", ge=0.0)
     """Double-support standing time before the first step [s]."""
     standing_end: float = _num(0.0, "s", ge=0.0)
@@ -386,7 +387,13 @@ def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> G
         raise ProblemError(source, "", f"not valid TOML ({exc})") from None
     for key, value in (overrides or {}).items():
         _set_path(raw, key, value, "--set")
-    return problem_from_dict(raw, source)
+    try:
+        return problem_from_dict(raw, source)
+    except ProblemError as exc:
+        if overrides and exc.field in overrides:
+            raise ProblemError(f"--set {exc.field}={overrides[exc.field]!r}", exc.field,
+                               exc.message) from None
+        raise
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -608,6 +615,21 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
         raise ProblemError(source, "gait.initial_stance",
                            "'periodic' needs 'staggered': only then do the footholds at the end "
                            "repeat those at the start shifted by the walk")
+    if problem.objective.zmp_reference is ZmpReference.HUMAN_LIKE and gait.takeoff <= 0.0:
+        raise ProblemError(source, "gait.takeoff",
+                           "must be > 0 s with objective.zmp_reference = 'human_like' (seed 001 "
+                           "eqs. 1-2 divide by t_d)")
+    if gait.step_width < 2.0 * foot.inner:
+        raise ProblemError(source, "gait.step_width",
+                           f"{gait.step_width:g} m makes the soles overlap: their inner edges "
+                           f"need >= 2 x foot.inner = {2.0 * foot.inner:g} m")
+    phases = [d for d in (gait.takeoff, gait.landing,
+                          gait.step_period - gait.takeoff - gait.landing) if d > 0.0]
+    if problem.discretisation.dt > 0.5 * min(phases):
+        raise ProblemError(source, "discretisation.dt",
+                           f"{problem.discretisation.dt:g} s is too coarse for the shortest "
+                           f"contact phase ({min(phases):g} s): every phase needs at least two "
+                           f"intervals, dt <= {0.5 * min(phases):g} s")
     nodes = total_duration(problem) / problem.discretisation.dt
     if nodes < 4:
         raise ProblemError(source, "discretisation.dt",
@@ -632,9 +654,20 @@ def _validate_reach(problem: GaitProblem, source: str) -> None:
         raise ProblemError(source, "robot.com_height",
                            f"{robot.com_height:g} m puts the hips {vertical:g} m above the "
                            "ankles: they must be above them")
+    inputs = ("from robot.com_height, robot.hip_offset, robot.hip_width, foot.ankle_height, "
+              "gait.step_length, gait.step_width and the knee range")
     distance = math.hypot(vertical, lateral, sagittal)
     if not r_min <= distance <= r_max:
         raise ProblemError(source, "robot.com_height",
                            f"{robot.com_height:g} m puts the hips {distance:.3f} m from the "
                            f"ankles while standing, outside the legs' reach [{r_min:.3f}, "
-                           f"{r_max:.3f}] m (from the link lengths and the knee range)")
+                           f"{r_max:.3f}] m ({inputs})")
+    height = problem.constraints.com_height
+    if height.enabled:
+        amplitude = max(gait.D, height.D_max) if height.D_free else gait.D
+        peak = math.hypot(vertical + 2.0 * max(amplitude, 0.0), lateral)
+        if peak > r_max:
+            raise ProblemError(source, "gait.D",
+                               f"the CoM peak c_z0 + 2 D = {robot.com_height + 2 * amplitude:g} m "
+                               f"puts the hips {peak:.3f} m from the stance ankle even directly "
+                               f"above it, beyond the legs' reach {r_max:.3f} m")

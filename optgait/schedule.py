@@ -106,6 +106,10 @@ def build_schedule(problem: GaitProblem) -> Schedule:
 
     start = t - gait.standing_start
     step_index = np.floor(start / gait.step_period + 1e-9).astype(int)
+    # The node at the very end of the last step belongs to that step (tau = T), not to the
+    # standing phase after it (which may be empty).
+    at_end = (step_index == gait.n_steps) & (start <= gait.n_steps * gait.step_period + eps)
+    step_index = np.where(at_end, gait.n_steps - 1, step_index)
     walking = (start >= -eps) & (step_index < gait.n_steps) & (step_index >= 0)
     step_index = np.where(walking, step_index, -1)
     tau = np.where(walking, start - step_index * gait.step_period, 0.0)

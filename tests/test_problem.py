@@ -346,16 +346,34 @@ def test_com_height_inside_the_reach_is_accepted() -> None:
     assert ok.robot.com_height == pytest.approx(height)
 
 
-@pytest.mark.parametrize("D", [0.1, -0.01])
+@pytest.mark.parametrize("D", [0.06, -0.01])
 def test_free_amplitude_outside_its_bounds(D: float) -> None:
     bounds = {"constraints.com_height.D_min": 0.0, "constraints.com_height.D_max": 0.05}
     _expect(_seed({**bounds, "constraints.com_height.D_free": True, "gait.D": D}), "gait.D",
             "outside", "[0, 0.05]")
-    # Not free (or the constraint off): D is not bounded by [D_min, D_max].
-    assert load_problem(SEED002, {**bounds, "gait.D": D}).gait.D == D
+    # Not free (or the constraint off): D is not bounded by [D_min, D_max]. Seed 001's 1 m legs
+    # reach a 0.935 m CoM raised by 2 x 0.06 m; seed 002's 0.3 m legs do not.
+    seed001 = ROOT / "problems" / "seed001_human_like.toml"
+    assert load_problem(seed001, {**bounds, "gait.D": D}).gait.D == D
     off = load_problem(SEED002, {**bounds, "gait.D": D, "constraints.com_height.D_free": True,
                                  "constraints.com_height.enabled": False})
     assert off.gait.D == D
+
+
+def test_amplitude_beyond_the_legs_reach() -> None:
+    # Seed 002: hips 0.2615 m above the ankles, outer radius 0.2997 m: 2 D > 0.038 m is too much.
+    _expect(_seed({"gait.D": 0.03}), "gait.D", "beyond the legs' reach")
+
+
+def test_overlapping_soles_and_coarse_grid_and_takeoff() -> None:
+    _expect(_seed({"gait.step_width": 0.04}), "gait.step_width", "overlap")
+    _expect(_seed({"discretisation.dt": 0.3}), "discretisation.dt", "two intervals")
+    seed001 = ROOT / "problems" / "seed001_human_like.toml"
+    with pytest.raises(ProblemError) as info:
+        load_problem(seed001, {"gait.takeoff": 0.0})
+    assert info.value.field == "gait.takeoff"
+    assert "human_like" in info.value.message
+    assert info.value.source.startswith("--set gait.takeoff")
 
 
 def test_amplitude_bounds_order() -> None:
@@ -376,7 +394,7 @@ def test_periodic_boundary_with_standing_time(key: str) -> None:
     ({"robot.knee_flexion_min": 150.0}, "robot.knee_flexion_max", "knee_flexion_min"),
     ({"robot.hip_flexion_min": 90.0}, "robot.hip_flexion_max", "hip_flexion_min"),
     ({"constraints.friction.margin": 0.7}, "constraints.friction.margin", "mu"),
-    ({"discretisation.dt": 5.0}, "discretisation.dt", "fewer than 4 nodes"),
+    ({"discretisation.dt": 5.0}, "discretisation.dt", "two intervals"),
     ({"discretisation.dt": 1e-5}, "discretisation.dt", "at most"),
 ])
 def test_other_inconsistent_combinations(overrides: dict[str, Any], field: str,

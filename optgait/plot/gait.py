@@ -264,8 +264,14 @@ def _window(rel: Array, r_min: float, r_max: float) -> tuple[float, float, float
 
 
 def _sagittal(hip: Array, ankle: Array) -> Array:
-    """Hip relative to the ankle in the sagittal plane: (N, 2) of (x, z) [m]."""
-    return (np.asarray(hip, dtype=float) - np.asarray(ankle, dtype=float))[:, [0, 2]]
+    """Hip relative to the ankle in the leg plane: (N, 2) of (x, sqrt(y^2 + z^2)) [m].
+
+    The vertical coordinate folds the lateral offset in, so the distance from the origin is
+    the 3-D hip-to-ankle distance the stability circle constrains (a plain sagittal
+    projection would show the legs shorter than they are).
+    """
+    rel = np.asarray(hip, dtype=float) - np.asarray(ankle, dtype=float)
+    return np.column_stack([rel[:, 0], np.hypot(rel[:, 1], rel[:, 2])])
 
 
 def _stance_points(rel: Array, contact: NDArray[np.bool_], ankle: Array) -> Array:
@@ -313,7 +319,7 @@ def _stability_panel(ax: Axes, sol: Solution, side: str, colour: str,
     ax.set_ylim(z0, z1)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("hip x - ankle x [m]")
-    ax.set_ylabel("hip z - ankle z [m]")
+    ax.set_ylabel("hip above ankle in the leg plane, sqrt(dy^2 + dz^2) [m]")
     ax.set_title(f"{side.capitalize()} leg")
     ax.grid(True, linewidth=0.4, alpha=0.5)
 

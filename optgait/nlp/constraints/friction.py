@@ -29,4 +29,4 @@ class FrictionCone(NodeFamily):
         f_min = s.glob("min_normal_force") / (s.glob("mass") * g)
         residual = ca.vertcat(f_t2 - mu**2 * f_n**2, f_n - f_min)
         return NodeRows(residual, ("cone", "normal_force"), np.array([-np.inf, 0.0]),
-                        np.array([0.0, np.inf]), "weight")
+                        np.array([0.0, np.inf]), "x weight")
