@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -133,11 +134,15 @@ def _solve(args: argparse.Namespace) -> int:
         warm = guess_from_solution(problem, previous)
     outcome = _interruptible(lambda: run(problem, warm=warm))
     write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures)
-    if not args.quiet or outcome.status != "solved":
-        print(outcome.summary())
-        print(f"  results   {out}/ (solution.npz, report.json"
-              f"{', figures/' if not args.no_figures else ''})")
-    return 0 if outcome.status == "solved" else 1
+    code = 0 if outcome.status == "solved" else 1
+    if not args.quiet or code:
+        try:
+            print(outcome.summary())
+            print(f"  results   {out}/ (solution.npz, report.json"
+                  f"{', figures/' if not args.no_figures else ''})")
+        except BrokenPipeError:  # piped into e.g. `head`: the results are written already
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return code
 
 
 T = TypeVar("T")
@@ -189,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("optgait: interrupted; nothing was written", file=sys.stderr)
         return 130
+
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -303,6 +303,9 @@ class Solver:
     """Ipopt linear solver."""
     max_iter: int = field(default=300, metadata={"ge": 1})
     """Iteration limit."""
+    max_wall_time: float = _num(600.0, "s", gt=0.0)
+    """Wall-time limit of one solve [s]; an infeasible problem can otherwise take minutes at
+    fine grids before Ipopt gives up."""
     tol: float = _num(1e-7, "1", gt=0.0)
     """Ipopt convergence tolerance."""
     print_level: int = field(default=0, metadata={"ge": 0, "le": 12})

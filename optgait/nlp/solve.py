@@ -56,6 +56,7 @@ def ipopt_options(options: Solver) -> dict[str, Any]:
         "ipopt.print_level": options.print_level,
         "ipopt.sb": "yes",
         "ipopt.max_iter": options.max_iter,
+        "ipopt.max_wall_time": options.max_wall_time,
         "ipopt.tol": options.tol,
         "ipopt.constr_viol_tol": max(options.tol, 1e-9),
         "ipopt.linear_solver": options.linear_solver.value,
