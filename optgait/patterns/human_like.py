@@ -7,14 +7,22 @@ eqs. 8 and 12, used as the heel-to-toe reference of the NLP. Corrections from
 
 Each step is laid out relative to its own footholds, so the pattern also covers steps whose
 start and end mid-points differ (a first step from a parallel stance).
+
+The paper's own periodic steady walk is here too, in its coordinates (``HumanLikeParams``,
+``zmp_pattern``, ``com_pattern``): the CoM of eqs. 9, 13 and 14 as published, with only the
+corrections of the errata (eq. 5's slope ``a_1``; eq. 11 is ``c_y`` with ``K_y / (omega t_d)``
+in front of the sinh; eq. 14 is ``c_z(0) + D (1 - cos(2 pi t / T))``). ``defects`` measures
+where that CoM is discontinuous or fails the pendulum equation 4.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from optgait.problem import GaitProblem, Side
 from optgait.schedule import Foothold, Schedule, support_centre
@@ -111,3 +119,225 @@ def _hold_at(holds: tuple[Foothold, ...], t: float, swing: bool, first_swing: Si
     side = first_swing if swing else first_swing.other()
     candidates = [fh for fh in holds if fh.side is side and fh.t_on <= t + 1e-9]
     return max(candidates, key=lambda fh: fh.t_on)
+
+
+# --------------------------------------------------------------------------------------
+# The paper's periodic steady walk (eqs. 1, 2, 6, 9, 11, 13, 14) in its own coordinates
+
+
+@dataclass(frozen=True)
+class HumanLikeParams:
+    """Parameters of seed 001's walking pattern (paper symbols in brackets).
+
+    Attributes:
+        a: [A] half the lateral distance between the ankles [m].
+        b: [B] half the distance between the ankles along x at the step start [m].
+        l_f: [l_f] ankle-to-toe length [m].
+        l_b: [l_b] ankle-to-heel length [m].
+        period: [T] step period [s].
+        t_d: [t_d] take-off time [s].
+        t_c: [t_c] landing lead time [s].
+        z_c: [c_z(0)] CoM height, also the pendulum length of eq. 4 [m].
+        d: [D] amplitude of the vertical CoM sinusoid of eq. 14 [m].
+        g: gravity [m/s^2].
+
+    """
+
+    a: float = 0.2
+    b: float = 0.1
+    l_f: float = 0.18
+    l_b: float = 0.115
+    period: float = 2.0
+    t_d: float = 0.5
+    t_c: float = 0.4
+    z_c: float = 0.935
+    d: float = 0.025
+    g: float = 9.81
+
+    def __post_init__(self) -> None:
+        if not (self.z_c > 0.0 and self.g > 0.0 and self.period > 0.0):
+            raise ValueError("z_c, g and period must be positive")
+        if not 0.0 < self.t_c <= self.t_d:
+            raise ValueError("eq. 13 needs 0 < t_c <= t_d (its linear tail starts at T - t_d)")
+        if not 2.0 * self.t_d < self.period:
+            raise ValueError("eq. 11 needs 2 t_d < T")
+
+    @classmethod
+    def fig7(cls) -> HumanLikeParams:
+        """The Fig. 7 set: A = 0.2, B = 0.1, D = 0.025 m, T = 2, t_d = 0.5, t_c = 0.4 s."""
+        return cls()
+
+    @classmethod
+    def section4(cls) -> HumanLikeParams:
+        """The section IV simulation set: B = 0.15 m, D = 0.2 cm, the others as Fig. 7."""
+        return cls(b=0.15, d=0.002)
+
+    @property
+    def omega(self) -> float:
+        """omega_n = sqrt(g / z_c) of eq. 4 [1/s]."""
+        return math.sqrt(self.g / self.z_c)
+
+    @property
+    def a1(self) -> float:
+        """a_1 of eq. 5 (corrected): the single-support ZMP speed [m/s]."""
+        return (self.l_f + self.l_b) / (self.period - self.t_d - self.t_c)
+
+    @property
+    def a2(self) -> float:
+        """a_2 = B - l_b of eq. 5: the ZMP at the stance heel [m]."""
+        return self.b - self.l_b
+
+    @property
+    def k_x(self) -> float:
+        """K_x of eq. 8 [m]."""
+        return k_x(self.b, self.l_f, self.l_b, self.period, self.t_d, self.t_c, self.omega)
+
+    @property
+    def k_y(self) -> float:
+        """K_y of eq. 12 [m]."""
+        return k_y(self.a, self.period, self.t_d, self.omega)
+
+
+def _split(params: HumanLikeParams, t: ArrayLike) -> tuple[Array, Array, Array]:
+    """Step index n, time in the step tau and lateral sign (-1)^n of the times ``t``."""
+    tt = np.asarray(t, dtype=float)
+    n = np.floor(tt / params.period)
+    tau = tt - n * params.period
+    sign = np.where(np.mod(n, 2.0) == 0.0, 1.0, -1.0)
+    return n, tau, sign
+
+
+def zmp_pattern(params: HumanLikeParams, t: ArrayLike) -> tuple[Array, Array]:
+    """ZMP (p_x, p_y) of eqs. 1 and 2 for the periodic walk, at the times ``t`` [s].
+
+    t = 0 is the start of a double support with the origin between the feet; step n starts
+    at p_x = 2 B n and moves the ZMP towards +y for even n, -y for odd n.
+    """
+    pr = params
+    n, tau, sign = _split(pr, t)
+    kx, ky = pr.k_x, pr.k_y
+    first = tau < pr.t_d
+    last = tau >= pr.period - pr.t_c
+    x0 = 2.0 * pr.b * n
+    px = x0 + np.where(first, kx * tau / pr.t_d,
+                       np.where(last, 2.0 * pr.b - kx * pr.t_c / pr.t_d
+                                + kx / pr.t_d * (tau - (pr.period - pr.t_c)),
+                                pr.a2 + pr.a1 * (tau - pr.t_d)))
+    py = sign * np.where(first, ky * tau / pr.t_d,
+                         np.where(last, pr.t_c / pr.t_d * ky
+                                  - ky / pr.t_d * (tau - (pr.period - pr.t_c)), pr.a))
+    return px, py
+
+
+def com_pattern(params: HumanLikeParams, t: ArrayLike) -> tuple[Array, Array, Array]:
+    """CoM (c_x, c_y, c_z) of eqs. 9, 13 and 14 for the periodic walk, at the times ``t`` [s].
+
+    x (eq. 9): equal to the ZMP in both double supports, eq. 6 in single support.
+    y (eq. 13): equal to the ZMP in the first double support, eq. 11 (corrected) on
+    t_d..T - t_d, then the straight line of slope -K_y / t_d through the rest of single
+    support and the second double support (where it equals the ZMP). Odd steps are mirrored.
+    z (eq. 14, corrected): z_c + D (1 - cos(2 pi t / T)).
+    The pieces are half-open [start, end), so a discontinuity shows its right-hand value.
+    """
+    pr = params
+    n, tau, sign = _split(pr, t)
+    w, kx, ky = pr.omega, pr.k_x, pr.k_y
+    first = tau < pr.t_d
+    last_x = tau >= pr.period - pr.t_c
+    s = tau - pr.t_d
+    eq6 = (pr.a2 + pr.a1 * s + (kx - pr.a2) * np.cosh(w * s)
+           + (kx / pr.t_d - pr.a1) / w * np.sinh(w * s))
+    cx = 2.0 * pr.b * n + np.where(
+        first, kx * tau / pr.t_d,
+        np.where(last_x, 2.0 * pr.b - kx * pr.t_c / pr.t_d
+                 + kx / pr.t_d * (tau - (pr.period - pr.t_c)), eq6))
+    eq11 = pr.a + (ky - pr.a) * np.cosh(w * s) + ky / (w * pr.t_d) * np.sinh(w * s)
+    tail_y = tau >= pr.period - pr.t_d
+    cy = sign * np.where(first, ky * tau / pr.t_d,
+                         np.where(tail_y, -ky / pr.t_d * (tau - pr.period), eq11))
+    tt = np.asarray(t, dtype=float)
+    cz = pr.z_c + pr.d * (1.0 - np.cos(2.0 * math.pi * tt / pr.period))
+    return cx, cy, cz
+
+
+def _one_sided(f: Callable[[Array], Array], b: float, side: float,
+               dt: float) -> tuple[float, float, float]:
+    """Limit of (value, first, second derivative) of ``f`` at ``b`` from one side.
+
+    A cubic through the samples b + side k dt, k = 1..4 (all strictly inside the piece),
+    extrapolated to b: errors O(dt^4), O(dt^3), O(dt^2) for the three.
+    """
+    k = side * np.arange(1.0, 5.0)
+    coef = np.polyfit(k, f(b + k * dt), 3)
+    return (float(np.polyval(coef, 0.0)), float(np.polyval(np.polyder(coef), 0.0)) / dt,
+            float(np.polyval(np.polyder(coef, 2), 0.0)) / dt**2)
+
+
+def _lip_residual(params: HumanLikeParams, axis: int, start: float, end: float,
+                  dt: float) -> float:
+    """Largest |c'' - omega^2 (c - p)| on the piece [start, end).
+
+    Central differences (step ``dt``) on a grid of step ``dt`` inside the piece, plus the
+    one-sided limits at both ends (the ZMP is linear in each piece, so its extrapolation is
+    exact).
+    """
+    w2 = params.omega**2
+    t = np.arange(start + 2.0 * dt, end - 1.5 * dt, dt)
+    c = com_pattern(params, np.concatenate([t - dt, t, t + dt]))[axis].reshape(3, -1)
+    p = zmp_pattern(params, t)[axis]
+    acc = (c[0] - 2.0 * c[1] + c[2]) / dt**2
+    worst = float(np.max(np.abs(acc - w2 * (c[1] - p))))
+
+    def com(tt: Array) -> Array:
+        return com_pattern(params, tt)[axis]
+
+    def zmp(tt: Array) -> Array:
+        return zmp_pattern(params, tt)[axis]
+
+    for b, side in ((start, 1.0), (end, -1.0)):
+        cb, _, ab = _one_sided(com, b, side, dt)
+        pb = _one_sided(zmp, b, side, dt)[0]
+        worst = max(worst, abs(ab - w2 * (cb - pb)))
+    return worst
+
+
+def defects(params: HumanLikeParams, dt: float = 1e-4) -> dict[str, float]:
+    """Measure the published CoM pattern's defects on the first two steps.
+
+    Jumps (right limit minus left limit, by one-sided cubic extrapolation with sample step
+    ``dt``) of position, velocity and acceleration at every piece boundary of step 0 and at
+    the seam t = T between steps; and the largest |c'' - omega^2 (c - p)| of eq. 4 (central
+    differences, step ``dt``) in every piece. Keys carry the axis, the place and the unit;
+    boundaries are named t_d, T_minus_t_d, T_minus_t_c and T.
+    """
+    pr = params
+    out: dict[str, float] = {"omega_1_per_s": pr.omega, "k_x_m": pr.k_x, "k_y_m": pr.k_y}
+    period, t_d, t_c = pr.period, pr.t_d, pr.t_c
+    bounds = {
+        0: {"t_d": t_d, "T_minus_t_c": period - t_c, "T": period},
+        1: {"t_d": t_d, "T_minus_t_d": period - t_d, "T_minus_t_c": period - t_c, "T": period},
+    }
+    for axis, name in ((0, "x"), (1, "y")):
+        def f(t: Array, axis: int = axis) -> Array:
+            return com_pattern(pr, t)[axis]
+
+        for label, b in bounds[axis].items():
+            left = _one_sided(f, b, -1.0, dt)
+            right = _one_sided(f, b, 1.0, dt)
+            out[f"{name}_pos_jump_at_{label}_m"] = right[0] - left[0]
+            out[f"{name}_vel_jump_at_{label}_m_per_s"] = right[1] - left[1]
+            out[f"{name}_acc_jump_at_{label}_m_per_s2"] = right[2] - left[2]
+    out["x_jump_end_ssp_m"] = out["x_pos_jump_at_T_minus_t_c_m"]
+    pieces = {
+        "x": (0, {"dsp1": (0.0, t_d), "ssp_eq6": (t_d, period - t_c),
+                  "dsp2": (period - t_c, period)}),
+        "y": (1, {"dsp1": (0.0, t_d), "ssp_eq11": (t_d, period - t_d),
+                  "ssp_tail": (period - t_d, period - t_c), "dsp2": (period - t_c, period)}),
+    }
+    for name, (axis, spans) in pieces.items():
+        for label, (start, end) in spans.items():
+            out[f"{name}_lip_residual_{label}_m_per_s2"] = _lip_residual(pr, axis, start, end, dt)
+    # In the y tail c'' = 0, so the residual is omega^2 (p - c): the ZMP the CoM implies (c)
+    # differs from the reference (A) by residual / omega^2.
+    out["y_zmp_offset_ssp_tail_max_m"] = out["y_lip_residual_ssp_tail_m_per_s2"] / pr.omega**2
+    return out
