@@ -667,10 +667,12 @@ def _validate_reach(problem: GaitProblem, source: str) -> None:
                            f"{r_max:.3f}] m ({inputs})")
     height = problem.constraints.com_height
     if height.enabled:
-        amplitude = max(gait.D, height.D_max) if height.D_free else gait.D
+        # A free D may reach D_max (>= gait.D, checked above).
+        amplitude = height.D_max if height.D_free else gait.D
         peak = math.hypot(vertical + 2.0 * max(amplitude, 0.0), lateral)
         if peak > r_max:
-            raise ProblemError(source, "gait.D",
+            field_name = "constraints.com_height.D_max" if height.D_free else "gait.D"
+            raise ProblemError(source, field_name,
                                f"the CoM peak c_z0 + 2 D = {robot.com_height + 2 * amplitude:g} m "
                                f"puts the hips {peak:.3f} m from the stance ankle even directly "
                                f"above it, beyond the legs' reach {r_max:.3f} m")

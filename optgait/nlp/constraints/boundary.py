@@ -42,13 +42,10 @@ class Boundary:
 
     def rows(self, s: Symbols, problem: GaitProblem) -> NodeRows:
         """Equality rows in SI units of the quantity."""
-        rows, labels = [], []
-        for name, value in boundary_residuals(s, problem).items():
-            rows.append(value)
-            labels.append(name)
-        residual = ca.vertcat(*rows)
-        n = len(labels)
-        return NodeRows(residual, tuple(labels), np.zeros(n), np.zeros(n), "SI")
+        residuals = boundary_residuals(s, problem)
+        n = len(residuals)
+        return NodeRows(ca.vertcat(*residuals.values()), tuple(residuals), np.zeros(n),
+                        np.zeros(n), "SI")
 
 
 def boundary_rows(problem: GaitProblem) -> list[str]:
