@@ -1,4 +1,9 @@
-"""Command line: ``optgait solve | precheck | problems``.
+"""Command line: ``optgait solve | precheck | problems`` and the commands of the sub-packages.
+
+A sub-package adds a command by listing its module in ``COMMAND_MODULES``; the module defines
+``register(subparsers)``, which adds its parser and sets ``handler`` (a function of the parsed
+arguments returning the exit code).  Heavy imports belong inside the handler, so that
+``optgait --help`` stays fast.
 
 Exit codes: 0 success, 1 the gait is infeasible or the solve failed (the report is still
 written), or the pre-step check finds the step unstable, 2 bad input (one line on stderr, no
@@ -8,6 +13,7 @@ traceback, nothing written).
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import os
 import signal
@@ -19,6 +25,9 @@ from typing import TypeVar
 from optgait.errors import OptgaitError, ProblemError
 
 BUNDLED = Path(__file__).resolve().parent.parent / "problems"
+
+#: Modules that add commands (each defines ``register(subparsers)``).
+COMMAND_MODULES: tuple[str, ...] = ()
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -57,6 +66,11 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a field, e.g. --set robot.knee_flexion_max=140 (repeatable)")
 
     sub.add_parser("problems", help="list the bundled problem files")
+    solve.set_defaults(handler=_solve)
+    pre.set_defaults(handler=_precheck)
+    sub.choices["problems"].set_defaults(handler=lambda args: _problems())
+    for module in COMMAND_MODULES:
+        importlib.import_module(module).register(sub)
     return parser
 
 
@@ -183,11 +197,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``optgait`` command."""
     args = _parser().parse_args(argv)
     try:
-        if args.command == "solve":
-            return _solve(args)
-        if args.command == "precheck":
-            return _precheck(args)
-        return _problems()
+        code: int = args.handler(args)
+        return code
     except OptgaitError as exc:
         print(f"optgait: error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,1 @@
+"""Whole-body verification: Pinocchio models, whole-body IK, inverse dynamics and contact forces."""
