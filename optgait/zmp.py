@@ -40,6 +40,7 @@ def zmp_from_wrench(force: ArrayLike, moment: ArrayLike, ground_height: float = 
     -----
     The moment about p = (p_x, p_y, h) is ``m - p x f``; its x and y components vanish at
     ``p_x = (h f_x - m_y) / f_z`` and ``p_y = (h f_y + m_x) / f_z``.
+
     """
     f = np.asarray(force, dtype=float)
     m = np.asarray(moment, dtype=float)
@@ -77,6 +78,7 @@ def point_mass_wrench(masses: ArrayLike, positions: ArrayLike, accelerations: Ar
     -------
     ``(force, moment)``, each (N, 3): ``f = sum m_i (a_i + g e_z)`` and
     ``n = sum c_i x m_i (a_i + g e_z) + spin_rate``.
+
     """
     mass = np.asarray(masses, dtype=float)
     c = np.asarray(positions, dtype=float)
