@@ -13,10 +13,16 @@ The paper's own periodic steady walk is here too, in its coordinates (``HumanLik
 corrections of the errata (eq. 5's slope ``a_1``; eq. 11 is ``c_y`` with ``K_y / (omega t_d)``
 in front of the sinh; eq. 14 is ``c_z(0) + D (1 - cos(2 pi t / T))``). ``defects`` measures
 where that CoM is discontinuous or fails the pendulum equation 4.
+
+``com_pattern_consistent`` is the consistent variant: the periodic exact solution of eq. 4
+with the same heel-to-toe ZMP, continuous in position and velocity (``defects`` measures it
+with ``variant=ComVariant.CONSISTENT``). The swing ankle of eqs. 15-19 is in
+:mod:`optgait.patterns.ankle`.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -140,6 +146,15 @@ class HumanLikeParams:
         z_c: [c_z(0)] CoM height, also the pendulum length of eq. 4 [m].
         d: [D] amplitude of the vertical CoM sinusoid of eq. 14 [m].
         g: gravity [m/s^2].
+        l_n: [l_n] ankle height above the sole (Table 1 foot height) [m].
+        h_0: [h_0] largest ankle height above the ground in swing (section IV) [m].
+        phi_take: [phi_take] foot rotation at toe-off, heel up (section IV: 15 deg) [rad].
+        phi_land: [phi_land] foot rotation at heel strike, toes up (section IV: 15 deg) [rad].
+        t_p: [t_p] heel-off time after the step start; the foot is flat again at T - t_p.
+            Not given in the paper: 0.2 s is our choice (half of t_c) [s].
+
+    The ankle fields are used by :mod:`optgait.patterns.ankle`; the paper gives the angles
+    only for section IV, and the same 15 deg are used for the Fig. 7 set.
 
     """
 
@@ -153,6 +168,11 @@ class HumanLikeParams:
     z_c: float = 0.935
     d: float = 0.025
     g: float = 9.81
+    l_n: float = 0.1
+    h_0: float = 0.15
+    phi_take: float = math.radians(15.0)
+    phi_land: float = math.radians(15.0)
+    t_p: float = 0.2
 
     def __post_init__(self) -> None:
         if not (self.z_c > 0.0 and self.g > 0.0 and self.period > 0.0):
@@ -161,6 +181,9 @@ class HumanLikeParams:
             raise ValueError("eq. 13 needs 0 < t_c <= t_d (its linear tail starts at T - t_d)")
         if not 2.0 * self.t_d < self.period:
             raise ValueError("eq. 11 needs 2 t_d < T")
+        if not 0.0 <= self.t_p < self.t_c:
+            raise ValueError("eq. 17 needs 0 <= t_p < t_c (heel-off before toe-off, landing "
+                             "before foot-flat)")
 
     @classmethod
     def fig7(cls) -> HumanLikeParams:
@@ -260,8 +283,100 @@ def com_pattern(params: HumanLikeParams, t: ArrayLike) -> tuple[Array, Array, Ar
     return cx, cy, cz
 
 
-def _one_sided(f: Callable[[Array], Array], b: float, side: float,
-               dt: float) -> tuple[float, float, float]:
+class ComVariant(str, enum.Enum):
+    """Which periodic CoM pattern ``defects`` measures."""
+
+    PUBLISHED = "published"
+    """Eqs. 9, 13 and 14 as printed (with the errata corrections): ``com_pattern``."""
+    CONSISTENT = "consistent"
+    """The periodic exact solution of eq. 4 for the same ZMP: ``com_pattern_consistent``."""
+
+
+def _zmp_pieces(params: HumanLikeParams, axis: int) -> tuple[Array, Array, Array]:
+    """Start times, start values and slopes of the three linear ZMP pieces of step 0.
+
+    Eq. 1 (axis 0) or eq. 2 (axis 1, step 0 towards +y): first double support from 0,
+    single support from t_d, second double support from T - t_c [s, m, m/s].
+    """
+    pr = params
+    starts = np.array([0.0, pr.t_d, pr.period - pr.t_c])
+    if axis == 0:
+        values = np.array([0.0, pr.a2, 2.0 * pr.b - pr.k_x * pr.t_c / pr.t_d])
+        slopes = np.array([pr.k_x / pr.t_d, pr.a1, pr.k_x / pr.t_d])
+    else:
+        values = np.array([0.0, pr.a, pr.k_y * pr.t_c / pr.t_d])
+        slopes = np.array([pr.k_y / pr.t_d, 0.0, -pr.k_y / pr.t_d])
+    return starts, values, slopes
+
+
+def consistent_coefficients(params: HumanLikeParams, axis: int) -> Array:
+    """(3, 2) coefficients (alpha_i, beta_i) of the consistent CoM on the ZMP pieces of step 0.
+
+    On piece i (start b_i, ZMP p_i(t) = v_i + s_i (t - b_i)) the CoM is
+    ``p_i(t) + alpha_i cosh(w (t - b_i)) + beta_i sinh(w (t - b_i))``, an exact solution of
+    eq. 4 since p_i'' = 0. The six coefficients make position and velocity continuous at t_d
+    and T - t_c and the walk periodic: c(T) = c(0) + 2 B, c'(T) = c'(0) along x;
+    c(T) = -c(0), c'(T) = -c'(0) along y (the next step is the mirror image).
+    """
+    pr = params
+    w = pr.omega
+    starts, values, slopes = _zmp_pieces(pr, axis)
+    ends = np.append(starts[1:], pr.period)
+    lengths = ends - starts
+    ch, sh = np.cosh(w * lengths), np.sinh(w * lengths)
+    mirror, shift = (1.0, 2.0 * pr.b) if axis == 0 else (-1.0, 0.0)
+    mat = np.zeros((6, 6))
+    rhs = np.zeros(6)
+    for i in range(3):
+        j = (i + 1) % 3
+        m = mirror if j == 0 else 1.0
+        s = shift if j == 0 else 0.0
+        p_end = values[i] + slopes[i] * lengths[i]
+        # Position: p_i(end) + alpha_i ch + beta_i sh = m (v_j + alpha_j) + s.
+        mat[2 * i, 2 * i:2 * i + 2] = (ch[i], sh[i])
+        mat[2 * i, 2 * j] -= m
+        rhs[2 * i] = m * values[j] + s - p_end
+        # Velocity: s_i + w (alpha_i sh + beta_i ch) = m (s_j + w beta_j).
+        mat[2 * i + 1, 2 * i:2 * i + 2] = (w * sh[i], w * ch[i])
+        mat[2 * i + 1, 2 * j + 1] -= m * w
+        rhs[2 * i + 1] = m * slopes[j] - slopes[i]
+    return np.asarray(np.linalg.solve(mat, rhs), dtype=float).reshape(3, 2)
+
+
+def com_pattern_consistent(params: HumanLikeParams,
+                           t: ArrayLike) -> tuple[Array, Array, Array]:
+    """CoM (c_x, c_y, c_z) of the consistent variant for the periodic walk, at ``t`` [s].
+
+    x and y are the periodic exact solution of eq. 4 for the ZMP of eqs. 1 and 2 (same K_x,
+    K_y, same heel-to-toe single support), continuous in position and velocity; the
+    acceleration jumps only where the ZMP itself jumps (t_d and T - t_c), by
+    -omega^2 times the ZMP jump. It is the unique bounded solution, the convolution
+    (omega / 2) int exp(-omega |t - s|) p(s) ds. z is eq. 14 (corrected), as in
+    ``com_pattern``.
+    """
+    pr = params
+    n, tau, sign = _split(pr, t)
+    w = pr.omega
+    out = []
+    for axis in (0, 1):
+        starts, values, slopes = _zmp_pieces(pr, axis)
+        coef = consistent_coefficients(pr, axis)
+        i = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, 2)
+        s = tau - starts[i]
+        c = values[i] + slopes[i] * s + coef[i, 0] * np.cosh(w * s) + coef[i, 1] * np.sinh(w * s)
+        out.append(2.0 * pr.b * n + c if axis == 0 else sign * c)
+    tt = np.asarray(t, dtype=float)
+    cz = pr.z_c + pr.d * (1.0 - np.cos(2.0 * math.pi * tt / pr.period))
+    return out[0], out[1], cz
+
+
+ComFunction = Callable[[HumanLikeParams, ArrayLike], tuple[Array, Array, Array]]
+
+_COM = {ComVariant.PUBLISHED: com_pattern, ComVariant.CONSISTENT: com_pattern_consistent}
+
+
+def one_sided(f: Callable[[Array], Array], b: float, side: float,
+              dt: float) -> tuple[float, float, float]:
     """Limit of (value, first, second derivative) of ``f`` at ``b`` from one side.
 
     A cubic through the samples b + side k dt, k = 1..4 (all strictly inside the piece),
@@ -273,8 +388,11 @@ def _one_sided(f: Callable[[Array], Array], b: float, side: float,
             float(np.polyval(np.polyder(coef, 2), 0.0)) / dt**2)
 
 
+_one_sided = one_sided
+
+
 def _lip_residual(params: HumanLikeParams, axis: int, start: float, end: float,
-                  dt: float) -> float:
+                  dt: float, com_fn: ComFunction = com_pattern) -> float:
     """Largest |c'' - omega^2 (c - p)| on the piece [start, end).
 
     Central differences (step ``dt``) on a grid of step ``dt`` inside the piece, plus the
@@ -283,27 +401,30 @@ def _lip_residual(params: HumanLikeParams, axis: int, start: float, end: float,
     """
     w2 = params.omega**2
     t = np.arange(start + 2.0 * dt, end - 1.5 * dt, dt)
-    c = com_pattern(params, np.concatenate([t - dt, t, t + dt]))[axis].reshape(3, -1)
+    c = com_fn(params, np.concatenate([t - dt, t, t + dt]))[axis].reshape(3, -1)
     p = zmp_pattern(params, t)[axis]
     acc = (c[0] - 2.0 * c[1] + c[2]) / dt**2
     worst = float(np.max(np.abs(acc - w2 * (c[1] - p))))
 
     def com(tt: Array) -> Array:
-        return com_pattern(params, tt)[axis]
+        return com_fn(params, tt)[axis]
 
     def zmp(tt: Array) -> Array:
         return zmp_pattern(params, tt)[axis]
 
     for b, side in ((start, 1.0), (end, -1.0)):
-        cb, _, ab = _one_sided(com, b, side, dt)
-        pb = _one_sided(zmp, b, side, dt)[0]
+        cb, _, ab = one_sided(com, b, side, dt)
+        pb = one_sided(zmp, b, side, dt)[0]
         worst = max(worst, abs(ab - w2 * (cb - pb)))
     return worst
 
 
-def defects(params: HumanLikeParams, dt: float = 1e-4) -> dict[str, float]:
-    """Measure the published CoM pattern's defects on the first two steps.
+def defects(params: HumanLikeParams, dt: float = 1e-4,
+            variant: ComVariant = ComVariant.PUBLISHED) -> dict[str, float]:
+    """Measure a periodic CoM pattern's defects on the first two steps.
 
+    ``variant`` picks the published CoM (eqs. 9, 13, 14) or the consistent one
+    (``com_pattern_consistent``); both are measured against the same ZMP of eqs. 1 and 2.
     Jumps (right limit minus left limit, by one-sided cubic extrapolation with sample step
     ``dt``) of position, velocity and acceleration at every piece boundary of step 0 and at
     the seam t = T between steps; and the largest |c'' - omega^2 (c - p)| of eq. 4 (central
@@ -311,6 +432,7 @@ def defects(params: HumanLikeParams, dt: float = 1e-4) -> dict[str, float]:
     boundaries are named t_d, T_minus_t_d, T_minus_t_c and T.
     """
     pr = params
+    com_fn = _COM[ComVariant(variant)]
     out: dict[str, float] = {"omega_1_per_s": pr.omega, "k_x_m": pr.k_x, "k_y_m": pr.k_y}
     period, t_d, t_c = pr.period, pr.t_d, pr.t_c
     bounds = {
@@ -319,11 +441,11 @@ def defects(params: HumanLikeParams, dt: float = 1e-4) -> dict[str, float]:
     }
     for axis, name in ((0, "x"), (1, "y")):
         def f(t: Array, axis: int = axis) -> Array:
-            return com_pattern(pr, t)[axis]
+            return com_fn(pr, t)[axis]
 
         for label, b in bounds[axis].items():
-            left = _one_sided(f, b, -1.0, dt)
-            right = _one_sided(f, b, 1.0, dt)
+            left = one_sided(f, b, -1.0, dt)
+            right = one_sided(f, b, 1.0, dt)
             out[f"{name}_pos_jump_at_{label}_m"] = right[0] - left[0]
             out[f"{name}_vel_jump_at_{label}_m_per_s"] = right[1] - left[1]
             out[f"{name}_acc_jump_at_{label}_m_per_s2"] = right[2] - left[2]
@@ -336,8 +458,33 @@ def defects(params: HumanLikeParams, dt: float = 1e-4) -> dict[str, float]:
     }
     for name, (axis, spans) in pieces.items():
         for label, (start, end) in spans.items():
-            out[f"{name}_lip_residual_{label}_m_per_s2"] = _lip_residual(pr, axis, start, end, dt)
-    # In the y tail c'' = 0, so the residual is omega^2 (p - c): the ZMP the CoM implies (c)
-    # differs from the reference (A) by residual / omega^2.
+            out[f"{name}_lip_residual_{label}_m_per_s2"] = _lip_residual(pr, axis, start, end,
+                                                                         dt, com_fn)
+    # In the y tail of the published pattern c'' = 0, so the residual is omega^2 (p - c): the
+    # ZMP the CoM implies (c) differs from the reference (A) by residual / omega^2.
     out["y_zmp_offset_ssp_tail_max_m"] = out["y_lip_residual_ssp_tail_m_per_s2"] / pr.omega**2
     return out
+
+
+DEFECT_ROWS: tuple[tuple[str, str], ...] = (
+    ("x_pos_jump_at_T_minus_t_c_m", "x position jump at T - t_c [m]"),
+    ("x_vel_jump_at_T_minus_t_c_m_per_s", "x velocity jump at T - t_c [m/s]"),
+    ("x_acc_jump_at_t_d_m_per_s2", "x acceleration jump at t_d [m/s^2]"),
+    ("x_acc_jump_at_T_minus_t_c_m_per_s2", "x acceleration jump at T - t_c [m/s^2]"),
+    ("y_pos_jump_at_T_minus_t_d_m", "y position jump at T - t_d [m]"),
+    ("y_acc_jump_at_t_d_m_per_s2", "y acceleration jump at t_d [m/s^2]"),
+    ("y_acc_jump_at_T_minus_t_d_m_per_s2", "y acceleration jump at T - t_d [m/s^2]"),
+    ("y_acc_jump_at_T_minus_t_c_m_per_s2", "y acceleration jump at T - t_c [m/s^2]"),
+    ("x_lip_residual_ssp_eq6_m_per_s2", "x eq. 4 residual, single support [m/s^2]"),
+    ("x_lip_residual_dsp1_m_per_s2", "x eq. 4 residual, first double support [m/s^2]"),
+    ("y_lip_residual_ssp_tail_m_per_s2", "y eq. 4 residual, T - t_d .. T - t_c [m/s^2]"),
+    ("y_lip_residual_dsp2_m_per_s2", "y eq. 4 residual, second double support [m/s^2]"),
+)
+"""The rows of the published-versus-consistent defect table: (key of ``defects``, label)."""
+
+
+def defect_table(params: HumanLikeParams, dt: float = 1e-4) -> list[tuple[str, float, float]]:
+    """(label, published, consistent) for each row of ``DEFECT_ROWS``."""
+    pub = defects(params, dt, ComVariant.PUBLISHED)
+    con = defects(params, dt, ComVariant.CONSISTENT)
+    return [(label, pub[key], con[key]) for key, label in DEFECT_ROWS]
