@@ -1,0 +1,442 @@
+"""Whole-body inverse kinematics by CoM-Jacobian resolution (the method of seed 001).
+
+The tasks, stacked in this order, are the CoM position (3 rows), the position and orientation
+of each ankle frame (3 + 3 rows each) and the orientation of the trunk frame (3 rows), 18 rows
+in all.  The unknowns are the free-flyer base (6) and the joints on the chains from the root
+to the two ankle frames (the legs); every other joint (a balance weight, arms, a head) is held
+at ``q_neutral``, because the gait NLP plans nothing for it.  For the 6-DOF legs of the seed
+robots the system is square; longer legs take the minimum-norm step.
+
+Each sample is solved by Gauss-Newton steps with Levenberg-Marquardt damping,
+
+    dq = (J^T J + lambda^2 I)^-1 J^T e      (or J^T (J J^T + lambda^2 I)^-1 e, the smaller),
+
+warm-started from the previous two samples' solutions (linear extrapolation).  Joint position
+limits are kept by an active set: a step that would cross a limit stops the joint there, its
+column is removed and the step is solved again for the rest.  A sample has converged when
+every position error is below ``tol_position`` and every orientation error below
+``tol_rotation``; the residuals of the final iterate are reported per sample and per task.
+
+Velocities and accelerations are finite differences of the joint trajectory (central,
+second order, on the configuration manifold with ``pin.difference``), so that ``q``, ``v`` and
+``a`` are one consistent motion; the CoM acceleration they imply differs from the planned one
+by the differencing error, which the verification reports through the whole-body ZMP.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from optgait.errors import OptgaitError
+from optgait.wholebody.base import WholeBodyModel
+
+Array = NDArray[np.float64]
+
+TASKS: tuple[str, ...] = ("CoM position", "left ankle position", "left ankle orientation",
+                          "right ankle position", "right ankle orientation",
+                          "trunk orientation")
+"""The IK tasks, in the order of ``IkResult.task_residual``'s columns."""
+
+_POSITION_TASKS = (0, 1, 3)
+_ROTATION_TASKS = (2, 4, 5)
+
+
+class IkError(OptgaitError):
+    """A whole-body IK target could not be met.
+
+    Attributes:
+        t: Time of the first sample that failed [s].
+        task: Name of the task with the largest residual there (one of :data:`TASKS`).
+        residual: That task's residual [m or rad].
+
+    """
+
+    def __init__(self, t: float, task: str, residual: float, unit: str) -> None:
+        self.t = t
+        self.task = task
+        self.residual = residual
+        hint = " (outside the legs' reach or their joint ranges?)" if "ankle" in task or \
+            task.startswith("CoM") else ""
+        super().__init__(f"whole-body IK failed at t = {t:.3f} s: the {task} is "
+                         f"{residual:.3g} {unit} from its target{hint}")
+
+
+@dataclass(frozen=True)
+class IkTargets:
+    """What the IK tracks at each sample; world frame x forward, y left, z up."""
+
+    t: Array
+    """(N,) sample times [s], uniformly spaced."""
+    com: Array
+    """(N, 3) CoM position [m]."""
+    ankle_left: Array
+    """(N, 3) left ankle frame origin [m]."""
+    ankle_right: Array
+    """(N, 3) right ankle frame origin [m]."""
+    pitch_left: Array
+    """(N,) left foot pitch about the world y axis [rad] (positive: toes down); 0 is flat."""
+    pitch_right: Array
+    """(N,) right foot pitch [rad]."""
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        for name in ("com", "ankle_left", "ankle_right"):
+            if np.shape(getattr(self, name)) != (n, 3):
+                raise ValueError(f"IkTargets.{name} must have shape ({n}, 3), got "
+                                 f"{np.shape(getattr(self, name))}")
+        for name in ("pitch_left", "pitch_right"):
+            if np.shape(getattr(self, name)) != (n,):
+                raise ValueError(f"IkTargets.{name} must have shape ({n},), got "
+                                 f"{np.shape(getattr(self, name))}")
+
+
+@dataclass(frozen=True)
+class IkSettings:
+    """Tolerances and effort of the IK."""
+
+    tol_position: float = 1e-10
+    """Convergence when every position error is below this [m].  Tight, because the
+    accelerations are second differences: an error e in q costs about 4 e / dt^2 in a."""
+    tol_rotation: float = 1e-10
+    """Convergence when every orientation error is below this [rad]."""
+    max_iter: int = 30
+    """Gauss-Newton iterations per sample (a warm-started sample needs one or two)."""
+    damping: float = 1e-6
+    """Levenberg-Marquardt damping lambda at zero error; it grows with the error as
+    lambda^2 = damping^2 + (damping_gain |e|)^2."""
+    damping_gain: float = 1e-2
+    """Growth of the damping with the error norm [1/m]."""
+    max_step: float = 0.5
+    """Largest joint or base change in one iteration [rad or m]; longer steps are scaled."""
+
+
+@dataclass(frozen=True)
+class IkResult:
+    """Joint trajectory and per-sample diagnostics."""
+
+    t: Array
+    """(N,) sample times [s]."""
+    q: Array
+    """(N, nq) configurations, free flyer first (Pinocchio's conventions)."""
+    v: Array
+    """(N, nv) velocities from central differences of ``q``."""
+    a: Array
+    """(N, nv) accelerations from second differences of ``q``."""
+    converged: NDArray[np.bool_]
+    """(N,) the sample met both tolerances."""
+    task_residual: Array
+    """(N, 6) residual norm of each task in :data:`TASKS` [m or rad]."""
+    iterations: NDArray[np.int64]
+    """(N,) Gauss-Newton iterations used."""
+
+    @property
+    def position_residual(self) -> Array:
+        """(N,) largest position residual (CoM, ankles) [m]."""
+        return np.max(self.task_residual[:, list(_POSITION_TASKS)], axis=1)
+
+    @property
+    def rotation_residual(self) -> Array:
+        """(N,) largest orientation residual (ankles, trunk) [rad]."""
+        return np.max(self.task_residual[:, list(_ROTATION_TASKS)], axis=1)
+
+    @property
+    def ok(self) -> bool:
+        """Every sample converged."""
+        return bool(np.all(self.converged))
+
+    def failure(self) -> IkError | None:
+        """The first failed sample as an :class:`IkError` (time and task), or None."""
+        bad = np.flatnonzero(~self.converged)
+        if not bad.size:
+            return None
+        k = int(bad[0])
+        row = self.task_residual[k]
+        scaled = row.copy()
+        scaled[list(_ROTATION_TASKS)] *= 0.1  # 0.1 rad counts like 1 cm
+        j = int(np.argmax(scaled))
+        return IkError(float(self.t[k]), TASKS[j], float(row[j]),
+                       "rad" if j in _ROTATION_TASKS else "m")
+
+
+def rotation_y(angle: float) -> Array:
+    """Rotation matrix about the y axis by ``angle`` [rad]."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def leg_joints(wb: WholeBodyModel) -> list[int]:
+    """Joint indices on the chains from the root to the two ankle frames (root excluded)."""
+    model = wb.model
+    joints: set[int] = set()
+    for frame in (wb.left_ankle, wb.right_ankle):
+        parent = model.frames[model.getFrameId(frame)].parentJoint
+        joints.update(int(j) for j in model.supports[parent])
+    joints.discard(0)
+    joints.discard(1)  # the free flyer
+    return sorted(joints)
+
+
+class _Kinematics:
+    """Workspace of one IK run: the data, frame ids and the active velocity columns."""
+
+    def __init__(self, wb: WholeBodyModel) -> None:
+        model = wb.model
+        if model.joints[1].shortname() != "JointModelFreeFlyer":
+            raise ValueError(f"model {wb.name}: the first joint must be a free flyer, got "
+                             f"{model.joints[1].shortname()}")
+        self.model = model
+        self.data = model.createData()
+        self.frames = []
+        for name in (wb.left_ankle, wb.right_ankle, wb.trunk):
+            if not model.existFrame(name):
+                raise ValueError(f"model {wb.name}: no frame named {name!r}")
+            self.frames.append(model.getFrameId(name))
+        cols = list(range(6))
+        limited_v: list[int] = []
+        lower: list[float] = []
+        upper: list[float] = []
+        limited_q: list[int] = []
+        for j in leg_joints(wb):
+            joint = model.joints[j]
+            cols += list(range(joint.idx_v, joint.idx_v + joint.nv))
+            if joint.nq == joint.nv:
+                for k in range(joint.nq):
+                    lo = float(model.lowerPositionLimit[joint.idx_q + k])
+                    hi = float(model.upperPositionLimit[joint.idx_q + k])
+                    if math.isfinite(lo) or math.isfinite(hi):
+                        limited_v.append(joint.idx_v + k)
+                        limited_q.append(joint.idx_q + k)
+                        lower.append(lo)
+                        upper.append(hi)
+        self.cols = np.array(cols)
+        # positions of the limited joints within ``cols``
+        col_pos = {c: i for i, c in enumerate(cols)}
+        self.lim_col = np.array([col_pos[v] for v in limited_v], dtype=int)
+        self.lim_q = np.array(limited_q, dtype=int)
+        self.lower = np.array(lower)
+        self.upper = np.array(upper)
+        self.e = np.zeros(18)
+        self.jac = np.zeros((18, model.nv))
+
+    def error(self, q: Array, com: Array, left: Array, right: Array, rot_left: Array,
+              rot_right: Array, kinematics: bool = True) -> Array:
+        """Stacked task error e (18,) at ``q`` (forward kinematics only, unless the data
+        already hold ``q``'s placements)."""
+        model, data = self.model, self.data
+        if kinematics:
+            pin.framesForwardKinematics(model, data, q)
+            pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
+        fl, fr, ft = self.frames
+        ml, mr, mt = data.oMf[fl], data.oMf[fr], data.oMf[ft]
+        e = self.e
+        e[0:3] = com - data.com[0]
+        e[3:6] = left - ml.translation
+        e[6:9] = pin.log3(rot_left @ ml.rotation.T)
+        e[9:12] = right - mr.translation
+        e[12:15] = pin.log3(rot_right @ mr.rotation.T)
+        e[15:18] = pin.log3(mt.rotation.T)
+        return e.copy()
+
+    def jacobian(self, q: Array) -> Array:
+        """Task Jacobian (18, len(cols)) at ``q``; also updates the placements in the data."""
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac = self.jac
+        jac[0:3] = pin.jacobianCenterOfMass(model, data, False)
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        fl, fr, ft = self.frames
+        jac[3:9] = pin.getFrameJacobian(model, data, fl, lwa)
+        jac[9:15] = pin.getFrameJacobian(model, data, fr, lwa)
+        jac[15:18] = pin.getFrameJacobian(model, data, ft, lwa)[3:]
+        return jac[:, self.cols]
+
+
+def _residuals(e: Array) -> Array:
+    """Per-task residual norms (6,) of a stacked error."""
+    return np.sqrt(np.add.reduceat(e * e, [0, 3, 6, 9, 12, 15]))
+
+
+class _Factor:
+    """The damped normal matrix of one Jacobian (a chord step reuses it)."""
+
+    def __init__(self, jac: Array, damping2: float) -> None:
+        m, n = jac.shape
+        self.jac = jac
+        self.tall = n <= m
+        normal = jac.T @ jac if self.tall else jac @ jac.T
+        normal.flat[:: normal.shape[0] + 1] += damping2
+        self.normal = normal
+
+    def step(self, e: Array) -> Array:
+        if self.tall:
+            return np.linalg.solve(self.normal, self.jac.T @ e)
+        return self.jac.T @ np.linalg.solve(self.normal, e)
+
+
+def _step(jac: Array, e: Array, damping2: float) -> Array:
+    """Damped least-squares step for ``J dq = e``."""
+    return _Factor(jac, damping2).step(e)
+
+
+def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None = None,
+             q0: Array | None = None) -> IkResult:
+    """Joint trajectory that puts the CoM, ankles and trunk on their targets.
+
+    Parameters
+    ----------
+    wb
+        The whole-body model.
+    targets
+        CoM, ankle positions and foot pitches over time.
+    settings
+        Tolerances and iteration limits (defaults: :class:`IkSettings`).
+    q0
+        Initial guess for the first sample (default ``wb.q_neutral`` shifted so that its CoM
+        is above the first target).
+
+    Returns
+    -------
+    IkResult
+        ``q``, finite-difference ``v`` and ``a``, and per-sample convergence and residuals.
+        It does not raise on an unmet target; :meth:`IkResult.failure` names the first one.
+
+    """
+    settings = settings or IkSettings()
+    kin = _Kinematics(wb)
+    model = wb.model
+    n = len(targets.t)
+    q_all = np.empty((n, model.nq))
+    residual = np.empty((n, len(TASKS)))
+    converged = np.zeros(n, dtype=bool)
+    iterations = np.zeros(n, dtype=np.int64)
+    if q0 is None:
+        q = wb.q_neutral.copy()
+        pin.centerOfMass(model, kin.data, q)
+        q[:3] += targets.com[0] - kin.data.com[0]
+    else:
+        q = np.asarray(q0, dtype=float).copy()
+    nv = model.nv
+    pos_rows = np.r_[0:3, 3:6, 9:12]
+    rot_rows = np.r_[6:9, 12:15, 15:18]
+    rot_l = [rotation_y(float(p)) for p in targets.pitch_left]
+    rot_r = [rotation_y(float(p)) for p in targets.pitch_right]
+    dq_full = np.zeros(nv)
+    for k in range(n):
+        if k >= 2:  # linear extrapolation of the last two solutions
+            q = pin.integrate(model, q_all[k - 1], pin.difference(model, q_all[k - 2],
+                                                                  q_all[k - 1]))
+        elif k == 1:
+            q = q_all[0].copy()
+        goal = (targets.com[k], targets.ankle_left[k], targets.ankle_right[k], rot_l[k],
+                rot_r[k])
+        # A Newton step from the warm start, chord steps (same Jacobian) after it.
+        jac = kin.jacobian(q)
+        e = kin.error(q, *goal, kinematics=False)
+        factor: _Factor | None = None
+        it = 0
+        while True:
+            if (np.abs(e[pos_rows]).max() <= settings.tol_position
+                    and np.abs(e[rot_rows]).max() <= settings.tol_rotation):
+                converged[k] = True
+                break
+            if it == settings.max_iter:
+                break
+            it += 1
+            dq = None
+            if factor is not None:
+                dq = factor.step(e)
+                if kin.lim_q.size:
+                    new = q[kin.lim_q] + dq[kin.lim_col]
+                    if ((new > kin.upper) | (new < kin.lower)).any():
+                        dq = None
+            if dq is None:  # a Newton step with a fresh Jacobian and the active set
+                if it > 1:
+                    jac = kin.jacobian(q)
+                    e = kin.error(q, *goal, kinematics=False)
+                norm = float(np.sqrt(e @ e))
+                damping2 = settings.damping ** 2 + (settings.damping_gain * norm) ** 2
+                dq, clamped = _clamped_step(kin, q, jac, e, damping2)
+                factor = None if clamped else _Factor(jac, damping2)
+            biggest = float(np.abs(dq).max())
+            if biggest > settings.max_step:
+                dq *= settings.max_step / biggest
+            dq_full[kin.cols] = dq
+            q = pin.integrate(model, q, dq_full)
+            if kin.lim_q.size:  # round-off past a limit the active set stopped at
+                q[kin.lim_q] = np.clip(q[kin.lim_q], kin.lower, kin.upper)
+            e_new = kin.error(q, *goal)
+            if e_new @ e_new > 0.01 * (e @ e):
+                factor = None  # the chord contracts too slowly: refresh the Jacobian
+            e = e_new
+        iterations[k] = it
+        residual[k] = _residuals(e)
+        q_all[k] = q
+    v, a = joint_derivatives(model, q_all, targets.t)
+    return IkResult(t=np.asarray(targets.t, dtype=float), q=q_all, v=v, a=a,
+                    converged=converged, task_residual=residual, iterations=iterations)
+
+
+def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
+                  damping2: float) -> tuple[Array, bool]:
+    """Damped step with the joints that would cross a position limit stopped at it.
+
+    Returns the step and whether any joint was stopped.
+    """
+    n = jac.shape[1]
+    free = np.ones(n, dtype=bool)
+    dq = np.zeros(n)
+    rhs = e.copy()
+    if not kin.lim_q.size:
+        return _step(jac, e, damping2), False
+    q_lim = q[kin.lim_q]
+    for _ in range(n):
+        dq_free = _step(jac[:, free], rhs, damping2)
+        trial = dq.copy()
+        trial[free] = dq_free
+        new = q_lim + trial[kin.lim_col]
+        over = (new > kin.upper + 1e-12) | (new < kin.lower - 1e-12)
+        over &= free[kin.lim_col]
+        if not over.any():
+            return trial, not free.all()
+        idx = kin.lim_col[over]
+        stop = np.clip(new[over], kin.lower[over], kin.upper[over]) - q_lim[over]
+        dq[idx] = stop
+        free[idx] = False
+        rhs = e - jac[:, ~free] @ dq[~free]
+        if not free.any():
+            break
+    return dq, True
+
+
+def joint_derivatives(model: pin.Model, q: Array, t: Array) -> tuple[Array, Array]:
+    """Velocities and accelerations (N, nv) of a sampled joint trajectory.
+
+    Central differences on the configuration manifold, ``v_k = (q_{k+1} - q_{k-1}) / 2 dt``
+    and ``a_k = ((q_{k+1} - q_k) - (q_k - q_{k-1})) / dt^2`` with ``-`` meaning
+    ``pin.difference``; one-sided at the two ends (the acceleration there repeats its
+    neighbour's).  The samples must be uniformly spaced.
+    """
+    n = len(t)
+    nv = model.nv
+    v = np.zeros((n, nv))
+    a = np.zeros((n, nv))
+    if n < 2:
+        return v, a
+    dt = float(t[1] - t[0])
+    if dt <= 0.0 or not np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12):
+        raise ValueError("joint_derivatives needs uniformly spaced, increasing sample times")
+    d = np.array([pin.difference(model, q[k], q[k + 1]) for k in range(n - 1)])  # (N-1, nv)
+    v[0] = d[0] / dt
+    v[-1] = d[-1] / dt
+    if n > 2:
+        v[1:-1] = (d[:-1] + d[1:]) / (2.0 * dt)
+        a[1:-1] = (d[1:] - d[:-1]) / (dt * dt)
+        a[0] = a[1]
+        a[-1] = a[-2]
+    return v, a
