@@ -1,0 +1,258 @@
+"""A sweep in one call: plan, resume from the database, run the missing points, store rows.
+
+:func:`execute` is what ``optgait sweep`` runs; :func:`sweep` wraps it for notebooks and
+returns the rows as a pandas DataFrame; :func:`load_results` reads a database back.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import tempfile
+import time
+from collections.abc import Generator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from optgait.io import atomic_directory
+from optgait.problem import GaitProblem, load_problem
+from optgait.sweep.errors import SweepError
+from optgait.sweep.plan import Mode, Plan, axes_from, make_plan, resolve
+from optgait.sweep.run import WARM_START_DEFAULT, Options, Task, run_dask, run_local
+from optgait.sweep.store import NAMES, STATUSES, Identity, Store, read_meta, read_rows
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+@dataclass
+class Summary:
+    """What a sweep run did."""
+
+    planned: int
+    """Points in the plan."""
+    resumed: int
+    """Points already in the database before this run."""
+    counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STATUSES, 0))
+    """Rows written by this run, by status."""
+    elapsed_s: float = 0.0
+    """Wall time of this run [s]."""
+    interrupted: bool = False
+    """Stopped by Ctrl-C (the finished rows are kept)."""
+
+    @property
+    def written(self) -> int:
+        """Rows written by this run."""
+        return sum(self.counts.values())
+
+    def text(self) -> str:
+        """One line for people."""
+        parts = ", ".join(f"{n} {status}" for status, n in self.counts.items())
+        missing = self.planned - self.resumed - self.written
+        head = "interrupted" if self.interrupted else "done"
+        tail = f"; {missing} points left (run the same command again to resume)" \
+            if missing else ""
+        return (f"sweep {head}: {parts} in {self.elapsed_s:.1f} s; {self.resumed} of "
+                f"{self.planned} points were already stored{tail}")
+
+
+def plan_from(grid: Mapping[str, Any] | Sequence[str], random: int | None = None,
+              lhs: int | None = None, seed: int = 0) -> Plan:
+    """A plan from grid specifications and the choice of full grid, random or LHS."""
+    if random is not None and lhs is not None:
+        raise SweepError("--random and --lhs exclude each other")
+    axes = axes_from(grid)
+    if random is not None:
+        return make_plan(axes, Mode.RANDOM, random, seed)
+    if lhs is not None:
+        return make_plan(axes, Mode.LHS, lhs, seed)
+    return make_plan(axes)
+
+
+def verification_available() -> bool:
+    """Whether :mod:`optgait.wholebody.verify` exists in this installation."""
+    try:
+        return importlib.util.find_spec("optgait.wholebody.verify") is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | None = None,
+            scheduler: Any = None, verify: bool = True, warm_start: bool = WARM_START_DEFAULT,
+            point_timeout: float | None = None, keep_solutions: str | Path | None = None,
+            new: bool = False, progress: bool = False) -> Summary:
+    """Run the points of ``plan`` missing from ``db`` and store one row per point.
+
+    Args:
+        problem: The base problem (overrides applied); each point changes the plan's keys.
+        plan: The points.
+        db: SQLite file; created, or resumed when it holds this very sweep.
+        workers: Local worker processes (default: the number of cores).
+        scheduler: A Dask scheduler address (``tcp://HOST:PORT``) or ``distributed.Client``;
+            None runs local processes.
+        verify: Verify each solved point with the whole-body model.
+        warm_start: Start each point from the nearest point its worker solved.
+        point_timeout: Wall-time limit of one point [s].
+        keep_solutions: Directory for each point's ``point-NNNNN/solution.npz``.
+        new: Discard an existing database instead of resuming it.
+        progress: Show a progress bar on stderr.
+
+    Raises:
+        SweepError: Bad plan, a database of another sweep, or verification asked for but not
+            installed.
+
+    """
+    if point_timeout is not None and not point_timeout > 0:
+        raise SweepError(f"--point-timeout must be > 0 s, got {point_timeout}")
+    if workers is not None and workers < 1:
+        raise SweepError(f"--workers must be at least 1, got {workers}")
+    if verify and not verification_available():
+        raise SweepError("whole-body verification (optgait.wholebody.verify) is not available "
+                         "in this installation; pass --no-verify (verify=False)")
+    start = time.perf_counter()
+    points = resolve(problem, plan)
+    identity = Identity(problem.to_dict(), plan.to_dict(), {"verify": verify})
+    scales = {}
+    for axis in plan.axes:
+        numeric = [float(v) for p in plan.points for v in [p[axis.key]]
+                   if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if numeric and max(numeric) > min(numeric):
+            scales[axis.key] = max(numeric) - min(numeric)
+    options = Options(verify=verify, warm_start=warm_start, point_timeout=point_timeout,
+                      keep_solutions=keep_solutions is not None, scales=scales)
+    keep = Path(keep_solutions) if keep_solutions is not None else None
+    with Store(db, identity, new=new) as store:
+        done = store.done()
+        summary = Summary(planned=len(points), resumed=len(done))
+        todo = [p for p in points if p.index not in done]
+        bar = _progress(len(todo), progress)
+        rows: Generator[dict[str, Any], None, None] | None = None
+        try:
+            for point in todo:
+                if point.problem is None:
+                    _store(store, keep, {"point": point.index, "params": point.values,
+                                         "status": "failed", "error": point.error}, summary, bar)
+            tasks = [Task(p.index, p.values, p.problem) for p in todo if p.problem is not None]
+            if tasks:
+                rows = run_local(tasks, options, workers) if scheduler is None \
+                    else run_dask(tasks, options, scheduler)
+                for row in rows:
+                    _store(store, keep, row, summary, bar)
+        except KeyboardInterrupt:
+            summary.interrupted = True
+        finally:
+            if rows is not None:
+                rows.close()
+            bar.close()
+            summary.elapsed_s = time.perf_counter() - start
+    return summary
+
+
+def _progress(total: int, show: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="sweep", unit="pt", file=sys.stderr, disable=not show,
+                dynamic_ncols=True, smoothing=0.1)
+
+
+def _store(store: Store, keep: Path | None, row: dict[str, Any], summary: Summary,
+           bar: Any) -> None:
+    """Write a point's solution (when kept), then its row; count it."""
+    npz = row.pop("solution_npz", None)
+    if keep is not None and npz is not None:
+        with atomic_directory(keep / f"point-{row['point']:05d}", overwrite=True) as tmp:
+            (tmp / "solution.npz").write_bytes(npz)
+    store.write({k: v for k, v in row.items() if k in NAMES})
+    summary.counts[row["status"]] += 1
+    bar.set_postfix({s[:4]: n for s, n in summary.counts.items() if n}, refresh=False)
+    bar.update(1)
+
+
+def sweep(problem_or_path: GaitProblem | str | Path,
+          grid: Mapping[str, Any] | Sequence[str] = (), *,
+          overrides: Mapping[str, Any] | None = None, random: int | None = None,
+          lhs: int | None = None, seed: int = 0, db: str | Path | None = None,
+          workers: int | None = None, scheduler: Any = None, verify: bool = True,
+          warm_start: bool = WARM_START_DEFAULT, point_timeout: float | None = None,
+          keep_solutions: str | Path | None = None, new: bool = False,
+          progress: bool = False) -> pd.DataFrame:
+    """Sweep a problem over ``grid`` and return one row per point as a DataFrame.
+
+    Example::
+
+        df = sweep("problems/seed001_human_like.toml",
+                   {"gait.step_length": "0.15:0.35:5", "gait.D": [0.0, 0.02, 0.04]},
+                   overrides={"discretisation.dt": 0.05}, verify=False)
+
+    Args:
+        problem_or_path: A problem, or a problem file.
+        grid: Key -> ``"START:STOP:COUNT"``, ``"LOW:HIGH"`` or a list of values; or
+            ``--grid`` strings ``"KEY=..."``.
+        overrides: ``--set`` values applied to the base problem first.
+        random: Draw this many random points instead of the full grid.
+        lhs: Draw this many Latin-hypercube points instead of the full grid.
+        seed: Seed of ``random`` and ``lhs``.
+        db: SQLite file to store (and resume) the rows; None uses a temporary file.
+        workers: Local worker processes (default: the number of cores).
+        scheduler: Dask scheduler address or ``distributed.Client`` (None: local processes).
+        verify: Verify each solved point with the whole-body model.
+        warm_start: Warm-start each point from the nearest solved one.
+        point_timeout: Wall-time limit of one point [s].
+        keep_solutions: Directory for each point's ``solution.npz``.
+        new: Discard an existing ``db`` instead of resuming it.
+        progress: Show a progress bar on stderr.
+
+    Returns:
+        The stored rows (see :func:`load_results`), the points of this plan only.
+
+    """
+    if isinstance(problem_or_path, GaitProblem):
+        problem = problem_or_path.replace(dict(overrides)) if overrides else problem_or_path
+    else:
+        problem = load_problem(problem_or_path, dict(overrides or {}))
+    plan = plan_from(grid, random, lhs, seed)
+    kwargs = {"workers": workers, "scheduler": scheduler, "verify": verify,
+              "warm_start": warm_start, "point_timeout": point_timeout,
+              "keep_solutions": keep_solutions, "new": new, "progress": progress}
+    if db is None:
+        with tempfile.TemporaryDirectory(prefix="optgait-sweep-") as tmp:
+            summary = execute(problem, plan, Path(tmp) / "sweep.sqlite", **kwargs)
+            frame = load_results(Path(tmp) / "sweep.sqlite")
+    else:
+        summary = execute(problem, plan, db, **kwargs)
+        frame = load_results(db)
+    if summary.interrupted:
+        raise KeyboardInterrupt
+    return frame
+
+
+def load_results(db: str | Path) -> pd.DataFrame:
+    """The rows of a sweep database: one per stored point, in point order.
+
+    Columns: ``point``; one column per swept key (e.g. ``gait.step_length``); ``status``
+    (solved, infeasible, failed, timeout); ``feasible`` (solved, and verified when verified);
+    the key figures of :data:`optgait.sweep.store.FIGURES`; ``verdict``; ``return_status``;
+    ``error``; ``warm_from``; ``worker``; ``finished_at`` (Unix time [s]).
+    """
+    import pandas as pd
+
+    rows = read_rows(db)
+    plan = read_meta(db).get("plan", {})
+    keys: list[str] = [axis["key"] for axis in plan.get("axes", [])]
+    for row in rows:
+        keys += [k for k in row["params"] if k not in keys]
+    records = []
+    for row in rows:
+        record: dict[str, Any] = {"point": row["point"]}
+        record.update({key: row["params"].get(key) for key in keys})
+        record.update({k: v for k, v in row.items() if k not in ("point", "params")})
+        records.append(record)
+    columns = ["point", *keys, *[n for n in NAMES if n not in ("point", "params")]]
+    frame = pd.DataFrame.from_records(records, columns=columns)
+    feasible = frame["status"] == "solved"
+    verified = frame["verdict"].notna()
+    frame.insert(len(keys) + 2, "feasible", feasible & (~verified | (frame["verdict"]
+                                                                      == "verified")))
+    frame.attrs["parameters"] = keys
+    return frame

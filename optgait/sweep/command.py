@@ -1,0 +1,165 @@
+"""``optgait sweep`` and ``optgait sweep-report``.
+
+``optgait sweep PROBLEM.toml --grid gait.step_length=0.2:0.5:16 --grid gait.D=0:0.05:11
+--db out/sweep.sqlite`` runs every missing point of the plan (resuming the database) with a
+progress bar on stderr and prints a summary. Exit codes: 0 every planned point has its row
+(whatever its status), 130 interrupted by Ctrl-C (the finished rows are kept; the same
+command resumes), 2 bad input (nothing run).
+
+``optgait sweep-report DB`` draws figures of the stored rows over one or two swept keys and
+exports the rows as CSV or Parquet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+DEFAULT_FIGURES = ("objective", "zmp_min_margin_m", "friction_max_usage",
+                   "stability_min_margin_m", "torque_max_Nm", "iterations", "solve_s")
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``sweep`` and ``sweep-report`` commands."""
+    run = subparsers.add_parser(
+        "sweep", help="solve a problem over a grid (or random / Latin-hypercube points) of "
+        "parameter values; resumable, parallel, one SQLite row per point")
+    run.add_argument("problem", help="problem file (TOML)")
+    run.add_argument("--grid", action="append", default=[], metavar="KEY=SPEC",
+                     help="a swept key: KEY=START:STOP:COUNT (inclusive), KEY=a,b,c, or "
+                     "KEY=LOW:HIGH for --random/--lhs (repeatable)")
+    run.add_argument("--set", dest="overrides", action="append", default=[],
+                     metavar="KEY=VALUE", help="override a field of every point, as in solve")
+    run.add_argument("--db", required=True, help="SQLite database of the rows (resumed when "
+                     "it holds this sweep)")
+    pick = run.add_mutually_exclusive_group()
+    pick.add_argument("--random", type=int, metavar="N", help="N uniformly random points "
+                      "instead of the full grid")
+    pick.add_argument("--lhs", type=int, metavar="N", help="N Latin-hypercube points instead "
+                      "of the full grid")
+    run.add_argument("--seed", type=int, default=0, help="seed of --random/--lhs (default 0)")
+    run.add_argument("--workers", type=int, metavar="N",
+                     help="local worker processes (default: the number of cores)")
+    run.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                     help="run the points on this Dask distributed scheduler instead")
+    run.add_argument("--point-timeout", type=float, metavar="S",
+                     help="wall-time limit of one point [s]; an overrun is recorded as timeout")
+    run.add_argument("--no-verify", action="store_true",
+                     help="skip the whole-body verification of solved points")
+    warm = run.add_mutually_exclusive_group()
+    warm.add_argument("--warm-start", dest="warm_start", action="store_true", default=None,
+                      help="start each point from the nearest point its worker solved")
+    warm.add_argument("--cold-start", dest="warm_start", action="store_false",
+                      help="start each point from the problem's own initial guess")
+    run.add_argument("--keep-solutions", metavar="DIR",
+                     help="save each point's solution.npz as DIR/point-NNNNN/solution.npz")
+    run.add_argument("--new", action="store_true",
+                     help="discard the rows of an existing --db and start again")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=_sweep)
+
+    rep = subparsers.add_parser("sweep-report", help="figures and CSV/Parquet of a sweep "
+                                "database")
+    rep.add_argument("db", help="SQLite database written by optgait sweep")
+    rep.add_argument("--x", metavar="KEY", help="swept key on the x axis (default: the first)")
+    rep.add_argument("--y", metavar="KEY", help="swept key on the y axis (default: the second, "
+                     "if any; 'none' for line plots)")
+    rep.add_argument("--figure", action="append", default=[], metavar="NAME",
+                     help=f"key figure to draw (repeatable; default: {', '.join(DEFAULT_FIGURES)}"
+                     " where present)")
+    rep.add_argument("--csv", metavar="FILE", help="write every row as CSV")
+    rep.add_argument("--parquet", metavar="FILE", help="write every row as Parquet (needs "
+                     "pyarrow)")
+    rep.add_argument("--out", metavar="DIR", help="directory of the figures (default: "
+                     "DB without its suffix, plus _report)")
+    rep.add_argument("--no-figures", action="store_true", help="only export")
+    rep.set_defaults(handler=_report)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from optgait.problem import load_problem, parse_override
+    from optgait.sweep.api import execute, plan_from
+    from optgait.sweep.run import WARM_START_DEFAULT
+
+    overrides = dict(parse_override(text) for text in args.overrides)
+    problem = load_problem(args.problem, overrides)
+    plan = plan_from(args.grid, args.random, args.lhs, args.seed)
+    summary = execute(problem, plan, args.db, workers=args.workers, scheduler=args.scheduler,
+                      verify=not args.no_verify,
+                      warm_start=WARM_START_DEFAULT if args.warm_start is None
+                      else args.warm_start,
+                      point_timeout=args.point_timeout, keep_solutions=args.keep_solutions,
+                      new=args.new, progress=not args.quiet)
+    print(summary.text(), file=sys.stderr)
+    if summary.interrupted:
+        return 130
+    print(f"rows in {args.db}; figures: optgait sweep-report {args.db}")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from optgait.sweep.api import load_results
+    from optgait.sweep.errors import SweepError
+
+    frame = load_results(args.db)
+    params: list[str] = list(frame.attrs["parameters"])
+    written: list[str] = []
+    if args.csv:
+        Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
+        frame.to_csv(args.csv, index=False)
+        written.append(args.csv)
+    if args.parquet:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise SweepError("--parquet needs pyarrow, which is not installed "
+                             "(pip install pyarrow), or use --csv") from None
+        Path(args.parquet).parent.mkdir(parents=True, exist_ok=True)
+        frame.to_parquet(args.parquet, index=False)
+        written.append(args.parquet)
+    if not args.no_figures:
+        written += _figures(frame, params, args)
+    counts = frame["status"].value_counts()
+    print(f"{args.db}: {len(frame)} points ("
+          + ", ".join(f"{counts.get(s, 0)} {s}" for s in ("solved", "infeasible", "failed",
+                                                           "timeout")) + ")")
+    for path in written:
+        print(f"  wrote {path}")
+    return 0
+
+
+def _figures(frame: Any, params: list[str], args: argparse.Namespace) -> list[str]:
+    from optgait.plot.sweep import sweep_figure
+    from optgait.sweep.errors import SweepError
+
+    if not params:
+        raise SweepError(f"{args.db}: no swept keys stored")
+    for flag, key in (("--x", args.x), ("--y", args.y)):
+        if key is not None and key != "none" and key not in params:
+            raise SweepError(f"{flag} {key}: not a swept key of {args.db} (swept: "
+                             f"{', '.join(params)})")
+    x = args.x or params[0]
+    if args.y == "none":
+        y = None
+    else:
+        y = args.y or next((p for p in params if p != x), None)
+    if y == x:
+        raise SweepError(f"--y {y}: the same key as --x")
+    names = args.figure or [n for n in DEFAULT_FIGURES if frame[n].notna().any()]
+    for name in names:
+        if name not in frame.columns or name in params:
+            raise SweepError(f"--figure {name}: not a key figure (choose from "
+                             f"{', '.join(DEFAULT_FIGURES)}, point_s, build_s)")
+    db = Path(args.db)
+    out = Path(args.out) if args.out else db.with_name(f"{db.stem}_report")
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in names:
+        fig = sweep_figure(frame, x, y, name)
+        suffix = f"{x}_{y}" if y else x
+        path = out / f"{name}__{suffix}.png"
+        fig.savefig(path, dpi=110)
+        written.append(str(path))
+    return written

@@ -1,0 +1,349 @@
+"""Evaluating sweep points: one full solve (and verification) per point, in parallel.
+
+Two executors yield the same rows:
+
+- :func:`run_local`: ``workers`` processes of this machine, each with its own
+  :class:`~optgait.nlp.solve.SolverCache`, so points that share an NLP structure re-solve one
+  built solver. The parent hands out one point at a time and kills a worker whose point
+  overruns its hard time limit (the point is recorded as ``timeout`` and a fresh worker takes
+  the next point);
+- :func:`run_dask`: the tasks of an existing Dask distributed cluster; each worker thread keeps
+  its own workspace. Rows travel back to the client, which alone writes the database.
+
+A point's time limit is enforced twice: Ipopt's own ``max_wall_time`` is set to the limit (a
+clean stop, recorded as ``timeout``), and a hard limit of :func:`hard_limit` seconds stops the
+point wherever it is (a worker process is killed; on Dask the stuck thread is abandoned).
+"""
+
+from __future__ import annotations
+
+import io
+import multiprocessing
+import multiprocessing.connection
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Generator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from dataclasses import dataclass, field
+from typing import Any
+
+from optgait.nlp.solve import SolverCache
+from optgait.problem import GaitProblem
+from optgait.solution import Solution
+from optgait.sweep.plan import Value
+
+WARM_START_DEFAULT = False
+"""Warm-start each point from the nearest solved one? Measured by ``benchmarks/sweep.py``
+(see ``benchmarks/README.md``): on the seed 001 walk at coarse grids Ipopt takes as many
+iterations from a neighbour's primal solution as from the LIP guess (the interior-point method
+restarts from its barrier either way), and resampling the neighbour costs time, so it is off."""
+
+TIMEOUT_STATUSES = {"Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"}
+MEMORY = 256
+"""Solved points a workspace remembers as warm-start candidates."""
+
+
+def hard_limit(point_timeout: float) -> float:
+    """Wall time after which a point is stopped from outside [s].
+
+    The limit plus a grace of half of it (at least 2 s) for building the NLP, checking and
+    verifying: Ipopt's own limit (the point timeout) normally stops the point first.
+    """
+    return point_timeout + max(2.0, 0.5 * point_timeout)
+
+
+@dataclass(frozen=True)
+class Options:
+    """How each point is evaluated."""
+
+    verify: bool = True
+    """Run the whole-body verification on solved points."""
+    warm_start: bool = WARM_START_DEFAULT
+    """Start from the nearest point this worker has solved (else the problem's own guess)."""
+    point_timeout: float | None = None
+    """Wall-time limit of one point [s] (None: only the problem's ``solver.max_wall_time``)."""
+    keep_solutions: bool = False
+    """Return each point's ``solution.npz`` bytes (under ``solution_npz``) with its row."""
+    scales: dict[str, float] = field(default_factory=dict)
+    """Span of each numeric swept key, for warm-start distances (1 when absent)."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """One point to evaluate."""
+
+    index: int
+    values: dict[str, Value]
+    problem: GaitProblem
+    """The point's validated problem (base problem with ``values`` applied)."""
+
+
+class Workspace:
+    """What one worker (process or thread) keeps between points: solvers and solved points."""
+
+    def __init__(self) -> None:
+        self.cache = SolverCache()
+        self.solved: deque[tuple[int, dict[str, Value], Solution]] = deque(maxlen=MEMORY)
+
+    def nearest(self, values: dict[str, Value],
+                scales: dict[str, float]) -> tuple[int, Solution] | None:
+        """The remembered solved point closest to ``values`` (scaled Euclidean distance)."""
+        best: tuple[float, int, Solution] | None = None
+        for index, other, solution in self.solved:
+            d2 = 0.0
+            for key, value in values.items():
+                a, b = value, other.get(key)
+                if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
+                        and not isinstance(a, bool) and not isinstance(b, bool):
+                    d2 += ((float(a) - float(b)) / (scales.get(key) or 1.0)) ** 2
+                elif a != b:
+                    d2 += 1.0
+            if best is None or d2 < best[0]:
+                best = (d2, index, solution)
+        return None if best is None else (best[1], best[2])
+
+
+def worker_name() -> str:
+    """``host:pid`` of this process."""
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, Any]:
+    """Solve, check and (optionally) verify one point; every outcome becomes a row.
+
+    Never raises for a point's own failure: an exception while building, solving or verifying
+    is recorded in the row's ``error`` with status ``failed``.
+    """
+    from optgait.nlp.build import guess_from_solution
+    from optgait.pipeline import run
+
+    start = time.perf_counter()
+    row: dict[str, Any] = {"point": task.index, "params": dict(task.values),
+                           "worker": worker_name()}
+    try:
+        problem = task.problem
+        if options.point_timeout is not None:
+            limit = min(problem.solver.max_wall_time, options.point_timeout)
+            problem = problem.replace({"solver.max_wall_time": limit}, "--point-timeout")
+        warm = None
+        if options.warm_start:
+            near = workspace.nearest(task.values, options.scales)
+            if near is not None:
+                warm = guess_from_solution(problem, near[1])
+                row["warm_from"] = near[0]
+        outcome = run(problem, workspace.cache, warm)
+    except Exception as exc:  # a point's failure is data, never the sweep's end
+        row.update(status="failed", error=f"{type(exc).__name__}: {exc}",
+                   point_s=time.perf_counter() - start)
+        return row
+    res, chk = outcome.result, outcome.check
+    status = "timeout" if res.return_status in TIMEOUT_STATUSES else outcome.status
+    row.update(status=status, objective=res.objective, iterations=res.iterations,
+               solve_s=res.solve_s, build_s=outcome.nlp.build_s + res.setup_s,
+               zmp_min_margin_m=chk.zmp_min_margin, friction_max_usage=chk.friction_max_usage,
+               stability_min_margin_m=chk.stability_min_margin,
+               return_status=res.return_status)
+    if status != "solved":
+        row["error"] = outcome.message()
+    else:
+        workspace.solved.append((task.index, dict(task.values), outcome.solution))
+        if options.verify:
+            try:
+                from optgait.wholebody.verify import verify
+
+                checked = verify(problem, outcome.solution)
+                row["verdict"] = str(checked.verdict)
+                row["torque_max_Nm"] = checked.to_dict()["checks"]["torque_max_Nm"]
+            except Exception as exc:
+                row["error"] = f"verification failed: {type(exc).__name__}: {exc}"
+    if options.keep_solutions:
+        buffer = io.BytesIO()
+        outcome.solution.save(buffer)  # type: ignore[arg-type]  # np.savez takes a file
+        row["solution_npz"] = buffer.getvalue()
+    row["point_s"] = time.perf_counter() - start
+    return row
+
+
+def timeout_row(task: Task, limit: float, where: str) -> dict[str, Any]:
+    """The row of a point stopped from outside after ``limit`` seconds."""
+    return {"point": task.index, "params": dict(task.values), "status": "timeout",
+            "error": f"stopped after the hard limit of {limit:.3g} s ({where})",
+            "point_s": limit, "worker": where}
+
+
+# ------------------------------------------------------------------------------------------
+# Local worker processes
+
+
+def worker_main(fd: int) -> None:
+    """Body of a worker process: evaluate the tasks received on socket ``fd`` until it closes.
+
+    The first message is the :class:`Options`; each further one a :class:`Task` (None stops).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
+    conn = multiprocessing.connection.Connection(fd)
+    workspace = Workspace()
+    try:
+        options = conn.recv()
+        while True:
+            task = conn.recv()
+            if task is None:
+                return
+            conn.send(evaluate(task, options, workspace))
+    except (EOFError, OSError):  # the parent is gone
+        return
+
+
+class _Worker:
+    """A worker process started as ``python -m optgait.sweep.worker FD``.
+
+    A fresh interpreter rather than a fork: nothing of the parent (threads, the caller's
+    ``__main__``) is inherited, so the sweep works the same from a script, a notebook or the
+    command line.
+    """
+
+    def __init__(self, options: Options) -> None:
+        mine, theirs = socket.socketpair()
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "optgait.sweep.worker", str(theirs.fileno())],
+            pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
+        theirs.close()
+        self.conn = multiprocessing.connection.Connection(mine.detach())
+        self.conn.send(options)
+        self.task: Task | None = None
+        self.started = 0.0
+
+    def stop(self, kill: bool = False) -> None:
+        if kill:
+            self.process.kill()
+        else:
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
+        try:
+            self.process.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait(timeout=5.0)
+        self.conn.close()
+
+
+def run_local(tasks: Sequence[Task], options: Options,
+              workers: int | None = None) -> Generator[dict[str, Any], None, None]:
+    """Evaluate ``tasks`` in ``workers`` local processes (default: one per core).
+
+    Yields each row as its point finishes. Closing the iterator (or an exception in the
+    consumer, e.g. Ctrl-C) stops every worker.
+    """
+    count = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
+    if not tasks:
+        return
+    pending = deque(tasks)
+    pool = [_Worker(options) for _ in range(count)]
+    limit = hard_limit(options.point_timeout) if options.point_timeout is not None else None
+    try:
+        while pending or any(w.task is not None for w in pool):
+            for worker in pool:
+                if worker.task is None and pending:
+                    worker.task, worker.started = pending.popleft(), time.monotonic()
+                    worker.conn.send(worker.task)
+            busy = [w for w in pool if w.task is not None]
+            wait = None
+            if limit is not None:
+                wait = max(0.0, min(w.started + limit for w in busy) - time.monotonic())
+            ready = multiprocessing.connection.wait([w.conn for w in busy], timeout=wait)
+            for i, worker in enumerate(pool):
+                task = worker.task
+                if task is None:
+                    continue
+                if worker.conn in ready:
+                    try:
+                        row = worker.conn.recv()
+                    except (EOFError, OSError):
+                        worker.process.wait(timeout=5.0)
+                        row = {"point": task.index, "params": dict(task.values),
+                               "status": "failed", "worker": f"pid {worker.process.pid}",
+                               "error": "the worker process died (exit code "
+                                        f"{worker.process.returncode})",
+                               "point_s": time.monotonic() - worker.started}
+                        worker.stop(kill=True)
+                        pool[i] = worker = _Worker(options)
+                    worker.task = None
+                    yield row
+                elif limit is not None and time.monotonic() - worker.started >= limit:
+                    row = timeout_row(task, limit, f"worker process {worker.process.pid} "
+                                      "killed")
+                    worker.stop(kill=True)
+                    pool[i] = _Worker(options)
+                    yield row
+    finally:
+        for worker in pool:
+            worker.stop(kill=worker.task is not None)
+
+
+# ------------------------------------------------------------------------------------------
+# Dask distributed
+
+
+_local = threading.local()
+
+
+def evaluate_on_worker(task: Task, options: Options) -> dict[str, Any]:
+    """A Dask task: :func:`evaluate` with this worker thread's workspace and hard limit."""
+    workspace: Workspace | None = getattr(_local, "workspace", None)
+    if workspace is None:
+        workspace = _local.workspace = Workspace()
+    if options.point_timeout is None:
+        return evaluate(task, options, workspace)
+    executor: ThreadPoolExecutor | None = getattr(_local, "executor", None)
+    if executor is None:
+        executor = _local.executor = ThreadPoolExecutor(max_workers=1)
+    limit = hard_limit(options.point_timeout)
+    future = executor.submit(evaluate, task, options, workspace)
+    try:
+        return future.result(timeout=limit)
+    except FutureTimeout:
+        # The stuck thread cannot be killed; leave it (and its solvers) behind.
+        executor.shutdown(wait=False)
+        _local.executor = None
+        _local.workspace = None
+        return timeout_row(task, limit, f"{worker_name()} thread abandoned")
+
+
+def run_dask(tasks: Sequence[Task], options: Options,
+             scheduler: Any) -> Generator[dict[str, Any], None, None]:
+    """Evaluate ``tasks`` on a Dask cluster: ``scheduler`` is an address or a ``Client``.
+
+    Yields rows as futures complete. Closing the iterator cancels the remaining tasks.
+    """
+    from distributed import Client, as_completed
+
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler) if own else scheduler
+    futures: dict[Any, Task] = {}
+    try:
+        for task in tasks:
+            key = f"optgait-point-{task.index}-{os.getpid()}-{time.time_ns()}"
+            futures[client.submit(evaluate_on_worker, task, options, pure=False, key=key)] = task
+        for future in as_completed(list(futures)):
+            try:
+                row = future.result()
+            except Exception as exc:  # the worker died or the task could not run
+                task = futures[future]
+                row = {"point": task.index, "params": dict(task.values), "status": "failed",
+                       "error": f"Dask: {type(exc).__name__}: {exc}"}
+            yield row
+    finally:
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            client.cancel(pending)
+        if own:
+            client.close()

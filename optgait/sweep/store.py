@@ -1,0 +1,273 @@
+"""The sweep database: one SQLite row per finished point, safe to kill and resume.
+
+The file is in WAL mode with ``synchronous = FULL``: each row is one transaction, committed as
+its point finishes, so a sweep killed at any moment (Ctrl-C, SIGKILL, power loss) keeps every
+committed row whole and loses at most the points that were running. The point number is the
+primary key, so a point can never be stored twice. A ``meta`` table holds the resolved problem,
+the plan and their SHA-256 digests; reopening the file for a different problem or plan is
+refused unless the caller starts anew.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from optgait import __version__
+from optgait.sweep.errors import SweepError
+from optgait.sweep.plan import digest
+
+STATUSES = ("solved", "infeasible", "failed", "timeout")
+
+FIGURES: tuple[tuple[str, str, str], ...] = (
+    ("objective", "REAL", "objective value at the solution"),
+    ("iterations", "INTEGER", "Ipopt iterations"),
+    ("solve_s", "REAL", "time inside Ipopt [s]"),
+    ("build_s", "REAL", "NLP build plus solver creation (0 s when cached) [s]"),
+    ("point_s", "REAL", "wall time of the whole point in its worker [s]"),
+    ("zmp_min_margin_m", "REAL", "smallest ZMP distance inside the support polygon [m]"),
+    ("friction_max_usage", "REAL", "largest |F_t| / (mu F_n)"),
+    ("stability_min_margin_m", "REAL", "smallest stance-hip margin to the annulus [m]"),
+    ("torque_max_Nm", "REAL", "largest whole-body joint torque [N m]"),
+)
+"""Numeric key figures of a point: column name, SQL type, meaning."""
+
+COLUMNS: tuple[tuple[str, str], ...] = (
+    ("point", "INTEGER PRIMARY KEY"),
+    ("params", "TEXT NOT NULL"),
+    ("status", "TEXT NOT NULL CHECK (status IN ('solved', 'infeasible', 'failed', 'timeout'))"),
+    *((name, kind) for name, kind, _ in FIGURES),
+    ("verdict", "TEXT"),
+    ("return_status", "TEXT"),
+    ("error", "TEXT"),
+    ("warm_from", "INTEGER"),
+    ("worker", "TEXT"),
+    ("finished_at", "REAL"),
+)
+"""Columns of the ``points`` table (``params``: JSON object key -> value)."""
+
+NAMES = tuple(name for name, _ in COLUMNS)
+
+
+@dataclass(frozen=True)
+class Identity:
+    """What a database is a sweep of."""
+
+    problem: dict[str, Any]
+    """The resolved base problem (``GaitProblem.to_dict()``)."""
+    plan: dict[str, Any]
+    """The plan (``Plan.to_dict()``)."""
+    settings: dict[str, Any]
+    """Options that change what a row means (e.g. whether points are verified)."""
+
+    def digests(self) -> dict[str, str]:
+        """SHA-256 digests of the three parts."""
+        return {"problem_sha256": digest(self.problem), "plan_sha256": digest(self.plan),
+                "settings_sha256": digest(self.settings)}
+
+
+def _differences(old: Any, new: Any, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested dictionaries."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out: list[str] = []
+        for key in sorted(set(old) | set(new)):
+            out += _differences(old.get(key), new.get(key), f"{prefix}{key}.")
+        return out
+    return [] if old == new else [prefix.rstrip(".") or "(value)"]
+
+
+class Store:
+    """An open sweep database (one per process; only the sweep's client writes)."""
+
+    def __init__(self, path: str | Path, identity: Identity, new: bool = False) -> None:
+        """Open or create ``path`` for the sweep ``identity``.
+
+        Args:
+            path: The SQLite file (its directory is created).
+            identity: The problem, plan and settings of this sweep.
+            new: Delete an existing database first instead of resuming it.
+
+        Raises:
+            SweepError: The file holds another sweep (and ``new`` is false), or is not a
+                sweep database.
+
+        """
+        self.path = Path(path)
+        if self.path.exists() and self.path.is_dir():
+            raise SweepError(f"{self.path}: is a directory, not a database file")
+        if new:
+            for suffix in ("", "-wal", "-shm", "-journal"):
+                Path(f"{self.path}{suffix}").unlink(missing_ok=True)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+            self._conn.execute("PRAGMA journal_mode = WAL")
+            self._conn.execute("PRAGMA synchronous = FULL")
+            self._setup(identity)
+        except sqlite3.DatabaseError as exc:
+            raise SweepError(f"{self.path}: not a sweep database ({exc})") from None
+
+    def _setup(self, identity: Identity) -> None:
+        conn = self._conn
+        tables = {row[0] for row in conn.execute("SELECT name FROM sqlite_master "
+                                                 "WHERE type = 'table'")}
+        wanted = identity.digests()
+        if "meta" in tables:
+            meta = dict(conn.execute("SELECT key, value FROM meta"))
+            self._refuse_other(meta, identity, wanted)
+            return
+        if tables:
+            raise SweepError(f"{self.path}: an SQLite file that is not a sweep database "
+                             f"(tables {', '.join(sorted(tables))}); give another --db")
+        columns = ",\n  ".join(f"{name} {kind}" for name, kind in COLUMNS)
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            conn.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+            conn.execute(f"CREATE TABLE points (\n  {columns}\n)")
+            meta_rows = {**wanted, "problem": json.dumps(identity.problem, sort_keys=True),
+                         "plan": json.dumps(identity.plan, sort_keys=True),
+                         "settings": json.dumps(identity.settings, sort_keys=True),
+                         "points_planned": str(len(identity.plan["points"])),
+                         "created_at": str(time.time()), "optgait_version": __version__}
+            conn.executemany("INSERT INTO meta VALUES (?, ?)", meta_rows.items())
+            conn.execute("COMMIT")
+        except BaseException:
+            conn.execute("ROLLBACK")
+            raise
+
+    def _refuse_other(self, meta: dict[str, str], identity: Identity,
+                      wanted: dict[str, str]) -> None:
+        hint = "use --new to discard its rows and start again, or give another --db"
+        if meta.get("problem_sha256") != wanted["problem_sha256"]:
+            try:
+                fields = _differences(json.loads(meta.get("problem", "{}")), identity.problem)
+            except ValueError:
+                fields = []
+            what = f" (differs in {', '.join(fields[:6])}{', ...' if len(fields) > 6 else ''})" \
+                if fields else ""
+            raise SweepError(f"{self.path}: holds a sweep of another problem{what}; {hint}")
+        if meta.get("plan_sha256") != wanted["plan_sha256"]:
+            raise SweepError(f"{self.path}: holds a sweep with another plan (grid, random or "
+                             f"Latin-hypercube points); {hint}")
+        if meta.get("settings_sha256") != wanted["settings_sha256"]:
+            try:
+                fields = _differences(json.loads(meta.get("settings", "{}")),
+                                      identity.settings)
+            except ValueError:
+                fields = []
+            raise SweepError(f"{self.path}: holds a sweep made with other settings "
+                             f"({', '.join(fields) or 'settings'}); {hint}")
+
+    def done(self) -> set[int]:
+        """Numbers of the points that have a row."""
+        return {row[0] for row in self._conn.execute("SELECT point FROM points")}
+
+    def write(self, row: dict[str, Any]) -> None:
+        """Store one finished point in its own transaction.
+
+        Raises:
+            ValueError: ``row`` has an unknown column or status.
+            sqlite3.IntegrityError: The point already has a row.
+
+        """
+        unknown = set(row) - set(NAMES)
+        if unknown:
+            raise ValueError(f"unknown columns {sorted(unknown)}")
+        if row.get("status") not in STATUSES:
+            raise ValueError(f"status must be one of {', '.join(STATUSES)}, got "
+                             f"{row.get('status')!r}")
+        values = {name: _sql(row.get(name)) for name in NAMES}
+        if isinstance(row.get("params"), dict):
+            values["params"] = json.dumps(row["params"], sort_keys=True)
+        values["finished_at"] = values["finished_at"] or time.time()
+        marks = ", ".join("?" for _ in NAMES)
+        with self._conn_tx():
+            self._conn.execute(f"INSERT INTO points ({', '.join(NAMES)}) VALUES ({marks})",
+                               [values[name] for name in NAMES])
+
+    def write_many(self, rows: Iterable[dict[str, Any]]) -> None:
+        """Store several rows, each in its own transaction."""
+        for row in rows:
+            self.write(row)
+
+    def _conn_tx(self) -> _Transaction:
+        return _Transaction(self._conn)
+
+    def close(self) -> None:
+        """Close the connection (committed rows are on disk already)."""
+        self._conn.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class _Transaction:
+    """``BEGIN IMMEDIATE`` ... ``COMMIT`` (``ROLLBACK`` on any exception)."""
+
+    def __init__(self, conn: sqlite3.Connection) -> None:
+        self.conn = conn
+
+    def __enter__(self) -> None:
+        self.conn.execute("BEGIN IMMEDIATE")
+
+    def __exit__(self, kind: object, *rest: object) -> None:
+        self.conn.execute("COMMIT" if kind is None else "ROLLBACK")
+
+
+def _sql(value: Any) -> Any:
+    """A value SQLite stores as is: NumPy scalars unwrapped, non-finite floats as NULL."""
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def read_meta(path: str | Path) -> dict[str, Any]:
+    """The ``meta`` table of a sweep database, JSON fields decoded."""
+    with _read_only(path) as conn:
+        meta: dict[str, Any] = dict(conn.execute("SELECT key, value FROM meta"))
+    for key in ("problem", "plan", "settings"):
+        if key in meta:
+            meta[key] = json.loads(meta[key])
+    return meta
+
+
+class _read_only:
+    """``with _read_only(path) as conn``: a read-only connection to a sweep database."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise SweepError(f"{self.path}: no such sweep database")
+
+    def __enter__(self) -> sqlite3.Connection:
+        try:
+            self.conn = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, timeout=30.0)
+            self.conn.execute("SELECT 1 FROM points LIMIT 1")
+            self.conn.execute("SELECT 1 FROM meta LIMIT 1")
+        except sqlite3.DatabaseError as exc:
+            raise SweepError(f"{self.path}: not a sweep database ({exc})") from None
+        return self.conn
+
+    def __exit__(self, *exc: object) -> None:
+        self.conn.close()
+
+
+def read_rows(path: str | Path) -> list[dict[str, Any]]:
+    """Every stored point as a dictionary (``params`` decoded), in point order."""
+    with _read_only(path) as conn:
+        cursor = conn.execute(f"SELECT {', '.join(NAMES)} FROM points ORDER BY point")
+        rows = [dict(zip(NAMES, values, strict=True)) for values in cursor]
+    for row in rows:
+        row["params"] = json.loads(row["params"])
+    return rows
