@@ -95,6 +95,55 @@ class WarmStart(str, enum.Enum):
     """CoM resting over the ZMP reference at the nominal height; no smoothing."""
 
 
+class RobotModel(str, enum.Enum):
+    """Which whole-body model verifies the gait (``optgait.wholebody.models.model_for``)."""
+
+    NONE = "none"
+    """No whole-body model: the gait is not verified beyond the point-mass check."""
+    SEED000_WAP2 = "seed000_wap2"
+    """Seed 000: WAP-2 exoskeleton plus wearer (l1 = 0.38 m, l2 = 0.465 m)."""
+    SEED001_BIPED12 = "seed001_biped12"
+    """Seed 001 Table 1: 12-DOF biped (hip 3, knee 1, ankle 2 per leg)."""
+    SEED002_BIPED14 = "seed002_biped14"
+    """Seed 002 Table 3: 14-DOF biped with a 2-DOF balance weight."""
+    URDF = "urdf"
+    """Any biped read from ``robot.urdf``, with the frames named in ``[robot.frames]``."""
+
+
+class SolePoints(str, enum.Enum):
+    """Where the contact forces of a sole are computed."""
+
+    MODEL = "model"
+    """The model's own: A, B, C for seed 002 (its Fig. 5), the four corners otherwise."""
+    CORNERS = "corners"
+    """The four corners of the ``[foot]`` rectangle."""
+    ABC = "abc"
+    """Seed 002 Fig. 5 from ``[foot]``: A at the heel edge (laterally centred), B and C at
+    the inner and outer toe corners."""
+
+
+@dataclass(frozen=True)
+class RobotFrames:
+    """Frames of a URDF biped (read only with ``robot.model = "urdf"``).
+
+    Each name is a Pinocchio frame of the loaded model: a link, or a joint of the URDF.
+    The seed models and the URDFs optgait exports use these default names.
+    """
+
+    left_ankle: str = "left_ankle"
+    """Frame at the left ankle joint centre; the sole plane is ``foot.ankle_height`` below."""
+    right_ankle: str = "right_ankle"
+    """Frame at the right ankle joint centre."""
+    left_hip: str = "left_hip"
+    """Frame at the left hip joint centre."""
+    right_hip: str = "right_hip"
+    """Frame at the right hip joint centre."""
+    trunk: str = "trunk"
+    """Frame whose orientation the whole-body IK holds (pelvis or trunk)."""
+    sole_points: SolePoints = SolePoints.MODEL
+    """Contact points of each sole (a URDF biped's ``model`` points are the corners)."""
+
+
 @dataclass(frozen=True)
 class Robot:
     """Point-mass robot with two two-link legs (seed 000 Fig. 3)."""
@@ -123,8 +172,14 @@ class Robot:
     """Largest hip extension as a negative flexion angle [deg] (thigh behind the vertical)."""
     hip_flexion_max: float = _num(100.0, "deg", ge=-90.0, le=150.0)
     """Largest hip flexion [deg] (thigh ahead of the vertical)."""
+    model: RobotModel = RobotModel.NONE
+    """Whole-body model used for verification (not read by the NLP). A seed model's mass,
+    standing CoM height, hip width and leg lengths agree with its bundled problem file."""
     urdf: str | None = None
-    """Optional URDF of the whole-body model used for verification (not read by the NLP)."""
+    """URDF file of the whole-body model, relative to the problem file; required with
+    ``model = "urdf"`` and refused with any other model."""
+    frames: RobotFrames = field(default_factory=RobotFrames)
+    """Frames of a URDF biped."""
 
 
 @dataclass(frozen=True)
@@ -390,6 +445,7 @@ def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> G
         raise ProblemError(source, "", f"not valid TOML ({exc})") from None
     for key, value in (overrides or {}).items():
         _set_path(raw, key, value, "--set")
+    _resolve_urdf_path(raw, path.parent)
     try:
         return problem_from_dict(raw, source)
     except ProblemError as exc:
@@ -397,6 +453,14 @@ def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> G
             raise ProblemError(f"--set {exc.field}={overrides[exc.field]!r}", exc.field,
                                exc.message) from None
         raise
+
+
+def _resolve_urdf_path(raw: dict[str, Any], folder: Path) -> None:
+    """Make a relative ``robot.urdf`` relative to the problem file's folder (in place)."""
+    robot = raw.get("robot")
+    if isinstance(robot, dict) and isinstance(robot.get("urdf"), str) and robot["urdf"] \
+            and "\0" not in robot["urdf"] and not Path(robot["urdf"]).is_absolute():
+        robot["urdf"] = str(folder / robot["urdf"])
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -595,6 +659,7 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
                            "the hip angle of constraints.stability_circle.hip_angle changes "
                            "infinitely fast with the leg length; use >= 1 deg (5 deg is "
                            "typical of stance) or set hip_angle = false")
+    _validate_robot_model(robot, source)
     if robot.hip_flexion_min >= robot.hip_flexion_max:
         raise ProblemError(source, "robot.hip_flexion_max",
                            f"must be > robot.hip_flexion_min ({robot.hip_flexion_min:g} deg)")
@@ -643,6 +708,21 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
                            f"{problem.discretisation.dt:g} s gives {nodes:.0f} nodes; at most "
                            f"{MAX_NODES} are allowed")
     _validate_reach(problem, source)
+
+
+def _validate_robot_model(robot: Robot, source: str) -> None:
+    """``robot.urdf`` goes with ``robot.model = "urdf"``, and frame names are not empty."""
+    if robot.model is RobotModel.URDF and not robot.urdf:
+        raise ProblemError(source, "robot.urdf", "is required with robot.model = 'urdf' (the "
+                           "path of the URDF file, relative to the problem file)")
+    if robot.model is not RobotModel.URDF and robot.urdf is not None:
+        raise ProblemError(source, "robot.urdf", f"is read only with robot.model = 'urdf', "
+                           f"but robot.model is {robot.model.value!r}")
+    for f in dataclasses.fields(RobotFrames):
+        name = getattr(robot.frames, f.name)
+        if isinstance(name, str) and not name.strip():
+            raise ProblemError(source, f"robot.frames.{f.name}", "must name a frame, got an "
+                               "empty string")
 
 
 def _validate_reach(problem: GaitProblem, source: str) -> None:
