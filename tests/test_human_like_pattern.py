@@ -6,12 +6,23 @@ the ERRATA corrections), so the checks do not read the library's own ZMP back.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
+from scipy import integrate
 
-from optgait.patterns.human_like import HumanLikeParams, com_pattern, defects
+from optgait.patterns.human_like import (
+    DEFECT_ROWS,
+    ComVariant,
+    HumanLikeParams,
+    com_pattern,
+    com_pattern_consistent,
+    defect_table,
+    defects,
+)
+from optgait.plot.seed001 import com_figure, zmp_figure
 
 PARAMS = [HumanLikeParams.fig7(), HumanLikeParams.section4()]
 IDS = ["fig7", "section4"]
@@ -169,3 +180,152 @@ def test_parameter_sets_and_validation() -> None:
         HumanLikeParams(t_c=0.6)
     with pytest.raises(ValueError, match="2 t_d"):
         HumanLikeParams(t_d=1.0, t_c=0.4)
+
+
+# --------------------------------------------------------------------------------------
+# The consistent variant: the periodic exact solution of eq. 4 for the same ZMP
+
+
+def _paper_zmp(p: HumanLikeParams, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eqs. 1 and 2 re-typed for any step n (mirrored y for odd n), corrected a_1."""
+    n = np.floor(t / p.period)
+    tau = t - n * p.period
+    sign = np.where(n % 2 == 0, 1.0, -1.0)
+    kx, ky = p.k_x, p.k_y
+    a1 = (p.l_f + p.l_b) / (p.period - p.t_d - p.t_c)
+    px = np.select([tau < p.t_d, tau < p.period - p.t_c],
+                   [kx / p.t_d * tau, a1 * (tau - p.t_d) + p.b - p.l_b],
+                   2 * p.b - kx * p.t_c / p.t_d + kx / p.t_d * (tau - (p.period - p.t_c)))
+    py = np.select([tau < p.t_d, tau < p.period - p.t_c],
+                   [ky / p.t_d * tau, np.full_like(tau, p.a)],
+                   p.t_c / p.t_d * ky - ky / p.t_d * (tau - (p.period - p.t_c)))
+    return 2 * p.b * n + px, sign * py
+
+
+def _boundaries(p: HumanLikeParams, steps: int = 2) -> list[float]:
+    inner = [n * p.period + b for n in range(steps)
+             for b in (0.0, p.t_d, p.period - p.t_d, p.period - p.t_c)]
+    return [*inner[1:], steps * p.period]
+
+
+@pytest.mark.parametrize("p", PARAMS, ids=IDS)
+def test_consistent_variant_solves_eq4_everywhere(p: HumanLikeParams) -> None:
+    w2 = p.g / p.z_c
+    bounds = [0.0, *_boundaries(p)]
+    for a, b in itertools.pairwise(bounds):
+        t = np.linspace(a + 2 * H, b - 2 * H, 301)
+        for axis in (0, 1):
+            def c(tt: np.ndarray, axis: int = axis) -> np.ndarray:
+                return com_pattern_consistent(p, tt)[axis]
+
+            residual = _second_diff(c, t) - w2 * (c(t) - _paper_zmp(p, t)[axis])
+            assert np.max(np.abs(residual)) < LIP_TOL, (axis, a, b)
+
+
+@pytest.mark.parametrize("p", PARAMS, ids=IDS)
+def test_consistent_variant_is_continuous_and_periodic(p: HumanLikeParams) -> None:
+    eps = 1e-9
+    for b in _boundaries(p, steps=3):
+        lo, hi = com_pattern_consistent(p, np.array([b - eps, b + eps]))[:2]
+        # |c'| < 0.5 m/s, so 2 eps |c'| < 1e-9 m for a continuous CoM.
+        assert abs(float(lo[1] - lo[0])) < 1e-8 and abs(float(hi[1] - hi[0])) < 1e-8, b
+        # Velocity limits from each side: the central difference 2H inside, carried to b by
+        # its second difference (Taylor; error (2H)^2 / 2 |c^(3)| + rounding, both < 1e-6 m/s
+        # for |c^(3)| < 5 m/s^3). A C1 CoM gives equal limits.
+        for axis in (0, 1):
+            def c(tt: np.ndarray, axis: int = axis) -> np.ndarray:
+                return com_pattern_consistent(p, tt)[axis]
+
+            tl, tr = np.array(b - 2 * H), np.array(b + 2 * H)
+            left = float(_first_diff(c, tl) + 2 * H * _second_diff(c, tl))
+            right = float(_first_diff(c, tr) - 2 * H * _second_diff(c, tr))
+            assert abs(right - left) < 1e-5, (axis, b)
+    t = np.linspace(0.0, p.period, 777)
+    cx, cy, _ = com_pattern_consistent(p, t)
+    cx2, cy2, _ = com_pattern_consistent(p, t + p.period)
+    np.testing.assert_allclose(cx2, cx + 2 * p.b, atol=1e-12)
+    np.testing.assert_allclose(cy2, -cy, atol=1e-12)
+
+
+@pytest.mark.parametrize("p", PARAMS, ids=IDS)
+def test_consistent_variant_equals_the_convolution_integral(p: HumanLikeParams) -> None:
+    """The bounded solution of c'' = w^2 (c - p) is (w / 2) int exp(-w |t - s|) p(s) ds.
+
+    Quadrature (scipy's adaptive quad, breakpoints at the ZMP jumps) over 14 s on either
+    side: the kernel's tail exp(-w 14) ~ 2e-20 times |p| < 3 m is negligible.
+    """
+    w = math.sqrt(p.g / p.z_c)
+    span = 14.0
+    jumps = [n * p.period + b for n in range(-8, 12) for b in (0.0, p.t_d, p.period - p.t_c)]
+    for t0 in (0.13, 0.5 + 1e-3, 0.97, 1.55, 1.8, 2.31, 3.95):
+        expected = []
+        for axis in (0, 1):
+            def integrand(s: float, axis: int = axis, t0: float = t0) -> float:
+                return float(_paper_zmp(p, np.array([s]))[axis][0]) * math.exp(-w * abs(t0 - s))
+
+            pts = sorted(j for j in [*jumps, t0] if t0 - span < j < t0 + span)
+            total = 0.0
+            for a, b in itertools.pairwise([t0 - span, *pts, t0 + span]):
+                total += integrate.quad(integrand, a, b, epsabs=1e-13, epsrel=1e-12)[0]
+            expected.append(0.5 * w * total)
+        got = com_pattern_consistent(p, np.array([t0]))
+        assert float(got[0][0]) == pytest.approx(expected[0], abs=1e-9), t0
+        assert float(got[1][0]) == pytest.approx(expected[1], abs=1e-9), t0
+
+
+@pytest.mark.parametrize("p", PARAMS, ids=IDS)
+def test_consistent_defects(p: HumanLikeParams) -> None:
+    d = defects(p, variant=ComVariant.CONSISTENT)
+    for key, value in d.items():
+        if "_pos_jump_" in key or key == "x_jump_end_ssp_m":
+            assert abs(value) < 1e-10, key
+        elif "_vel_jump_" in key:
+            assert abs(value) < 1e-8, key
+        elif "_lip_residual_" in key:
+            assert value < DEFECT_TOL, key
+    # The acceleration jumps only where the ZMP jumps: c'' = w^2 (c - p) with c continuous,
+    # so the jump is -w^2 times the ZMP jump. Eq. 1: at t_d from K_x to B - l_b; at T - t_c
+    # from the toe B + l_f back to 2 B - K_x t_c / t_d. Eq. 2: at t_d from K_y to A, at
+    # T - t_c from A to K_y t_c / t_d.
+    w2 = p.g / p.z_c
+    kx, ky = p.k_x, p.k_y
+    assert d["x_acc_jump_at_t_d_m_per_s2"] == pytest.approx(-w2 * (p.b - p.l_b - kx), rel=1e-5)
+    zmp_jump = 2 * p.b - kx * p.t_c / p.t_d - (p.b + p.l_f)
+    assert d["x_acc_jump_at_T_minus_t_c_m_per_s2"] == pytest.approx(-w2 * zmp_jump, rel=1e-5)
+    assert d["y_acc_jump_at_t_d_m_per_s2"] == pytest.approx(-w2 * (p.a - ky), rel=1e-5)
+    assert abs(d["y_acc_jump_at_T_minus_t_d_m_per_s2"]) < 1e-6  # no ZMP change there
+    assert d["y_acc_jump_at_T_minus_t_c_m_per_s2"] == pytest.approx(
+        -w2 * (ky * p.t_c / p.t_d - p.a), rel=1e-5)
+    # The published pattern's defects are real where the consistent one has none.
+    pub = defects(p)
+    assert abs(pub["x_jump_end_ssp_m"]) > 0.05
+    assert pub["y_lip_residual_ssp_tail_m_per_s2"] > 0.8
+
+
+def test_defect_table_rows() -> None:
+    rows = defect_table(HumanLikeParams.fig7())
+    assert [r[0] for r in rows] == [label for _, label in DEFECT_ROWS]
+    jump = dict((r[0], r[1:]) for r in rows)["x position jump at T - t_c [m]"]
+    assert jump[0] == pytest.approx(-0.0570, abs=1e-4) and abs(jump[1]) < 1e-10
+
+
+def test_pattern_figures_draw_the_data() -> None:
+    p = HumanLikeParams.fig7()
+    t = np.linspace(0.0, 2 * p.period, 801)
+    px, py = _paper_zmp(p, t)
+    ssp = [(p.t_d, p.period - p.t_c), (p.period + p.t_d, 2 * p.period - p.t_c)]
+    fig = zmp_figure(t, px, py, ssp)
+    axes = fig.get_axes()
+    assert len(axes) == 2
+    np.testing.assert_array_equal(axes[0].get_lines()[0].get_ydata(), px)
+    np.testing.assert_array_equal(axes[1].get_lines()[0].get_ydata(), py)
+    com = {"published": com_pattern(p, t), "consistent": com_pattern_consistent(p, t)}
+    fig = com_figure(t, com, zmp=(px, py), single_support=ssp)
+    axes = fig.get_axes()
+    assert len(axes) == 3
+    # x axis: the ZMP, then the two CoM patterns in order; z axis: the two CoM heights.
+    lines = axes[0].get_lines()
+    np.testing.assert_array_equal(lines[1].get_ydata(), com["published"][0])
+    np.testing.assert_array_equal(lines[2].get_ydata(), com["consistent"][0])
+    np.testing.assert_array_equal(axes[2].get_lines()[0].get_ydata(), com["published"][2])
+    fig.canvas.draw()  # type: ignore[no-untyped-call]
