@@ -225,8 +225,10 @@ class _Kinematics:
 
     def error(self, q: Array, com: Array, left: Array, right: Array, rot_left: Array,
               rot_right: Array, kinematics: bool = True) -> Array:
-        """Stacked task error e (18,) at ``q`` (forward kinematics only, unless the data
-        already hold ``q``'s placements)."""
+        """Stacked task error e (18,) at ``q``.
+
+        With ``kinematics=False`` the placements already in the data (of ``q``) are used.
+        """
         model, data = self.model, self.data
         if kinematics:
             pin.framesForwardKinematics(model, data, q)
@@ -275,8 +277,10 @@ class _Factor:
 
     def step(self, e: Array) -> Array:
         if self.tall:
-            return np.linalg.solve(self.normal, self.jac.T @ e)
-        return self.jac.T @ np.linalg.solve(self.normal, e)
+            out: Array = np.linalg.solve(self.normal, self.jac.T @ e)
+            return out
+        out = self.jac.T @ np.linalg.solve(self.normal, e)
+        return out
 
 
 def _step(jac: Array, e: Array, damping2: float) -> Array:

@@ -1,0 +1,361 @@
+"""Floating-base inverse dynamics, the contact wrench of each foot and the sole-point forces.
+
+For a floating base the equation of motion ``M a + b = tau + J_L^T w_L + J_R^T w_R`` has no
+actuator in its first six rows, so ``rnea(q, v, a)[:6]`` *is* the total contact wrench
+(expressed in the base frame); the joint torques follow once the wrench is split between the
+feet, ``tau = rnea(q, v, a) - J_L^T w_L - J_R^T w_R`` (whose base rows then vanish).
+
+- Single support: the stance foot carries the total wrench.
+- Double support: a QP (proxsuite) splits it.  Unknowns: each foot's wrench ``w = (f, n)``
+  at its ankle frame origin in world axes.  Equalities: the two add up to the total.
+  Inequalities, per foot: ``f_z >= min_normal_force``; the friction pyramid inscribed in the
+  cone, ``|f_x|, |f_y| <= mu f_z / sqrt(2)`` (so a feasible split is inside the true cone);
+  the centre of pressure inside the convex hull of the foot's sole points.  The yaw moment is
+  left free.  Criterion: minimise ``sum_feet |f|^2 + |n_c|^2 / l^2``, with ``n_c`` the moment
+  about the centre of the sole points on the ground and ``l = moment_length`` (0.1 m): the
+  smallest forces, each foot's centre of pressure as central as the total wrench allows.
+- Sole points: the normal forces at the model's sole points (A, B, C of seed 002, exactly
+  determined by ``optgait.contact.three_point_forces``; four corners otherwise, the
+  minimum-norm non-negative set, by a QP where the plain minimum-norm set has a negative
+  entry) carry each foot's normal force and horizontal moments.
+
+Feet in contact are taken flat (the ankle frames' axes parallel to the world's), as the gait
+NLP plans them; wrenches are forces of the ground on the robot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from optgait.geometry import convex_hull, halfplanes
+from optgait.wholebody.base import WholeBodyModel
+from optgait.zmp import zmp_from_wrench
+
+Array = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """Physical limits and the criterion of the double-support split."""
+
+    mu: float = 0.7
+    """Friction coefficient (the pyramid uses mu / sqrt(2))."""
+    min_normal_force: float = 0.0
+    """Smallest normal force a loaded foot may carry in double support [N]."""
+    moment_length: float = 0.1
+    """Length l that weighs moments against forces in the criterion [m]."""
+    eps: float = 1e-10
+    """Absolute tolerance of the QP solver [N, N m]."""
+
+
+@dataclass(frozen=True)
+class ContactForces:
+    """Per-sample wrenches of the ground on the robot, world axes, force then moment."""
+
+    total: Array
+    """(N, 6) total contact wrench, moment about the world origin [N, N m]."""
+    left: Array
+    """(N, 6) left foot wrench, moment about the left ankle frame origin."""
+    right: Array
+    """(N, 6) right foot wrench, moment about the right ankle frame origin."""
+    split_ok: BoolArray
+    """(N,) the double-support QP found a split inside both cones and soles (True in
+    single support)."""
+    sole_left: Array
+    """(N, k) normal forces at the left sole points [N] (0 while the foot swings)."""
+    sole_right: Array
+    """(N, k) normal forces at the right sole points [N]."""
+    zmp: Array
+    """(N, 2) ZMP of the total wrench on z = 0 [m]."""
+
+
+def skew(r: Array) -> Array:
+    """Cross-product matrices (..., 3, 3) of vectors (..., 3)."""
+    r = np.asarray(r, dtype=float)
+    out = np.zeros((*r.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -r[..., 2], r[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = r[..., 2], -r[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -r[..., 1], r[..., 0]
+    return out
+
+
+def quaternion_matrix(quat: Array) -> Array:
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in Pinocchio's (x, y, z, w)."""
+    x, y, z, w = (quat[:, i] for i in range(4))
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=1)
+
+
+def generalized_forces(model: pin.Model, q: Array, v: Array, a: Array) -> Array:
+    """``rnea(q, v, a)`` for every sample (N, nv), batched (``pin.rneaInParallel``)."""
+    pool = pin.ModelPool(model, 1)
+    tau = pin.rneaInParallel(1, pool, np.ascontiguousarray(q.T), np.ascontiguousarray(v.T),
+                             np.ascontiguousarray(a.T))
+    return np.asarray(tau).reshape(model.nv, len(q)).T.copy()
+
+
+def total_contact_wrench(q: Array, rnea: Array) -> Array:
+    """Total contact wrench (N, 6) in world axes about the origin from the base rows.
+
+    ``rnea[:, :6]`` is the wrench in the free-flyer frame about its origin; rotate it to the
+    world and move its moment from the base origin ``q[:, :3]`` to the world origin.
+    """
+    rot = quaternion_matrix(q[:, 3:7])
+    force = np.einsum("nij,nj->ni", rot, rnea[:, :3])
+    moment = np.einsum("nij,nj->ni", rot, rnea[:, 3:6]) + np.cross(q[:, :3], force)
+    return np.hstack([force, moment])
+
+
+def shift_wrench(wrench: Array, point: Array) -> Array:
+    """The wrench (N, 6) about the origin moved to ``point`` (N, 3): ``n_p = n - p x f``."""
+    f = wrench[:, :3]
+    return np.hstack([f, wrench[:, 3:] - np.cross(point, f)])
+
+
+class _FootGeometry:
+    """Inequality rows on one foot's wrench (at the ankle, world axes): cone, CoP, f_z."""
+
+    def __init__(self, sole: Array, mu: float, f_min: float) -> None:
+        sole = np.asarray(sole, dtype=float)
+        self.height = float(-np.mean(sole[:, 2]))
+        h = self.height
+        hull = convex_hull(sole[:, :2])
+        if len(hull) < 3:
+            raise ValueError("the sole points span no area; a foot needs three points not on "
+                             "a line")
+        normals, offsets = halfplanes(hull)
+        m = mu / math.sqrt(2.0)
+        rows = [
+            [1.0, 0.0, -m, 0.0, 0.0, 0.0], [-1.0, 0.0, -m, 0.0, 0.0, 0.0],
+            [0.0, 1.0, -m, 0.0, 0.0, 0.0], [0.0, -1.0, -m, 0.0, 0.0, 0.0],
+        ]
+        # CoP (dx, dy) = (-(n_y + h f_x), n_x - h f_y) / f_z; a . d <= b  times f_z > 0
+        for (ax, ay), b in zip(normals, offsets, strict=True):
+            rows.append([-ax * h, -ay * h, -b, ay, -ax, 0.0])
+        self.c = np.array(rows)
+        self.u = np.zeros(len(rows))
+        self.l = np.full(len(rows), -1e20)
+        # f_z >= f_min
+        self.c = np.vstack([self.c, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+        self.l = np.append(self.l, f_min)
+        self.u = np.append(self.u, 1e20)
+        self.centre = np.array([*np.mean(hull, axis=0), -h])
+
+
+def _criterion(centre: Array, length: float) -> Array:
+    """Hessian (6, 6) of |f|^2 + |n - r x f|^2 / l^2 for one foot's wrench (f, n)."""
+    s = skew(centre)
+    # n_c = n - s f = [-s, I] w
+    m = np.hstack([-s, np.eye(3)]) / length
+    f = np.hstack([np.eye(3), np.zeros((3, 3))])
+    return 2.0 * (f.T @ f + m.T @ m)
+
+
+def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
+                         sole_left: Array, sole_right: Array,
+                         settings: ContactSettings | None = None
+                         ) -> tuple[Array, Array, BoolArray]:
+    """Split total wrenches between two flat feet with the QP described in the module.
+
+    Parameters
+    ----------
+    total
+        (N, 6) total contact wrench, moment about the world origin.
+    ankle_left, ankle_right
+        (N, 3) ankle frame origins [m].
+    sole_left, sole_right
+        (k, 3) sole points in the ankle frames [m].
+    settings
+        Friction coefficient, smallest normal force, criterion length.
+
+    Returns
+    -------
+    ``(left, right, ok)``: (N, 6) wrenches at each ankle (world axes) and (N,) whether the QP
+    was solved; where it was not (no split inside the cones and soles), the equality-only
+    minimiser of the criterion is returned instead.
+
+    """
+    from proxsuite import proxqp
+
+    settings = settings or ContactSettings()
+    n = len(total)
+    feet = [_FootGeometry(sole_left, settings.mu, settings.min_normal_force),
+            _FootGeometry(sole_right, settings.mu, settings.min_normal_force)]
+    hess = np.zeros((12, 12))
+    hess[:6, :6] = _criterion(feet[0].centre, settings.moment_length)
+    hess[6:, 6:] = _criterion(feet[1].centre, settings.moment_length)
+    c = np.zeros((len(feet[0].c) + len(feet[1].c), 12))
+    c[: len(feet[0].c), :6] = feet[0].c
+    c[len(feet[0].c):, 6:] = feet[1].c
+    lo = np.concatenate([feet[0].l, feet[1].l])
+    hi = np.concatenate([feet[0].u, feet[1].u])
+    left = np.zeros((n, 6))
+    right = np.zeros((n, 6))
+    ok = np.zeros(n, dtype=bool)
+    qp = proxqp.dense.QP(12, 6, len(lo))
+    qp.settings.eps_abs = settings.eps
+    qp.settings.eps_rel = 0.0
+    qp.settings.verbose = False
+    qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    last_anchor: tuple[float, ...] | None = None
+    g = np.zeros(12)
+    eq = np.zeros((6, 12))
+    eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
+    for k in range(n):
+        anchor = (*ankle_left[k], *ankle_right[k])
+        if anchor != last_anchor:
+            eq[3:, :3] = skew(ankle_left[k])
+            eq[3:, 6:9] = skew(ankle_right[k])
+            if last_anchor is None:
+                qp.init(hess, g, eq, total[k], c, lo, hi)
+            else:
+                qp.update(A=eq, b=total[k])
+            last_anchor = anchor
+        else:
+            qp.update(b=total[k])
+        x, solved = _solve(qp, eq, total[k], c, lo, hi, settings.eps)
+        if not solved:  # a warm start from an infeasible sample can stall: start cold
+            qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+            x, solved = _solve(qp, eq, total[k], c, lo, hi, settings.eps)
+            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        if not solved:
+            x = _equality_only(hess, eq, total[k])
+        left[k], right[k], ok[k] = x[:6], x[6:], solved
+    return left, right, ok
+
+
+def _solve(qp: object, eq: Array, b: Array, c: Array, lo: Array, hi: Array,
+           eps: float) -> tuple[Array, bool]:
+    """Solve the set-up QP; solved means proxsuite says so and the constraints hold."""
+    from proxsuite import proxqp
+
+    qp.solve()  # type: ignore[attr-defined]
+    results = qp.results  # type: ignore[attr-defined]
+    x = np.array(results.x)
+    if results.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+        return x, False
+    cx = c @ x
+    viol = max(float(np.max(cx - hi, initial=0.0)), float(np.max(lo - cx, initial=0.0)),
+               float(np.max(np.abs(eq @ x - b))))
+    return x, viol <= 1e3 * eps + 1e-9 * float(np.abs(b).max())
+
+
+def _equality_only(hess: Array, eq: Array, b: Array) -> Array:
+    """Minimiser of x^T H x / 2 subject to E x = b (the KKT system)."""
+    n, m = hess.shape[0], eq.shape[0]
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n] = hess
+    kkt[:n, n:] = eq.T
+    kkt[n:, :n] = eq
+    return np.linalg.solve(kkt, np.concatenate([np.zeros(n), b]))[:n]
+
+
+def sole_normal_forces(points: Array, wrench: Array) -> Array:
+    """Normal forces (N, k) at a flat foot's sole points carrying its wrench at the ankle.
+
+    Three points: the exact solution (``optgait.contact.three_point_forces``).  More: the
+    minimum-norm set, replaced by the minimum-norm *non-negative* set (a QP) at samples where
+    it has a negative entry and a non-negative one exists.  Equations:
+    ``sum f_j = F_z``, ``sum d_jy f_j = M_x - h F_y``, ``-sum d_jx f_j = M_y + h F_x``.
+    """
+    pts = np.asarray(points, dtype=float)
+    h = float(-np.mean(pts[:, 2]))
+    if len(pts) == 3:
+        try:
+            from optgait.contact import three_point_forces
+        except ImportError:  # pragma: no cover - the general path below is the same solve
+            pass
+        else:
+            ankles = np.zeros((len(wrench), 3))
+            ankles[:, 2] = h
+            return three_point_forces(pts[:, :2], ankles, wrench[:, :3], wrench[:, 3:],
+                                      ground_height=0.0)
+    f, m = wrench[:, :3], wrench[:, 3:]
+    g = np.vstack([np.ones(len(pts)), pts[:, 1], -pts[:, 0]])
+    rhs = np.column_stack([f[:, 2], m[:, 0] - h * f[:, 1], m[:, 1] + h * f[:, 0]])
+    forces = rhs @ np.linalg.pinv(g).T
+    negative = np.flatnonzero(forces.min(axis=1) < 0.0)
+    if negative.size:
+        from proxsuite import proxqp
+
+        k = len(pts)
+        qp = proxqp.dense.QP(k, 3, k)
+        qp.settings.eps_abs = 1e-10
+        qp.settings.eps_rel = 0.0
+        qp.init(np.eye(k), np.zeros(k), g, rhs[negative[0]], np.eye(k), np.zeros(k),
+                np.full(k, 1e20))
+        for i in negative:
+            qp.update(b=rhs[i])
+            qp.solve()
+            x = qp.results.x
+            if (qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
+                    and np.abs(g @ x - rhs[i]).max() <= 1e-6 * max(1.0, abs(rhs[i]).max())):
+                forces[i] = np.maximum(x, 0.0)
+    return forces
+
+
+def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
+                   ankle_right: Array, contact_left: BoolArray, contact_right: BoolArray,
+                   settings: ContactSettings | None = None) -> ContactForces:
+    """The total wrench, its split between the feet and the sole-point forces.
+
+    ``ankle_left``/``ankle_right`` are the ankle frame origins of the whole-body motion
+    (N, 3); ``contact_*`` say which feet are on the ground.
+    """
+    settings = settings or ContactSettings()
+    total = total_contact_wrench(q, rnea)
+    n = len(q)
+    left = np.zeros((n, 6))
+    right = np.zeros((n, 6))
+    ok = np.ones(n, dtype=bool)
+    only_left = contact_left & ~contact_right
+    only_right = contact_right & ~contact_left
+    both = contact_left & contact_right
+    if np.any(~contact_left & ~contact_right):
+        k = int(np.flatnonzero(~contact_left & ~contact_right)[0])
+        raise ValueError(f"sample {k}: neither foot is in contact; a flight phase has no "
+                         "contact wrench to verify")
+    left[only_left] = shift_wrench(total[only_left], ankle_left[only_left])
+    right[only_right] = shift_wrench(total[only_right], ankle_right[only_right])
+    if both.any():
+        wl, wr, ok_ds = split_double_support(total[both], ankle_left[both],
+                                             ankle_right[both], wb.sole_left, wb.sole_right,
+                                             settings)
+        left[both], right[both], ok[both] = wl, wr, ok_ds
+    sole_l = np.zeros((n, len(wb.sole_left)))
+    sole_r = np.zeros((n, len(wb.sole_right)))
+    if contact_left.any():
+        sole_l[contact_left] = sole_normal_forces(wb.sole_left, left[contact_left])
+    if contact_right.any():
+        sole_r[contact_right] = sole_normal_forces(wb.sole_right, right[contact_right])
+    zmp = zmp_from_wrench(total[:, :3], total[:, 3:])
+    return ContactForces(total=total, left=left, right=right, split_ok=ok, sole_left=sole_l,
+                         sole_right=sole_r, zmp=zmp)
+
+
+def joint_torques(wb: WholeBodyModel, q: Array, rnea: Array, left: Array,
+                  right: Array) -> Array:
+    """``tau = rnea - J_L^T w_L - J_R^T w_R`` (N, nv) with frame Jacobians at the ankles.
+
+    With the split of :func:`contact_forces`, the first six entries (the free flyer) are zero
+    up to round-off.
+    """
+    model = wb.model
+    data = model.createData()
+    fl, fr = model.getFrameId(wb.left_ankle), model.getFrameId(wb.right_ankle)
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    tau = rnea.copy()
+    for k in range(len(q)):
+        pin.computeJointJacobians(model, data, q[k])
+        tau[k] -= pin.getFrameJacobian(model, data, fl, lwa).T @ left[k]
+        tau[k] -= pin.getFrameJacobian(model, data, fr, lwa).T @ right[k]
+    return tau
