@@ -184,3 +184,27 @@ def test_all_harmonics_converge_below_the_truncation_floor(walk) -> None:
     truncated = plan_trunk(walk, n_harmonics=50, tolerance=1e-8, max_iterations=6)
     assert not truncated.converged
     assert truncated.max_error[-1] > 100 * res.max_error[-1]
+
+
+def test_sole_wrenches_carry_the_total_wrench(walk) -> None:
+    from optgait.contact import three_point_forces
+    from optgait.patterns.fft_trunk import sole_wrenches
+    from optgait.zmp import point_mass_wrench
+
+    res = plan_trunk(walk)
+    sw = sole_wrenches(res, G)
+    force, moment = point_mass_wrench(walk.layout.masses(), res.positions, res.accelerations, G)
+    np.testing.assert_allclose(sw.force_left + sw.force_right, force, atol=1e-9)
+    about_origin = (sw.moment_left + np.cross(walk.ankle_left, sw.force_left)
+                    + sw.moment_right + np.cross(walk.ankle_right, sw.force_right))
+    np.testing.assert_allclose(about_origin[:, :2], moment[:, :2], atol=1e-9)
+    # The swinging foot carries nothing; the kicking foot touches with B and C only.
+    swing = walk.mode == 2
+    left_swings = swing & np.array([s is not None and s.value == "left" for s in walk.swing_side])
+    np.testing.assert_allclose(sw.force_left[left_swings], 0.0, atol=1e-9)
+    kick = (walk.mode == 1) & np.array([s is not None and s.value == "left"
+                                        for s in walk.swing_side])
+    fn = three_point_forces(walk.sole_left, walk.ankle_left[kick], sw.force_left[kick],
+                            sw.moment_left[kick])
+    np.testing.assert_allclose(fn[:, 0], 0.0, atol=1e-7)
+    assert np.all(fn[:, 1:].sum(axis=1) > 0.0)

@@ -40,9 +40,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from optgait import leg
+from optgait.contact import abc_points, point_wrench
 from optgait.problem import GaitProblem, Side
 from optgait.schedule import build_schedule
-from optgait.zmp import multimass_zmp
+from optgait.zmp import multimass_zmp, point_mass_wrench
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -94,7 +95,7 @@ class Seed002Masses:
     pendulum_radius: float = 0.38
     """Distance of the balance weight from its pivot [m]: the full pendulum length of
     Table 3, the weight lumped at the tip (our reading). The section 6 walk needs horizontal
-    excursions up to about 0.29 m forward-backward and 0.19 m sideways (notebook 02), which a
+    excursions up to about 0.28 m forward-backward and 0.22 m sideways (notebook 02), which a
     weight at mid-length (0.19 m) could not reach."""
 
     @property
@@ -167,6 +168,11 @@ class Seed002Walk:
     :attr:`Seed002Masses.names`)."""
     others_acc: Array
     """(N, 8, 3) their accelerations [m/s^2] (central second differences)."""
+    sole_left: Array
+    """(3, 2) left sole points A, B, C in the ankle frame [m] (Fig. 5, from the problem's
+    ``[foot]``, :func:`optgait.contact.abc_points`)."""
+    sole_right: Array
+    """(3, 2) right sole points A, B, C [m]."""
     advance: float
     """Forward displacement of the whole robot over the period [m]."""
     layout: Seed002Masses
@@ -201,8 +207,8 @@ def _knees(hip: Array, ankle: Array, thigh: float, shank: float) -> Array:
 
 
 def seed002_walk(problem: GaitProblem, dt: float = 0.001,
-                 layout: Seed002Masses | None = None, zmp_forward: float = 0.0225,
-                 zmp_inward: float = 0.02, transfer_time: float = 0.2) -> Seed002Walk:
+                 layout: Seed002Masses | None = None, zmp_forward: float = 0.07,
+                 zmp_inward: float = 0.01, transfer_time: float = 0.2) -> Seed002Walk:
     """The section 6 walk: body 1 and feet paths, leg masses and the planned ZMP.
 
     Parameters
@@ -216,9 +222,11 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
         Masses and their positions; default :class:`Seed002Masses`.
     zmp_forward, zmp_inward
         The one point of each foot's stable region where the ZMP stays during single
-        support, ahead of and inward of the ankle [m]. The defaults are the middle of the
-        region along x and 2.5 mm inside its inner edge, which needs the least lateral
-        balance-weight motion.
+        support, ahead of and inward of the ankle [m]. The defaults put it inside the sole
+        triangle A, B, C, 4 mm from its inner edge A-B, near the inner toe corner B: inward
+        for little lateral balance-weight motion, inside the triangle so that every point
+        presses in single support. (2.25 cm ahead of the ankle, the middle of the 16 x 8 cm
+        region along x, the triangle's inner edge is only 0.25 cm inward of the ankle.)
     transfer_time
         Duration [s] of the ZMP's move to the next foot, centred on the switch from mode 3
         to mode 1 (the "short moment" of section 6).
@@ -318,8 +326,12 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
                        contact_left=sched.contact_left[:n], contact_right=sched.contact_right[:n],
                        mode=mode[:n], swing_side=tuple(swing[:n]), zmp_plan=zmp[:n],
                        zmp_point_left=point[Side.LEFT][:n], zmp_point_right=point[Side.RIGHT][:n],
-                       others=others_full[:n], others_acc=others_acc, advance=advance,
-                       layout=layout)
+                       others=others_full[:n], others_acc=others_acc,
+                       sole_left=abc_points(fine.foot.heel, fine.foot.toe, fine.foot.inner,
+                                            fine.foot.outer, left=True),
+                       sole_right=abc_points(fine.foot.heel, fine.foot.toe, fine.foot.inner,
+                                             fine.foot.outer, left=False),
+                       advance=advance, layout=layout)
 
 
 def _held_anchor(xy: Array, on: BoolArray) -> Array:
@@ -552,3 +564,70 @@ def plan_trunk(walk: Seed002Walk, n_harmonics: int = 1000, tolerance: float = 1e
                           n_harmonics=int(n_harmonics), tolerance=float(tolerance),
                           linear_height=float(z_lin), elapsed_s=time.perf_counter() - start,
                           positions=positions, accelerations=accelerations)
+
+
+# --------------------------------------------------------------------------------------
+# The feet's contact wrenches (input of eqs. 27, 28)
+
+
+@dataclass(frozen=True, eq=False)
+class SoleWrenches:
+    """Each foot's contact wrench (ground on foot) over the planned motion."""
+
+    force_left: Array
+    """(N, 3) force on the left foot [N]."""
+    moment_left: Array
+    """(N, 3) moment on the left foot about its ankle [N m]."""
+    force_right: Array
+    """(N, 3) force on the right foot [N]."""
+    moment_right: Array
+    """(N, 3) moment on the right foot about its ankle [N m]."""
+    active_left: BoolArray
+    """(N, 3) which of the left points A, B, C touch the ground."""
+    active_right: BoolArray
+    """(N, 3) which of the right points touch."""
+
+
+def sole_wrenches(result: FftTrunkResult, gravity: float = 9.81) -> SoleWrenches:
+    """Split the motion's total contact wrench between the feet's sole points.
+
+    The points touching the ground follow the modes of Fig. 2 and section 5: a flat foot
+    touches with A, B and C; the kicking foot (mode 1) with B and C only, rotating about them;
+    the landing foot (mode 3) with A only; the swinging foot (mode 2) not at all. The normal
+    forces are the minimum-norm split of the total normal force and horizontal moments
+    (eqs. 20, 21's wrench, :func:`optgait.zmp.point_mass_wrench`) among the touching points;
+    the tangential force is shared in proportion to the feet's normal forces. In single
+    support the split is exact (three points, three equations); in double support the
+    minimum-norm rule stands in for the rigid-ground reactions of the paper's DADS model and
+    can ask a point to pull where another split would not.
+    """
+    walk = result.walk
+    force, moment = point_mass_wrench(walk.layout.masses(), result.positions,
+                                      result.accelerations, gravity)
+    n = len(walk.t)
+    b, c = Side.LEFT, Side.RIGHT
+    active = {side: np.zeros((n, 3), dtype=bool) for side in Side}
+    flat = {b: walk.contact_left, c: walk.contact_right}
+    swinging = np.array([s is not None for s in walk.swing_side])
+    for side in Side:
+        is_swing = swinging & np.array([s is side for s in walk.swing_side])
+        active[side][:] = flat[side][:, None]
+        active[side][is_swing & (walk.mode == 1), 0] = False       # kick: B, C
+        active[side][is_swing & (walk.mode == 3), 1:] = False      # landing: A
+        active[side][is_swing & (walk.mode == 2)] = False
+    ankles = {b: walk.ankle_left, c: walk.ankle_right}
+    soles = {b: walk.sole_left, c: walk.sole_right}
+    world = np.concatenate([ankles[s][:, None, :2] + soles[s][None, :, :] for s in Side], axis=1)
+    mask = np.concatenate([active[b], active[c]], axis=1).astype(float)  # (N, 6)
+    rows = np.stack([np.ones((n, 6)), world[..., 1], -world[..., 0]], axis=1) * mask[:, None, :]
+    rhs = np.column_stack([force[:, 2], moment[:, 0], moment[:, 1]])
+    gram = rows @ np.transpose(rows, (0, 2, 1))
+    normal = np.einsum("nij,ni->nj", rows, np.linalg.solve(gram, rhs[..., None])[..., 0])
+    out = {}
+    total = normal.sum(axis=1)
+    for i, side in enumerate(Side):
+        fn = normal[:, 3 * i: 3 * i + 3]
+        share = np.divide(fn.sum(axis=1), total, out=np.zeros(n), where=total != 0.0)
+        out[side] = point_wrench(soles[side], ankles[side], fn, share[:, None] * force[:, :2])
+    return SoleWrenches(force_left=out[b][0], moment_left=out[b][1], force_right=out[c][0],
+                        moment_right=out[c][1], active_left=active[b], active_right=active[c])

@@ -1,0 +1,122 @@
+"""Figures of seed 002's FFT balance-weight planning: Figs. 6, 7, 8, 9 and 11.
+
+Each function takes result data only (a :class:`~optgait.patterns.fft_trunk.Seed002Walk`,
+an :class:`~optgait.patterns.fft_trunk.FftTrunkResult` or
+:class:`~optgait.contact.ContactCheck` objects) and returns a
+:class:`matplotlib.figure.Figure` on the Agg canvas, without ``pyplot``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from optgait.contact import ContactCheck
+from optgait.patterns.fft_trunk import FftTrunkResult, Seed002Walk
+from optgait.plot.gait import LEFT_COLOUR, REF_COLOUR, RIGHT_COLOUR, ZMP_COLOUR
+
+POINT_COLOURS = ("tab:purple", "tab:olive", "tab:cyan")
+"""Colours of the sole points A, B, C."""
+
+
+def _figure(rows: int, cols: int = 1, height: float = 2.4) -> tuple[Figure, np.ndarray]:
+    fig = Figure(figsize=(8.0, height * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True, squeeze=False)).ravel()
+    return fig, axes
+
+
+def body_figure(walk: Seed002Walk) -> Figure:
+    """Fig. 6: body 1's Cartesian position over time."""
+    fig, axes = _figure(3, height=1.8)
+    for ax, i, name in zip(axes, range(3), "xyz", strict=True):
+        ax.plot(walk.t, walk.body1[:, i], color="k")
+        ax.set_ylabel(f"body 1 {name} [m]")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle("Body 1 trajectory (seed 002 Fig. 6)")
+    return fig
+
+
+def feet_figure(walk: Seed002Walk) -> Figure:
+    """Fig. 7(a): the ankles' x and z over time (the feet stay flat, see the walk's notes)."""
+    fig, axes = _figure(2)
+    for side, ankle, colour in (("left", walk.ankle_left, LEFT_COLOUR),
+                                ("right", walk.ankle_right, RIGHT_COLOUR)):
+        axes[0].plot(walk.t, ankle[:, 0], color=colour, label=f"{side} ankle")
+        axes[1].plot(walk.t, ankle[:, 2], color=colour, label=f"{side} ankle")
+    axes[0].set_ylabel("x [m]")
+    axes[1].set_ylabel("z [m]")
+    axes[1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper left", fontsize="small")
+    fig.suptitle("Feet trajectories (seed 002 Fig. 7(a))")
+    return fig
+
+
+def balance_figure(result: FftTrunkResult) -> Figure:
+    """Fig. 8: planned and multi-mass ZMP, and the balance weight relative to body 1."""
+    walk = result.walk
+    fig, axes = _figure(4, height=1.9)
+    for i, name in enumerate("xy"):
+        ax = axes[i]
+        ax.plot(walk.t, walk.zmp_plan[:, i], color=REF_COLOUR, lw=2.0, label="planned ZMP")
+        ax.plot(walk.t, result.zmp[:, i], color=ZMP_COLOUR, lw=0.8, ls="--",
+                label="multi-mass ZMP (eqs. 20, 21)")
+        ax.set_ylabel(f"ZMP {name} [m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper left", fontsize="small")
+    for i, name in enumerate("xy"):
+        ax = axes[2 + i]
+        ax.plot(walk.t, result.balance[:, i], color="tab:green")
+        ax.set_ylabel(f"{name}_T [m]")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle("Planned ZMP and balance-weight trajectory (seed 002 Fig. 8)")
+    return fig
+
+
+def convergence_figure(result: FftTrunkResult) -> Figure:
+    """Fig. 9: largest and RMS ZMP error after each solve, with the tolerance."""
+    fig = Figure(figsize=(6.0, 3.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    it = np.arange(1, result.iterations + 1)
+    ax.semilogy(it, result.max_error, "o-", color="k", label="max |ZMP error|")
+    ax.semilogy(it, result.rms_error, "s--", color="0.5", label="RMS ZMP error")
+    ax.axhline(result.tolerance, color="tab:red", lw=0.8, label="tolerance")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("ZMP error [m]")
+    ax.set_xticks(it)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize="small")
+    ax.set_title(f"Convergence, {result.n_harmonics} harmonics (seed 002 Fig. 9)")
+    return fig
+
+
+def sole_forces_figure(checks: Mapping[str, ContactCheck]) -> Figure:
+    """Fig. 11: normal forces at A, B, C of each foot, one panel per foot.
+
+    The friction usage ``|F_t| / (mu F_n)`` is drawn dotted on a second axis.
+    """
+    fig, axes = _figure(len(checks), height=2.6)
+    for ax, (name, chk) in zip(axes, checks.items(), strict=True):
+        forces = np.where(chk.in_contact[:, None], chk.normal_forces, np.nan)
+        for j, point in enumerate(chk.point_names):
+            ax.plot(chk.t, forces[:, j], color=POINT_COLOURS[j], lw=1.0, label=point)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_ylabel(f"{name} normal force [N]")
+        ax.grid(alpha=0.3)
+        usage = ax.twinx()
+        usage.plot(chk.t, np.where(chk.in_contact, chk.friction_usage, np.nan), color="0.6",
+                   lw=0.8, ls=":")
+        usage.set_ylabel(f"|F_t| / ({chk.mu:g} F_n)")
+        usage.set_ylim(0.0, 1.05)
+        ax.legend(loc="upper right", fontsize="small", ncols=3)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle("Normal forces at the sole points A, B, C (seed 002 Fig. 11)")
+    return fig
