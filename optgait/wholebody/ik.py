@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -277,10 +278,8 @@ class _Factor:
 
     def step(self, e: Array) -> Array:
         if self.tall:
-            out: Array = np.linalg.solve(self.normal, self.jac.T @ e)
-            return out
-        out = self.jac.T @ np.linalg.solve(self.normal, e)
-        return out
+            return cast(Array, np.linalg.solve(self.normal, self.jac.T @ e))
+        return cast(Array, self.jac.T @ np.linalg.solve(self.normal, e))
 
 
 def _step(jac: Array, e: Array, damping2: float) -> Array:
