@@ -93,13 +93,15 @@ def _foot_outline(x: float, z: float, phi: float, l_n: float, l_f: float,
 
 def ankle_figure(tau: ArrayLike, paths: Mapping[str, Mapping[str, ArrayLike]],
                  l_n: float, l_f: float, l_b: float,
-                 phases: Mapping[str, float] | None = None, snapshots: int = 14,
+                 phases: Mapping[str, float] | None = None, snapshots: int = 11,
+                 sketch: str | None = None,
                  title: str = "Swing ankle (seed 001 Fig. 8)") -> Figure:
     """Fig. 8: (a) the foot in the sagittal plane, (b) its angle, (c) x and (d) z of the ankle.
 
     ``paths`` maps a label to arrays ``x``, ``z`` [m] and ``phi`` [rad, heel up positive]
     sampled at the step times ``tau`` [s] (see :func:`optgait.patterns.ankle.swing`);
-    panel (a) draws ``snapshots`` foot outlines of the first path. ``phases`` names the phase
+    panel (a) draws ``snapshots`` foot outlines (ankle, toe tip, heel) of the path named
+    ``sketch`` (default: the first). ``phases`` names the phase
     changes (vertical lines). ``l_n``, ``l_f``, ``l_b`` are the ankle height and the ankle to
     toe and heel lengths [m].
     """
@@ -107,8 +109,8 @@ def ankle_figure(tau: ArrayLike, paths: Mapping[str, Mapping[str, ArrayLike]],
     grid = fig.subplots(2, 2)
     ax_a, ax_b, ax_c, ax_d = grid[0, 0], grid[0, 1], grid[1, 0], grid[1, 1]
     tt = np.asarray(tau)
-    first = next(iter(paths.values()))
-    xs, zs, ps = (np.asarray(first[k]) for k in ("x", "z", "phi"))
+    drawn = paths[sketch] if sketch is not None else next(iter(paths.values()))
+    xs, zs, ps = (np.asarray(drawn[k]) for k in ("x", "z", "phi"))
     for i in np.linspace(0, len(tt) - 1, snapshots).astype(int):
         outline = _foot_outline(float(xs[i]), float(zs[i]), float(ps[i]), l_n, l_f, l_b)
         ax_a.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8)
@@ -117,7 +119,8 @@ def ankle_figure(tau: ArrayLike, paths: Mapping[str, Mapping[str, ArrayLike]],
     ax_a.set_aspect("equal")
     ax_a.set_xlabel("x [m]")
     ax_a.set_ylabel("z [m]")
-    ax_a.set_title("(a) take-off, swing and landing", fontsize=10)
+    ax_a.set_title(f"(a) take-off, swing and landing ({sketch or next(iter(paths))})",
+                   fontsize=10)
     for k, (label, path) in enumerate(paths.items()):
         style = STYLES[k % len(STYLES)]
         colour = COM_COLOUR if k == 0 else f"C{k + 3}"
