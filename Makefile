@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test test-talos lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,6 +19,11 @@ test: $(STAMP)
 	$(BIN)/ruff check optgait tests benchmarks
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
+
+# Talos (example-robot-data, ~130 MB download) is an optional extra: installed here only.
+test-talos: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,talos]'
+	$(BIN)/python -m pytest -q -m talos tests/test_models.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/nlp_scaling.py

@@ -27,7 +27,7 @@ from optgait.errors import OptgaitError, ProblemError
 BUNDLED = Path(__file__).resolve().parent.parent / "problems"
 
 #: Modules that add commands (each defines ``register(subparsers)``).
-COMMAND_MODULES: tuple[str, ...] = ("optgait.sweep.command",)
+COMMAND_MODULES: tuple[str, ...] = ("optgait.sweep.command", "optgait.wholebody.urdf_command")
 
 
 def _parser() -> argparse.ArgumentParser:
