@@ -72,7 +72,7 @@ class ContactForces:
     sole_right: Array
     """(N, k) normal forces at the right sole points [N]."""
     zmp: Array
-    """(N, 2) ZMP of the total wrench on z = 0 [m]."""
+    """(N, 2) ZMP of the total wrench on z = 0 [m] (NaN where the normal force is <= 0)."""
 
 
 def skew(r: Array) -> Array:
@@ -337,7 +337,9 @@ def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
         sole_l[contact_left] = sole_normal_forces(wb.sole_left, left[contact_left])
     if contact_right.any():
         sole_r[contact_right] = sole_normal_forces(wb.sole_right, right[contact_right])
-    zmp = zmp_from_wrench(total[:, :3], total[:, 3:])
+    zmp = np.full((n, 2), np.nan)
+    loaded = total[:, 2] > 1e-9  # an unloaded sample (a failed IK's motion) has no ZMP
+    zmp[loaded] = zmp_from_wrench(total[loaded, :3], total[loaded, 3:])
     return ContactForces(total=total, left=left, right=right, split_ok=ok, sole_left=sole_l,
                          sole_right=sole_r, zmp=zmp)
 

@@ -26,7 +26,7 @@ by the differencing error, which the verification reports through the whole-body
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
@@ -57,12 +57,14 @@ class IkError(OptgaitError):
 
     """
 
-    def __init__(self, t: float, task: str, residual: float, unit: str) -> None:
+    def __init__(self, t: float, task: str, residual: float, unit: str,
+                 at_limits: list[str] | None = None) -> None:
         self.t = t
         self.task = task
         self.residual = residual
-        hint = " (outside the legs' reach or their joint ranges?)" if "ankle" in task or \
-            task.startswith("CoM") else ""
+        self.at_limits = list(at_limits or [])
+        hint = (f"; at their limits: {', '.join(self.at_limits)}" if self.at_limits
+                else " (outside the legs' reach?)")
         super().__init__(f"whole-body IK failed at t = {t:.3f} s: the {task} is "
                          f"{residual:.3g} {unit} from its target{hint}")
 
@@ -134,6 +136,20 @@ class IkResult:
     """(N, 6) residual norm of each task in :data:`TASKS` [m or rad]."""
     iterations: NDArray[np.int64]
     """(N,) Gauss-Newton iterations used."""
+    limited_joints: tuple[str, ...] = ()
+    """Names of the joints with position limits (for the failure message)."""
+    limited_q: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """Their indices in ``q``."""
+    lower: Array = field(default_factory=lambda: np.zeros(0))
+    """Their lower limits [rad or m]."""
+    upper: Array = field(default_factory=lambda: np.zeros(0))
+    """Their upper limits."""
+
+    def joints_at_limits(self, k: int) -> list[str]:
+        """Joints at (within 1e-6 of) a position limit at sample ``k``."""
+        qk = self.q[k, self.limited_q]
+        hit = (qk <= self.lower + 1e-6) | (qk >= self.upper - 1e-6)
+        return [self.limited_joints[i] for i in np.flatnonzero(hit)]
 
     @property
     def position_residual(self) -> Array:
@@ -161,7 +177,7 @@ class IkResult:
         scaled[list(_ROTATION_TASKS)] *= 0.1  # 0.1 rad counts like 1 cm
         j = int(np.argmax(scaled))
         return IkError(float(self.t[k]), TASKS[j], float(row[j]),
-                       "rad" if j in _ROTATION_TASKS else "m")
+                       "rad" if j in _ROTATION_TASKS else "m", self.joints_at_limits(k))
 
 
 def rotation_y(angle: float) -> Array:
@@ -202,6 +218,7 @@ class _Kinematics:
         lower: list[float] = []
         upper: list[float] = []
         limited_q: list[int] = []
+        names: list[str] = []
         for j in leg_joints(wb):
             joint = model.joints[j]
             cols += list(range(joint.idx_v, joint.idx_v + joint.nv))
@@ -210,6 +227,8 @@ class _Kinematics:
                     lo = float(model.lowerPositionLimit[joint.idx_q + k])
                     hi = float(model.upperPositionLimit[joint.idx_q + k])
                     if math.isfinite(lo) or math.isfinite(hi):
+                        names.append(model.names[j] if joint.nq == 1 else
+                                     f"{model.names[j]}[{k}]")
                         limited_v.append(joint.idx_v + k)
                         limited_q.append(joint.idx_q + k)
                         lower.append(lo)
@@ -221,6 +240,7 @@ class _Kinematics:
         self.lim_q = np.array(limited_q, dtype=int)
         self.lower = np.array(lower)
         self.upper = np.array(upper)
+        self.limited_names = tuple(names)
         self.e = np.zeros(18)
         self.jac = np.zeros((18, model.nv))
 
@@ -382,7 +402,9 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
         q_all[k] = q
     v, a = joint_derivatives(model, q_all, targets.t)
     return IkResult(t=np.asarray(targets.t, dtype=float), q=q_all, v=v, a=a,
-                    converged=converged, task_residual=residual, iterations=iterations)
+                    converged=converged, task_residual=residual, iterations=iterations,
+                    limited_joints=kin.limited_names, limited_q=kin.lim_q.astype(np.int64),
+                    lower=kin.lower, upper=kin.upper)
 
 
 def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,

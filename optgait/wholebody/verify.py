@@ -1,0 +1,390 @@
+"""The whole-body verdict on a planned gait: IK, inverse dynamics, contact forces, checks.
+
+``verify(problem, solution)`` drives the problem's whole-body model through the planned CoM
+and ankle trajectories (:mod:`optgait.wholebody.ik`), computes the joint torques and the
+contact wrenches the motion needs (:mod:`optgait.wholebody.dynamics`) and judges them:
+
+=================================  ==============================================  ==========
+check (``checks`` key)             what                                            verified if
+=================================  ==============================================  ==========
+``zmp_distance_max_m``             whole-body ZMP vs the planned ZMP               (reported)
+``zmp_margin_min_m``               whole-body ZMP inside the support polygon       >= 0
+``friction_usage_max``             largest ``|F_t| / (mu F_n)`` of a loaded foot   <= 1
+``sole_normal_force_min_N``        smallest normal force at a sole point           >= -tol
+``torque_max_Nm``                  largest joint torque                            (reported)
+``torque_limit_ratio_max``         largest ``|tau| / effortLimit``                 <= 1
+``joint_range_violation_max_rad``  largest excursion outside a joint range         <= tol
+``ik_residual_max_m``              largest CoM or ankle position residual          <= tol
+``ik_rotation_residual_max_rad``   largest ankle or trunk orientation residual     <= tol
+``ik_failed_samples``              samples where the IK did not converge           0
+``split_failed_samples``           double-support samples with no split inside     0
+                                   both friction cones and soles
+``unloaded_samples``               samples whose total normal force is <= 0        0
+=================================  ==============================================  ==========
+
+The planned gait is a point-mass model; the whole-body ZMP also counts the rotational
+inertia of the links (the rate of change of the centroidal angular momentum), so the ZMP
+distance measures how far the point-mass plan can be trusted for this robot.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from optgait.geometry import distance_inside, halfplanes, support_vertices
+from optgait.problem import GaitProblem
+from optgait.solution import Solution
+from optgait.wholebody.base import WholeBodyModel
+from optgait.wholebody.dynamics import (
+    ContactForces,
+    ContactSettings,
+    contact_forces,
+    generalized_forces,
+    joint_torques,
+)
+from optgait.wholebody.ik import IkResult, IkSettings, IkTargets, solve_ik
+
+Array = NDArray[np.float64]
+
+WHOLEBODY_NPZ = "wholebody.npz"
+"""File name of the whole-body arrays in an output directory."""
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Limits of the verdict (see the module table)."""
+
+    zmp_distance_m: float | None = None
+    """Largest distance of the whole-body ZMP from the planned one [m]; ``None`` (the
+    default) reports the distance without judging it.  The distance measures the
+    point-mass plan's fidelity (it grows with the links' rotational inertia, e.g. heavy
+    swinging legs); whether the robot can make the motion is decided by the whole-body ZMP
+    staying inside the support polygon, which ``zmp_margin_m`` judges."""
+    zmp_margin_m: float = 0.0
+    """Smallest margin of the whole-body ZMP inside the support polygon [m]."""
+    friction_usage: float = 1.0
+    """Largest friction usage ``|F_t| / (mu F_n)``."""
+    sole_normal_force_N: float = 1e-6
+    """A sole-point normal force below ``-sole_normal_force_N`` needs the ground to pull [N]."""
+    torque_limit_ratio: float = 1.0
+    """Largest ratio of a joint torque to its limit."""
+    joint_range_rad: float = 1e-9
+    """Largest excursion outside a joint's range [rad]."""
+    ik_residual_m: float = 1e-6
+    """Largest IK position residual [m]."""
+    ik_rotation_rad: float = 1e-6
+    """Largest IK orientation residual [rad]."""
+
+
+@dataclass(frozen=True, eq=False)
+class Verification:
+    """The verdict, its reasons and numbers, and the whole-body trajectories behind them."""
+
+    verdict: str
+    """``"verified"`` or ``"not verified"``."""
+    reasons: list[str]
+    """Why not (empty when verified): each names the check, its value, the limit and when."""
+    checks: dict[str, float]
+    """The check numbers (keys in the module table)."""
+    model: WholeBodyModel
+    """The whole-body model used."""
+    t: Array
+    """(N,) sample times [s]."""
+    ik: IkResult
+    """Joint trajectory and IK diagnostics."""
+    tau: Array
+    """(N, nv) generalized forces with the contact forces applied; the free-flyer rows are
+    zero up to round-off, the others are the joint torques [N m]."""
+    contact: ContactForces
+    """Contact wrenches and sole-point forces."""
+    zmp_planned: Array
+    """(N, 2) the planned ZMP [m]."""
+    contact_left: NDArray[np.bool_]
+    """(N,) left foot on the ground."""
+    contact_right: NDArray[np.bool_]
+    """(N,) right foot on the ground."""
+    mu: float
+    """Friction coefficient used."""
+    tolerances: Tolerances = field(default_factory=Tolerances)
+    """The limits applied."""
+    timing: dict[str, float] = field(default_factory=dict)
+    """Wall time of each stage [s]: ``ik_s``, ``dynamics_s``, ``checks_s``."""
+
+    @property
+    def ok(self) -> bool:
+        """The verdict is ``verified``."""
+        return self.verdict == "verified"
+
+    @property
+    def q(self) -> Array:
+        """(N, nq) configurations."""
+        return self.ik.q
+
+    def torque_names(self) -> list[str]:
+        """Names of the actuated velocity coordinates, in ``tau[:, 6:]`` order."""
+        return joint_velocity_names(self.model.model)[6:]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``verification`` section of ``report.json``."""
+        return {
+            "verdict": self.verdict,
+            "ok": self.ok,
+            "reasons": list(self.reasons),
+            "checks": dict(self.checks),
+            "model": self.model.name,
+            "model_notes": list(self.model.notes),
+            "samples": len(self.t),
+            "tolerances": asdict(self.tolerances),
+            "timing": dict(self.timing),
+        }
+
+    def arrays(self) -> dict[str, Array]:
+        """The arrays of ``wholebody.npz`` (without ``urdf``)."""
+        return {
+            "t": self.t, "q": self.ik.q, "v": self.ik.v, "a": self.ik.a, "tau": self.tau,
+            "wrench_left": self.contact.left, "wrench_right": self.contact.right,
+            "wrench_total": self.contact.total, "zmp_wholebody": self.contact.zmp,
+            "zmp_planned": self.zmp_planned, "contact_left": self.contact_left,
+            "contact_right": self.contact_right, "sole_forces_left": self.contact.sole_left,
+            "sole_forces_right": self.contact.sole_right,
+            "sole_points_left": self.model.sole_left, "sole_points_right": self.model.sole_right,
+            "sole_point_names": np.array(self.model.sole_point_names),
+            "joint_names": np.array(self.torque_names()),
+            "balance_joints": np.array(self.model.balance_joints, dtype=str),
+            "ik_converged": self.ik.converged, "ik_residual": self.ik.task_residual,
+            "split_ok": self.contact.split_ok, "mu": np.array(self.mu),
+            "effort_limit": np.asarray(self.model.model.effortLimit, dtype=float),
+        }
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``wholebody.npz`` and the model's URDF into ``directory``.
+
+        ``wholebody.npz`` (readable with ``allow_pickle=False``) holds :meth:`arrays` and
+        ``urdf``, the URDF file's path relative to ``directory``.  Returns the npz path.
+        """
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        urdf_name = f"{self.model.name}.urdf"
+        (directory / urdf_name).write_text(self.model.urdf, encoding="utf-8")
+        path = directory / WHOLEBODY_NPZ
+        arrays: dict[str, Any] = {"urdf": np.array(urdf_name), **self.arrays()}
+        np.savez_compressed(path, **arrays)
+        return path
+
+
+def joint_velocity_names(model: pin.Model) -> list[str]:
+    """A name for every velocity coordinate: the free flyer's six, then one per joint dof."""
+    names = ["base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz"]
+    for j in range(2, model.njoints):
+        joint = model.joints[j]
+        name = model.names[j]
+        names += [name] if joint.nv == 1 else [f"{name}_{i}" for i in range(joint.nv)]
+    return names
+
+
+def targets_from_solution(problem: GaitProblem, solution: Solution) -> IkTargets:
+    """IK targets: the planned CoM and ankles, with the feet flat.
+
+    The exception is the swing-ankle pitch of the seed 001 human-like pattern, used when the
+    problem takes its ZMP reference and ``optgait.patterns.human_like.ankle_trajectory`` is
+    available.
+    """
+    n = len(solution.t)
+    pitch_left = np.zeros(n)
+    pitch_right = np.zeros(n)
+    if problem.objective.zmp_reference.value == "human_like":
+        from optgait.patterns import human_like
+
+        trajectory = getattr(human_like, "ankle_trajectory", None)
+        if trajectory is not None:
+            ankle = trajectory(problem, solution.t)
+            pitch_left = np.where(solution.contact_left, 0.0, ankle.pitch_left)
+            pitch_right = np.where(solution.contact_right, 0.0, ankle.pitch_right)
+    return IkTargets(t=solution.t, com=solution.com, ankle_left=solution.ankle_left,
+                     ankle_right=solution.ankle_right, pitch_left=pitch_left,
+                     pitch_right=pitch_right)
+
+
+def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | None = None,
+           tolerances: Tolerances | None = None,
+           ik_settings: IkSettings | None = None) -> Verification:
+    """Verify ``solution`` of ``problem`` with a whole-body model.
+
+    Parameters
+    ----------
+    problem
+        The gait problem (friction coefficient, the whole-body model it names).
+    solution
+        The planned gait (CoM, ankles, contacts, ZMP, soles).
+    model
+        Whole-body model (default ``optgait.wholebody.models.model_for(problem)``).
+    tolerances
+        Limits of the verdict (default :class:`Tolerances`).
+    ik_settings
+        IK tolerances and iterations (default :class:`~optgait.wholebody.ik.IkSettings`).
+
+    Returns
+    -------
+    Verification
+        Never raises on a failed check; the verdict and reasons say what failed.
+
+    """
+    if model is None:
+        from optgait.wholebody.models import model_for
+
+        model = model_for(problem)
+    tol = tolerances or Tolerances()
+    timing: dict[str, float] = {}
+    start = time.perf_counter()
+    ik = solve_ik(model, targets_from_solution(problem, solution), ik_settings)
+    timing["ik_s"] = time.perf_counter() - start
+    start = time.perf_counter()
+    rnea = generalized_forces(model.model, ik.q, ik.v, ik.a)
+    settings = ContactSettings(mu=solution.mu)
+    forces = contact_forces(model, ik.q, rnea, solution.ankle_left, solution.ankle_right,
+                            solution.contact_left, solution.contact_right, settings)
+    tau = joint_torques(model, ik.q, rnea, forces.left, forces.right)
+    timing["dynamics_s"] = time.perf_counter() - start
+    start = time.perf_counter()
+    checks, reasons = _checks(model, solution, ik, tau, forces, tol)
+    timing["checks_s"] = time.perf_counter() - start
+    return Verification(
+        verdict="verified" if not reasons else "not verified", reasons=reasons,
+        checks=checks, model=model, t=np.asarray(solution.t, dtype=float), ik=ik, tau=tau,
+        contact=forces, zmp_planned=np.asarray(solution.zmp, dtype=float),
+        contact_left=np.asarray(solution.contact_left, dtype=bool),
+        contact_right=np.asarray(solution.contact_right, dtype=bool), mu=solution.mu,
+        tolerances=tol, timing=timing)
+
+
+def support_margin(solution: Solution, points: Array) -> Array:
+    """Signed distance (N,) of ``points`` (N, 2) inside each sample's support polygon [m]."""
+    n = len(points)
+    out = np.empty(n)
+    cache: dict[tuple[float, ...], tuple[Array, Array]] = {}
+    for k in range(n):
+        feet = []
+        if solution.contact_left[k]:
+            feet.append(("L", solution.ankle_left[k, :2], solution.sole_left))
+        if solution.contact_right[k]:
+            feet.append(("R", solution.ankle_right[k, :2], solution.sole_right))
+        key = tuple(float(x) for name, a, _ in feet for x in (ord(name), *a))
+        if key not in cache:
+            vertices = support_vertices([a for _, a, _ in feet], [s for _, _, s in feet])
+            cache[key] = halfplanes(vertices)
+        a, b = cache[key]
+        out[k] = float(distance_inside(points[k], a, b))
+    return out
+
+
+def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
+            forces: ContactForces, tol: Tolerances) -> tuple[dict[str, float], list[str]]:
+    t = solution.t
+    reasons: list[str] = []
+    checks: dict[str, float] = {}
+
+    def at(worst: int) -> str:
+        return f"t = {t[worst]:.3f} s"
+
+    # ZMP: distance from the plan, margin in the support polygon (loaded samples only)
+    loaded = np.isfinite(forces.zmp).all(axis=1)
+    checks["unloaded_samples"] = float(np.sum(~loaded))
+    if not loaded.all():
+        k = int(np.flatnonzero(~loaded)[0])
+        reasons.append(f"{int(np.sum(~loaded))} samples need a total normal force <= 0 (the "
+                       f"feet would have to pull), first at {at(k)}")
+    dist = np.where(loaded, np.linalg.norm(np.nan_to_num(forces.zmp) - solution.zmp, axis=1),
+                    -np.inf)
+    k = int(np.argmax(dist))
+    checks["zmp_distance_max_m"] = float(dist[k]) if loaded.any() else float("nan")
+    if tol.zmp_distance_m is not None and dist[k] > tol.zmp_distance_m:
+        reasons.append(f"whole-body ZMP {1e3 * dist[k]:.1f} mm from the planned ZMP (limit "
+                       f"{1e3 * tol.zmp_distance_m:.1f} mm) at {at(k)}")
+    margin = np.where(loaded, support_margin(solution, np.nan_to_num(forces.zmp)), np.inf)
+    k = int(np.argmin(margin))
+    checks["zmp_margin_min_m"] = float(margin[k]) if loaded.any() else float("nan")
+    if margin[k] < tol.zmp_margin_m:
+        reasons.append(f"whole-body ZMP {1e3 * -margin[k]:.1f} mm outside the support polygon "
+                       f"at {at(k)}")
+    # friction and sole-point forces of the loaded feet
+    usage = np.zeros(len(t))
+    sole_min = np.full(len(t), np.inf)
+    for wrench, contact, sole in ((forces.left, solution.contact_left, forces.sole_left),
+                                  (forces.right, solution.contact_right, forces.sole_right)):
+        fn = wrench[:, 2]
+        ft = np.hypot(wrench[:, 0], wrench[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            foot_usage = np.where(fn > 0.0, ft / (solution.mu * fn), np.inf)
+        usage = np.where(contact, np.maximum(usage, foot_usage), usage)
+        sole_min = np.where(contact, np.minimum(sole_min, sole.min(axis=1)), sole_min)
+    k = int(np.argmax(usage))
+    checks["friction_usage_max"] = float(usage[k])
+    if usage[k] > tol.friction_usage:
+        reasons.append(f"friction usage {usage[k]:.3g} > {tol.friction_usage:g} at "
+                       f"{at(k)}")
+    k = int(np.argmin(sole_min))
+    checks["sole_normal_force_min_N"] = float(sole_min[k])
+    if sole_min[k] < -tol.sole_normal_force_N:
+        names = model.sole_point_names
+        which = ""
+        for side, sole, contact in (("left", forces.sole_left, solution.contact_left),
+                                    ("right", forces.sole_right, solution.contact_right)):
+            if contact[k] and sole[k].min() <= sole_min[k]:
+                which = f" (point {names[int(np.argmin(sole[k]))]} of the {side} sole)"
+        reasons.append(f"sole normal force {sole_min[k]:.3g} N < 0{which} at {at(k)}: "
+                       "the ground would have to pull")
+    split_failed = int(np.sum(~forces.split_ok))
+    checks["split_failed_samples"] = float(split_failed)
+    if split_failed:
+        k = int(np.flatnonzero(~forces.split_ok)[0])
+        reasons.append(f"{split_failed} double-support samples have no split of the contact "
+                       f"wrench inside both friction cones and soles (first at t = "
+                       f"{t[k]:.3f} s)")
+    # torques
+    joints = tau[:, 6:]
+    joint_names = joint_velocity_names(model.model)[6:]
+    checks["torque_max_Nm"] = float(np.abs(joints).max()) if joints.size else 0.0
+    limit = np.asarray(model.model.effortLimit, dtype=float)[6:]
+    limited = np.isfinite(limit) & (limit > 0.0)
+    if limited.any():
+        ratio = np.abs(joints[:, limited]) / limit[limited]
+        k, j = (int(i) for i in np.unravel_index(int(np.argmax(ratio)), ratio.shape))
+        checks["torque_limit_ratio_max"] = float(ratio[k, j])
+        if ratio[k, j] > tol.torque_limit_ratio:
+            name = np.array(joint_names)[limited][j]
+            reasons.append(f"joint {name} needs {joints[k, np.flatnonzero(limited)[j]]:.3g} N m,"
+                           f" {ratio[k, j]:.2f} x its limit, at t = {t[k]:.3f} s")
+    else:
+        checks["torque_limit_ratio_max"] = 0.0
+    checks["base_wrench_residual"] = float(np.abs(tau[:, :6]).max())
+    # joint ranges
+    lo = np.asarray(model.model.lowerPositionLimit, dtype=float)[7:]
+    hi = np.asarray(model.model.upperPositionLimit, dtype=float)[7:]
+    qj = ik.q[:, 7:]
+    with np.errstate(invalid="ignore"):
+        excess = np.maximum(np.nan_to_num(lo - qj, nan=0.0, neginf=0.0),
+                            np.nan_to_num(qj - hi, nan=0.0, neginf=0.0))
+    excess = np.maximum(excess, 0.0)
+    worst = float(excess.max()) if excess.size else 0.0
+    checks["joint_range_violation_max_rad"] = worst
+    if worst > tol.joint_range_rad:
+        k, j = (int(i) for i in np.unravel_index(int(np.argmax(excess)), excess.shape))
+        reasons.append(f"joint coordinate {j} is {worst:.3g} rad outside its range at "
+                       f"t = {t[k]:.3f} s")
+    # IK
+    checks["ik_residual_max_m"] = float(ik.position_residual.max())
+    checks["ik_rotation_residual_max_rad"] = float(ik.rotation_residual.max())
+    checks["ik_failed_samples"] = float(np.sum(~ik.converged))
+    failure = ik.failure()
+    if (failure is not None or checks["ik_residual_max_m"] > tol.ik_residual_m
+            or checks["ik_rotation_residual_max_rad"] > tol.ik_rotation_rad):
+        detail = str(failure) if failure is not None else "IK residual above its tolerance"
+        reasons.append(f"{int(checks['ik_failed_samples'])} samples not reached: {detail}")
+    return checks, reasons
