@@ -589,7 +589,20 @@ class SoleWrenches:
 
 
 def sole_wrenches(result: FftTrunkResult, gravity: float = 9.81) -> SoleWrenches:
-    """Split the motion's total contact wrench between the feet's sole points.
+    """The feet's contact wrenches of the planned motion.
+
+    :func:`split_wrench` of the total wrench of all its point masses.
+    """
+    force, moment = point_mass_wrench(result.walk.layout.masses(), result.positions,
+                                      result.accelerations, gravity)
+    return split_wrench(result.walk, force, moment)
+
+
+def split_wrench(walk: Seed002Walk, force: Array, moment: Array) -> SoleWrenches:
+    """Split a total contact wrench between the feet's sole points.
+
+    ``force`` and ``moment`` (N, 3) are the ground's total force on the robot [N] and its
+    moment about the world origin [N m], per sample of ``walk``.
 
     The points touching the ground follow the modes of Fig. 2 and section 5: a flat foot
     touches with A, B and C; the kicking foot (mode 1) with B and C only, rotating about them;
@@ -601,10 +614,10 @@ def sole_wrenches(result: FftTrunkResult, gravity: float = 9.81) -> SoleWrenches
     minimum-norm rule stands in for the rigid-ground reactions of the paper's DADS model and
     can ask a point to pull where another split would not.
     """
-    walk = result.walk
-    force, moment = point_mass_wrench(walk.layout.masses(), result.positions,
-                                      result.accelerations, gravity)
     n = len(walk.t)
+    if np.shape(force) != (n, 3) or np.shape(moment) != (n, 3):
+        raise ValueError(f"force and moment must be ({n}, 3) for this walk; got "
+                         f"{np.shape(force)} and {np.shape(moment)}")
     b, c = Side.LEFT, Side.RIGHT
     active = {side: np.zeros((n, 3), dtype=bool) for side in Side}
     flat = {b: walk.contact_left, c: walk.contact_right}

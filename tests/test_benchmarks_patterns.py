@@ -1,0 +1,32 @@
+"""benchmarks/patterns.py runs in smoke mode and reports every method with its ratio."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_patterns_benchmark_smoke(tmp_path: Path) -> None:
+    out = tmp_path / "patterns.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "patterns.py"), "--smoke",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300,
+                          check=False)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert data["smoke"] is True
+    rows = {r["method"]: r for r in data["rows"]}
+    assert set(rows) == {"fft_setup", "fft_iteration", "fft_total", "preview_gains",
+                         "preview_run", "preview_total", "nlp"}
+    assert rows["fft_iteration"]["converged"] and rows["fft_iteration"]["iterations"] >= 2
+    assert rows["fft_iteration"]["max_zmp_error_m"] <= 1e-4
+    assert rows["nlp"]["status"] == "solved"
+    assert all(r["time_s"] > 0.0 for r in rows.values())
+    # The ratios are the times over the NLP's, which has ratio 1 to itself.
+    nlp = rows["nlp"]["time_s"]
+    for r in rows.values():
+        assert abs(r["ratio_to_nlp_50ms"] - r["time_s"] / nlp) < 1e-12
+    assert rows["fft_total"]["time_s"] == rows["fft_setup"]["time_s"] + \
+        rows["fft_iteration"]["time_s"]
+    assert "| method |" in proc.stdout and "fft_iteration" in proc.stdout
