@@ -35,6 +35,12 @@ ROOT = Path(__file__).resolve().parent.parent
 PARAMS = [HumanLikeParams.fig7(), HumanLikeParams.section4()]
 IDS = ["fig7", "section4"]
 PROBLEMS = ["seed001_human_like.toml", "seed001_human_like_sec4.toml"]
+# A non-periodic variant: standing phases, a first step from a parallel stance (stride one
+# step length instead of two), the right foot first.
+FROM_REST = {"gait.standing_start": 1.0, "gait.standing_end": 0.5,
+             "constraints.boundary.kind": "rest_to_rest", "gait.initial_stance": "parallel",
+             "gait.first_swing": "right"}
+CASES = [(PROBLEMS[0], {}), (PROBLEMS[1], {}), (PROBLEMS[0], FROM_REST)]
 H = 1e-6
 # Central first differences with step 1e-6 s: truncation H^2 / 6 |x'''| (< 1e-11 for
 # |x'''| < 50 m/s^3) plus rounding eps |x| / H (~ 2e-10 for |x| < 1 m); 1e-7 bounds both.
@@ -178,9 +184,10 @@ def test_heel_off_time_is_validated() -> None:
 # ankle_trajectory on the bundled seed 001 problems
 
 
-@pytest.fixture(params=PROBLEMS)
+@pytest.fixture(params=CASES, ids=["fig7", "section4", "fig7_from_rest"])
 def problem(request: pytest.FixtureRequest) -> GaitProblem:
-    return load_problem(ROOT / "problems" / request.param)
+    name, overrides = request.param
+    return load_problem(ROOT / "problems" / name, overrides)
 
 
 def test_trajectory_agrees_with_the_schedule(problem: GaitProblem) -> None:

@@ -34,6 +34,7 @@ from __future__ import annotations
 import enum
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -500,11 +501,15 @@ def trajectory_defects(problem: GaitProblem, dt: float = 1e-4, **kwargs: float) 
     return out
 
 
-def _limits(f: object, b: float, side: float, dt: float) -> tuple[Array, Array]:
-    """One-sided value and derivative limits of every column of ``f`` at ``b``."""
+def _limits(f: Callable[[Array], Array], b: float, side: float,
+            dt: float) -> tuple[Array, Array]:
+    """One-sided value and derivative limits of every column of ``f`` at ``b``.
+
+    The same cubic extrapolation as :func:`optgait.patterns.human_like.one_sided`, for
+    (k, m) samples.
+    """
     k = side * np.arange(1.0, 5.0)
-    vals = f(b + k * dt)  # type: ignore[operator]
-    coef = np.polyfit(k, vals, 3)
+    coef = np.polyfit(k, f(b + k * dt), 3)
     return coef[3], coef[2] / dt
 
 
