@@ -80,8 +80,9 @@ def verification_available() -> bool:
 
 def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | None = None,
             scheduler: Any = None, verify: bool = True, warm_start: bool = WARM_START_DEFAULT,
-            point_timeout: float | None = None, keep_solutions: str | Path | None = None,
-            new: bool = False, progress: bool = False) -> Summary:
+            point_timeout: float | None = None, timeout_grace: float | None = None,
+            keep_solutions: str | Path | None = None, new: bool = False,
+            progress: bool = False) -> Summary:
     """Run the points of ``plan`` missing from ``db`` and store one row per point.
 
     Args:
@@ -93,7 +94,9 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
             None runs local processes.
         verify: Verify each solved point with the whole-body model.
         warm_start: Start each point from the nearest point its worker solved.
-        point_timeout: Wall-time limit of one point [s].
+        point_timeout: Wall-time limit of one point [s] (Ipopt's own limit).
+        timeout_grace: Time beyond ``point_timeout`` before a point is stopped from outside
+            [s] (default: :func:`optgait.sweep.run.hard_limit`'s).
         keep_solutions: Directory for each point's ``point-NNNNN/solution.npz``.
         new: Discard an existing database instead of resuming it.
         progress: Show a progress bar on stderr.
@@ -119,8 +122,11 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
                    if isinstance(v, (int, float)) and not isinstance(v, bool)]
         if numeric and max(numeric) > min(numeric):
             scales[axis.key] = max(numeric) - min(numeric)
+    if timeout_grace is not None and not timeout_grace >= 0:
+        raise SweepError(f"timeout_grace must be >= 0 s, got {timeout_grace}")
     options = Options(verify=verify, warm_start=warm_start, point_timeout=point_timeout,
-                      keep_solutions=keep_solutions is not None, scales=scales)
+                      timeout_grace=timeout_grace, keep_solutions=keep_solutions is not None,
+                      scales=scales)
     keep = Path(keep_solutions) if keep_solutions is not None else None
     with Store(db, identity, new=new) as store:
         done = store.done()
@@ -175,8 +181,8 @@ def sweep(problem_or_path: GaitProblem | str | Path,
           lhs: int | None = None, seed: int = 0, db: str | Path | None = None,
           workers: int | None = None, scheduler: Any = None, verify: bool = True,
           warm_start: bool = WARM_START_DEFAULT, point_timeout: float | None = None,
-          keep_solutions: str | Path | None = None, new: bool = False,
-          progress: bool = False) -> pd.DataFrame:
+          timeout_grace: float | None = None, keep_solutions: str | Path | None = None,
+          new: bool = False, progress: bool = False) -> pd.DataFrame:
     """Sweep a problem over ``grid`` and return one row per point as a DataFrame.
 
     Example::
@@ -199,6 +205,7 @@ def sweep(problem_or_path: GaitProblem | str | Path,
         verify: Verify each solved point with the whole-body model.
         warm_start: Warm-start each point from the nearest solved one.
         point_timeout: Wall-time limit of one point [s].
+        timeout_grace: Time beyond ``point_timeout`` before the hard stop [s].
         keep_solutions: Directory for each point's ``solution.npz``.
         new: Discard an existing ``db`` instead of resuming it.
         progress: Show a progress bar on stderr.
@@ -214,6 +221,7 @@ def sweep(problem_or_path: GaitProblem | str | Path,
     plan = plan_from(grid, random, lhs, seed)
     kwargs = {"workers": workers, "scheduler": scheduler, "verify": verify,
               "warm_start": warm_start, "point_timeout": point_timeout,
+              "timeout_grace": timeout_grace,
               "keep_solutions": keep_solutions, "new": new, "progress": progress}
     if db is None:
         with tempfile.TemporaryDirectory(prefix="optgait-sweep-") as tmp:

@@ -37,6 +37,7 @@ from typing import Any
 from optgait.nlp.solve import SolverCache
 from optgait.problem import GaitProblem
 from optgait.solution import Solution
+from optgait.sweep.errors import SweepError
 from optgait.sweep.plan import Value
 
 WARM_START_DEFAULT = False
@@ -46,17 +47,20 @@ iterations from a neighbour's primal solution as from the LIP guess (the interio
 restarts from its barrier either way), and resampling the neighbour costs time, so it is off."""
 
 TIMEOUT_STATUSES = {"Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"}
+READY = "ready"
+"""What a local worker process sends once it has imported the solver stack."""
 MEMORY = 256
 """Solved points a workspace remembers as warm-start candidates."""
 
 
-def hard_limit(point_timeout: float) -> float:
+def hard_limit(point_timeout: float, grace: float | None = None) -> float:
     """Wall time after which a point is stopped from outside [s].
 
-    The limit plus a grace of half of it (at least 2 s) for building the NLP, checking and
-    verifying: Ipopt's own limit (the point timeout) normally stops the point first.
+    The limit plus a grace (default: half of the limit, at least 2 s) for building the NLP,
+    checking and verifying: Ipopt's own limit (the point timeout) normally stops the point
+    first.
     """
-    return point_timeout + max(2.0, 0.5 * point_timeout)
+    return point_timeout + (max(2.0, 0.5 * point_timeout) if grace is None else grace)
 
 
 @dataclass(frozen=True)
@@ -69,6 +73,8 @@ class Options:
     """Start from the nearest point this worker has solved (else the problem's own guess)."""
     point_timeout: float | None = None
     """Wall-time limit of one point [s] (None: only the problem's ``solver.max_wall_time``)."""
+    timeout_grace: float | None = None
+    """Time beyond ``point_timeout`` before the hard stop [s] (None: :func:`hard_limit`'s)."""
     keep_solutions: bool = False
     """Return each point's ``solution.npz`` bytes (under ``solution_npz``) with its row."""
     scales: dict[str, float] = field(default_factory=dict)
@@ -147,6 +153,7 @@ def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, An
     status = "timeout" if res.return_status in TIMEOUT_STATUSES else outcome.status
     row.update(status=status, objective=res.objective, iterations=res.iterations,
                solve_s=res.solve_s, build_s=outcome.nlp.build_s + res.setup_s,
+               setup_s=res.setup_s,
                zmp_min_margin_m=chk.zmp_min_margin, friction_max_usage=chk.friction_max_usage,
                stability_min_margin_m=chk.stability_min_margin,
                return_status=res.return_status)
@@ -192,6 +199,7 @@ def worker_main(fd: int) -> None:
     workspace = Workspace()
     try:
         options = conn.recv()
+        conn.send(READY)  # imports done: the parent's clock for our first point starts now
         while True:
             task = conn.recv()
             if task is None:
@@ -217,6 +225,7 @@ class _Worker:
         theirs.close()
         self.conn = multiprocessing.connection.Connection(mine.detach())
         self.conn.send(options)
+        self.ready = False
         self.task: Task | None = None
         self.started = 0.0
 
@@ -248,37 +257,46 @@ def run_local(tasks: Sequence[Task], options: Options,
         return
     pending = deque(tasks)
     pool = [_Worker(options) for _ in range(count)]
-    limit = hard_limit(options.point_timeout) if options.point_timeout is not None else None
+    limit = None if options.point_timeout is None \
+        else hard_limit(options.point_timeout, options.timeout_grace)
     try:
         while pending or any(w.task is not None for w in pool):
             for worker in pool:
-                if worker.task is None and pending:
+                if worker.ready and worker.task is None and pending:
                     worker.task, worker.started = pending.popleft(), time.monotonic()
                     worker.conn.send(worker.task)
-            busy = [w for w in pool if w.task is not None]
+            waiting = [w for w in pool if w.task is not None or not w.ready]
+            busy = [w for w in waiting if w.task is not None]
             wait = None
-            if limit is not None:
+            if limit is not None and busy:
                 wait = max(0.0, min(w.started + limit for w in busy) - time.monotonic())
-            ready = multiprocessing.connection.wait([w.conn for w in busy], timeout=wait)
+            ready = multiprocessing.connection.wait([w.conn for w in waiting], timeout=wait)
             for i, worker in enumerate(pool):
                 task = worker.task
-                if task is None:
-                    continue
                 if worker.conn in ready:
                     try:
-                        row = worker.conn.recv()
+                        message = worker.conn.recv()
                     except (EOFError, OSError):
                         worker.process.wait(timeout=5.0)
-                        row = {"point": task.index, "params": dict(task.values),
-                               "status": "failed", "worker": f"pid {worker.process.pid}",
-                               "error": "the worker process died (exit code "
-                                        f"{worker.process.returncode})",
-                               "point_s": time.monotonic() - worker.started}
+                        code = worker.process.returncode
                         worker.stop(kill=True)
-                        pool[i] = worker = _Worker(options)
+                        if task is None:
+                            raise SweepError("a sweep worker process exited while starting "
+                                             f"(exit code {code}); see its message above") \
+                                from None
+                        pool[i] = _Worker(options)
+                        yield {"point": task.index, "params": dict(task.values),
+                               "status": "failed", "worker": f"pid {worker.process.pid}",
+                               "error": f"the worker process died (exit code {code})",
+                               "point_s": time.monotonic() - worker.started}
+                        continue
+                    if not worker.ready:
+                        worker.ready = message == READY
+                        continue
                     worker.task = None
-                    yield row
-                elif limit is not None and time.monotonic() - worker.started >= limit:
+                    yield message
+                elif task is not None and limit is not None \
+                        and time.monotonic() - worker.started >= limit:
                     row = timeout_row(task, limit, f"worker process {worker.process.pid} "
                                       "killed")
                     worker.stop(kill=True)
@@ -306,7 +324,7 @@ def evaluate_on_worker(task: Task, options: Options) -> dict[str, Any]:
     executor: ThreadPoolExecutor | None = getattr(_local, "executor", None)
     if executor is None:
         executor = _local.executor = ThreadPoolExecutor(max_workers=1)
-    limit = hard_limit(options.point_timeout)
+    limit = hard_limit(options.point_timeout, options.timeout_grace)
     future = executor.submit(evaluate, task, options, workspace)
     try:
         return future.result(timeout=limit)
