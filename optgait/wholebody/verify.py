@@ -112,6 +112,14 @@ class Verification:
     """(N,) right foot on the ground."""
     mu: float
     """Friction coefficient used."""
+    com_planned: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    """(N, 3) the planned CoM [m]."""
+    stick_index: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    """(S,) samples of the stick-diagram snapshots."""
+    stick_points: Array = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    """(S, P, 3) joint origins, then the left and the right sole points, at those samples."""
+    stick_parents: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    """(P,) index of each stick point's parent point (-1: none)."""
     tolerances: Tolerances = field(default_factory=Tolerances)
     """The limits applied."""
     timing: dict[str, float] = field(default_factory=dict)
@@ -161,6 +169,8 @@ class Verification:
             "ik_converged": self.ik.converged, "ik_residual": self.ik.task_residual,
             "split_ok": self.contact.split_ok, "mu": np.array(self.mu),
             "effort_limit": np.asarray(self.model.model.effortLimit, dtype=float),
+            "com_planned": self.com_planned, "stick_index": self.stick_index,
+            "stick_points": self.stick_points, "stick_parents": self.stick_parents,
         }
 
     def save(self, directory: str | Path) -> Path:
@@ -255,13 +265,43 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
     start = time.perf_counter()
     checks, reasons = _checks(model, solution, ik, tau, forces, tol)
     timing["checks_s"] = time.perf_counter() - start
+    stick_index = np.unique(np.linspace(0, len(solution.t) - 1, 41).round().astype(np.int64))
+    stick_points, stick_parents = stick_diagram(model, ik.q[stick_index])
     return Verification(
+        com_planned=np.asarray(solution.com, dtype=float), stick_index=stick_index,
+        stick_points=stick_points, stick_parents=stick_parents,
         verdict="verified" if not reasons else "not verified", reasons=reasons,
         checks=checks, model=model, t=np.asarray(solution.t, dtype=float), ik=ik, tau=tau,
         contact=forces, zmp_planned=np.asarray(solution.zmp, dtype=float),
         contact_left=np.asarray(solution.contact_left, dtype=bool),
         contact_right=np.asarray(solution.contact_right, dtype=bool), mu=solution.mu,
         tolerances=tol, timing=timing)
+
+
+def stick_diagram(wb: WholeBodyModel, q: Array) -> tuple[Array, NDArray[np.int64]]:
+    """Points of a stick diagram at configurations ``q`` (S, nq) and each point's parent.
+
+    Points: the origins of the joints after the free flyer (parent: the parent joint; the
+    free flyer's children hang from the first point, the base origin), then the sole points
+    of each foot (parent: the ankle frame's joint).
+    """
+    model = wb.model
+    data = model.createData()
+    joints = list(range(1, model.njoints))
+    index = {j: i for i, j in enumerate(joints)}
+    parents = [index.get(int(model.parents[j]), -1) for j in joints]
+    for frame, sole in ((wb.left_ankle, wb.sole_left), (wb.right_ankle, wb.sole_right)):
+        parent = int(model.frames[model.getFrameId(frame)].parentJoint)
+        parents += [index[parent]] * len(sole)
+    points = np.empty((len(q), len(parents), 3))
+    for s, qs in enumerate(q):
+        pin.framesForwardKinematics(model, data, qs)
+        row = [data.oMi[j].translation for j in joints]
+        for frame, sole in ((wb.left_ankle, wb.sole_left), (wb.right_ankle, wb.sole_right)):
+            placement = data.oMf[model.getFrameId(frame)]
+            row += [placement.act(np.asarray(p, dtype=float)) for p in sole]
+        points[s] = np.array(row)
+    return points, np.array(parents, dtype=np.int64)
 
 
 def support_margin(solution: Solution, points: Array) -> Array:
