@@ -208,3 +208,32 @@ def test_sole_wrenches_carry_the_total_wrench(walk) -> None:
                             sw.moment_left[kick])
     np.testing.assert_allclose(fn[:, 0], 0.0, atol=1e-7)
     assert np.all(fn[:, 1:].sum(axis=1) > 0.0)
+
+
+def test_walk_refuses_legs_off_their_plane() -> None:
+    problem = load_problem(ROOT / "problems" / "seed002_biped14_walk.toml",
+                           {"gait.step_width": 0.2})
+    with pytest.raises(ValueError, match="hip_width"):
+        seed002_walk(problem, dt=0.01)
+
+
+def test_figures_draw_the_result_data(walk) -> None:
+    from optgait.contact import check_contact
+    from optgait.patterns.fft_trunk import sole_wrenches
+    from optgait.plot import seed002 as figs
+
+    res = plan_trunk(walk)
+    fig = figs.balance_figure(res)
+    lines = fig.axes[2].get_lines()
+    np.testing.assert_allclose(lines[0].get_ydata(), res.balance[:, 0])
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), walk.zmp_plan[:, 0])
+    conv = figs.convergence_figure(res)
+    np.testing.assert_allclose(conv.axes[0].get_lines()[0].get_ydata(), res.max_error)
+    sw = sole_wrenches(res, G)
+    chk = check_contact(walk.t, walk.sole_left, walk.ankle_left, sw.force_left, sw.moment_left,
+                        0.7, in_contact=walk.contact_left)
+    sole = figs.sole_forces_figure({"left": chk})
+    drawn = sole.axes[0].get_lines()[0].get_ydata()
+    np.testing.assert_allclose(drawn[walk.contact_left], chk.normal_forces[walk.contact_left, 0])
+    assert np.all(np.isnan(drawn[~walk.contact_left]))
+    assert len(figs.body_figure(walk).axes) == 3 and len(figs.feet_figure(walk).axes) == 2

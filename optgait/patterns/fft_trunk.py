@@ -234,11 +234,11 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
     Notes
     -----
     Body 1 stays at the height of ``layout``, midway laterally, and advances one step
-    length during each step with a minimum-jerk profile (starting 2 cm behind the right
-    ankle, as in section 6, when the problem's first swing foot is the left one). While
-    standing the ZMP moves over the whole standing time, slowly, between the midpoint of the
-    feet's points and the stance foot's point. The feet stay flat during modes 1 and 3: the
-    +-10 deg kick rotation of Fig. 7(b) is not modelled.
+    length during each step with a minimum-jerk profile, starting 2 cm behind the first
+    stance ankle (the right one in section 6). While standing the ZMP moves over the whole
+    standing time, slowly, between the midpoint of the feet's points and the stance foot's
+    point. The feet stay flat during modes 1 and 3: the +-10 deg kick rotation of Fig. 7(b)
+    is not modelled. ``layout.hip_width`` must equal the step width (planar legs).
 
     """
     layout = layout or Seed002Masses()
@@ -246,6 +246,10 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
     if not (0.0 < transfer_time <= min(gait.takeoff, gait.landing) * 2.0):
         raise ValueError(f"transfer_time must be in (0, {2 * min(gait.takeoff, gait.landing):g}]"
                          f" s (within the double supports); got {transfer_time!r}")
+    if abs(layout.hip_width - gait.step_width) > 1e-9:
+        raise ValueError(f"the legs are planar only with the hips above the feet: "
+                         f"layout.hip_width = {layout.hip_width:g} m must equal "
+                         f"gait.step_width = {gait.step_width:g} m")
     fine = problem.replace({"discretisation.dt": dt})
     sched = build_schedule(fine)
     n = sched.n - 1  # periodic: the last node is the first one of the next period
@@ -253,10 +257,9 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
     h = sched.h
     ankle = {Side.LEFT: sched.ankle_left, Side.RIGHT: sched.ankle_right}
 
-    # Body 1 (Fig. 6): -2 cm behind the right ankle at the start, one step per step period.
-    start_x = -0.02 if gait.first_swing is Side.LEFT else -0.02 - gait.step_length
+    # Body 1 (Fig. 6): 2 cm behind the first stance ankle (at x = 0), one step per step.
     tt = sched.t
-    x = np.full(len(tt), start_x)
+    x = np.full(len(tt), -0.02)
     for k in range(gait.n_steps):
         t0 = gait.standing_start + k * gait.step_period
         x += gait.step_length * _min_jerk((tt - t0) / gait.step_period)
