@@ -74,7 +74,7 @@ class Seed002Masses:
     lower_leg: float = 3.714
     """Bodies 3 and 6, each [kg]; CoM at mid-shank."""
     foot: float = 2.014
-    """Bodies 4 and 7, each [kg]; CoM below the ankle at half the ankle height."""
+    """Bodies 4 and 7, each [kg]; CoM at half the ankle height, above the sole's centre."""
     body1_height: float = 0.40
     """Height of body 1's CoM, the moving frame's origin, above the ground [m] (Fig. 6)."""
     hip_drop: float = 0.05
@@ -87,6 +87,11 @@ class Seed002Masses:
     """Lower leg length [m] (Table 3)."""
     ankle_height: float = 0.0885
     """Foot length of Table 3, the ankle-to-sole height [m]."""
+    foot_com_forward: float = 0.0225
+    """Foot CoM ahead of the ankle [m]: the centre of the 16 x 8 cm sole (as the whole-body
+    model ``seed002_biped14``)."""
+    foot_com_outward: float = 0.0175
+    """Foot CoM outward of the ankle [m]: the centre of the sole."""
     base_height: float = 0.1075
     """Body 8's CoM above body 1's origin [m]: half of body 1 (0.139 / 2) plus half of the
     base (0.076 / 2)."""
@@ -95,7 +100,7 @@ class Seed002Masses:
     pendulum_radius: float = 0.38
     """Distance of the balance weight from its pivot [m]: the full pendulum length of
     Table 3, the weight lumped at the tip (our reading). The section 6 walk needs horizontal
-    excursions up to about 0.28 m forward-backward and 0.22 m sideways (notebook 02), which a
+    excursions up to about 0.27 m forward-backward and 0.22 m sideways (notebook 02), which a
     weight at mid-length (0.19 m) could not reach."""
 
     @property
@@ -272,7 +277,9 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
              for side in Side}
     parts = [body, body + np.array([0.0, 0.0, layout.base_height])]
     for side in (Side.LEFT, Side.RIGHT):
-        foot = ankle[side] - (0.0, 0.0, 0.5 * layout.ankle_height)
+        outward = layout.foot_com_outward if side is Side.LEFT else -layout.foot_com_outward
+        foot = ankle[side] + np.array([layout.foot_com_forward, outward,
+                                       -0.5 * layout.ankle_height])
         parts += [0.5 * (hips[side] + knees[side]), 0.5 * (knees[side] + ankle[side]), foot]
     others_full = np.stack(parts, axis=1)
     others_acc = _second_difference(others_full, h)[:n]
