@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from optgait.patterns.ankle import (
     AnkleVariant,
@@ -199,8 +200,8 @@ def test_trajectory_agrees_with_the_schedule(problem: GaitProblem) -> None:
     for side in Side:
         pos, ptc = traj.position(side), traj.pitch(side)
         on = sched.contact(side)
-        toe_z = pos[:, 2] + foot.toe * np.sin(ptc) - foot.ankle_height * np.cos(ptc)
-        heel_z = pos[:, 2] - foot.heel * np.sin(ptc) - foot.ankle_height * np.cos(ptc)
+        toe_z = pos[:, 2] - foot.toe * np.sin(ptc) - foot.ankle_height * np.cos(ptc)
+        heel_z = pos[:, 2] + foot.heel * np.sin(ptc) - foot.ankle_height * np.cos(ptc)
         lowest = np.minimum(toe_z, heel_z)
         # In contact the sole touches the ground; in the air it is clear of it.
         np.testing.assert_allclose(lowest[on], 0.0, atol=1e-15)
@@ -234,8 +235,8 @@ def test_trajectory_phase_values_and_pitch_convention(problem: GaitProblem) -> N
     swinging = np.maximum(np.abs(traj.pitch_left), np.abs(traj.pitch_right))
     signed = np.where(np.abs(traj.pitch_left) >= np.abs(traj.pitch_right), traj.pitch_left,
                       traj.pitch_right)
-    np.testing.assert_allclose(signed[:k], -angle, atol=1e-14)  # toe-off: toes down
-    np.testing.assert_allclose(signed[k:2 * k], angle, atol=1e-14)  # heel strike: toes up
+    np.testing.assert_allclose(signed[:k], angle, atol=1e-14)  # toe-off: toes down
+    np.testing.assert_allclose(signed[k:2 * k], -angle, atol=1e-14)  # heel strike: toes up
     z = np.maximum(traj.position_left[:, 2], traj.position_right[:, 2])
     z_take = foot.ankle_height * math.cos(angle) + foot.toe * math.sin(angle)
     z_land = foot.ankle_height * math.cos(angle) + foot.heel * math.sin(angle)
@@ -243,17 +244,18 @@ def test_trajectory_phase_values_and_pitch_convention(problem: GaitProblem) -> N
     np.testing.assert_allclose(z[k:2 * k], z_land, atol=1e-14)
     np.testing.assert_allclose(z[2 * k:], foot.ankle_height + gait.swing_height, atol=1e-14)
     assert np.all(swinging[2 * k:] < angle)
-    # R_y(-pitch): at toe-off the foot's x axis points down, at heel strike up.
+    # R_y(pitch), right-handed about +y (scipy's rotation as the oracle): at toe-off the
+    # foot's x axis points down, at heel strike up.
     for side in Side:
         rot = traj.rotation(side)
-        np.testing.assert_allclose(rot @ np.transpose(rot, (0, 2, 1)),
-                                   np.broadcast_to(np.eye(3), rot.shape), atol=1e-15)
         p = traj.pitch(side)
-        np.testing.assert_allclose(rot[:, 2, 0], np.sin(p), atol=1e-15)
+        oracle = Rotation.from_euler("y", p[:, None]).as_matrix()
+        np.testing.assert_allclose(rot, oracle, atol=1e-15)
+        assert np.all(rot[:k, 2, 0] <= 0.0) and np.all(rot[k:2 * k, 2, 0] >= 0.0)
         # The toe tip through the rotation matrix equals the closed form used above.
         toe = traj.position(side) + rot @ np.array([foot.toe, 0.0, -foot.ankle_height])
         np.testing.assert_allclose(
-            toe[:, 2], traj.position(side)[:, 2] + foot.toe * np.sin(p)
+            toe[:, 2], traj.position(side)[:, 2] - foot.toe * np.sin(p)
             - foot.ankle_height * np.cos(p), atol=1e-15)
 
 
@@ -279,6 +281,16 @@ def test_trajectory_defects_are_at_rounding_level(problem: GaitProblem) -> None:
     assert min(d["toe_min_height_m"], d["heel_min_height_m"]) > -1e-12
     assert d["contact_gap_max_m"] < 1e-12
     assert d["velocity_fd_error_max_m_per_s"] < 1e-6
+
+
+def test_human_like_module_gives_the_same_trajectory() -> None:
+    from optgait.patterns import human_like
+
+    problem = load_problem(ROOT / "problems" / PROBLEMS[0])
+    t = np.linspace(0.0, 8.0, 97)
+    a, b = human_like.ankle_trajectory(problem, t), ankle_trajectory(problem, t)
+    np.testing.assert_array_equal(a.position_left, b.position_left)
+    np.testing.assert_array_equal(a.pitch_right, b.pitch_right)
 
 
 def test_trajectory_refuses_other_references() -> None:

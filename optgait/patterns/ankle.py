@@ -281,11 +281,11 @@ def ankle_defects(shape: SwingShape, variant: AnkleVariant = AnkleVariant.CONSIS
 class AnkleTrajectory:
     """Ankle positions and pitch of both feet on a time grid (N samples).
 
-    Pitch convention: the rotation of the foot about the world y axis (left), **positive with
-    the toes up** (the foot's x axis tilted towards +z). It is minus the paper's phi (which is
-    positive heel up). The ankle frame's orientation in the world is ``R_y(-pitch)`` with
-    ``R_y`` the right-handed rotation about +y (see :meth:`rotation`). Toe-off therefore has
-    negative pitch, heel strike positive pitch.
+    Pitch convention: the right-handed rotation of the foot about the world y axis (left),
+    so **positive pitch puts the toes down** (heel up; the foot's x axis tilted towards -z).
+    It is the paper's phi, and the convention of ``optgait.wholebody.ik.rotation_y`` and of
+    Pinocchio: the ankle frame's orientation in the world is ``R_y(pitch)`` (see
+    :meth:`rotation`). Toe-off therefore has positive pitch, heel strike negative pitch.
     """
 
     t: Array
@@ -295,9 +295,9 @@ class AnkleTrajectory:
     position_right: Array
     """(N, 3) right ankle joint centre [m]."""
     pitch_left: Array
-    """(N,) left foot pitch, toes up positive [rad]."""
+    """(N,) left foot pitch about +y, toes down positive [rad]."""
     pitch_right: Array
-    """(N,) right foot pitch, toes up positive [rad]."""
+    """(N,) right foot pitch about +y, toes down positive [rad]."""
     velocity_left: Array
     """(N, 3) left ankle velocity [m/s]."""
     velocity_right: Array
@@ -312,7 +312,7 @@ class AnkleTrajectory:
         return self.position_left if side is Side.LEFT else self.position_right
 
     def pitch(self, side: Side) -> Array:
-        """Pitch of one foot (N,), toes up positive [rad]."""
+        """Pitch of one foot (N,), toes down positive [rad]."""
         return self.pitch_left if side is Side.LEFT else self.pitch_right
 
     def velocity(self, side: Side) -> Array:
@@ -324,13 +324,13 @@ class AnkleTrajectory:
         return self.pitch_rate_left if side is Side.LEFT else self.pitch_rate_right
 
     def rotation(self, side: Side) -> Array:
-        """(N, 3, 3) orientation of the ankle frame in the world: R_y(-pitch)."""
+        """(N, 3, 3) orientation of the ankle frame in the world: R_y(pitch)."""
         p = self.pitch(side)
         c, s = np.cos(p), np.sin(p)
         rot = np.zeros((len(p), 3, 3))
-        rot[:, 0, 0], rot[:, 0, 2] = c, -s
+        rot[:, 0, 0], rot[:, 0, 2] = c, s
         rot[:, 1, 1] = 1.0
-        rot[:, 2, 0], rot[:, 2, 2] = s, c
+        rot[:, 2, 0], rot[:, 2, 2] = -s, c
         return rot
 
 
@@ -363,7 +363,8 @@ def ankle_trajectory(problem: GaitProblem, t: ArrayLike, *, heel_off: float | No
     ``heel_off`` before the step end about its heel. Elsewhere in contact it is flat at
     z = ``foot.ankle_height``. Lateral motion between footholds (none in straight walks)
     follows the cosine blend of the x swing. Angles [rad] are positive magnitudes: toe-off
-    reaches pitch -``takeoff_angle``, heel strike +``landing_angle``.
+    reaches pitch +``takeoff_angle`` (toes down), heel strike -``landing_angle`` (toes up);
+    the pitch convention is that of :class:`AnkleTrajectory`.
 
     Raises:
         ValueError: the problem's ``objective.zmp_reference`` is not ``human_like``, the
@@ -401,7 +402,7 @@ def ankle_trajectory(problem: GaitProblem, t: ArrayLike, *, heel_off: float | No
             pos[m] = np.column_stack([before.position[0] + path["x"],
                                       before.position[1] + y, path["z"]])
             vel[m] = np.column_stack([path["vx"], vy, path["vz"]])
-            ptc[m], rate[m] = -path["phi"], -path["rate"]
+            ptc[m], rate[m] = path["phi"], path["rate"]
         out[side] = (pos, vel, ptc, rate)
     left, right = out[Side.LEFT], out[Side.RIGHT]
     return AnkleTrajectory(t=times, position_left=left[0], position_right=right[0],
@@ -487,8 +488,8 @@ def trajectory_defects(problem: GaitProblem, dt: float = 1e-4, **kwargs: float) 
     smooth = ~(near[:-2] | near[1:-1] | near[2:])
     for side in Side:
         z, p = traj.position(side)[:, 2], traj.pitch(side)
-        toe = z + foot.toe * np.sin(p) - foot.ankle_height * np.cos(p)
-        heel = z - foot.heel * np.sin(p) - foot.ankle_height * np.cos(p)
+        toe = z - foot.toe * np.sin(p) - foot.ankle_height * np.cos(p)
+        heel = z + foot.heel * np.sin(p) - foot.ankle_height * np.cos(p)
         toe_min, heel_min = min(toe_min, float(toe.min())), min(heel_min, float(heel.min()))
         on = contact_grid[side]
         gap = max(gap, float(np.max(np.abs(np.minimum(toe, heel)[on]))))
