@@ -20,7 +20,7 @@ test: $(STAMP)
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
 
-# Talos (example-robot-data, ~130 MB download) is an optional extra: installed here only.
+# Talos (example-robot-data: a 131 MB download, 414 MB installed) is an optional extra, installed here only.
 test-talos: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[dev,talos]'
 	$(BIN)/python -m pytest -q -m talos tests/test_models.py

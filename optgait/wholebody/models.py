@@ -391,7 +391,7 @@ SEED001_FOOT = Foot(heel=0.1, toe=0.2, inner=0.1, outer=0.1, ankle_height=0.1)
 """Table 1 foot: 0.3 m long (l_f = 0.2 m, l_b = 0.1 m), 0.2 m wide, 0.1 m high [m]."""
 
 
-def seed001_biped12(hip_height: float = 1.02, foot: Foot = SEED001_FOOT,
+def seed001_biped12(hip_height: float = 0.98, foot: Foot = SEED001_FOOT,
                     sole: SolePoints = SolePoints.CORNERS) -> WholeBodyModel:
     """Seed 001 (Park and Kwon) Table 1: the 12-DOF biped of its Fig. 9.
 
@@ -406,8 +406,10 @@ def seed001_biped12(hip_height: float = 1.02, foot: Foot = SEED001_FOOT,
 
     With these masses the CoM lies 0.235 m below the hips with straight legs, so the
     paper's initial CoM height of 0.935 m cannot be reached (at most 0.865 m; see
-    ``docs/seed_errata.md``); the bundled problems stand with the hips at 1.02 m (knees
-    flexed 46 deg) and use the CoM height this model has there.
+    ``docs/seed_errata.md``); the bundled problems stand with the hips at 0.98 m (knees
+    flexed 55 deg, which leaves the whole-body IK the reach the heavy legs need: 62 % of the
+    mass is in them, so the pelvis moves further than the CoM) and use the CoM height this
+    model has there.
 
     Limits (chosen): hip flexion -20 to 100 deg and knee 5 to 140 deg (as the problem files),
     hip yaw +-45, hip roll +-30, ankle pitch +-45 (the 15 deg toe-off and heel-strike of
@@ -481,7 +483,7 @@ WAP2_FOOT = Foot(heel=0.05, toe=0.20, inner=0.04, outer=0.05, ankle_height=0.0)
 """The bundled problem's sole; the ankle is at the sole (l2 reaches the ground)."""
 
 
-def seed000_wap2(hip_height: float = 0.815, foot: Foot = WAP2_FOOT,
+def seed000_wap2(hip_height: float = 0.75, foot: Foot = WAP2_FOOT,
                  sole: SolePoints = SolePoints.CORNERS) -> WholeBodyModel:
     """Seed 000: the WAP-2 exoskeleton and its wearer as one body (95 kg).
 
@@ -508,8 +510,9 @@ def seed000_wap2(hip_height: float = 0.815, foot: Foot = WAP2_FOOT,
       with the foot plate 2 kg at 0.5 l2 below the knee; each a thin rod (m L^2 / 12).
 
     Limits (chosen): hip flexion -20 to 110 deg and knee 5 to 120 deg (as the problem file),
-    hip roll +-20, ankle pitch +-30, ankle roll +-20 deg; torques (wearer and exoskeleton
-    together) 200 N m at hips and knees, 150 N m at the ankles.
+    hip roll +-20, ankle pitch +-45, ankle roll +-20 deg; torques (wearer and exoskeleton
+    together) 200 N m at every joint: the problem's ZMP may reach 0.19 m ahead of the ankle
+    (toe 0.20 m less the 1 cm margin), where the ankle carries 95 x 9.81 x 0.19 = 177 N m.
 
     Sole points: the four corners of the problem's ``[foot]``.
     """
@@ -546,8 +549,8 @@ def seed000_wap2(hip_height: float = 0.815, foot: Foot = WAP2_FOOT,
                  Dof("hip_pitch", MINUS_Y_AXIS, -20.0, 110.0, 200.0)),
                 (0.0, 0.5 * WAP2_HIP_WIDTH, 0.0), thigh),
         Segment((Dof("knee", Y_AXIS, 5.0, 120.0, 200.0),), (0.0, 0.0, -WAP2_THIGH), shank),
-        Segment((Dof("ankle_pitch", MINUS_Y_AXIS, -30.0, 30.0, 150.0),
-                 Dof("ankle_roll", X_AXIS, -20.0, 20.0, 150.0)), (0.0, 0.0, -WAP2_SHANK),
+        Segment((Dof("ankle_pitch", MINUS_Y_AXIS, -45.0, 45.0, 200.0),
+                 Dof("ankle_roll", X_AXIS, -20.0, 20.0, 200.0)), (0.0, 0.0, -WAP2_SHANK),
                 foot_link),
     ]
     description = _description("seed000_wap2", pelvis, left, _mirror_segments(left))
