@@ -27,7 +27,8 @@ from optgait.errors import OptgaitError, ProblemError
 BUNDLED = Path(__file__).resolve().parent.parent / "problems"
 
 #: Modules that add commands (each defines ``register(subparsers)``).
-COMMAND_MODULES: tuple[str, ...] = ("optgait.sweep.command", "optgait.wholebody.urdf_command")
+COMMAND_MODULES: tuple[str, ...] = ("optgait.sweep.command", "optgait.wholebody.urdf_command",
+                                     "optgait.wholebody.verify_command")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -46,6 +47,9 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--warm-start", metavar="DIR",
                        help="start from the solution.npz in DIR (resampled onto this grid)")
     solve.add_argument("--no-figures", action="store_true", help="skip the figures")
+    solve.add_argument("--no-verify", action="store_true",
+                       help="skip the whole-body verification (run by default when the "
+                       "problem names a robot.model)")
     solve.add_argument("--quiet", action="store_true", help="print nothing on success")
 
     pre = sub.add_parser("precheck", help="judge one step before it starts: the hip inside "
@@ -146,13 +150,15 @@ def _solve(args: argparse.Namespace) -> int:
             raise ProblemError("--warm-start", str(path), f"cannot read a solution ({exc})") \
                 from None
         warm = guess_from_solution(problem, previous)
-    outcome = _interruptible(lambda: run(problem, warm=warm))
+    outcome = _interruptible(lambda: run(problem, warm=warm, verify=not args.no_verify))
     write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures)
-    code = 0 if outcome.status == "solved" else 1
+    verified = outcome.verification is None or outcome.verification.ok
+    code = 0 if outcome.status == "solved" and verified else 1
     if not args.quiet or code:
         try:
             print(outcome.summary())
             print(f"  results   {out}/ (solution.npz, report.json"
+                  f"{', wholebody.npz' if outcome.verification else ''}"
                   f"{', figures/' if not args.no_figures else ''})")
         except BrokenPipeError:  # piped into e.g. `head`: the results are written already
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -6,9 +6,10 @@ Used by the command line, the sweeps and the notebooks, so that all of them prod
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from optgait.nlp.solve import SolverCache, SolverResult, solve
 from optgait.problem import GaitProblem
 from optgait.solution import Solution, from_result
 
+if TYPE_CHECKING:
+    from optgait.wholebody.verify import Verification
+
 
 @dataclass(frozen=True)
 class Outcome:
@@ -30,6 +34,8 @@ class Outcome:
     result: SolverResult
     solution: Solution
     check: CheckReport
+    verification: Verification | None = None
+    """The whole-body verdict (``run(..., verify=True)`` on a solved gait with a model)."""
 
     @property
     def status(self) -> str:
@@ -80,7 +86,7 @@ class Outcome:
                      "variables": self.nlp.layout.nw, "constraints": int(self.nlp.g.shape[0])},
             "problem": self.problem.to_dict(),
             "version": __version__,
-        }
+        } | ({"verification": self.verification.to_dict()} if self.verification else {})
 
     def summary(self) -> str:
         """A short human summary for the terminal."""
@@ -98,6 +104,8 @@ class Outcome:
             f"{100 * chk.friction_max_usage:.0f} %",
         ]
         lines += [f"  violated  {describe(fc)}" for fc in chk.violated()]
+        if self.verification is not None:
+            lines.append(self.verification.summary())
         return "\n".join(lines)
 
 
@@ -108,17 +116,30 @@ def describe(fc: Any) -> str:
 
 
 def run(problem: GaitProblem, cache: SolverCache | None = None,
-        warm: np.ndarray | None = None) -> Outcome:
-    """Build, solve and check ``problem``."""
+        warm: np.ndarray | None = None, verify: bool = False) -> Outcome:
+    """Build, solve and check ``problem``.
+
+    With ``verify``, a solved gait whose problem names a whole-body model (``robot.model``)
+    is also verified with it (:func:`optgait.wholebody.verify.verify`).
+    """
     nlp = build_nlp(problem, warm=warm)
     result = solve(nlp, cache)
     solution = from_result(nlp, result)
-    return Outcome(problem, nlp, result, solution, check(solution, problem))
+    outcome = Outcome(problem, nlp, result, solution, check(solution, problem))
+    if verify and outcome.status == "solved" and problem.robot.model.value != "none":
+        from optgait.wholebody.verify import verify as verify_gait
+
+        outcome = dataclasses.replace(outcome, verification=verify_gait(problem, solution))
+    return outcome
 
 
 def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False,
                   figures: bool = True) -> Path:
-    """Write ``solution.npz``, ``report.json`` and figures atomically into ``out_dir``."""
+    """Write ``solution.npz``, ``report.json`` and figures atomically into ``out_dir``.
+
+    A verified outcome also writes ``wholebody.npz``, the model's URDF and the whole-body
+    figures (``figures/wholebody/``).
+    """
     out_dir = Path(out_dir)
     with atomic_directory(out_dir, overwrite) as tmp:
         outcome.solution.save(tmp / "solution.npz")
@@ -127,5 +148,9 @@ def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False
             from optgait.plot import gait_figures
 
             report["figures"] = gait_figures(outcome.solution, tmp / "figures")
+        if outcome.verification is not None:
+            from optgait.wholebody.verify import save_verification
+
+            report["verification"] = save_verification(outcome.verification, tmp, figures)
         write_json(tmp / "report.json", report)
     return out_dir

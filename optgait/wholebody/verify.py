@@ -139,6 +139,23 @@ class Verification:
         """Names of the actuated velocity coordinates, in ``tau[:, 6:]`` order."""
         return joint_velocity_names(self.model.model)[6:]
 
+    def summary(self) -> str:
+        """A few lines for the terminal."""
+        c = self.checks
+        lines = [
+            f"  whole body {self.verdict} with {self.model.name} ({len(self.t)} samples, "
+            f"{sum(self.timing.values()):.2f} s)",
+            f"  ZMP       whole body {1e3 * c['zmp_distance_max_m']:.1f} mm from the plan at "
+            f"most, margin {1e3 * c['zmp_margin_min_m']:.1f} mm; friction usage "
+            f"{100 * c['friction_usage_max']:.0f} %; sole force min "
+            f"{c['sole_normal_force_min_N']:.1f} N",
+            f"  joints    torque max {c['torque_max_Nm']:.1f} N m "
+            f"({100 * c['torque_limit_ratio_max']:.0f} % of its limit), IK residual "
+            f"{c['ik_residual_max_m']:.2g} m",
+        ]
+        lines += [f"  not met   {reason}" for reason in self.reasons]
+        return "\n".join(lines)
+
     def to_dict(self) -> dict[str, Any]:
         """The ``verification`` section of ``report.json``."""
         return {
@@ -187,6 +204,27 @@ class Verification:
         arrays: dict[str, Any] = {"urdf": np.array(urdf_name), **self.arrays()}
         np.savez_compressed(path, **arrays)
         return path
+
+
+def save_verification(verification: Verification, directory: str | Path,
+                      figures: bool = True) -> dict[str, Any]:
+    """Write ``wholebody.npz``, the URDF and (optionally) the figures into ``directory``.
+
+    The figures go to ``directory/figures/wholebody/``.  Returns the ``verification``
+    section of ``report.json``, with ``wholebody`` (the npz path), ``urdf`` and ``figures``
+    relative to ``directory``.
+    """
+    directory = Path(directory)
+    npz = verification.save(directory)
+    section = verification.to_dict()
+    section["wholebody"] = npz.name
+    section["urdf"] = f"{verification.model.name}.urdf"
+    if figures:
+        from optgait.plot.wholebody import wholebody_figures
+
+        drawn = wholebody_figures(verification.arrays(), directory / "figures" / "wholebody")
+        section["figures"] = {k: f"figures/{v}" for k, v in drawn.items()}
+    return section
 
 
 def joint_velocity_names(model: pin.Model) -> list[str]:
