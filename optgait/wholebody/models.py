@@ -391,7 +391,7 @@ SEED001_FOOT = Foot(heel=0.1, toe=0.2, inner=0.1, outer=0.1, ankle_height=0.1)
 """Table 1 foot: 0.3 m long (l_f = 0.2 m, l_b = 0.1 m), 0.2 m wide, 0.1 m high [m]."""
 
 
-def seed001_biped12(hip_height: float = 0.98, foot: Foot = SEED001_FOOT,
+def seed001_biped12(hip_height: float = 0.975, foot: Foot = SEED001_FOOT,
                     sole: SolePoints = SolePoints.CORNERS) -> WholeBodyModel:
     """Seed 001 (Park and Kwon) Table 1: the 12-DOF biped of its Fig. 9.
 
@@ -406,8 +406,8 @@ def seed001_biped12(hip_height: float = 0.98, foot: Foot = SEED001_FOOT,
 
     With these masses the CoM lies 0.235 m below the hips with straight legs, so the
     paper's initial CoM height of 0.935 m cannot be reached (at most 0.865 m; see
-    ``docs/seed_errata.md``); the bundled problems stand with the hips at 0.98 m (knees
-    flexed 55 deg, which leaves the whole-body IK the reach the heavy legs need: 62 % of the
+    ``docs/seed_errata.md``); the bundled problems stand with the hips at 0.975 m (knees
+    flexed 57 deg, which leaves the whole-body IK the reach the heavy legs need: 62 % of the
     mass is in them, so the pelvis moves further than the CoM) and use the CoM height this
     model has there.
 
