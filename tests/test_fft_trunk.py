@@ -144,7 +144,7 @@ def test_planned_zmp_follows_section_6(walk) -> None:
     swing = w.mode == 2
     for k in np.flatnonzero(swing)[::50]:
         stance_left = w.swing_side[k].value == "right"
-        ankle = w.ankle_left[k] if stance_left else w.ankle_right[k]
+        ankle = w.ground_ankle_left[k] if stance_left else w.ground_ankle_right[k]
         point = w.zmp_point_left[k] if stance_left else w.zmp_point_right[k]
         np.testing.assert_allclose(w.zmp_plan[k], point, atol=1e-12)
         rel = w.zmp_plan[k] - ankle[:2]
@@ -195,8 +195,8 @@ def test_sole_wrenches_carry_the_total_wrench(walk) -> None:
     sw = sole_wrenches(res, G)
     force, moment = point_mass_wrench(walk.layout.masses(), res.positions, res.accelerations, G)
     np.testing.assert_allclose(sw.force_left + sw.force_right, force, atol=1e-9)
-    about_origin = (sw.moment_left + np.cross(walk.ankle_left, sw.force_left)
-                    + sw.moment_right + np.cross(walk.ankle_right, sw.force_right))
+    about_origin = (sw.moment_left + np.cross(walk.ground_ankle_left, sw.force_left)
+                    + sw.moment_right + np.cross(walk.ground_ankle_right, sw.force_right))
     np.testing.assert_allclose(about_origin[:, :2], moment[:, :2], atol=1e-9)
     # The swinging foot carries nothing; the kicking foot touches with B and C only.
     swing = walk.mode == 2
@@ -204,7 +204,7 @@ def test_sole_wrenches_carry_the_total_wrench(walk) -> None:
     np.testing.assert_allclose(sw.force_left[left_swings], 0.0, atol=1e-9)
     kick = (walk.mode == 1) & np.array([s is not None and s.value == "left"
                                         for s in walk.swing_side])
-    fn = three_point_forces(walk.sole_left, walk.ankle_left[kick], sw.force_left[kick],
+    fn = three_point_forces(walk.sole_left, walk.ground_ankle_left[kick], sw.force_left[kick],
                             sw.moment_left[kick])
     np.testing.assert_allclose(fn[:, 0], 0.0, atol=1e-7)
     assert np.all(fn[:, 1:].sum(axis=1) > 0.0)
@@ -230,10 +230,35 @@ def test_figures_draw_the_result_data(walk) -> None:
     conv = figs.convergence_figure(res)
     np.testing.assert_allclose(conv.axes[0].get_lines()[0].get_ydata(), res.max_error)
     sw = sole_wrenches(res, G)
-    chk = check_contact(walk.t, walk.sole_left, walk.ankle_left, sw.force_left, sw.moment_left,
-                        0.7, in_contact=walk.contact_left)
+    chk = check_contact(walk.t, walk.sole_left, walk.ground_ankle_left, sw.force_left,
+                        sw.moment_left, 0.7, in_contact=walk.contact_left)
     sole = figs.sole_forces_figure({"left": chk})
     drawn = sole.axes[0].get_lines()[0].get_ydata()
     np.testing.assert_allclose(drawn[walk.contact_left], chk.normal_forces[walk.contact_left, 0])
     assert np.all(np.isnan(drawn[~walk.contact_left]))
-    assert len(figs.body_figure(walk).axes) == 3 and len(figs.feet_figure(walk).axes) == 2
+    assert len(figs.body_figure(walk).axes) == 3 and len(figs.feet_figure(walk).axes) == 3
+
+
+def test_kick_rotates_the_foot_about_its_toe_line_and_lands_on_its_heel(walk) -> None:
+    # Mode 1: the toe line B-C stays on the ground, the ankle stays at its distance from it;
+    # mode 3: the heel point A stays put. Pitch and ankle paths are continuous (C^1 at 2 ms).
+    w = walk
+    toe, heel, h = 0.1025, 0.0575, 0.0885
+    for side in ("left", "right"):
+        ankle, ground = getattr(w, f"ankle_{side}"), getattr(w, f"ground_ankle_{side}")
+        pitch = getattr(w, f"pitch_{side}")
+        mine = np.array([s is not None and s.value == side for s in w.swing_side])
+        kick, land = mine & (w.mode == 1), mine & (w.mode == 3)
+        c, s_ = np.cos(pitch), np.sin(pitch)
+        toe_world = ankle[:, [0, 2]] + np.column_stack([toe * c - h * s_, -toe * s_ - h * c])
+        np.testing.assert_allclose(toe_world[kick][:, 0], ground[kick, 0] + toe, atol=1e-12)
+        np.testing.assert_allclose(toe_world[kick][:, 1], 0.0, atol=1e-12)
+        heel_world = ankle[:, [0, 2]] + np.column_stack([-heel * c - h * s_, heel * s_ - h * c])
+        np.testing.assert_allclose(heel_world[land][:, 0], ground[land, 0] - heel, atol=1e-12)
+        np.testing.assert_allclose(heel_world[land][:, 1], 0.0, atol=1e-12)
+        assert np.degrees(pitch.max()) == pytest.approx(10.0, abs=1e-6)
+        assert np.degrees(pitch.min()) == pytest.approx(-10.0, abs=1e-6)
+        # Largest pitch rate: the 10 deg kick in 0.5 s, min-jerk peak 1.875 x 0.349 rad/s, so
+        # 1.31e-3 rad per 2 ms sample; a jump between modes would be ~0.17 rad.
+        assert np.abs(np.diff(pitch)).max() < 1.4e-3
+        assert np.abs(np.diff(ankle, axis=0)).max() < 1e-3

@@ -33,6 +33,7 @@ World frame x forward, y left, z up; the ground is z = 0.
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, field
 
@@ -41,8 +42,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from optgait import leg
 from optgait.contact import abc_points, point_wrench
-from optgait.problem import GaitProblem, Side
-from optgait.schedule import build_schedule
+from optgait.problem import Foot, Gait, GaitProblem, Side
+from optgait.schedule import Foothold, build_schedule
 from optgait.zmp import multimass_zmp, point_mass_wrench
 
 Array = NDArray[np.float64]
@@ -147,9 +148,19 @@ class Seed002Walk:
     body1_acc: Array
     """(N, 3) body 1 acceleration q'' [m/s^2]."""
     ankle_left: Array
-    """(N, 3) left ankle [m] (Fig. 7)."""
+    """(N, 3) left ankle [m] (Fig. 7(a)), raised by the kick and landing rotations."""
     ankle_right: Array
     """(N, 3) right ankle [m]."""
+    pitch_left: Array
+    """(N,) left foot pitch about y [rad], positive toe down (heel raised) (Fig. 7(b))."""
+    pitch_right: Array
+    """(N,) right foot pitch [rad]."""
+    ground_ankle_left: Array
+    """(N, 3) where the left ankle would be with the foot flat on its foothold [m]: the
+    reference of the contact wrench and of the sole points (the touching points of a
+    rotated foot stay where the flat foot has them)."""
+    ground_ankle_right: Array
+    """(N, 3) the same for the right foot [m]."""
     knee_left: Array
     """(N, 3) left knee from the two-link IK [m]."""
     knee_right: Array
@@ -211,9 +222,57 @@ def _knees(hip: Array, ankle: Array, thigh: float, shank: float) -> Array:
     return knee
 
 
+def _pitch_rotate(v: Array, theta: Array) -> Array:
+    """Rotate vectors v ((N, 3) or (1, 3)) about y by theta (N,) [rad] (toe down positive)."""
+    c, sn = np.cos(theta), np.sin(theta)
+    v = np.broadcast_to(v, (len(theta), 3))
+    return np.column_stack([c * v[:, 0] + sn * v[:, 2], v[:, 1], -sn * v[:, 0] + c * v[:, 2]])
+
+
+def _foot_motion(t: Array, gait: Gait, foot: Foot, side: Side, ground: Array,
+                 kick: float, footholds: tuple[Foothold, ...]) -> tuple[Array, Array]:
+    """Pitch (N,) [rad] and ankle path (N, 3) [m] of one foot with the kick of Fig. 7(b).
+
+    Each swing of the schedule (lift-off at ``t_off``, landing at ``t_on``) gets a kick of
+    ``takeoff`` seconds before it, rotating the foot about its toe line (B, C) from 0 to
+    ``+kick`` (heel up), and a landing of ``landing`` seconds after it, rotating about the
+    heel point A from ``-kick`` (toe up) to 0; minimum-jerk angle profiles, and during the
+    swing the pitch goes from ``+kick`` to ``-kick`` while the schedule's ankle path is
+    shifted by a minimum-jerk blend of the rotated end poses' offsets (C^2 at the joins).
+    """
+    pitch = np.zeros(len(t))
+    ankle = ground.copy()
+    toe = np.array([foot.toe, 0.0, -foot.ankle_height])    # ankle to toe line, flat
+    heel = np.array([-foot.heel, 0.0, -foot.ankle_height])  # ankle to A, flat
+    holds = [fh for fh in footholds if fh.side is side]
+    for before, after in itertools.pairwise(holds):
+        lift, land = before.t_off, after.t_on
+        up = np.array([[*before.position, foot.ankle_height]])
+        down = np.array([[*after.position, foot.ankle_height]])
+        # Mode 1: rotate about the toe line of the foothold being left.
+        k1 = (t >= lift - gait.takeoff) & (t <= lift)
+        th = kick * _min_jerk((t[k1] - (lift - gait.takeoff)) / gait.takeoff)
+        pitch[k1] = th
+        ankle[k1] = up + toe - _pitch_rotate(toe[None, :], th)
+        # Mode 3: rotate about the heel point A of the new foothold.
+        k3 = (t >= land) & (t <= land + gait.landing)
+        th = -kick * (1.0 - _min_jerk((t[k3] - land) / gait.landing))
+        pitch[k3] = th
+        ankle[k3] = down + heel - _pitch_rotate(heel[None, :], th)
+        # Mode 2: the schedule's swing path plus the blended offsets of the rotated poses.
+        k2 = (t > lift) & (t < land)
+        b = _min_jerk((t[k2] - lift) / (land - lift))
+        pitch[k2] = kick * (1.0 - 2.0 * b)
+        off_up = toe - _pitch_rotate(toe[None, :], np.array([kick]))[0]
+        off_down = heel - _pitch_rotate(heel[None, :], np.array([-kick]))[0]
+        ankle[k2] = ground[k2] + (1.0 - b)[:, None] * off_up + b[:, None] * off_down
+    return pitch, ankle
+
+
 def seed002_walk(problem: GaitProblem, dt: float = 0.001,
                  layout: Seed002Masses | None = None, zmp_forward: float = 0.07,
-                 zmp_inward: float = 0.01, transfer_time: float = 0.2) -> Seed002Walk:
+                 zmp_inward: float = 0.01, transfer_time: float = 0.2,
+                 kick_angle: float = 10.0) -> Seed002Walk:
     """The section 6 walk: body 1 and feet paths, leg masses and the planned ZMP.
 
     Parameters
@@ -235,6 +294,9 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
     transfer_time
         Duration [s] of the ZMP's move to the next foot, centred on the switch from mode 3
         to mode 1 (the "short moment" of section 6).
+    kick_angle
+        Foot rotation of the kick (mode 1, about B and C) and of the landing (mode 3, about
+        A) [deg]; section 6: 10 deg in 0.5 s.
 
     Notes
     -----
@@ -242,8 +304,9 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
     length during each step with a minimum-jerk profile, starting 2 cm behind the first
     stance ankle (the right one in section 6). While standing the ZMP moves over the whole
     standing time, slowly, between the midpoint of the feet's points and the stance foot's
-    point. The feet stay flat during modes 1 and 3: the +-10 deg kick rotation of Fig. 7(b)
-    is not modelled. ``layout.hip_width`` must equal the step width (planar legs).
+    point. The kicking foot turns about its toe line B-C, the landing foot about its heel
+    point A (Fig. 7(b)), which moves its ankle and its CoM. ``layout.hip_width`` must equal
+    the step width (planar legs).
 
     """
     layout = layout or Seed002Masses()
@@ -255,35 +318,14 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
         raise ValueError(f"the legs are planar only with the hips above the feet: "
                          f"layout.hip_width = {layout.hip_width:g} m must equal "
                          f"gait.step_width = {gait.step_width:g} m")
+    kick = np.radians(kick_angle)
     fine = problem.replace({"discretisation.dt": dt})
     sched = build_schedule(fine)
     n = sched.n - 1  # periodic: the last node is the first one of the next period
     t = sched.t[:n]
     h = sched.h
-    ankle = {Side.LEFT: sched.ankle_left, Side.RIGHT: sched.ankle_right}
-
-    # Body 1 (Fig. 6): 2 cm behind the first stance ankle (at x = 0), one step per step.
+    ground = {Side.LEFT: sched.ankle_left, Side.RIGHT: sched.ankle_right}
     tt = sched.t
-    x = np.full(len(tt), -0.02)
-    for k in range(gait.n_steps):
-        t0 = gait.standing_start + k * gait.step_period
-        x += gait.step_length * _min_jerk((tt - t0) / gait.step_period)
-    body = np.column_stack([x, np.zeros_like(x), np.full_like(x, layout.body1_height)])
-
-    # Legs from the feet paths and the two-link IK.
-    hips = {side: body + np.array([0.0, (0.5 if side is Side.LEFT else -0.5)
-                                   * layout.hip_width, -layout.hip_drop]) for side in Side}
-    knees = {side: _knees(hips[side], ankle[side], layout.thigh_length, layout.shank_length)
-             for side in Side}
-    parts = [body, body + np.array([0.0, 0.0, layout.base_height])]
-    for side in (Side.LEFT, Side.RIGHT):
-        outward = layout.foot_com_outward if side is Side.LEFT else -layout.foot_com_outward
-        foot = ankle[side] + np.array([layout.foot_com_forward, outward,
-                                       -0.5 * layout.ankle_height])
-        parts += [0.5 * (hips[side] + knees[side]), 0.5 * (knees[side] + ankle[side]), foot]
-    others_full = np.stack(parts, axis=1)
-    others_acc = _second_difference(others_full, h)[:n]
-    body_acc = _second_difference(body, h)[:n]
 
     # Modes (Fig. 2) and the swinging foot.
     mode = np.zeros(len(tt), dtype=int)
@@ -303,6 +345,34 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
         for i in np.flatnonzero(inside):
             swing[i] = side
         side = side.other()
+
+    # Feet (Fig. 7): the kick rotation about B-C (mode 1), the swing, the landing about A.
+    pitch, ankle = {}, {}
+    for s in Side:
+        pitch[s], ankle[s] = _foot_motion(tt, gait, fine.foot, s, ground[s], kick,
+                                          sched.footholds)
+
+    # Body 1 (Fig. 6): 2 cm behind the first stance ankle (at x = 0), one step per step.
+    x = np.full(len(tt), -0.02)
+    for k in range(gait.n_steps):
+        t0 = gait.standing_start + k * gait.step_period
+        x += gait.step_length * _min_jerk((tt - t0) / gait.step_period)
+    body = np.column_stack([x, np.zeros_like(x), np.full_like(x, layout.body1_height)])
+
+    # Legs from the feet paths and the two-link IK.
+    hips = {side: body + np.array([0.0, (0.5 if side is Side.LEFT else -0.5)
+                                   * layout.hip_width, -layout.hip_drop]) for side in Side}
+    knees = {side: _knees(hips[side], ankle[side], layout.thigh_length, layout.shank_length)
+             for side in Side}
+    parts = [body, body + np.array([0.0, 0.0, layout.base_height])]
+    for side in (Side.LEFT, Side.RIGHT):
+        outward = layout.foot_com_outward if side is Side.LEFT else -layout.foot_com_outward
+        offset = np.array([layout.foot_com_forward, outward, -0.5 * layout.ankle_height])
+        foot = ankle[side] + _pitch_rotate(offset[None, :], pitch[side])
+        parts += [0.5 * (hips[side] + knees[side]), 0.5 * (knees[side] + ankle[side]), foot]
+    others_full = np.stack(parts, axis=1)
+    others_acc = _second_difference(others_full, h)[:n]
+    body_acc = _second_difference(body, h)[:n]
 
     # Planned ZMP (Fig. 8): one point per foothold, moved between feet at the mode switches.
     point = {}
@@ -332,6 +402,9 @@ def seed002_walk(problem: GaitProblem, dt: float = 0.001,
     advance = float(body[-1, 0] - body[0, 0])
     return Seed002Walk(t=t, dt=h, body1=body[:n], body1_acc=body_acc,
                        ankle_left=ankle[Side.LEFT][:n], ankle_right=ankle[Side.RIGHT][:n],
+                       pitch_left=pitch[Side.LEFT][:n], pitch_right=pitch[Side.RIGHT][:n],
+                       ground_ankle_left=ground[Side.LEFT][:n],
+                       ground_ankle_right=ground[Side.RIGHT][:n],
                        knee_left=knees[Side.LEFT][:n], knee_right=knees[Side.RIGHT][:n],
                        contact_left=sched.contact_left[:n], contact_right=sched.contact_right[:n],
                        mode=mode[:n], swing_side=tuple(swing[:n]), zmp_plan=zmp[:n],
@@ -582,12 +655,16 @@ def plan_trunk(walk: Seed002Walk, n_harmonics: int = 1000, tolerance: float = 1e
 
 @dataclass(frozen=True, eq=False)
 class SoleWrenches:
-    """Each foot's contact wrench (ground on foot) over the planned motion."""
+    """Each foot's contact wrench (ground on foot) over the planned motion.
+
+    Moments are about the ``ground_ankle_*`` points of the walk (the ankle of the foot flat
+    on its foothold), where :func:`optgait.contact.three_point_forces` expects them.
+    """
 
     force_left: Array
     """(N, 3) force on the left foot [N]."""
     moment_left: Array
-    """(N, 3) moment on the left foot about its ankle [N m]."""
+    """(N, 3) moment on the left foot about its ground ankle point [N m]."""
     force_right: Array
     """(N, 3) force on the right foot [N]."""
     moment_right: Array
@@ -638,7 +715,7 @@ def split_wrench(walk: Seed002Walk, force: Array, moment: Array) -> SoleWrenches
         active[side][is_swing & (walk.mode == 1), 0] = False       # kick: B, C
         active[side][is_swing & (walk.mode == 3), 1:] = False      # landing: A
         active[side][is_swing & (walk.mode == 2)] = False
-    ankles = {b: walk.ankle_left, c: walk.ankle_right}
+    ankles = {b: walk.ground_ankle_left, c: walk.ground_ankle_right}
     soles = {b: walk.sole_left, c: walk.sole_right}
     world = np.concatenate([ankles[s][:, None, :2] + soles[s][None, :, :] for s in Side], axis=1)
     mask = np.concatenate([active[b], active[c]], axis=1).astype(float)  # (N, 6)

@@ -42,19 +42,22 @@ def body_figure(walk: Seed002Walk) -> Figure:
 
 
 def feet_figure(walk: Seed002Walk) -> Figure:
-    """Fig. 7(a): the ankles' x and z over time (the feet stay flat, see the walk's notes)."""
-    fig, axes = _figure(2)
-    for side, ankle, colour in (("left", walk.ankle_left, LEFT_COLOUR),
-                                ("right", walk.ankle_right, RIGHT_COLOUR)):
+    """Fig. 7: the ankles' x and z (a) and the feet's pitch angles (b) over time."""
+    fig, axes = _figure(3, height=2.0)
+    for side, colour in (("left", LEFT_COLOUR), ("right", RIGHT_COLOUR)):
+        ankle = getattr(walk, f"ankle_{side}")
         axes[0].plot(walk.t, ankle[:, 0], color=colour, label=f"{side} ankle")
         axes[1].plot(walk.t, ankle[:, 2], color=colour, label=f"{side} ankle")
-    axes[0].set_ylabel("x [m]")
-    axes[1].set_ylabel("z [m]")
-    axes[1].set_xlabel("t [s]")
+        axes[2].plot(walk.t, np.degrees(getattr(walk, f"pitch_{side}")), color=colour,
+                     label=f"{side} foot")
+    axes[0].set_ylabel("ankle x [m]")
+    axes[1].set_ylabel("ankle z [m]")
+    axes[2].set_ylabel("pitch, toe down [deg]")
+    axes[2].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper left", fontsize="small")
-    fig.suptitle("Feet trajectories (seed 002 Fig. 7(a))")
+    fig.suptitle("Feet position and orientation (seed 002 Fig. 7 (a), (b))")
     return fig
 
 
