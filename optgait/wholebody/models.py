@@ -285,6 +285,12 @@ SEED002_ANKLE_HEIGHT = 0.0885
 SEED002_SOLE = Foot(heel=0.0575, toe=0.1025, inner=0.0225, outer=0.0575,
                     ankle_height=SEED002_ANKLE_HEIGHT)
 """Fig. 5 sole: the 16 x 8 cm stable region around the ankle of section 6 [m]."""
+SEED002_PENDULUM_RADIUS = 0.380
+"""Balance weight's centre of mass above its pivot [m]: the whole Table 3 pendulum length,
+the weight lumped at the tip. Its Table 3 inertia (radius of gyration sqrt(0.10236 /
+15.367) = 0.082 m about x) is that of a compact weight, not of a uniform 0.38 m rod
+(0.110 m); and the FFT planner (``optgait.patterns.fft_trunk.Seed002Masses``) reads it so,
+because the planned walk needs the weight's reach."""
 SEED002_TABLE3_MASSES = {"pendulum": 15.367, "pendulum_base": 5.004, "hip": 5.367,
                          "upper_leg": 5.459, "lower_leg": 3.714, "foot": 2.014}
 """Table 3 masses [kg] (legs: each side)."""
@@ -317,7 +323,8 @@ def seed002_biped14(hip_height: float = 0.35, foot: Foot = SEED002_SOLE,
     at 0.35 m); hips 0.16 m apart; thigh and shank 0.15 m with their centres of mass at mid
     length; the ankle 0.0885 m above the sole (foot "length"), the foot's centre of mass
     halfway down, under the centre of the Fig. 5 sole; the pendulum base joint on top of
-    body 1, the base 0.076 m and the pendulum 0.380 m tall, centres of mass at mid height.
+    body 1, the base 0.076 m tall with its centre of mass at mid height, the pendulum's
+    centre of mass at its tip, 0.380 m above its pivot (``SEED002_PENDULUM_RADIUS``).
 
     Limits (chosen; the paper gives none): hip flexion -30 to 90 deg and knee 5 to 150 deg
     (as the problem file), hip yaw +-40, hip roll +-30, ankle pitch +-45, ankle roll +-30,
@@ -357,7 +364,7 @@ def seed002_biped14(hip_height: float = 0.35, foot: Foot = SEED002_SOLE,
     balance_links = [
         Link("pendulum_base", 5.004, (0.0, 0.0, 0.038),
              (0.01908, 0.0, -0.00563, 0.02104, 0.0, 0.02075)),
-        Link("pendulum", 15.367, (0.0, 0.0, 0.190),
+        Link("pendulum", 15.367, (0.0, 0.0, SEED002_PENDULUM_RADIUS),
              (0.10236, 0.0, 0.0001, 0.10466, 0.0, 0.05210)),
     ]
     balance_joints = [
