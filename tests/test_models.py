@@ -544,6 +544,9 @@ step_width = 0.17
     path = tmp_path / "talos.toml"
     path.write_text(toml, encoding="utf-8")
     wb = model_for(load_problem(path))
+    # the problem's CoM height (0.78 m, the hips') is not Talos': a note says so
+    assert len(wb.notes) == 2 and "robot.com_height = 0.78 m" in wb.notes[0]
+    assert "robot.hip_offset" in wb.notes[1]
     masses = [float(m.get("value", "nan")) for m in ET.parse(urdf).getroot().iter("mass")]
     assert wb.mass == pytest.approx(sum(masses), abs=1e-9)
     frames = placements(wb)

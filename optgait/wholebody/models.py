@@ -647,8 +647,9 @@ def model_for(problem: GaitProblem) -> WholeBodyModel:
 
     A seed model stands with its hips at the problem's ``com_height - hip_offset`` and its
     soles on the problem's ``[foot]``; where the problem's mass, CoM height, hip width or
-    leg lengths differ from the model's, ``notes`` says so. A URDF biped is read from
-    ``robot.urdf`` with the frames of ``[robot.frames]``.
+    leg lengths differ from the model's, ``notes`` says so (for a URDF biped too; its leg
+    lengths only when it has ``left_knee``). A URDF biped is read from ``robot.urdf`` with the
+    frames of ``[robot.frames]``.
 
     Raises
     ------
@@ -668,8 +669,10 @@ def model_for(problem: GaitProblem) -> WholeBodyModel:
         if not robot.urdf:
             raise ProblemError(source, "robot.urdf", "is required with robot.model = 'urdf'")
         text = read_urdf(robot.urdf, source)
-        return model_from_urdf(text, robot.frames, problem.foot, hip_height,
-                               name=Path(robot.urdf).stem, source=source)
+        built = model_from_urdf(text, robot.frames, problem.foot, hip_height,
+                                name=Path(robot.urdf).stem, source=source)
+        return WholeBodyModel(**{**built.__dict__, "notes": tuple(_disagreements(problem,
+                                                                                 built))})
     built = SEED_MODELS[robot.model](hip_height, problem.foot, robot.frames.sole_points
                                      if robot.frames.sole_points is not SolePoints.MODEL
                                      else _default_sole(robot.model))
