@@ -124,10 +124,11 @@ class SolePoints(str, enum.Enum):
 
 @dataclass(frozen=True)
 class RobotFrames:
-    """Frames of a URDF biped (read only with ``robot.model = "urdf"``).
+    """Frames of a URDF biped, and the sole points of any model.
 
-    Each name is a Pinocchio frame of the loaded model: a link, or a joint of the URDF.
-    The seed models and the URDFs optgait exports use these default names.
+    The frame names are read only with ``robot.model = "urdf"``; each is a Pinocchio frame
+    of the loaded model (a link, or a joint of the URDF). The seed models and the URDFs
+    optgait exports use these default names. ``sole_points`` applies to every model.
     """
 
     left_ankle: str = "left_ankle"
