@@ -562,3 +562,14 @@ step_width = 0.17
     model = wb.model
     lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
     assert np.all(wb.q_neutral[7:] >= lo - 1e-12) and np.all(wb.q_neutral[7:] <= hi + 1e-12)
+
+
+def test_sole_points_choice_applies_to_seed_models() -> None:
+    corners = model_for(problem("seed002_biped14_walk").replace(
+        {"robot.frames.sole_points": "corners"}))
+    assert corners.sole_left.shape == (4, 3) and corners.sole_point_names[0] == "heel_inner"
+    abc = model_for(problem("seed001_human_like").replace({"robot.frames.sole_points": "abc"}))
+    assert abc.sole_point_names == ("A", "B", "C")
+    # A at the heel edge midway across the sole, B and C at the toe corners (seed 001 foot)
+    np.testing.assert_allclose(abc.sole_right, [[-0.115, 0.0, -0.1], [0.18, 0.1, -0.1],
+                                                [0.18, -0.1, -0.1]], atol=1e-15)
