@@ -68,7 +68,8 @@ class Options:
     """How each point is evaluated."""
 
     verify: bool = True
-    """Run the whole-body verification on solved points."""
+    """Run the whole-body verification on solved points whose problem names a whole-body
+    model (``robot.model``; the verdict stays empty for ``none``)."""
     warm_start: bool = WARM_START_DEFAULT
     """Start from the nearest point this worker has solved (else the problem's own guess)."""
     point_timeout: float | None = None
@@ -161,7 +162,7 @@ def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, An
         row["error"] = outcome.message()
     else:
         workspace.solved.append((task.index, dict(task.values), outcome.solution))
-        if options.verify:
+        if options.verify and problem.robot.model.value != "none":  # as pipeline.run does
             try:
                 from optgait.wholebody.verify import verify
 
