@@ -162,7 +162,9 @@ def test_unreachable_ankle_fails_with_time_and_task() -> None:
     err = res.failure()
     assert err is not None
     assert err.t == pytest.approx(0.5)
-    assert "left ankle position" in str(err) and "t = 0.500 s" in str(err)
+    # the ankle cannot get there with the CoM held: one of the two is named
+    assert err.task in ("left ankle position", "CoM position")
+    assert err.task in str(err) and "t = 0.500 s" in str(err)
 
 
 def test_finite_differences_are_exact_for_quadratic_motion() -> None:

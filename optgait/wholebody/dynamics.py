@@ -16,8 +16,7 @@ feet, ``tau = rnea(q, v, a) - J_L^T w_L - J_R^T w_R`` (whose base rows then vani
   smallest forces, each foot's centre of pressure as central as the total wrench allows.
 - Sole points: the normal forces at the model's sole points (A, B, C of seed 002, exactly
   determined by ``optgait.contact.three_point_forces``; four corners otherwise, the
-  minimum-norm non-negative set, by a QP where the plain minimum-norm set has a negative
-  entry) carry each foot's normal force and horizontal moments.
+  minimum-norm non-negative set) carry each foot's normal force and horizontal moments.
 
 Feet in contact are taken flat (the ankle frames' axes parallel to the world's), as the gait
 NLP plans them; wrenches are forces of the ground on the robot.
@@ -50,8 +49,11 @@ class ContactSettings:
     """Smallest normal force a loaded foot may carry in double support [N]."""
     moment_length: float = 0.1
     """Length l that weighs moments against forces in the criterion [m]."""
-    eps: float = 1e-10
+    eps: float = 1e-8
     """Absolute tolerance of the QP solver [N, N m]."""
+    max_iter: int = 200
+    """Iterations of the QP solver; a split not found by then counts as impossible (a
+    feasible one takes a few dozen from the previous sample's solution)."""
 
 
 @dataclass(frozen=True)
@@ -204,6 +206,7 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     qp = proxqp.dense.QP(12, 6, len(lo))
     qp.settings.eps_abs = settings.eps
     qp.settings.eps_rel = 0.0
+    qp.settings.max_iter = settings.max_iter
     qp.settings.verbose = False
     qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
     last_anchor: tuple[float, ...] | None = None
@@ -263,8 +266,10 @@ def sole_normal_forces(points: Array, wrench: Array) -> Array:
     """Normal forces (N, k) at a flat foot's sole points carrying its wrench at the ankle.
 
     Three points: the exact solution (``optgait.contact.three_point_forces``).  More: the
-    minimum-norm set, replaced by the minimum-norm *non-negative* set (a QP) at samples where
-    it has a negative entry and a non-negative one exists.  Equations:
+    minimum-norm set, replaced by the (nearly minimum-norm) *non-negative* set at samples where
+    it has a negative entry and a non-negative one exists (``scipy.optimize.nnls`` with a
+    small norm penalty); where none exists the minimum-norm set, negative entries and all,
+    is kept, so that the check sees the pull.  Equations:
     ``sum f_j = F_z``, ``sum d_jy f_j = M_x - h F_y``, ``-sum d_jx f_j = M_y + h F_x``.
     """
     pts = np.asarray(points, dtype=float)
@@ -285,21 +290,25 @@ def sole_normal_forces(points: Array, wrench: Array) -> Array:
     forces = rhs @ np.linalg.pinv(g).T
     negative = np.flatnonzero(forces.min(axis=1) < 0.0)
     if negative.size:
-        from proxsuite import proxqp
+        from scipy.optimize import nnls
 
+        # min |W (G f - b)|^2 + delta^2 |f|^2, f >= 0; W scales the moment rows by 1/l so
+        # that a newton and a newton-decimetre weigh alike; delta keeps f near minimum-norm
+        scale = np.array([1.0, 10.0, 10.0])
+        delta = 1e-4
         k = len(pts)
-        qp = proxqp.dense.QP(k, 3, k)
-        qp.settings.eps_abs = 1e-10
-        qp.settings.eps_rel = 0.0
-        qp.init(np.eye(k), np.zeros(k), g, rhs[negative[0]], np.eye(k), np.zeros(k),
-                np.full(k, 1e20))
+        matrix = np.vstack([g * scale[:, None], delta * np.eye(k)])
         for i in negative:
-            qp.update(b=rhs[i])
-            qp.solve()
-            x = qp.results.x
-            if (qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
-                    and np.abs(g @ x - rhs[i]).max() <= 1e-6 * max(1.0, abs(rhs[i]).max())):
-                forces[i] = np.maximum(x, 0.0)
+            b = rhs[i] * scale
+            x, _ = nnls(matrix, np.concatenate([b, np.zeros(k)]))
+            free = x > 0.0  # polish: the exact minimum-norm set on the loaded points
+            if free.any():
+                exact = np.zeros(k)
+                exact[free] = np.linalg.lstsq(g[:, free], rhs[i], rcond=None)[0]
+                if exact.min() >= 0.0:
+                    x = exact
+            if np.abs(g @ x - rhs[i]).max() <= 1e-6 * max(1.0, float(np.abs(rhs[i]).max())):
+                forces[i] = x
     return forces
 
 

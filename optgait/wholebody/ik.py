@@ -114,6 +114,10 @@ class IkSettings:
     lambda^2 = damping^2 + (damping_gain |e|)^2."""
     damping_gain: float = 1e-2
     """Growth of the damping with the error norm [1/m]."""
+    stall_ratio: float = 0.99
+    """A sample is given up after four steps in a row that each leave more than this
+    fraction of the error norm, or are rejected (a target out of reach, or held off by a
+    joint limit).  A step that increases the error is rejected and the damping raised."""
     max_step: float = 0.5
     """Largest joint or base change in one iteration [rad or m]; longer steps are scaled."""
 
@@ -356,6 +360,8 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
                                                                   q_all[k - 1]))
         elif k == 1:
             q = q_all[0].copy()
+        if kin.lim_q.size:  # an extrapolation may step past a limit
+            q[kin.lim_q] = np.clip(q[kin.lim_q], kin.lower, kin.upper)
         goal = (targets.com[k], targets.ankle_left[k], targets.ankle_right[k], rot_l[k],
                 rot_r[k])
         # A Newton step from the warm start, chord steps (same Jacobian) after it.
@@ -363,6 +369,8 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
         e = kin.error(q, *goal, kinematics=False)
         factor: _Factor | None = None
         it = 0
+        stalled = 0
+        boost = 1.0
         while True:
             if (np.abs(e[pos_rows]).max() <= settings.tol_position
                     and np.abs(e[rot_rows]).max() <= settings.tol_rotation):
@@ -383,20 +391,32 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
                     jac = kin.jacobian(q)
                     e = kin.error(q, *goal, kinematics=False)
                 norm = float(np.sqrt(e @ e))
-                damping2 = settings.damping ** 2 + (settings.damping_gain * norm) ** 2
+                damping2 = (settings.damping ** 2 + (settings.damping_gain * norm) ** 2) * boost
                 dq, clamped = _clamped_step(kin, q, jac, e, damping2)
                 factor = None if clamped else _Factor(jac, damping2)
             biggest = float(np.abs(dq).max())
             if biggest > settings.max_step:
                 dq *= settings.max_step / biggest
             dq_full[kin.cols] = dq
-            q = pin.integrate(model, q, dq_full)
+            q_new = pin.integrate(model, q, dq_full)
             if kin.lim_q.size:  # round-off past a limit the active set stopped at
-                q[kin.lim_q] = np.clip(q[kin.lim_q], kin.lower, kin.upper)
-            e_new = kin.error(q, *goal)
-            if e_new @ e_new > 0.01 * (e @ e):
+                q_new[kin.lim_q] = np.clip(q_new[kin.lim_q], kin.lower, kin.upper)
+            e_new = kin.error(q_new, *goal)
+            ratio = float(e_new @ e_new) / max(float(e @ e), 1e-300)
+            if ratio >= 1.0:  # reject the step: more damping, a fresh Jacobian
+                boost *= 100.0
+                factor = None
+                stalled += 1
+                if stalled >= 4:
+                    break
+                continue  # the next Newton step re-evaluates the Jacobian at q
+            boost = max(boost / 10.0, 1.0)
+            if ratio > 0.01:
                 factor = None  # the chord contracts too slowly: refresh the Jacobian
-            e = e_new
+            stalled = stalled + 1 if ratio > settings.stall_ratio ** 2 else 0
+            q, e = q_new, e_new
+            if stalled >= 4:  # no progress in four steps: the target is out of reach
+                break
         iterations[k] = it
         residual[k] = _residuals(e)
         q_all[k] = q

@@ -122,6 +122,8 @@ class Verification:
     """(P,) index of each stick point's parent point (-1: none)."""
     tolerances: Tolerances = field(default_factory=Tolerances)
     """The limits applied."""
+    notes: list[str] = field(default_factory=list)
+    """What the verification assumed (e.g. flat feet), for the report."""
     timing: dict[str, float] = field(default_factory=dict)
     """Wall time of each stage [s]: ``ik_s``, ``dynamics_s``, ``checks_s``."""
 
@@ -165,6 +167,7 @@ class Verification:
             "checks": dict(self.checks),
             "model": self.model.name,
             "model_notes": list(self.model.notes),
+            "notes": list(self.notes),
             "samples": len(self.t),
             "tolerances": asdict(self.tolerances),
             "timing": dict(self.timing),
@@ -237,27 +240,48 @@ def joint_velocity_names(model: pin.Model) -> list[str]:
     return names
 
 
-def targets_from_solution(problem: GaitProblem, solution: Solution) -> IkTargets:
-    """IK targets: the planned CoM and ankles, with the feet flat.
+def targets_from_solution(problem: GaitProblem,
+                          solution: Solution) -> tuple[IkTargets, list[str]]:
+    """IK targets (the planned CoM and ankles, the feet flat) and notes on what was assumed.
 
-    The exception is the swing-ankle pitch of the seed 001 human-like pattern, used when the
-    problem takes its ZMP reference and ``optgait.patterns.human_like.ankle_trajectory`` is
-    available.
+    With the seed 001 human-like ZMP reference, the swing-ankle pitch of
+    ``optgait.patterns.human_like.ankle_trajectory`` is used while the foot swings, provided
+    it is flat (below 1e-3 rad) where the swing meets the plan's flat-footed contacts;
+    otherwise (a toe-off or heel-strike angle at lift-off or touch-down, which the plan's
+    flat-foot contacts cannot carry) the feet are kept flat and a note says so.
     """
     n = len(solution.t)
     pitch_left = np.zeros(n)
     pitch_right = np.zeros(n)
+    notes: list[str] = []
     if problem.objective.zmp_reference.value == "human_like":
         from optgait.patterns import human_like
 
         trajectory = getattr(human_like, "ankle_trajectory", None)
-        if trajectory is not None:
+        if trajectory is None:
+            notes.append("feet kept flat: optgait.patterns.human_like.ankle_trajectory is "
+                         "not available")
+        else:
             ankle = trajectory(problem, solution.t)
-            pitch_left = np.where(solution.contact_left, 0.0, ankle.pitch_left)
-            pitch_right = np.where(solution.contact_right, 0.0, ankle.pitch_right)
-    return IkTargets(t=solution.t, com=solution.com, ankle_left=solution.ankle_left,
-                     ankle_right=solution.ankle_right, pitch_left=pitch_left,
-                     pitch_right=pitch_right)
+            worst = 0.0
+            pitches = []
+            for contact, pitch in ((solution.contact_left, ankle.pitch_left),
+                                   (solution.contact_right, ankle.pitch_right)):
+                swing = ~np.asarray(contact, dtype=bool)
+                edges = swing & ~(np.roll(swing, 1) & np.roll(swing, -1))
+                worst = max(worst, float(np.max(np.abs(np.asarray(pitch)[edges]), initial=0.0)))
+                pitches.append(np.where(swing, pitch, 0.0))
+            if worst <= 1e-3:
+                pitch_left, pitch_right = pitches
+                notes.append("swing-ankle pitch of the seed 001 human-like pattern")
+            else:
+                notes.append(f"feet kept flat: the human-like swing ankle is pitched "
+                             f"{np.degrees(worst):.1f} deg at lift-off or touch-down, which the "
+                             "plan's flat-foot contacts cannot carry")
+    targets = IkTargets(t=solution.t, com=solution.com, ankle_left=solution.ankle_left,
+                        ankle_right=solution.ankle_right, pitch_left=pitch_left,
+                        pitch_right=pitch_right)
+    return targets, notes
 
 
 def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | None = None,
@@ -291,7 +315,8 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
     tol = tolerances or Tolerances()
     timing: dict[str, float] = {}
     start = time.perf_counter()
-    ik = solve_ik(model, targets_from_solution(problem, solution), ik_settings)
+    targets, notes = targets_from_solution(problem, solution)
+    ik = solve_ik(model, targets, ik_settings)
     timing["ik_s"] = time.perf_counter() - start
     start = time.perf_counter()
     rnea = generalized_forces(model.model, ik.q, ik.v, ik.a)
@@ -306,7 +331,7 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
     stick_index = np.unique(np.linspace(0, len(solution.t) - 1, 41).round().astype(np.int64))
     stick_points, stick_parents = stick_diagram(model, ik.q[stick_index])
     return Verification(
-        com_planned=np.asarray(solution.com, dtype=float), stick_index=stick_index,
+        com_planned=np.asarray(solution.com, dtype=float), stick_index=stick_index, notes=notes,
         stick_points=stick_points, stick_parents=stick_parents,
         verdict="verified" if not reasons else "not verified", reasons=reasons,
         checks=checks, model=model, t=np.asarray(solution.t, dtype=float), ik=ik, tau=tau,
@@ -314,6 +339,48 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
         contact_left=np.asarray(solution.contact_left, dtype=bool),
         contact_right=np.asarray(solution.contact_right, dtype=bool), mu=solution.mu,
         tolerances=tol, timing=timing)
+
+
+def refine(problem: GaitProblem, solution: Solution, dt: float) -> tuple[GaitProblem, Solution]:
+    """The problem and its planned gait on a finer grid of step ``dt`` [s].
+
+    Between the NLP's nodes the CoM is the cubic its states and jerk define (exact: the jerk
+    is held over each interval); the ankles, contacts and load share are the schedule's on
+    the fine grid; the planned ZMP is the point-mass ZMP of that CoM,
+    ``p = c_xy - c_z c''_xy / (g + c''_z)``.  The NLP grid step must be a multiple of ``dt``.
+    """
+    import dataclasses
+
+    from optgait.schedule import build_schedule
+
+    coarse_dt = float(solution.t[1] - solution.t[0])
+    ratio = coarse_dt / dt
+    if dt <= 0.0 or abs(ratio - round(ratio)) > 1e-6:
+        raise ValueError(f"the NLP grid step {coarse_dt:g} s is not a multiple of {dt:g} s")
+    fine = problem.replace({"discretisation.dt": dt})
+    schedule = build_schedule(fine)
+    t = schedule.t
+    k = np.minimum(np.searchsorted(solution.t, t, side="right") - 1, len(solution.t) - 2)
+    tau = (t - solution.t[k])[:, None]
+    c0, v0, a0, j0 = (solution.com[k], solution.com_vel[k], solution.com_acc[k],
+                      solution.com_jerk[k])
+    com = c0 + v0 * tau + a0 * tau**2 / 2 + j0 * tau**3 / 6
+    vel = v0 + a0 * tau + j0 * tau**2 / 2
+    acc = a0 + j0 * tau
+    g = solution.gravity
+    zmp = com[:, :2] - com[:, 2:3] * acc[:, :2] / (g + acc[:, 2:3])
+    shift = solution.hip_left[0] - solution.com[0]
+    mirror = np.array([1.0, -1.0, 1.0])
+    zmp_ref = np.column_stack([np.interp(t, solution.t, solution.zmp_ref[:, i])
+                               for i in range(2)])
+    shape = np.interp(t, solution.t, solution.height_shape)
+    return fine, dataclasses.replace(
+        solution, t=t, com=com, com_vel=vel, com_acc=acc, com_jerk=j0.copy(), zmp=zmp,
+        zmp_ref=zmp_ref, ankle_left=schedule.ankle_left, ankle_right=schedule.ankle_right,
+        contact_left=schedule.contact_left, contact_right=schedule.contact_right,
+        hip_left=com + shift, hip_right=com + shift * mirror, load_left=schedule.load_left,
+        touchdown_left=schedule.touchdown_left, touchdown_right=schedule.touchdown_right,
+        height_shape=shape)
 
 
 def stick_diagram(wb: WholeBodyModel, q: Array) -> tuple[Array, NDArray[np.int64]]:
