@@ -31,12 +31,15 @@ from typing import cast
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg.lapack
 from numpy.typing import NDArray
 
 from optgait.errors import OptgaitError
 from optgait.wholebody.base import WholeBodyModel
 
 Array = NDArray[np.float64]
+
+_POSV = scipy.linalg.lapack.dposv
 
 TASKS: tuple[str, ...] = ("CoM position", "left ankle position", "left ankle orientation",
                           "right ankle position", "right ankle orientation",
@@ -255,11 +258,15 @@ class _Kinematics:
         With ``kinematics=False`` the placements already in the data (of ``q``) are used.
         """
         model, data = self.model, self.data
-        if kinematics:
-            pin.framesForwardKinematics(model, data, q)
-            pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
         fl, fr, ft = self.frames
-        ml, mr, mt = data.oMf[fl], data.oMf[fr], data.oMf[ft]
+        if kinematics:  # joints, the CoM and only the three task frames
+            pin.forwardKinematics(model, data, q)
+            pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
+            ml = pin.updateFramePlacement(model, data, fl)
+            mr = pin.updateFramePlacement(model, data, fr)
+            mt = pin.updateFramePlacement(model, data, ft)
+        else:
+            ml, mr, mt = data.oMf[fl], data.oMf[fr], data.oMf[ft]
         e = self.e
         e[0:3] = com - data.com[0]
         e[3:6] = left - ml.translation
@@ -272,8 +279,7 @@ class _Kinematics:
     def jacobian(self, q: Array) -> Array:
         """Task Jacobian (18, len(cols)) at ``q``; also updates the placements in the data."""
         model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
+        pin.computeJointJacobians(model, data, q)  # getFrameJacobian places its frame
         jac = self.jac
         jac[0:3] = pin.jacobianCenterOfMass(model, data, False)
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -301,14 +307,21 @@ class _Factor:
         self.normal = normal
 
     def step(self, e: Array) -> Array:
+        # LAPACK's Cholesky solve directly: np.linalg.solve's overhead dominates at 18 x 18
         if self.tall:
-            return cast(Array, np.linalg.solve(self.normal, self.jac.T @ e))
-        return cast(Array, self.jac.T @ np.linalg.solve(self.normal, e))
+            _, x, info = _POSV(self.normal, self.jac.T @ e)
+        else:
+            _, x, info = _POSV(self.normal, e)
+        if info != 0:  # not positive definite to working precision: an LU solve instead
+            rhs = self.jac.T @ e if self.tall else e
+            x = np.linalg.lstsq(self.normal, rhs, rcond=None)[0]
+        return cast(Array, x if self.tall else self.jac.T @ x)
 
 
-def _step(jac: Array, e: Array, damping2: float) -> Array:
-    """Damped least-squares step for ``J dq = e``."""
-    return _Factor(jac, damping2).step(e)
+def _step(jac: Array, e: Array, damping2: float) -> tuple[Array, _Factor]:
+    """Damped least-squares step for ``J dq = e``, and the factor that gave it."""
+    factor = _Factor(jac, damping2)
+    return factor.step(e), factor
 
 
 def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None = None,
@@ -392,8 +405,7 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
                     e = kin.error(q, *goal, kinematics=False)
                 norm = float(np.sqrt(e @ e))
                 damping2 = (settings.damping ** 2 + (settings.damping_gain * norm) ** 2) * boost
-                dq, clamped = _clamped_step(kin, q, jac, e, damping2)
-                factor = None if clamped else _Factor(jac, damping2)
+                dq, factor = _clamped_step(kin, q, jac, e, damping2)
             biggest = float(np.abs(dq).max())
             if biggest > settings.max_step:
                 dq *= settings.max_step / biggest
@@ -428,27 +440,28 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
 
 
 def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
-                  damping2: float) -> tuple[Array, bool]:
+                  damping2: float) -> tuple[Array, _Factor | None]:
     """Damped step with the joints that would cross a position limit stopped at it.
 
-    Returns the step and whether any joint was stopped.
+    Returns the step and, when no joint was stopped, the factor for chord steps.
     """
     n = jac.shape[1]
     free = np.ones(n, dtype=bool)
     dq = np.zeros(n)
     rhs = e.copy()
     if not kin.lim_q.size:
-        return _step(jac, e, damping2), False
+        step, factor = _step(jac, e, damping2)
+        return step, factor
     q_lim = q[kin.lim_q]
     for _ in range(n):
-        dq_free = _step(jac[:, free], rhs, damping2)
+        dq_free, factor = _step(jac[:, free], rhs, damping2)
         trial = dq.copy()
         trial[free] = dq_free
         new = q_lim + trial[kin.lim_col]
         over = (new > kin.upper + 1e-12) | (new < kin.lower - 1e-12)
         over &= free[kin.lim_col]
         if not over.any():
-            return trial, not free.all()
+            return trial, factor if free.all() else None
         idx = kin.lim_col[over]
         stop = np.clip(new[over], kin.lower[over], kin.upper[over]) - q_lim[over]
         dq[idx] = stop
@@ -456,7 +469,7 @@ def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
         rhs = e - jac[:, ~free] @ dq[~free]
         if not free.any():
             break
-    return dq, True
+    return dq, None
 
 
 def joint_derivatives(model: pin.Model, q: Array, t: Array) -> tuple[Array, Array]:
