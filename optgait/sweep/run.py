@@ -41,10 +41,12 @@ from optgait.sweep.errors import SweepError
 from optgait.sweep.plan import Value
 
 WARM_START_DEFAULT = False
-"""Warm-start each point from the nearest solved one? Measured by ``benchmarks/sweep.py``
-(see ``benchmarks/README.md``): on the seed 001 walk at coarse grids Ipopt takes as many
-iterations from a neighbour's primal solution as from the LIP guess (the interior-point method
-restarts from its barrier either way), and resampling the neighbour costs time, so it is off."""
+"""Warm-start each point from the nearest solved one? Measured (``benchmarks/sweep.py`` and a
+20-point grid of the seed 001 walk at dt = 50 ms, step length 0.1 to 0.4 m by D 0 to 3 cm,
+in one process): from the nearest neighbour's primal solution Ipopt needed 12.1 iterations
+per point against 10.1 from the problem's LIP guess, and each point took 28 % longer (the
+interior-point method pushes the iterate back into the interior and restarts its barrier
+either way; only the primal values can be handed over). So it is off."""
 
 TIMEOUT_STATUSES = {"Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"}
 READY = "ready"
@@ -346,7 +348,11 @@ def run_dask(tasks: Sequence[Task], options: Options,
     from distributed import Client, as_completed
 
     own = not isinstance(scheduler, Client)
-    client = Client(scheduler) if own else scheduler
+    try:
+        client = Client(scheduler, timeout=30) if own else scheduler
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                         f"({type(exc).__name__}: {exc})") from None
     futures: dict[Any, Task] = {}
     try:
         for task in tasks:
