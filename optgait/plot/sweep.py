@@ -179,6 +179,7 @@ def _heatmap(fig: Figure, ax: Axes, frame: Any, x: str, y: str, figure: str,
         points = ax.scatter(xv[okv], yv[okv], c=zv[okv], cmap="viridis", s=30)
         fig.colorbar(points, ax=ax, label=f"{label} (feasible points)")
         ax.plot(xv[~okv], yv[~okv], "x", color=INFEASIBLE_COLOUR, ms=5, label="not feasible")
+        ax.margins(0.06)  # markers on the edge of the sampled box stay whole
         if okv.any() and not okv.all() and len(frame) >= 3:
             try:
                 tri = Triangulation(xv, yv)
