@@ -11,6 +11,9 @@ and, in this process on a subset of the points, one solver reused from the cache
 solver created per point. The per-point overhead outside Ipopt is measured inside the worker
 (``point_s - solve_s``: building the NLP, checking, packing the row) and at the level of the
 whole sweep (``workers x wall - sum of solve_s``: also process start-up, transport, SQLite).
+Rates are also given in the steady state, between the first and the last stored row, which
+leaves out the start-up of the local worker processes (about 1.5 s each, mostly importing
+SciPy), as a running Dask cluster has none.
 
     python benchmarks/sweep.py            # 200 points (a few minutes on 2 cores)
     python benchmarks/sweep.py --smoke    # 6 points at dt = 100 ms, seconds (run by the tests)
@@ -57,8 +60,12 @@ def figures(frame: pd.DataFrame, wall: float, workers: int) -> dict[str, Any]:
     solved = frame[frame["status"] == "solved"]
     inside = (frame["point_s"] - frame["solve_s"]) / frame["point_s"]
     busy = workers * wall
+    finished = frame["finished_at"].sort_values().to_numpy(float)
+    steady = (len(finished) - 1) / (finished[-1] - finished[0]) if len(finished) > 1 \
+        and finished[-1] > finished[0] else float("nan")
     return {"points": len(frame), "solved": len(solved), "wall_s": wall,
             "points_per_s": len(frame) / wall,
+            "steady_points_per_s": steady,
             "mean_point_s": float(frame["point_s"].mean()),
             "mean_solve_s": float(frame["solve_s"].mean()),
             "mean_iterations": float(frame["iterations"].mean()),
@@ -126,6 +133,11 @@ def main() -> None:
     results["warm_2"] = figures(warm, wall_warm, 2)
     results["speed_up_1_to_2"] = wall1 / wall2
     results["dask_over_local"] = wall_dask / wall2
+    # Without the start-up of the local workers (the Dask cluster was running already):
+    results["dask_over_local_steady"] = (results["local_2"]["steady_points_per_s"]
+                                         / results["dask_2"]["steady_points_per_s"])
+    results["speed_up_1_to_2_steady"] = (results["local_2"]["steady_points_per_s"]
+                                         / results["local_1"]["steady_points_per_s"])
     results["warm_over_cold"] = {
         "wall": wall_warm / wall2,
         "mean_iterations": results["warm_2"]["mean_iterations"]
@@ -148,9 +160,11 @@ def main() -> None:
               f"{100 * f['overhead_in_worker']:.0f} %, of sweep "
               f"{100 * f['overhead_of_sweep']:.0f} %  solvers built {f['solver_builds']}")
     c = r["cached_vs_rebuilt"]
-    print(f"  speed-up 1 -> 2 workers {r['speed_up_1_to_2']:.2f}x; Dask / local "
-          f"{r['dask_over_local']:.2f}; warm / cold wall {r['warm_over_cold']['wall']:.2f}, "
-          f"iterations {r['warm_over_cold']['mean_iterations']:.2f}")
+    print(f"  speed-up 1 -> 2 workers {r['speed_up_1_to_2']:.2f}x "
+          f"({r['speed_up_1_to_2_steady']:.2f}x without start-up); Dask / local wall "
+          f"{r['dask_over_local']:.2f} ({r['dask_over_local_steady']:.2f} without the local "
+          f"start-up); warm / cold wall {r['warm_over_cold']['wall']:.2f}, iterations "
+          f"{r['warm_over_cold']['mean_iterations']:.2f}")
     print(f"  cached solver {c['cached_point_s']:.3f} s per point, rebuilt "
           f"{c['rebuilt_point_s']:.3f} s ({c['rebuilt_over_cached']:.2f}x)")
     print(f"  results {out}")
