@@ -6,7 +6,7 @@ with the 14-DOF model: IK, inverse dynamics, contact forces and checks, each sta
 The goal of issue 4 is under 2 s on a 2-core machine.
 
     python benchmarks/verify.py            # the 16 s walk at 1 ms, once
-    python benchmarks/verify.py --smoke    # a 50 ms NLP refined to 10 ms (seconds; run by the tests)
+    python benchmarks/verify.py --smoke    # a 50 ms NLP refined to 10 ms (run by the tests)
 """
 
 from __future__ import annotations
@@ -27,9 +27,10 @@ ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed002_biped14_walk.toml"
 
 
-def measure(nlp_dt: float, dt: float, repeats: int) -> dict[str, object]:
+def measure(nlp_dt: float, dt: float, repeats: int,
+            path: Path = PROBLEM) -> dict[str, object]:
     """Solve on ``nlp_dt``, refine to ``dt`` and time ``verify`` (best of ``repeats``)."""
-    problem = load_problem(PROBLEM, {"discretisation.dt": nlp_dt})
+    problem = load_problem(path, {"discretisation.dt": nlp_dt})
     start = time.perf_counter()
     outcome = run(problem)
     solve_s = time.perf_counter() - start
@@ -48,7 +49,7 @@ def measure(nlp_dt: float, dt: float, repeats: int) -> dict[str, object]:
             verdict, checks = v.verdict, v.checks
             iterations = float(v.ik.iterations.mean())
     assert best is not None
-    return {"nlp_dt_s": nlp_dt, "dt_s": dt, "samples": len(solution.t),
+    return {"problem": problem.name, "nlp_dt_s": nlp_dt, "dt_s": dt, "samples": len(solution.t),
             "nlp_status": outcome.status, "nlp_solve_s": solve_s, **best,
             "us_per_sample": 1e6 * best["total_s"] / len(solution.t),
             "ik_iterations_mean": iterations, "verdict": verdict,
@@ -66,10 +67,12 @@ def main() -> None:
     parser.add_argument("--smoke", action="store_true", help="coarse grids, seconds")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
+    parser.add_argument("--problem", type=Path, default=PROBLEM,
+                        help="another problem file (default: the seed 002 walk)")
     args = parser.parse_args()
     nlp_dt, dt = (0.05, 0.01) if args.smoke else (0.01, 0.001)
-    row = measure(nlp_dt, dt, args.repeats)
-    print(f"seed 002 walk: {row['samples']} samples at {dt * 1e3:g} ms (NLP at "
+    row = measure(nlp_dt, dt, args.repeats, args.problem)
+    print(f"{row['problem']}: {row['samples']} samples at {dt * 1e3:g} ms (NLP at "
           f"{nlp_dt * 1e3:g} ms, {row['nlp_status']})")
     print(f"  verify   {row['total_s']:.3f} s ({row['us_per_sample']:.0f} us/sample): IK "
           f"{row['ik_s']:.3f} s ({row['ik_iterations_mean']:.2f} iterations/sample), dynamics "
