@@ -6,8 +6,8 @@ arguments returning the exit code).  Heavy imports belong inside the handler, so
 ``optgait --help`` stays fast.
 
 Exit codes: 0 success, 1 the gait is infeasible or the solve failed (the report is still
-written), or the pre-step check finds the step unstable, 2 bad input (one line on stderr, no
-traceback, nothing written).
+written), the whole-body verification finds it "not verified", or the pre-step check finds
+the step unstable, 2 bad input (one line on stderr, no traceback, nothing written).
 """
 
 from __future__ import annotations
