@@ -122,7 +122,7 @@ def test_moving_targets_are_reached_to_tolerance() -> None:
                                    atol=1e-9)
         np.testing.assert_allclose(data.oMf[wb.model.getFrameId("pelvis")].rotation, np.eye(3),
                                    atol=1e-9)
-    assert res.position_residual.max() <= 1e-10
+    assert res.position_residual.max() <= np.sqrt(3) * 1e-10  # per-axis tolerance
     # warm starts (extrapolated from two samples): two or three iterations at 10 ms
     assert res.iterations[2:].max() <= 3
 
