@@ -187,6 +187,10 @@ class IkResult:
                        "rad" if j in _ROTATION_TASKS else "m", self.joints_at_limits(k))
 
 
+_FLAT = np.eye(3)
+"""The flat-foot orientation target (compared by identity to skip a product)."""
+
+
 def rotation_y(angle: float) -> Array:
     """Rotation matrix about the y axis by ``angle`` [rad]."""
     c, s = math.cos(angle), math.sin(angle)
@@ -270,9 +274,10 @@ class _Kinematics:
         e = self.e
         e[0:3] = com - data.com[0]
         e[3:6] = left - ml.translation
-        e[6:9] = pin.log3(rot_left @ ml.rotation.T)
+        e[6:9] = pin.log3(ml.rotation.T if rot_left is _FLAT else rot_left @ ml.rotation.T)
         e[9:12] = right - mr.translation
-        e[12:15] = pin.log3(rot_right @ mr.rotation.T)
+        e[12:15] = pin.log3(mr.rotation.T if rot_right is _FLAT else
+                            rot_right @ mr.rotation.T)
         e[15:18] = pin.log3(mt.rotation.T)
         return e.copy()
 
@@ -364,8 +369,10 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     nv = model.nv
     pos_rows = np.r_[0:3, 3:6, 9:12]
     rot_rows = np.r_[6:9, 12:15, 15:18]
-    rot_l = [rotation_y(float(p)) for p in targets.pitch_left]
-    rot_r = [rotation_y(float(p)) for p in targets.pitch_right]
+    same_tol = settings.tol_position == settings.tol_rotation
+    tol = settings.tol_position
+    rot_l = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_left]
+    rot_r = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_right]
     dq_full = np.zeros(nv)
     for k in range(n):
         if k >= 2:  # linear extrapolation of the last two solutions
@@ -385,8 +392,9 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
         stalled = 0
         boost = 1.0
         while True:
-            if (np.abs(e[pos_rows]).max() <= settings.tol_position
-                    and np.abs(e[rot_rows]).max() <= settings.tol_rotation):
+            if (np.abs(e).max() <= tol if same_tol else
+                    (np.abs(e[pos_rows]).max() <= settings.tol_position
+                     and np.abs(e[rot_rows]).max() <= settings.tol_rotation)):
                 converged[k] = True
                 break
             if it == settings.max_iter:
@@ -453,6 +461,10 @@ def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
         step, factor = _step(jac, e, damping2)
         return step, factor
     q_lim = q[kin.lim_q]
+    step, factor = _step(jac, e, damping2)  # most steps cross no limit
+    new = q_lim + step[kin.lim_col]
+    if not ((new > kin.upper + 1e-12) | (new < kin.lower - 1e-12)).any():
+        return step, factor
     for _ in range(n):
         dq_free, factor = _step(jac[:, free], rhs, damping2)
         trial = dq.copy()
