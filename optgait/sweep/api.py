@@ -19,7 +19,14 @@ from optgait.io import atomic_directory
 from optgait.problem import GaitProblem, load_problem
 from optgait.sweep.errors import SweepError
 from optgait.sweep.plan import Mode, Plan, axes_from, make_plan, resolve
-from optgait.sweep.run import WARM_START_DEFAULT, Options, Task, run_dask, run_local
+from optgait.sweep.run import (
+    WARM_START_DEFAULT,
+    LocalPool,
+    Options,
+    StartMethod,
+    Task,
+    run_dask,
+)
 from optgait.sweep.store import NAMES, STATUSES, Identity, Store, read_meta, read_rows
 
 if TYPE_CHECKING:
@@ -82,7 +89,7 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
             scheduler: Any = None, verify: bool = True, warm_start: bool = WARM_START_DEFAULT,
             point_timeout: float | None = None, timeout_grace: float | None = None,
             keep_solutions: str | Path | None = None, new: bool = False,
-            progress: bool = False) -> Summary:
+            progress: bool = False, start_method: StartMethod | None = None) -> Summary:
     """Run the points of ``plan`` missing from ``db`` and store one row per point.
 
     Args:
@@ -100,6 +107,8 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
         keep_solutions: Directory for each point's ``point-NNNNN/solution.npz``.
         new: Discard an existing database instead of resuming it.
         progress: Show a progress bar on stderr.
+        start_method: How local workers start (default:
+            :func:`optgait.sweep.run.start_method`).
 
     Raises:
         SweepError: Bad plan, a database of another sweep, or verification asked for but not
@@ -132,24 +141,29 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
         done = store.done()
         summary = Summary(planned=len(points), resumed=len(done))
         todo = [p for p in points if p.index not in done]
-        bar = _progress(len(todo), progress)
+        tasks = [Task(p.index, p.values, p.problem) for p in todo if p.problem is not None]
         rows: Generator[dict[str, Any], None, None] | None = None
+        pool = None
+        if tasks and scheduler is None:  # workers start before the progress bar's thread
+            pool = LocalPool(tasks, options, workers, start_method)
+            rows = pool.rows()
+        elif tasks:
+            rows = run_dask(tasks, options, scheduler)
+        bar = _progress(len(todo), progress)
         try:
             for point in todo:
                 if point.problem is None:
                     _store(store, keep, {"point": point.index, "params": point.values,
                                          "status": "failed", "error": point.error}, summary, bar)
-            tasks = [Task(p.index, p.values, p.problem) for p in todo if p.problem is not None]
-            if tasks:
-                rows = run_local(tasks, options, workers) if scheduler is None \
-                    else run_dask(tasks, options, scheduler)
-                for row in rows:
-                    _store(store, keep, row, summary, bar)
+            for row in rows or ():
+                _store(store, keep, row, summary, bar)
         except KeyboardInterrupt:
             summary.interrupted = True
         finally:
             if rows is not None:
                 rows.close()
+            if pool is not None:
+                pool.close()
             bar.close()
             summary.elapsed_s = time.perf_counter() - start
     return summary
@@ -182,7 +196,8 @@ def sweep(problem_or_path: GaitProblem | str | Path,
           workers: int | None = None, scheduler: Any = None, verify: bool = True,
           warm_start: bool = WARM_START_DEFAULT, point_timeout: float | None = None,
           timeout_grace: float | None = None, keep_solutions: str | Path | None = None,
-          new: bool = False, progress: bool = False) -> pd.DataFrame:
+          new: bool = False, progress: bool = False,
+          start_method: StartMethod | None = None) -> pd.DataFrame:
     """Sweep a problem over ``grid`` and return one row per point as a DataFrame.
 
     Example::
@@ -209,6 +224,8 @@ def sweep(problem_or_path: GaitProblem | str | Path,
         keep_solutions: Directory for each point's ``solution.npz``.
         new: Discard an existing ``db`` instead of resuming it.
         progress: Show a progress bar on stderr.
+        start_method: How local workers start (default: fork when this process runs one
+            thread, else a fresh interpreter; see :class:`optgait.sweep.run.StartMethod`).
 
     Returns:
         The stored rows (see :func:`load_results`), the points of this plan only.
@@ -222,7 +239,8 @@ def sweep(problem_or_path: GaitProblem | str | Path,
     kwargs = {"workers": workers, "scheduler": scheduler, "verify": verify,
               "warm_start": warm_start, "point_timeout": point_timeout,
               "timeout_grace": timeout_grace,
-              "keep_solutions": keep_solutions, "new": new, "progress": progress}
+              "keep_solutions": keep_solutions, "new": new, "progress": progress,
+              "start_method": start_method}
     if db is None:
         with tempfile.TemporaryDirectory(prefix="optgait-sweep-") as tmp:
             summary = execute(problem, plan, Path(tmp) / "sweep.sqlite", **kwargs)

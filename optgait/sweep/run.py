@@ -17,6 +17,7 @@ point wherever it is (a worker process is killed; on Dask the stuck thread is ab
 
 from __future__ import annotations
 
+import enum
 import io
 import multiprocessing
 import multiprocessing.connection
@@ -192,16 +193,36 @@ def timeout_row(task: Task, limit: float, where: str) -> dict[str, Any]:
 # Local worker processes
 
 
-def worker_main(fd: int) -> None:
-    """Body of a worker process: evaluate the tasks received on socket ``fd`` until it closes.
+class StartMethod(str, enum.Enum):
+    """How local worker processes are started."""
 
-    The first message is the :class:`Options`; each further one a :class:`Task` (None stops).
+    FORK = "fork"
+    """A fork of this process, which has imported the solver stack already: milliseconds.
+    Chosen only while this process runs a single thread (forking threads is unsafe)."""
+    SUBPROCESS = "subprocess"
+    """A fresh interpreter (``python -m optgait.sweep.worker FD``) that imports the solver
+    stack itself (about 1.5 s, mostly SciPy): nothing of this process (threads, the caller's
+    ``__main__``) is inherited. Used from notebooks and other threaded callers."""
+
+
+def start_method() -> StartMethod:
+    """:attr:`StartMethod.FORK` where it exists and this process runs one thread."""
+    if hasattr(os, "fork") and sys.platform != "darwin" and threading.active_count() == 1:
+        return StartMethod.FORK
+    return StartMethod.SUBPROCESS
+
+
+def _serve(conn: multiprocessing.connection.Connection, options: Options | None) -> None:
+    """Evaluate the tasks received on ``conn`` until it closes (or a None task arrives).
+
+    ``options`` None: the first message is the :class:`Options`.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
-    conn = multiprocessing.connection.Connection(fd)
     workspace = Workspace()
     try:
-        options = conn.recv()
+        if options is None:
+            options = conn.recv()
+        assert options is not None
         conn.send(READY)  # imports done: the parent's clock for our first point starts now
         while True:
             task = conn.recv()
@@ -212,102 +233,167 @@ def worker_main(fd: int) -> None:
         return
 
 
-class _Worker:
-    """A worker process started as ``python -m optgait.sweep.worker FD``.
+def _serve_forked(conn: multiprocessing.connection.Connection, options: Options,
+                  inherited: list[int]) -> None:
+    """Body of a forked worker.
 
-    A fresh interpreter rather than a fork: nothing of the parent (threads, the caller's
-    ``__main__``) is inherited, so the sweep works the same from a script, a notebook or the
-    command line.
+    It first closes the parent's ends of every pipe it inherited, so that each worker sees the
+    end of its pipe when the parent dies (even by SIGKILL) and exits.
     """
+    for fd in inherited:
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+    _serve(conn, options)
 
-    def __init__(self, options: Options) -> None:
-        mine, theirs = socket.socketpair()
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "optgait.sweep.worker", str(theirs.fileno())],
-            pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
-        theirs.close()
-        self.conn = multiprocessing.connection.Connection(mine.detach())
-        self.conn.send(options)
+
+def worker_main(fd: int) -> None:
+    """Body of a subprocess worker: serve the socket ``fd`` (see :class:`StartMethod`)."""
+    _serve(multiprocessing.connection.Connection(fd), None)
+
+
+class _Worker:
+    """One local worker process, started as ``method`` says."""
+
+    def __init__(self, options: Options, method: StartMethod,
+                 others: Sequence[_Worker] = ()) -> None:
+        self.process: subprocess.Popen[bytes] | None = None
+        self.forked: Any = None
+        if method is StartMethod.FORK:
+            ctx = multiprocessing.get_context("fork")
+            self.conn, theirs = ctx.Pipe()
+            inherited = [self.conn.fileno(), *(w.conn.fileno() for w in others
+                                               if not w.conn.closed)]
+            self.forked = ctx.Process(target=_serve_forked, args=(theirs, options, inherited),
+                                      daemon=True)
+            self.forked.start()
+            theirs.close()
+        else:
+            mine, other = socket.socketpair()
+            self.process = subprocess.Popen(
+                [sys.executable, "-m", "optgait.sweep.worker", str(other.fileno())],
+                pass_fds=(other.fileno(),), stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL)
+            other.close()
+            self.conn = multiprocessing.connection.Connection(mine.detach())
+            self.conn.send(options)
         self.ready = False
         self.task: Task | None = None
         self.started = 0.0
 
+    @property
+    def pid(self) -> int | None:
+        """Process id."""
+        return self.process.pid if self.process is not None else self.forked.pid
+
+    def exit_code(self) -> int | None:
+        """Exit code once the process has ended (waits up to 5 s), else None."""
+        if self.process is not None:
+            try:
+                return self.process.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                return None
+        self.forked.join(timeout=5.0)
+        code: int | None = self.forked.exitcode
+        return code
+
     def stop(self, kill: bool = False) -> None:
-        if kill:
-            self.process.kill()
-        else:
+        """Ask the process to finish (or kill it) and reap it."""
+        if not kill:
             try:
                 self.conn.send(None)
             except OSError:
-                pass
-        try:
-            self.process.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait(timeout=5.0)
+                kill = True
+        if kill:
+            (self.process or self.forked).kill()
+        if self.exit_code() is None:
+            (self.process or self.forked).kill()
+            self.exit_code()
         self.conn.close()
 
 
-def run_local(tasks: Sequence[Task], options: Options,
-              workers: int | None = None) -> Generator[dict[str, Any], None, None]:
+class LocalPool:
+    """``workers`` local processes evaluating ``tasks``, one point at a time each.
+
+    The processes start when the pool is made (before, e.g., a progress bar starts a thread);
+    :meth:`rows` yields each row as its point finishes; closing that generator, or an
+    exception in its consumer (Ctrl-C), stops every worker.
+    """
+
+    def __init__(self, tasks: Sequence[Task], options: Options, workers: int | None = None,
+                 method: StartMethod | None = None) -> None:
+        self.tasks, self.options = list(tasks), options
+        self.method = method or start_method()
+        count = max(1, min(workers or os.cpu_count() or 1, len(self.tasks)))
+        self.pool: list[_Worker] = []
+        for _ in range(count if tasks else 0):
+            self.pool.append(_Worker(options, self.method, self.pool))
+
+    def rows(self) -> Generator[dict[str, Any], None, None]:
+        """Rows of the finished points, in the order they finish."""
+        options, pool = self.options, self.pool
+        pending = deque(self.tasks)
+        limit = None if options.point_timeout is None \
+            else hard_limit(options.point_timeout, options.timeout_grace)
+        try:
+            while pending or any(w.task is not None for w in pool):
+                for worker in pool:
+                    if worker.ready and worker.task is None and pending:
+                        worker.task, worker.started = pending.popleft(), time.monotonic()
+                        worker.conn.send(worker.task)
+                waiting = [w for w in pool if w.task is not None or not w.ready]
+                busy = [w for w in waiting if w.task is not None]
+                wait = None
+                if limit is not None and busy:
+                    wait = max(0.0, min(w.started + limit for w in busy) - time.monotonic())
+                ready = multiprocessing.connection.wait([w.conn for w in waiting], timeout=wait)
+                for i, worker in enumerate(pool):
+                    task = worker.task
+                    if worker.conn in ready:
+                        try:
+                            message = worker.conn.recv()
+                        except (EOFError, OSError):
+                            code = worker.exit_code()
+                            worker.stop(kill=True)
+                            if task is None:
+                                raise SweepError("a sweep worker process exited while "
+                                                 f"starting (exit code {code}); see its "
+                                                 "message above") from None
+                            pool[i] = _Worker(options, self.method, pool)
+                            yield {"point": task.index, "params": dict(task.values),
+                                   "status": "failed", "worker": f"pid {worker.pid}",
+                                   "error": f"the worker process died (exit code {code})",
+                                   "point_s": time.monotonic() - worker.started}
+                            continue
+                        if not worker.ready:
+                            worker.ready = message == READY
+                            continue
+                        worker.task = None
+                        yield message
+                    elif task is not None and limit is not None \
+                            and time.monotonic() - worker.started >= limit:
+                        row = timeout_row(task, limit, f"worker process {worker.pid} killed")
+                        worker.stop(kill=True)
+                        pool[i] = _Worker(options, self.method, pool)
+                        yield row
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop every worker (killing those still evaluating a point)."""
+        for worker in self.pool:
+            worker.stop(kill=worker.task is not None)
+        self.pool = []
+
+
+def run_local(tasks: Sequence[Task], options: Options, workers: int | None = None,
+              method: StartMethod | None = None) -> Generator[dict[str, Any], None, None]:
     """Evaluate ``tasks`` in ``workers`` local processes (default: one per core).
 
-    Yields each row as its point finishes. Closing the iterator (or an exception in the
-    consumer, e.g. Ctrl-C) stops every worker.
+    Yields each row as its point finishes (see :class:`LocalPool`).
     """
-    count = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
-    if not tasks:
-        return
-    pending = deque(tasks)
-    pool = [_Worker(options) for _ in range(count)]
-    limit = None if options.point_timeout is None \
-        else hard_limit(options.point_timeout, options.timeout_grace)
-    try:
-        while pending or any(w.task is not None for w in pool):
-            for worker in pool:
-                if worker.ready and worker.task is None and pending:
-                    worker.task, worker.started = pending.popleft(), time.monotonic()
-                    worker.conn.send(worker.task)
-            waiting = [w for w in pool if w.task is not None or not w.ready]
-            busy = [w for w in waiting if w.task is not None]
-            wait = None
-            if limit is not None and busy:
-                wait = max(0.0, min(w.started + limit for w in busy) - time.monotonic())
-            ready = multiprocessing.connection.wait([w.conn for w in waiting], timeout=wait)
-            for i, worker in enumerate(pool):
-                task = worker.task
-                if worker.conn in ready:
-                    try:
-                        message = worker.conn.recv()
-                    except (EOFError, OSError):
-                        worker.process.wait(timeout=5.0)
-                        code = worker.process.returncode
-                        worker.stop(kill=True)
-                        if task is None:
-                            raise SweepError("a sweep worker process exited while starting "
-                                             f"(exit code {code}); see its message above") \
-                                from None
-                        pool[i] = _Worker(options)
-                        yield {"point": task.index, "params": dict(task.values),
-                               "status": "failed", "worker": f"pid {worker.process.pid}",
-                               "error": f"the worker process died (exit code {code})",
-                               "point_s": time.monotonic() - worker.started}
-                        continue
-                    if not worker.ready:
-                        worker.ready = message == READY
-                        continue
-                    worker.task = None
-                    yield message
-                elif task is not None and limit is not None \
-                        and time.monotonic() - worker.started >= limit:
-                    row = timeout_row(task, limit, f"worker process {worker.process.pid} "
-                                      "killed")
-                    worker.stop(kill=True)
-                    pool[i] = _Worker(options)
-                    yield row
-    finally:
-        for worker in pool:
-            worker.stop(kill=worker.task is not None)
+    return LocalPool(tasks, options, workers, method).rows()
 
 
 # ------------------------------------------------------------------------------------------
