@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -209,6 +210,7 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     qp.settings.max_iter = settings.max_iter
     qp.settings.verbose = False
     qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    done = proxqp.QPSolverOutput.PROXQP_SOLVED
     last_anchor: tuple[float, ...] | None = None
     g = np.zeros(12)
     eq = np.zeros((6, 12))
@@ -225,10 +227,10 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
             last_anchor = anchor
         else:
             qp.update(b=total[k])
-        x, solved = _solve(qp, eq, total[k], c, lo, hi, settings.eps)
+        x, solved = _solve(qp, done, eq, total[k], c, lo, hi, settings.eps)
         if not solved:  # a warm start from an infeasible sample can stall: start cold
             qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
-            x, solved = _solve(qp, eq, total[k], c, lo, hi, settings.eps)
+            x, solved = _solve(qp, done, eq, total[k], c, lo, hi, settings.eps)
             qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         if not solved:
             x = _equality_only(hess, eq, total[k])
@@ -236,20 +238,17 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     return left, right, ok
 
 
-def _solve(qp: object, eq: Array, b: Array, c: Array, lo: Array, hi: Array,
+def _solve(qp: Any, solved: Any, eq: Array, b: Array, c: Array, lo: Array, hi: Array,
            eps: float) -> tuple[Array, bool]:
     """Solve the set-up QP; solved means proxsuite says so and the constraints hold."""
-    from proxsuite import proxqp
-
-    qp.solve()  # type: ignore[attr-defined]
-    results = qp.results  # type: ignore[attr-defined]
+    qp.solve()
+    results = qp.results
     x = np.array(results.x)
-    if results.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+    if results.info.status != solved:
         return x, False
     cx = c @ x
-    viol = max(float(np.max(cx - hi, initial=0.0)), float(np.max(lo - cx, initial=0.0)),
-               float(np.max(np.abs(eq @ x - b))))
-    return x, viol <= 1e3 * eps + 1e-9 * float(np.abs(b).max())
+    viol = max((cx - hi).max(), (lo - cx).max(), np.abs(eq @ x - b).max(), 0.0)
+    return x, bool(viol <= 1e3 * eps + 1e-9 * np.abs(b).max())
 
 
 def _equality_only(hess: Array, eq: Array, b: Array) -> Array:
