@@ -335,5 +335,7 @@ def test_seed001_problem_uses_the_fig7_parameters() -> None:
     assert (pr.gait.step_width / 2, pr.gait.step_length / 2) == (A, B)
     assert (pr.foot.toe, pr.foot.heel) == (L_F, L_B)
     assert (pr.gait.step_period, pr.gait.takeoff, pr.gait.landing) == (T, T_D, T_C)
-    assert math.sqrt(pr.environment.gravity / pr.robot.com_height) == W
+    # The CoM height is the 12-DOF model's (0.7885 m, docs/problems.md), not Fig. 7's 0.935 m,
+    # which Table 1's legs cannot reach.
+    assert pr.robot.com_height < 0.935
     assert Side.LEFT is pr.gait.first_swing

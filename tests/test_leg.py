@@ -31,12 +31,14 @@ ROOT = Path(__file__).resolve().parent.parent
 SEED000 = ROOT / "problems" / "seed000_wap2_exo.toml"
 L1, L2 = 0.38, 0.465  # seed 000 Table 1
 STEP = 0.58  # seed 000 Table 1: tf
+PAPER_LH = {"robot.hip_offset": 0.1}  # seed 000's CoM 0.10 m above the hip (Fig. 4 cases)
 
 
 @pytest.fixture(scope="module")
 def wap2() -> Robot:
-    """The bundled seed 000 robot: knee 5 to 120 deg, hip -20 to 110 deg, l_h = 0.10 m."""
-    return load_problem(SEED000).robot
+    """The bundled seed 000 robot (knee 5 to 120 deg, hip -20 to 110 deg) with the paper's
+    l_h = 0.10 m; the problem file carries its whole-body model's 0.0535 m."""
+    return load_problem(SEED000, PAPER_LH).robot
 
 
 def _random_reachable(rng: np.random.Generator, n: int, l1: float, l2: float) -> np.ndarray:
@@ -331,7 +333,7 @@ def test_margin_is_exact_between_samples(wap2: Robot) -> None:
 
 
 def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    code = main(["precheck", str(SEED000), *args])
+    code = main(["precheck", str(SEED000), "--set", "robot.hip_offset=0.1", *args])
     out, err = capsys.readouterr()
     return code, out, err
 

@@ -23,7 +23,7 @@ from optgait.cli import main
 from optgait.nlp.build import guess_from_solution
 from optgait.nlp.solve import SolverCache
 from optgait.pipeline import run
-from optgait.problem import BoundaryKind, GaitProblem, InitialStance
+from optgait.problem import BoundaryKind, GaitProblem, InitialStance, load_problem
 
 Arrays = dict[str, np.ndarray]
 Coarse = Callable[..., GaitProblem]
@@ -465,7 +465,7 @@ def test_cli_amplitude_override(bundled: dict[str, Solved], coarse: Coarse,
     assert code == 0
     arr = load(out / "solution.npz")
     base = load(bundled["seed001_human_like"].npz)
-    c_z0 = 0.935
+    c_z0 = load_problem(SEED001).robot.com_height
     # the grid holds tau = T/2, where 1 - cos peaks at 2
     np.testing.assert_allclose(base["com"][:, 2].max() - c_z0, 2 * 0.025, atol=TOL_M)
     np.testing.assert_allclose(arr["com"][:, 2].max() - c_z0, 2 * 0.01, atol=TOL_M)
