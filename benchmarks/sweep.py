@@ -22,6 +22,7 @@ SciPy), as a running Dask cluster has none.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import platform
@@ -119,11 +120,15 @@ def main() -> None:
         one, wall1 = timed_sweep(tmp, "local1", grid, dt, workers=1)
         two, wall2 = timed_sweep(tmp, "local2", grid, dt, workers=2)
         warm, wall_warm = timed_sweep(tmp, "warm2", grid, dt, workers=2, warm_start=True)
-        from distributed import LocalCluster
+        from distributed import Client, LocalCluster
 
         start = time.perf_counter()
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                           dashboard_address=None) as cluster:
+            # A running cluster whose workers have imported the solver stack, as a cluster
+            # serving sweeps would be (the local workers fork from this process, which has).
+            with Client(cluster) as client:
+                client.run(importlib.import_module, "optgait.sweep.run")
             cluster_start = time.perf_counter() - start
             dask, wall_dask = timed_sweep(tmp, "dask2", grid, dt,
                                           scheduler=cluster.scheduler_address)

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tqdm import tqdm
+
 from optgait.io import atomic_directory
 from optgait.problem import GaitProblem, load_problem
 from optgait.sweep.errors import SweepError
@@ -169,10 +171,18 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
     return summary
 
 
-def _progress(total: int, show: bool) -> Any:
-    from tqdm import tqdm
+class _Bar(tqdm):
+    """A tqdm bar without tqdm's monitor thread.
 
-    return tqdm(total=total, desc="sweep", unit="pt", file=sys.stderr, disable=not show,
+    A parent with a second thread could not fork its next sweep's workers (see
+    :func:`optgait.sweep.run.start_method`).
+    """
+
+    monitor_interval = 0
+
+
+def _progress(total: int, show: bool) -> Any:
+    return _Bar(total=total, desc="sweep", unit="pt", file=sys.stderr, disable=not show,
                 dynamic_ncols=True, smoothing=0.1)
 
 
