@@ -20,7 +20,14 @@ check (``checks`` key)             what                                         
 ``split_failed_samples``           double-support samples with no split inside     0
                                    both friction cones and soles
 ``unloaded_samples``               samples whose total normal force is <= 0        0
+``base_wrench_residual``           largest free-flyer entry of ``tau`` (the split  (reported)
+                                   adding up to the total; round-off when it does)
 =================================  ==============================================  ==========
+
+Velocities and accelerations are second-order finite differences of the IK's joint
+trajectory (see :mod:`optgait.wholebody.ik`), so a finer grid (:func:`refine`) gives more
+accurate inertial forces; samples where the IK failed carry the jumps of its joint
+trajectory into the forces, which is why the first IK failure is reported with the rest.
 
 The planned gait is a point-mass model; the whole-body ZMP also counts the rotational
 inertia of the links (the rate of change of the centroidal angular momentum), so the ZMP
