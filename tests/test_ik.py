@@ -181,3 +181,30 @@ def test_finite_differences_are_exact_for_quadratic_motion() -> None:
     v, a = joint_derivatives(model, q, t)
     np.testing.assert_allclose(a[1:-1], np.tile(acc, (len(t) - 2, 1)), atol=1e-8)
     np.testing.assert_allclose(v[1:-1], v0 + np.outer(t[1:-1], acc), atol=1e-8)
+
+
+def test_balance_weight_moves_the_com_with_the_hips_over_it() -> None:
+    """Seed 002: the hips stay horizontally under the planned CoM and the weight shifts it."""
+    from optgait.wholebody.models import seed002_biped14
+
+    wb = seed002_biped14()
+    t = np.arange(0.0, 0.5, 0.01)
+    base = standing_targets(wb, t)
+    shift = np.column_stack([0.01 * np.sin(np.pi * t), 0.015 * np.sin(np.pi * t), 0 * t])
+    com = base.com + shift
+    targets = IkTargets(t=t, com=com, ankle_left=base.ankle_left, ankle_right=base.ankle_right,
+                        pitch_left=np.zeros(len(t)), pitch_right=np.zeros(len(t)))
+    res = solve_ik(wb, targets)
+    assert res.ok
+    model = wb.model
+    weight = [model.joints[model.getJointId(n)].idx_q for n in wb.balance_joints]
+    for k in range(0, len(t), 7):
+        c, data = _fk(wb, res.q[k])
+        np.testing.assert_allclose(c, com[k], atol=1e-9)
+        hips = 0.5 * (data.oMf[model.getFrameId(wb.left_hip)].translation
+                      + data.oMf[model.getFrameId(wb.right_hip)].translation)
+        np.testing.assert_allclose(hips[:2], com[k, :2], atol=1e-9)
+    # At the largest shift the CoM moved 1.8 cm sideways with the hips: the weight did it.
+    k = int(np.argmax(shift[:, 1]))
+    assert np.abs(res.q[k, weight]).max() > np.radians(1.0)
+    assert res.task_residual.shape == (len(t), len(TASKS))

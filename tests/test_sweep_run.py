@@ -16,8 +16,6 @@ from optgait.pipeline import run
 from optgait.problem import load_problem
 from optgait.solution import Solution
 from optgait.sweep import load_results, sweep
-from optgait.sweep.api import verification_available
-from optgait.sweep.errors import SweepError
 from optgait.sweep.run import StartMethod
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -135,14 +133,6 @@ def test_warm_start_from_the_nearest_solved_point(local: tuple[pd.DataFrame, Pat
                                rtol=1e-5)
 
 
-def test_verification_needs_the_whole_body_module_or_no_verify(tmp_path: Path) -> None:
-    if verification_available():
-        pytest.skip("optgait.wholebody.verify is installed (see the verified sweep test)")
-    with pytest.raises(SweepError, match="--no-verify"):
-        sweep(PROBLEM, {"gait.D": [0.0]}, overrides=COARSE, db=tmp_path / "v.sqlite")
-
-
-@pytest.mark.skipif(not verification_available(), reason="optgait.wholebody.verify missing")
 def test_solved_points_are_verified(tmp_path: Path) -> None:
     from optgait.wholebody.verify import verify
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import lfilter
 
 Array = NDArray[np.float64]
 
@@ -30,6 +29,8 @@ def bounded_solution(p: Array, h: float, omega: float) -> Array:
     ends (a standing start and end). It is evaluated in O(N) as a forward plus a backward
     first-order filter.
     """
+    from scipy.signal import lfilter  # imported here: scipy.signal costs ~1 s at start-up
+
     p = np.asarray(p, dtype=float)
     d = float(np.exp(-omega * h))
     a = [1.0, -d]

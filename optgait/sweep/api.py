@@ -6,7 +6,6 @@ returns the rows as a pandas DataFrame; :func:`load_results` reads a database ba
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 import tempfile
 import time
@@ -79,14 +78,6 @@ def plan_from(grid: Mapping[str, Any] | Sequence[str], random: int | None = None
     return make_plan(axes)
 
 
-def verification_available() -> bool:
-    """Whether :mod:`optgait.wholebody.verify` exists in this installation."""
-    try:
-        return importlib.util.find_spec("optgait.wholebody.verify") is not None
-    except (ImportError, ValueError):
-        return False
-
-
 def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | None = None,
             scheduler: Any = None, verify: bool = True, warm_start: bool = WARM_START_DEFAULT,
             point_timeout: float | None = None, timeout_grace: float | None = None,
@@ -113,17 +104,13 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
             :func:`optgait.sweep.run.start_method`).
 
     Raises:
-        SweepError: Bad plan, a database of another sweep, or verification asked for but not
-            installed.
+        SweepError: Bad plan or a database of another sweep.
 
     """
     if point_timeout is not None and not point_timeout > 0:
         raise SweepError(f"--point-timeout must be > 0 s, got {point_timeout}")
     if workers is not None and workers < 1:
         raise SweepError(f"--workers must be at least 1, got {workers}")
-    if verify and not verification_available():
-        raise SweepError("whole-body verification (optgait.wholebody.verify) is not available "
-                         "in this installation; pass --no-verify (verify=False)")
     start = time.perf_counter()
     points = resolve(problem, plan)
     identity = Identity(problem.to_dict(), plan.to_dict(), {"verify": verify})

@@ -3,9 +3,16 @@
 The tasks, stacked in this order, are the CoM position (3 rows), the position and orientation
 of each ankle frame (3 + 3 rows each) and the orientation of the trunk frame (3 rows), 18 rows
 in all.  The unknowns are the free-flyer base (6) and the joints on the chains from the root
-to the two ankle frames (the legs); every other joint (a balance weight, arms, a head) is held
-at ``q_neutral``, because the gait NLP plans nothing for it.  For the 6-DOF legs of the seed
-robots the system is square; longer legs take the minimum-norm step.
+to the two ankle frames (the legs).  For the 6-DOF legs of the seed robots the system is
+square; longer legs take the minimum-norm step.
+
+A model with a balance weight (``WholeBodyModel.balance_joints``, seed 002) also solves those
+joints, with one more task: the midpoint of the two hip frames horizontally under the planned
+CoM (2 rows).  That is where the gait NLP puts the hips when it checks the legs' reach (hip =
+CoM + a vertical offset), and the weight then moves the CoM there, as seed 002's balance
+weight does.  Holding the weight still instead leaves the pelvis to shift the CoM, and the
+legs overreach.  Every other joint (arms, a head) is held at ``q_neutral``, because the gait
+NLP plans nothing for it.
 
 Each sample is solved by Gauss-Newton steps with Levenberg-Marquardt damping,
 
@@ -43,10 +50,10 @@ _POSV = scipy.linalg.lapack.dposv
 
 TASKS: tuple[str, ...] = ("CoM position", "left ankle position", "left ankle orientation",
                           "right ankle position", "right ankle orientation",
-                          "trunk orientation")
+                          "trunk orientation", "hip centre over the CoM")
 """The IK tasks, in the order of ``IkResult.task_residual``'s columns."""
 
-_POSITION_TASKS = (0, 1, 3)
+_POSITION_TASKS = (0, 1, 3, 6)
 _ROTATION_TASKS = (2, 4, 5)
 
 
@@ -140,7 +147,8 @@ class IkResult:
     converged: NDArray[np.bool_]
     """(N,) the sample met both tolerances."""
     task_residual: Array
-    """(N, 6) residual norm of each task in :data:`TASKS` [m or rad]."""
+    """(N, 7) residual norm of each task in :data:`TASKS` [m or rad] (the hip-centre task is
+    0 for a model without a balance weight)."""
     iterations: NDArray[np.int64]
     """(N,) Gauss-Newton iterations used."""
     limited_joints: tuple[str, ...] = ()
@@ -220,17 +228,26 @@ class _Kinematics:
         self.model = model
         self.data = model.createData()
         self.frames = []
-        for name in (wb.left_ankle, wb.right_ankle, wb.trunk):
+        self.balance = bool(wb.balance_joints)
+        task_frames = [wb.left_ankle, wb.right_ankle, wb.trunk]
+        if self.balance:
+            task_frames += [wb.left_hip, wb.right_hip]
+        for name in task_frames:
             if not model.existFrame(name):
                 raise ValueError(f"model {wb.name}: no frame named {name!r}")
             self.frames.append(model.getFrameId(name))
+        solved = leg_joints(wb)
+        for name in wb.balance_joints:
+            if not model.existJointName(name):
+                raise ValueError(f"model {wb.name}: no balance-weight joint named {name!r}")
+            solved.append(int(model.getJointId(name)))
         cols = list(range(6))
         limited_v: list[int] = []
         lower: list[float] = []
         upper: list[float] = []
         limited_q: list[int] = []
         names: list[str] = []
-        for j in leg_joints(wb):
+        for j in solved:
             joint = model.joints[j]
             cols += list(range(joint.idx_v, joint.idx_v + joint.nv))
             if joint.nq == joint.nv:
@@ -252,23 +269,26 @@ class _Kinematics:
         self.lower = np.array(lower)
         self.upper = np.array(upper)
         self.limited_names = tuple(names)
-        self.e = np.zeros(18)
-        self.jac = np.zeros((18, model.nv))
+        self.rows = 20 if self.balance else 18
+        self.e = np.zeros(self.rows)
+        self.jac = np.zeros((self.rows, model.nv))
 
     def error(self, q: Array, com: Array, left: Array, right: Array, rot_left: Array,
               rot_right: Array, kinematics: bool = True) -> Array:
-        """Stacked task error e (18,) at ``q``.
+        """Stacked task error e (18, or 20 with a balance weight) at ``q``.
 
         With ``kinematics=False`` the placements already in the data (of ``q``) are used.
         """
         model, data = self.model, self.data
-        fl, fr, ft = self.frames
-        if kinematics:  # joints, the CoM and only the three task frames
+        fl, fr, ft = self.frames[:3]
+        if kinematics:  # joints, the CoM and only the task frames
             pin.forwardKinematics(model, data, q)
             pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
             ml = pin.updateFramePlacement(model, data, fl)
             mr = pin.updateFramePlacement(model, data, fr)
             mt = pin.updateFramePlacement(model, data, ft)
+            for frame in self.frames[3:]:
+                pin.updateFramePlacement(model, data, frame)
         else:
             ml, mr, mt = data.oMf[fl], data.oMf[fr], data.oMf[ft]
         e = self.e
@@ -279,25 +299,36 @@ class _Kinematics:
         e[12:15] = pin.log3(mr.rotation.T if rot_right is _FLAT else
                             rot_right @ mr.rotation.T)
         e[15:18] = pin.log3(mt.rotation.T)
+        if self.balance:
+            hl, hr = self.frames[3:]
+            e[18:20] = com[:2] - 0.5 * (data.oMf[hl].translation[:2]
+                                        + data.oMf[hr].translation[:2])
         return e.copy()
 
     def jacobian(self, q: Array) -> Array:
-        """Task Jacobian (18, len(cols)) at ``q``; also updates the placements in the data."""
+        """Task Jacobian (rows, len(cols)) at ``q``; also updates the placements in the data."""
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)  # getFrameJacobian places its frame
         jac = self.jac
         jac[0:3] = pin.jacobianCenterOfMass(model, data, False)
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        fl, fr, ft = self.frames
+        fl, fr, ft = self.frames[:3]
         jac[3:9] = pin.getFrameJacobian(model, data, fl, lwa)
         jac[9:15] = pin.getFrameJacobian(model, data, fr, lwa)
         jac[15:18] = pin.getFrameJacobian(model, data, ft, lwa)[3:]
+        if self.balance:
+            hl, hr = self.frames[3:]
+            jac[18:20] = 0.5 * (pin.getFrameJacobian(model, data, hl, lwa)[:2]
+                                + pin.getFrameJacobian(model, data, hr, lwa)[:2])
         return jac[:, self.cols]
 
 
 def _residuals(e: Array) -> Array:
-    """Per-task residual norms (6,) of a stacked error."""
-    return np.sqrt(np.add.reduceat(e * e, [0, 3, 6, 9, 12, 15]))
+    """Per-task residual norms (7,) of a stacked error (18 or 20 rows)."""
+    out = np.zeros(len(TASKS))
+    starts = [0, 3, 6, 9, 12, 15, 18][: len(TASKS) if e.size > 18 else len(TASKS) - 1]
+    out[: len(starts)] = np.sqrt(np.add.reduceat(e * e, starts))
+    return out
 
 
 class _Factor:
@@ -367,7 +398,7 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     else:
         q = np.asarray(q0, dtype=float).copy()
     nv = model.nv
-    pos_rows = np.r_[0:3, 3:6, 9:12]
+    pos_rows = np.r_[0:3, 3:6, 9:12, 18:kin.rows]
     rot_rows = np.r_[6:9, 12:15, 15:18]
     same_tol = settings.tol_position == settings.tol_rotation
     tol = settings.tol_position
