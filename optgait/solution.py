@@ -13,9 +13,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optgait.nlp.build import Nlp
+from optgait.nlp.build import Nlp, zmp_reference
+from optgait.nlp.constraints.com_height import height_shape
 from optgait.nlp.solve import SolverResult
-from optgait.problem import annulus
+from optgait.problem import GaitProblem, annulus
+from optgait.schedule import Schedule, build_schedule
 
 Array = NDArray[np.float64]
 
@@ -97,18 +99,72 @@ class Solution:
 
 def from_result(nlp: Nlp, result: SolverResult) -> Solution:
     """Solution arrays from the solver's decision vector and the problem's schedule."""
-    layout, schedule, problem = nlp.layout, nlp.schedule, nlp.problem
+    layout = nlp.layout
     stage = layout.stage_matrix(result.w)
-    com = stage[layout.stage["com"]].T.copy()
+    D = float(layout.global_var(result.w, "D")) if "D" in layout.globals else nlp.problem.gait.D
+    node_par = layout.node_param_matrix(nlp.p_value)
+    return _assemble(nlp.problem, nlp.schedule, stage[layout.stage["com"]].T.copy(),
+                     stage[layout.stage["com_vel"]].T.copy(),
+                     stage[layout.stage["com_acc"]].T.copy(),
+                     stage[layout.stage["jerk"]].T.copy(), stage[layout.stage["zmp"]].T.copy(),
+                     nlp.zmp_ref.copy(), node_par[layout.node_params["height_shape"]].ravel(),
+                     D)
+
+
+def from_trajectory(problem: GaitProblem, com: Array, com_vel: Array, com_acc: Array,
+                    com_jerk: Array | None = None) -> Solution:
+    """A solution from a CoM trajectory that another planner made on ``problem``'s grid.
+
+    The footholds, contacts and soles are the problem's schedule; the ZMP is the point-mass
+    ZMP of the given CoM (seed 001 eq. 3, ground at z = 0), so that :func:`optgait.check.check`
+    and the whole-body verification judge a preview-control, FFT or published pattern exactly
+    as they judge the NLP's.
+
+    Args:
+        problem: The problem whose schedule the trajectory follows (grid
+            ``discretisation.dt``).
+        com: (N, 3) CoM position on the schedule's N nodes [m].
+        com_vel: (N, 3) CoM velocity [m/s].
+        com_acc: (N, 3) CoM acceleration [m/s^2].
+        com_jerk: (N, 3) jerk [m/s^3]; default: forward differences of ``com_acc``.
+
+    Raises:
+        ValueError: An array whose shape is not (N, 3), or a CoM with c_z'' <= -g.
+
+    """
+    schedule = build_schedule(problem)
+    n = schedule.n
+    arrays = {"com": com, "com_vel": com_vel, "com_acc": com_acc}
+    if com_jerk is not None:
+        arrays["com_jerk"] = com_jerk
+    for name, value in arrays.items():
+        if np.shape(value) != (n, 3):
+            raise ValueError(f"{name} must have shape ({n}, 3) on the problem's grid "
+                             f"(dt = {problem.discretisation.dt:g} s), got {np.shape(value)}")
+    com, com_vel, com_acc = (np.asarray(a, dtype=float) for a in (com, com_vel, com_acc))
+    g = problem.environment.gravity
+    support = com_acc[:, 2] + g
+    if np.any(support <= 0.0):
+        k = int(np.argmax(support <= 0.0))
+        raise ValueError(f"the CoM falls faster than gravity at t = {schedule.t[k]:.3f} s: no "
+                         "contact force, no ZMP")
+    zmp = com[:, :2] - com[:, 2:3] * com_acc[:, :2] / support[:, None]
+    if com_jerk is None:
+        com_jerk = np.zeros_like(com_acc)
+        com_jerk[:-1] = np.diff(com_acc, axis=0) / schedule.h
+    shape = height_shape(schedule.tau, problem.gait.step_period, schedule.step_index >= 0)
+    return _assemble(problem, schedule, com, com_vel, com_acc, np.asarray(com_jerk, float),
+                     zmp, zmp_reference(problem, schedule), shape, problem.gait.D)
+
+
+def _assemble(problem: GaitProblem, schedule: Schedule, com: Array, com_vel: Array,
+              com_acc: Array, com_jerk: Array, zmp: Array, zmp_ref: Array, shape: Array,
+              D: float) -> Solution:
     robot = problem.robot
     shift_left = np.array([0.0, 0.5 * robot.hip_width, -robot.hip_offset])
-    D = float(layout.global_var(result.w, "D")) if "D" in layout.globals else problem.gait.D
-    node_par = layout.node_param_matrix(nlp.p_value)
     return Solution(
-        t=schedule.t.copy(), com=com, com_vel=stage[layout.stage["com_vel"]].T.copy(),
-        com_acc=stage[layout.stage["com_acc"]].T.copy(),
-        com_jerk=stage[layout.stage["jerk"]].T.copy(),
-        zmp=stage[layout.stage["zmp"]].T.copy(), zmp_ref=nlp.zmp_ref.copy(),
+        t=schedule.t.copy(), com=com, com_vel=com_vel, com_acc=com_acc, com_jerk=com_jerk,
+        zmp=zmp, zmp_ref=zmp_ref,
         ankle_left=schedule.ankle_left.copy(), ankle_right=schedule.ankle_right.copy(),
         contact_left=schedule.contact_left.copy(), contact_right=schedule.contact_right.copy(),
         hip_left=com + shift_left, hip_right=com + shift_left * np.array([1.0, -1.0, 1.0]),
@@ -119,6 +175,6 @@ def from_result(nlp: Nlp, result: SolverResult) -> Solution:
         load_left=schedule.load_left.copy(),
         touchdown_left=schedule.touchdown_left.copy(),
         touchdown_right=schedule.touchdown_right.copy(),
-        height_shape=node_par[layout.node_params["height_shape"]].ravel().copy(),
+        height_shape=np.array(shape, dtype=float),
         mass=robot.mass, gravity=problem.environment.gravity,
         mu=problem.constraints.friction.mu, com_height=robot.com_height, D=D)

@@ -557,3 +557,21 @@ def test_free_amplitude(coarse: Coarse, tmp_path: Path) -> None:
     assert 0.0 - 1e-9 <= D <= 0.04 + 1e-9
     outcome.solution.save(tmp_path / "solution.npz")
     assert_independent(load(tmp_path / "solution.npz"), problem, D=D)
+
+
+def test_a_trajectory_from_another_planner_is_judged_like_the_nlp(
+        bundled: dict[str, Solved]) -> None:
+    """The NLP's own CoM, handed back as another planner's, gives back its ZMP and check."""
+    from optgait.check import check
+    from optgait.solution import Solution, from_trajectory
+
+    solved = bundled["seed002_biped14_walk"]
+    sol = Solution.load(solved.npz)
+    problem = solved.problem
+    again = from_trajectory(problem, sol.com, sol.com_vel, sol.com_acc, sol.com_jerk)
+    np.testing.assert_allclose(again.zmp, sol.zmp, atol=1e-7)  # the NLP's dynamics rows hold
+    np.testing.assert_array_equal(again.contact_left, sol.contact_left)
+    np.testing.assert_allclose(again.height_shape, sol.height_shape, atol=1e-15)
+    assert check(again, problem).ok
+    with pytest.raises(ValueError, match="com_vel must have shape"):
+        from_trajectory(problem, sol.com, sol.com_vel[:-1], sol.com_acc)

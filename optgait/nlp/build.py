@@ -201,7 +201,7 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
     all_nodes = np.arange(layout.n)
     blocks.append(Block("cost", cost, all_nodes, all_nodes, None, 1))
 
-    zmp_ref = _zmp_reference(problem, schedule)
+    zmp_ref = zmp_reference(problem, schedule)
     p_value = layout.pack_params(_node_params(problem, schedule, layout, zmp_ref),
                                  _global_params(problem, schedule))
     lbw, ubw = _variable_bounds(problem, layout)
@@ -218,7 +218,8 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                build_s=time.perf_counter() - start)
 
 
-def _zmp_reference(problem: GaitProblem, schedule: Schedule) -> Array:
+def zmp_reference(problem: GaitProblem, schedule: Schedule) -> Array:
+    """The ZMP reference of the tracking term (N, 2): support centre or human-like."""
     if problem.objective.zmp_reference is ZmpReference.HUMAN_LIKE:
         return human_like.zmp_reference(problem, schedule)
     return support_centre(schedule)
