@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +21,19 @@ BUNDLED = ("seed000_wap2_exo", "seed001_human_like", "seed001_human_like_sec4",
            "seed002_biped14_walk")
 COARSE: dict[str, Any] = {"discretisation.dt": 0.05}
 """A 50 ms grid: every bundled problem solves in about a second."""
+
+
+def run_benchmark_smoke(script: str, out: Path, *args: str) -> tuple[str, Any]:
+    """Run ``benchmarks/SCRIPT --smoke --out OUT`` in a fresh interpreter.
+
+    Returns its standard output and the JSON it wrote; a non-zero exit fails the test with the
+    script's standard error.
+    """
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--smoke",
+                           "--out", str(out), *args], capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout, json.loads(out.read_text())
 
 
 def coarse_problem(name: str, overrides: dict[str, Any] | None = None) -> GaitProblem:

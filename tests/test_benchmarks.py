@@ -1,20 +1,13 @@
 """The benchmark scripts run in smoke mode (coarse grids, seconds) as part of the suite."""
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from conftest import run_benchmark_smoke
 
 
 def test_nlp_scaling_smoke(tmp_path: Path) -> None:
     out = tmp_path / "scaling.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "nlp_scaling.py"), "--smoke",
-                           "--out", str(out)], capture_output=True, text=True, timeout=300,
-                          check=False)
-    assert proc.returncode == 0, proc.stderr
-    data = json.loads(out.read_text())
+    stdout, data = run_benchmark_smoke("nlp_scaling.py", out)
     rows = data["rows"]
     assert {r["assembled_derivatives"] for r in rows} == {True, False}
     assert all(r["status"] == "Solve_Succeeded" for r in rows)
@@ -22,4 +15,4 @@ def test_nlp_scaling_smoke(tmp_path: Path) -> None:
     for dt in {r["dt_s"] for r in rows}:
         its = {r["iterations"] for r in rows if r["dt_s"] == dt}
         assert len(its) == 1, f"dt={dt}: iterations differ between derivative paths: {its}"
-    assert "nodes" in proc.stdout
+    assert "nodes" in stdout

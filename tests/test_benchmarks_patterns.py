@@ -1,20 +1,13 @@
 """benchmarks/patterns.py runs in smoke mode and reports every method with its ratio."""
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from conftest import run_benchmark_smoke
 
 
 def test_patterns_benchmark_smoke(tmp_path: Path) -> None:
     out = tmp_path / "patterns.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "patterns.py"), "--smoke",
-                           "--out", str(out)], capture_output=True, text=True, timeout=300,
-                          check=False)
-    assert proc.returncode == 0, proc.stderr
-    data = json.loads(out.read_text())
+    stdout, data = run_benchmark_smoke("patterns.py", out)
     assert data["smoke"] is True
     rows = {r["method"]: r for r in data["rows"]}
     assert set(rows) == {"fft_setup", "fft_iteration", "fft_total", "preview_gains",
@@ -29,4 +22,4 @@ def test_patterns_benchmark_smoke(tmp_path: Path) -> None:
         assert abs(r["ratio_to_nlp_50ms"] - r["time_s"] / nlp) < 1e-12
     assert rows["fft_total"]["time_s"] == rows["fft_setup"]["time_s"] + \
         rows["fft_iteration"]["time_s"]
-    assert "| method |" in proc.stdout and "fft_iteration" in proc.stdout
+    assert "| method |" in stdout and "fft_iteration" in stdout

@@ -1,23 +1,17 @@
 """benchmarks/verify.py runs in smoke mode (a 50 ms NLP refined to 10 ms) in the suite."""
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from conftest import run_benchmark_smoke
 
 
 def test_verify_benchmark_smoke(tmp_path: Path) -> None:
     out = tmp_path / "verify.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "verify.py"), "--smoke",
-                           "--out", str(out)], capture_output=True, text=True, timeout=300,
-                          check=False)
-    assert proc.returncode == 0, proc.stderr
-    row = json.loads(out.read_text())["rows"][0]
+    stdout, data = run_benchmark_smoke("verify.py", out)
+    row = data["rows"][0]
     # 16 s at 10 ms: 1601 samples, every stage timed and adding up to no more than the total
     assert row["samples"] == 1601 and row["dt_s"] == 0.01
     stages = row["ik_s"] + row["dynamics_s"] + row["checks_s"]
     assert 0.0 < stages <= row["total_s"] * 1.001
     assert row["verdict"] in ("verified", "not verified")
-    assert "us/sample" in proc.stdout
+    assert "us/sample" in stdout

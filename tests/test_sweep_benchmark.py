@@ -1,20 +1,13 @@
 """``benchmarks/sweep.py --smoke`` runs and reports every comparison it promises."""
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from conftest import run_benchmark_smoke
 
 
 def test_sweep_benchmark_smoke(tmp_path: Path) -> None:
     out = tmp_path / "sweep.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "sweep.py"), "--smoke",
-                           "--out", str(out)], capture_output=True, text=True, timeout=300,
-                          check=False)
-    assert proc.returncode == 0, proc.stderr
-    data = json.loads(out.read_text())
+    stdout, data = run_benchmark_smoke("sweep.py", out)
     for key in ("local_1", "local_2", "dask_2", "warm_2"):
         assert data[key]["points"] == 6 and data[key]["solved"] == 6, key
         assert 0.0 < data[key]["overhead_in_worker"] < 1.0
@@ -26,4 +19,4 @@ def test_sweep_benchmark_smoke(tmp_path: Path) -> None:
     assert cached["cached_setup_s"] == 0.0 and cached["rebuilt_setup_s"] > 0.0
     for key in ("speed_up_1_to_2", "dask_over_local"):
         assert data[key] > 0
-    assert "speed-up 1 -> 2 workers" in proc.stdout
+    assert "speed-up 1 -> 2 workers" in stdout
