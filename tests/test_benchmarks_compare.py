@@ -1,0 +1,114 @@
+"""benchmarks/compare_planners.py in smoke mode, and its numbers against recomputations."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import compare_planners as cp  # noqa: E402
+
+from optgait.check import check  # noqa: E402
+from optgait.problem import load_problem  # noqa: E402
+from optgait.schedule import build_schedule  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str, Path]:
+    out = tmp_path_factory.mktemp("compare")
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "compare_planners.py"),
+                           "--smoke", "--out", str(out)], capture_output=True, text=True,
+                          timeout=600, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads((out / "compare_planners.json").read_text()), proc.stdout, out
+
+
+def test_smoke_rows_and_outputs(smoke: tuple[dict, str, Path]) -> None:
+    data, stdout, out = smoke
+    assert data["smoke"] is True and data["repeats"] == 1
+    names = [c["name"] for c in data["cases"]]
+    assert names == [c.name for c in cp.CASES]
+    expected_drake = cp.drake_planner() is not None
+    assert data["drake"] is expected_drake
+    if not expected_drake:
+        assert cp.DRAKE_MISSING in stdout and cp.DRAKE_MISSING in data["notes"]
+    for case, spec in zip(data["cases"], cp.CASES, strict=True):
+        planners = [r["planner"] for r in case["rows"]]
+        want = [p for p in spec.planners if p != "drake" or expected_drake]
+        assert planners == want
+        assert case["nodes"] == build_schedule(load_problem(
+            ROOT / "problems" / spec.problem, case["overrides"])).n
+        nlp = next(r for r in case["rows"] if r["planner"] == "nlp")
+        assert nlp["status"] == "solved" and nlp["violated"] == []
+        for r in case["rows"]:
+            assert r["time_s"] > 0.0
+            assert abs(r["ratio"] - r["time_s"] / nlp["time_s"]) < 1e-12
+            m = r["metrics"]
+            assert m["zmp_outside_point_mass_m"] == max(0.0, -m["zmp_margin_point_mass_m"])
+    # The FFT row is seed 002's, converged to its tolerance.
+    fft = next(r for r in data["cases"][0]["rows"] if r["planner"] == "fft")
+    assert fft["status"] == "planned" and "harmonics" in fft["detail"]
+    md = (out / "compare_planners.md").read_text()
+    assert md.splitlines()[0].startswith("| case | planner |") and md in stdout + "\n"
+    assert len([ln for ln in md.splitlines() if ln.startswith("| ")]) == 2 + sum(
+        len(c["rows"]) for c in data["cases"])
+    png = (out / "compare_planners.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_stress_cases_separate_the_planners(smoke: tuple[dict, str, Path]) -> None:
+    """Where the constraints bind, the NLP keeps them and the closed-form planners do not."""
+    data, _, _ = smoke
+    cases = {c["name"]: {r["planner"]: r for r in c["rows"]} for c in data["cases"]}
+    high = cases["wap2_high_com"]
+    assert high["nlp"]["metrics"]["stability_margin_m"] >= -1e-6
+    assert high["preview"]["metrics"]["stability_margin_m"] < -0.01
+    assert "stability_circle" in high["preview"]["violated"]
+    low = cases["wap2_low_mu"]
+    assert low["nlp"]["metrics"]["friction_usage_point_mass"] <= 1.0 + 1e-6
+    assert low["preview"]["metrics"]["friction_usage_point_mass"] > 1.05
+    assert "friction" in low["preview"]["violated"]
+
+
+def test_preview_row_is_the_cart_table() -> None:
+    """The preview CoM's point-mass ZMP is its cart-table ZMP, and it tracks the reference."""
+    problem = load_problem(ROOT / "problems" / "seed000_wap2_exo.toml")
+    sol, status, _ = cp.plan_preview(problem)
+    assert status == "planned"
+    assert np.allclose(sol.com[:, 2], problem.robot.com_height)
+    # cart-table ZMP recomputed from the arrays: p = c - z c'' / g
+    p = sol.com[:, :2] - problem.robot.com_height * sol.com_acc[:, :2] / sol.gravity
+    assert np.abs(p - sol.zmp).max() < 1e-12
+    _, ref, pad = cp.padded_reference(problem)
+    assert np.abs(sol.zmp - ref[pad:len(ref) - pad]).max() < 0.01
+    # velocity and acceleration are consistent with the jerk held over each node (exact ZOH)
+    assert check(sol, problem).families["integrator"].violation < 1e-9
+
+
+def test_fft_row_is_the_point_masses_com() -> None:
+    problem = load_problem(ROOT / "problems" / "seed002_biped14_walk.toml",
+                           {"discretisation.dt": 0.02})
+    sol, status, _ = cp.plan_fft(problem)
+    from optgait.patterns.fft_trunk import plan_trunk, seed002_walk
+
+    walk = seed002_walk(problem, dt=0.02)
+    plan = plan_trunk(walk, n_harmonics=len(walk.t) // 2)
+    m = walk.layout.masses()
+    com = (m[None, :, None] * plan.positions).sum(axis=1) / m.sum()
+    assert status == "planned"
+    assert np.abs(sol.com[:-1] - com).max() < 1e-12
+    # the last node closes the period: the first one shifted by the walk's advance
+    assert np.allclose(sol.com[-1], com[0] + [walk.advance, 0.0, 0.0])
+    # central-difference velocity integrates back to the positions (trapezoid, O(h^2))
+    pos = com[0, 0] + np.concatenate([[0.0], np.cumsum(0.5 * (sol.com_vel[1:, 0]
+                                                               + sol.com_vel[:-1, 0]) * 0.02)])
+    assert np.abs(pos - sol.com[:, 0]).max() < 2e-3
+
+
+def test_bad_case_name_is_refused() -> None:
+    assert cp.main(["--smoke", "--cases", "nothing_like_this"]) == 2
