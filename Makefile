@@ -25,8 +25,17 @@ test-talos: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[dev,talos]'
 	$(BIN)/python -m pytest -q -m talos tests/test_models.py
 
+# Every benchmark at full size (minutes; run it on a quiet machine), then the README's marked
+# blocks from the results.  The bench extra brings pydrake for Drake's ZmpPlanner row.
 bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	$(BIN)/python benchmarks/nlp_scaling.py
+	$(BIN)/python benchmarks/patterns.py
+	$(BIN)/python benchmarks/verify.py --out benchmarks/results/verify.json
+	$(BIN)/python benchmarks/sweep.py
+	$(BIN)/python benchmarks/compare_planners.py
+	if test -f benchmarks/scaling.py; then $(BIN)/python benchmarks/scaling.py; fi
+	$(BIN)/python benchmarks/report.py
 
 clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache

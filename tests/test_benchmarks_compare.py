@@ -112,3 +112,49 @@ def test_fft_row_is_the_point_masses_com() -> None:
 
 def test_bad_case_name_is_refused() -> None:
     assert cp.main(["--smoke", "--cases", "nothing_like_this"]) == 2
+
+
+def test_report_rewrites_only_the_marked_block(smoke: tuple[dict, str, Path],
+                                               tmp_path: Path) -> None:
+    import report
+
+    _, _, out = smoke
+    readme = tmp_path / "README.md"
+    before = "# Benchmarks\n\nprose kept\n\n"
+    after = "\n\n## later section\n\nkept too\n"
+    readme.write_text(before + "<!-- BEGIN compare_planners -->\nold table\n"
+                      "<!-- END compare_planners -->" + after)
+    argv = ["--readme", str(readme), "--results", str(out)]
+    assert report.main([*argv, "--check"]) == 1
+    assert report.main(argv) == 0
+    text = readme.read_text()
+    assert text.startswith(before) and text.endswith(after) and "old table" not in text
+    inner = text[len(before):-len(after)]
+    data = json.loads((out / "compare_planners.json").read_text())
+    assert cp.markdown(data) in inner
+    assert f"measured {data['date']} (smoke mode" in inner and "CPUs" in inner
+    assert report.main([*argv, "--check"]) == 0  # idempotent
+    # a results directory without the JSON leaves the block alone
+    assert report.main(["--readme", str(readme), "--results", str(tmp_path / "none")]) == 0
+    assert readme.read_text() == text
+
+
+def test_readme_has_the_markers_once() -> None:
+    text = (ROOT / "benchmarks" / "README.md").read_text()
+    assert text.count("<!-- BEGIN compare_planners -->") == 1
+    assert text.count("<!-- END compare_planners -->") == 1
+    assert text.index("<!-- BEGIN compare_planners -->") < text.index(
+        "<!-- END compare_planners -->")
+
+
+def test_make_bench_runs_every_benchmark_then_the_report() -> None:
+    proc = subprocess.run(["make", "-n", "-W", "pyproject.toml", "-o", ".venv/.installed",
+                           "bench"], cwd=ROOT, capture_output=True, text=True, check=True)
+    lines = [ln for ln in proc.stdout.splitlines() if "benchmarks/" in ln]
+    scripts = sorted(p.stem for p in (ROOT / "benchmarks").glob("*.py") if p.stem != "report")
+    for name in {*scripts, "scaling"}:
+        assert any(f"benchmarks/{name}.py" in ln for ln in lines), name
+    guarded = next(ln for ln in lines if "benchmarks/scaling.py" in ln)
+    assert "test -f benchmarks/scaling.py" in guarded
+    assert lines[-1].endswith("benchmarks/report.py")
+    assert not any("--smoke" in ln for ln in lines)
