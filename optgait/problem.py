@@ -185,7 +185,12 @@ class Robot:
 
 @dataclass(frozen=True)
 class Foot:
-    """Rectangular sole around the ankle (seed 001 Fig. 3: l_f, l_b)."""
+    """Sole around the ankle: a rectangle (seed 001 Fig. 3: l_f, l_b), or a polygon.
+
+    The support polygon of the NLP, the check and the figures is the rectangle of ``heel``,
+    ``toe``, ``inner`` and ``outer`` unless ``vertices`` gives the sole explicitly (e.g. the
+    A, B, C triangle of seed 002 Fig. 5, where the foot touches the ground).
+    """
 
     heel: float = _num(0.06, "m", ge=0.0)
     """l_b: distance from the ankle back to the heel edge [m]."""
@@ -197,6 +202,12 @@ class Foot:
     """Distance from the ankle to the outer (lateral) sole edge [m]."""
     ankle_height: float = _num(0.08, "m", ge=0.0)
     """l_n: ankle joint height above the sole [m]; the leg ends at the ankle."""
+    vertices: tuple[tuple[float, float], ...] | None = field(
+        default=None, metadata={"unit": "m"})
+    """Explicit sole polygon of the left foot, ``[[x, y], ...]`` relative to its ankle [m]
+    (x forward, y to the left, i.e. outward): 3 or 4 vertices of a convex polygon in
+    counter-clockwise order with an area > 0. The right sole is its mirror image (y -> -y).
+    Default (none): the ``heel``/``toe``/``inner``/``outer`` rectangle."""
 
 
 @dataclass(frozen=True)
@@ -420,8 +431,20 @@ def annulus(robot: Robot) -> tuple[float, float]:
     return reach(robot.knee_flexion_max), reach(robot.knee_flexion_min)
 
 
+MAX_SOLE_VERTICES = 4
+"""Vertices of an explicit sole: the hull of two soles must fit ``geometry.MAX_EDGES``."""
+
+
 def sole_polygon(foot: Foot, side: Side) -> list[tuple[float, float]]:
-    """Sole vertices relative to the ankle, counter-clockwise [m]. Outer is +y on the left."""
+    """Sole vertices relative to the ankle, counter-clockwise [m]. Outer is +y on the left.
+
+    ``foot.vertices`` when given (mirrored for the right foot, the order reversed so that it
+    stays counter-clockwise), else the rectangle's corners.
+    """
+    if foot.vertices is not None:
+        if side is Side.LEFT:
+            return [(float(x), float(y)) for x, y in foot.vertices]
+        return [(float(x), -float(y)) for x, y in reversed(foot.vertices)]
     y_lo, y_hi = (-foot.inner, foot.outer) if side is Side.LEFT else (-foot.outer, foot.inner)
     return [(-foot.heel, y_lo), (foot.toe, y_lo), (foot.toe, y_hi), (-foot.heel, y_hi)]
 
@@ -593,7 +616,24 @@ def _convert(hint: Any, value: Any, meta: Any, source: str, path: str) -> Any:
         if not isinstance(value, str):
             raise ProblemError(source, path, f"must be a string, got {_type_name(value)}")
         return value
+    if origin is tuple:  # a list of points, e.g. foot.vertices = [[x, y], ...]
+        return _convert_points(value, meta, source, path)
     raise TypeError(f"unsupported field type {hint!r} for {path}")  # pragma: no cover
+
+
+def _convert_points(value: Any, meta: Any, source: str,
+                    path: str) -> tuple[tuple[float, float], ...]:
+    """A list of [x, y] pairs of finite numbers (``foot.vertices``)."""
+    if not isinstance(value, (list, tuple)):
+        raise ProblemError(source, path, f"must be an array of [x, y] points, got "
+                           f"{_type_name(value)}")
+    points = []
+    for i, point in enumerate(value):
+        if not isinstance(point, (list, tuple)) or len(point) != 2:
+            raise ProblemError(source, path, f"point {i} must be an array [x, y] of two "
+                               f"numbers, got {point!r}")
+        points.append(tuple(_convert(float, c, meta, source, f"{path}[{i}]") for c in point))
+    return tuple((float(x), float(y)) for x, y in points)
 
 
 def _check_range(value: float, meta: Any, source: str, path: str) -> None:
@@ -634,6 +674,14 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
     robot, foot, gait = problem.robot, problem.foot, problem.gait
     cons = problem.constraints
 
+    if foot.vertices is not None:
+        _validate_vertices(foot, source)
+        inradius = _centroid_clearance(foot.vertices)
+        if cons.zmp.enabled and cons.zmp.margin >= inradius:
+            raise ProblemError(source, "constraints.zmp.margin",
+                               f"{cons.zmp.margin:g} m leaves no area of the sole polygon "
+                               f"foot.vertices; must be < {inradius:g} m (the distance of its "
+                               "centroid from its nearest edge)")
     if foot.heel + foot.toe <= 0.0:
         raise ProblemError(source, "foot.toe", "the sole has no length: foot.heel + foot.toe "
                            "must be > 0 m")
@@ -641,7 +689,7 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
         raise ProblemError(source, "foot.outer", "the sole has no width: foot.inner + "
                            "foot.outer must be > 0 m")
     half_size = 0.5 * min(foot.heel + foot.toe, foot.inner + foot.outer)
-    if cons.zmp.enabled and cons.zmp.margin >= half_size:
+    if cons.zmp.enabled and cons.zmp.margin >= half_size and foot.vertices is None:
         raise ProblemError(source, "constraints.zmp.margin",
                            f"{cons.zmp.margin:g} m leaves no area of the sole; must be < "
                            f"{half_size:g} m (half the sole's smaller dimension)")
@@ -709,6 +757,42 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
                            f"{problem.discretisation.dt:g} s gives {nodes:.0f} nodes; at most "
                            f"{MAX_NODES} are allowed")
     _validate_reach(problem, source)
+
+
+def _validate_vertices(foot: Foot, source: str) -> None:
+    """``foot.vertices``: 3 or 4 points, convex, counter-clockwise, area > 0."""
+    v = foot.vertices or ()
+    name = "foot.vertices"
+    if not 3 <= len(v) <= MAX_SOLE_VERTICES:
+        raise ProblemError(source, name, f"needs 3 to {MAX_SOLE_VERTICES} vertices [x, y], got "
+                           f"{len(v)}")
+    n = len(v)
+    area2 = sum(v[i][0] * v[(i + 1) % n][1] - v[(i + 1) % n][0] * v[i][1] for i in range(n))
+    if abs(area2) <= 1e-12:
+        raise ProblemError(source, name, "encloses no area (the vertices are collinear or "
+                           "repeated); a sole polygon needs an area > 0 m^2")
+    if area2 < 0.0:
+        raise ProblemError(source, name, "is clockwise; list the vertices counter-clockwise "
+                           "(x forward, y to the left, seen from above)")
+    for i in range(n):
+        (ax, ay), (bx, by), (cx, cy) = v[i], v[(i + 1) % n], v[(i + 2) % n]
+        if (bx - ax) * (cy - by) - (by - ay) * (cx - bx) <= 1e-12:
+            raise ProblemError(source, name, f"is not strictly convex at vertex {(i + 1) % n} "
+                               f"({bx:g}, {by:g}); the sole polygon must be convex with no "
+                               "collinear vertices")
+
+
+def _centroid_clearance(vertices: tuple[tuple[float, float], ...]) -> float:
+    """Distance of a convex counter-clockwise polygon's vertex centroid from its edges [m]."""
+    n = len(vertices)
+    cx = sum(x for x, _ in vertices) / n
+    cy = sum(y for _, y in vertices) / n
+    out = math.inf
+    for i in range(n):
+        (ax, ay), (bx, by) = vertices[i], vertices[(i + 1) % n]
+        length = math.hypot(bx - ax, by - ay)
+        out = min(out, ((bx - ax) * (cy - ay) - (by - ay) * (cx - ax)) / length)
+    return out
 
 
 def _validate_robot_model(robot: Robot, source: str) -> None:

@@ -64,7 +64,8 @@ class Schedule:
     polygon_b: Array
     """Support polygon offsets (N, K) [m]: the polygon is {p : a p <= b}."""
     sole_left: Array
-    """Left sole vertices relative to the ankle (4, 2) [m]."""
+    """Left sole vertices relative to the ankle (k, 2) [m], counter-clockwise
+    (``optgait.problem.sole_polygon``: the rectangle, or ``foot.vertices``)."""
     sole_right: Array
 
     @property

@@ -184,27 +184,52 @@ def test_finite_differences_are_exact_for_quadratic_motion() -> None:
 
 
 def test_balance_weight_moves_the_com_with_the_hips_over_it() -> None:
-    """Seed 002: the hips stay horizontally under the planned CoM and the weight shifts it."""
+    """Seed 002: the hips stay where the NLP puts them (the planned CoM shifted down by the
+    standing CoM-to-hip height, in 3-D) and the weight shifts the CoM horizontally; the CoM
+    height is free and its error is the one forward kinematics gives."""
     from optgait.wholebody.models import seed002_biped14
 
     wb = seed002_biped14()
     t = np.arange(0.0, 0.5, 0.01)
     base = standing_targets(wb, t)
+    c0, data0 = _fk(wb, wb.q_neutral)
+    model = wb.model
+    hip_ids = (model.getFrameId(wb.left_hip), model.getFrameId(wb.right_hip))
+    drop = c0[2] - 0.5 * sum(data0.oMf[i].translation[2] for i in hip_ids)
     shift = np.column_stack([0.01 * np.sin(np.pi * t), 0.015 * np.sin(np.pi * t), 0 * t])
     com = base.com + shift
     targets = IkTargets(t=t, com=com, ankle_left=base.ankle_left, ankle_right=base.ankle_right,
                         pitch_left=np.zeros(len(t)), pitch_right=np.zeros(len(t)))
     res = solve_ik(wb, targets)
     assert res.ok
-    model = wb.model
     weight = [model.joints[model.getJointId(n)].idx_q for n in wb.balance_joints]
     for k in range(0, len(t), 7):
         c, data = _fk(wb, res.q[k])
-        np.testing.assert_allclose(c, com[k], atol=1e-9)
-        hips = 0.5 * (data.oMf[model.getFrameId(wb.left_hip)].translation
-                      + data.oMf[model.getFrameId(wb.right_hip)].translation)
-        np.testing.assert_allclose(hips[:2], com[k, :2], atol=1e-9)
-    # At the largest shift the CoM moved 1.8 cm sideways with the hips: the weight did it.
+        np.testing.assert_allclose(c[:2], com[k, :2], atol=1e-9)
+        hips = 0.5 * (data.oMf[hip_ids[0]].translation + data.oMf[hip_ids[1]].translation)
+        np.testing.assert_allclose(hips, com[k] - [0.0, 0.0, drop], atol=1e-9)
+        assert res.com_height_error[k] == pytest.approx(com[k, 2] - c[2], abs=1e-12)
+    # At the largest shift the CoM moved 1.8 cm sideways with the hips: the weight did it,
+    # and tilting it changed the CoM height (by less than the tolerance).
     k = int(np.argmax(shift[:, 1]))
     assert np.abs(res.q[k, weight]).max() > np.radians(1.0)
+    assert 1e-6 < np.abs(res.com_height_error).max() < IkSettings().com_height_tolerance
     assert res.task_residual.shape == (len(t), len(TASKS))
+
+
+def test_com_height_beyond_its_tolerance_fails_the_sample() -> None:
+    """A balance-weight model's relaxed CoM height still bounds the verdict."""
+    from optgait.wholebody.models import seed002_biped14
+
+    wb = seed002_biped14()
+    t = np.arange(0.0, 0.2, 0.01)
+    base = standing_targets(wb, t)
+    shift = np.column_stack([0 * t, 0.015 * np.sin(np.pi * t / 0.2), 0 * t])
+    targets = IkTargets(t=t, com=base.com + shift, ankle_left=base.ankle_left,
+                        ankle_right=base.ankle_right, pitch_left=np.zeros(len(t)),
+                        pitch_right=np.zeros(len(t)))
+    loose = solve_ik(wb, targets)
+    tight = solve_ik(wb, targets, IkSettings(com_height_tolerance=1e-7))
+    assert loose.ok and not tight.ok
+    np.testing.assert_allclose(tight.q, loose.q, atol=1e-9)  # same motion, another verdict
+    assert np.array_equal(~tight.converged, np.abs(tight.com_height_error) > 1e-7)

@@ -7,12 +7,17 @@ to the two ankle frames (the legs).  For the 6-DOF legs of the seed robots the s
 square; longer legs take the minimum-norm step.
 
 A model with a balance weight (``WholeBodyModel.balance_joints``, seed 002) also solves those
-joints, with one more task: the midpoint of the two hip frames horizontally under the planned
-CoM (2 rows).  That is where the gait NLP puts the hips when it checks the legs' reach (hip =
-CoM + a vertical offset), and the weight then moves the CoM there, as seed 002's balance
-weight does.  Holding the weight still instead leaves the pelvis to shift the CoM, and the
-legs overreach.  Every other joint (arms, a head) is held at ``q_neutral``, because the gait
-NLP plans nothing for it.
+joints, with one more task: the midpoint of the two hip frames where the gait NLP puts the
+hips when it checks the legs' reach, at the planned CoM shifted down by the standing pose's
+CoM-to-hip height (3 rows; hip = CoM + a vertical offset in the NLP).  The weight then moves
+the CoM horizontally, as seed 002's balance weight does.  The CoM height is not imposed for
+such a model (its row is dropped, 20 equations for 20 unknowns): as the weight tilts its
+height changes (z_T = sqrt(r^2 - x_T^2 - y_T^2) above the pivot) and the legs move their
+masses, so keeping the CoM height would move the pelvis (measured on the seed 002 walk: up to
+5.5 mm higher than the NLP's hips, which put the straight swing leg past its reach).  The
+CoM height error is reported (``IkResult.com_height_error``) and bounded by
+``IkSettings.com_height_tolerance``.  Every other joint (arms, a head) is held at
+``q_neutral``, because the gait NLP plans nothing for it.
 
 Each sample is solved by Gauss-Newton steps with Levenberg-Marquardt damping,
 
@@ -130,6 +135,11 @@ class IkSettings:
     joint limit).  A step that increases the error is rejected and the damping raised."""
     max_step: float = 0.5
     """Largest joint or base change in one iteration [rad or m]; longer steps are scaled."""
+    com_height_tolerance: float = 0.01
+    """With a balance weight, where the CoM height is not imposed: the largest distance of
+    the whole-body CoM height from the planned one for a converged sample [m].  A height
+    error dz changes the ZMP by about x_rel dz'' / g + dz x''/g (x_rel the CoM's horizontal
+    distance from the ZMP), which the whole-body ZMP check measures."""
 
 
 @dataclass(frozen=True)
@@ -148,7 +158,8 @@ class IkResult:
     """(N,) the sample met both tolerances."""
     task_residual: Array
     """(N, 7) residual norm of each task in :data:`TASKS` [m or rad] (the hip-centre task is
-    0 for a model without a balance weight)."""
+    0 for a model without a balance weight; with one, the CoM task is its horizontal part,
+    the height being in ``com_height_error``)."""
     iterations: NDArray[np.int64]
     """(N,) Gauss-Newton iterations used."""
     limited_joints: tuple[str, ...] = ()
@@ -159,6 +170,9 @@ class IkResult:
     """Their lower limits [rad or m]."""
     upper: Array = field(default_factory=lambda: np.zeros(0))
     """Their upper limits."""
+    com_height_error: Array = field(default_factory=lambda: np.zeros(0))
+    """(N,) planned minus whole-body CoM height [m]: 0 up to the tolerance for a model
+    whose IK imposes the CoM height, the relaxed height for one with a balance weight."""
 
     def joints_at_limits(self, k: int) -> list[str]:
         """Joints at (within 1e-6 of) a position limit at sample ``k``."""
@@ -269,13 +283,23 @@ class _Kinematics:
         self.lower = np.array(lower)
         self.upper = np.array(upper)
         self.limited_names = tuple(names)
-        self.rows = 20 if self.balance else 18
+        self.rows = 21 if self.balance else 18
+        # rows solved for: all but the CoM height when the hips carry the height task
+        self.solve_rows = (np.r_[0:2, 3:21] if self.balance else np.arange(18))
+        self.hip_drop = 0.0
+        if self.balance:  # the standing pose's CoM-to-hip height
+            data = model.createData()
+            com = pin.centerOfMass(model, data, wb.q_neutral)
+            pin.framesForwardKinematics(model, data, wb.q_neutral)
+            hips = 0.5 * (data.oMf[self.frames[3]].translation[2]
+                          + data.oMf[self.frames[4]].translation[2])
+            self.hip_drop = float(com[2] - hips)
         self.e = np.zeros(self.rows)
         self.jac = np.zeros((self.rows, model.nv))
 
     def error(self, q: Array, com: Array, left: Array, right: Array, rot_left: Array,
               rot_right: Array, kinematics: bool = True) -> Array:
-        """Stacked task error e (18, or 20 with a balance weight) at ``q``.
+        """Stacked task error e (18, or 21 with a balance weight) at ``q``.
 
         With ``kinematics=False`` the placements already in the data (of ``q``) are used.
         """
@@ -301,8 +325,8 @@ class _Kinematics:
         e[15:18] = pin.log3(mt.rotation.T)
         if self.balance:
             hl, hr = self.frames[3:]
-            e[18:20] = com[:2] - 0.5 * (data.oMf[hl].translation[:2]
-                                        + data.oMf[hr].translation[:2])
+            e[18:21] = com - 0.5 * (data.oMf[hl].translation + data.oMf[hr].translation)
+            e[20] -= self.hip_drop
         return e.copy()
 
     def jacobian(self, q: Array) -> Array:
@@ -318,16 +342,24 @@ class _Kinematics:
         jac[15:18] = pin.getFrameJacobian(model, data, ft, lwa)[3:]
         if self.balance:
             hl, hr = self.frames[3:]
-            jac[18:20] = 0.5 * (pin.getFrameJacobian(model, data, hl, lwa)[:2]
-                                + pin.getFrameJacobian(model, data, hr, lwa)[:2])
+            jac[18:21] = 0.5 * (pin.getFrameJacobian(model, data, hl, lwa)[:3]
+                                + pin.getFrameJacobian(model, data, hr, lwa)[:3])
+            return jac[np.ix_(self.solve_rows, self.cols)]
         return jac[:, self.cols]
 
 
 def _residuals(e: Array) -> Array:
-    """Per-task residual norms (7,) of a stacked error (18 or 20 rows)."""
+    """Per-task residual norms (7,) of a stacked error (18 or 21 rows).
+
+    With 21 rows (a balance weight) the CoM task is its horizontal part only.
+    """
     out = np.zeros(len(TASKS))
-    starts = [0, 3, 6, 9, 12, 15, 18][: len(TASKS) if e.size > 18 else len(TASKS) - 1]
-    out[: len(starts)] = np.sqrt(np.add.reduceat(e * e, starts))
+    if e.size > 18:
+        sq = e * e
+        out[:] = np.sqrt(np.add.reduceat(sq, [0, 3, 6, 9, 12, 15, 18]))
+        out[0] = math.sqrt(sq[0] + sq[1])
+        return out
+    out[:6] = np.sqrt(np.add.reduceat(e * e, [0, 3, 6, 9, 12, 15]))
     return out
 
 
@@ -398,10 +430,16 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     else:
         q = np.asarray(q0, dtype=float).copy()
     nv = model.nv
-    pos_rows = np.r_[0:3, 3:6, 9:12, 18:kin.rows]
-    rot_rows = np.r_[6:9, 12:15, 15:18]
+    solved = kin.solve_rows
+    where = {int(r): i for i, r in enumerate(solved)}
+    pos_rows = np.array([where[r] for r in (*range(0, 6), *range(9, 12), *range(18, kin.rows))
+                         if r in where])
+    rot_rows = np.array([where[r] for r in range(6, 18) if r in where and r not in range(9, 12)])
+    sel: slice | NDArray[np.int64] = slice(None) if len(solved) == kin.rows else solved
     same_tol = settings.tol_position == settings.tol_rotation
     tol = settings.tol_position
+    height_tol = settings.com_height_tolerance if kin.balance else math.inf
+    com_height_error = np.zeros(n)
     rot_l = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_left]
     rot_r = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_right]
     dq_full = np.zeros(nv)
@@ -417,7 +455,8 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
                 rot_r[k])
         # A Newton step from the warm start, chord steps (same Jacobian) after it.
         jac = kin.jacobian(q)
-        e = kin.error(q, *goal, kinematics=False)
+        e_full = kin.error(q, *goal, kinematics=False)
+        e = e_full[sel]
         factor: _Factor | None = None
         it = 0
         stalled = 0
@@ -426,7 +465,7 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
             if (np.abs(e).max() <= tol if same_tol else
                     (np.abs(e[pos_rows]).max() <= settings.tol_position
                      and np.abs(e[rot_rows]).max() <= settings.tol_rotation)):
-                converged[k] = True
+                converged[k] = abs(e_full[2]) <= height_tol
                 break
             if it == settings.max_iter:
                 break
@@ -441,7 +480,8 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
             if dq is None:  # a Newton step with a fresh Jacobian and the active set
                 if it > 1:
                     jac = kin.jacobian(q)
-                    e = kin.error(q, *goal, kinematics=False)
+                    e_full = kin.error(q, *goal, kinematics=False)
+                    e = e_full[sel]
                 norm = float(np.sqrt(e @ e))
                 damping2 = (settings.damping ** 2 + (settings.damping_gain * norm) ** 2) * boost
                 dq, factor = _clamped_step(kin, q, jac, e, damping2)
@@ -452,7 +492,8 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
             q_new = pin.integrate(model, q, dq_full)
             if kin.lim_q.size:  # round-off past a limit the active set stopped at
                 q_new[kin.lim_q] = np.clip(q_new[kin.lim_q], kin.lower, kin.upper)
-            e_new = kin.error(q_new, *goal)
+            e_full_new = kin.error(q_new, *goal)
+            e_new = e_full_new[sel]
             ratio = float(e_new @ e_new) / max(float(e @ e), 1e-300)
             if ratio >= 1.0:  # reject the step: more damping, a fresh Jacobian
                 boost *= 100.0
@@ -465,17 +506,18 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
             if ratio > 0.01:
                 factor = None  # the chord contracts too slowly: refresh the Jacobian
             stalled = stalled + 1 if ratio > settings.stall_ratio ** 2 else 0
-            q, e = q_new, e_new
+            q, e, e_full = q_new, e_new, e_full_new
             if stalled >= 4:  # no progress in four steps: the target is out of reach
                 break
         iterations[k] = it
-        residual[k] = _residuals(e)
+        residual[k] = _residuals(e_full)
+        com_height_error[k] = e_full[2]
         q_all[k] = q
     v, a = joint_derivatives(model, q_all, targets.t)
     return IkResult(t=np.asarray(targets.t, dtype=float), q=q_all, v=v, a=a,
                     converged=converged, task_residual=residual, iterations=iterations,
                     limited_joints=kin.limited_names, limited_q=kin.lim_q.astype(np.int64),
-                    lower=kin.lower, upper=kin.upper)
+                    lower=kin.lower, upper=kin.upper, com_height_error=com_height_error)
 
 
 def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
