@@ -329,6 +329,7 @@ COLUMNS = (
     ("sole force min [N]", "sole_force_min_N", "{:.1f}", 1.0),
     ("ankle torque max [N m]", "ankle_torque_max_Nm", "{:.1f}", 1.0),
     ("jerk RMS [m/s^3]", "jerk_rms_m_per_s3", "{:.3g}", 1.0),
+    ("IK samples not reached", "ik_failed_samples", "{:.0f}", 1.0),
     ("constraints violated", "violated", "{}", 1.0),
     ("whole body", "verdict", "{}", 1.0),
 )
@@ -370,39 +371,44 @@ def figure(data: dict[str, Any], path: Path) -> None:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    panels = (("ratio", "wall time / NLP's", 1.0, True),
-              ("zmp_margin_wholebody_m", "whole-body ZMP margin [mm]", 1e3, False),
-              ("friction_usage_wholebody", "friction usage |F_t| / (mu F_n)", 1.0, False),
-              ("stability_margin_m", "stability-circle margin [mm]", 1e3, False))
+    panels = (("ratio", "wall time / NLP's", 1.0, "log"),
+              ("zmp_margin_wholebody_m", "whole-body ZMP margin [mm]", 1e3, "symlog"),
+              ("friction_usage_point_mass", "friction usage |F_t| / (mu F_n), point mass",
+               1.0, "linear"),
+              ("stability_margin_m", "stability-circle margin [mm]", 1e3, "linear"))
     colours = {"nlp": "tab:blue", "preview": "tab:orange", "fft": "tab:green",
                "drake": "tab:red"}
     fig = Figure(figsize=(12, 7.5))
     axes = fig.subplots(2, 2).ravel()
     cases = data["cases"]
     width = 0.8 / len(PLANNERS)
-    for ax, (key, label, scale, log) in zip(axes, panels, strict=True):
+    for ax, (key, label, scale, yscale) in zip(axes, panels, strict=True):
         for j, planner in enumerate(PLANNERS):
             xs, ys = [], []
             for i, case in enumerate(cases):
                 for r in case["rows"]:
                     value = r.get(key, r["metrics"].get(key))
-                    if r["planner"] == planner and value is not None:
+                    if r["planner"] == planner and value is not None and math.isfinite(value):
                         xs.append(i + (j - 1.5) * width)
                         ys.append(value * scale)
             if xs:
                 ax.bar(xs, ys, width, color=colours[planner], label=planner)
-        if log:
-            ax.set_yscale("log")
+        if yscale == "symlog":
+            ax.set_yscale("symlog", linthresh=10.0)
         else:
+            ax.set_yscale(yscale)
+        if yscale != "log":
             ax.axhline(1.0 if key.startswith("friction") else 0.0, color="k", lw=0.8,
                        ls="--")
         ax.set_xticks(range(len(cases)), [c["name"] for c in cases], rotation=20, fontsize=8)
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels),
+               bbox_to_anchor=(0.5, 0.95))
     fig.suptitle("Planners side by side, judged by optgait's check and whole-body verification"
                  f" ({data['date']}{', smoke' if data['smoke'] else ''})")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.92))
     fig.savefig(path, dpi=110)
 
 
@@ -453,7 +459,8 @@ def main(argv: list[str] | None = None) -> int:
               "ZMP out: largest distance outside the support polygon (0: inside); friction "
               "usage, sole force and ankle torque from the whole-body verification; "
               "stability margin: smallest distance of a stance hip inside its stability "
-              "circle (negative: outside).",
+              "circle (negative: outside). Where the whole-body IK cannot reach a sample, the "
+              "joint trajectory jumps there and the whole-body forces at it are meaningless.",
               "preview and drake plan at the constant standing CoM height and start at rest; "
               "fft's CoM is that of seed 002's nine point masses; the legs of every row are "
               "the problem's schedule.",
