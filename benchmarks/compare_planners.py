@@ -96,10 +96,15 @@ CASES = (
          "seed 001 human-like periodic walk, 10 ms"),
     Case("wap2_high_com", "seed000_wap2_exo.toml", {"robot.com_height": 0.88},
          ("nlp", "preview", "drake"), "WAP-2 exoskeleton walk, CoM raised from 0.8035 to "
-         "0.88 m: at constant height the stance legs leave the stability circle",
+         "0.88 m: at constant height the stance legs leave the stability circle (the "
+         "whole-body model's flat-footed swing leg reaches no sample at this height, for "
+         "any planner: only the point-mass checks tell them apart)",
          smoke_dt=0.01),
     Case("wap2_low_mu", "seed000_wap2_exo.toml", {"constraints.friction.mu": 0.08},
-         ("nlp", "preview", "drake"), "WAP-2 exoskeleton walk, mu = 0.08 instead of 0.6",
+         ("nlp", "preview", "drake"), "WAP-2 exoskeleton walk, mu = 0.08 instead of 0.6 (the "
+         "whole-body split gives the unloading foot of each double support more than "
+         "0.2 F_n tangentially, for any planner: only the point-mass friction tells them "
+         "apart)",
          smoke_dt=0.01),
 )
 
