@@ -158,3 +158,19 @@ def test_make_bench_runs_every_benchmark_then_the_report() -> None:
     assert "test -f benchmarks/scaling.py" in guarded
     assert lines[-1].endswith("benchmarks/report.py")
     assert not any("--smoke" in ln for ln in lines)
+
+
+@pytest.mark.skipif(cp.drake_planner() is None, reason="pydrake not installed (bench extra)")
+def test_drake_row_tracks_the_reference_with_lipm_dynamics() -> None:
+    problem = load_problem(ROOT / "problems" / "seed000_wap2_exo.toml")
+    sol, status, detail = cp.plan_drake(problem, cp.drake_planner())
+    assert status == "planned" and f"R = {cp.DRAKE_R:g}" in detail
+    h = problem.discretisation.dt
+    # Drake's velocity and acceleration agree with central differences of its CoM
+    vel_fd = (sol.com[2:, :2] - sol.com[:-2, :2]) / (2 * h)
+    acc_fd = (sol.com[2:, :2] - 2 * sol.com[1:-1, :2] + sol.com[:-2, :2]) / h**2
+    assert np.abs(vel_fd - sol.com_vel[1:-1, :2]).max() < 1e-3
+    assert np.abs(acc_fd - sol.com_acc[1:-1, :2]).max() < 0.05
+    # its ZMP follows the reference it was given to within a few millimetres
+    _, ref, pad = cp.padded_reference(problem)
+    assert np.abs(sol.zmp - ref[pad:len(ref) - pad]).max() < 0.005
