@@ -1,4 +1,4 @@
-"""Solve a built NLP with Ipopt through ``casadi.nlpsol``.
+"""Solve a built NLP through ``casadi.nlpsol``: Ipopt, or fatrop (:mod:`optgait.nlp.fatrop`).
 
 The solver object (derivative functions and sparsity) costs more to create than a solve at
 coarse grids, so :class:`SolverCache` keeps one per NLP structure: NLPs whose values differ
@@ -9,8 +9,9 @@ passed as parameters.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -18,9 +19,10 @@ from numpy.typing import NDArray
 
 from optgait.nlp.build import Nlp
 from optgait.nlp.derivatives import derivative_functions
-from optgait.problem import Solver
+from optgait.problem import Solver, SolverName
 
 Array = NDArray[np.float64]
+T = TypeVar("T")
 
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
@@ -75,26 +77,40 @@ class SolverCache:
 
     def __init__(self, assembled_derivatives: bool = True) -> None:
         self.assembled_derivatives = assembled_derivatives
-        self._solvers: dict[tuple[object, ...], ca.Function] = {}
+        self._solvers: dict[tuple[object, ...], Any] = {}
 
-    def get(self, nlp: Nlp) -> tuple[ca.Function, float]:
-        """A solver for ``nlp`` and the time spent creating it (0 when cached) [s]."""
-        opts = ipopt_options(nlp.problem.solver)
-        key = (nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())))
+    def get_or_create(self, key: tuple[object, ...], create: Callable[[], T]) -> tuple[T, float]:
+        """The solver cached under ``key``, else ``create()``; and its creation time [s]."""
         if key in self._solvers:
             return self._solvers[key], 0.0
         start = time.perf_counter()
-        derivs = (derivative_functions(nlp.layout, list(nlp.blocks), nlp.w, nlp.p, nlp.g)
-                  if self.assembled_derivatives else {})
-        solver = ca.nlpsol("gait", "ipopt", {"x": nlp.w, "f": nlp.f, "g": nlp.g, "p": nlp.p},
-                           {**opts, **derivs})
+        solver = create()
         self._solvers[key] = solver
         return solver, time.perf_counter() - start
 
+    def get(self, nlp: Nlp) -> tuple[ca.Function, float]:
+        """An Ipopt solver for ``nlp`` and the time spent creating it (0 when cached) [s]."""
+        opts = ipopt_options(nlp.problem.solver)
+        key = (nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())))
+
+        def create() -> ca.Function:
+            derivs = (derivative_functions(nlp.layout, list(nlp.blocks), nlp.w, nlp.p, nlp.g)
+                      if self.assembled_derivatives else {})
+            return ca.nlpsol("gait", "ipopt",
+                             {"x": nlp.w, "f": nlp.f, "g": nlp.g, "p": nlp.p},
+                             {**opts, **derivs})
+
+        return self.get_or_create(key, create)
+
 
 def solve(nlp: Nlp, cache: SolverCache | None = None, w0: Array | None = None) -> SolverResult:
-    """Solve ``nlp`` from its initial guess (or ``w0``)."""
-    solver, setup_s = (cache or SolverCache()).get(nlp)
+    """Solve ``nlp`` from its initial guess (or ``w0``) with the problem's ``solver.name``."""
+    cache = cache or SolverCache()
+    if nlp.problem.solver.name is SolverName.FATROP:
+        from optgait.nlp import fatrop
+
+        return fatrop.solve(nlp, cache, w0)
+    solver, setup_s = cache.get(nlp)
     start = time.perf_counter()
     out = solver(x0=nlp.w0 if w0 is None else w0, p=nlp.p_value, lbx=nlp.lbw, ubx=nlp.ubw,
                  lbg=nlp.lbg, ubg=nlp.ubg)
