@@ -226,7 +226,12 @@ def _support_corners(nlp: Nlp, k: int) -> np.ndarray:
     foot, sch = nlp.problem.foot, nlp.schedule
     corners = []
     for side in Side:
-        if sch.contact(side)[k]:
+        if not sch.contact(side)[k]:
+            continue
+        if foot.vertices is not None:  # the left sole as given, the right one mirrored
+            sole = np.array(foot.vertices) * ([1.0, 1.0] if side is Side.LEFT else [1.0, -1.0])
+            corners.append(sch.ankle(side)[k, :2] + sole)
+        else:
             corners.append(oracles.sole_corners(sch.ankle(side)[k, :2], foot.heel, foot.toe,
                                                 foot.inner, foot.outer,
                                                 left=side is Side.LEFT))

@@ -84,6 +84,9 @@ def test_bundled_problem_loads_and_round_trips(path: Path) -> None:
     assert again.to_dict() == raw
     # to_dict() is plain data: no enums or dataclasses left.
     for key, value in _flatten(raw).items():
+        if isinstance(value, list):  # foot.vertices: [[x, y], ...]
+            assert all(type(c) is float for point in value for c in point), key
+            continue
         assert type(value) in (str, int, float, bool), key
 
 
