@@ -78,6 +78,10 @@ class SolverName(str, enum.Enum):
     """NLP solver backends."""
 
     IPOPT = "ipopt"
+    """Ipopt with MUMPS: every problem (the default)."""
+    FATROP = "fatrop"
+    """fatrop's Riccati interior point (``optgait.nlp.fatrop``): no ``constraints.com_height``
+    and no periodic boundary (see :func:`fatrop_unsupported`)."""
 
 
 class LinearSolver(str, enum.Enum):
@@ -365,7 +369,7 @@ class Solver:
     """Solver options."""
 
     name: SolverName = SolverName.IPOPT
-    """NLP solver."""
+    """NLP solver: 'ipopt' or 'fatrop' (fatrop takes a subset, see ``SolverName``)."""
     linear_solver: LinearSolver = LinearSolver.MUMPS
     """Ipopt linear solver."""
     max_iter: int = field(default=300, metadata={"ge": 1})
@@ -759,6 +763,30 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
                            f"{problem.discretisation.dt:g} s gives {nodes:.0f} nodes; at most "
                            f"{MAX_NODES} are allowed")
     _validate_reach(problem, source)
+    if problem.solver.name is SolverName.FATROP:
+        refused = fatrop_unsupported(problem)
+        if refused is not None:
+            raise ProblemError(source, *refused)
+
+
+def fatrop_unsupported(problem: GaitProblem) -> tuple[str, str] | None:
+    """The field and the reason ``solver.name = 'fatrop'`` cannot solve ``problem``, or None.
+
+    fatrop 1.1.8 (CasADi 3.8.2) stalls on the CoM-height rows, a state equality at every
+    node, and the periodic boundary couples the first stage to the last, which its
+    stage-wise form cannot take (details in ``optgait/nlp/fatrop.py``).
+    """
+    cons = problem.constraints
+    if cons.com_height.enabled:
+        return ("constraints.com_height.enabled",
+                "must be false with solver.name = 'fatrop' (fatrop stalls on a state "
+                "equality at every node); use solver.name = 'ipopt' for a prescribed CoM "
+                "height")
+    if cons.boundary.enabled and cons.boundary.kind is BoundaryKind.PERIODIC:
+        return ("constraints.boundary.kind",
+                "'periodic' couples the first node to the last, which solver.name = 'fatrop' "
+                "cannot take; use 'rest_to_rest' or solver.name = 'ipopt'")
+    return None
 
 
 def _validate_vertices(foot: Foot, source: str) -> None:
