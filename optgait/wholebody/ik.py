@@ -51,8 +51,6 @@ from optgait.wholebody.base import WholeBodyModel
 
 Array = NDArray[np.float64]
 
-_POSV = scipy.linalg.lapack.dposv
-
 TASKS: tuple[str, ...] = ("CoM position", "left ankle position", "left ankle orientation",
                           "right ankle position", "right ankle orientation",
                           "trunk orientation", "hip centre over the CoM")
@@ -232,7 +230,14 @@ def leg_joints(wb: WholeBodyModel) -> list[int]:
 
 
 class _Kinematics:
-    """Workspace of one IK run: the data, frame ids and the active velocity columns."""
+    """Workspace of one IK run: the data, frame ids, the active velocity columns and rows.
+
+    Rows of the stacked error: CoM x, y (0:2); left ankle position (2:5) and orientation
+    (5:8); right ankle position (8:11) and orientation (11:14); trunk orientation (14:17);
+    then the CoM height (17) — or, with a balance weight, the hip centre (17:20) and the CoM
+    height (20), which is not solved for.  The solved rows are the first ``n_solved``, so
+    the solver works on a view.
+    """
 
     def __init__(self, wb: WholeBodyModel) -> None:
         model = wb.model
@@ -276,6 +281,7 @@ class _Kinematics:
                         lower.append(lo)
                         upper.append(hi)
         self.cols = np.array(cols)
+        self.all_cols = cols == list(range(model.nv))
         # positions of the limited joints within ``cols``
         col_pos = {c: i for i, c in enumerate(cols)}
         self.lim_col = np.array([col_pos[v] for v in limited_v], dtype=int)
@@ -284,8 +290,11 @@ class _Kinematics:
         self.upper = np.array(upper)
         self.limited_names = tuple(names)
         self.rows = 21 if self.balance else 18
-        # rows solved for: all but the CoM height when the hips carry the height task
-        self.solve_rows = (np.r_[0:2, 3:21] if self.balance else np.arange(18))
+        self.n_solved = 20 if self.balance else 18
+        self.z_row = 20 if self.balance else 17
+        extra = [17, 18, 19] if self.balance else [17]
+        self.pos_rows = np.array([0, 1, 2, 3, 4, 8, 9, 10, *extra])
+        self.rot_rows = np.array([5, 6, 7, 11, 12, 13, 14, 15, 16])
         self.hip_drop = 0.0
         if self.balance:  # the standing pose's CoM-to-hip height
             data = model.createData()
@@ -295,11 +304,11 @@ class _Kinematics:
                           + data.oMf[self.frames[4]].translation[2])
             self.hip_drop = float(com[2] - hips)
         self.e = np.zeros(self.rows)
-        self.jac = np.zeros((self.rows, model.nv))
+        self.jac = np.zeros((self.n_solved, model.nv))
 
     def error(self, q: Array, com: Array, left: Array, right: Array, rot_left: Array,
               rot_right: Array, kinematics: bool = True) -> Array:
-        """Stacked task error e (18, or 21 with a balance weight) at ``q``.
+        """Stacked task error e (18, or 21 with a balance weight) at ``q``, a new array.
 
         With ``kinematics=False`` the placements already in the data (of ``q``) are used.
         """
@@ -311,60 +320,71 @@ class _Kinematics:
             ml = pin.updateFramePlacement(model, data, fl)
             mr = pin.updateFramePlacement(model, data, fr)
             mt = pin.updateFramePlacement(model, data, ft)
-            for frame in self.frames[3:]:
-                pin.updateFramePlacement(model, data, frame)
+            if self.balance:
+                hl = pin.updateFramePlacement(model, data, self.frames[3]).translation
+                hr = pin.updateFramePlacement(model, data, self.frames[4]).translation
         else:
             ml, mr, mt = data.oMf[fl], data.oMf[fr], data.oMf[ft]
+            if self.balance:
+                hl = data.oMf[self.frames[3]].translation
+                hr = data.oMf[self.frames[4]].translation
         e = self.e
-        e[0:3] = com - data.com[0]
-        e[3:6] = left - ml.translation
-        e[6:9] = pin.log3(ml.rotation.T if rot_left is _FLAT else rot_left @ ml.rotation.T)
-        e[9:12] = right - mr.translation
-        e[12:15] = pin.log3(mr.rotation.T if rot_right is _FLAT else
+        c = data.com[0]
+        e[0:2] = com[:2] - c[:2]
+        e[2:5] = left - ml.translation
+        e[5:8] = pin.log3(ml.rotation.T if rot_left is _FLAT else rot_left @ ml.rotation.T)
+        e[8:11] = right - mr.translation
+        e[11:14] = pin.log3(mr.rotation.T if rot_right is _FLAT else
                             rot_right @ mr.rotation.T)
-        e[15:18] = pin.log3(mt.rotation.T)
+        e[14:17] = pin.log3(mt.rotation.T)
         if self.balance:
-            hl, hr = self.frames[3:]
-            e[18:21] = com - 0.5 * (data.oMf[hl].translation + data.oMf[hr].translation)
-            e[20] -= self.hip_drop
+            e[17:20] = com - 0.5 * (hl + hr)
+            e[19] -= self.hip_drop
+        e[self.z_row] = com[2] - c[2]
         return e.copy()
 
     def jacobian(self, q: Array) -> Array:
-        """Task Jacobian (rows, len(cols)) at ``q``; also updates the placements in the data."""
+        """Jacobian (n_solved, len(cols)) of the solved rows at ``q``, a new array."""
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)  # getFrameJacobian places its frame
         jac = self.jac
-        jac[0:3] = pin.jacobianCenterOfMass(model, data, False)
+        j_com = pin.jacobianCenterOfMass(model, data, False)
+        jac[0:2] = j_com[:2]
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         fl, fr, ft = self.frames[:3]
-        jac[3:9] = pin.getFrameJacobian(model, data, fl, lwa)
-        jac[9:15] = pin.getFrameJacobian(model, data, fr, lwa)
-        jac[15:18] = pin.getFrameJacobian(model, data, ft, lwa)[3:]
+        jac[2:8] = pin.getFrameJacobian(model, data, fl, lwa)
+        jac[8:14] = pin.getFrameJacobian(model, data, fr, lwa)
+        jac[14:17] = pin.getFrameJacobian(model, data, ft, lwa)[3:]
         if self.balance:
             hl, hr = self.frames[3:]
-            jac[18:21] = 0.5 * (pin.getFrameJacobian(model, data, hl, lwa)[:3]
+            jac[17:20] = 0.5 * (pin.getFrameJacobian(model, data, hl, lwa)[:3]
                                 + pin.getFrameJacobian(model, data, hr, lwa)[:3])
-            return jac[np.ix_(self.solve_rows, self.cols)]
-        return jac[:, self.cols]
+        else:
+            jac[17] = j_com[2]
+        return jac.copy() if self.all_cols else jac[:, self.cols]
 
+    def residuals(self, e: Array) -> Array:
+        """Per-task residual norms (N, 7) of stacked errors (N, rows), in :data:`TASKS` order.
 
-def _residuals(e: Array) -> Array:
-    """Per-task residual norms (7,) of a stacked error (18 or 21 rows).
-
-    With 21 rows (a balance weight) the CoM task is its horizontal part only.
-    """
-    out = np.zeros(len(TASKS))
-    if e.size > 18:
+        With a balance weight the CoM task is its horizontal part only.
+        """
         sq = e * e
-        out[:] = np.sqrt(np.add.reduceat(sq, [0, 3, 6, 9, 12, 15, 18]))
-        out[0] = math.sqrt(sq[0] + sq[1])
+        out = np.zeros((len(e), len(TASKS)))
+        if self.balance:
+            out[:] = np.sqrt(np.add.reduceat(sq[:, :20], [0, 2, 5, 8, 11, 14, 17], axis=1))
+        else:
+            out[:, :6] = np.add.reduceat(sq[:, :17], [0, 2, 5, 8, 11, 14], axis=1)
+            out[:, 0] += sq[:, 17]
+            np.sqrt(out, out=out)
         return out
-    out[:6] = np.sqrt(np.add.reduceat(e * e, [0, 3, 6, 9, 12, 15]))
-    return out
+
+
+_POTRF = scipy.linalg.lapack.dpotrf
+_POTRS = scipy.linalg.lapack.dpotrs
 
 
 class _Factor:
-    """The damped normal matrix of one Jacobian (a chord step reuses it)."""
+    """The Cholesky factor of one damped normal matrix; chord steps reuse it."""
 
     def __init__(self, jac: Array, damping2: float) -> None:
         m, n = jac.shape
@@ -373,15 +393,14 @@ class _Factor:
         normal = jac.T @ jac if self.tall else jac @ jac.T
         normal.flat[:: normal.shape[0] + 1] += damping2
         self.normal = normal
+        self.chol, info = _POTRF(normal, lower=0, clean=0, overwrite_a=0)
+        self.ok = info == 0
 
     def step(self, e: Array) -> Array:
-        # LAPACK's Cholesky solve directly: np.linalg.solve's overhead dominates at 18 x 18
-        if self.tall:
-            _, x, info = _POSV(self.normal, self.jac.T @ e)
-        else:
-            _, x, info = _POSV(self.normal, e)
-        if info != 0:  # not positive definite to working precision: an LU solve instead
-            rhs = self.jac.T @ e if self.tall else e
+        rhs = self.jac.T @ e if self.tall else e
+        if self.ok:  # LAPACK directly: np.linalg.solve's overhead dominates at 20 x 20
+            x, info = _POTRS(self.chol, rhs, lower=0)
+        if not self.ok or info != 0:  # not positive definite to working precision
             x = np.linalg.lstsq(self.normal, rhs, rcond=None)[0]
         return cast(Array, x if self.tall else self.jac.T @ x)
 
@@ -395,6 +414,13 @@ def _step(jac: Array, e: Array, damping2: float) -> tuple[Array, _Factor]:
 def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None = None,
              q0: Array | None = None) -> IkResult:
     """Joint trajectory that puts the CoM, ankles and trunk on their targets.
+
+    Each sample starts from the extrapolation of the last two solutions.  When the last
+    sample converged in one step, it takes chord steps with the factor of the last Jacobian
+    (a previous sample's: at 1 ms the Jacobian hardly changes), else a Newton step.  A chord
+    step that contracts the error by less than a factor 100, or would cross a joint limit,
+    is followed by a Newton step with a fresh Jacobian at the current iterate.  Convergence
+    is always judged on the error evaluated at the final configuration.
 
     Parameters
     ----------
@@ -420,7 +446,7 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     model = wb.model
     n = len(targets.t)
     q_all = np.empty((n, model.nq))
-    residual = np.empty((n, len(TASKS)))
+    errors = np.empty((n, kin.rows))
     converged = np.zeros(n, dtype=bool)
     iterations = np.zeros(n, dtype=np.int64)
     if q0 is None:
@@ -430,34 +456,37 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     else:
         q = np.asarray(q0, dtype=float).copy()
     nv = model.nv
-    solved = kin.solve_rows
-    where = {int(r): i for i, r in enumerate(solved)}
-    pos_rows = np.array([where[r] for r in (*range(0, 6), *range(9, 12), *range(18, kin.rows))
-                         if r in where])
-    rot_rows = np.array([where[r] for r in range(6, 18) if r in where and r not in range(9, 12)])
-    sel: slice | NDArray[np.int64] = slice(None) if len(solved) == kin.rows else solved
+    ns = kin.n_solved
+    pos_rows, rot_rows = kin.pos_rows, kin.rot_rows
     same_tol = settings.tol_position == settings.tol_rotation
     tol = settings.tol_position
     height_tol = settings.com_height_tolerance if kin.balance else math.inf
-    com_height_error = np.zeros(n)
+    z_row = kin.z_row
     rot_l = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_left]
     rot_r = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_right]
+    lim_q, lim_col, lower, upper = kin.lim_q, kin.lim_col, kin.lower, kin.upper
+    limited = bool(lim_q.size)
     dq_full = np.zeros(nv)
+    damping_min2 = settings.damping ** 2
+    gain2 = settings.damping_gain ** 2
+    max_step = settings.max_step
+    stall2 = settings.stall_ratio ** 2
+    factor: _Factor | None = None  # carried over from sample to sample
     for k in range(n):
         if k >= 2:  # linear extrapolation of the last two solutions
             q = pin.integrate(model, q_all[k - 1], pin.difference(model, q_all[k - 2],
                                                                   q_all[k - 1]))
         elif k == 1:
             q = q_all[0].copy()
-        if kin.lim_q.size:  # an extrapolation may step past a limit
-            q[kin.lim_q] = np.clip(q[kin.lim_q], kin.lower, kin.upper)
+        if k and iterations[k - 1] > 1:
+            factor = None  # the last sample needed several steps: start with a Newton step
+        if limited:  # an extrapolation may step past a limit
+            q[lim_q] = np.minimum(np.maximum(q[lim_q], lower), upper)
         goal = (targets.com[k], targets.ankle_left[k], targets.ankle_right[k], rot_l[k],
                 rot_r[k])
-        # A Newton step from the warm start, chord steps (same Jacobian) after it.
-        jac = kin.jacobian(q)
-        e_full = kin.error(q, *goal, kinematics=False)
-        e = e_full[sel]
-        factor: _Factor | None = None
+        e_full = kin.error(q, *goal)
+        e = e_full[:ns]
+        ee = float(e @ e)
         it = 0
         stalled = 0
         boost = 1.0
@@ -465,36 +494,33 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
             if (np.abs(e).max() <= tol if same_tol else
                     (np.abs(e[pos_rows]).max() <= settings.tol_position
                      and np.abs(e[rot_rows]).max() <= settings.tol_rotation)):
-                converged[k] = abs(e_full[2]) <= height_tol
+                converged[k] = abs(e_full[z_row]) <= height_tol
                 break
             if it == settings.max_iter:
                 break
             it += 1
             dq = None
-            if factor is not None:
+            if factor is not None:  # a chord step
                 dq = factor.step(e)
-                if kin.lim_q.size:
-                    new = q[kin.lim_q] + dq[kin.lim_col]
-                    if ((new > kin.upper) | (new < kin.lower)).any():
+                if limited:
+                    new = q[lim_q] + dq[lim_col]
+                    if ((new > upper) | (new < lower)).any():
                         dq = None
             if dq is None:  # a Newton step with a fresh Jacobian and the active set
-                if it > 1:
-                    jac = kin.jacobian(q)
-                    e_full = kin.error(q, *goal, kinematics=False)
-                    e = e_full[sel]
-                norm = float(np.sqrt(e @ e))
-                damping2 = (settings.damping ** 2 + (settings.damping_gain * norm) ** 2) * boost
+                jac = kin.jacobian(q)
+                damping2 = (damping_min2 + gain2 * ee) * boost
                 dq, factor = _clamped_step(kin, q, jac, e, damping2)
             biggest = float(np.abs(dq).max())
-            if biggest > settings.max_step:
-                dq *= settings.max_step / biggest
+            if biggest > max_step:
+                dq *= max_step / biggest
             dq_full[kin.cols] = dq
             q_new = pin.integrate(model, q, dq_full)
-            if kin.lim_q.size:  # round-off past a limit the active set stopped at
-                q_new[kin.lim_q] = np.clip(q_new[kin.lim_q], kin.lower, kin.upper)
+            if limited:  # round-off past a limit the active set stopped at
+                q_new[lim_q] = np.minimum(np.maximum(q_new[lim_q], lower), upper)
             e_full_new = kin.error(q_new, *goal)
-            e_new = e_full_new[sel]
-            ratio = float(e_new @ e_new) / max(float(e @ e), 1e-300)
+            e_new = e_full_new[:ns]
+            ee_new = float(e_new @ e_new)
+            ratio = ee_new / max(ee, 1e-300)
             if ratio >= 1.0:  # reject the step: more damping, a fresh Jacobian
                 boost *= 100.0
                 factor = None
@@ -503,16 +529,17 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
                     break
                 continue  # the next Newton step re-evaluates the Jacobian at q
             boost = max(boost / 10.0, 1.0)
-            if ratio > 0.01:
+            if ratio > 1e-4:
                 factor = None  # the chord contracts too slowly: refresh the Jacobian
-            stalled = stalled + 1 if ratio > settings.stall_ratio ** 2 else 0
-            q, e, e_full = q_new, e_new, e_full_new
+            stalled = stalled + 1 if ratio > stall2 else 0
+            q, e, e_full, ee = q_new, e_new, e_full_new, ee_new
             if stalled >= 4:  # no progress in four steps: the target is out of reach
                 break
         iterations[k] = it
-        residual[k] = _residuals(e_full)
-        com_height_error[k] = e_full[2]
+        errors[k] = e_full
         q_all[k] = q
+    residual = kin.residuals(errors)
+    com_height_error = errors[:, z_row].copy()
     v, a = joint_derivatives(model, q_all, targets.t)
     return IkResult(t=np.asarray(targets.t, dtype=float), q=q_all, v=v, a=a,
                     converged=converged, task_residual=residual, iterations=iterations,
