@@ -12,6 +12,10 @@ set-up + solve) and to the time per iteration, which separates the growth of one
 from a change in the iteration count. The goal of the benchmark issue is linear growth
 (alpha = 1).
 
+``--solvers ipopt fatrop`` adds fatrop rows; fatrop does not take the prescribed CoM height
+(``optgait.nlp.fatrop``), so its rows, and Ipopt rows on the same variant for comparison, solve
+the walk with ``constraints.com_height.enabled = false`` ("free height").
+
     python benchmarks/scaling.py             # full sweeps (minutes; run on a quiet machine)
     python benchmarks/scaling.py --smoke     # coarse grids, seconds (run by the tests)
 
@@ -47,10 +51,14 @@ SMOKE_STEPS_DT = 0.1
 SMOKE_GRID = [0.25, 0.1]
 
 
-def measure(n_steps: int, dt: float, solver: str, repeats: int) -> dict[str, Any]:
+def measure(n_steps: int, dt: float, solver: str, repeats: int,
+            free_height: bool = False) -> dict[str, Any]:
     """Median build, set-up and solve times of one walk on one grid with one solver."""
-    problem = load_problem(PROBLEM, {"gait.n_steps": n_steps, "discretisation.dt": dt,
-                                     "solver.name": solver})
+    overrides: dict[str, Any] = {"gait.n_steps": n_steps, "discretisation.dt": dt,
+                                 "solver.name": solver}
+    if free_height:
+        overrides["constraints.com_height.enabled"] = False
+    problem = load_problem(PROBLEM, overrides)
     build, setup, solve_s, iters, statuses = [], [], [], [], []
     nodes = 0
     for _ in range(repeats):
@@ -66,13 +74,14 @@ def measure(n_steps: int, dt: float, solver: str, repeats: int) -> dict[str, Any
         nodes = nlp.layout.n
     total = [b + s + v for b, s, v in zip(build, setup, solve_s, strict=True)]
     iterations = statistics.median(iters)
-    return {"solver": solver, "n_steps": n_steps, "dt_s": dt, "nodes": nodes,
+    return {"solver": solver, "variant": "free height" if free_height else "prescribed height",
+            "n_steps": n_steps, "dt_s": dt, "nodes": nodes,
             "build_s": statistics.median(build), "setup_s": statistics.median(setup),
             "solve_s": statistics.median(solve_s), "total_s": statistics.median(total),
             "iterations": iterations,
             "per_iteration_s": statistics.median(solve_s) / max(iterations, 1),
             "status": statuses[-1], "all_solved": all(s == statuses[0] for s in statuses)
-            and statuses[0] in ("Solve_Succeeded", "Solved_To_Acceptable_Level", "0"),
+            and statuses[0] in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
             "repeats": repeats}
 
 
@@ -86,16 +95,23 @@ def fit_exponent(nodes: list[int], seconds: list[float]) -> dict[str, float]:
     return {"alpha": float(alpha), "C_s": float(np.exp(log_c))}
 
 
+def series(rows: list[dict[str, Any]]) -> list[tuple[str, str]]:
+    """The (solver, variant) pairs measured, in a fixed order."""
+    return sorted({(r["solver"], r["variant"]) for r in rows})
+
+
 def fits(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One fit per (sweep, solver, timed quantity)."""
+    """One fit per (sweep, solver and variant, timed quantity)."""
     out = []
     for sweep in ("steps", "grid"):
-        for solver in sorted({r["solver"] for r in rows}):
-            sel = [r for r in rows if r["sweep"] == sweep and r["solver"] == solver]
+        for solver, variant in series(rows):
+            sel = [r for r in rows if r["sweep"] == sweep and r["solver"] == solver
+                   and r["variant"] == variant]
             if len(sel) < 2:
                 continue
             for quantity in ("total_s", "solve_s", "per_iteration_s"):
-                out.append({"sweep": sweep, "solver": solver, "quantity": quantity,
+                out.append({"sweep": sweep, "solver": solver, "variant": variant,
+                            "quantity": quantity,
                             "points": len(sel),
                             **fit_exponent([r["nodes"] for r in sel],
                                            [r[quantity] for r in sel])})
@@ -108,34 +124,39 @@ def plot(rows: list[dict[str, Any]], fit_rows: list[dict[str, Any]], path: Path)
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullFormatter
 
     fig = Figure(figsize=(10, 4.2))
-    titles = {"steps": f"number of steps ({rows[0]['dt_s'] * 1e3:g} ms grid)",
+    steps_dt = next((r["dt_s"] for r in rows if r["sweep"] == "steps"), float("nan"))
+    titles = {"steps": f"number of steps ({steps_dt * 1e3:g} ms grid)",
               "grid": f"grid resolution ({GRID_STEPS} steps)"}
     for i, sweep in enumerate(("steps", "grid")):
         ax = fig.add_subplot(1, 2, i + 1)
-        for solver in sorted({r["solver"] for r in rows}):
-            sel = [r for r in rows if r["sweep"] == sweep and r["solver"] == solver]
+        for solver, variant in series(rows):
+            sel = [r for r in rows if r["sweep"] == sweep and r["solver"] == solver
+                   and r["variant"] == variant]
             if not sel:
                 continue
+            name = f"{solver}, {variant}"
             nodes = np.array([r["nodes"] for r in sel], float)
             total = np.array([r["total_s"] for r in sel], float)
-            (line,) = ax.loglog(nodes, total, "o", label=f"{solver}: measured")
+            (line,) = ax.loglog(nodes, total, "o", label=f"{name}: measured")
             fit = next((f for f in fit_rows if f["sweep"] == sweep and f["solver"] == solver
-                        and f["quantity"] == "total_s"), None)
+                        and f["variant"] == variant and f["quantity"] == "total_s"), None)
             if fit is not None:
                 grid = np.geomspace(nodes.min(), nodes.max(), 50)
                 ax.loglog(grid, fit["C_s"] * grid ** fit["alpha"], "-", color=line.get_color(),
-                          label=f"{solver}: fit, exponent {fit['alpha']:.2f}")
+                          label=f"{name}: fit, exponent {fit['alpha']:.2f}")
             for r in sel:
                 label = f"{r['n_steps']}" if sweep == "steps" else f"{r['dt_s'] * 1e3:g} ms"
                 ax.annotate(label, (r["nodes"], r["total_s"]), textcoords="offset points",
                             xytext=(4, -10), fontsize=7)
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("nodes")
         ax.set_ylabel("build + set-up + solve [s]")
         ax.set_title(titles[sweep], fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7, loc="best")
     fig.suptitle("seed 002 walk: solve time against problem size (log-log)", fontsize=11)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -158,6 +179,8 @@ def main() -> None:
     parser.add_argument("--solvers", nargs="+", default=[SolverName.IPOPT.value],
                         choices=[s.value for s in SolverName])
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--free-height", action="store_true",
+                        help="every solver on the free-height variant (fatrop always is)")
     parser.add_argument("--smoke", action="store_true", help="coarse grids, one run each")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" /
                         "scaling.json")
@@ -169,25 +192,30 @@ def main() -> None:
     rows: list[dict[str, Any]] = []
     print(f"seed 002 walk, {PROBLEM.name}; medians of {args.repeats} run(s); "
           f"{machine()['cpus']} CPUs, {machine()['platform']}")
-    print(f"{'sweep':>6} {'solver':>7} {'steps':>5} {'dt [ms]':>8} {'nodes':>7} "
+    print(f"{'sweep':>6} {'solver':>7} {'height':>10} {'steps':>5} {'dt [ms]':>8} {'nodes':>7} "
           f"{'build [s]':>10} {'setup [s]':>10} {'solve [s]':>10} {'total [s]':>10} "
           f"{'iters':>6} {'ms/iter':>8}  status", flush=True)
     plan = [("steps", n, args.steps_dt) for n in args.steps] + \
            [("grid", GRID_STEPS, dt) for dt in args.dt]
-    for solver in args.solvers:
+    runs = [(solver, args.free_height) for solver in args.solvers if solver != "fatrop"]
+    if SolverName.FATROP.value in args.solvers:
+        runs += [(SolverName.FATROP.value, True)] + (
+            [] if args.free_height else [(SolverName.IPOPT.value, True)])
+    for solver, free_height in runs:
         # One untimed solve first: the first build pays for imports and CasADi's plug-in
         # loading (2.5 s here), which would otherwise land on the smallest grid.
-        measure(min(args.steps), max([*args.dt, args.steps_dt]), solver, 1)
+        measure(min(args.steps), max([*args.dt, args.steps_dt]), solver, 1, free_height)
         for sweep, n_steps, dt in plan:
-            row = {"sweep": sweep, **measure(n_steps, dt, solver, args.repeats)}
+            row = {"sweep": sweep, **measure(n_steps, dt, solver, args.repeats, free_height)}
             rows.append(row)
-            print(f"{sweep:>6} {solver:>7} {n_steps:5d} {dt * 1e3:8.1f} {row['nodes']:7d} "
-                  f"{row['build_s']:10.3f} {row['setup_s']:10.3f} {row['solve_s']:10.3f} "
-                  f"{row['total_s']:10.3f} {row['iterations']:6.0f} "
+            height = "free" if free_height else "prescribed"
+            print(f"{sweep:>6} {solver:>7} {height:>10} {n_steps:5d} {dt * 1e3:8.1f} "
+                  f"{row['nodes']:7d} {row['build_s']:10.3f} {row['setup_s']:10.3f} "
+                  f"{row['solve_s']:10.3f} {row['total_s']:10.3f} {row['iterations']:6.0f} "
                   f"{1e3 * row['per_iteration_s']:8.1f}  {row['status']}", flush=True)
     fit_rows = fits(rows)
     for f in fit_rows:
-        print(f"{f['sweep']:>6} {f['solver']:>7} {f['quantity']:>16}: exponent "
+        print(f"{f['sweep']:>6} {f['solver']:>7} {f['variant']:>17} {f['quantity']:>16}: exponent "
               f"{f['alpha']:.3f} over {f['points']} grids")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     figure = args.out.with_suffix(".png")

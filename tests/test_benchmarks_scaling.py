@@ -71,3 +71,17 @@ def test_fit_needs_two_points() -> None:
         module.fit_exponent([100], [1.0])
     exact = module.fit_exponent([10, 100, 1000], [2.0 * n**1.5 for n in (10, 100, 1000)])
     assert exact["alpha"] == pytest.approx(1.5) and exact["C_s"] == pytest.approx(2.0)
+
+
+def test_fatrop_rows_on_the_free_height_variant(tmp_path: Path) -> None:
+    _, data = run_benchmark_smoke("scaling.py", tmp_path / "scaling.json",
+                                  "--solvers", "ipopt", "fatrop")
+    rows = data["rows"]
+    fatrop = [r for r in rows if r["solver"] == "fatrop"]
+    assert fatrop and all(r["variant"] == "free height" and r["all_solved"] for r in fatrop)
+    # Ipopt solves the same variant on the same grids, for comparison.
+    same = {(r["sweep"], r["nodes"]) for r in rows
+            if r["solver"] == "ipopt" and r["variant"] == "free height"}
+    assert {(r["sweep"], r["nodes"]) for r in fatrop} == same
+    assert {(f["solver"], f["variant"]) for f in data["fits"]} == {
+        ("fatrop", "free height"), ("ipopt", "free height"), ("ipopt", "prescribed height")}
