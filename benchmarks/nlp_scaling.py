@@ -4,7 +4,10 @@ For each grid: time to build the NLP expressions, to set up the Ipopt solver (de
 sparsity), to solve, and Ipopt's iterations; medians over ``--repeats`` runs in this one
 process. The baseline, in the same process, lets CasADi differentiate the whole graph
 instead of assembling per-node derivatives (``--baseline-max-nodes`` limits it to the grids
-where it finishes in reasonable time).
+where it finishes in reasonable time). With ``--fatrop-max-nodes`` (default 4001 in full
+mode, off in smoke mode) the grids up to that size also get fatrop rows: fatrop does not take
+the prescribed CoM height (``optgait.nlp.fatrop``), so those rows, and an Ipopt row on the
+same variant beside them, solve the walk with ``constraints.com_height.enabled = false``.
 
     python benchmarks/nlp_scaling.py                # 10, 4 and 1 ms grids
     python benchmarks/nlp_scaling.py --smoke        # coarse grids, seconds (run by the tests)
@@ -19,6 +22,7 @@ import platform
 import statistics
 import time
 from pathlib import Path
+from typing import Any
 
 from optgait.nlp import build_nlp
 from optgait.nlp.solve import SolverCache, solve
@@ -28,9 +32,13 @@ ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed002_biped14_walk.toml"
 
 
-def measure(dt: float, repeats: int, assembled: bool) -> dict[str, float]:
+def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
+            free_height: bool = False) -> dict[str, Any]:
     """Median build, set-up and solve times for one grid."""
-    problem = load_problem(PROBLEM, {"discretisation.dt": dt})
+    overrides: dict[str, Any] = {"discretisation.dt": dt, "solver.name": solver}
+    if free_height:
+        overrides["constraints.com_height.enabled"] = False
+    problem = load_problem(PROBLEM, overrides)
     build, setup, solve_s, iters, status = [], [], [], [], ""
     nodes = 0
     for _ in range(repeats):
@@ -49,7 +57,8 @@ def measure(dt: float, repeats: int, assembled: bool) -> dict[str, float]:
     return {"dt_s": dt, "nodes": nodes, "build_s": statistics.median(build),
             "setup_s": statistics.median(setup), "solve_s": statistics.median(solve_s),
             "total_s": statistics.median(total), "iterations": statistics.median(iters),
-            "status": status, "assembled_derivatives": assembled, "repeats": repeats}
+            "status": status, "assembled_derivatives": assembled, "repeats": repeats,
+            "solver": solver, "variant": "free height" if free_height else "prescribed height"}
 
 
 def machine() -> dict[str, object]:
@@ -64,26 +73,40 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--baseline-max-nodes", type=int, default=4001,
                         help="run the CasADi-AD baseline up to this many nodes")
+    parser.add_argument("--fatrop-max-nodes", type=int, default=None,
+                        help="fatrop rows (free-height variant) up to this many nodes "
+                        "(default 4001; smoke: none)")
     parser.add_argument("--smoke", action="store_true", help="coarse grids, one run each")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" /
                         "nlp_scaling.json")
     args = parser.parse_args()
     if args.smoke:
         args.dt, args.repeats, args.baseline_max_nodes = [0.1, 0.05], 1, 400
+    if args.fatrop_max_nodes is None:
+        args.fatrop_max_nodes = 0 if args.smoke else 4001
 
     rows = []
     for dt in args.dt:
         rows.append(measure(dt, args.repeats, assembled=True))
-        if rows[-1]["nodes"] <= args.baseline_max_nodes:
+        nodes = rows[-1]["nodes"]
+        if nodes <= args.baseline_max_nodes:
             rows.append(measure(dt, args.repeats, assembled=False))
+        if nodes <= args.fatrop_max_nodes:
+            # CasADi differentiates fatrop's graph itself (no assembled derivatives there).
+            rows.append(measure(dt, args.repeats, assembled=False, solver="fatrop",
+                                free_height=True))
+            rows.append(measure(dt, args.repeats, assembled=True, free_height=True))
     print(f"seed 002 walk, {PROBLEM.name}; medians of {args.repeats} run(s); "
           f"{machine()['cpus']} CPUs, {machine()['platform']}")
-    print(f"{'dt [ms]':>8} {'nodes':>7} {'derivatives':>12} {'build [s]':>10} {'setup [s]':>10} "
+    print(f"{'dt [ms]':>8} {'nodes':>7} {'solver':>7} {'height':>10} {'derivatives':>12} "
+          f"{'build [s]':>10} {'setup [s]':>10} "
           f"{'solve [s]':>10} {'total [s]':>10} {'iters':>6} {'us/node':>8}  status")
     for r in rows:
         per_node = 1e6 * float(r["total_s"]) / float(r["nodes"])
         kind = "assembled" if r["assembled_derivatives"] else "casadi AD"
-        print(f"{1e3 * float(r['dt_s']):8.1f} {r['nodes']:7d} {kind:>12} {r['build_s']:10.3f} "
+        height = r["variant"].split()[0]
+        print(f"{1e3 * float(r['dt_s']):8.1f} {r['nodes']:7d} {r['solver']:>7} {height:>10} "
+              f"{kind:>12} {r['build_s']:10.3f} "
               f"{r['setup_s']:10.3f} {r['solve_s']:10.3f} {r['total_s']:10.3f} "
               f"{r['iterations']:6.0f} {per_node:8.0f}  {r['status']}")
     args.out.parent.mkdir(parents=True, exist_ok=True)

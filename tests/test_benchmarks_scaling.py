@@ -85,3 +85,17 @@ def test_fatrop_rows_on_the_free_height_variant(tmp_path: Path) -> None:
     assert {(r["sweep"], r["nodes"]) for r in fatrop} == same
     assert {(f["solver"], f["variant"]) for f in data["fits"]} == {
         ("fatrop", "free height"), ("ipopt", "free height"), ("ipopt", "prescribed height")}
+
+
+def test_nlp_scaling_fatrop_rows(tmp_path: Path) -> None:
+    _, data = run_benchmark_smoke("nlp_scaling.py", tmp_path / "nlp_scaling.json",
+                                  "--fatrop-max-nodes", "200")
+    rows = data["rows"]
+    fatrop = [r for r in rows if r["solver"] == "fatrop"]
+    # Smoke grids are 161 and 321 nodes: fatrop (and its Ipopt companion) on the first only.
+    assert [r["nodes"] for r in fatrop] == [161]
+    assert fatrop[0]["status"] == "Solve_Succeeded"
+    assert fatrop[0]["variant"] == "free height"
+    companion = [r for r in rows if r["solver"] == "ipopt" and r["variant"] == "free height"]
+    assert [r["nodes"] for r in companion] == [161]
+    assert companion[0]["status"] == "Solve_Succeeded"
