@@ -473,7 +473,11 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     stall2 = settings.stall_ratio ** 2
     factor: _Factor | None = None  # carried over from sample to sample
     for k in range(n):
-        if k >= 2:  # linear extrapolation of the last two solutions
+        if k >= 3:  # quadratic extrapolation of the last three solutions
+            d1 = pin.difference(model, q_all[k - 2], q_all[k - 1])
+            d0 = pin.difference(model, q_all[k - 3], q_all[k - 2])
+            q = pin.integrate(model, q_all[k - 1], 2.0 * d1 - d0)
+        elif k == 2:  # linear extrapolation of the last two
             q = pin.integrate(model, q_all[k - 1], pin.difference(model, q_all[k - 2],
                                                                   q_all[k - 1]))
         elif k == 1:
