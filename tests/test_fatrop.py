@@ -140,3 +140,15 @@ def test_stage_form_refuses_an_unsupported_nlp() -> None:
 def test_unknown_solver_name_lists_both() -> None:
     with pytest.raises(ProblemError, match=r"ipopt.*fatrop"):
         load_problem(WALK, {"solver.name": "snopt"})
+
+
+def test_jit_ipopt_solves_identically(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled NLP functions are the same functions: same iterates, same optimum."""
+    monkeypatch.chdir(tmp_path)  # CasADi compiles in the working directory
+    nlp = build_nlp(load_problem(WALK, {"gait.n_steps": 2, "discretisation.dt": 0.25}))
+    plain = solve(nlp, SolverCache())
+    compiled = solve(nlp, SolverCache(jit=True))
+    assert plain.success and compiled.success
+    assert compiled.iterations == plain.iterations
+    np.testing.assert_allclose(compiled.w, plain.w, atol=1e-10)
+    assert list(tmp_path.iterdir()) == []  # sources and library removed after loading

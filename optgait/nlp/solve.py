@@ -72,11 +72,18 @@ class SolverCache:
         assembled_derivatives: Hand Ipopt the Jacobian and Hessian assembled from per-node
             derivatives (:mod:`optgait.nlp.derivatives`); ``False`` lets CasADi differentiate
             the whole graph (the baseline of ``benchmarks/nlp_scaling.py``).
+        jit: Compile Ipopt's NLP functions (and the assembled derivatives) to C with the
+            system's ``cc`` at set-up. Off by default: on the seed 002 walk it cut the
+            function evaluations from 2.5 to 0.4 s per solve at 1,601 nodes and from 0.27 to
+            0.06 s at 401, but the compilation took 13.7 and 3.6 s, so it pays only for a
+            cached solver re-solved about 7 (1,601 nodes) to 17 (401 nodes) times, as in a
+            sweep (measured on 2 shared vCPUs, contended).
 
     """
 
-    def __init__(self, assembled_derivatives: bool = True) -> None:
+    def __init__(self, assembled_derivatives: bool = True, jit: bool = False) -> None:
         self.assembled_derivatives = assembled_derivatives
+        self.jit = jit
         self._solvers: dict[tuple[object, ...], Any] = {}
 
     def get_or_create(self, key: tuple[object, ...], create: Callable[[], T]) -> tuple[T, float]:
@@ -91,16 +98,42 @@ class SolverCache:
     def get(self, nlp: Nlp) -> tuple[ca.Function, float]:
         """An Ipopt solver for ``nlp`` and the time spent creating it (0 when cached) [s]."""
         opts = ipopt_options(nlp.problem.solver)
-        key = (nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())))
+        key = (nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())),
+               self.jit)
 
         def create() -> ca.Function:
             derivs = (derivative_functions(nlp.layout, list(nlp.blocks), nlp.w, nlp.p, nlp.g)
                       if self.assembled_derivatives else {})
+            if self.jit:
+                jit = jit_options()
+                derivs = {name: _compiled(fun, jit) for name, fun in derivs.items()}
+                opts.update(jit)
             return ca.nlpsol("gait", "ipopt",
                              {"x": nlp.w, "f": nlp.f, "g": nlp.g, "p": nlp.p},
                              {**opts, **derivs})
 
         return self.get_or_create(key, create)
+
+
+def jit_options() -> dict[str, Any]:
+    """CasADi options that compile a function with the system C compiler at creation.
+
+    CasADi writes the generated C file and the library into the working directory under a
+    unique name (``optgait_jit*``) and removes them once loaded; ``-w`` silences the
+    compiler's warnings about CasADi's generated code.
+    """
+    return {"jit": True, "compiler": "shell", "jit_cleanup": True, "jit_temp_suffix": True,
+            "jit_name": "optgait_jit", "jit_options": {"flags": ["-O1", "-w"],
+                                                       "verbose": False}}
+
+
+def _compiled(fun: ca.Function, jit: dict[str, Any]) -> ca.Function:
+    """``fun`` wrapped in a function of the same signature that is compiled by ``jit``."""
+    args: list[Any] = [ca.MX.sym(fun.name_in(i), fun.sparsity_in(i))
+                       for i in range(fun.n_in())]
+    outs: Any = fun(*args)
+    return ca.Function(fun.name() + "_jit", args, list(outs) if fun.n_out() > 1 else [outs],
+                       fun.name_in(), fun.name_out(), jit)
 
 
 def solve(nlp: Nlp, cache: SolverCache | None = None, w0: Array | None = None) -> SolverResult:
