@@ -303,45 +303,47 @@ class _Kinematics:
             hips = 0.5 * (data.oMf[self.frames[3]].translation[2]
                           + data.oMf[self.frames[4]].translation[2])
             self.hip_drop = float(com[2] - hips)
-        self.e = np.zeros(self.rows)
         self.jac = np.zeros((self.n_solved, model.nv))
 
-    def error(self, q: Array, com: Array, left: Array, right: Array, rot_left: Array,
-              rot_right: Array, kinematics: bool = True) -> Array:
+    def goals(self, com: Array, left: Array, right: Array) -> Array:
+        """Stacked targets (N, rows) of the error rows; 0 in the orientation rows."""
+        goal = np.zeros((len(com), self.rows))
+        goal[:, 0:2] = com[:, :2]
+        goal[:, 2:5] = left
+        goal[:, 8:11] = right
+        if self.balance:
+            goal[:, 17:20] = com
+            goal[:, 19] -= self.hip_drop
+        goal[:, self.z_row] = com[:, 2]
+        return goal
+
+    def error(self, q: Array, goal: Array, rot_left: Array, rot_right: Array) -> Array:
         """Stacked task error e (18, or 21 with a balance weight) at ``q``, a new array.
 
-        With ``kinematics=False`` the placements already in the data (of ``q``) are used.
+        ``goal`` is one row of :meth:`goals`; the orientation rows are
+        ``log3(R_target R^T)`` of each ankle and ``log3(R^T)`` of the trunk.  One
+        ``concatenate`` of the current values keeps the per-call overhead low.
         """
         model, data = self.model, self.data
         fl, fr, ft = self.frames[:3]
-        if kinematics:  # joints, the CoM and only the task frames
-            pin.forwardKinematics(model, data, q)
-            pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
-            ml = pin.updateFramePlacement(model, data, fl)
-            mr = pin.updateFramePlacement(model, data, fr)
-            mt = pin.updateFramePlacement(model, data, ft)
-            if self.balance:
-                hl = pin.updateFramePlacement(model, data, self.frames[3]).translation
-                hr = pin.updateFramePlacement(model, data, self.frames[4]).translation
-        else:
-            ml, mr, mt = data.oMf[fl], data.oMf[fr], data.oMf[ft]
-            if self.balance:
-                hl = data.oMf[self.frames[3]].translation
-                hr = data.oMf[self.frames[4]].translation
-        e = self.e
-        c = data.com[0]
-        e[0:2] = com[:2] - c[:2]
-        e[2:5] = left - ml.translation
-        e[5:8] = pin.log3(ml.rotation.T if rot_left is _FLAT else rot_left @ ml.rotation.T)
-        e[8:11] = right - mr.translation
-        e[11:14] = pin.log3(mr.rotation.T if rot_right is _FLAT else
-                            rot_right @ mr.rotation.T)
-        e[14:17] = pin.log3(mt.rotation.T)
+        pin.forwardKinematics(model, data, q)  # joints, the CoM and only the task frames
+        pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
+        ml = pin.updateFramePlacement(model, data, fl)
+        mr = pin.updateFramePlacement(model, data, fr)
+        rl, rr = ml.rotation, mr.rotation
+        # current values; the orientation rows are -log3(R_target R^T) = log3(R R_target^T)
+        parts = [data.com[0], ml.translation,
+                 pin.log3(rl if rot_left is _FLAT else rl @ rot_left.T), mr.translation,
+                 pin.log3(rr if rot_right is _FLAT else rr @ rot_right.T),
+                 pin.log3(pin.updateFramePlacement(model, data, ft).rotation)]
         if self.balance:
-            e[17:20] = com - 0.5 * (hl + hr)
-            e[19] -= self.hip_drop
-        e[self.z_row] = com[2] - c[2]
-        return e.copy()
+            parts.append(0.5 * (pin.updateFramePlacement(model, data, self.frames[3]).translation
+                                + pin.updateFramePlacement(model, data, self.frames[4])
+                                .translation))
+        c = parts[0]
+        parts[0] = c[:2]
+        parts.append(c[2:])
+        return goal - np.concatenate(parts)
 
     def jacobian(self, q: Array) -> Array:
         """Jacobian (n_solved, len(cols)) of the solved rows at ``q``, a new array."""
@@ -464,6 +466,9 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     z_row = kin.z_row
     rot_l = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_left]
     rot_r = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_right]
+    goals = kin.goals(np.asarray(targets.com, dtype=float),
+                      np.asarray(targets.ankle_left, dtype=float),
+                      np.asarray(targets.ankle_right, dtype=float))
     lim_q, lim_col, lower, upper = kin.lim_q, kin.lim_col, kin.lower, kin.upper
     limited = bool(lim_q.size)
     dq_full = np.zeros(nv)
@@ -486,8 +491,7 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
             factor = None  # the last sample needed several steps: start with a Newton step
         if limited:  # an extrapolation may step past a limit
             q[lim_q] = np.minimum(np.maximum(q[lim_q], lower), upper)
-        goal = (targets.com[k], targets.ankle_left[k], targets.ankle_right[k], rot_l[k],
-                rot_r[k])
+        goal = (goals[k], rot_l[k], rot_r[k])
         e_full = kin.error(q, *goal)
         e = e_full[:ns]
         ee = float(e @ e)
