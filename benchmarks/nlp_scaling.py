@@ -8,6 +8,9 @@ where it finishes in reasonable time). With ``--fatrop-max-nodes`` (default 4001
 mode, off in smoke mode) the grids up to that size also get fatrop rows: fatrop does not take
 the prescribed CoM height (``optgait.nlp.fatrop``), so those rows, and an Ipopt row on the
 same variant beside them, solve the walk with ``constraints.com_height.enabled = false``.
+``--jit-max-nodes`` (default 1601 in full mode, off in smoke mode) adds rows with the NLP
+functions compiled at set-up (``SolverCache(jit=True)``) and prints after how many solves of
+one cached solver the compilation has paid for itself.
 
     python benchmarks/nlp_scaling.py                # 10, 4 and 1 ms grids
     python benchmarks/nlp_scaling.py --smoke        # coarse grids, seconds (run by the tests)
@@ -33,7 +36,7 @@ PROBLEM = ROOT / "problems" / "seed002_biped14_walk.toml"
 
 
 def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
-            free_height: bool = False) -> dict[str, Any]:
+            free_height: bool = False, jit: bool = False) -> dict[str, Any]:
     """Median build, set-up and solve times for one grid."""
     overrides: dict[str, Any] = {"discretisation.dt": dt, "solver.name": solver}
     if free_height:
@@ -45,7 +48,7 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
         start = time.perf_counter()
         nlp = build_nlp(problem)
         build.append(time.perf_counter() - start)
-        cache = SolverCache(assembled_derivatives=assembled)
+        cache = SolverCache(assembled_derivatives=assembled, jit=jit)
         _, setup_s = cache.get(nlp)
         setup.append(setup_s)
         result = solve(nlp, cache)
@@ -58,7 +61,8 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
             "setup_s": statistics.median(setup), "solve_s": statistics.median(solve_s),
             "total_s": statistics.median(total), "iterations": statistics.median(iters),
             "status": status, "assembled_derivatives": assembled, "repeats": repeats,
-            "solver": solver, "variant": "free height" if free_height else "prescribed height"}
+            "solver": solver, "variant": "free height" if free_height else "prescribed height",
+            "jit": jit}
 
 
 def machine() -> dict[str, object]:
@@ -76,6 +80,9 @@ def main() -> None:
     parser.add_argument("--fatrop-max-nodes", type=int, default=None,
                         help="fatrop rows (free-height variant) up to this many nodes "
                         "(default 4001; smoke: none)")
+    parser.add_argument("--jit-max-nodes", type=int, default=None,
+                        help="rows with compiled NLP functions up to this many nodes "
+                        "(default 1601; smoke: none)")
     parser.add_argument("--smoke", action="store_true", help="coarse grids, one run each")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" /
                         "nlp_scaling.json")
@@ -84,6 +91,8 @@ def main() -> None:
         args.dt, args.repeats, args.baseline_max_nodes = [0.1, 0.05], 1, 400
     if args.fatrop_max_nodes is None:
         args.fatrop_max_nodes = 0 if args.smoke else 4001
+    if args.jit_max_nodes is None:
+        args.jit_max_nodes = 0 if args.smoke else 1601
 
     rows = []
     for dt in args.dt:
@@ -96,19 +105,31 @@ def main() -> None:
             rows.append(measure(dt, args.repeats, assembled=False, solver="fatrop",
                                 free_height=True))
             rows.append(measure(dt, args.repeats, assembled=True, free_height=True))
+        if nodes <= args.jit_max_nodes:
+            plain = rows[[r["dt_s"] for r in rows].index(dt)]  # assembled, prescribed height
+            rows.append(measure(dt, args.repeats, assembled=True, jit=True))
+            saved = plain["solve_s"] - rows[-1]["solve_s"]
+            extra = rows[-1]["setup_s"] - plain["setup_s"]
+            rows[-1]["jit_break_even_solves"] = extra / saved if saved > 0 else None
     print(f"seed 002 walk, {PROBLEM.name}; medians of {args.repeats} run(s); "
           f"{machine()['cpus']} CPUs, {machine()['platform']}")
-    print(f"{'dt [ms]':>8} {'nodes':>7} {'solver':>7} {'height':>10} {'derivatives':>12} "
+    print(f"{'dt [ms]':>8} {'nodes':>7} {'solver':>7} {'height':>10} {'derivatives':>15} "
           f"{'build [s]':>10} {'setup [s]':>10} "
           f"{'solve [s]':>10} {'total [s]':>10} {'iters':>6} {'us/node':>8}  status")
     for r in rows:
         per_node = 1e6 * float(r["total_s"]) / float(r["nodes"])
         kind = "assembled" if r["assembled_derivatives"] else "casadi AD"
+        kind += " + jit" if r.get("jit") else ""
         height = r["variant"].split()[0]
         print(f"{1e3 * float(r['dt_s']):8.1f} {r['nodes']:7d} {r['solver']:>7} {height:>10} "
-              f"{kind:>12} {r['build_s']:10.3f} "
+              f"{kind:>15} {r['build_s']:10.3f} "
               f"{r['setup_s']:10.3f} {r['solve_s']:10.3f} {r['total_s']:10.3f} "
               f"{r['iterations']:6.0f} {per_node:8.0f}  {r['status']}")
+    for r in rows:
+        if r.get("jit"):
+            even = r["jit_break_even_solves"]
+            print(f"jit at {r['nodes']} nodes: compiling pays for itself after "
+                  + (f"{even:.1f} solves of one cached solver" if even else "no number of solves"))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"machine": machine(), "date": time.strftime("%Y-%m-%d"),
                                     "rows": rows}, indent=2) + "\n")

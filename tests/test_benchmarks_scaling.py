@@ -87,9 +87,9 @@ def test_fatrop_rows_on_the_free_height_variant(tmp_path: Path) -> None:
         ("fatrop", "free height"), ("ipopt", "free height"), ("ipopt", "prescribed height")}
 
 
-def test_nlp_scaling_fatrop_rows(tmp_path: Path) -> None:
+def test_nlp_scaling_fatrop_and_jit_rows(tmp_path: Path) -> None:
     _, data = run_benchmark_smoke("nlp_scaling.py", tmp_path / "nlp_scaling.json",
-                                  "--fatrop-max-nodes", "200")
+                                  "--fatrop-max-nodes", "200", "--jit-max-nodes", "200")
     rows = data["rows"]
     fatrop = [r for r in rows if r["solver"] == "fatrop"]
     # Smoke grids are 161 and 321 nodes: fatrop (and its Ipopt companion) on the first only.
@@ -99,3 +99,16 @@ def test_nlp_scaling_fatrop_rows(tmp_path: Path) -> None:
     companion = [r for r in rows if r["solver"] == "ipopt" and r["variant"] == "free height"]
     assert [r["nodes"] for r in companion] == [161]
     assert companion[0]["status"] == "Solve_Succeeded"
+    # The compiled functions are the same functions: same iterations as the plain row.
+    jit = [r for r in rows if r["jit"]]
+    assert [r["nodes"] for r in jit] == [161]
+    plain = next(r for r in rows if r["nodes"] == 161 and r["solver"] == "ipopt"
+                 and r["assembled_derivatives"] and not r["jit"]
+                 and r["variant"] == "prescribed height")
+    assert jit[0]["iterations"] == plain["iterations"]
+    saved = plain["solve_s"] - jit[0]["solve_s"]
+    if saved > 0:
+        assert jit[0]["jit_break_even_solves"] == pytest.approx(
+            (jit[0]["setup_s"] - plain["setup_s"]) / saved)
+    else:
+        assert jit[0]["jit_break_even_solves"] is None
