@@ -74,8 +74,14 @@ def footholds(problem: GaitProblem) -> list[tuple[str, float, float, float, floa
 
 
 def soles(problem: GaitProblem) -> dict[str, np.ndarray]:
-    """Sole corners relative to the ankle; the outer edge is +y on the left foot."""
+    """Sole corners relative to the ankle; the outer edge is +y on the left foot.
+
+    An explicit ``foot.vertices`` is the left sole as written and its mirror image (y -> -y).
+    """
     f = problem.foot
+    if f.vertices is not None:
+        left = np.array(f.vertices, dtype=float)
+        return {"left": left, "right": left * [1.0, -1.0]}
     return {"left": np.array([[-f.heel, -f.inner], [f.toe, -f.inner], [f.toe, f.outer],
                               [-f.heel, f.outer]]),
             "right": np.array([[-f.heel, -f.outer], [f.toe, -f.outer], [f.toe, f.inner],

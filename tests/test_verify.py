@@ -129,6 +129,27 @@ def test_seed002_model_and_balance_weight(verified: dict[str, Verification]) -> 
         assert err is not None and "t = " in str(err) and err.task in str(err)
 
 
+def test_seed002_walk_verifies_with_the_hips_where_the_nlp_puts_them(
+        verified: dict[str, Verification], bundled: dict[str, Solved]) -> None:
+    """Issue 4: the seed 002 walk is verified; forward kinematics of the IK's configurations
+    puts the hip centre at the NLP's hips (CoM - hip_offset, to the 0.1 mm the model and the
+    problem agree on) and the CoM horizontally on the plan, its height within 1 cm."""
+    v = verified["seed002_biped14_walk"]
+    sol = bundled["seed002_biped14_walk"].outcome.solution
+    assert v.ok, v.reasons
+    model = v.model.model
+    data = model.createData()
+    hips = [model.getFrameId(v.model.left_hip), model.getFrameId(v.model.right_hip)]
+    for k in range(0, len(v.t), 5):
+        pin.framesForwardKinematics(model, data, v.q[k])
+        com = pin.centerOfMass(model, data, v.q[k])
+        centre = 0.5 * (data.oMf[hips[0]].translation + data.oMf[hips[1]].translation)
+        np.testing.assert_allclose(centre, 0.5 * (sol.hip_left[k] + sol.hip_right[k]), atol=1e-4)
+        np.testing.assert_allclose(com[:2], sol.com[k, :2], atol=1e-9)
+        assert abs(com[2] - sol.com[k, 2]) < 0.01
+        assert v.ik.com_height_error[k] == pytest.approx(sol.com[k, 2] - com[2], abs=1e-9)
+
+
 def test_save_writes_the_contract(verified: dict[str, Verification], tmp_path: Path) -> None:
     v = verified["seed001_human_like_sec4"]
     path = v.save(tmp_path)
