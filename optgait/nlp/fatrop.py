@@ -29,9 +29,10 @@ validation):
 - a periodic boundary, whose rows couple the first stage to the last (not stage-wise);
 - a free amplitude ``D`` (a global variable), which needs ``com_height`` anyway.
 
-CasADi differentiates the constraint graph itself here: the fatrop interface has no
-``jac_g``/``hess_lag`` options, so the assembled per-node derivatives of
-:mod:`optgait.nlp.derivatives` are not used and the set-up is slower than Ipopt's.
+CasADi differentiates the constraint graph itself here (expanded to SX): the fatrop interface
+has no ``jac_g``/``hess_lag`` options, so the assembled per-node derivatives of
+:mod:`optgait.nlp.derivatives` are not used and the set-up is much slower than Ipopt's
+(7.4 s against 0.6 s at 801 nodes).
 """
 
 from __future__ import annotations
@@ -183,6 +184,10 @@ class FatropSolver:
         n = nlp.layout.n
         opts: dict[str, Any] = {"structure_detection": "manual", "N": n - 1, "nx": [N_STATES] * n,
                 "nu": [form.nu] * n, "ng": form.ng, "print_time": False,
+                # SX functions evaluate 10 times faster here than the MX maps: at 801 nodes
+                # (111 iterations) Hessian and Jacobian evaluations took 1.0 instead of
+                # 11.6 s and the solve 4.1 instead of 15.9 s; the set-up 7.4 instead of 9.2 s.
+                "expand": True,
                 "fatrop": fatrop_options(nlp.problem.solver)}
         problem: dict[str, Any] = {"x": nlp.w, "f": nlp.f, "g": form.g, "p": nlp.p}
         function = ca.nlpsol("gait_fatrop", "fatrop", problem, opts)
