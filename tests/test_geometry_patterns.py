@@ -120,11 +120,16 @@ def test_double_support_polygon_is_the_hull_of_both_soles(name: str) -> None:
     candidates = np.flatnonzero(both & (stagger > 0.05))
     assert len(candidates), "the schedule must have a staggered double support"
     k = int(candidates[0])
-    corners = np.vstack([
-        oracles.sole_corners(sch.ankle_left[k, :2], foot.heel, foot.toe, foot.inner,
-                             foot.outer, left=True),
-        oracles.sole_corners(sch.ankle_right[k, :2], foot.heel, foot.toe, foot.inner,
-                             foot.outer, left=False)])
+    if foot.vertices is not None:  # an explicit sole: the left as given, the right mirrored
+        sole = np.array(foot.vertices)
+        corners = np.vstack([sch.ankle_left[k, :2] + sole,
+                             sch.ankle_right[k, :2] + sole * [1.0, -1.0]])
+    else:
+        corners = np.vstack([
+            oracles.sole_corners(sch.ankle_left[k, :2], foot.heel, foot.toe, foot.inner,
+                                 foot.outer, left=True),
+            oracles.sole_corners(sch.ankle_right[k, :2], foot.heel, foot.toe, foot.inner,
+                                 foot.outer, left=False)])
     vertices, a_ref, b_ref = oracles.hull_halfplanes(corners)
     a, b = sch.polygon_a[k], sch.polygon_b[k]
     real = np.linalg.norm(a, axis=1) > 0.0
