@@ -1,9 +1,10 @@
 """Whole-body inverse kinematics by CoM-Jacobian resolution (the method of seed 001).
 
-The tasks, stacked in this order, are the CoM position (3 rows), the position and orientation
-of each ankle frame (3 + 3 rows each) and the orientation of the trunk frame (3 rows), 18 rows
-in all.  The unknowns are the free-flyer base (6) and the joints on the chains from the root
-to the two ankle frames (the legs).  For the 6-DOF legs of the seed robots the system is
+The tasks (:data:`TASKS`) are the CoM position (3 rows), the position and orientation of each
+ankle frame (3 + 3 rows each) and the orientation of the trunk frame (3 rows), 18 rows in all
+(stacked internally with the CoM height last, see ``_Kinematics``).  The unknowns are the
+free-flyer base (6) and the joints on the chains from the root to the two ankle frames (the
+legs).  For the 6-DOF legs of the seed robots the system is
 square; longer legs take the minimum-norm step.
 
 A model with a balance weight (``WholeBodyModel.balance_joints``, seed 002) also solves those
@@ -23,7 +24,11 @@ Each sample is solved by Gauss-Newton steps with Levenberg-Marquardt damping,
 
     dq = (J^T J + lambda^2 I)^-1 J^T e      (or J^T (J J^T + lambda^2 I)^-1 e, the smaller),
 
-warm-started from the previous two samples' solutions (linear extrapolation).  Joint position
+warm-started from the previous three samples' solutions (quadratic extrapolation on the
+configuration manifold; at 1 ms it often meets the tolerances without a step), with chord
+steps that reuse the last Cholesky factor while it contracts the error by 100 per step
+(see :func:`solve_ik`); the tolerances are always checked on the error evaluated at the
+final configuration.  Joint position
 limits are kept by an active set: a step that would cross a limit stops the joint there, its
 column is removed and the step is solved again for the rest.  A sample has converged when
 every position error is below ``tol_position`` and every orientation error below
