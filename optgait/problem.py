@@ -376,11 +376,12 @@ class Solver:
     """Iteration limit."""
     max_wall_time: float = _num(600.0, "s", gt=0.0)
     """Wall-time limit of one solve [s]; an infeasible problem can otherwise take minutes at
-    fine grids before Ipopt gives up."""
+    fine grids before Ipopt gives up. Ipopt only: fatrop 1.1.8 has no such limit (it stops
+    at ``max_iter``)."""
     tol: float = _num(1e-7, "1", gt=0.0)
-    """Ipopt convergence tolerance."""
+    """Convergence tolerance (Ipopt's ``tol``, fatrop's ``tol``)."""
     print_level: int = field(default=0, metadata={"ge": 0, "le": 12})
-    """Ipopt print level (0: silent)."""
+    """Solver print level (0: silent)."""
     warm_start: WarmStart = WarmStart.LIP
     """Initial guess."""
 
