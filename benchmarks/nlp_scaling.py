@@ -4,10 +4,11 @@ For each grid: time to build the NLP expressions, to set up the Ipopt solver (de
 sparsity), to solve, and Ipopt's iterations; medians over ``--repeats`` runs in this one
 process. The baseline, in the same process, lets CasADi differentiate the whole graph
 instead of assembling per-node derivatives (``--baseline-max-nodes`` limits it to the grids
-where it finishes in reasonable time). With ``--fatrop-max-nodes`` (default 4001 in full
-mode, off in smoke mode) the grids up to that size also get fatrop rows: fatrop does not take
-the prescribed CoM height (``optgait.nlp.fatrop``), so those rows, and an Ipopt row on the
-same variant beside them, solve the walk with ``constraints.com_height.enabled = false``.
+where it finishes in reasonable time). With ``--fatrop-max-nodes`` (default 1601 in full
+mode, off in smoke mode; fatrop's set-up grows with the square of the nodes) the grids up to
+that size also get fatrop rows: fatrop does not take the prescribed CoM height
+(``optgait.nlp.fatrop``), so those rows, and an Ipopt row on the same variant beside them,
+solve the walk with ``constraints.com_height.enabled = false``.
 ``--jit-max-nodes`` (default 1601 in full mode, off in smoke mode) adds rows with the NLP
 functions compiled at set-up (``SolverCache(jit=True)``) and prints after how many solves of
 one cached solver the compilation has paid for itself.
@@ -79,7 +80,7 @@ def main() -> None:
                         help="run the CasADi-AD baseline up to this many nodes")
     parser.add_argument("--fatrop-max-nodes", type=int, default=None,
                         help="fatrop rows (free-height variant) up to this many nodes "
-                        "(default 4001; smoke: none)")
+                        "(default 1601; smoke: none)")
     parser.add_argument("--jit-max-nodes", type=int, default=None,
                         help="rows with compiled NLP functions up to this many nodes "
                         "(default 1601; smoke: none)")
@@ -90,7 +91,7 @@ def main() -> None:
     if args.smoke:
         args.dt, args.repeats, args.baseline_max_nodes = [0.1, 0.05], 1, 400
     if args.fatrop_max_nodes is None:
-        args.fatrop_max_nodes = 0 if args.smoke else 4001
+        args.fatrop_max_nodes = 0 if args.smoke else 1601
     if args.jit_max_nodes is None:
         args.jit_max_nodes = 0 if args.smoke else 1601
 

@@ -14,7 +14,8 @@ from a change in the iteration count. The goal of the benchmark issue is linear 
 
 ``--solvers ipopt fatrop`` adds fatrop rows; fatrop does not take the prescribed CoM height
 (``optgait.nlp.fatrop``), so its rows, and Ipopt rows on the same variant for comparison, solve
-the walk with ``constraints.com_height.enabled = false`` ("free height").
+the walk with ``constraints.com_height.enabled = false`` ("free height"). fatrop's set-up grows
+with the square of the nodes (25.6 s at 1,601), so its points stop at ``--fatrop-max-nodes``.
 
     python benchmarks/scaling.py             # full sweeps (minutes; run on a quiet machine)
     python benchmarks/scaling.py --smoke     # coarse grids, seconds (run by the tests)
@@ -37,7 +38,7 @@ import numpy as np
 
 from optgait.nlp import build_nlp
 from optgait.nlp.solve import SolverCache, solve
-from optgait.problem import SolverName, load_problem
+from optgait.problem import SolverName, load_problem, total_duration
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed002_biped14_walk.toml"
@@ -83,6 +84,12 @@ def measure(n_steps: int, dt: float, solver: str, repeats: int,
             "status": statuses[-1], "all_solved": all(s == statuses[0] for s in statuses)
             and statuses[0] in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
             "repeats": repeats}
+
+
+def nodes_of(n_steps: int, dt: float) -> int:
+    """Nodes of the walk with ``n_steps`` steps on a ``dt`` grid (without building it)."""
+    problem = load_problem(PROBLEM, {"gait.n_steps": n_steps, "discretisation.dt": dt})
+    return round(total_duration(problem) / dt) + 1
 
 
 def fit_exponent(nodes: list[int], seconds: list[float]) -> dict[str, float]:
@@ -179,6 +186,8 @@ def main() -> None:
     parser.add_argument("--solvers", nargs="+", default=[SolverName.IPOPT.value],
                         choices=[s.value for s in SolverName])
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--fatrop-max-nodes", type=int, default=2000,
+                        help="skip fatrop on grids larger than this")
     parser.add_argument("--free-height", action="store_true",
                         help="every solver on the free-height variant (fatrop always is)")
     parser.add_argument("--smoke", action="store_true", help="coarse grids, one run each")
@@ -206,6 +215,8 @@ def main() -> None:
         # loading (2.5 s here), which would otherwise land on the smallest grid.
         measure(min(args.steps), max([*args.dt, args.steps_dt]), solver, 1, free_height)
         for sweep, n_steps, dt in plan:
+            if solver == SolverName.FATROP.value and nodes_of(n_steps, dt) > args.fatrop_max_nodes:
+                continue
             row = {"sweep": sweep, **measure(n_steps, dt, solver, args.repeats, free_height)}
             rows.append(row)
             height = "free" if free_height else "prescribed"

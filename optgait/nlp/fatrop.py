@@ -32,7 +32,12 @@ validation):
 CasADi differentiates the constraint graph itself here (expanded to SX): the fatrop interface
 has no ``jac_g``/``hess_lag`` options, so the assembled per-node derivatives of
 :mod:`optgait.nlp.derivatives` are not used and the set-up is much slower than Ipopt's
-(7.4 s against 0.6 s at 801 nodes).
+(7.4 s against 0.6 s at 801 nodes). Worse, the set-up grows with the square of the nodes
+(6.8 s at 801, 25.6 s at 1,601 nodes, against 0.4 and 0.6 s for Ipopt): the symbolic
+derivatives take 1.3 s at 801 nodes, and backtraces sampled during the set-up sit in
+``casadi::FatropInterface::blocksparsity``, which builds each block pattern by assigning the
+blocks one by one into a sparse matrix (``Matrix<double>::set``). That is inside CasADi 3.8.2;
+fatrop is therefore no route to the 16,000-node goal yet.
 """
 
 from __future__ import annotations
