@@ -50,9 +50,8 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
         nlp = build_nlp(problem)
         build.append(time.perf_counter() - start)
         cache = SolverCache(assembled_derivatives=assembled, jit=jit)
-        _, setup_s = cache.get(nlp)
-        setup.append(setup_s)
-        result = solve(nlp, cache)
+        result = solve(nlp, cache)  # creates the solver: its set-up time is in the result
+        setup.append(result.setup_s)
         solve_s.append(result.solve_s)
         iters.append(result.iterations)
         status = result.return_status
