@@ -8,8 +8,10 @@ hold no global state, need no display and are safe in parallel workers.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -39,6 +41,11 @@ SOLE_GID = "sole"
 
 _SAME_POINT = 1e-9
 """Ankle displacement [m] below which two contact nodes stand on the same foothold."""
+
+BAND_LABEL = "allowed band, r_min to r_max"
+"""Legend label of the shaded annulus of the stability-circle figure."""
+TOUCHDOWN_OWN = "touchdown of this foot"
+TOUCHDOWN_OTHER = "touchdown of the other foot"
 
 
 def footholds(contact: NDArray[np.bool_], ankle: Array) -> list[tuple[int, int]]:
@@ -280,28 +287,55 @@ def _stance_points(rel: Array, contact: NDArray[np.bool_], ankle: Array) -> Arra
     return np.concatenate([rel[a:b] for a, b in holds]) if holds else np.empty((0, 2))
 
 
+def circle_in_view(r: float, window: tuple[float, float, float, float]) -> bool:
+    """Whether the circle of radius ``r`` [m] about the origin crosses the view ``window``.
+
+    ``window`` is (x0, x1, z0, z1) [m]. The circle passes through the rectangle exactly when
+    ``r`` lies between the rectangle's nearest and farthest distances from the origin.
+    """
+    x0, x1, z0, z1 = window
+    near = float(np.hypot(np.clip(0.0, x0, x1), np.clip(0.0, z0, z1)))
+    far = float(max(np.hypot(x, z) for x in (x0, x1) for z in (z0, z1)))
+    return r > 0.0 and near <= r <= far
+
+
 def _stability_panel(ax: Axes, sol: Solution, side: str, colour: str,
                      contact: NDArray[np.bool_], ankle: Array, hip: Array,
-                     window: tuple[float, float, float, float]) -> None:
-    """One leg's hip-relative-to-stance-ankle path in the sagittal plane."""
+                     window: tuple[float, float, float, float]) -> list[tuple[Artist, str]]:
+    """One leg's hip-relative-to-stance-ankle path; return (handle, label) of what it drew.
+
+    A circle is drawn only where it crosses the view, so the legend never names a line
+    that is not in the picture.
+    """
     r_min, r_max = (float(r) for r in sol.annulus)
     rel = _sagittal(hip, ankle)
     x0, x1, z0, z1 = window
+    drawn: list[tuple[Artist, str]] = []
 
     if r_max > r_min:
-        ax.add_patch(Annulus((0.0, 0.0), r_max, r_max - r_min, facecolor="0.6", alpha=0.15,
-                             edgecolor="none", zorder=0, label="annulus r_min..r_max"))
-    ax.add_patch(Circle((0.0, 0.0), r_max, fill=False, edgecolor="0.3", linestyle="--",
-                        linewidth=1.1, zorder=1, label=f"r_max = {r_max:.3f} m"))
-    ax.add_patch(Circle((0.0, 0.0), r_min, fill=False, edgecolor="0.3", linestyle=":",
-                        linewidth=1.1, zorder=1, label=f"r_min = {r_min:.3f} m"))
+        band = Annulus((0.0, 0.0), r_max, r_max - r_min, facecolor="0.6", alpha=0.15,
+                       edgecolor="none", zorder=0, label=BAND_LABEL)
+        ax.add_patch(band)
+        drawn.append((band, BAND_LABEL))
+    circles: tuple[tuple[float, Literal["--", ":"], str], ...] = (
+        (r_max, "--", "r_max"), (r_min, ":", "r_min"))
+    for r, style, name in circles:
+        if circle_in_view(r, window):
+            label = f"{name} = {r:.3f} m"
+            ax.add_patch(Circle((0.0, 0.0), r, fill=False, edgecolor="0.3", linestyle=style,
+                                linewidth=1.1, zorder=1, label=label))
+            drawn.append((Line2D([], [], color="0.3", linestyle=style, linewidth=1.1), label))
     if x0 <= 0.0 <= x1 and z0 <= 0.0 <= z1:
-        ax.plot([0.0], [0.0], marker="^", color="0.2", linestyle="none", markersize=7,
-                label="stance ankle", zorder=3)
+        marker = ax.plot([0.0], [0.0], marker="^", color="0.2", linestyle="none",
+                         markersize=7, label="stance ankle", zorder=3)[0]
+        drawn.append((marker, "stance ankle"))
 
     for k, (start, stop) in enumerate(footholds(contact, ankle)):
-        ax.plot(rel[start:stop, 0], rel[start:stop, 1], color=colour, linewidth=1.5,
-                zorder=4, label=f"{side} hip, {side} foot in contact" if k == 0 else None)
+        label = f"{side} hip (foot in contact)"
+        line = ax.plot(rel[start:stop, 0], rel[start:stop, 1], color=colour, linewidth=1.5,
+                       zorder=4, label=label if k == 0 else f"_{label}")[0]
+        if k == 0:
+            drawn.append((line, label))
 
     on = np.asarray(contact, dtype=bool)
     own_flags, other_flags = ((sol.touchdown_left, sol.touchdown_right) if side == "left"
@@ -310,25 +344,29 @@ def _stability_panel(ax: Axes, sol: Solution, side: str, colour: str,
     other = np.flatnonzero(np.asarray(other_flags, dtype=bool) & on)
     if len(own):
         ax.plot(rel[own, 0], rel[own, 1], marker="o", color=colour, linestyle="none",
-                markersize=7, zorder=5)
+                markersize=7, zorder=5, label=TOUCHDOWN_OWN)
     if len(other):
         ax.plot(rel[other, 0], rel[other, 1], marker="o", markerfacecolor="white",
-                markeredgecolor=colour, linestyle="none", markersize=7, zorder=5)
+                markeredgecolor=colour, linestyle="none", markersize=7, zorder=5,
+                label=TOUCHDOWN_OTHER)
 
     ax.set_xlim(x0, x1)
     ax.set_ylim(z0, z1)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("hip x - ankle x [m]")
-    ax.set_ylabel("hip above ankle in the leg plane, sqrt(dy^2 + dz^2) [m]")
-    ax.set_title(f"{side.capitalize()} leg")
+    ax.set_xlabel("hip x \N{MINUS SIGN} ankle x [m]")
+    ax.set_title(f"{side.capitalize()} leg", fontsize="medium")
     ax.grid(True, linewidth=0.4, alpha=0.5)
+    return drawn
 
 
 def stability_circle_figure(sol: Solution) -> Figure:
-    """Hip relative to the stance ankle (sagittal plane) inside the stability annulus.
+    """Hip relative to the stance ankle (leg plane) inside the stability annulus.
 
     One panel per leg, only at nodes where that foot is in contact; both panels share one
-    view, zoomed on the paths and the nearest circle (see :func:`_window`).
+    view, zoomed on the paths and the nearest circle (see :func:`_window`). The vertical
+    axis is sqrt(dy^2 + dz^2) of the hip-minus-ankle vector (see :func:`_sagittal`), so the
+    distance from the origin is the 3-D leg length the annulus bounds. Labels are short and
+    the legend sits below the panels, outside the data.
     """
     r_min, r_max = (float(r) for r in sol.annulus)
     legs = (("left", LEFT_COLOUR, sol.contact_left, sol.ankle_left, sol.hip_left),
@@ -338,23 +376,27 @@ def stability_circle_figure(sol: Solution) -> Figure:
     window = _window(stance, r_min, r_max)
 
     x0, x1, z0, z1 = window
-    height = float(np.clip(4.5 * (z1 - z0) / max(x1 - x0, 1e-9) + 1.7, 3.5, 8.0))
+    height = float(np.clip(4.5 * (z1 - z0) / max(x1 - x0, 1e-9) + 2.2, 3.8, 8.5))
     fig = _new_figure(11.0, height)
-    axes = fig.subplots(1, 2)
+    axes = fig.subplots(1, 2, sharey=True)
+    entries: dict[str, Artist] = {}
     for ax, (side, colour, contact, ankle, hip) in zip(axes, legs, strict=True):
-        _stability_panel(ax, sol, side, colour, contact, ankle, hip, window)
-    handles, labels = axes[0].get_legend_handles_labels()
-    right_handles, right_labels = axes[1].get_legend_handles_labels()
-    handles += [h for h, lab in zip(right_handles, right_labels, strict=True)
-                if lab.startswith("right")]
-    labels += [lab for lab in right_labels if lab.startswith("right")]
-    handles += [Line2D([], [], marker="o", color="0.3", linestyle="none", markersize=7),
-                Line2D([], [], marker="o", markerfacecolor="white", markeredgecolor="0.3",
-                       linestyle="none", markersize=7)]
-    labels += ["touchdown: this foot lands", "touchdown: the other foot lands"]
-    fig.legend(handles, labels, loc="outside lower center", ncol=4, frameon=False,
-               fontsize="small")
-    fig.suptitle(f"Stability circle: r_min = {r_min:.3f} m, r_max = {r_max:.3f} m")
+        for handle, label in _stability_panel(ax, sol, side, colour, contact, ankle, hip,
+                                              window):
+            entries.setdefault(label, handle)
+    axes[0].set_ylabel("\N{SQUARE ROOT}(dy\N{SUPERSCRIPT TWO} + dz\N{SUPERSCRIPT TWO}) [m]")
+    axes[1].tick_params(labelleft=False)
+    entries[TOUCHDOWN_OWN] = Line2D([], [], marker="o", color="0.3", linestyle="none",
+                                    markersize=7)
+    entries[TOUCHDOWN_OTHER] = Line2D([], [], marker="o", markerfacecolor="white",
+                                      markeredgecolor="0.3", linestyle="none", markersize=7)
+    fig.legend(list(entries.values()), list(entries), loc="outside lower center", ncol=4,
+               frameon=False, fontsize="small")
+    hidden = [f"{name} = {r:.3f} m" for name, r in (("r_min", r_min), ("r_max", r_max))
+              if not circle_in_view(r, window)]
+    note = f" ({', '.join(hidden)}: outside the view)" if hidden else ""
+    fig.suptitle(f"Hip relative to the stance ankle, in the leg plane{note}",
+                 fontsize="medium")
     return fig
 
 

@@ -3,9 +3,10 @@
 Each function takes a mapping of those arrays (``np.load("wholebody.npz")`` or
 ``Verification.arrays()``): joint torques per leg and of the balance weight (as seed 002
 Fig. 10), normal forces at the sole points with the friction bound (Fig. 11), a stick diagram
-of the walk from the side, the front and above (Fig. 12), and the planned versus the
-whole-body ZMP.  Figures use :class:`matplotlib.figure.Figure` with the Agg canvas; no
-``pyplot``.
+of the walk from the side and the front (Fig. 12) with a top view of the footholds and the
+CoM and ZMP paths, and the planned versus the whole-body ZMP.  Figures use
+:class:`matplotlib.figure.Figure` with the Agg canvas; no ``pyplot``. Every drawn line has a
+legend entry and legends sit outside the data.
 """
 
 from __future__ import annotations
@@ -14,9 +15,16 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Polygon
 from numpy.typing import NDArray
+
+from optgait import geometry
 
 Array = NDArray[np.float64]
 
@@ -25,6 +33,14 @@ DPI = 150
 
 LEFT_COLOUR = "tab:blue"
 RIGHT_COLOUR = "tab:red"
+COM_COLOUR = "tab:green"
+WHOLEBODY_COLOUR = "tab:purple"
+
+LIMIT_LABEL = "\N{PLUS-MINUS SIGN} effort limit"
+"""Legend label of the dotted effort-limit lines of :func:`torques_figure`."""
+STICK_LABEL = "body at snapshots (light: early, dark: late)"
+"""Legend label of the stick lines of :func:`stick_figure`."""
+COM_LABEL = "CoM planned"
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -59,25 +75,40 @@ def torque_groups(data: Mapping[str, np.ndarray]) -> dict[str, list[int]]:
 
 
 def torques_figure(data: Mapping[str, np.ndarray]) -> Figure:
-    """Joint torques over time, one panel per leg and one for the balance weight."""
+    """Joint torques over time, one panel per leg and one for the balance weight.
+
+    A joint's effort limit (dotted, in the joint's colour, at plus and minus the limit) is
+    drawn when its torque exceeds half of it. Each panel's legend sits to the right of the
+    data, so no curve is hidden.
+    """
     t = np.asarray(data["t"])
     tau = np.asarray(data["tau"])[:, 6:]
     names = _names(data, "joint_names")
     limit = np.asarray(data["effort_limit"])[6:] if "effort_limit" in data else None
     groups = torque_groups(data)
-    fig = _new_figure(8.0, 2.2 * len(groups) + 0.4)
+    fig = _new_figure(10.0, 2.2 * len(groups) + 0.4)
     axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (group, cols) in zip(axes, groups.items(), strict=True):
+        bounds: list[float] = []
+        colours: list[str] = []
         for i in cols:
             line = ax.plot(t, tau[:, i], lw=1.0, label=names[i])[0]
             if limit is not None and np.isfinite(limit[i]) and limit[i] > 0 and \
                     np.abs(tau[:, i]).max() > 0.5 * limit[i]:
-                ax.axhline(limit[i], color=line.get_color(), ls=":", lw=0.8)
-                ax.axhline(-limit[i], color=line.get_color(), ls=":", lw=0.8)
+                bounds += [float(limit[i]), -float(limit[i])]
+                colours += [to_hex(line.get_color())] * 2
+        handles, labels = ax.get_legend_handles_labels()
+        if bounds:
+            ax.hlines(bounds, float(t[0]), float(t[-1]), colors=colours, linestyles=":",
+                      lw=0.8, label=LIMIT_LABEL)
+            handles.append(Line2D([], [], color="0.3", ls=":", lw=0.8))
+            labels.append(LIMIT_LABEL)
         ax.set_ylabel("torque [N m]")
         ax.set_title(group, fontsize=9)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6, ncol=3, loc="upper right")
+        ax.margins(x=0.0)
+        ax.legend(handles, labels, fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5),
+                  frameon=False)
     axes[-1].set_xlabel("t [s]")
     return fig
 
@@ -114,30 +145,93 @@ def sole_forces_figure(data: Mapping[str, np.ndarray]) -> Figure:
     return fig
 
 
+def _segments(points: Array, parents: NDArray[np.int64], i: int, j: int) -> Array:
+    """Bone segments (S * bones, 2, 2) of every snapshot, projected on axes ``i`` and ``j``."""
+    child = np.flatnonzero(parents >= 0)
+    ends = np.stack([points[:, parents[child]], points[:, child]], axis=2)  # (S, B, 2, 3)
+    return ends[..., [i, j]].reshape(-1, 2, 2)
+
+
+def sole_prints(data: Mapping[str, np.ndarray]) -> dict[str, list[Array]]:
+    """Sole outlines (k, 2) on the ground [m] per foot, one per distinct foothold.
+
+    Read from the stick snapshots: their last points are the left then the right sole
+    points in the world, and a snapshot draws a foot's sole when that foot is in contact at
+    the snapshot's sample. Outlines closer than 1 mm to one already found are left out.
+    """
+    points = np.asarray(data["stick_points"], dtype=float)
+    index = np.asarray(data["stick_index"], dtype=int)
+    n_left = len(np.asarray(data["sole_points_left"]))
+    n_right = len(np.asarray(data["sole_points_right"]))
+    total = points.shape[1]
+    slices = {"left": slice(total - n_left - n_right, total - n_right),
+              "right": slice(total - n_right, total)}
+    prints: dict[str, list[Array]] = {"left": [], "right": []}
+    for side, cut in slices.items():
+        contact = np.asarray(data[f"contact_{side}"], dtype=bool)
+        seen: list[Array] = []
+        for snap, sample in zip(points, index, strict=True):
+            if not contact[sample]:
+                continue
+            xy = snap[cut, :2]
+            centre = xy.mean(axis=0)
+            if any(np.hypot(*(centre - c)) < 1e-3 for c in seen):
+                continue
+            seen.append(centre)
+            prints[side].append(geometry.convex_hull(xy))
+    return prints
+
+
 def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
-    """Stick diagram of snapshots from the side (x-z), the front (y-z) and above (x-y)."""
-    points = np.asarray(data["stick_points"])  # (S, P, 3)
+    """Stick diagram from the side (x-z) and the front (y-z), and the walk seen from above.
+
+    Side and front show the body at every snapshot, light (early) to dark (late), with the
+    planned CoM. The top view (x-y) shows no sticks: the sole outlines of the footholds,
+    the planned CoM path and the planned and whole-body ZMP paths. One legend below all.
+    """
+    points = np.asarray(data["stick_points"], dtype=float)  # (S, P, 3)
     parents = np.asarray(data["stick_parents"], dtype=int)  # (P,)
-    fig = _new_figure(11.0, 4.0)
+    com = np.asarray(data["com_planned"], dtype=float) if "com_planned" in data else None
+    fig = _new_figure(12.0, 4.6)
     axes = fig.subplots(1, 3)
-    views = (("side", 0, 2, "x [m]", "z [m]"), ("front", 1, 2, "y [m]", "z [m]"),
-             ("above", 0, 1, "x [m]", "y [m]"))
     shades = np.linspace(0.75, 0.0, len(points))
-    for ax, (title, i, j, xl, yl) in zip(axes, views, strict=True):
-        for snap, shade in zip(points, shades, strict=True):
-            for p, parent in enumerate(parents):
-                if parent < 0:
-                    continue
-                ax.plot([snap[parent, i], snap[p, i]], [snap[parent, j], snap[p, j]],
-                        color=str(shade), lw=0.8)
-        if "com_planned" in data and len(data["com_planned"]):
-            com = np.asarray(data["com_planned"])
-            ax.plot(com[:, i], com[:, j], color="tab:green", lw=1.0, label="CoM")
+    for ax, (title, i, j) in zip(axes[:2], (("side", 0, 2), ("front", 1, 2)), strict=True):
+        segments = _segments(points, parents, i, j)
+        bones = int(np.count_nonzero(parents >= 0))
+        colours = [str(s) for s in np.repeat(shades, bones)]
+        ax.add_collection(LineCollection(list(segments), colors=colours, linewidths=0.8,
+                                         label=STICK_LABEL))
+        if com is not None and len(com):
+            ax.plot(com[:, i], com[:, j], color=COM_COLOUR, lw=1.2, label=COM_LABEL)
+        ax.autoscale_view()
         ax.set_title(title, fontsize=9)
-        ax.set_xlabel(xl)
-        ax.set_ylabel(yl)
+        ax.set_xlabel(f"{'xy'[i]} [m]")
+        ax.set_ylabel("z [m]")
+
+    ax = axes[2]
+    for side, colour in (("left", LEFT_COLOUR), ("right", RIGHT_COLOUR)):
+        for k, outline in enumerate(sole_prints(data)[side]):
+            ax.add_patch(Polygon(outline, closed=True, facecolor=colour, alpha=0.25,
+                                 edgecolor=colour, lw=1.0,
+                                 label=f"{side} sole" if k == 0 else f"_{side} sole"))
+    if com is not None and len(com):
+        ax.plot(com[:, 0], com[:, 1], color=COM_COLOUR, lw=1.2, label=COM_LABEL)
+    ax.plot(*np.asarray(data["zmp_planned"])[:, :2].T, color="black", lw=1.0,
+            label="ZMP planned")
+    ax.plot(*np.asarray(data["zmp_wholebody"])[:, :2].T, color=WHOLEBODY_COLOUR, lw=1.0,
+            label="ZMP whole body")
+    ax.autoscale_view()
+    ax.set_title("above", fontsize=9)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    entries: dict[str, Artist] = {}
+    for ax in axes:
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    fig.legend(list(entries.values()), list(entries), loc="outside lower center",
+               ncol=len(entries), frameon=False, fontsize=8)
     return fig
 
 
