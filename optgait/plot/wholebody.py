@@ -35,12 +35,17 @@ LEFT_COLOUR = "tab:blue"
 RIGHT_COLOUR = "tab:red"
 COM_COLOUR = "tab:green"
 WHOLEBODY_COLOUR = "tab:purple"
+POINT_COLOURS = ("tab:orange", "tab:green", "tab:brown", "tab:pink", "tab:olive", "tab:cyan",
+                 "tab:gray", "gold")
+"""Colours of the sole points' normal forces: none is a foot's colour, so the friction
+curves of the figure's legend stay distinct."""
 
 LIMIT_LABEL = "\N{PLUS-MINUS SIGN} effort limit"
 """Legend label of the dotted effort-limit lines of :func:`torques_figure`."""
 STICK_LABEL = "body at snapshots (light: early, dark: late)"
 """Legend label of the stick lines of :func:`stick_figure`."""
 COM_LABEL = "CoM planned"
+PLANNED_LABEL = "planned (point mass)"
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -113,35 +118,49 @@ def torques_figure(data: Mapping[str, np.ndarray]) -> Figure:
     return fig
 
 
+def _figure_legend(fig: Figure, ncol: int | None = None) -> None:
+    """One legend below all panels, each label once, in the order first drawn."""
+    entries: dict[str, Artist] = {}
+    for ax in fig.axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    fig.legend(list(entries.values()), list(entries), loc="outside lower center",
+               ncol=ncol or len(entries), frameon=False, fontsize=8)
+
+
 def sole_forces_figure(data: Mapping[str, np.ndarray]) -> Figure:
-    """Normal forces at the sole points (top) and friction against its bound (bottom)."""
+    """Normal forces at the sole points (top) and friction against its bound (bottom).
+
+    The black horizontal line (``gid`` "zero") marks 0 N, the unilateral bound of a normal
+    force; it is an axis mark and has no legend entry.
+    """
     t = np.asarray(data["t"])
     mu = float(np.asarray(data["mu"]))
     points = _names(data, "sole_point_names")
-    fig = _new_figure(9.0, 5.0)
+    fig = _new_figure(9.0, 5.4)
     axes = fig.subplots(2, 2, sharex=True)
     for col, side, colour in ((0, "left", LEFT_COLOUR), (1, "right", RIGHT_COLOUR)):
         contact = np.asarray(data[f"contact_{side}"], dtype=bool)
         forces = np.where(contact[:, None], np.asarray(data[f"sole_forces_{side}"]), np.nan)
         ax = axes[0, col]
         for j in range(forces.shape[1]):
-            ax.plot(t, forces[:, j], lw=1.0, label=points[j] if j < len(points) else str(j))
-        ax.axhline(0.0, color="black", lw=0.8)
+            ax.plot(t, forces[:, j], lw=1.0, color=POINT_COLOURS[j % len(POINT_COLOURS)],
+                    label=points[j] if j < len(points) else str(j))
+        ax.axhline(0.0, color="black", lw=0.8, gid="zero")
         ax.set_title(f"{side} sole: normal forces", fontsize=9)
         ax.set_ylabel("normal force [N]")
-        ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
         wrench = np.asarray(data[f"wrench_{side}"])
         tangential = np.where(contact, np.hypot(wrench[:, 0], wrench[:, 1]), np.nan)
         bound = np.where(contact, mu * wrench[:, 2], np.nan)
         ax = axes[1, col]
-        ax.plot(t, tangential, color=colour, lw=1.0, label="|F_t|")
+        ax.plot(t, tangential, color=colour, lw=1.0, label=f"|F_t| {side}")
         ax.plot(t, bound, color="black", ls="--", lw=1.0, label=f"mu F_n (mu = {mu:g})")
         ax.set_ylabel("force [N]")
         ax.set_xlabel("t [s]")
         ax.set_title(f"{side} foot: friction", fontsize=9)
-        ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
+    _figure_legend(fig)
     return fig
 
 
@@ -224,14 +243,10 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
     ax.set_title("above", fontsize=9)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    entries: dict[str, Artist] = {}
     for ax in axes:
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
-            entries.setdefault(label, handle)
-    fig.legend(list(entries.values()), list(entries), loc="outside lower center",
-               ncol=len(entries), frameon=False, fontsize=8)
+    _figure_legend(fig)
     return fig
 
 
@@ -240,26 +255,24 @@ def zmp_figure(data: Mapping[str, np.ndarray]) -> Figure:
     t = np.asarray(data["t"])
     planned = np.asarray(data["zmp_planned"])
     whole = np.asarray(data["zmp_wholebody"])
-    fig = _new_figure(10.0, 4.0)
+    fig = _new_figure(10.0, 4.4)
     grid = fig.add_gridspec(2, 2)
     for row, axis in enumerate("xy"):
         ax = fig.add_subplot(grid[row, 0])
-        ax.plot(t, planned[:, row], color="black", lw=1.0, label="planned (point mass)")
-        ax.plot(t, whole[:, row], color="tab:purple", lw=1.0, label="whole body")
+        ax.plot(t, planned[:, row], color="black", lw=1.0, label=PLANNED_LABEL)
+        ax.plot(t, whole[:, row], color=WHOLEBODY_COLOUR, lw=1.0, label="whole body")
         ax.set_ylabel(f"ZMP {axis} [m]")
         ax.grid(alpha=0.3)
-        if row == 0:
-            ax.legend(fontsize=7)
-        else:
+        if row == 1:
             ax.set_xlabel("t [s]")
     ax = fig.add_subplot(grid[:, 1])
-    ax.plot(planned[:, 0], planned[:, 1], color="black", lw=1.0, label="planned")
-    ax.plot(whole[:, 0], whole[:, 1], color="tab:purple", lw=1.0, label="whole body")
+    ax.plot(planned[:, 0], planned[:, 1], color="black", lw=1.0, label=PLANNED_LABEL)
+    ax.plot(whole[:, 0], whole[:, 1], color=WHOLEBODY_COLOUR, lw=1.0, label="whole body")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    _figure_legend(fig)
     return fig
 
 
