@@ -20,9 +20,12 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 from optgait.errors import OptgaitError, ProblemError
+
+if TYPE_CHECKING:
+    from optgait.solution import Solution
 
 BUNDLED = Path(__file__).resolve().parent.parent / "problems"
 
@@ -44,8 +47,9 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--out", help="output directory (default: out/<problem name>)")
     solve.add_argument("--force", action="store_true",
                        help="replace an existing output directory (atomically)")
-    solve.add_argument("--warm-start", metavar="DIR",
-                       help="start from the solution.npz in DIR (resampled onto this grid)")
+    solve.add_argument("--warm-start", metavar="DIR|FILE",
+                       help="start from a solution (an output directory or its "
+                       "solution.npz), resampled onto this grid")
     solve.add_argument("--no-figures", action="store_true", help="skip the figures")
     solve.add_argument("--no-verify", action="store_true",
                        help="skip the whole-body verification (run by default when the "
@@ -127,42 +131,60 @@ def _precheck(args: argparse.Namespace) -> int:
 
 
 def _solve(args: argparse.Namespace) -> int:
-    from optgait.io import atomic_directory
+    from optgait.io import atomic_directory, check_writable
     from optgait.pipeline import run, write_outcome
     from optgait.problem import load_problem, parse_override
 
     overrides = dict(parse_override(text) for text in args.overrides)
     problem = load_problem(args.problem, overrides)
-    out = Path(args.out) if args.out else Path("out") / Path(args.problem).stem
+    shown = args.out if args.out else str(Path("out") / Path(args.problem).stem)
     # Refuse a bad output directory before spending time on the solve.
-    if out.exists() and (not out.is_dir() or not args.force):
-        with atomic_directory(out, overwrite=args.force):
+    out = check_writable(shown)
+    if out.exists() and not args.force:
+        with atomic_directory(out, overwrite=False):
             pass
+    if not args.no_verify and problem.robot.model.value != "none":
+        from optgait.wholebody.verify_command import model_from_file
+
+        model_from_file(problem, args.problem)  # a bad URDF or frame: refused before solving
     warm = None
     if args.warm_start:
         from optgait.nlp.build import guess_from_solution
-        from optgait.solution import Solution
 
-        path = Path(args.warm_start) / "solution.npz"
-        try:
-            previous = Solution.load(path)
-        except (OSError, KeyError, ValueError) as exc:
-            raise ProblemError("--warm-start", str(path), f"cannot read a solution ({exc})") \
-                from None
-        warm = guess_from_solution(problem, previous)
+        warm = guess_from_solution(problem, _warm_solution(args.warm_start))
     outcome = _interruptible(lambda: run(problem, warm=warm, verify=not args.no_verify))
     write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures)
     verified = outcome.verification is None or outcome.verification.ok
     code = 0 if outcome.status == "solved" and verified else 1
     if not args.quiet or code:
         try:
+            files = ["solution.npz", "report.json"]
+            if outcome.verification is not None:
+                files += ["wholebody.npz", f"{outcome.verification.model.name}.urdf"]
+            if not args.no_figures:
+                files.append("figures/")
             print(outcome.summary())
-            print(f"  results   {out}/ (solution.npz, report.json"
-                  f"{', wholebody.npz' if outcome.verification else ''}"
-                  f"{', figures/' if not args.no_figures else ''})")
+            print(f"  results   {shown.rstrip('/') or '/'}/ ({', '.join(files)})")
         except BrokenPipeError:  # piped into e.g. `head`: the results are written already
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return code
+
+
+def _warm_solution(given: str) -> Solution:
+    """The solution ``--warm-start`` names: an output directory or its ``solution.npz``."""
+    from optgait.solution import Solution
+
+    path = Path(given)
+    if path.is_dir():
+        path = path / "solution.npz"
+    try:
+        return Solution.load(path)
+    except FileNotFoundError:
+        raise ProblemError("--warm-start", str(path), "no such file (give an output directory "
+                           "of optgait solve or its solution.npz)") from None
+    except (OSError, KeyError, ValueError) as exc:
+        raise ProblemError("--warm-start", str(path), f"cannot read a solution ({exc})") \
+            from None
 
 
 T = TypeVar("T")

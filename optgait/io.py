@@ -21,35 +21,113 @@ import numpy as np
 from optgait.errors import OutputError
 
 
+def _nearest_existing(path: Path) -> Path:
+    """``path`` itself or its closest ancestor that exists."""
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _is_cwd(path: Path) -> bool:
+    try:
+        return os.path.samefile(os.getcwd(), path)
+    except OSError:
+        return False
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or type(exc).__name__
+
+
+def check_writable(target: str | Path, what: str = "directory") -> Path:
+    """Refuse, before any work, an output location that cannot be created or written.
+
+    Creates and removes a probe directory in the closest existing ancestor of ``target``'s
+    folder, where :func:`atomic_directory` makes its temporary sibling (a permission bit can
+    lie: read-only mounts, ``/proc``); nothing is left behind.
+
+    Args:
+        target: The output directory (``what = "directory"``) or file (``"file"``).
+        what: Which kind of output ``target`` names, for the message.
+
+    Returns:
+        ``target`` made absolute.
+
+    Raises:
+        OutputError: One line naming ``target`` and the reason.
+
+    """
+    target = Path(os.path.abspath(Path(target).expanduser()))
+    if what == "directory" and target.exists() and not target.is_dir():
+        raise OutputError(f"{target}: exists and is not a directory")
+    if what == "file" and target.is_dir():
+        raise OutputError(f"{target}: is a directory; a file name is expected")
+    if target == target.parent:
+        raise OutputError(f"{target}: the file-system root cannot be an output {what}")
+    folder = _nearest_existing(target.parent)  # where the temporary sibling is made
+    if not folder.is_dir():
+        raise OutputError(f"{target}: cannot be created ({folder} is not a directory)")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".optgait-probe.", dir=folder))
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot write in {folder} ({_reason(exc)})") from None
+    return target
+
+
 @contextlib.contextmanager
 def atomic_directory(target: str | Path, overwrite: bool) -> Iterator[Path]:
     """Yield a temporary directory that becomes ``target`` when the block succeeds.
 
     Args:
-        target: The final directory.
+        target: The final directory; relative paths, ``.`` and trailing slashes are resolved
+            against the working directory first.
         overwrite: Replace an existing ``target``; otherwise an existing one is an error
             (raised before anything is written).
 
+    Raises:
+        OutputError: ``target`` exists and may not be replaced, or any OSError while
+            creating, writing or renaming (one line; the temporary directory is removed and
+            ``target`` is left as it was).
+
     """
-    target = Path(target)
+    target = Path(os.path.abspath(Path(target).expanduser()))
     if target.exists() and not target.is_dir():
         raise OutputError(f"{target}: exists and is not a directory")
     if target.exists() and not overwrite:
         raise OutputError(f"{target}: already exists (use --force to replace it)")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    if target == target.parent:
+        raise OutputError(f"{target}: the file-system root cannot be an output directory")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp",
+                                    dir=target.parent))
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot create it ({_reason(exc)})") from None
     umask = os.umask(0)
     os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
     try:
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
         yield tmp
+        inside = _is_cwd(target)
         backup = None
         if target.exists():
             backup = target.with_name(f".{target.name}.old-{os.getpid()}")
             os.replace(target, backup)
-        os.replace(tmp, target)
+        try:
+            os.replace(tmp, target)
+        except OSError:
+            if backup is not None:
+                os.replace(backup, target)
+            raise
+        if inside:  # the working directory was the old target: follow it to the new one
+            os.chdir(target)
         if backup is not None:
             shutil.rmtree(backup, ignore_errors=True)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        name = f" {exc.filename}" if exc.filename else ""
+        raise OutputError(f"{target}: cannot write{name} ({_reason(exc)}); nothing was "
+                          "written") from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -7,6 +7,7 @@ Used by the command line, the sweeps and the notebooks, so that all of them prod
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -64,15 +65,20 @@ class Outcome:
     def report(self) -> dict[str, Any]:
         """The content of ``report.json``."""
         sol, res, chk = self.solution, self.result, self.check
+        problem = self.problem.to_dict()
+        robot = problem.get("robot", {})
+        if robot.get("urdf"):  # re-loadable from any working directory
+            robot["urdf"] = os.path.abspath(robot["urdf"])
         return {
             "status": self.status,
+            "verified": None if self.verification is None else bool(self.verification.ok),
             "message": self.message(),
             "solver": {"name": res.solver, "iterations": res.iterations,
                        "return_status": res.return_status},
             "timing": {"build_s": self.nlp.build_s + res.setup_s, "solve_s": res.solve_s,
                        "nlp_build_s": self.nlp.build_s, "solver_setup_s": res.setup_s},
             "objective": res.objective,
-            "violations": chk.to_dict(),
+            "violations": _violations(chk),
             "violated": [describe(fc) for fc in chk.violated()],
             "key_figures": {
                 "zmp_min_margin_m": chk.zmp_min_margin,
@@ -84,9 +90,11 @@ class Outcome:
             },
             "grid": {"nodes": len(sol.t), "dt_s": float(np.diff(sol.t[:2])[0]),
                      "variables": self.nlp.layout.nw, "constraints": int(self.nlp.g.shape[0])},
-            "problem": self.problem.to_dict(),
+            "problem": problem,
             "version": __version__,
-        } | ({"verification": self.verification.to_dict()} if self.verification else {})
+            "glossary": GLOSSARY,
+        } | ({"verification": integral_counts(self.verification.to_dict())}
+             if self.verification else {})
 
     def summary(self) -> str:
         """A short human summary for the terminal."""
@@ -109,10 +117,55 @@ class Outcome:
         return "\n".join(lines)
 
 
+GLOSSARY: dict[str, str] = {
+    "verified": "the whole-body verdict: true (verified), false (not verified; exit code 1) "
+                "or null (not run: no robot.model, --no-verify, or the gait was not solved)",
+    "violations.<family>.slack": "distance inside the constraint as the NLP poses it, "
+                                 "safety margins included, in that family's unit; negative "
+                                 "means violated by that much ('margin' is the same number, "
+                                 "kept for older readers)",
+    "key_figures.*_margin_m": "distance to the physical limit (the sole's support polygon, "
+                              "the stability annulus), before the safety margins are taken "
+                              "off [m]",
+}
+"""What the easily confused keys of ``report.json`` mean (written into the report)."""
+
+
+def _unit(name: str, where: str, unit: str) -> str:
+    """One unit per check: the families whose rows mix units get the worst row's unit."""
+    if name == "stability_circle":
+        return "rad" if where.endswith(("hip_extension", "hip_flexion")) else "m"
+    if name == "boundary":
+        kind = where.rsplit("_", 1)[-1]
+        return {"pos": "m", "zmp": "m", "vel": "m/s", "acc": "m/s^2"}.get(kind, "m")
+    return unit
+
+
+def _violations(chk: CheckReport) -> dict[str, Any]:
+    """``chk.to_dict()`` with a single unit per check and the slack named as such."""
+    table: dict[str, Any] = {}
+    for name, fc in chk.families.items():
+        entry = fc.to_dict()
+        entry["unit"] = _unit(name, fc.where, fc.unit)
+        entry["slack"] = fc.margin
+        table[name] = entry
+    return table
+
+
+def integral_counts(section: dict[str, Any]) -> dict[str, Any]:
+    """Sample counts (``*_samples``) as integers, not as floats."""
+    checks = section.get("checks")
+    if isinstance(checks, dict):
+        section["checks"] = {k: int(v) if k.endswith("_samples") and isinstance(v, float)
+                             and float(v).is_integer() else v for k, v in checks.items()}
+    return section
+
+
 def describe(fc: Any) -> str:
     """'friction violated by 0.03 weight at t = 4.21 s (cone)'."""
     when = f" at t = {fc.t:.3f} s" if fc.t is not None else ""
-    return f"{fc.name} violated by {fc.violation:.3g} {fc.unit}{when} ({fc.where})"
+    unit = _unit(fc.name, fc.where, fc.unit)
+    return f"{fc.name} violated by {fc.violation:.3g} {unit}{when} ({fc.where})"
 
 
 def run(problem: GaitProblem, cache: SolverCache | None = None,
@@ -151,6 +204,7 @@ def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False
         if outcome.verification is not None:
             from optgait.wholebody.verify import save_verification
 
-            report["verification"] = save_verification(outcome.verification, tmp, figures)
+            report["verification"] = integral_counts(save_verification(outcome.verification,
+                                                                       tmp, figures))
         write_json(tmp / "report.json", report)
     return out_dir

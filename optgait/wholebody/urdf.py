@@ -8,7 +8,12 @@ same double), so a reloaded model equals the original bit for bit.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -118,11 +123,35 @@ def build_model(text: str, source: str = "<urdf>", field: str = "robot.urdf") ->
         When Pinocchio cannot parse the text (naming ``field``).
 
     """
-    try:
-        return pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
-    except (RuntimeError, ValueError) as exc:
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ProblemError(source, field, f"not a loadable URDF ({message})") from None
+    with _quiet_stderr() as said:
+        try:
+            return pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+        except (RuntimeError, ValueError) as exc:
+            error = exc
+    lines = [line.strip() for line in str(error).splitlines() + said if line.strip()]
+    message = lines[0] if lines else type(error).__name__
+    raise ProblemError(source, field, f"not a loadable URDF ({message})") from None
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[list[str]]:
+    """Hold back what C++ code (urdfdom) writes to file descriptor 2 during the block.
+
+    Yields a list that holds the held-back lines once the block ends, so that a parse error
+    can quote them in optgait's single error line instead of printing them before it.
+    """
+    said: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield said
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            held.seek(0)
+            said.extend(held.read().decode("utf-8", "replace").splitlines())
 
 
 def read_urdf(path: str | Path, source: str = "<problem>",

@@ -32,19 +32,23 @@ def register(subparsers: Any) -> None:
 
 def _export(args: argparse.Namespace) -> int:
     from optgait.errors import ProblemError
+    from optgait.io import check_writable
     from optgait.problem import RobotModel, load_problem, parse_override
-    from optgait.wholebody.models import SEED_MODELS, model_for
+    from optgait.wholebody.models import SEED_MODELS
+    from optgait.wholebody.verify_command import model_from_file
 
     if (args.problem is None) == (args.model is None):
         raise ProblemError("export-urdf", "", "give either a problem file or --model NAME "
                            f"({', '.join(SEED_NAMES)})")
+    if args.out is not None:
+        check_writable(args.out, what="file")
     if args.model is not None:
         if args.overrides:
             raise ProblemError("--set", "", "applies to a problem file, not to --model")
         wb = SEED_MODELS[RobotModel(args.model)]()
     else:
         overrides = dict(parse_override(text) for text in args.overrides)
-        wb = model_for(load_problem(args.problem, overrides))
+        wb = model_from_file(load_problem(args.problem, overrides), args.problem)
     if args.out is None:
         sys.stdout.write(wb.urdf)
         return 0
@@ -61,11 +65,18 @@ def _write_atomically(path: Path, text: str) -> None:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError(f"{path}: the folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write in {folder} ({exc.strerror})") from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as handle:
             handle.write(text)
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise OutputError(f"{path}: cannot write it ({exc.strerror}); nothing was "
+                          "written") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

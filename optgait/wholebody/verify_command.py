@@ -10,7 +10,9 @@ the ``verification`` section of ``report.json``.  Exit codes: 0 verified, 1 not 
 from __future__ import annotations
 
 import argparse
+import copy
 import json
+import os
 import shutil
 from pathlib import Path
 from typing import Any
@@ -28,6 +30,44 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(handler=run_verify)
 
 
+def model_from_file(problem: Any, source: str) -> Any:
+    """``model_for(problem)``, its errors naming ``source`` (the problem's file).
+
+    ``model_for`` knows only the problem's name; a user looks for the file.
+    """
+    from optgait.errors import ProblemError
+    from optgait.wholebody.models import model_for
+
+    try:
+        return model_for(problem)
+    except ProblemError as exc:
+        if exc.source != f"problem {problem.name!r}":
+            raise
+        raise ProblemError(source, exc.field, exc.message) from None
+
+
+def _local_urdf(raw: dict[str, Any], report: dict[str, Any], directory: Path) -> None:
+    """Point a ``robot.model = "urdf"`` problem at the URDF copied into ``directory``.
+
+    The copy is the model that verified (or will verify) the gait and it travels with the
+    directory; a relative ``robot.urdf`` in the report cannot be resolved from anywhere else.
+    Without a copy, a relative path is tried against ``directory``; an absolute one (written
+    by ``optgait solve`` since 0.1) is kept.
+    """
+    robot = raw.get("robot")
+    if not isinstance(robot, dict) or robot.get("model") != "urdf" \
+            or not isinstance(robot.get("urdf"), str) or not robot["urdf"]:
+        return
+    section = report.get("verification")
+    names = [section["urdf"]] if isinstance(section, dict) and \
+        isinstance(section.get("urdf"), str) else []
+    names.append(Path(robot["urdf"]).name)
+    for name in names:
+        if (directory / name).is_file():
+            robot["urdf"] = str(directory / name)
+            return
+
+
 def read_directory(directory: Path) -> tuple[Any, Any, dict[str, Any]]:
     """The problem, the solution and the report of an output directory.
 
@@ -37,9 +77,13 @@ def read_directory(directory: Path) -> tuple[Any, Any, dict[str, Any]]:
     from optgait.problem import problem_from_dict
     from optgait.solution import Solution
 
+    if directory.exists() and not directory.is_dir():
+        raise ProblemError(str(directory), "", "expects the output directory of optgait "
+                           "solve, got a file")
     if not directory.is_dir():
         raise ProblemError(str(directory), "", "no such directory (expected the output of "
                            "optgait solve)")
+    directory = Path(os.path.abspath(directory))
     report_path = directory / "report.json"
     try:
         report = json.loads(report_path.read_text(encoding="utf-8"))
@@ -50,7 +94,9 @@ def read_directory(directory: Path) -> tuple[Any, Any, dict[str, Any]]:
     if not isinstance(report, dict) or not isinstance(report.get("problem"), dict):
         raise ProblemError(str(report_path), "problem", "missing: the report must hold the "
                            "resolved problem (written by optgait solve)")
-    problem = problem_from_dict(report["problem"], f"{report_path} (problem)")
+    raw = copy.deepcopy(report["problem"])
+    _local_urdf(raw, report, directory)
+    problem = problem_from_dict(raw, f"{report_path} (problem)")
     solution_path = directory / "solution.npz"
     try:
         solution = Solution.load(solution_path)
@@ -63,13 +109,15 @@ def read_directory(directory: Path) -> tuple[Any, Any, dict[str, Any]]:
 
 def run_verify(args: argparse.Namespace) -> int:
     """Handler of ``optgait verify``."""
-    from optgait.io import atomic_directory, write_json
-    from optgait.wholebody.models import model_for
+    from optgait.io import atomic_directory, check_writable, write_json
+    from optgait.pipeline import integral_counts
     from optgait.wholebody.verify import WHOLEBODY_NPZ, save_verification, verify
 
-    directory = Path(args.directory)
+    directory = Path(os.path.abspath(args.directory))
+    if directory.is_dir():
+        check_writable(directory)  # refuse before reading and verifying, not after
     problem, solution, report = read_directory(directory)
-    model = model_for(problem)
+    model = model_from_file(problem, str(directory / "report.json"))
     verification = verify(problem, solution, model)
     with atomic_directory(directory, overwrite=True) as tmp:
         for item in directory.iterdir():
@@ -83,8 +131,9 @@ def run_verify(args: argparse.Namespace) -> int:
                     shutil.copytree(item, tmp / item.name)
             else:
                 shutil.copy2(item, tmp / item.name)
-        report["verification"] = save_verification(verification, tmp,
-                                                   figures=not args.no_figures)
+        report["verification"] = integral_counts(save_verification(
+            verification, tmp, figures=not args.no_figures))
+        report["verified"] = bool(verification.ok)
         write_json(tmp / "report.json", report)
     if not args.quiet or not verification.ok:
         print(f"{problem.name}: {verification.verdict}")
