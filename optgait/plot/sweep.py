@@ -3,7 +3,10 @@
 :func:`sweep_figure` draws one key figure over two swept keys as a heatmap with the feasible
 region outlined (or over one key as a line with the feasible stretches shaded). Points on a
 full grid become cells; scattered points (random or Latin-hypercube plans) become coloured
-markers with the region outlined over their triangulation.
+markers with the region outlined over their triangulation. A line plot draws only feasible
+points; the others are crosses in a strip of their own under the plot (they have no value
+that means anything), and the shading covers an x value only when every point there is
+feasible. Swept-key axes carry the unit of their problem field (``frame.attrs["units"]``).
 """
 
 from __future__ import annotations
@@ -97,10 +100,15 @@ def sweep_figure(frame: Any, x: str, y: str | None = None, figure: str = "object
                              f"{', '.join(map(str, frame.columns))})")
     fig = Figure(figsize=(6.4, 4.8), layout="constrained")
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
     if y is None:
-        _line(ax, frame, x, figure, feasible)
+        strip = not frame[feasible].astype(bool).all()
+        if strip:
+            ax, below = fig.subplots(2, 1, sharex=True, height_ratios=[7, 1])
+        else:
+            ax, below = fig.add_subplot(), None
+        _line(ax, below, frame, x, figure, feasible)
     else:
+        ax = fig.add_subplot()
         _heatmap(fig, ax, frame, x, y, figure, feasible)
     n_ok = int(frame[feasible].astype(bool).sum())
     ax.set_title(f"{LABELS.get(figure, figure)}: {n_ok} of {len(frame)} points feasible",
@@ -108,36 +116,56 @@ def sweep_figure(frame: Any, x: str, y: str | None = None, figure: str = "object
     return fig
 
 
-def _line(ax: Axes, frame: Any, x: str, figure: str, feasible: str) -> None:
-    """One line per combination of the other swept keys; feasible stretches shaded."""
+def axis_label(frame: Any, key: str) -> str:
+    """``key [unit]`` with the unit from ``frame.attrs["units"]`` (the key alone without)."""
+    unit = frame.attrs.get("units", {}).get(key, "")
+    return f"{key} [{unit}]" if unit else key
+
+
+def _line(ax: Axes, below: Axes | None, frame: Any, x: str, figure: str,
+          feasible: str) -> None:
+    """One line per combination of the other swept keys, through its feasible points.
+
+    x values where every point is feasible are shaded; the points that are not feasible are
+    crosses in the strip ``below`` (one row per line), away from the data.
+    """
     xv_all = _numeric(frame[x], x)
     xs = np.unique(xv_all)
     edges = _edges(xs)
     ok_all = frame[feasible].to_numpy(dtype=bool)
     first = True
-    for value in np.unique(xv_all[ok_all]):  # shade the cell of each x with a feasible point
-        i = int(np.searchsorted(xs, value))
+    for i, value in enumerate(xs):  # shade the cell of each x whose points are all feasible
+        if not ok_all[xv_all == value].all():
+            continue
         ax.axvspan(edges[i], edges[i + 1], color="tab:green", alpha=0.12, lw=0,
-                   gid=REGION_GID, label="feasible" if first else None)
+                   gid=REGION_GID, label="every point feasible" if first else None)
         first = False
     others = [k for k in frame.attrs.get("parameters", []) if k != x and k in frame.columns]
-    groups = frame.groupby(others, sort=True, dropna=False) if others else [((), frame)]
-    bottom = ax.get_xaxis_transform()
+    groups = list(frame.groupby(others, sort=True, dropna=False)) if others \
+        else [((), frame)]
     for i, (key, group) in enumerate(groups):
         order = np.argsort(_numeric(group[x], x), kind="stable")
         xv = _numeric(group[x], x)[order]
         zv = _numeric(group[figure].astype(float), figure)[order]
         ok = group[feasible].to_numpy(dtype=bool)[order]
         keys = key if isinstance(key, tuple) else (key,)
-        label = ", ".join(f"{k} = {v:g}" if isinstance(v, (int, float)) else f"{k} = {v}"
-                          for k, v in zip(others, keys, strict=True)) or "feasible points"
+        label = ", ".join(
+            f"{k} = {v:g}{' ' + frame.attrs.get('units', {}).get(k, '')}".rstrip()
+            if isinstance(v, (int, float)) else f"{k} = {v}"
+            for k, v in zip(others, keys, strict=True)) or "feasible points"
         line = ax.plot(xv, np.where(ok, zv, np.nan), "o-", ms=4, lw=1.2, label=label)[0]
-        if (~ok).any():  # where the figure means nothing: a cross on the x axis
-            ax.plot(xv[~ok], np.full((~ok).sum(), 0.02 + 0.03 * (i % 5)), "x",
-                    color=line.get_color(), transform=bottom, clip_on=False)
-    ax.set_xlabel(x)
+        if below is not None and (~ok).any():
+            below.plot(xv[~ok], np.full((~ok).sum(), float(i)), "x", ms=6,
+                       color=line.get_color())
+    if below is not None:
+        below.set_ylim(len(groups) - 0.5, -0.5)
+        below.set_yticks([])
+        below.set_ylabel("not\nfeasible", fontsize=7, rotation=0, ha="right", va="center")
+        below.set_xlabel(axis_label(frame, x))
+    else:
+        ax.set_xlabel(axis_label(frame, x))
     ax.set_ylabel(LABELS.get(figure, figure))
-    ax.legend(fontsize=7, title="x on the axis: not feasible", title_fontsize=7)
+    ax.legend(fontsize=7)
 
 
 def _padded(centres: Array) -> Array:
@@ -188,8 +216,8 @@ def _heatmap(fig: Figure, ax: Axes, frame: Any, x: str, y: str, figure: str,
                 outline.set_gid(REGION_GID)
             except (ValueError, RuntimeError):  # collinear points: no triangulation
                 pass
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(axis_label(frame, x))
+    ax.set_ylabel(axis_label(frame, y))
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, loc="upper right")
 

@@ -19,16 +19,37 @@ from tqdm import tqdm
 from optgait.io import atomic_directory
 from optgait.problem import GaitProblem, load_problem
 from optgait.sweep.errors import SweepError
-from optgait.sweep.plan import Mode, Plan, axes_from, make_plan, resolve
+from optgait.sweep.plan import (
+    MAX_POINTS,
+    Mode,
+    Plan,
+    Resolved,
+    axes_from,
+    check_keys,
+    make_plan,
+    refuse_overlap,
+    resolve,
+    typed,
+    unit_of,
+)
 from optgait.sweep.run import (
     WARM_START_DEFAULT,
     LocalPool,
     Options,
     StartMethod,
     Task,
+    connect,
     run_dask,
 )
-from optgait.sweep.store import NAMES, STATUSES, Identity, Store, read_meta, read_rows
+from optgait.sweep.store import (
+    NAMES,
+    STATUSES,
+    VERDICTS,
+    Identity,
+    Store,
+    read_meta,
+    read_rows,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -44,6 +65,8 @@ class Summary:
     """Points already in the database before this run."""
     counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STATUSES, 0))
     """Rows written by this run, by status."""
+    verdicts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(VERDICTS, 0))
+    """Solved rows written by this run, by whole-body verdict (unverified rows in none)."""
     elapsed_s: float = 0.0
     """Wall time of this run [s]."""
     interrupted: bool = False
@@ -57,6 +80,10 @@ class Summary:
     def text(self) -> str:
         """One line for people."""
         parts = ", ".join(f"{n} {status}" for status, n in self.counts.items())
+        if any(self.verdicts.values()):
+            parts = parts.replace(f"{self.counts['solved']} solved",
+                                  f"{self.counts['solved']} solved ("
+                                  + verdict_text(self.verdicts) + ")", 1)
         missing = self.planned - self.resumed - self.written
         head = "interrupted" if self.interrupted else "done"
         tail = f"; {missing} points left (run the same command again to resume)" \
@@ -65,17 +92,25 @@ class Summary:
                 f"{self.planned} points were already stored{tail}")
 
 
+def verdict_text(verdicts: Mapping[str, int]) -> str:
+    """``4 verified, 2 not verified`` (the solved rows by whole-body verdict)."""
+    return ", ".join(f"{verdicts.get(v, 0)} {v}" for v in VERDICTS)
+
+
 def plan_from(grid: Mapping[str, Any] | Sequence[str], random: int | None = None,
-              lhs: int | None = None, seed: int = 0) -> Plan:
-    """A plan from grid specifications and the choice of full grid, random or LHS."""
+              lhs: int | None = None, seed: int = 0, max_points: int = MAX_POINTS) -> Plan:
+    """A plan from grid specifications and the choice of full grid, random or LHS.
+
+    A plan of more than ``max_points`` points is refused before it is made.
+    """
     if random is not None and lhs is not None:
         raise SweepError("--random and --lhs exclude each other")
-    axes = axes_from(grid)
+    axes = axes_from(grid, max_points)
     if random is not None:
-        return make_plan(axes, Mode.RANDOM, random, seed)
+        return make_plan(axes, Mode.RANDOM, random, seed, max_points)
     if lhs is not None:
-        return make_plan(axes, Mode.LHS, lhs, seed)
-    return make_plan(axes)
+        return make_plan(axes, Mode.LHS, lhs, seed, max_points)
+    return make_plan(axes, max_points=max_points)
 
 
 def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | None = None,
@@ -103,16 +138,29 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
         start_method: How local workers start (default:
             :func:`optgait.sweep.run.start_method`).
 
+    Every check that needs no solve runs before the database is touched: the values'
+    types against the problem fields (:func:`optgait.sweep.plan.typed`), the whole-body
+    model (with ``verify``, as ``optgait solve`` loads it), the Dask scheduler.
+
     Raises:
-        SweepError: Bad plan or a database of another sweep.
+        SweepError: Bad plan, unreachable scheduler, unwritable or foreign database.
+        ProblemError: ``verify`` and the problem's whole-body model cannot be loaded.
 
     """
     if point_timeout is not None and not point_timeout > 0:
         raise SweepError(f"--point-timeout must be > 0 s, got {point_timeout}")
     if workers is not None and workers < 1:
         raise SweepError(f"--workers must be at least 1, got {workers}")
+    if timeout_grace is not None and not timeout_grace >= 0:
+        raise SweepError(f"timeout_grace must be >= 0 s, got {timeout_grace}")
     start = time.perf_counter()
+    check_keys(problem, plan)
+    plan = typed(plan)
     points = resolve(problem, plan)
+    if verify and problem.robot.model.value != "none":
+        from optgait.wholebody.models import model_for
+
+        model_for(problem)  # a missing URDF or frame: refused here, not once per point
     identity = Identity(problem.to_dict(), plan.to_dict(), {"verify": verify})
     scales = {}
     for axis in plan.axes:
@@ -120,41 +168,52 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
                    if isinstance(v, (int, float)) and not isinstance(v, bool)]
         if numeric and max(numeric) > min(numeric):
             scales[axis.key] = max(numeric) - min(numeric)
-    if timeout_grace is not None and not timeout_grace >= 0:
-        raise SweepError(f"timeout_grace must be >= 0 s, got {timeout_grace}")
     options = Options(verify=verify, warm_start=warm_start, point_timeout=point_timeout,
                       timeout_grace=timeout_grace, keep_solutions=keep_solutions is not None,
                       scales=scales)
     keep = Path(keep_solutions) if keep_solutions is not None else None
-    with Store(db, identity, new=new) as store:
-        done = store.done()
-        summary = Summary(planned=len(points), resumed=len(done))
-        todo = [p for p in points if p.index not in done]
-        tasks = [Task(p.index, p.values, p.problem) for p in todo if p.problem is not None]
-        rows: Generator[dict[str, Any], None, None] | None = None
-        pool = None
-        if tasks and scheduler is None:  # workers start before the progress bar's thread
-            pool = LocalPool(tasks, options, workers, start_method)
-            rows = pool.rows()
-        elif tasks:
-            rows = run_dask(tasks, options, scheduler)
-        bar = _progress(len(todo), progress)
-        try:
-            for point in todo:
-                if point.problem is None:
-                    _store(store, keep, {"point": point.index, "params": point.values,
-                                         "status": "failed", "error": point.error}, summary, bar)
-            for row in rows or ():
-                _store(store, keep, row, summary, bar)
-        except KeyboardInterrupt:
-            summary.interrupted = True
-        finally:
-            if rows is not None:
-                rows.close()
-            if pool is not None:
-                pool.close()
-            bar.close()
-            summary.elapsed_s = time.perf_counter() - start
+    client = connect(scheduler) if scheduler is not None else None
+    try:
+        with Store(db, identity, new=new) as store:
+            return _execute(store, points, options, workers, client, keep, progress,
+                            start_method, start)
+    finally:
+        if client is not None and client is not scheduler:
+            client.close()
+
+
+def _execute(store: Store, points: list[Resolved], options: Options, workers: int | None,
+             client: Any, keep: Path | None, progress: bool,
+             start_method: StartMethod | None, start: float) -> Summary:
+    """The body of :func:`execute` once the database is open."""
+    done = store.done()
+    summary = Summary(planned=len(points), resumed=len(done))
+    todo = [p for p in points if p.index not in done]
+    tasks = [Task(p.index, p.values, p.problem) for p in todo if p.problem is not None]
+    rows: Generator[dict[str, Any], None, None] | None = None
+    pool = None
+    if tasks and client is None:  # workers start before the progress bar's thread
+        pool = LocalPool(tasks, options, workers, start_method)
+        rows = pool.rows()
+    elif tasks:
+        rows = run_dask(tasks, options, client)
+    bar = _progress(len(todo), progress)
+    try:
+        for point in todo:
+            if point.problem is None:
+                _store(store, keep, {"point": point.index, "params": point.values,
+                                     "status": "failed", "error": point.error}, summary, bar)
+        for row in rows or ():
+            _store(store, keep, row, summary, bar)
+    except KeyboardInterrupt:
+        summary.interrupted = True
+    finally:
+        if rows is not None:
+            rows.close()
+        if pool is not None:
+            pool.close()
+        bar.close()
+        summary.elapsed_s = time.perf_counter() - start
     return summary
 
 
@@ -182,6 +241,8 @@ def _store(store: Store, keep: Path | None, row: dict[str, Any], summary: Summar
             (tmp / "solution.npz").write_bytes(npz)
     store.write({k: v for k, v in row.items() if k in NAMES})
     summary.counts[row["status"]] += 1
+    if row.get("verdict") in summary.verdicts:
+        summary.verdicts[row["verdict"]] += 1
     bar.set_postfix({s[:4]: n for s, n in summary.counts.items() if n}, refresh=False)
     bar.update(1)
 
@@ -194,7 +255,8 @@ def sweep(problem_or_path: GaitProblem | str | Path,
           warm_start: bool = WARM_START_DEFAULT, point_timeout: float | None = None,
           timeout_grace: float | None = None, keep_solutions: str | Path | None = None,
           new: bool = False, progress: bool = False,
-          start_method: StartMethod | None = None) -> pd.DataFrame:
+          start_method: StartMethod | None = None,
+          max_points: int = MAX_POINTS) -> pd.DataFrame:
     """Sweep a problem over ``grid`` and return one row per point as a DataFrame.
 
     Example::
@@ -223,6 +285,7 @@ def sweep(problem_or_path: GaitProblem | str | Path,
         progress: Show a progress bar on stderr.
         start_method: How local workers start (default: fork when this process runs one
             thread, else a fresh interpreter; see :class:`optgait.sweep.run.StartMethod`).
+        max_points: Largest plan accepted (:data:`optgait.sweep.plan.MAX_POINTS`).
 
     Returns:
         The stored rows (see :func:`load_results`), the points of this plan only.
@@ -232,7 +295,8 @@ def sweep(problem_or_path: GaitProblem | str | Path,
         problem = problem_or_path.replace(dict(overrides)) if overrides else problem_or_path
     else:
         problem = load_problem(problem_or_path, dict(overrides or {}))
-    plan = plan_from(grid, random, lhs, seed)
+    plan = plan_from(grid, random, lhs, seed, max_points)
+    refuse_overlap(overrides or {}, plan)
     kwargs = {"workers": workers, "scheduler": scheduler, "verify": verify,
               "warm_start": warm_start, "point_timeout": point_timeout,
               "timeout_grace": timeout_grace,
@@ -256,7 +320,11 @@ def load_results(db: str | Path) -> pd.DataFrame:
     Columns: ``point``; one column per swept key (e.g. ``gait.step_length``); ``status``
     (solved, infeasible, failed, timeout); ``feasible`` (solved, and verified when verified);
     the key figures of :data:`optgait.sweep.store.FIGURES`; ``verdict``; ``return_status``;
+    ``reasons`` (why the whole-body verification said not verified, ``"; "``-joined);
     ``error``; ``warm_from``; ``worker``; ``finished_at`` (Unix time [s]).
+
+    ``frame.attrs["parameters"]`` lists the swept keys and ``frame.attrs["units"]`` their
+    units (``""`` for none).
     """
     import pandas as pd
 
@@ -278,4 +346,5 @@ def load_results(db: str | Path) -> pd.DataFrame:
     frame.insert(len(keys) + 2, "feasible", feasible & (~verified | (frame["verdict"]
                                                                       == "verified")))
     frame.attrs["parameters"] = keys
+    frame.attrs["units"] = {key: unit_of(key) for key in keys}
     return frame

@@ -57,6 +57,9 @@ def register(subparsers: Any) -> None:
                      help="save each point's solution.npz as DIR/point-NNNNN/solution.npz")
     run.add_argument("--new", action="store_true",
                      help="discard the rows of an existing --db and start again")
+    run.add_argument("--max-points", type=int, metavar="N", default=None,
+                     help="largest plan accepted (default 100,000; a larger plan is refused "
+                     "before anything runs)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_sweep)
 
@@ -81,11 +84,14 @@ def register(subparsers: Any) -> None:
 def _sweep(args: argparse.Namespace) -> int:
     from optgait.problem import load_problem, parse_override
     from optgait.sweep.api import execute, plan_from
+    from optgait.sweep.plan import MAX_POINTS, refuse_overlap
     from optgait.sweep.run import WARM_START_DEFAULT
 
     overrides = dict(parse_override(text) for text in args.overrides)
+    plan = plan_from(args.grid, args.random, args.lhs, args.seed,
+                     MAX_POINTS if args.max_points is None else args.max_points)
+    refuse_overlap(overrides, plan)
     problem = load_problem(args.problem, overrides)
-    plan = plan_from(args.grid, args.random, args.lhs, args.seed)
     summary = execute(problem, plan, args.db, workers=args.workers, scheduler=args.scheduler,
                       verify=not args.no_verify,
                       warm_start=WARM_START_DEFAULT if args.warm_start is None
@@ -100,46 +106,76 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from optgait.sweep.api import load_results
+    from optgait.sweep.api import load_results, verdict_text
     from optgait.sweep.errors import SweepError
+    from optgait.sweep.store import VERDICTS, check_writable
 
     frame = load_results(args.db)
     params: list[str] = list(frame.attrs["parameters"])
-    written: list[str] = []
-    if args.csv:
-        Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
-        frame.to_csv(args.csv, index=False)
-        written.append(args.csv)
+    x, y, names = _choices(frame, params, args)
     if args.parquet:
         try:
             import pyarrow  # noqa: F401
         except ImportError:
             raise SweepError("--parquet needs pyarrow, which is not installed "
                              "(pip install pyarrow), or use --csv") from None
-        Path(args.parquet).parent.mkdir(parents=True, exist_ok=True)
-        frame.to_parquet(args.parquet, index=False)
-        written.append(args.parquet)
+    db = Path(args.db)
+    out = Path(args.out) if args.out else db.with_name(f"{db.stem}_report")
+    # Every destination is checked before anything is written.
+    for flag, target in (("--csv", args.csv), ("--parquet", args.parquet)):
+        if target:
+            check_writable(target, flag)
     if not args.no_figures:
-        written += _figures(frame, params, args)
+        check_writable(out, "--out", directory=True)
+    pngs = [] if args.no_figures else _figures(frame, x, y, names)
+    written: list[str] = []
+    if args.csv:
+        _write(Path(args.csv), "--csv", lambda tmp: frame.to_csv(tmp, index=False))
+        written.append(args.csv)
+    if args.parquet:
+        _write(Path(args.parquet), "--parquet", lambda tmp: frame.to_parquet(tmp, index=False))
+        written.append(args.parquet)
+    for name, data in pngs:
+        _write(out / name, "--out", lambda tmp, data=data: tmp.write_bytes(data))
+        written.append(str(out / name))
     counts = frame["status"].value_counts()
-    print(f"{args.db}: {len(frame)} points ("
-          + ", ".join(f"{counts.get(s, 0)} {s}" for s in ("solved", "infeasible", "failed",
-                                                           "timeout")) + ")")
+    verdicts = frame["verdict"].value_counts()
+    parts = [f"{counts.get(s, 0)} {s}" for s in ("solved", "infeasible", "failed", "timeout")]
+    if frame["verdict"].notna().any():
+        parts[0] += " (" + verdict_text({v: int(verdicts.get(v, 0)) for v in VERDICTS}) + ")"
+    print(f"{args.db}: {len(frame)} points ({', '.join(parts)}); "
+          f"{int(frame['feasible'].sum())} feasible")
     for path in written:
         print(f"  wrote {path}")
     return 0
 
 
-def _figures(frame: Any, params: list[str], args: argparse.Namespace) -> list[str]:
-    from optgait.plot.sweep import sweep_figure
-    from optgait.sweep.errors import SweepError
+def _choices(frame: Any, params: list[str],
+             args: argparse.Namespace) -> tuple[str, str | None, list[str]]:
+    """The x and y keys and the key figures asked for, each checked.
 
-    if not params:
-        raise SweepError(f"{args.db}: no swept keys stored")
+    Also with ``--no-figures``, so that a typo is never silently ignored.
+    """
+    from optgait.sweep.errors import SweepError
+    from optgait.sweep.store import FIGURES
+
     for flag, key in (("--x", args.x), ("--y", args.y)):
         if key is not None and key != "none" and key not in params:
             raise SweepError(f"{flag} {key}: not a swept key of {args.db} (swept: "
-                             f"{', '.join(params)})")
+                             f"{', '.join(params) or 'none'})")
+    allowed = [name for name, _, _ in FIGURES]
+    for name in args.figure:
+        if name not in allowed:
+            raise SweepError(f"--figure {name}: not a key figure (choose from "
+                             f"{', '.join(allowed)})")
+        if not frame[name].notna().any():
+            raise SweepError(f"--figure {name}: no point of {args.db} has a value"
+                             + (" (the points were not verified)" if name == "torque_max_Nm"
+                                else ""))
+    if not params:
+        if args.no_figures:
+            return "", None, []
+        raise SweepError(f"{args.db}: no swept keys stored")
     x = args.x or params[0]
     if args.y == "none":
         y = None
@@ -148,18 +184,38 @@ def _figures(frame: Any, params: list[str], args: argparse.Namespace) -> list[st
     if y == x:
         raise SweepError(f"--y {y}: the same key as --x")
     names = args.figure or [n for n in DEFAULT_FIGURES if frame[n].notna().any()]
-    for name in names:
-        if name not in frame.columns or name in params:
-            raise SweepError(f"--figure {name}: not a key figure (choose from "
-                             f"{', '.join(DEFAULT_FIGURES)}, point_s, build_s)")
-    db = Path(args.db)
-    out = Path(args.out) if args.out else db.with_name(f"{db.stem}_report")
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
+    return x, y, names
+
+
+def _figures(frame: Any, x: str, y: str | None, names: list[str]) -> list[tuple[str, bytes]]:
+    """Each figure's file name and PNG bytes (drawn before anything is written)."""
+    import io
+
+    from optgait.plot.sweep import sweep_figure
+
+    out = []
     for name in names:
         fig = sweep_figure(frame, x, y, name)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=110)
         suffix = f"{x}_{y}" if y else x
-        path = out / f"{name}__{suffix}.png"
-        fig.savefig(path, dpi=110)
-        written.append(str(path))
-    return written
+        out.append((f"{name}__{suffix}.png", buffer.getvalue()))
+    return out
+
+
+def _write(path: Path, flag: str, write: Any) -> None:
+    """``write(tmp)`` into a sibling temporary file, renamed to ``path`` when complete."""
+    import contextlib
+    import os
+
+    from optgait.sweep.errors import SweepError
+
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise SweepError(f"{flag} {path}: cannot be written ({exc.strerror or exc})") from None

@@ -17,11 +17,14 @@ point's identity in the database.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import hashlib
 import itertools
 import json
 import math
+import types
+import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -35,6 +38,10 @@ from optgait.sweep.errors import SweepError
 Value = float | int | str | bool
 SIGNIFICANT = 12
 """Significant digits kept of a computed float value, so that 0.1 + 0.2 is stored as 0.3."""
+MAX_POINTS = 100_000
+"""Largest plan accepted unless the caller raises the limit (``--max-points N``): at a
+tenth of a second per point on a coarse grid this is hours of work, and far more on a fine
+one."""
 
 
 class Mode(str, enum.Enum):
@@ -121,8 +128,16 @@ def _number(text: str, spec: str, what: str) -> float:
     return value
 
 
-def parse_axis(spec: str) -> Axis:
-    """Parse one ``--grid`` specification (see the module docstring for the forms)."""
+def _too_many(count: int, max_points: int) -> SweepError:
+    return SweepError(f"--grid: the plan has {count:,} points, above the limit of "
+                      f"{max_points:,} (pass --max-points N, or max_points=N, to allow more)")
+
+
+def parse_axis(spec: str, max_points: int = MAX_POINTS) -> Axis:
+    """Parse one ``--grid`` specification (see the module docstring for the forms).
+
+    A ``COUNT`` above ``max_points`` is refused before any value is computed.
+    """
     if "=" not in spec:
         raise SweepError(f"--grid {spec}: expected KEY=START:STOP:COUNT, KEY=a,b,c or "
                          "KEY=LOW:HIGH")
@@ -151,6 +166,8 @@ def parse_axis(spec: str) -> Axis:
                              f"{parts[2]!r}") from None
         if count < 1:
             raise SweepError(f"--grid {spec}: COUNT must be at least 1, got {count}")
+        if count > max_points:
+            raise _too_many(count, max_points)
         if count == 1 and start != stop:
             raise SweepError(f"--grid {spec}: COUNT 1 needs START == STOP (or give the value "
                              "alone)")
@@ -171,7 +188,8 @@ def parse_axis(spec: str) -> Axis:
     return Axis(key, values=tuple(values_list))
 
 
-def axes_from(grid: Mapping[str, Any] | Sequence[str]) -> tuple[Axis, ...]:
+def axes_from(grid: Mapping[str, Any] | Sequence[str],
+              max_points: int = MAX_POINTS) -> tuple[Axis, ...]:
     """Axes from ``--grid`` strings or from a mapping key -> spec string or sequence of values.
 
     ``{"gait.D": "0:0.05:11", "gait.step_length": [0.2, 0.3]}`` and
@@ -181,7 +199,7 @@ def axes_from(grid: Mapping[str, Any] | Sequence[str]) -> tuple[Axis, ...]:
         axes = []
         for key, spec in grid.items():
             if isinstance(spec, str):
-                axes.append(parse_axis(f"{key}={spec}"))
+                axes.append(parse_axis(f"{key}={spec}", max_points))
             elif isinstance(spec, (tuple, list, np.ndarray)):
                 values = tuple(v.item() if isinstance(v, np.generic) else v for v in spec)
                 if not values:
@@ -191,7 +209,7 @@ def axes_from(grid: Mapping[str, Any] | Sequence[str]) -> tuple[Axis, ...]:
                 raise SweepError(f"grid {key}: give a spec string ('0.2:0.5:4') or a list of "
                                  f"values, got {type(spec).__name__}")
     else:
-        axes = [parse_axis(spec) for spec in grid]
+        axes = [parse_axis(spec, max_points) for spec in grid]
     keys = [axis.key for axis in axes]
     for key in keys:
         if keys.count(key) > 1:
@@ -208,11 +226,22 @@ def _toml(value: Any) -> str:
 
 
 def make_plan(axes: Sequence[Axis], mode: Mode = Mode.GRID, n: int | None = None,
-              seed: int = 0) -> Plan:
-    """The points of ``axes`` drawn as ``mode`` asks (``n`` points for random and LHS)."""
+              seed: int = 0, max_points: int = MAX_POINTS) -> Plan:
+    """The points of ``axes`` drawn as ``mode`` asks (``n`` points for random and LHS).
+
+    Raises:
+        SweepError: No axis, a bad point count, or more than ``max_points`` points (refused
+            before any point is made).
+
+    """
     axes = tuple(axes)
     if not axes:
         raise SweepError("--grid: give at least one axis, e.g. --grid gait.D=0:0.05:11")
+    if max_points < 1:
+        raise SweepError(f"--max-points must be at least 1, got {max_points}")
+    size = math.prod(len(a.values) for a in axes) if mode is Mode.GRID else (n or 0)
+    if size > max_points:
+        raise _too_many(size, max_points)
     if mode is Mode.GRID:
         if n is not None:
             raise SweepError("a full grid takes no point count (that is --random N or --lhs N)")
@@ -270,6 +299,124 @@ def check_keys(problem: GaitProblem, plan: Plan) -> None:
             except ProblemError as exc:
                 raise SweepError(str(exc)) from None
             raise SweepError(f"--grid {axis.key}: not a field of the problem")
+
+
+def field_of(key: str) -> tuple[Any, Mapping[str, Any]]:
+    """The type (``None`` of an optional field removed) and metadata of a problem field.
+
+    Raises:
+        SweepError: ``key`` is not a value field of :class:`~optgait.problem.GaitProblem`.
+
+    """
+    cls: Any = GaitProblem
+    parts = key.split(".")
+    for i, part in enumerate(parts):
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        if part not in fields:
+            raise SweepError(f"--grid {key}: not a field of the problem")
+        hint = typing.get_type_hints(cls)[part]
+        if typing.get_origin(hint) in (typing.Union, types.UnionType):
+            hint = next(a for a in typing.get_args(hint) if a is not type(None))
+        if i == len(parts) - 1:
+            if dataclasses.is_dataclass(hint):
+                raise SweepError(f"--grid {key}: is a section; sweep one of its fields")
+            return hint, fields[part].metadata
+        if not dataclasses.is_dataclass(hint):
+            raise SweepError(f"--grid {key}: {'.'.join(parts[:i + 1])} is a value, not a "
+                             "section")
+        cls = hint
+    raise SweepError(f"--grid {key}: not a field of the problem")  # pragma: no cover
+
+
+def unit_of(key: str) -> str:
+    """The unit of a problem field (``""`` when it has none or is not a field)."""
+    try:
+        unit = str(field_of(key)[1].get("unit", ""))
+    except SweepError:
+        return ""
+    return "" if unit == "1" else unit
+
+
+def _typed_value(key: str, hint: Any, meta: Mapping[str, Any], value: Value) -> Value:
+    """``value`` as the field ``key`` takes it, or a :class:`SweepError` saying why not."""
+    where = f"--grid {key}={value}"
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        allowed = [m.value for m in hint]
+        if value not in allowed:
+            raise SweepError(f"{where}: not an allowed value (allowed: "
+                             + ", ".join(map(str, allowed)) + ")")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise SweepError(f"{where}: {key} is true or false")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise SweepError(f"{where}: {key} is a string")
+        return value
+    if hint not in (int, float):
+        raise SweepError(f"--grid {key}: a field of this kind cannot be swept")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        hint_range = " (a range is START:STOP:COUNT, e.g. 0:0.03:4)" \
+            if isinstance(value, str) and ".." in value else ""
+        raise SweepError(f"{where}: {key} must be a number, got {value!r}{hint_range}")
+    if hint is int:
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise SweepError(f"{where}: {key} must be an integer (give whole values, "
+                                 "e.g. 1:4:4 or 1,2,3,4)")
+            value = int(value)
+    unit = meta.get("unit", "")
+    unit_text = f" {unit}" if unit and unit != "1" else ""
+    for bound, ok, symbol in (("gt", float.__gt__, ">"), ("ge", float.__ge__, ">="),
+                              ("lt", float.__lt__, "<"), ("le", float.__le__, "<=")):
+        if bound in meta and not ok(float(value), float(meta[bound])):
+            raise SweepError(f"{where}: {key} must be {symbol} {meta[bound]:g}{unit_text}")
+    return value
+
+
+def typed(plan: Plan) -> Plan:
+    """``plan`` with every value checked against its problem field's type and bounds.
+
+    Exactly integral floats of an integer field become integers (``gait.n_steps=1:4:4``
+    gives 1, 2, 3, 4); every other mismatch (a string for a number, ``0..0.03``, 1.5 for an
+    integer, a value outside the field's fixed bounds, an interval over an integer field) is
+    refused before any point runs. Checks that involve several fields stay per point
+    (:func:`resolve`).
+
+    Raises:
+        SweepError: The first value the field cannot take.
+
+    """
+    axes = []
+    maps: dict[str, dict[str, Value]] = {}
+    for axis in plan.axes:
+        hint, meta = field_of(axis.key)
+        if axis.continuous:
+            if hint is not float:
+                raise SweepError(f"--grid {axis.key}={axis.low:g}:{axis.high:g}: an interval "
+                                 f"needs a number field; give {axis.key} a list of values")
+            assert axis.low is not None and axis.high is not None
+            _typed_value(axis.key, hint, meta, axis.low)
+            _typed_value(axis.key, hint, meta, axis.high)
+            axes.append(axis)
+            continue
+        values = tuple(_typed_value(axis.key, hint, meta, v) for v in axis.values)
+        if len(set(values)) != len(values):
+            raise SweepError(f"--grid {axis.key}: a value is listed twice")
+        maps[axis.key] = {repr(old): new for old, new in zip(axis.values, values, strict=True)}
+        axes.append(dataclasses.replace(axis, values=values))
+    points = tuple({k: maps[k][repr(v)] if k in maps else v for k, v in point.items()}
+                   for point in plan.points)
+    return dataclasses.replace(plan, axes=tuple(axes), points=points)
+
+
+def refuse_overlap(overrides: Mapping[str, Any], plan: Plan) -> None:
+    """Refuse a key both fixed (``--set``) and swept (``--grid``): the grid would win."""
+    both = [key for key in plan.keys if key in overrides]
+    if both:
+        raise SweepError(f"--set {both[0]} and --grid {both[0]}: a key is either fixed or "
+                         "swept; drop one of them")
 
 
 def resolve(problem: GaitProblem, plan: Plan) -> list[Resolved]:

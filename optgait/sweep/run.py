@@ -54,6 +54,8 @@ READY = "ready"
 """What a local worker process sends once it has imported the solver stack."""
 MEMORY = 256
 """Solved points a workspace remembers as warm-start candidates."""
+REASON_SEPARATOR = "; "
+"""Between the verification's reasons in a row's ``reasons``."""
 
 
 def hard_limit(point_timeout: float, grace: float | None = None) -> float:
@@ -171,8 +173,10 @@ def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, An
 
                 checked = verify(problem, outcome.solution)
                 row["verdict"] = str(checked.verdict)
+                row["reasons"] = REASON_SEPARATOR.join(checked.reasons) or None
                 row["torque_max_Nm"] = checked.to_dict()["checks"]["torque_max_Nm"]
-            except Exception as exc:
+            except Exception as exc:  # not verified: the gait was not shown to be feasible
+                row["verdict"] = "not verified"
                 row["error"] = f"verification failed: {type(exc).__name__}: {exc}"
     if options.keep_solutions:
         buffer = io.BytesIO()
@@ -425,20 +429,35 @@ def evaluate_on_worker(task: Task, options: Options) -> dict[str, Any]:
         return timeout_row(task, limit, f"{worker_name()} thread abandoned")
 
 
+def connect(scheduler: Any, timeout: float = 30.0) -> Any:
+    """A ``distributed.Client`` of ``scheduler`` (an address, or a ``Client`` returned as is).
+
+    Raises:
+        SweepError: The scheduler does not answer within ``timeout`` seconds.
+
+    """
+    from distributed import Client
+
+    if isinstance(scheduler, Client):
+        return scheduler
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                         f"({type(exc).__name__}: {exc})") from None
+
+
 def run_dask(tasks: Sequence[Task], options: Options,
              scheduler: Any) -> Generator[dict[str, Any], None, None]:
     """Evaluate ``tasks`` on a Dask cluster: ``scheduler`` is an address or a ``Client``.
 
-    Yields rows as futures complete. Closing the iterator cancels the remaining tasks.
+    Yields rows as futures complete. Closing the iterator cancels the remaining tasks (and
+    closes a client it made itself).
     """
     from distributed import Client, as_completed
 
     own = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout=30) if own else scheduler
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
-                         f"({type(exc).__name__}: {exc})") from None
+    client = connect(scheduler)
     futures: dict[Any, Task] = {}
     try:
         for task in tasks:

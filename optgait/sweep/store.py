@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sqlite3
 import time
 from collections.abc import Iterable
@@ -24,6 +25,8 @@ from optgait.sweep.errors import SweepError
 from optgait.sweep.plan import digest
 
 STATUSES = ("solved", "infeasible", "failed", "timeout")
+VERDICTS = ("verified", "not verified")
+"""Whole-body verdicts of a solved, verified point (``verdict`` is NULL when not verified)."""
 
 FIGURES: tuple[tuple[str, str, str], ...] = (
     ("objective", "REAL", "objective value at the solution"),
@@ -45,13 +48,19 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("status", "TEXT NOT NULL CHECK (status IN ('solved', 'infeasible', 'failed', 'timeout'))"),
     *((name, kind) for name, kind, _ in FIGURES),
     ("verdict", "TEXT"),
+    ("reasons", "TEXT"),
     ("return_status", "TEXT"),
     ("error", "TEXT"),
     ("warm_from", "INTEGER"),
     ("worker", "TEXT"),
     ("finished_at", "REAL"),
 )
-"""Columns of the ``points`` table (``params``: JSON object key -> value)."""
+"""Columns of the ``points`` table (``params``: JSON object key -> value; ``reasons``: why
+the whole-body verification said ``not verified``, ``"; "``-joined; ``error``: why a point
+failed, or why its verification could not run)."""
+ADDED = ("reasons",)
+"""Columns added since the first release: a database without them gets them on opening
+(NULL in its old rows) and reads back with them empty."""
 
 NAMES = tuple(name for name, _ in COLUMNS)
 
@@ -102,15 +111,22 @@ class Store:
         self.path = Path(path)
         if self.path.exists() and self.path.is_dir():
             raise SweepError(f"{self.path}: is a directory, not a database file")
+        _writable(self.path)
         if new:
             for suffix in ("", "-wal", "-shm", "-journal"):
                 Path(f"{self.path}{suffix}").unlink(missing_ok=True)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        existed = self.path.exists()
         try:
             self._conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
             self._conn.execute("PRAGMA journal_mode = WAL")
             self._conn.execute("PRAGMA synchronous = FULL")
             self._setup(identity)
+        except sqlite3.OperationalError as exc:
+            if not existed:  # e.g. a read-only file system: leave nothing behind
+                for suffix in ("", "-wal", "-shm", "-journal"):
+                    Path(f"{self.path}{suffix}").unlink(missing_ok=True)
+                raise SweepError(f"{self.path}: cannot create the database ({exc})") from None
+            raise SweepError(f"{self.path}: cannot open the database ({exc})") from None
         except sqlite3.DatabaseError as exc:
             raise SweepError(f"{self.path}: not a sweep database ({exc})") from None
 
@@ -122,6 +138,11 @@ class Store:
         if "meta" in tables:
             meta = dict(conn.execute("SELECT key, value FROM meta"))
             self._refuse_other(meta, identity, wanted)
+            have = {row[1] for row in conn.execute("PRAGMA table_info(points)")}
+            for name in ADDED:
+                if name not in have:
+                    conn.execute(f"ALTER TABLE points ADD COLUMN {name} "
+                                 f"{dict(COLUMNS)[name]}")
             return
         if tables:
             raise SweepError(f"{self.path}: an SQLite file that is not a sweep database "
@@ -224,6 +245,47 @@ class _Transaction:
         self.conn.execute("COMMIT" if kind is None else "ROLLBACK")
 
 
+def check_writable(path: str | Path, what: str = "", directory: bool = False) -> None:
+    """Refuse, before anything is created, a file (or ``directory``) that cannot be made.
+
+    The nearest existing ancestor must be a directory this process may write in; an
+    existing ``path`` must be of the right kind (and a file writable).
+
+    Raises:
+        SweepError: One line naming ``what`` (e.g. ``--csv``) and ``path``, and why.
+
+    """
+    path = Path(path)
+    head = f"{what} {path}" if what else str(path)
+    if path.exists():
+        if directory and not path.is_dir():
+            raise SweepError(f"{head}: exists and is not a directory")
+        if not directory and path.is_dir():
+            raise SweepError(f"{head}: is a directory, not a file")
+    existing = path if directory and path.is_dir() else path.parent
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise SweepError(f"{head}: cannot be created ({existing} is not a directory)")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise SweepError(f"{head}: cannot be created (no write permission in {existing})")
+    if path.is_file() and not os.access(path, os.W_OK):
+        raise SweepError(f"{head}: cannot be written (permission denied)")
+
+
+def _writable(path: Path) -> None:
+    """:func:`check_writable` for a database, then its directory made.
+
+    SQLite writes the file and, in WAL mode, its ``-wal`` and ``-shm`` siblings.
+    """
+    check_writable(path, "--db")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"--db {path}: cannot create its directory "
+                         f"({exc.strerror or exc})") from None
+
+
 def _sql(value: Any) -> Any:
     """A value SQLite stores as is: NumPy scalars unwrapped, non-finite floats as NULL."""
     if hasattr(value, "item") and not isinstance(value, (str, bytes)):
@@ -267,8 +329,11 @@ class _read_only:
 def read_rows(path: str | Path) -> list[dict[str, Any]]:
     """Every stored point as a dictionary (``params`` decoded), in point order."""
     with _read_only(path) as conn:
-        cursor = conn.execute(f"SELECT {', '.join(NAMES)} FROM points ORDER BY point")
-        rows = [dict(zip(NAMES, values, strict=True)) for values in cursor]
+        have = {row[1] for row in conn.execute("PRAGMA table_info(points)")}
+        names = [name for name in NAMES if name in have]
+        cursor = conn.execute(f"SELECT {', '.join(names)} FROM points ORDER BY point")
+        rows = [{**dict.fromkeys(NAMES), **dict(zip(names, values, strict=True))}
+                for values in cursor]
     for row in rows:
         row["params"] = json.loads(row["params"])
     return rows
