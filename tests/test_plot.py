@@ -2,14 +2,32 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.legend import Legend
+from matplotlib.patches import Circle
+from matplotlib.text import Text
+from matplotlib.transforms import Bbox
 
-from optgait.plot import FIGURES, footholds, footprints_figure, gait_figures
+from optgait.plot import (
+    FIGURES,
+    footholds,
+    footprints_figure,
+    gait_figures,
+    stability_circle_figure,
+    time_series_figure,
+)
+from optgait.plot import wholebody as wb
+from optgait.plot.gait import BAND_LABEL, circle_in_view
 from optgait.solution import Solution
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -159,3 +177,239 @@ def test_figures_never_import_pyplot(tmp_path: Path) -> None:
         "assert 'matplotlib.pyplot' not in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+# --------------------------------------------------------------------------------------
+# Synthetic whole-body arrays (the keys of wholebody.npz the figures read)
+# --------------------------------------------------------------------------------------
+
+JOINTS = ["left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle",
+          "weight_slide"]
+STRONG_JOINT = "left_knee"
+"""The one joint whose torque exceeds half of its effort limit (so its limit is drawn)."""
+
+
+def synthetic_wholebody(sol: Solution) -> dict[str, np.ndarray]:
+    """Arrays shaped as ``Verification.arrays()``, built from the synthetic gait.
+
+    Stick points: base (CoM), per leg hip, knee, ankle, a balance weight, then the four sole
+    corners of the left and of the right foot on the ground.
+    """
+    t = sol.t
+    n = len(t)
+    amplitude = np.array([10.0, 80.0, 10.0, 10.0, 20.0, 10.0, 5.0])
+    tau = np.zeros((n, 6 + len(JOINTS)))
+    tau[:, 6:] = amplitude * np.sin(2.0 * np.pi * t[:, None] / t[-1]
+                                    + np.arange(len(JOINTS)))
+    effort = np.concatenate([np.full(6, np.inf), np.full(len(JOINTS), 100.0)])
+    arrays: dict[str, np.ndarray] = {
+        "t": t, "tau": tau, "joint_names": np.array(JOINTS),
+        "balance_joints": np.array(["weight_slide"]), "effort_limit": effort,
+        "mu": np.array(0.6), "sole_point_names": np.array(["heel_in", "toe_in", "toe_out",
+                                                           "heel_out"]),
+        "com_planned": sol.com, "zmp_planned": sol.zmp,
+        "zmp_wholebody": sol.zmp + np.array([0.004, -0.003]),
+    }
+    index = np.unique(np.linspace(0, n - 1, 21).round().astype(np.int64))
+    rows = [sol.com]
+    for side in ("left", "right"):
+        contact = np.asarray(getattr(sol, f"contact_{side}"), dtype=bool)
+        ankle = getattr(sol, f"ankle_{side}")
+        hip = getattr(sol, f"hip_{side}")
+        sole = getattr(sol, f"sole_{side}")
+        rows += [hip, 0.5 * (hip + ankle) + np.array([0.05, 0.0, 0.0]), ankle]
+        forces = np.where(contact[:, None], 40.0 + 10.0 * np.arange(4), 0.0)
+        arrays[f"contact_{side}"] = contact
+        arrays[f"sole_forces_{side}"] = forces
+        fz = forces.sum(axis=1)
+        arrays[f"wrench_{side}"] = np.column_stack([0.1 * fz, 0.05 * fz, fz,
+                                                    np.zeros((n, 3))])
+        arrays[f"sole_points_{side}"] = np.column_stack([sole, np.full(4, -ANKLE_HEIGHT)])
+    rows.append(sol.com + np.array([-0.1, 0.0, 0.2]))
+    points = np.stack(rows, axis=1)[index]  # (S, 8, 3)
+    soles = []
+    for side in ("left", "right"):
+        ankle = getattr(sol, f"ankle_{side}")[index]
+        corners = np.column_stack([getattr(sol, f"sole_{side}"), np.zeros(4)])
+        soles.append(ankle[:, None, :] * np.array([1.0, 1.0, 0.0]) + corners[None])
+    arrays["stick_points"] = np.concatenate([points, *soles], axis=1)
+    arrays["stick_parents"] = np.array([-1, 0, 1, 2, 0, 4, 5, 0] + [3] * 4 + [6] * 4)
+    arrays["stick_index"] = index
+    return arrays
+
+
+@pytest.fixture(scope="module")
+def wholebody_data(solution: Solution) -> dict[str, np.ndarray]:
+    return synthetic_wholebody(solution)
+
+
+def _all_figures(sol: Solution, data: dict[str, np.ndarray]) -> Iterator[tuple[str, Figure]]:
+    yield "footprints", footprints_figure(sol)
+    yield "time_series", time_series_figure(sol)
+    yield "stability_circle", stability_circle_figure(sol)
+    near_r_min = dataclasses.replace(sol, annulus=np.array([0.60, 0.80]))
+    yield "stability_circle r_min in view", stability_circle_figure(near_r_min)
+    for name, build in wb.FIGURES.items():
+        yield name, build(data)
+
+
+def _legends(fig: Figure) -> list[Legend]:
+    """The figure's legends and those of its axes."""
+    axes_legends = [ax.get_legend() for ax in fig.axes]
+    return list(fig.legends) + [legend for legend in axes_legends if legend is not None]
+
+
+def _legend_labels(fig: Figure) -> set[str]:
+    return {text.get_text() for legend in _legends(fig) for text in legend.get_texts()}
+
+
+def _shown_texts(fig: Figure) -> list[Text]:
+    """Texts drawn on the rendered canvas: titles, axis and tick labels, legend entries.
+
+    Tick labels count only for ticks inside the view (matplotlib keeps others around).
+    """
+    fig.canvas.draw()
+    tick_labels: set[int] = set()
+    texts: list[Text] = []
+    for ax in fig.axes:
+        for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+            lo, hi = min(lo, hi), max(lo, hi)
+            for tick in [*axis.get_major_ticks(), *axis.get_minor_ticks()]:
+                tick_labels |= {id(tick.label1), id(tick.label2)}
+                if lo - 1e-12 <= tick.get_loc() <= hi + 1e-12:
+                    texts += [tick.label1, tick.label2]
+    texts += [t for t in fig.findobj(Text) if id(t) not in tick_labels]
+    return [t for t in texts if t.get_visible() and t.get_text().strip()]
+
+
+def _overlap(a: Bbox, b: Bbox) -> float:
+    """Area [px^2] shared by two boxes."""
+    w = min(a.x1, b.x1) - max(a.x0, b.x0)
+    h = min(a.y1, b.y1) - max(a.y0, b.y0)
+    return max(w, 0.0) * max(h, 0.0)
+
+
+def test_circle_in_view_closed_form() -> None:
+    window = (-0.1, 0.1, 0.8, 1.0)  # nearest point (0, 0.8), farthest corner hypot(0.1, 1)
+    assert not circle_in_view(0.79, window)
+    assert circle_in_view(0.8, window)
+    assert circle_in_view(0.9, window)
+    assert circle_in_view(float(np.hypot(0.1, 1.0)), window)
+    assert not circle_in_view(1.01, window)
+    assert circle_in_view(0.05, (-0.1, 0.1, -0.1, 0.1))  # view around the origin
+    assert not circle_in_view(0.0, (-0.1, 0.1, -0.1, 0.1))
+
+
+def test_every_drawn_line_has_a_legend_entry(solution: Solution,
+                                             wholebody_data: dict[str, np.ndarray]) -> None:
+    for name, fig in _all_figures(solution, wholebody_data):
+        labels = _legend_labels(fig)
+        for ax in fig.axes:
+            for artist in [*ax.lines, *ax.collections, *ax.patches]:
+                if artist.get_gid() == "zero":
+                    continue  # the 0 N axis mark of the sole forces
+                label = str(artist.get_label()).lstrip("_")
+                assert label in labels, f"{name}: {type(artist).__name__} {label!r} " \
+                    f"not among the legend entries {sorted(labels)}"
+
+
+def test_no_texts_overlap_and_all_inside(solution: Solution,
+                                         wholebody_data: dict[str, np.ndarray]) -> None:
+    for name, fig in _all_figures(solution, wholebody_data):
+        texts = _shown_texts(fig)
+        renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+        canvas = Bbox.from_bounds(0, 0, *fig.canvas.get_width_height())
+        boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in texts]
+        for text, box in boxes:
+            assert canvas.padded(1.0).containsx(box.x0) and \
+                canvas.padded(1.0).containsx(box.x1) and \
+                canvas.padded(1.0).containsy(box.y0) and \
+                canvas.padded(1.0).containsy(box.y1), f"{name}: {text!r} leaves the canvas"
+        for (ta, a), (tb, b) in itertools.combinations(boxes, 2):
+            assert _overlap(a, b) <= 1.0, f"{name}: {ta!r} overlaps {tb!r}"
+
+
+def test_legends_sit_outside_the_data(solution: Solution,
+                                      wholebody_data: dict[str, np.ndarray]) -> None:
+    for name, fig in _all_figures(solution, wholebody_data):
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+        legends = _legends(fig)
+        assert legends, name
+        for legend in legends:
+            box = legend.get_window_extent(renderer)
+            for ax in fig.axes:
+                assert _overlap(box, ax.get_window_extent(renderer)) <= 1.0, \
+                    f"{name}: a legend covers the panel {ax.get_title()!r}"
+
+
+def test_stability_legend_names_only_circles_in_view(solution: Solution) -> None:
+    fig = stability_circle_figure(solution)  # path ~0.64 m: r_max 0.80 nearer than 0.45
+    labels = _legend_labels(fig)
+    assert "r_max = 0.800 m" in labels
+    assert not any(lab.startswith("r_min") for lab in labels)
+    assert "r_min = 0.450 m: outside the view" in fig.get_suptitle()
+    assert BAND_LABEL in labels
+    for ax in fig.axes:  # the r_max circle is drawn in both panels, r_min in neither
+        radii = [p.get_radius() for p in ax.patches if isinstance(p, Circle)]
+        assert radii == [pytest.approx(0.80)]
+
+    near = stability_circle_figure(dataclasses.replace(solution, annulus=np.array([0.6, 0.8])))
+    assert {"r_min = 0.600 m", "r_max = 0.800 m"} <= _legend_labels(near)
+    assert "outside the view" not in near.get_suptitle()
+
+
+def test_wholebody_figures_write_pngs(wholebody_data: dict[str, np.ndarray],
+                                      tmp_path: Path) -> None:
+    written = wb.wholebody_figures(wholebody_data, tmp_path / "figures" / "wholebody")
+    assert set(written) == set(wb.FIGURES)
+    for name, rel in written.items():
+        assert rel == f"wholebody/{name}.png"
+        path = tmp_path / "figures" / rel
+        assert path.read_bytes()[:8] == PNG_MAGIC
+        assert path.stat().st_size > 5_000
+
+
+def test_torque_limits_drawn_and_named_only_when_approached(
+        wholebody_data: dict[str, np.ndarray]) -> None:
+    fig = wb.torques_figure(wholebody_data)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles == ["left leg", "right leg", "balance weight"]
+    for ax in fig.axes:
+        limits = [c for c in ax.collections
+                  if isinstance(c, LineCollection) and c.get_label() == wb.LIMIT_LABEL]
+        own = ax.get_legend()
+        assert own is not None, ax.get_title()
+        legend = {t.get_text() for t in own.get_texts()}
+        if ax.get_title() == "left leg":  # left_knee peaks at 80 of 100 N m
+            (lines,) = limits
+            ys = sorted(seg[0, 1] for seg in lines.get_segments())
+            assert ys == pytest.approx([-100.0, 100.0])
+            assert wb.LIMIT_LABEL in legend
+        else:
+            assert limits == [] and wb.LIMIT_LABEL not in legend
+
+
+def test_stick_top_view_shows_footholds_and_paths_not_sticks(
+        solution: Solution, wholebody_data: dict[str, np.ndarray]) -> None:
+    prints = wb.sole_prints(wholebody_data)
+    # Oracle: every foothold of the synthetic walk is sampled by at least one snapshot, and
+    # its outline is the ankle xy plus the sole corners.
+    for side, holds, xys in (("left", LEFT_HOLDS, LEFT_XY), ("right", RIGHT_HOLDS, RIGHT_XY)):
+        sole = getattr(solution, f"sole_{side}")
+        assert len(prints[side]) == len(holds)
+        for outline, xy in zip(prints[side], xys, strict=True):
+            expected = sole + np.array(xy)
+            assert sorted(map(tuple, np.round(outline, 9))) == \
+                sorted(map(tuple, np.round(expected, 9)))
+    fig = wb.stick_figure(wholebody_data)
+    side_view, front, above = fig.axes
+    assert above.get_title() == "above"
+    assert not [c for c in above.collections if isinstance(c, LineCollection)]
+    assert {line.get_label() for line in above.lines} == {
+        wb.COM_LABEL, "ZMP planned", "ZMP whole body"}
+    assert len(above.patches) == len(LEFT_HOLDS) + len(RIGHT_HOLDS)
+    n_bones = int(np.count_nonzero(wholebody_data["stick_parents"] >= 0))
+    for ax in (side_view, front):
+        (sticks,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+        assert len(sticks.get_segments()) == n_bones * len(wholebody_data["stick_index"])

@@ -142,7 +142,8 @@ def footprints_figure(sol: Solution) -> Figure:
         if len(poly) >= 3:
             ax.add_patch(Polygon(poly, closed=True, facecolor=SUPPORT_COLOUR, alpha=0.15,
                                  edgecolor=SUPPORT_COLOUR, linewidth=0.6, zorder=1,
-                                 label="double-support polygon" if k == 0 else None))
+                                 label="double-support polygon" if k == 0
+                                 else "_double-support polygon"))
 
     for side, colour, ankle, contact, sole in (
             ("left", LEFT_COLOUR, sol.ankle_left, sol.contact_left, sol.sole_left),
@@ -151,7 +152,7 @@ def footprints_figure(sol: Solution) -> Figure:
             ax.add_patch(Polygon(_sole_outline(ankle[start], sole), closed=True,
                                  facecolor=colour, alpha=0.25, edgecolor=colour,
                                  linewidth=1.4, zorder=2, gid=f"{SOLE_GID}-{side}",
-                                 label=f"{side} sole" if k == 0 else None))
+                                 label=f"{side} sole" if k == 0 else f"_{side} sole"))
 
     ax.plot(sol.com[:, 0], sol.com[:, 1], color=COM_COLOUR, linewidth=1.4, zorder=3,
             label="CoM ground path")
@@ -197,7 +198,7 @@ def _shade_single_support(ax: Axes, sol: Solution, label: bool) -> None:
                               (right & ~left, RIGHT_SHADE, "right single support")):
         for k, (start, stop) in enumerate(_runs(mask)):
             ax.axvspan(float(edges[start]), float(edges[stop]), color=shade, zorder=0,
-                       linewidth=0, label=name if label and k == 0 else None)
+                       linewidth=0, label=name if label and k == 0 else f"_{name}")
 
 
 def time_series_figure(sol: Solution) -> Figure:
@@ -212,7 +213,7 @@ def time_series_figure(sol: Solution) -> Figure:
                 label="ZMP reference")
         ax.set_ylabel(f"{name} [m]")
     _shade_single_support(axes[2], sol, label=False)
-    axes[2].plot(sol.t, sol.com[:, 2], color=COM_COLOUR, linewidth=1.4)
+    axes[2].plot(sol.t, sol.com[:, 2], color=COM_COLOUR, linewidth=1.4, label="_CoM")
     axes[2].set_ylabel("CoM z [m]")
     axes[2].set_xlabel("t [s]")
     for ax in axes:
