@@ -320,7 +320,8 @@ def load_results(db: str | Path) -> pd.DataFrame:
     Columns: ``point``; one column per swept key (e.g. ``gait.step_length``); ``status``
     (solved, infeasible, failed, timeout); ``feasible`` (solved, and verified when verified);
     the key figures of :data:`optgait.sweep.store.FIGURES`; ``verdict``; ``return_status``;
-    ``reasons`` (why the whole-body verification said not verified, ``"; "``-joined);
+    ``reasons`` (why the whole-body verification said not verified: a JSON array of
+    sentences, ``json.loads`` gives the list);
     ``error``; ``warm_from``; ``worker``; ``finished_at`` (Unix time [s]).
 
     ``frame.attrs["parameters"]`` lists the swept keys and ``frame.attrs["units"]`` their

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import enum
 import io
+import json
 import multiprocessing
 import multiprocessing.connection
 import os
@@ -54,8 +55,6 @@ READY = "ready"
 """What a local worker process sends once it has imported the solver stack."""
 MEMORY = 256
 """Solved points a workspace remembers as warm-start candidates."""
-REASON_SEPARATOR = "; "
-"""Between the verification's reasons in a row's ``reasons``."""
 
 
 def hard_limit(point_timeout: float, grace: float | None = None) -> float:
@@ -173,7 +172,7 @@ def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, An
 
                 checked = verify(problem, outcome.solution)
                 row["verdict"] = str(checked.verdict)
-                row["reasons"] = REASON_SEPARATOR.join(checked.reasons) or None
+                row["reasons"] = json.dumps(list(checked.reasons)) if checked.reasons else None
                 row["torque_max_Nm"] = checked.to_dict()["checks"]["torque_max_Nm"]
             except Exception as exc:  # not verified: the gait was not shown to be feasible
                 row["verdict"] = "not verified"
@@ -429,11 +428,16 @@ def evaluate_on_worker(task: Task, options: Options) -> dict[str, Any]:
         return timeout_row(task, limit, f"{worker_name()} thread abandoned")
 
 
-def connect(scheduler: Any, timeout: float = 30.0) -> Any:
+CONNECT_TIMEOUT = 30.0
+"""How long :func:`connect` waits for a Dask scheduler to answer [s]."""
+
+
+def connect(scheduler: Any, timeout: float | None = None) -> Any:
     """A ``distributed.Client`` of ``scheduler`` (an address, or a ``Client`` returned as is).
 
     Raises:
-        SweepError: The scheduler does not answer within ``timeout`` seconds.
+        SweepError: The scheduler does not answer within ``timeout`` seconds (default
+            :data:`CONNECT_TIMEOUT`).
 
     """
     from distributed import Client
@@ -441,7 +445,7 @@ def connect(scheduler: Any, timeout: float = 30.0) -> Any:
     if isinstance(scheduler, Client):
         return scheduler
     try:
-        return Client(scheduler, timeout=timeout)
+        return Client(scheduler, timeout=CONNECT_TIMEOUT if timeout is None else timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
                          f"({type(exc).__name__}: {exc})") from None

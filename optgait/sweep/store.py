@@ -56,8 +56,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("finished_at", "REAL"),
 )
 """Columns of the ``points`` table (``params``: JSON object key -> value; ``reasons``: why
-the whole-body verification said ``not verified``, ``"; "``-joined; ``error``: why a point
-failed, or why its verification could not run)."""
+the whole-body verification said ``not verified``, a JSON array of one sentence per reason;
+``error``: why a point failed, or why its verification could not run)."""
 ADDED = ("reasons",)
 """Columns added since the first release: a database without them gets them on opening
 (NULL in its old rows) and reads back with them empty."""
