@@ -171,9 +171,13 @@ def test_figures_never_import_pyplot(tmp_path: Path) -> None:
         "import sys\n"
         f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
         "from pathlib import Path\n"
-        "from test_plot import synthetic_solution\n"
+        "from test_plot import synthetic_solution, synthetic_wholebody\n"
         "from optgait.plot import gait_figures\n"
-        f"gait_figures(synthetic_solution(), Path({str(tmp_path / 'figures')!r}))\n"
+        "from optgait.plot.wholebody import wholebody_figures\n"
+        "sol = synthetic_solution()\n"
+        f"gait_figures(sol, Path({str(tmp_path / 'figures')!r}))\n"
+        "wholebody_figures(synthetic_wholebody(sol),"
+        f" Path({str(tmp_path / 'figures' / 'wholebody')!r}))\n"
         "assert 'matplotlib.pyplot' not in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
