@@ -2,12 +2,17 @@
 
 ``optgait sweep PROBLEM.toml --grid gait.step_length=0.2:0.5:16 --grid gait.D=0:0.05:11
 --db out/sweep.sqlite`` runs every missing point of the plan (resuming the database) with a
-progress bar on stderr and prints a summary. Exit codes: 0 every planned point has its row
-(whatever its status), 130 interrupted by Ctrl-C (the finished rows are kept; the same
-command resumes), 2 bad input (nothing run).
+progress bar on stderr and prints a summary (rows by status, the solved ones by whole-body
+verdict). Exit codes: 0 every planned point has its row (whatever its status), 130
+interrupted by Ctrl-C (the finished rows are kept; the same command resumes), 2 bad input
+(nothing run, no database made): a grid value its field cannot take, a key both ``--set``
+and swept, a plan above ``--max-points``, a whole-body model that does not load (when
+verifying), an unreachable ``--scheduler``, a ``--db`` that cannot be written.
 
 ``optgait sweep-report DB`` draws figures of the stored rows over one or two swept keys and
-exports the rows as CSV or Parquet.
+exports the rows as CSV or Parquet. Every option and destination is checked, and every
+figure drawn, before the first file is written; each file is written under a temporary name
+and renamed when complete.
 """
 
 from __future__ import annotations
