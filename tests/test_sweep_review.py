@@ -194,6 +194,9 @@ def test_plans_above_the_limit_are_refused_unless_raised(tmp_path: Path, capsys)
         plan_from(["gait.D=0:0.03"], lhs=6, max_points=5)
     assert main(sweep_args(db, "--no-verify", "--max-points", "1")) == 2
     assert "4 points, above the limit of 1" in capsys.readouterr().err
+    assert main(sweep_args(db, "--no-verify", "--max-points", "0")) == 2
+    assert "--max-points must be at least 1, got 0" in capsys.readouterr().err
+    assert not db.exists()
 
 
 # ------------------------------------------------------------------------------------------

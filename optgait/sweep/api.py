@@ -79,11 +79,9 @@ class Summary:
 
     def text(self) -> str:
         """One line for people."""
-        parts = ", ".join(f"{n} {status}" for status, n in self.counts.items())
-        if any(self.verdicts.values()):
-            parts = parts.replace(f"{self.counts['solved']} solved",
-                                  f"{self.counts['solved']} solved ("
-                                  + verdict_text(self.verdicts) + ")", 1)
+        verdicts = f" ({verdict_text(self.verdicts)})" if any(self.verdicts.values()) else ""
+        parts = ", ".join(f"{n} {status}{verdicts if status == 'solved' else ''}"
+                          for status, n in self.counts.items())
         missing = self.planned - self.resumed - self.written
         head = "interrupted" if self.interrupted else "done"
         tail = f"; {missing} points left (run the same command again to resume)" \
@@ -105,6 +103,8 @@ def plan_from(grid: Mapping[str, Any] | Sequence[str], random: int | None = None
     """
     if random is not None and lhs is not None:
         raise SweepError("--random and --lhs exclude each other")
+    if max_points < 1:
+        raise SweepError(f"--max-points must be at least 1, got {max_points}")
     axes = axes_from(grid, max_points)
     if random is not None:
         return make_plan(axes, Mode.RANDOM, random, seed, max_points)
