@@ -36,7 +36,6 @@ import json
 import math
 import os
 import platform
-import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -45,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _timing import median_time
 
 from optgait.check import check
 from optgait.nlp.build import zmp_reference
@@ -120,16 +120,6 @@ class Row:
     detail: str = ""
     violated: list[str] = field(default_factory=list)
     """The problem's constraint families that optgait's check finds violated."""
-
-
-def median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    """Median wall time [s] of ``repeats`` calls, and the last call's value."""
-    times, value = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        value = fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), value
 
 
 def machine() -> dict[str, object]:

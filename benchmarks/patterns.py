@@ -21,13 +21,12 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _timing import median_time
 
 from optgait.patterns.fft_trunk import plan_trunk, seed002_walk
 from optgait.patterns.preview import preview_control, preview_gains
@@ -36,16 +35,6 @@ from optgait.problem import load_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed002_biped14_walk.toml"
-
-
-def median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    """Median wall time [s] of ``repeats`` calls, and the last call's value."""
-    times, value = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        value = fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), value
 
 
 def machine() -> dict[str, object]:
