@@ -21,7 +21,7 @@ import numpy as np
 from optgait.errors import OutputError
 
 
-def _nearest_existing(path: Path) -> Path:
+def nearest_existing(path: Path) -> Path:
     """``path`` itself or its closest ancestor that exists."""
     while not path.exists() and path != path.parent:
         path = path.parent
@@ -64,14 +64,22 @@ def check_writable(target: str | Path, what: str = "directory") -> Path:
         raise OutputError(f"{target}: is a directory; a file name is expected")
     if target == target.parent:
         raise OutputError(f"{target}: the file-system root cannot be an output {what}")
-    folder = _nearest_existing(target.parent)  # where the temporary sibling is made
+    folder = nearest_existing(target.parent)  # where the temporary sibling is made
     if not folder.is_dir():
         raise OutputError(f"{target}: cannot be created ({folder} is not a directory)")
     try:
-        os.rmdir(tempfile.mkdtemp(prefix=".optgait-probe.", dir=folder))
+        probe_folder(folder)
     except OSError as exc:
         raise OutputError(f"{target}: cannot write in {folder} ({_reason(exc)})") from None
     return target
+
+
+def probe_folder(folder: Path) -> None:
+    """Create and remove an entry in ``folder``; an ``OSError`` says why it cannot take one.
+
+    A real attempt, because a permission bit can lie (read-only mounts, ``/proc``, root).
+    """
+    os.rmdir(tempfile.mkdtemp(prefix=".optgait-probe.", dir=folder))
 
 
 @contextlib.contextmanager

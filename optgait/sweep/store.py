@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from optgait import __version__
+from optgait.io import nearest_existing, probe_folder
 from optgait.sweep.errors import SweepError
 from optgait.sweep.plan import digest
 
@@ -262,13 +263,14 @@ def check_writable(path: str | Path, what: str = "", directory: bool = False) ->
             raise SweepError(f"{head}: exists and is not a directory")
         if not directory and path.is_dir():
             raise SweepError(f"{head}: is a directory, not a file")
-    existing = path if directory and path.is_dir() else path.parent
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
+    existing = path if directory and path.is_dir() else nearest_existing(path.parent)
     if not existing.is_dir():
         raise SweepError(f"{head}: cannot be created ({existing} is not a directory)")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise SweepError(f"{head}: cannot be created (no write permission in {existing})")
+    try:
+        probe_folder(existing)
+    except OSError as exc:
+        raise SweepError(f"{head}: cannot be created (cannot write in {existing}: "
+                         f"{exc.strerror or type(exc).__name__})") from None
     if path.is_file() and not os.access(path, os.W_OK):
         raise SweepError(f"{head}: cannot be written (permission denied)")
 
