@@ -34,8 +34,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import sys
 import time
 from collections.abc import Callable
@@ -44,7 +42,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _timing import median_time
+from _common import machine, median_time
 
 from optgait.check import check
 from optgait.nlp.build import zmp_reference
@@ -120,21 +118,6 @@ class Row:
     detail: str = ""
     violated: list[str] = field(default_factory=list)
     """The problem's constraint families that optgait's check finds violated."""
-
-
-def machine() -> dict[str, object]:
-    """What this ran on."""
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "processor": cpu or platform.processor()
-            or platform.machine(), "numpy": np.__version__}
 
 
 def drake_planner() -> Any | None:

@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import time
 from pathlib import Path
 from typing import Any
+
+from _common import machine
 
 from optgait.nlp import build_nlp
 from optgait.nlp.solve import SolverCache, solve
@@ -63,12 +63,6 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
             "status": status, "assembled_derivatives": assembled, "repeats": repeats,
             "solver": solver, "variant": "free height" if free_height else "prescribed height",
             "jit": jit}
-
-
-def machine() -> dict[str, object]:
-    """What this ran on."""
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()}
 
 
 def main() -> None:

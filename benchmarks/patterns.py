@@ -19,14 +19,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _timing import median_time
+from _common import machine, median_time
 
 from optgait.patterns.fft_trunk import plan_trunk, seed002_walk
 from optgait.patterns.preview import preview_control, preview_gains
@@ -35,13 +33,6 @@ from optgait.problem import load_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed002_biped14_walk.toml"
-
-
-def machine() -> dict[str, object]:
-    """What this ran on."""
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
-            "numpy": np.__version__}
 
 
 def measure(dt: float, nlp_dts: list[float], repeats: int, harmonics: int,

@@ -27,14 +27,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import machine
 
 from optgait.nlp import build_nlp
 from optgait.nlp.solve import SolverCache, solve
@@ -168,12 +167,6 @@ def plot(rows: list[dict[str, Any]], fit_rows: list[dict[str, Any]], path: Path)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-
-
-def machine() -> dict[str, object]:
-    """What this ran on."""
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()}
 
 
 def main() -> None:

@@ -24,8 +24,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import os
-import platform
 import statistics
 import tempfile
 import time
@@ -33,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from _common import machine
 
 from optgait.nlp.solve import SolverCache
 from optgait.pipeline import run
@@ -95,12 +94,6 @@ def cached_vs_rebuilt(grid: dict[str, str], dt: float, count: int) -> dict[str, 
         out[f"{label}_setup_s"] = statistics.mean(setups)
     out["rebuilt_over_cached"] = out["rebuilt_point_s"] / out["cached_point_s"]
     return out
-
-
-def machine() -> dict[str, Any]:
-    """What this ran on."""
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "load_average": os.getloadavg()}
 
 
 def main() -> None:

@@ -17,10 +17,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import time
 from pathlib import Path
+
+from _common import machine
 
 from optgait.pipeline import run
 from optgait.problem import load_problem
@@ -56,12 +57,6 @@ def measure(nlp_dt: float, dt: float, repeats: int,
             "ik_iterations_mean": float(v.ik.iterations.mean()), "verdict": v.verdict,
             "ik_failed_samples": v.checks.get("ik_failed_samples", 0.0), "repeats": len(runs),
             "load_average_before": load_before, "load_average_after": os.getloadavg()[0]}
-
-
-def machine() -> dict[str, object]:
-    """What this ran on."""
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()}
 
 
 def main() -> None:

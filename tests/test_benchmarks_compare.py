@@ -152,7 +152,7 @@ def test_make_bench_runs_every_benchmark_then_the_report() -> None:
                            "bench"], cwd=ROOT, capture_output=True, text=True, check=True)
     lines = [ln for ln in proc.stdout.splitlines() if "benchmarks/" in ln]
     scripts = sorted(p.stem for p in (ROOT / "benchmarks").glob("*.py")
-                     if p.stem != "report" and not p.stem.startswith("_"))  # _timing: a module
+                     if p.stem != "report" and not p.stem.startswith("_"))  # _common: a module
     for name in {*scripts, "scaling"}:
         assert any(f"benchmarks/{name}.py" in ln for ln in lines), name
     guarded = next(ln for ln in lines if "benchmarks/scaling.py" in ln)
