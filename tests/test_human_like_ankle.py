@@ -283,16 +283,6 @@ def test_trajectory_defects_are_at_rounding_level(problem: GaitProblem) -> None:
     assert d["velocity_fd_error_max_m_per_s"] < 1e-6
 
 
-def test_human_like_module_gives_the_same_trajectory() -> None:
-    from optgait.patterns import human_like
-
-    problem = load_problem(ROOT / "problems" / PROBLEMS[0])
-    t = np.linspace(0.0, 8.0, 97)
-    a, b = human_like.ankle_trajectory(problem, t), ankle_trajectory(problem, t)
-    np.testing.assert_array_equal(a.position_left, b.position_left)
-    np.testing.assert_array_equal(a.pitch_right, b.pitch_right)
-
-
 def test_trajectory_refuses_other_references() -> None:
     problem = load_problem(ROOT / "problems" / PROBLEMS[0],
                            {"objective.zmp_reference": "support_centre"})

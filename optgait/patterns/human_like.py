@@ -35,7 +35,7 @@ from optgait.problem import GaitProblem, Side
 from optgait.schedule import Foothold, Schedule, support_centre
 
 if TYPE_CHECKING:
-    from optgait.patterns.ankle import AnkleTrajectory
+    pass
 
 Array = NDArray[np.float64]
 
@@ -117,20 +117,6 @@ def zmp_reference(problem: GaitProblem, schedule: Schedule) -> Array:
                                                - ky / t_d * (tau - (period - t_c)))))
         ref[mask] = np.column_stack([px, py])
     return ref
-
-
-def ankle_trajectory(problem: GaitProblem, t: ArrayLike, *, heel_off: float | None = None,
-                     takeoff_angle: float = math.radians(15.0),
-                     landing_angle: float = math.radians(15.0)) -> AnkleTrajectory:
-    """Swing ankles of both feet: :func:`optgait.patterns.ankle.ankle_trajectory`.
-
-    Kept here too, beside the ZMP reference it goes with (the whole-body verification looks
-    for it in this module). Pitch is positive with the toes down (right-handed about +y).
-    """
-    from optgait.patterns import ankle
-
-    return ankle.ankle_trajectory(problem, t, heel_off=heel_off, takeoff_angle=takeoff_angle,
-                                  landing_angle=landing_angle)
 
 
 def _swing_side(problem: GaitProblem, k: int) -> Side:

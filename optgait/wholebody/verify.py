@@ -252,7 +252,7 @@ def targets_from_solution(problem: GaitProblem,
     """IK targets (the planned CoM and ankles, the feet flat) and notes on what was assumed.
 
     With the seed 001 human-like ZMP reference, the swing-ankle pitch of
-    ``optgait.patterns.human_like.ankle_trajectory`` is used while the foot swings, provided
+    ``optgait.patterns.ankle.ankle_trajectory`` is used while the foot swings, provided
     it is flat (below 1e-3 rad) where the swing meets the plan's flat-footed contacts;
     otherwise (a toe-off or heel-strike angle at lift-off or touch-down, which the plan's
     flat-foot contacts cannot carry) the feet are kept flat and a note says so.
@@ -262,29 +262,24 @@ def targets_from_solution(problem: GaitProblem,
     pitch_right = np.zeros(n)
     notes: list[str] = []
     if problem.objective.zmp_reference.value == "human_like":
-        from optgait.patterns import human_like
+        from optgait.patterns.ankle import ankle_trajectory
 
-        trajectory = getattr(human_like, "ankle_trajectory", None)
-        if trajectory is None:
-            notes.append("feet kept flat: optgait.patterns.human_like.ankle_trajectory is "
-                         "not available")
+        ankle = ankle_trajectory(problem, solution.t)
+        worst = 0.0
+        pitches = []
+        for contact, pitch in ((solution.contact_left, ankle.pitch_left),
+                               (solution.contact_right, ankle.pitch_right)):
+            swing = ~np.asarray(contact, dtype=bool)
+            edges = swing & ~(np.roll(swing, 1) & np.roll(swing, -1))
+            worst = max(worst, float(np.max(np.abs(np.asarray(pitch)[edges]), initial=0.0)))
+            pitches.append(np.where(swing, pitch, 0.0))
+        if worst <= 1e-3:
+            pitch_left, pitch_right = pitches
+            notes.append("swing-ankle pitch of the seed 001 human-like pattern")
         else:
-            ankle = trajectory(problem, solution.t)
-            worst = 0.0
-            pitches = []
-            for contact, pitch in ((solution.contact_left, ankle.pitch_left),
-                                   (solution.contact_right, ankle.pitch_right)):
-                swing = ~np.asarray(contact, dtype=bool)
-                edges = swing & ~(np.roll(swing, 1) & np.roll(swing, -1))
-                worst = max(worst, float(np.max(np.abs(np.asarray(pitch)[edges]), initial=0.0)))
-                pitches.append(np.where(swing, pitch, 0.0))
-            if worst <= 1e-3:
-                pitch_left, pitch_right = pitches
-                notes.append("swing-ankle pitch of the seed 001 human-like pattern")
-            else:
-                notes.append(f"feet kept flat: the human-like swing ankle is pitched "
-                             f"{np.degrees(worst):.1f} deg at lift-off or touch-down, which the "
-                             "plan's flat-foot contacts cannot carry")
+            notes.append(f"feet kept flat: the human-like swing ankle is pitched "
+                         f"{np.degrees(worst):.1f} deg at lift-off or touch-down, which the "
+                         "plan's flat-foot contacts cannot carry")
     targets = IkTargets(t=solution.t, com=solution.com, ankle_left=solution.ankle_left,
                         ankle_right=solution.ankle_right, pitch_left=pitch_left,
                         pitch_right=pitch_right)
