@@ -143,16 +143,18 @@ def _solve(args: argparse.Namespace) -> int:
     if out.exists() and not args.force:
         with atomic_directory(out, overwrite=False):
             pass
+    model = None
     if not args.no_verify and problem.robot.model.value != "none":
-        from optgait.wholebody.verify_command import model_from_file
+        from optgait.wholebody.models import model_for
 
-        model_from_file(problem, args.problem)  # a bad URDF or frame: refused before solving
+        model = model_for(problem, args.problem)  # a bad URDF or frame: refused before solving
     warm = None
     if args.warm_start:
         from optgait.nlp.build import guess_from_solution
 
         warm = guess_from_solution(problem, _warm_solution(args.warm_start))
-    outcome = _interruptible(lambda: run(problem, warm=warm, verify=not args.no_verify))
+    outcome = _interruptible(lambda: run(problem, warm=warm, verify=not args.no_verify,
+                                         model=model))
     write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures)
     verified = outcome.verification is None or outcome.verification.ok
     code = 0 if outcome.status == "solved" and verified else 1

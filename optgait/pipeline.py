@@ -23,6 +23,7 @@ from optgait.problem import GaitProblem
 from optgait.solution import Solution, from_result
 
 if TYPE_CHECKING:
+    from optgait.wholebody.base import WholeBodyModel
     from optgait.wholebody.verify import Verification
 
 
@@ -169,11 +170,13 @@ def describe(fc: Any) -> str:
 
 
 def run(problem: GaitProblem, cache: SolverCache | None = None,
-        warm: np.ndarray | None = None, verify: bool = False) -> Outcome:
+        warm: np.ndarray | None = None, verify: bool = False,
+        model: WholeBodyModel | None = None) -> Outcome:
     """Build, solve and check ``problem``.
 
     With ``verify``, a solved gait whose problem names a whole-body model (``robot.model``)
-    is also verified with it (:func:`optgait.wholebody.verify.verify`).
+    is also verified with it (:func:`optgait.wholebody.verify.verify`); ``model`` is that
+    model when the caller has loaded it already (default: loaded from the problem).
     """
     nlp = build_nlp(problem, warm=warm)
     result = solve(nlp, cache)
@@ -182,7 +185,8 @@ def run(problem: GaitProblem, cache: SolverCache | None = None,
     if verify and outcome.status == "solved" and problem.robot.model.value != "none":
         from optgait.wholebody.verify import verify as verify_gait
 
-        outcome = dataclasses.replace(outcome, verification=verify_gait(problem, solution))
+        outcome = dataclasses.replace(outcome, verification=verify_gait(problem, solution,
+                                                                          model))
     return outcome
 
 

@@ -642,8 +642,11 @@ SEED_MODELS = {
 """The seed models by their ``robot.model`` name."""
 
 
-def model_for(problem: GaitProblem) -> WholeBodyModel:
+def model_for(problem: GaitProblem, source: str | None = None) -> WholeBodyModel:
     """The whole-body model a problem names in ``robot.model``.
+
+    ``source`` names the problem in errors (its file, for a user); default
+    ``problem 'NAME'``.
 
     A seed model stands with its hips at the problem's ``com_height - hip_offset`` and its
     soles on the problem's ``[foot]``; where the problem's mass, CoM height, hip width or
@@ -659,7 +662,7 @@ def model_for(problem: GaitProblem) -> WholeBodyModel:
 
     """
     robot = problem.robot
-    source = f"problem {problem.name!r}"
+    source = source or f"problem {problem.name!r}"
     hip_height = robot.com_height - robot.hip_offset
     if robot.model is RobotModel.NONE:
         raise ProblemError(source, "robot.model", "is 'none': name a whole-body model to "

@@ -34,8 +34,7 @@ def _export(args: argparse.Namespace) -> int:
     from optgait.errors import ProblemError
     from optgait.io import check_writable
     from optgait.problem import RobotModel, load_problem, parse_override
-    from optgait.wholebody.models import SEED_MODELS
-    from optgait.wholebody.verify_command import model_from_file
+    from optgait.wholebody.models import SEED_MODELS, model_for
 
     if (args.problem is None) == (args.model is None):
         raise ProblemError("export-urdf", "", "give either a problem file or --model NAME "
@@ -48,7 +47,7 @@ def _export(args: argparse.Namespace) -> int:
         wb = SEED_MODELS[RobotModel(args.model)]()
     else:
         overrides = dict(parse_override(text) for text in args.overrides)
-        wb = model_from_file(load_problem(args.problem, overrides), args.problem)
+        wb = model_for(load_problem(args.problem, overrides), args.problem)
     if args.out is None:
         sys.stdout.write(wb.urdf)
         return 0

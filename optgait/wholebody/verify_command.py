@@ -30,22 +30,6 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(handler=run_verify)
 
 
-def model_from_file(problem: Any, source: str) -> Any:
-    """``model_for(problem)``, its errors naming ``source`` (the problem's file).
-
-    ``model_for`` knows only the problem's name; a user looks for the file.
-    """
-    from optgait.errors import ProblemError
-    from optgait.wholebody.models import model_for
-
-    try:
-        return model_for(problem)
-    except ProblemError as exc:
-        if exc.source != f"problem {problem.name!r}":
-            raise
-        raise ProblemError(source, exc.field, exc.message) from None
-
-
 def _local_urdf(raw: dict[str, Any], report: dict[str, Any], directory: Path) -> None:
     """Point a ``robot.model = "urdf"`` problem at the URDF copied into ``directory``.
 
@@ -117,7 +101,9 @@ def run_verify(args: argparse.Namespace) -> int:
     if directory.is_dir():
         check_writable(directory)  # refuse before reading and verifying, not after
     problem, solution, report = read_directory(directory)
-    model = model_from_file(problem, str(directory / "report.json"))
+    from optgait.wholebody.models import model_for
+
+    model = model_for(problem, str(directory / "report.json"))
     verification = verify(problem, solution, model)
     with atomic_directory(directory, overwrite=True) as tmp:
         for item in directory.iterdir():
