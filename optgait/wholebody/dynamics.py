@@ -274,15 +274,12 @@ def sole_normal_forces(points: Array, wrench: Array) -> Array:
     pts = np.asarray(points, dtype=float)
     h = float(-np.mean(pts[:, 2]))
     if len(pts) == 3:
-        try:
-            from optgait.contact import three_point_forces
-        except ImportError:  # pragma: no cover - the general path below is the same solve
-            pass
-        else:
-            ankles = np.zeros((len(wrench), 3))
-            ankles[:, 2] = h
-            return three_point_forces(pts[:, :2], ankles, wrench[:, :3], wrench[:, 3:],
-                                      ground_height=0.0)
+        from optgait.contact import three_point_forces
+
+        ankles = np.zeros((len(wrench), 3))
+        ankles[:, 2] = h
+        return three_point_forces(pts[:, :2], ankles, wrench[:, :3], wrench[:, 3:],
+                                  ground_height=0.0)
     f, m = wrench[:, :3], wrench[:, 3:]
     g = np.vstack([np.ones(len(pts)), pts[:, 1], -pts[:, 0]])
     rhs = np.column_stack([f[:, 2], m[:, 0] - h * f[:, 1], m[:, 1] + h * f[:, 0]])
