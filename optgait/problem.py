@@ -82,6 +82,9 @@ class SolverName(str, enum.Enum):
     FATROP = "fatrop"
     """fatrop's Riccati interior point (``optgait.nlp.fatrop``): no ``constraints.com_height``
     and no periodic boundary (see :func:`fatrop_unsupported`)."""
+    BANDED = "banded"
+    """optgait's interior point on the B-spline form (``optgait.nlp.banded``): one banded
+    Cholesky per iteration; needs a prescribed CoM height (see :func:`banded_unsupported`)."""
 
 
 class LinearSolver(str, enum.Enum):
@@ -369,7 +372,8 @@ class Solver:
     """Solver options."""
 
     name: SolverName = SolverName.IPOPT
-    """NLP solver: 'ipopt' or 'fatrop' (fatrop takes a subset, see ``SolverName``)."""
+    """NLP solver: 'ipopt', 'fatrop' or 'banded' (the last two take subsets, see
+    ``SolverName``)."""
     linear_solver: LinearSolver = LinearSolver.MUMPS
     """Ipopt linear solver."""
     max_iter: int = field(default=300, metadata={"ge": 1})
@@ -384,6 +388,10 @@ class Solver:
     """Solver print level (0: silent)."""
     warm_start: WarmStart = WarmStart.LIP
     """Initial guess."""
+    compile: bool = True
+    """``solver.name = 'banded'`` only: compile its node functions with the system C compiler
+    (once per machine, cached under ``$OPTGAIT_CACHE_DIR`` or ``~/.cache/optgait``); false,
+    or no compiler, leaves them interpreted by CasADi, several times slower."""
 
 
 @dataclass(frozen=True)
@@ -768,6 +776,10 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
         refused = fatrop_unsupported(problem)
         if refused is not None:
             raise ProblemError(source, *refused)
+    if problem.solver.name is SolverName.BANDED:
+        refused = banded_unsupported(problem)
+        if refused is not None:
+            raise ProblemError(source, *refused)
 
 
 def fatrop_unsupported(problem: GaitProblem) -> tuple[str, str] | None:
@@ -787,6 +799,28 @@ def fatrop_unsupported(problem: GaitProblem) -> tuple[str, str] | None:
         return ("constraints.boundary.kind",
                 "'periodic' couples the first node to the last, which solver.name = 'fatrop' "
                 "cannot take; use 'rest_to_rest' or solver.name = 'ipopt'")
+    return None
+
+
+def banded_unsupported(problem: GaitProblem) -> tuple[str, str] | None:
+    """The field and the reason ``solver.name = 'banded'`` cannot solve ``problem``, or None.
+
+    The spline form eliminates the CoM height, so it must be prescribed, and it defines the
+    ZMP by the ZMP relation, which must therefore be imposed (``optgait/nlp/banded.py``).
+    """
+    cons = problem.constraints
+    if not cons.com_height.enabled:
+        return ("constraints.com_height.enabled",
+                "must be true with solver.name = 'banded' (its spline form needs the CoM "
+                "height prescribed); use solver.name = 'ipopt' for a free height")
+    if cons.com_height.D_free:
+        return ("constraints.com_height.D_free",
+                "must be false with solver.name = 'banded' (a free amplitude couples every "
+                "node); use solver.name = 'ipopt'")
+    if not cons.dynamics.enabled:
+        return ("constraints.dynamics.enabled",
+                "must be true with solver.name = 'banded' (its spline form defines the ZMP by "
+                "the ZMP relation); use solver.name = 'ipopt'")
     return None
 
 

@@ -143,6 +143,10 @@ def solve(nlp: Nlp, cache: SolverCache | None = None, w0: Array | None = None) -
         from optgait.nlp import fatrop
 
         return fatrop.solve(nlp, cache, w0)
+    if nlp.problem.solver.name is SolverName.BANDED:
+        from optgait.nlp import banded
+
+        return banded.solve(nlp, cache, w0)
     solver, setup_s = cache.get(nlp)
     start = time.perf_counter()
     out = solver(x0=nlp.w0 if w0 is None else w0, p=nlp.p_value, lbx=nlp.lbw, ubx=nlp.ubw,

@@ -1,0 +1,361 @@
+"""The ``banded`` backend: the gait NLP in B-spline form, solved by a banded interior point.
+
+With the CoM height prescribed (``constraints.com_height`` on, ``D`` a parameter) the gait
+NLP is, exactly, a problem over the horizontal CoM spline alone:
+
+- the shooting gaps (``integrator``) hold by construction: a uniform cubic B-spline is the
+  triple integrator with the jerk held over each interval (:mod:`optgait.nlp.bspline`);
+- the heights (``com_height``) hold by construction: the vertical spline is the one through
+  the prescribed heights with the least jerk (or periodic, with a periodic boundary), the
+  two end conditions the NLP leaves free;
+- the ZMP relation (``dynamics``) defines the ZMP, ``p = c_xy - c_z c_xy'' / (g + c_z'')``.
+
+What remains are the families' inequality rows at each node, each reading the node's window
+of four control points, and the few linear boundary rows: the form
+:mod:`optgait.nlp.interior_point` solves with one banded Cholesky factorisation per
+iteration. The rows and the cost are the NLP's own per-node functions
+(:class:`optgait.nlp.derivatives.Block`), composed with the spline's node map, so the two
+backends solve one formulation and their optima agree to the solver tolerance (tested).
+
+The vertical spline's free end conditions are settled by the height alone here, where Ipopt
+settles them jointly with the rest (through the ankle-torque proxy, whose default weight is
+zero, and the vertical jerk cost, identical). The result reads like Ipopt's, with the
+constraint multipliers in the NLP's row order; rows that hold by construction (gaps, ZMP
+relation, heights) carry a zero multiplier.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait.errors import SolveError
+from optgait.nlp import bspline, interior_point
+from optgait.nlp.build import Nlp
+from optgait.nlp.compiled import compile_functions
+from optgait.problem import BoundaryKind, banded_unsupported
+
+if TYPE_CHECKING:
+    from optgait.nlp.solve import SolverCache, SolverResult
+
+Array = NDArray[np.float64]
+
+IMPLIED = ("integrator", "dynamics", "com_height")
+"""Families the spline form satisfies by construction."""
+
+
+def _node_state(layout: Any, y: ca.SX, zn: ca.SX, zg: ca.SX, nb: int, slack: bool) -> ca.SX:
+    """The NLP's stage vector at a node from its window ``y`` and prescribed heights ``zn``."""
+    h = zg[layout.global_params["h"].start]
+    gravity = zg[layout.global_params["gravity"].start]
+    weights = [[1 / 6, 4 / 6, 1 / 6, 0], [-0.5 / h, 0, 0.5 / h, 0],
+               [1 / h**2, -2 / h**2, 1 / h**2, 0], [-1 / h**3, 3 / h**3, -3 / h**3, 1 / h**3]]
+    axes = []
+    for axis in range(2):
+        points = [y[i * nb + axis] for i in range(bspline.WINDOW)]
+        axes.append([sum(w * p for w, p in zip(row, points, strict=True)) for row in weights])
+    (cx, vx, ax, jx), (cy, vy, ay, jy) = axes
+    x = ca.SX.zeros(layout.stage.size)
+    x[layout.stage["com"]] = ca.vertcat(cx, cy, zn[0])
+    x[layout.stage["com_vel"]] = ca.vertcat(vx, vy, zn[1])
+    x[layout.stage["com_acc"]] = ca.vertcat(ax, ay, zn[2])
+    x[layout.stage["jerk"]] = ca.vertcat(jx, jy, zn[3])
+    ratio = zn[0] / (gravity + zn[2])
+    x[layout.stage["zmp"]] = ca.vertcat(cx - ratio * ax, cy - ratio * ay)
+    if slack:
+        x[layout.stage["zmp_slack"]] = y[nb + 2]
+    return x
+
+
+@dataclass(frozen=True)
+class BandedForm:
+    """The spline form of one NLP structure: node functions and where their rows go."""
+
+    nb: int
+    """Variables per control point: x, y (and the node's ZMP slack)."""
+    slack: bool
+    compiled: bool
+    """The node functions run compiled (:mod:`optgait.nlp.compiled`), not interpreted."""
+    values: ca.Function
+    """Mapped (windows, q, zn, zg) -> (node costs, node rows)."""
+    derivatives: ca.Function
+    """Mapped (windows, q, zn, zg, lam) -> (costs, gradients, rows, Jacobians, Hessians of
+    the node Lagrangians ``f_k - lam . r_k``)."""
+    columns: tuple[tuple[int, int, int], ...]
+    """(index in ``nlp.blocks``, first column, rows) of each family's rows in the node rows;
+    index -1 is the ZMP slack's bound."""
+    boundary: ca.Function | None
+    """(window_0, q_0, zn_0, window_last, q_last, zn_last, zg) -> boundary residuals."""
+    n_rows: int
+
+    @staticmethod
+    def create(nlp: Nlp) -> BandedForm:
+        """Node functions of ``nlp``'s families composed with the spline's node map."""
+        layout = nlp.layout
+        slack = "zmp_slack" in layout.stage
+        nb = 3 if slack else 2
+        width = bspline.WINDOW * nb
+        y = ca.SX.sym("y", width)
+        q = ca.SX.sym("q", layout.node_params.size)
+        zn = ca.SX.sym("zn", 4)
+        zg = ca.SX.sym("zg", layout.global_params.size)
+        x = _node_state(layout, y, zn, zg, nb, slack)
+        rows: list[ca.SX] = []
+        columns = []
+        cost = None
+        boundary = None
+        col = 0
+        for index, block in enumerate(nlp.blocks):
+            if block.name in IMPLIED:
+                continue
+            if block.name == "boundary":
+                y1, q1, zn1 = ca.SX.sym("y1", width), ca.SX.sym("q1", q.shape[0]), ca.SX.sym(
+                    "zn1", 4)
+                x1 = _node_state(layout, y1, zn1, zg, nb, slack)
+                boundary = ca.Function("boundary", [y, q, zn, y1, q1, zn1, zg],
+                                       [block.fun(x, q, zg, x1, q1)])
+                continue
+            value = block.fun(x, q, zg, x, q)
+            if block.row_offset is None:
+                cost = value
+                continue
+            rows.append(value)
+            columns.append((index, col, block.m))
+            col += block.m
+        if slack:
+            rows.append(x[layout.stage["zmp_slack"]])
+            columns.append((-1, col, 1))
+            col += 1
+        if cost is None:  # pragma: no cover - build_nlp always adds the cost
+            raise SolveError("the NLP has no cost block")
+        r = ca.vertcat(*rows)
+        lam = ca.SX.sym("lam", col)
+        lagrangian = cost - ca.dot(lam, r)
+        hess, _ = ca.hessian(lagrangian, y)
+        n = layout.n
+        values = ca.Function("optgait_node_values", [y, q, zn, zg], [cost, r])
+        derivatives = ca.Function("optgait_node_derivatives", [y, q, zn, zg, lam],
+                                  [cost, ca.gradient(cost, y), r,
+                                   ca.vec(ca.densify(ca.jacobian(r, y))),
+                                   ca.vec(ca.densify(hess))])
+        compiled = False
+        if nlp.problem.solver.compile:
+            (values, derivatives), compiled = compile_functions([values, derivatives],
+                                                                "optgait_banded")
+        return BandedForm(nb=nb, slack=slack, compiled=compiled,
+                          values=values.map("node_values_map", "serial", n, [3], []),
+                          derivatives=derivatives.map("node_derivatives_map", "serial", n,
+                                                      [3], []),
+                          columns=tuple(columns), boundary=boundary, n_rows=col)
+
+
+class _Evaluator:
+    """Calls the mapped node functions on NumPy arrays without copies (CasADi buffers)."""
+
+    def __init__(self, form: BandedForm, q: Array, zn: Array, zg: Array, n: int) -> None:
+        self.n, self.m, self.width = n, form.n_rows, bspline.WINDOW * form.nb
+        self.q = np.ascontiguousarray(q)
+        self.zn = np.ascontiguousarray(zn)
+        self.zg = np.ascontiguousarray(zg)
+        self.values_buf, self.values_call = form.values.buffer()
+        self.derivs_buf, self.derivs_call = form.derivatives.buffer()
+        for buf in (self.values_buf, self.derivs_buf):
+            buf.set_arg(1, memoryview(self.q))
+            buf.set_arg(2, memoryview(self.zn))
+            buf.set_arg(3, memoryview(self.zg))
+
+    def __call__(self, windows: Array, lam: Array | None) -> interior_point.Evaluation:
+        n, m, width = self.n, self.m, self.width
+        windows = np.ascontiguousarray(windows)
+        f = np.zeros(n)
+        r = np.zeros((n, m))
+        if lam is None:
+            self.values_buf.set_arg(0, memoryview(windows))
+            self.values_buf.set_res(0, memoryview(f))
+            self.values_buf.set_res(1, memoryview(r))
+            self.values_call()
+            return interior_point.Evaluation(f=f, r=r)
+        lam = np.ascontiguousarray(lam)
+        grad = np.zeros((n, width))
+        jac = np.zeros((n, width, m))
+        hess = np.zeros((n, width, width))
+        buf = self.derivs_buf
+        buf.set_arg(0, memoryview(windows))
+        buf.set_arg(4, memoryview(lam))
+        for i, out in enumerate((f, grad, r, jac, hess)):
+            buf.set_res(i, memoryview(out))
+        self.derivs_call()
+        return interior_point.Evaluation(f=f, r=r, grad=grad, jac=jac.transpose(0, 2, 1),
+                                         hess=hess)
+
+
+def _rows(block: Any, m: int) -> NDArray[np.int_]:
+    """Rows of ``g`` of a family block, (nodes, m)."""
+    return np.asarray(block.row_offset + np.arange(len(block.nodes))[:, None] * m
+                      + np.arange(m), dtype=np.int64)
+
+
+def _heights(nlp: Nlp) -> Array:
+    """Prescribed height, vertical velocity, acceleration and jerk at the nodes (N, 4)."""
+    layout, p = nlp.layout, nlp.p_value
+    h = float(layout.global_param(p, "h"))
+    node = layout.node_param_matrix(p)
+    heights = (float(layout.global_param(p, "com_height"))
+               + float(layout.global_param(p, "D")) * node[layout.node_params["height_shape"]][0])
+    cons = nlp.problem.constraints
+    periodic = cons.boundary.enabled and cons.boundary.kind is BoundaryKind.PERIODIC
+    points = bspline.interpolate_min_jerk(heights, h, periodic)
+    cz, vz, az, jz = bspline.node_states(points, h)
+    jz = jz.copy()
+    jz[-1] = 0.0
+    return np.column_stack([cz, vz, az, jz])
+
+
+@dataclass(frozen=True)
+class _Instance:
+    """One NLP's numbers in the spline form."""
+
+    problem: interior_point.WindowProblem
+    evaluator: _Evaluator
+    heights: Array
+    y0: Array
+    boundary_rows: NDArray[np.int_]
+    """Rows of ``g`` behind the equalities ``A y = b``."""
+
+
+def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
+    layout, n, nb = nlp.layout, nlp.layout.n, form.nb
+    p = nlp.p_value
+    q = layout.node_param_matrix(p).T  # (N, nq)
+    zg = p[layout.node_params.size * n:]
+    heights = _heights(nlp)
+    evaluator = _Evaluator(form, q, heights, zg, n)
+    structure = interior_point.WindowStructure(n, nb)
+    h = float(layout.global_param(p, "h"))
+
+    stage = layout.stage_matrix(w0)
+    points = bspline.fit(stage[layout.stage["com"]][:2].T, stage[layout.stage["com_vel"]][:2].T,
+                         h)
+    y0 = np.zeros((n + 3, nb))
+    y0[:, :2] = points
+    if form.slack:
+        y0[1:n + 1, 2] = np.maximum(stage[layout.stage["zmp_slack"]][0], 0.0)
+    y0 = y0.ravel()
+
+    lb = np.full((n, form.n_rows), -np.inf)
+    ub = np.full((n, form.n_rows), np.inf)
+    for index, col, m in form.columns:
+        if index < 0:
+            lb[:, col] = 0.0
+            continue
+        block = nlp.blocks[index]
+        rows = _rows(block, m)
+        lb[block.nodes, col:col + m] = nlp.lbg[rows]
+        ub[block.nodes, col:col + m] = nlp.ubg[rows]
+    # Rows that read no variable (the padding edges 0 p <= 1 of the support polygons) drop
+    # out when they hold; a violated one is left in for the solver to report.
+    rng = np.random.default_rng(0)
+    jac_a = evaluator(structure.gather(y0), np.zeros_like(lb))
+    jac_b = evaluator(structure.gather(y0 + 1e-3 * rng.standard_normal(len(y0))),
+                      np.zeros_like(lb))
+    assert jac_a.jac is not None and jac_b.jac is not None
+    constant = ~(np.abs(jac_a.jac).max(axis=2) > 0) & ~(np.abs(jac_b.jac).max(axis=2) > 0)
+    holds = (jac_a.r >= lb) & (jac_a.r <= ub)
+    lb[constant & holds] = -np.inf
+    ub[constant & holds] = np.inf
+
+    eq, rhs, boundary_rows = _boundary_rows(nlp, form, heights, q, zg, structure)
+    fixed = []
+    if form.slack:  # the slack slots of the three blocks no node owns
+        fixed += [nb * j + 2 for j in (0, n + 1, n + 2)]
+    if float(layout.global_param(p, "w_jerk")) == 0.0:  # P_{N+1} then enters nothing
+        fixed += [nb * (n + 2), nb * (n + 2) + 1]
+    problem = interior_point.WindowProblem(structure=structure, lb=lb, ub=ub,
+                                           evaluate=evaluator, eq_matrix=eq, eq_rhs=rhs,
+                                           fixed=np.array(fixed, dtype=np.int64))
+    return _Instance(problem, evaluator, heights, y0, boundary_rows)
+
+
+def _boundary_rows(nlp: Nlp, form: BandedForm, heights: Array, q: Array, zg: Array,
+                   structure: interior_point.WindowStructure) -> tuple[Array, Array,
+                                                                       NDArray[np.int_]]:
+    """The boundary rows as ``A y = b`` (they are linear in the control points), and their
+    rows in ``g``."""
+    n_vars = structure.n_vars
+    if form.boundary is None:
+        return np.zeros((0, n_vars)), np.zeros(0), np.zeros(0, dtype=np.int64)
+    n, width = nlp.layout.n, structure.width
+    y0, y1 = ca.SX.sym("a", width), ca.SX.sym("b", width)
+    res = form.boundary(y0, q[0], heights[0], y1, q[-1], heights[-1], zg)
+    fun = ca.Function("boundary_linear", [y0, y1], [res, ca.jacobian(res, ca.vertcat(y0, y1))])
+    r0, jac = (np.asarray(v) for v in fun(np.zeros(width), np.zeros(width)))
+    r0 = r0.ravel()
+    eq = np.zeros((len(r0), n_vars))
+    eq[:, :width] += jac[:, :width]
+    start = (n - 1) * structure.nb
+    eq[:, start:start + width] += jac[:, width:]
+    reads = np.abs(eq).max(axis=1) > 0
+    if np.any(~reads & (np.abs(r0) > 1e-9)):
+        raise SolveError("solver.name = 'banded': a boundary row on the prescribed height "
+                         "does not hold for the height spline")
+    offset = next(b.row_offset for b in nlp.blocks if b.name == "boundary")
+    return eq[reads], -r0[reads], np.flatnonzero(reads) + offset
+
+
+def _stage_matrix(nlp: Nlp, form: BandedForm, y: Array, heights: Array) -> Array:
+    """The NLP's stage matrix (stage.size, N) of the spline ``y``."""
+    layout, n = nlp.layout, nlp.layout.n
+    p = nlp.p_value
+    h = float(layout.global_param(p, "h"))
+    gravity = float(layout.global_param(p, "gravity"))
+    points = y.reshape(n + 3, form.nb)
+    c, v, a, j = (arr.copy() for arr in bspline.node_states(points[:, :2], h))
+    j[-1] = 0.0
+    stage = np.zeros((layout.stage.size, n))
+    stage[layout.stage["com"]] = np.column_stack([c, heights[:, 0]]).T
+    stage[layout.stage["com_vel"]] = np.column_stack([v, heights[:, 1]]).T
+    stage[layout.stage["com_acc"]] = np.column_stack([a, heights[:, 2]]).T
+    stage[layout.stage["jerk"]] = np.column_stack([j, heights[:, 3]]).T
+    ratio = heights[:, 0] / (gravity + heights[:, 2])
+    stage[layout.stage["zmp"]] = (c - ratio[:, None] * a).T
+    if form.slack:
+        stage[layout.stage["zmp_slack"]] = points[1:n + 1, 2]
+    return stage
+
+
+def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult:
+    """Solve ``nlp`` in spline form; the result reads like the Ipopt path's."""
+    from optgait.nlp.solve import SolverResult
+
+    reason = banded_unsupported(nlp.problem)
+    if reason is not None:
+        raise SolveError(f"solver.name = 'banded': {reason[0]} {reason[1]}")
+    form, setup_s = cache.get_or_create(("banded", nlp.structure_key(),
+                                         nlp.problem.solver.compile),
+                                        lambda: BandedForm.create(nlp))
+    start = time.perf_counter()
+    inst = _instance(nlp, form, nlp.w0 if w0 is None else w0)
+    options = nlp.problem.solver
+    result = interior_point.solve(inst.problem, inst.y0, interior_point.Options(
+        tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
+        max_wall_time=options.max_wall_time, print_level=options.print_level))
+    stage = _stage_matrix(nlp, form, result.y, inst.heights)
+    w = nlp.layout.pack(stage)
+    lam_g = np.zeros(len(nlp.lbg))
+    for index, col, m in form.columns:
+        if index >= 0:
+            block = nlp.blocks[index]
+            lam_g[_rows(block, m)] = (result.lam_upper[block.nodes, col:col + m]
+                                      - result.lam_lower[block.nodes, col:col + m])
+    lam_g[inst.boundary_rows] = result.nu
+    solve_s = time.perf_counter() - start
+    success = result.status == "Solve_Succeeded"
+    return SolverResult(w=w, objective=result.objective, lam_g=lam_g, success=success,
+                        infeasible=False, return_status=result.status,
+                        iterations=result.iterations, setup_s=setup_s, solve_s=solve_s,
+                        solver="banded")

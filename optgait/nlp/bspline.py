@@ -1,0 +1,104 @@
+"""The CoM trajectory of the gait NLP as a uniform cubic B-spline.
+
+The NLP's transcription holds the jerk constant over each interval and integrates the
+triple integrator exactly (:mod:`optgait.nlp.constraints.integrator`), so its trajectories
+are exactly the C^2 cubic splines on the node grid. A uniform cubic B-spline with control
+points ``P_{-1} .. P_{N+1}`` spans the same space without any equality constraint: at node
+``k`` (time ``k h``) position, velocity and acceleration are fixed combinations of the three
+control points ``P_{k-1}, P_k, P_{k+1}``, and the jerk over interval ``k`` of the four
+``P_{k-1} .. P_{k+2}``:
+
+    c_k = (P_{k-1} + 4 P_k + P_{k+1}) / 6        v_k = (P_{k+1} - P_{k-1}) / (2 h)
+    a_k = (P_{k-1} - 2 P_k + P_{k+1}) / h^2      j_k = (-P_{k-1} + 3 P_k - 3 P_{k+1} + P_{k+2}) / h^3
+
+Control point ``P_j`` is stored at array index ``j + 1`` (``N + 3`` points for ``N`` nodes), so
+node ``k``'s window is the array slice ``k .. k + 3``. ``P_{N+1}`` only enters the jerk of
+the last node, which starts no interval: the NLP fixes that jerk to zero, and the spline
+form reaches the same by letting the jerk cost drive it to zero.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+WINDOW = 4
+"""Control points in one node's window."""
+
+
+def node_weights(h: float) -> Array:
+    """Rows position, velocity, acceleration, jerk; columns the window ``P_{k-1} .. P_{k+2}``."""
+    return np.array([[1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0, 0.0],
+                     [-0.5 / h, 0.0, 0.5 / h, 0.0],
+                     [1.0 / h**2, -2.0 / h**2, 1.0 / h**2, 0.0],
+                     [-1.0 / h**3, 3.0 / h**3, -3.0 / h**3, 1.0 / h**3]])
+
+
+def windows(points: Array, n: int) -> Array:
+    """The (n, 4, ...) windows of control points ``points`` (n + 3, ...), as a view."""
+    view = np.lib.stride_tricks.sliding_window_view(points, WINDOW, axis=0)[:n]
+    return np.moveaxis(view, -1, 1)
+
+
+def node_states(points: Array, h: float) -> tuple[Array, Array, Array, Array]:
+    """Position, velocity, acceleration and jerk (n, ...) at the nodes of ``points``.
+
+    ``points`` has n + 3 rows (one per control point, any trailing shape); the jerk of the
+    last node is the spline's, which the NLP's form holds at zero.
+    """
+    n = points.shape[0] - 3
+    win = windows(points, n)
+    weights = node_weights(h)
+    out = np.tensordot(weights, win, axes=([1], [1]))  # (4, n, ...)
+    return out[0], out[1], out[2], out[3]
+
+
+def _operator(n: int, h: float, row: int) -> sp.csr_matrix:
+    """The sparse (n, n + 3) map from control points to one node quantity (0: position...)."""
+    w = node_weights(h)[row]
+    diagonals = [np.full(n, w[i]) for i in range(WINDOW)]
+    return sp.diags(diagonals, offsets=list(range(WINDOW)), shape=(n, n + 3), format="csr")
+
+
+def fit(position: Array, velocity: Array, h: float) -> Array:
+    """Control points (n + 3, d) of the spline through ``position`` (n, d) at the nodes.
+
+    The two end velocities fix the spline's two free end conditions, and the jerk of the
+    last node is zero. Used to bring an initial guess in the NLP's layout into spline form.
+    """
+    position = np.asarray(position, float)
+    n = position.shape[0]
+    pos = _operator(n, h, 0)
+    vel = _operator(n, h, 1)
+    jerk = _operator(n, h, 3)
+    rows = sp.vstack([pos, vel[[0]], vel[[n - 1]], jerk[[n - 1]]], format="csc")
+    rhs = np.vstack([position, velocity[[0]], velocity[[n - 1]], np.zeros((1,) + position.shape[1:])])
+    return np.asarray(spla.spsolve(rows, rhs)).reshape((n + 3,) + position.shape[1:])
+
+
+def interpolate_min_jerk(values: Array, h: float, periodic: bool) -> Array:
+    """Control points (n + 3,) of the spline through ``values`` (n,) with the least jerk.
+
+    Through n prescribed node values the spline keeps two free end conditions (and the
+    last node's jerk). Rest-to-rest: those minimise the sum of squared interval jerks, which
+    is what the NLP's jerk cost does with the prescribed CoM height. Periodic: the first and
+    last node's velocity and acceleration agree, as the NLP's periodic boundary rows impose.
+    """
+    values = np.asarray(values, float)
+    n = len(values)
+    pos = _operator(n, h, 0)
+    jerk = _operator(n, h, 3)
+    if periodic:
+        vel, acc = _operator(n, h, 1), _operator(n, h, 2)
+        rows = sp.vstack([pos, vel[[n - 1]] - vel[[0]], acc[[n - 1]] - acc[[0]], jerk[[n - 1]]],
+                         format="csc")
+        rhs = np.concatenate([values, [0.0, 0.0, 0.0]])
+        return np.asarray(spla.spsolve(rows, rhs))
+    # min |J P|^2 s.t. pos P = values: the KKT system [J^T J, pos^T; pos, 0].
+    kkt = sp.bmat([[jerk.T @ jerk, pos.T], [pos, None]], format="csc")
+    rhs = np.concatenate([np.zeros(n + 3), values])
+    return np.asarray(spla.spsolve(kkt, rhs))[: n + 3]
