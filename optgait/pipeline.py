@@ -57,7 +57,8 @@ class Outcome:
         if self.status == "solved":
             return (f"solved in {self.result.iterations} iterations; objective "
                     f"{self.result.objective:.6g}")
-        parts = [f"Ipopt: {self.result.return_status}"]
+        backend = {"ipopt": "Ipopt"}.get(self.result.solver, self.result.solver)
+        parts = [f"{backend}: {self.result.return_status}"]
         if self.result.success and not self.check.ok:
             parts.append("the solver reported success but the independent check disagrees")
         parts += [describe(fc) for fc in self.check.violated()]

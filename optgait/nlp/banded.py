@@ -48,6 +48,14 @@ Array = NDArray[np.float64]
 IMPLIED = ("integrator", "dynamics", "com_height")
 """Families the spline form satisfies by construction."""
 
+AUGMENT_RATIO = 1e13
+"""The jerk rows are factorised apart (banded LU of the augmented matrix) when their
+stiffness, 2 w_jerk / h^5 |S|^2, exceeds this times the ZMP tracking curvature w_zmp h; else
+the Newton matrix is folded and factorised by banded Cholesky, ten times faster. The ratio
+is the reduced matrix's condition number, roughly: on the seed 002 walk 1e11 at 10 ms and
+8e12 at 5 ms, where Cholesky reaches the optimum, and 2e15 at 2 ms, where its objective
+stalls 2.5e-7 above the augmented form's (at 1 ms, 1e-3 above)."""
+
 
 def _node_state(layout: Any, y: ca.SX, zn: ca.SX, zg: ca.SX, nb: int, slack: bool) -> ca.SX:
     """The NLP's stage vector at a node from its window ``y`` and prescribed heights ``zn``."""
@@ -84,8 +92,8 @@ class BandedForm:
     values: ca.Function
     """Mapped (windows, q, zn, zg) -> (node costs, node rows)."""
     derivatives: ca.Function
-    """Mapped (windows, q, zn, zg, lam) -> (costs, gradients, rows, Jacobians, Hessians of
-    the node Lagrangians ``f_k - lam . r_k``)."""
+    """Mapped (windows, q, zn, zg, lam, sigma) -> the fields of
+    :class:`optgait.nlp.interior_point.Evaluation` in order."""
     columns: tuple[tuple[int, int, int], ...]
     """(index in ``nlp.blocks``, first column, rows) of each family's rows in the node rows;
     index -1 is the ZMP slack's bound."""
@@ -105,6 +113,10 @@ class BandedForm:
         zn = ca.SX.sym("zn", 4)
         zg = ca.SX.sym("zg", layout.global_params.size)
         x = _node_state(layout, y, zn, zg, nb, slack)
+        # The same node without horizontal jerk: the cost's jerk term, w_jerk h |jerk|^2, is
+        # factorised apart (the solver's stiff rows), so it is left out of the Newton blocks.
+        x_smooth = ca.SX(x)
+        x_smooth[layout.stage["jerk"].start:layout.stage["jerk"].start + 2] = 0.0
         rows: list[ca.SX] = []
         columns = []
         cost = None
@@ -123,6 +135,7 @@ class BandedForm:
             value = block.fun(x, q, zg, x, q)
             if block.row_offset is None:
                 cost = value
+                cost_smooth = block.fun(x_smooth, q, zg, x_smooth, q)
                 continue
             rows.append(value)
             columns.append((index, col, block.m))
@@ -135,14 +148,21 @@ class BandedForm:
             raise SolveError("the NLP has no cost block")
         r = ca.vertcat(*rows)
         lam = ca.SX.sym("lam", col)
-        lagrangian = cost - ca.dot(lam, r)
-        hess, _ = ca.hessian(lagrangian, y)
+        sigma = ca.SX.sym("sigma", col)
+        hess, grad_l = ca.hessian(cost - ca.dot(lam, r), y)
+        hess_smooth, _ = ca.hessian(cost_smooth - ca.dot(lam, r), y)
+        jac = ca.densify(ca.jacobian(r, y))
+        weighted = ca.diag(sigma) @ jac
+        # The upper triangle only (row by row): half the products of J^T diag(sigma) J.
+        newton = ca.vertcat(*[hess_smooth[i, j] + ca.dot(jac[:, i], weighted[:, j])
+                              for i in range(width) for j in range(i, width)])
+        magnitude = (ca.fabs(ca.gradient(cost, y)) + ca.mtimes(ca.fabs(jac).T, ca.fabs(lam))
+                     + ca.mtimes(ca.fabs(hess), ca.fabs(y)))
         n = layout.n
         values = ca.Function("optgait_node_values", [y, q, zn, zg], [cost, r])
-        derivatives = ca.Function("optgait_node_derivatives", [y, q, zn, zg, lam],
-                                  [cost, ca.gradient(cost, y), r,
-                                   ca.vec(ca.densify(ca.jacobian(r, y))),
-                                   ca.vec(ca.densify(hess))])
+        derivatives = ca.Function("optgait_node_derivatives", [y, q, zn, zg, lam, sigma],
+                                  [cost, r, ca.vec(jac), grad_l, newton, magnitude])
+        _check_jerk_term(layout, cost, cost_smooth, [y, q, zn, zg], nb)
         compiled = False
         if nlp.problem.solver.compile:
             (values, derivatives), compiled = compile_functions([values, derivatives],
@@ -152,6 +172,33 @@ class BandedForm:
                           derivatives=derivatives.map("node_derivatives_map", "serial", n,
                                                       [3], []),
                           columns=tuple(columns), boundary=boundary, n_rows=col)
+
+
+def _jerk_rows(nb: int) -> Array:
+    """Rows (2, L) giving the horizontal jerk of a node times h^3 from its window."""
+    rows = np.zeros((2, bspline.WINDOW * nb))
+    weights = bspline.node_weights(1.0)[3]
+    for axis in range(2):
+        rows[axis, axis::nb] = weights
+    return rows
+
+
+def _check_jerk_term(layout: Any, cost: ca.SX, cost_smooth: ca.SX, inputs: list[ca.SX],
+                     nb: int) -> None:
+    """The cost less its jerk-free part is exactly w_jerk h |jerk_xy|^2 (checked at random
+    inputs), which the solver's stiff rows stand for."""
+    zg = inputs[3]
+    h = zg[layout.global_params["h"].start]
+    w = zg[layout.global_params["w_jerk"].start]
+    jerk = ca.mtimes(ca.DM(_jerk_rows(nb)), inputs[0]) / h**3
+    fun = ca.Function("jerk_check", inputs, [cost - cost_smooth - h * w * ca.sumsqr(jerk)])
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        args = [rng.uniform(0.5, 1.5, v.shape[0]) for v in inputs]
+        if abs(float(fun(*args))) > 1e-9 * (1.0 + abs(float(ca.Function(
+                "c", inputs, [cost])(*args)))):
+            raise SolveError("solver.name = 'banded': the cost's jerk term is not "
+                             "w_jerk h |jerk|^2 (optgait.nlp.objective changed?)")
 
 
 class _Evaluator:
@@ -168,30 +215,42 @@ class _Evaluator:
             buf.set_arg(1, memoryview(self.q))
             buf.set_arg(2, memoryview(self.zn))
             buf.set_arg(3, memoryview(self.zg))
+        width, m = self.width, self.m
+        self.outputs = [np.zeros(n), np.zeros((n, m)), np.zeros((n, width, m)),
+                        np.zeros((n, width)), np.zeros((n, width * (width + 1) // 2)),
+                        np.zeros((n, width))]
+        for index, array in enumerate(self.outputs):
+            self.derivs_buf.set_res(index, memoryview(array))
+        self.fold_stiff: tuple[Array, Array] | None = None
+        """Stiff rows and weights to add back into the Newton blocks (Cholesky path)."""
 
-    def __call__(self, windows: Array, lam: Array | None) -> interior_point.Evaluation:
-        n, m, width = self.n, self.m, self.width
+    def values(self, windows: Array) -> tuple[Array, Array]:
+        """Node costs and rows."""
         windows = np.ascontiguousarray(windows)
-        f = np.zeros(n)
-        r = np.zeros((n, m))
-        if lam is None:
-            self.values_buf.set_arg(0, memoryview(windows))
-            self.values_buf.set_res(0, memoryview(f))
-            self.values_buf.set_res(1, memoryview(r))
-            self.values_call()
-            return interior_point.Evaluation(f=f, r=r)
-        lam = np.ascontiguousarray(lam)
-        grad = np.zeros((n, width))
-        jac = np.zeros((n, width, m))
-        hess = np.zeros((n, width, width))
+        f, r = np.zeros(self.n), np.zeros((self.n, self.m))
+        self.values_buf.set_arg(0, memoryview(windows))
+        self.values_buf.set_res(0, memoryview(f))
+        self.values_buf.set_res(1, memoryview(r))
+        self.values_call()
+        return f, r
+
+    def derivatives(self, windows: Array, lam: Array,
+                    sigma: Array) -> interior_point.Evaluation:
+        """Values and derivatives (see :class:`optgait.nlp.interior_point.Evaluation`), in
+        buffers that the next call overwrites."""
+        inputs = [np.ascontiguousarray(a) for a in (windows, lam, sigma)]
         buf = self.derivs_buf
-        buf.set_arg(0, memoryview(windows))
-        buf.set_arg(4, memoryview(lam))
-        for i, out in enumerate((f, grad, r, jac, hess)):
-            buf.set_res(i, memoryview(out))
+        for index, array in zip((0, 4, 5), inputs, strict=True):
+            buf.set_arg(index, memoryview(array))
         self.derivs_call()
-        return interior_point.Evaluation(f=f, r=r, grad=grad, jac=jac.transpose(0, 2, 1),
-                                         hess=hess)
+        f, r, jac, grad, newton, magnitude = self.outputs
+        if self.fold_stiff is not None:
+            stiff, weight = self.fold_stiff
+            rows, cols = np.triu_indices(self.width)
+            newton = newton + (weight @ (stiff[:, rows] * stiff[:, cols]))
+        return interior_point.Evaluation(f=f, r=r, jac=jac.transpose(0, 2, 1),
+                                         grad_lagrangian=grad, newton=newton,
+                                         magnitude=magnitude)
 
 
 def _rows(block: Any, m: int) -> NDArray[np.int_]:
@@ -260,14 +319,18 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
     # Rows that read no variable (the padding edges 0 p <= 1 of the support polygons) drop
     # out when they hold; a violated one is left in for the solver to report.
     rng = np.random.default_rng(0)
-    jac_a = evaluator(structure.gather(y0), np.zeros_like(lb))
-    jac_b = evaluator(structure.gather(y0 + 1e-3 * rng.standard_normal(len(y0))),
-                      np.zeros_like(lb))
-    assert jac_a.jac is not None and jac_b.jac is not None
+    zeros = np.zeros_like(lb)
+    jac_a = evaluator.derivatives(structure.gather(y0), zeros, zeros)
+    jac_b = evaluator.derivatives(structure.gather(y0 + 1e-3 * rng.standard_normal(len(y0))),
+                                  zeros, zeros)
     constant = ~(np.abs(jac_a.jac).max(axis=2) > 0) & ~(np.abs(jac_b.jac).max(axis=2) > 0)
     holds = (jac_a.r >= lb) & (jac_a.r <= ub)
     lb[constant & holds] = -np.inf
     ub[constant & holds] = np.inf
+    if np.any(np.isfinite(lb) & np.isfinite(ub)):  # pragma: no cover - no family has one
+        raise SolveError("solver.name = 'banded' takes one-sided rows only")
+    sign = np.where(np.isfinite(lb), 1.0, np.where(np.isfinite(ub), -1.0, 0.0))
+    bound = np.where(np.isfinite(lb), lb, np.where(np.isfinite(ub), ub, 0.0))
 
     eq, rhs, boundary_rows = _boundary_rows(nlp, form, heights, q, zg, structure)
     fixed = []
@@ -275,9 +338,16 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
         fixed += [nb * j + 2 for j in (0, n + 1, n + 2)]
     if float(layout.global_param(p, "w_jerk")) == 0.0:  # P_{N+1} then enters nothing
         fixed += [nb * (n + 2), nb * (n + 2) + 1]
-    problem = interior_point.WindowProblem(structure=structure, lb=lb, ub=ub,
-                                           evaluate=evaluator, eq_matrix=eq, eq_rhs=rhs,
-                                           fixed=np.array(fixed, dtype=np.int64))
+    stiff, weight = _jerk_rows(nb), np.full((n, 2), 2.0 * float(layout.global_param(
+        p, "w_jerk")) / h**5)
+    tracking = float(layout.global_param(p, "w_zmp")) * h
+    augmented = float(weight.max() * np.sum(stiff[0] ** 2)) > AUGMENT_RATIO * tracking
+    evaluator.fold_stiff = None if augmented else (stiff, weight)
+    problem = interior_point.WindowProblem(
+        structure=structure, sign=sign, bound=bound, evaluator=evaluator, eq_matrix=eq,
+        eq_rhs=rhs, fixed=np.array(fixed, dtype=np.int64),
+        stiff=stiff if augmented else np.zeros((0, structure.width)),
+        stiff_weight=weight if augmented else np.zeros((n, 0)))
     return _Instance(problem, evaluator, heights, y0, boundary_rows)
 
 
@@ -350,8 +420,9 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
     for index, col, m in form.columns:
         if index >= 0:
             block = nlp.blocks[index]
-            lam_g[_rows(block, m)] = (result.lam_upper[block.nodes, col:col + m]
-                                      - result.lam_lower[block.nodes, col:col + m])
+            # CasADi's sign convention: positive on an upper bound, negative on a lower one.
+            lam_g[_rows(block, m)] = -(inst.problem.sign * result.lam)[block.nodes,
+                                                                       col:col + m]
     lam_g[inst.boundary_rows] = result.nu
     solve_s = time.perf_counter() - start
     success = result.status == "Solve_Succeeded"

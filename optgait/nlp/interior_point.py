@@ -10,8 +10,8 @@ assembled by strided additions and factorised by LAPACK's banded Cholesky (``pbt
 O(N) work with a small constant, where a general sparse LDL^T (Ipopt with MUMPS) spends most
 of its time. The linear equalities enter through a Schur complement of size ``len(b)``.
 
-The method is Mehrotra's predictor-corrector on the slack form ``r - lb = s_l``,
-``ub - r = s_u``, ``s >= 0``, with
+Every row is one-sided, ``c = sign (r - bound) >= 0``. The method is Mehrotra's
+predictor-corrector on the slack form ``c(y) = s``, ``s >= 0``, with
 
 - Hessian regularisation when the Cholesky factorisation fails (a nonconvex iterate), grown
   by factors of 8 from the last successful value as in Ipopt's inertia correction;
@@ -33,13 +33,13 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
-Bool = NDArray[np.bool_]
 
 WINDOW = 4
 """Blocks of ``nb`` variables in one node's window."""
@@ -89,50 +89,77 @@ class WindowStructure:
             out[a:a + span:self.nb] += local[:, a]
         return out
 
-    def band(self, local: Array) -> Array:
-        """Upper band storage (LAPACK ``ab``, L rows) of the sum of per-window matrices."""
+    def band(self, upper: Array) -> Array:
+        """Upper band storage (LAPACK ``ab``, L rows) of the sum of per-window symmetric
+        matrices, given as their upper triangles row by row (N, L (L + 1) / 2)."""
         width = self.width
         out = np.zeros((width, self.n_vars))
         span = self.nb * self.n_nodes
+        entry = 0
         for a in range(width):
             for b in range(a, width):
-                out[width - 1 - (b - a), b:b + span:self.nb] += local[:, a, b]
+                out[width - 1 - (b - a), b:b + span:self.nb] += upper[:, entry]
+                entry += 1
         return out
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    """Node values and (optionally) derivatives at one point."""
+    """Node values and derivatives at one point, for multipliers ``lam`` and weights
+    ``sigma`` on the rows (both (N, M))."""
 
     f: Array
     """Node costs (N,)."""
     r: Array
     """Node rows (N, M)."""
-    grad: Array | None = None
-    """Cost gradients (N, L)."""
-    jac: Array | None = None
+    jac: Array
     """Row Jacobians (N, M, L)."""
-    hess: Array | None = None
-    """Hessians of the Lagrangian ``f_k - lam_k . r_k`` (N, L, L)."""
+    grad_lagrangian: Array
+    """``grad f_k - J_k^T lam_k`` (N, L)."""
+    newton: Array
+    """``hess(f_k - lam_k . r_k) + J_k^T diag(sigma_k) J_k``, its upper triangle row by row
+    (N, L (L + 1) / 2)."""
+    magnitude: Array
+    """``|grad f_k| + |J_k|^T |lam_k| + |hess| |y_k|`` (N, L): the size of the terms whose
+    sum is the gradient of the Lagrangian, for the relative stationarity test."""
+
+
+class Evaluator(Protocol):
+    """The node functions of a :class:`WindowProblem`."""
+
+    def values(self, windows: Array) -> tuple[Array, Array]:
+        """Node costs (N,) and rows (N, M) at the windows (N, L)."""
+        ...
+
+    def derivatives(self, windows: Array, lam: Array, sigma: Array) -> Evaluation:
+        """Everything :class:`Evaluation` holds at the windows."""
+        ...
 
 
 @dataclass
 class WindowProblem:
-    """A problem for :func:`solve`."""
+    """A problem for :func:`solve`: ``sign (r - bound) >= 0`` where ``active``."""
 
     structure: WindowStructure
-    lb: Array
-    """Row lower bounds (N, M); -inf where none."""
-    ub: Array
-    """Row upper bounds (N, M); +inf where none."""
-    evaluate: Callable[[Array, Array | None], Evaluation]
-    """``evaluate(windows, lam)``: values, and derivatives when ``lam`` (N, M) is given."""
+    sign: Array
+    """+1 for a lower bound, -1 for an upper bound, 0 where the node has no such row (N, M)."""
+    bound: Array
+    """The bound (N, M); 0 where inactive."""
+    evaluator: Evaluator
     eq_matrix: Array
     """Linear equalities ``A`` (me, n)."""
     eq_rhs: Array
     """``b`` (me,)."""
     fixed: NDArray[np.int_] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     """Variables that no node reads (held at their initial value)."""
+    stiff: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    """Stiff rows ``S`` (p, L), the same at every node, whose weighted squares
+    ``w_k (S y_k)^2 / 2`` belong to the cost but not to ``Evaluation.newton``: the solver
+    factorises them in augmented form (:class:`_AugmentedFactor`, banded LU). Without them
+    (p = 0) ``K`` is factorised by banded Cholesky (:class:`_CholeskyFactor`), about ten
+    times faster, which suits a well-conditioned ``K``."""
+    stiff_weight: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    """``w_k`` (N, p)."""
 
 
 @dataclass(frozen=True)
@@ -151,10 +178,8 @@ class Result:
     """What the method returned."""
 
     y: Array
-    lam_lower: Array
-    """Multipliers of the lower bounds (N, M), >= 0."""
-    lam_upper: Array
-    """Multipliers of the upper bounds (N, M), >= 0."""
+    lam: Array
+    """Multipliers of the one-sided rows (N, M), >= 0 (0 where inactive)."""
     nu: Array
     """Multipliers of ``A y = b``."""
     objective: float
@@ -162,36 +187,179 @@ class Result:
     """``Solve_Succeeded`` or the reason it stopped."""
     iterations: int
     error: float
-    """Scaled optimality error at the last iterate."""
+    """Optimality error at the last iterate."""
 
 
-class _Factor:
-    """Banded Cholesky of the Newton matrix with the Schur complement of the equalities."""
+class _CholeskyFactor:
+    """Banded Cholesky of ``K`` (Jacobi-scaled) and the Schur complement of the equalities."""
 
-    def __init__(self, band: Array, eq: Array) -> None:
+    def __init__(self, st: WindowStructure, upper: Array, diagonal: Array, eq: Array) -> None:
+        band = st.band(upper)
+        band[-1] += diagonal
+        width = band.shape[0]
+        # Scaled to a unit diagonal first: the diagonal spans many decades (barrier terms of
+        # nearly active rows against the rest), which the factorisation tolerates badly.
+        self.d = 1.0 / np.sqrt(np.maximum(band[-1], 1e-300))
+        for k in range(width):
+            off = width - 1 - k
+            band[k, off:] *= self.d[: len(self.d) - off] * self.d[off:]
         self.chol = sla.cholesky_banded(band, lower=False, check_finite=False)
         self.eq = eq
         if len(eq):
-            self.k_inv_at = sla.cho_solve_banded((self.chol, False), eq.T, check_finite=False)
+            self.k_inv_at = self._solve_k(eq.T)
             self.schur = sla.cho_factor(eq @ self.k_inv_at)
+
+    def _solve_k(self, rhs: Array) -> Array:
+        d = self.d.reshape((-1,) + (1,) * (rhs.ndim - 1))
+        return d * sla.cho_solve_banded((self.chol, False), d * rhs, check_finite=False)
 
     def solve(self, rhs: Array, eq_rhs: Array) -> tuple[Array, Array]:
         """``[K A^T; A 0] [dy; dnu] = [rhs; eq_rhs]``."""
-        dy = sla.cho_solve_banded((self.chol, False), rhs, check_finite=False)
+        dy = self._solve_k(rhs)
         if not len(self.eq):
             return dy, np.zeros(0)
         dnu = sla.cho_solve(self.schur, self.eq @ dy - eq_rhs)
         return dy - self.k_inv_at @ dnu, dnu
 
 
-def _rows_t(weights: Array, jac: Array) -> Array:
-    """Per node ``J_k^T w_k``: (N, M) weights and (N, M, L) Jacobians to (N, L)."""
-    return (weights[:, None, :] @ jac)[:, 0, :]
+class _AugmentedFactor:
+    """LU factors of the Newton matrix, augmented by the stiff rows, and the Schur
+    complement of the equalities.
+
+    ``K = sum_k K_k + sum_k S^T diag(w_k) S`` is factorised in the augmented form
+    ``[[K0, S^T], [S, -I]]`` with ``S`` scaled by ``sqrt(w_k)``, each block's auxiliary
+    variables after its own variables, so the band stays narrow. For the gait the stiff rows
+    are the jerk's: their weight 2 w_jerk h / h^6 makes the reduced matrix ``K`` as
+    ill-conditioned as 1e17 on a 1 ms grid, beyond any factorisation in double precision,
+    while the augmented matrix stays as well conditioned as Ipopt's KKT matrix. LAPACK's banded
+    LU with partial pivoting (``gbtrf``) takes it.
+    """
+
+    def __init__(self, st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
+                 weight: Array, eq: Array) -> None:
+        nb, width, n_nodes = st.nb, st.width, st.n_nodes
+        p = stiff.shape[0]
+        block = nb + p
+        n_blocks = n_nodes + WINDOW - 1
+        size = n_blocks * block
+        self.kl = self.ku = WINDOW * block - 1
+        kl, ku = self.kl, self.ku
+        ab = np.zeros((2 * kl + ku + 1, size))
+        blocks = np.arange(st.n_vars) // nb
+        self.position = blocks * block + np.arange(st.n_vars) % nb
+        # Symmetric diagonal scaling to a unit diagonal of K: the barrier terms of nearly
+        # active rows reach 1e12 beside entries of order 1, which partial pivoting alone
+        # resolves badly (the dual residual stalled at 3e-2 instead of 2e-7 at 10 ms).
+        rows_u, cols_u = np.triu_indices(width)
+        local_diag = upper[:, rows_u == cols_u]
+        if p:
+            local_diag = local_diag + weight @ stiff**2
+        k_diag = st.scatter(local_diag) + diagonal
+        self.scale = np.ones(size)
+        self.scale[self.position] = 1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
+        sc = self.scale
+
+        def add(i0: int, j0: int, values: Array | float) -> None:
+            """``A[i0 + k block, j0 + k block] += values[k]`` for every node k (scaled)."""
+            step = slice(None, block * n_nodes, block)
+            ab[kl + ku + i0 - j0, j0:j0 + block * n_nodes:block] += (
+                values * sc[i0:][step] * sc[j0:][step])
+
+        def base(a: int) -> int:
+            return (a // nb) * block + a % nb
+
+        entry = 0
+        for a in range(width):
+            for b in range(a, width):
+                add(base(a), base(b), upper[:, entry])
+                if a != b:
+                    add(base(b), base(a), upper[:, entry])
+                entry += 1
+        scale = np.sqrt(weight)
+        for q in range(p):
+            for a in np.flatnonzero(stiff[q]):
+                add(nb + q, base(a), stiff[q, a] * scale[:, q])
+                add(base(a), nb + q, stiff[q, a] * scale[:, q])
+            add(nb + q, nb + q, -1.0)
+        ab[kl + ku, self.position] += diagonal * sc[self.position] ** 2
+        for j in range(n_nodes, n_blocks):  # auxiliaries of blocks that start no node
+            ab[kl + ku, j * block + nb:(j + 1) * block] = 1.0
+        self.lu, self.piv, info = sla.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
+        self.size = size
+        self.eq = eq
+        if len(eq):
+            self.k_inv_at = self._solve_k(eq.T)
+            self.schur = sla.lu_factor(eq @ self.k_inv_at)
+
+    def _solve_k(self, rhs: Array) -> Array:
+        full = np.zeros((self.size,) + rhs.shape[1:])
+        scale = self.scale.reshape((-1,) + (1,) * (rhs.ndim - 1))
+        full[self.position] = rhs
+        x, _ = sla.lapack.dgbtrs(self.lu, self.kl, self.ku,
+                                 (scale * full).reshape(self.size, -1), self.piv)
+        return (scale * np.asarray(x).reshape(full.shape))[self.position]
+
+    def solve(self, rhs: Array, eq_rhs: Array) -> tuple[Array, Array]:
+        """``[K A^T; A 0] [dy; dnu] = [rhs; eq_rhs]``."""
+        dy = self._solve_k(rhs)
+        if not len(self.eq):
+            return dy, np.zeros(0)
+        dnu = sla.lu_solve(self.schur, self.eq @ dy - eq_rhs)
+        return dy - self.k_inv_at @ dnu, dnu
 
 
-def _max_step(value: Array, step: Array, mask: Bool, tau: float) -> float:
-    """Largest alpha <= 1 with value + alpha step >= (1 - tau) value on ``mask``."""
-    neg = mask & (step < 0.0)
+def _curvature(st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
+               weight: Array, dy: Array) -> float:
+    """``dy^T K dy`` from the node blocks (the inertia-free test of Chiang and Zavala)."""
+    windows = st.gather(dy)
+    rows, cols = np.triu_indices(st.width)
+    twice = np.where(rows == cols, 1.0, 2.0)
+    value = float(np.sum(upper * windows[:, rows] * windows[:, cols] * twice))
+    if stiff.shape[0]:
+        value += float(np.sum(weight * (windows @ stiff.T) ** 2))
+    return value + float(np.sum(diagonal * dy**2))
+
+
+Factor = _CholeskyFactor | _AugmentedFactor
+
+
+def _regularised_factor(st: WindowStructure, problem: WindowProblem, ev: Evaluation,
+                        delta: float, rd: Array, re: Array) -> tuple[Factor | None, float,
+                                                                     Array]:
+    """The Newton matrix factorised, regularised by ``trial`` I until it is positive
+    definite (Ipopt's inertia correction): the Cholesky factorisation succeeds, or, in the
+    augmented form, the curvature along the step ``probe = -K^-1 rd`` is positive (the
+    inertia-free test of Chiang and Zavala, since an LU factorisation shows no inertia)."""
+    diagonal = np.zeros(st.n_vars)
+    diagonal[problem.fixed] = 1.0
+    trial = delta
+    probe = np.zeros(st.n_vars)
+    augmented = problem.stiff.shape[0] > 0
+    for _ in range(40):
+        factor: Factor | None
+        try:
+            if augmented:
+                factor = _AugmentedFactor(st, ev.newton, diagonal + trial, problem.stiff,
+                                          problem.stiff_weight, problem.eq_matrix)
+            else:
+                factor = _CholeskyFactor(st, ev.newton, diagonal + trial, problem.eq_matrix)
+        except np.linalg.LinAlgError:
+            factor = None
+        if factor is not None:
+            probe = factor.solve(-rd, -re)[0]
+            if not augmented or _curvature(st, ev.newton, diagonal + trial, problem.stiff,
+                                           problem.stiff_weight, probe) > 1e-12 * float(
+                                               probe @ probe):
+                return factor, trial, probe
+        trial = 1e-4 if trial == 0.0 else 8.0 * trial
+    return None, trial, probe
+
+
+def _max_step(value: Array, step: Array, tau: float) -> float:
+    """Largest alpha <= 1 with value + alpha step >= (1 - tau) value (value > 0)."""
+    neg = step < 0.0
     if not neg.any():
         return 1.0
     return float(min(1.0, np.min(-tau * value[neg] / step[neg])))
@@ -202,137 +370,114 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
     opts = options or Options()
     start = time.perf_counter()
     st = problem.structure
-    lb, ub = problem.lb, problem.ub
-    has_l, has_u = np.isfinite(lb), np.isfinite(ub)
-    lbz, ubz = np.where(has_l, lb, 0.0), np.where(has_u, ub, 0.0)
-    m = int(has_l.sum() + has_u.sum())
+    active = problem.sign != 0.0
+    sign = problem.sign[active]
+    bound = problem.bound[active]
+    m = int(active.sum())
     A, b = problem.eq_matrix, problem.eq_rhs
-    diag_fixed = np.zeros(st.n_vars)
-    diag_fixed[problem.fixed] = 1.0
+    fixed = problem.fixed
+    evaluator = problem.evaluator
+
+    def rows(r: Array) -> Array:
+        return sign * (r[active] - bound)
+
+    def place(values: Array) -> Array:
+        """Active-row values to the (N, M) layout, zero elsewhere."""
+        out = np.zeros(active.shape)
+        out[active] = values
+        return out
+
+    def spread(values: Array) -> Array:
+        """Active-row values to the (N, M) layout, signed (the rows' derivative factor)."""
+        out = np.zeros(active.shape)
+        out[active] = sign * values
+        return out
+
+    def jt(weights: Array, jac: Array) -> Array:
+        """``sum_i w_i grad c_i`` per node: (N, L)."""
+        return (spread(weights)[:, None, :] @ jac)[:, 0, :]
 
     y = np.array(y0, float)
-    ev = problem.evaluate(st.gather(y), None)
-    c_l, c_u = ev.r - lbz, ubz - ev.r
-    s_l = np.where(has_l, np.maximum(c_l, SLACK_FLOOR), 1.0)
-    s_u = np.where(has_u, np.maximum(c_u, SLACK_FLOOR), 1.0)
-    lam_l = np.where(has_l, MU_INIT / s_l, 0.0)
-    lam_u = np.where(has_u, MU_INIT / s_u, 0.0)
+    _, r0 = evaluator.values(st.gather(y))
+    s = np.maximum(rows(r0), SLACK_FLOOR)
+    lam = MU_INIT / s
     nu = np.zeros(len(b))
     delta = 0.0
     status, it, err = "Maximum_Iterations_Exceeded", 0, math.inf
+    objective = math.nan
 
     for it in range(opts.max_iter + 1):
         Y = st.gather(y)
-        ev = problem.evaluate(Y, lam_l - lam_u)
-        assert ev.grad is not None and ev.jac is not None and ev.hess is not None
-        J = ev.jac
-        lam = lam_l - lam_u
-        rd = st.scatter(ev.grad - _rows_t(lam, J)) + A.T @ nu
-        rd[problem.fixed] = 0.0
-        rp_l = np.where(has_l, ev.r - lbz - s_l, 0.0)
-        rp_u = np.where(has_u, ubz - ev.r - s_u, 0.0)
+        ev = evaluator.derivatives(Y, spread(lam), place(lam / s))
+        objective = float(ev.f.sum())
+        c = rows(ev.r)
+        rd = st.scatter(ev.grad_lagrangian) + A.T @ nu
+        rd[fixed] = 0.0
+        rp = c - s
         re = A @ y - b
-        comp = np.where(has_l, s_l * lam_l, 0.0) + np.where(has_u, s_u * lam_u, 0.0)
+        comp = s * lam
         mu = float(comp.sum() / max(m, 1))
-        s_max = 100.0
-        scale_d = max(s_max, (np.abs(lam_l).sum() + np.abs(lam_u).sum() + np.abs(nu).sum())
-                      / max(m + len(b), 1)) / s_max
-        viol = float(max(np.max(np.abs(rp_l), initial=0.0), np.max(np.abs(rp_u), initial=0.0),
-                         np.max(np.abs(re), initial=0.0)))
-        bound_viol = float(max(np.max(np.where(has_l, lbz - ev.r, 0.0), initial=0.0),
-                               np.max(np.where(has_u, ev.r - ubz, 0.0), initial=0.0)))
-        # Stationarity relative to the size of the terms that cancel in it: in control-point
-        # coordinates the gradient sums terms of order 1/h^3, whose rounding alone leaves an
-        # absolute residual far above any useful tolerance on fine grids.
-        magnitude = st.scatter(np.abs(ev.grad)
-                               + _rows_t(np.abs(lam), np.abs(J))
-                               + (np.abs(ev.hess) @ np.abs(Y)[:, :, None])[:, :, 0])
-        dual = float(np.max(np.abs(rd) / (1.0 + magnitude)))
-        err = max(dual / scale_d, viol,
-                  float(np.max(comp, initial=0.0)) / scale_d)
-        if opts.print_level:
-            print(f"{it:4d} f={ev.f.sum():.8e} inf_du={np.max(np.abs(rd)):.2e} "
-                  f"inf_pr={viol:.2e} mu={mu:.2e} delta={delta:.1e} dual={dual:.1e} "
-                  f"sd={scale_d:.1e} comp={np.max(comp):.1e} bviol={bound_viol:.1e}")
-        # The objective's distance to the optimum is about the total complementarity
-        # (the duality gap of the convex part): bound it too, as Ipopt's superlinear decrease
-        # of mu does implicitly.
-        gap = float(comp.sum())
-        if (err <= opts.tol and bound_viol <= opts.constr_viol_tol
-                and gap <= 10.0 * opts.tol * max(1.0, abs(float(ev.f.sum())))):
-            status = "Solve_Succeeded"
-            break
-        if it == opts.max_iter:
-            break
+        scale_d = max(1.0, (lam.sum() + np.abs(nu).sum()) / max(m + len(b), 1) / 100.0)
+        viol = float(max(np.max(np.abs(rp), initial=0.0), np.max(np.abs(re), initial=0.0)))
+        bound_viol = float(np.max(-c, initial=0.0))
         if time.perf_counter() - start > opts.max_wall_time:
             status = "Maximum_WallTime_Exceeded"
             break
 
-        sig = np.where(has_l, lam_l / s_l, 0.0) + np.where(has_u, lam_u / s_u, 0.0)
-        JS = J * sig[:, :, None]
-        local = ev.hess + JS.transpose(0, 2, 1) @ J
-        band = st.band(local)
-        band[-1] += diag_fixed
-        factor = None
-        trial = delta
-        for _ in range(40):
-            try:
-                shifted = band.copy()
-                shifted[-1] += trial
-                factor = _Factor(shifted, A)
-                break
-            except (np.linalg.LinAlgError, sla.LinAlgError):
-                trial = 1e-4 if trial == 0.0 else 8.0 * trial
+        factor, trial, probe = _regularised_factor(st, problem, ev, delta, rd, re)
         if factor is None:
             status = "Search_Direction_Becomes_Too_Small"
             break
         delta = trial / 3.0 if trial > 0.0 else 0.0
+        # Stationarity as the Newton decrement rd^T K^-1 rd: the objective decrease a
+        # Newton step on the Lagrangian promises. Unlike |rd|, it does not depend on the
+        # coordinates: in control points the gradient sums terms of order 1/h^3 whose
+        # rounding alone leaves |rd| far above any useful tolerance on fine grids.
+        decrement = max(float(-rd @ probe), 0.0)
+        scale_f = max(1.0, abs(objective))
+        err = max(decrement / scale_f, viol, float(np.max(comp, initial=0.0)) / scale_d)
+        if opts.print_level:
+            print(f"{it:4d} f={objective:.10e} decrement={decrement:.2e} inf_pr={viol:.2e} "
+                  f"mu={mu:.2e} delta={delta:.1e}")
+        # The objective's distance to the optimum is about the total complementarity (the
+        # duality gap of the convex part) plus half the decrement: bound both, as Ipopt's
+        # superlinear decrease of mu does implicitly.
+        if (err <= opts.tol and bound_viol <= opts.constr_viol_tol
+                and float(comp.sum()) <= 10.0 * opts.tol * scale_f):
+            status = "Solve_Succeeded"
+            break
+        if it == opts.max_iter:
+            break
+        jac = ev.jac
 
-        def direction(rc_l: Array, rc_u: Array, fac: _Factor = factor) -> tuple[Array, ...]:
-            t_l = np.where(has_l, (rc_l + lam_l * rp_l) / s_l, 0.0)
-            t_u = np.where(has_u, (rc_u + lam_u * rp_u) / s_u, 0.0)
-            rhs = -rd - st.scatter(_rows_t(t_l - t_u, J))
-            rhs[problem.fixed] = 0.0
+        def direction(rc: Array, fac: Factor = factor, jac: Array = jac) -> tuple[Array, ...]:
+            """Newton step for the complementarity residual ``rc`` (predictor: ``s lam``)."""
+            rhs = -rd - st.scatter(jt((rc + lam * rp) / s, jac))
+            rhs[fixed] = 0.0
             dy, dnu = fac.solve(rhs, -re)
-            jdy = (J @ st.gather(dy)[:, :, None])[:, :, 0]
-            ds_l = np.where(has_l, jdy + rp_l, 0.0)
-            ds_u = np.where(has_u, -jdy + rp_u, 0.0)
-            dl_l = np.where(has_l, -(rc_l + lam_l * ds_l) / s_l, 0.0)
-            dl_u = np.where(has_u, -(rc_u + lam_u * ds_u) / s_u, 0.0)
-            return dy, dnu, ds_l, ds_u, dl_l, dl_u
+            dc = (jac @ st.gather(dy)[:, :, None])[:, :, 0]
+            ds = sign * dc[active] + rp
+            return dy, dnu, ds, -(rc + lam * ds) / s
 
         # Predictor (affine scaling) step, then Mehrotra's centring and corrector.
-        aff = direction(np.where(has_l, s_l * lam_l, 0.0), np.where(has_u, s_u * lam_u, 0.0))
-        _, _, ds_l, ds_u, dl_l, dl_u = aff
-        a_p = min(_max_step(s_l, ds_l, has_l, 1.0), _max_step(s_u, ds_u, has_u, 1.0))
-        a_d = min(_max_step(lam_l, dl_l, has_l, 1.0), _max_step(lam_u, dl_u, has_u, 1.0))
-        mu_aff = float((np.where(has_l, (s_l + a_p * ds_l) * (lam_l + a_d * dl_l), 0.0).sum()
-                        + np.where(has_u, (s_u + a_p * ds_u) * (lam_u + a_d * dl_u), 0.0).sum())
-                       / max(m, 1))
-        centring = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
-        target = centring * mu
+        _, _, ds, dl = direction(comp)
+        a_p, a_d = _max_step(s, ds, 1.0), _max_step(lam, dl, 1.0)
+        mu_aff = float(((s + a_p * ds) * (lam + a_d * dl)).sum() / max(m, 1))
+        target = min(1.0, (mu_aff / mu) ** 3) * mu if mu > 0 else 0.0
         # Mehrotra's rule alone drives mu to zero while the nonlinear rows are still far from
         # feasible, and the iterates then creep along the boundary: keep the target at the
         # constraint violation while it is large.
         if viol > CENTRING_VIOLATION:
             target = max(target, min(mu, viol))
-        rc_l = np.where(has_l, s_l * lam_l + ds_l * dl_l - target, 0.0)
-        rc_u = np.where(has_u, s_u * lam_u + ds_u * dl_u - target, 0.0)
-        dy, dnu, ds_l, ds_u, dl_l, dl_u = direction(rc_l, rc_u)
+        # No lower than the complementarity the stopping test needs (Ipopt's mu_min).
+        target = max(target, opts.tol * max(1.0, abs(objective)) / max(m, 1))
+        dy, dnu, ds, dl = direction(comp + ds * dl - target)
         tau = max(0.99, 1.0 - mu)
-        a_p = min(_max_step(s_l, ds_l, has_l, tau), _max_step(s_u, ds_u, has_u, tau))
-        a_d = min(_max_step(lam_l, dl_l, has_l, tau), _max_step(lam_u, dl_u, has_u, tau))
-
-        if opts.print_level > 1:
-            print(f"     a_p={a_p:.3e} a_d={a_d:.3e} centring={centring:.2e}")
+        a_p, a_d = _max_step(s, ds, tau), _max_step(lam, dl, tau)
         y = y + a_p * dy
-        s_l = np.where(has_l, np.maximum(s_l + a_p * ds_l, 1e-20), 1.0)
-        s_u = np.where(has_u, np.maximum(s_u + a_p * ds_u, 1e-20), 1.0)
-
-        lam_l = np.where(has_l, np.maximum(lam_l + a_d * dl_l, 1e-20), 0.0)
-        lam_u = np.where(has_u, np.maximum(lam_u + a_d * dl_u, 1e-20), 0.0)
+        s = np.maximum(s + a_p * ds, 1e-20)
+        lam = np.maximum(lam + a_d * dl, 1e-20)
         nu = nu + a_d * dnu
 
-    final = problem.evaluate(st.gather(y), None)
-    return Result(y=y, lam_lower=lam_l, lam_upper=lam_u, nu=nu,
-                  objective=float(final.f.sum()), status=status, iterations=it, error=err)
+    return Result(y=y, lam=place(lam), nu=nu, objective=objective, status=status,
+                  iterations=it, error=err)

@@ -1,0 +1,141 @@
+"""The banded backend: the spline form solves the same NLP as Ipopt, to the same optimum."""
+
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from optgait.errors import ProblemError
+from optgait.nlp import compiled
+from optgait.nlp.build import build_nlp
+from optgait.nlp.solve import SolverCache, SolverResult, solve
+from optgait.pipeline import run
+from optgait.problem import load_problem
+
+ROOT = Path(__file__).resolve().parent.parent
+TIGHT = {"solver.tol": 1e-10}
+"""At Ipopt's default 1e-7 the two solvers stop up to 1e-5 (relative) apart in the objective,
+in either direction; at 1e-10 both are at the optimum."""
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Compiled node functions go to a session directory, not the user's cache."""
+    monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
+def pair(name: str, **overrides: Any) -> tuple[Any, SolverResult, SolverResult]:
+    """The problem solved by Ipopt and by the banded backend."""
+    path = ROOT / "problems" / f"{name}.toml"
+    nlp_i = build_nlp(load_problem(path, {**TIGHT, **overrides}))
+    nlp_b = build_nlp(load_problem(path, {**TIGHT, **overrides, "solver.name": "banded"}))
+    return nlp_i, solve(nlp_i), solve(nlp_b)
+
+
+def nlp_rows(nlp: Any, w: np.ndarray) -> np.ndarray:
+    """The Ipopt path's constraint rows at ``w``: an independent evaluation of the result."""
+    return np.asarray(ca.Function("g", [nlp.w, nlp.p], [nlp.g])(w, nlp.p_value)).ravel()
+
+
+@pytest.mark.parametrize(("name", "dt"), [("seed002_biped14_walk", 0.04),
+                                          ("seed000_wap2_exo", 0.04),
+                                          ("seed001_human_like", 0.02)])
+def test_same_optimum_as_ipopt(name: str, dt: float) -> None:
+    """Rest-to-rest and periodic walks, with and without vertical motion (seed 001: D > 0)."""
+    nlp, ipopt, banded = pair(name, **{"discretisation.dt": dt})
+    assert ipopt.success and banded.success, (ipopt.return_status, banded.return_status)
+    assert banded.solver == "banded" and banded.iterations > 0
+    assert banded.objective == pytest.approx(ipopt.objective, rel=1e-6, abs=1e-12)
+    layout = nlp.layout
+    a, b = layout.stage_matrix(banded.w), layout.stage_matrix(ipopt.w)
+    for name_, atol in (("com", 1e-6), ("com_vel", 1e-5), ("zmp", 1e-5)):
+        np.testing.assert_allclose(a[layout.stage[name_]], b[layout.stage[name_]], atol=atol,
+                                   err_msg=name_)
+    # Every row of Ipopt's NLP holds at the banded solution, the gaps, the ZMP relation and
+    # the prescribed heights (which the spline form never evaluates) included.
+    g = nlp_rows(nlp, banded.w)
+    assert np.all(g >= nlp.lbg - 1e-8) and np.all(g <= nlp.ubg + 1e-8)
+    assert banded.lam_g.shape == ipopt.lam_g.shape
+
+
+def test_augmented_and_folded_factorisations_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The jerk rows factorised apart (banded LU, the fine-grid path, forced here) and folded
+    into the Newton matrix (banded Cholesky) reach the same optimum as Ipopt."""
+    from optgait.nlp import banded
+
+    nlp, ipopt, folded = pair("seed002_biped14_walk", **{"discretisation.dt": 0.04})
+    monkeypatch.setattr(banded, "AUGMENT_RATIO", 0.0)
+    augmented = solve(build_nlp(load_problem(
+        ROOT / "problems" / "seed002_biped14_walk.toml",
+        {**TIGHT, "discretisation.dt": 0.04, "solver.name": "banded"})))
+    assert augmented.success, augmented.return_status
+    assert augmented.objective == pytest.approx(folded.objective, rel=1e-8)
+    assert augmented.objective == pytest.approx(ipopt.objective, rel=1e-6)
+    layout = nlp.layout
+    a, b = layout.stage_matrix(augmented.w), layout.stage_matrix(folded.w)
+    for name in ("com", "zmp"):
+        np.testing.assert_allclose(a[layout.stage[name]], b[layout.stage[name]], atol=1e-7)
+
+
+def test_multipliers_have_casadis_signs() -> None:
+    """Active upper rows (ZMP edges) carry lam_g > 0 and lower rows (reach) lam_g < 0, as
+    Ipopt's do, with the same values where Ipopt's are large."""
+    nlp, ipopt, banded = pair("seed002_biped14_walk", **{"discretisation.dt": 0.04})
+    big = np.abs(ipopt.lam_g) > 1e-2 * np.max(np.abs(ipopt.lam_g))
+    big &= banded.lam_g != 0.0  # rows the spline form holds by construction carry none
+    assert big.sum() > 10
+    np.testing.assert_allclose(banded.lam_g[big], ipopt.lam_g[big], rtol=1e-3)
+
+
+def test_interpreted_functions_give_the_compiled_result(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """``solver.compile = false`` (CasADi's virtual machine) and the compiled library agree,
+    and the library is built once: a second solver loads it from the cache."""
+    monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path))
+    path = ROOT / "problems" / "seed002_biped14_walk.toml"
+    base = {"discretisation.dt": 0.05, "solver.name": "banded"}
+    fast = solve(build_nlp(load_problem(path, base)))
+    libraries = list((tmp_path / "compiled").glob("*.so"))
+    assert len(libraries) == 1
+    built = libraries[0].stat().st_mtime_ns
+    again = solve(build_nlp(load_problem(path, base)), SolverCache())
+    assert libraries[0].stat().st_mtime_ns == built
+    slow = solve(build_nlp(load_problem(path, {**base, "solver.compile": False})))
+    assert fast.success and slow.success
+    np.testing.assert_allclose(fast.w, slow.w, atol=1e-9)
+    np.testing.assert_allclose(again.w, fast.w, atol=0.0)
+
+
+def test_without_a_compiler_the_functions_stay_interpreted(monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    monkeypatch.setenv("CC", "no-such-compiler-optgait")
+    x = ca.SX.sym("x")
+    fun = ca.Function("optgait_test_square", [x], [x**2])
+    out, is_compiled = compiled.compile_functions([fun], "optgait_test")
+    assert not is_compiled and out == [fun]
+
+
+def test_pipeline_verifies_the_banded_walk() -> None:
+    """``optgait solve`` with solver.name = "banded": checked and verified whole-body."""
+    problem = load_problem(ROOT / "problems" / "seed002_biped14_walk.toml",
+                           {"solver.name": "banded", "discretisation.dt": 0.02})
+    outcome = run(problem, verify=True)
+    assert outcome.result.solver == "banded"
+    assert outcome.status == "solved", outcome.message()
+    assert outcome.verification is not None and outcome.verification.ok
+
+
+@pytest.mark.parametrize(("name", "overrides", "field"), [
+    ("seed002_biped14_walk", {"constraints.com_height.enabled": False},
+     "constraints.com_height.enabled"),
+    ("seed001_human_like", {"constraints.com_height.D_free": True},
+     "constraints.com_height.D_free"),
+    ("seed002_biped14_walk", {"constraints.dynamics.enabled": False},
+     "constraints.dynamics.enabled"),
+])
+def test_refuses_what_the_spline_form_cannot_take(name: str, overrides: dict[str, Any],
+                                                  field: str) -> None:
+    with pytest.raises(ProblemError, match=field.replace(".", r"\.")):
+        load_problem(ROOT / "problems" / f"{name}.toml", {"solver.name": "banded", **overrides})

@@ -1,0 +1,68 @@
+"""The uniform cubic B-spline of the spline form: the NLP's triple integrator, exactly."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import CubicSpline
+from scipy.optimize import minimize
+
+from optgait.nlp import bspline
+from tests.oracles import triple_integrator_flow
+
+H = 0.02
+
+
+def test_node_states_follow_the_exact_triple_integrator_flow() -> None:
+    """State k flowed over h with jerk k (matrix exponential) lands on state k+1."""
+    rng = np.random.default_rng(0)
+    points = rng.standard_normal((23, 3))
+    c, v, a, j = bspline.node_states(points, H)
+    assert c.shape == (20, 3)
+    for k in range(19):
+        c1, v1, a1 = triple_integrator_flow(c[k], v[k], a[k], j[k], H)
+        np.testing.assert_allclose(c1, c[k + 1], atol=1e-12)
+        np.testing.assert_allclose(v1, v[k + 1], atol=1e-9)
+        np.testing.assert_allclose(a1, a[k + 1], atol=1e-6)
+
+
+def test_fit_interpolates_positions_and_end_velocities() -> None:
+    t = np.arange(40) * H
+    position = np.column_stack([np.sin(t), t**2])
+    velocity = np.column_stack([np.cos(t), 2 * t])
+    points = bspline.fit(position, velocity, H)
+    c, v, _, j = bspline.node_states(points, H)
+    np.testing.assert_allclose(c, position, atol=1e-12)
+    np.testing.assert_allclose(v[[0, -1]], velocity[[0, -1]], atol=1e-10)
+    np.testing.assert_allclose(j[-1], 0.0, atol=1e-6)
+
+
+def test_periodic_interpolation_is_scipys_periodic_cubic_spline() -> None:
+    """Another construction of the same spline: scipy's periodic CubicSpline."""
+    n = 30
+    t = np.arange(n) * H
+    values = 0.8 + 0.03 * (1 - np.cos(2 * np.pi * t / t[-1]))
+    c, v, a, _ = bspline.node_states(bspline.interpolate_min_jerk(values, H, True), H)
+    ref = CubicSpline(t, values, bc_type="periodic")
+    np.testing.assert_allclose(c, values, atol=1e-12)
+    np.testing.assert_allclose(v, ref(t, 1), atol=1e-9)
+    np.testing.assert_allclose(a, ref(t, 2), atol=1e-6)
+
+
+def test_min_jerk_interpolation_is_the_least_jerk_spline() -> None:
+    """A general optimiser over the two free end conditions finds no smaller jerk."""
+    n = 12
+    rng = np.random.default_rng(4)
+    values = rng.standard_normal(n)
+    points = bspline.interpolate_min_jerk(values, H, False)
+    c, _, _, j = bspline.node_states(points, H)
+    np.testing.assert_allclose(c, values, atol=1e-10)
+
+    def jerk_cost(ends: np.ndarray) -> float:
+        trial = bspline.fit(values[:, None], np.array([[ends[0]]] + [[0.0]] * (n - 2)
+                                                      + [[ends[1]]]), H)
+        return float(np.sum(bspline.node_states(trial, H)[3][:-1] ** 2))
+
+    _, v, _, _ = bspline.node_states(points, H)
+    best = minimize(jerk_cost, x0=[0.0, 0.0], method="Nelder-Mead",
+                    options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 4000})
+    assert np.sum(j[:-1] ** 2) == pytest.approx(best.fun, rel=1e-6)
+    np.testing.assert_allclose([v[0], v[-1]], best.x, rtol=1e-4)
