@@ -2,8 +2,12 @@
 
 On the same walks, in one process, each planner makes a CoM trajectory on the problem's grid:
 
-* ``nlp``: optgait's gait NLP (``optgait.pipeline.run``: build, Ipopt set-up and solve,
-  check), cold start;
+* ``banded``: optgait's gait NLP solved by its banded interior point
+  (``solver.name = "banded"``, ``optgait.nlp.banded``; build, set-up, solve and check, cold
+  start, the node functions' compiled library from the disk cache, as in any run after the
+  first on a machine), the reference of the ratio column;
+* ``nlp``: the same NLP with Ipopt (the default backend); left out of the 1 ms case, where
+  one Ipopt solve takes minutes (``benchmarks/nlp_scaling.py`` times it);
 * ``preview``: Kajita's ZMP preview control of the cart-table model
   (``optgait.patterns.preview``; gains and run; Qe = 1, R = 1e-6, 1.6 s preview) on the ZMP
   reference the NLP tracks, at the problem's standing CoM height, starting at rest;
@@ -37,7 +41,7 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,14 +51,16 @@ from _common import machine, median_time
 from optgait.check import check
 from optgait.nlp.build import zmp_reference
 from optgait.pipeline import run
-from optgait.problem import GaitProblem, load_problem, parse_override
+from optgait.problem import GaitProblem, SolverName, load_problem, parse_override
 from optgait.schedule import build_schedule
 from optgait.solution import Solution, from_trajectory
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "problems"
 RESULTS = ROOT / "benchmarks" / "results"
-PLANNERS = ("nlp", "preview", "fft", "drake")
+PLANNERS = ("banded", "nlp", "preview", "fft", "drake")
+REFERENCE = "banded"
+"""The planner of the ratio column: optgait's fastest NLP path."""
 FFT_HARMONICS = 1000
 DRAKE_R = 1e-4
 """Drake's weight R on the CoM acceleration (Qy = I on the ZMP error). Its default, 0.1,
@@ -88,18 +94,18 @@ class Case:
 CASES = (
     Case("seed002_10ms", "seed002_biped14_walk.toml", {"discretisation.dt": 0.01}, PLANNERS,
          "seed 002 16 s walk, 10 ms"),
-    Case("seed002_1ms", "seed002_biped14_walk.toml", {"discretisation.dt": 0.001}, PLANNERS,
-         "seed 002 16 s walk, 1 ms", smoke_dt=0.025),
-    Case("seed001", "seed001_human_like.toml", {}, ("nlp", "preview", "drake"),
+    Case("seed002_1ms", "seed002_biped14_walk.toml", {"discretisation.dt": 0.001},
+         ("banded", "preview", "fft", "drake"), "seed 002 16 s walk, 1 ms", smoke_dt=0.025),
+    Case("seed001", "seed001_human_like.toml", {}, ("banded", "nlp", "preview", "drake"),
          "seed 001 human-like periodic walk, 10 ms"),
     Case("wap2_high_com", "seed000_wap2_exo.toml", {"robot.com_height": 0.88},
-         ("nlp", "preview", "drake"), "WAP-2 exoskeleton walk, CoM raised from 0.8035 to "
+         ("banded", "nlp", "preview", "drake"), "WAP-2 exoskeleton walk, CoM raised from 0.8035 to "
          "0.88 m: at constant height the stance legs leave the stability circle (the "
          "whole-body model's flat-footed swing leg reaches no sample at this height, for "
          "any planner: only the point-mass checks tell them apart)",
          smoke_dt=0.01),
     Case("wap2_low_mu", "seed000_wap2_exo.toml", {"constraints.friction.mu": 0.08},
-         ("nlp", "preview", "drake"), "WAP-2 exoskeleton walk, mu = 0.08 instead of 0.6 (the "
+         ("banded", "nlp", "preview", "drake"), "WAP-2 exoskeleton walk, mu = 0.08 instead of 0.6 (the "
          "whole-body split gives the unloading foot of each double support more than "
          "0.2 F_n tangentially, for any planner: only the point-mass friction tells them "
          "apart)",
@@ -147,11 +153,13 @@ def constant_height(problem: GaitProblem, xy: np.ndarray, vel: np.ndarray, acc: 
                            None if jerk is None else np.hstack([jerk, zero]))
 
 
-def plan_nlp(problem: GaitProblem) -> tuple[Solution, str, str]:
-    """optgait's NLP, cold start."""
-    outcome = run(problem)
+def plan_nlp(problem: GaitProblem, solver: SolverName = SolverName.IPOPT) -> tuple[
+        Solution, str, str]:
+    """optgait's NLP with one backend, cold start (a fresh solver cache)."""
+    outcome = run(replace(problem, solver=replace(problem.solver, name=solver)))
     return (outcome.solution, outcome.status,
-            f"{outcome.result.iterations} Ipopt iterations ({outcome.result.return_status})")
+            f"{outcome.result.iterations} {solver.value} iterations "
+            f"({outcome.result.return_status}), objective {outcome.result.objective:.9g}")
 
 
 def padded_reference(problem: GaitProblem) -> tuple[np.ndarray, np.ndarray, int]:
@@ -274,7 +282,9 @@ def run_case(case: Case, problem: GaitProblem, repeats: int, drake: Any | None,
              planners: tuple[str, ...]) -> list[Row]:
     """Time every planner on ``problem`` and judge its CoM."""
     makers: dict[str, Callable[[], tuple[Solution, str, str]]] = {
-        "nlp": lambda: plan_nlp(problem), "preview": lambda: plan_preview(problem),
+        "nlp": lambda: plan_nlp(problem),
+        "banded": lambda: plan_nlp(problem, SolverName.BANDED),
+        "preview": lambda: plan_preview(problem),
         "fft": lambda: plan_fft(problem)}
     if drake is not None:
         makers["drake"] = lambda: plan_drake(problem, drake)
@@ -298,7 +308,7 @@ def run_case(case: Case, problem: GaitProblem, repeats: int, drake: Any | None,
 
 COLUMNS = (
     ("time [s]", "time_s", "{:.4g}", 1.0),
-    ("/ NLP", "ratio", "{:.3g}", 1.0),
+    ("/ banded NLP", "ratio", "{:.3g}", 1.0),
     ("ZMP out, point mass [mm]", "zmp_outside_point_mass_m", "{:.1f}", 1e3),
     ("ZMP out, whole body [mm]", "zmp_outside_wholebody_m", "{:.1f}", 1e3),
     ("friction usage, point mass", "friction_usage_point_mass", "{:.2f}", 1.0),
@@ -349,13 +359,13 @@ def figure(data: dict[str, Any], path: Path) -> None:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    panels = (("ratio", "wall time / NLP's", 1.0, "log"),
+    panels = (("ratio", "wall time / banded NLP's", 1.0, "log"),
               ("zmp_margin_wholebody_m", "whole-body ZMP margin [mm]", 1e3, "symlog"),
               ("friction_usage_point_mass", "friction usage |F_t| / (mu F_n), point mass",
                1.0, "linear"),
               ("stability_margin_m", "stability-circle margin [mm]", 1e3, "linear"))
-    colours = {"nlp": "tab:blue", "preview": "tab:orange", "fft": "tab:green",
-               "drake": "tab:red"}
+    colours = {"banded": "tab:purple", "nlp": "tab:blue", "preview": "tab:orange",
+               "fft": "tab:green", "drake": "tab:red"}
     fig = Figure(figsize=(12, 7.5))
     axes = fig.subplots(2, 2).ravel()
     cases = data["cases"]
@@ -367,7 +377,7 @@ def figure(data: dict[str, Any], path: Path) -> None:
                 for r in case["rows"]:
                     value = r.get(key, r["metrics"].get(key))
                     if r["planner"] == planner and value is not None and math.isfinite(value):
-                        xs.append(i + (j - 1.5) * width)
+                        xs.append(i + (j - 2.0) * width)
                         ys.append(value * scale)
             if xs:
                 ax.bar(xs, ys, width, color=colours[planner], label=planner)
@@ -422,7 +432,7 @@ def main(argv: list[str] | None = None) -> int:
             overrides["discretisation.dt"] = case.smoke_dt
         problem = load_problem(PROBLEMS / case.problem, overrides)
         rows = run_case(case, problem, repeats, drake, case.planners)
-        nlp = next((r.time_s for r in rows if r.planner == "nlp"), math.nan)
+        nlp = next((r.time_s for r in rows if r.planner == REFERENCE), math.nan)
         cases.append({
             "name": case.name, "what": case.what, "problem": case.problem,
             "overrides": overrides, "dt_s": problem.discretisation.dt,
@@ -432,8 +442,9 @@ def main(argv: list[str] | None = None) -> int:
                       "violated": r.violated}
                      for r in rows]})
     notes += ["Times are wall-clock medians of "
-              f"{repeats} run(s) in one process; '/ NLP' is the ratio to optgait's NLP on the "
-              "same case (build, Ipopt set-up and solve, check; cold start).",
+              f"{repeats} run(s) in one process; '/ banded NLP' is the ratio to optgait's NLP "
+              "with its banded backend on the same case (build, set-up and solve, check; cold "
+              "start; 'nlp' is the same NLP with Ipopt).",
               "ZMP out: largest distance outside the support polygon (0: inside); friction "
               "usage, sole force and ankle torque from the whole-body verification; "
               "stability margin: smallest distance of a stance hip inside its stability "

@@ -13,6 +13,11 @@ solve the walk with ``constraints.com_height.enabled = false``.
 functions compiled at set-up (``SolverCache(jit=True)``) and prints after how many solves of
 one cached solver the compilation has paid for itself.
 
+Every grid also gets a row of the ``banded`` backend (``optgait.nlp.banded``, the same NLP in
+B-spline form, banded interior point), and the speed-up of each backend over Ipopt on that
+grid. Ipopt takes minutes at 1 ms, so grids above ``--ipopt-repeat-max-nodes`` (default 4001)
+time Ipopt once instead of ``--repeats`` times.
+
     python benchmarks/nlp_scaling.py                # 10, 4 and 1 ms grids
     python benchmarks/nlp_scaling.py --smoke        # coarse grids, seconds (run by the tests)
 """
@@ -44,7 +49,7 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
         overrides["constraints.com_height.enabled"] = False
     problem = load_problem(PROBLEM, overrides)
     build, setup, solve_s, iters, status = [], [], [], [], ""
-    nodes = 0
+    nodes, objective = 0, float("nan")
     for _ in range(repeats):
         start = time.perf_counter()
         nlp = build_nlp(problem)
@@ -56,13 +61,14 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
         iters.append(result.iterations)
         status = result.return_status
         nodes = nlp.layout.n
+        objective = result.objective
     total = [b + s + v for b, s, v in zip(build, setup, solve_s, strict=True)]
     return {"dt_s": dt, "nodes": nodes, "build_s": statistics.median(build),
             "setup_s": statistics.median(setup), "solve_s": statistics.median(solve_s),
             "total_s": statistics.median(total), "iterations": statistics.median(iters),
             "status": status, "assembled_derivatives": assembled, "repeats": repeats,
             "solver": solver, "variant": "free height" if free_height else "prescribed height",
-            "jit": jit}
+            "jit": jit, "objective": objective}
 
 
 def main() -> None:
@@ -77,6 +83,8 @@ def main() -> None:
     parser.add_argument("--jit-max-nodes", type=int, default=None,
                         help="rows with compiled NLP functions up to this many nodes "
                         "(default 1601; smoke: none)")
+    parser.add_argument("--ipopt-repeat-max-nodes", type=int, default=4001,
+                        help="above this many nodes Ipopt runs once (it takes minutes)")
     parser.add_argument("--smoke", action="store_true", help="coarse grids, one run each")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" /
                         "nlp_scaling.json")
@@ -90,8 +98,10 @@ def main() -> None:
 
     rows = []
     for dt in args.dt:
-        rows.append(measure(dt, args.repeats, assembled=True))
+        rows.append(measure(dt, args.repeats, assembled=True, solver="banded"))
         nodes = rows[-1]["nodes"]
+        rows.append(measure(dt, args.repeats if nodes <= args.ipopt_repeat_max_nodes else 1,
+                            assembled=True))
         if nodes <= args.baseline_max_nodes:
             rows.append(measure(dt, args.repeats, assembled=False))
         if nodes <= args.fatrop_max_nodes:
@@ -100,7 +110,7 @@ def main() -> None:
                                 free_height=True))
             rows.append(measure(dt, args.repeats, assembled=True, free_height=True))
         if nodes <= args.jit_max_nodes:
-            plain = rows[[r["dt_s"] for r in rows].index(dt)]  # assembled, prescribed height
+            plain = next(r for r in rows if r["dt_s"] == dt and r["solver"] == "ipopt")
             rows.append(measure(dt, args.repeats, assembled=True, jit=True))
             saved = plain["solve_s"] - rows[-1]["solve_s"]
             extra = rows[-1]["setup_s"] - plain["setup_s"]
@@ -119,6 +129,16 @@ def main() -> None:
               f"{kind:>15} {r['build_s']:10.3f} "
               f"{r['setup_s']:10.3f} {r['solve_s']:10.3f} {r['total_s']:10.3f} "
               f"{r['iterations']:6.0f} {per_node:8.0f}  {r['status']}")
+    for dt in args.dt:
+        same = [r for r in rows if r["dt_s"] == dt]
+        ipopt = next(r for r in same if r["solver"] == "ipopt" and r["assembled_derivatives"]
+                     and r["variant"] == "prescribed height" and not r["jit"])
+        for r in same:
+            r["speedup_vs_ipopt"] = ipopt["total_s"] / r["total_s"]
+        banded = next(r for r in same if r["solver"] == "banded")
+        print(f"{ipopt['nodes']} nodes: banded {banded['total_s']:.3f} s, Ipopt "
+              f"{ipopt['total_s']:.3f} s: {banded['speedup_vs_ipopt']:.1f}x; objectives "
+              f"{banded['objective']:.9g} and {ipopt['objective']:.9g}")
     for r in rows:
         if r.get("jit"):
             even = r["jit_break_even_solves"]

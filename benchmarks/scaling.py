@@ -12,7 +12,9 @@ set-up + solve) and to the time per iteration, which separates the growth of one
 from a change in the iteration count. The goal of the benchmark issue is linear growth
 (alpha = 1).
 
-``--solvers ipopt fatrop`` adds fatrop rows; fatrop does not take the prescribed CoM height
+By default both the ``banded`` backend (``optgait.nlp.banded``) and Ipopt run; Ipopt only
+up to ``--ipopt-max-nodes`` (default 4,001: above, one Ipopt solve takes minutes).
+``--solvers banded ipopt fatrop`` adds fatrop rows; fatrop does not take the prescribed CoM height
 (``optgait.nlp.fatrop``), so its rows, and Ipopt rows on the same variant for comparison, solve
 the walk with ``constraints.com_height.enabled = false`` ("free height"). fatrop's set-up grows
 with the square of the nodes (25.6 s at 1,601), so its points stop at ``--fatrop-max-nodes``.
@@ -176,8 +178,11 @@ def main() -> None:
                         help="grid of the steps sweep [s]")
     parser.add_argument("--dt", type=float, nargs="+", default=FULL_GRID,
                         help="grids of the resolution sweep [s]")
-    parser.add_argument("--solvers", nargs="+", default=[SolverName.IPOPT.value],
+    parser.add_argument("--solvers", nargs="+",
+                        default=[SolverName.BANDED.value, SolverName.IPOPT.value],
                         choices=[s.value for s in SolverName])
+    parser.add_argument("--ipopt-max-nodes", type=int, default=4001,
+                        help="skip Ipopt on grids larger than this")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--fatrop-max-nodes", type=int, default=2000,
                         help="skip fatrop on grids larger than this")
@@ -209,6 +214,8 @@ def main() -> None:
         measure(min(args.steps), max([*args.dt, args.steps_dt]), solver, 1, free_height)
         for sweep, n_steps, dt in plan:
             if solver == SolverName.FATROP.value and nodes_of(n_steps, dt) > args.fatrop_max_nodes:
+                continue
+            if solver == SolverName.IPOPT.value and nodes_of(n_steps, dt) > args.ipopt_max_nodes:
                 continue
             row = {"sweep": sweep, **measure(n_steps, dt, solver, args.repeats, free_height)}
             rows.append(row)

@@ -9,10 +9,16 @@ def test_nlp_scaling_smoke(tmp_path: Path) -> None:
     out = tmp_path / "scaling.json"
     stdout, data = run_benchmark_smoke("nlp_scaling.py", out)
     rows = data["rows"]
-    assert {r["assembled_derivatives"] for r in rows} == {True, False}
+    ipopt = [r for r in rows if r["solver"] == "ipopt"]
+    assert {r["assembled_derivatives"] for r in ipopt} == {True, False}
     assert all(r["status"] == "Solve_Succeeded" for r in rows)
     # Both derivative paths solve the same NLP: same iteration counts on the same grid.
-    for dt in {r["dt_s"] for r in rows}:
-        its = {r["iterations"] for r in rows if r["dt_s"] == dt}
+    for dt in {r["dt_s"] for r in ipopt}:
+        its = {r["iterations"] for r in ipopt if r["dt_s"] == dt}
         assert len(its) == 1, f"dt={dt}: iterations differ between derivative paths: {its}"
+    # The banded backend solves the same NLP: the same optimum, on every grid.
+    for dt in {r["dt_s"] for r in rows}:
+        values = [r["objective"] for r in rows if r["dt_s"] == dt]
+        assert max(values) - min(values) <= 1e-5 * max(values), (dt, values)
+        assert any(r["solver"] == "banded" for r in rows if r["dt_s"] == dt)
     assert "nodes" in stdout

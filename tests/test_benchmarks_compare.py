@@ -43,11 +43,17 @@ def test_smoke_rows_and_outputs(smoke: tuple[dict, str, Path]) -> None:
         assert planners == want
         assert case["nodes"] == build_schedule(load_problem(
             ROOT / "problems" / spec.problem, case["overrides"])).n
-        nlp = next(r for r in case["rows"] if r["planner"] == "nlp")
-        assert nlp["status"] == "solved" and nlp["violated"] == []
+        reference = next(r for r in case["rows"] if r["planner"] == cp.REFERENCE)
+        assert reference["status"] == "solved" and reference["violated"] == []
+        by_name = {r["planner"]: r for r in case["rows"]}
+        if "nlp" in by_name:  # Ipopt and the banded backend solve one NLP: same numbers
+            ipopt = by_name["nlp"]
+            assert ipopt["status"] == "solved" and ipopt["violated"] == []
+            for key in ("zmp_margin_point_mass_m", "stability_margin_m"):
+                assert abs(ipopt["metrics"][key] - reference["metrics"][key]) < 1e-4, key
         for r in case["rows"]:
             assert r["time_s"] > 0.0
-            assert abs(r["ratio"] - r["time_s"] / nlp["time_s"]) < 1e-12
+            assert abs(r["ratio"] - r["time_s"] / reference["time_s"]) < 1e-12
             m = r["metrics"]
             assert m["zmp_outside_point_mass_m"] == max(0.0, -m["zmp_margin_point_mass_m"])
     # The FFT row is seed 002's, converged to its tolerance.
@@ -67,10 +73,12 @@ def test_stress_cases_separate_the_planners(smoke: tuple[dict, str, Path]) -> No
     cases = {c["name"]: {r["planner"]: r for r in c["rows"]} for c in data["cases"]}
     high = cases["wap2_high_com"]
     assert high["nlp"]["metrics"]["stability_margin_m"] >= -1e-6
+    assert high["banded"]["metrics"]["stability_margin_m"] >= -1e-6
     assert high["preview"]["metrics"]["stability_margin_m"] < -0.01
     assert "stability_circle" in high["preview"]["violated"]
     low = cases["wap2_low_mu"]
     assert low["nlp"]["metrics"]["friction_usage_point_mass"] <= 1.0 + 1e-6
+    assert low["banded"]["metrics"]["friction_usage_point_mass"] <= 1.0 + 1e-6
     assert low["preview"]["metrics"]["friction_usage_point_mass"] > 1.05
     assert "friction" in low["preview"]["violated"]
 

@@ -32,9 +32,12 @@ def test_rows_cover_both_sweeps_and_solve(smoke: tuple[str, dict, Path]) -> None
         assert r["repeats"] == 1  # smoke: the median of one run is the run
         assert r["total_s"] == pytest.approx(r["build_s"] + r["setup_s"] + r["solve_s"])
         assert r["per_iteration_s"] == pytest.approx(r["solve_s"] / r["iterations"])
-    steps = [r for r in rows if r["sweep"] == "steps"]
-    assert sorted(r["n_steps"] for r in steps) == [2, 3, 4]
-    assert len({r["dt_s"] for r in steps}) == 1
+    # By default the banded backend and Ipopt both run every point.
+    assert {r["solver"] for r in rows} == {"banded", "ipopt"}
+    for solver in ("banded", "ipopt"):
+        steps = [r for r in rows if r["sweep"] == "steps" and r["solver"] == solver]
+        assert sorted(r["n_steps"] for r in steps) == [2, 3, 4]
+        assert len({r["dt_s"] for r in steps}) == 1
 
 
 def test_exponents_are_the_least_squares_slopes(smoke: tuple[str, dict, Path]) -> None:
