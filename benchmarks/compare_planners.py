@@ -105,8 +105,8 @@ CASES = (
          "any planner: only the point-mass checks tell them apart)",
          smoke_dt=0.01),
     Case("wap2_low_mu", "seed000_wap2_exo.toml", {"constraints.friction.mu": 0.08},
-         ("banded", "nlp", "preview", "drake"), "WAP-2 exoskeleton walk, mu = 0.08 instead of 0.6 (the "
-         "whole-body split gives the unloading foot of each double support more than "
+         ("banded", "nlp", "preview", "drake"), "WAP-2 exoskeleton walk, mu = 0.08 instead of "
+         "0.6 (the whole-body split gives the unloading foot of each double support more than "
          "0.2 F_n tangentially, for any planner: only the point-mass friction tells them "
          "apart)",
          smoke_dt=0.01),

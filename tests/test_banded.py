@@ -82,7 +82,7 @@ def test_augmented_and_folded_factorisations_agree(monkeypatch: pytest.MonkeyPat
 def test_multipliers_have_casadis_signs() -> None:
     """Active upper rows (ZMP edges) carry lam_g > 0 and lower rows (reach) lam_g < 0, as
     Ipopt's do, with the same values where Ipopt's are large."""
-    nlp, ipopt, banded = pair("seed002_biped14_walk", **{"discretisation.dt": 0.04})
+    _, ipopt, banded = pair("seed002_biped14_walk", **{"discretisation.dt": 0.04})
     big = np.abs(ipopt.lam_g) > 1e-2 * np.max(np.abs(ipopt.lam_g))
     big &= banded.lam_g != 0.0  # rows the spline form holds by construction carry none
     assert big.sum() > 10

@@ -38,7 +38,8 @@ class Quadratic:
         f, r = self.values(windows)
         n = len(windows)
         hess = self.B.T @ self.B + self.w * np.outer(self.D, self.D)
-        grad = (windows @ self.B.T - self.t) @ self.B + self.w * (windows @ self.D)[:, None] * self.D
+        grad = ((windows @ self.B.T - self.t) @ self.B
+                + self.w * (windows @ self.D)[:, None] * self.D)
         jac = np.broadcast_to(self.E, (n, 1, len(self.E))).copy()
         newton = hess[None] + sigma[:, 0, None, None] * np.outer(self.E, self.E)[None]
         return ip.Evaluation(f=f, r=r, jac=jac, grad_lagrangian=grad - lam[:, :1] * self.E,

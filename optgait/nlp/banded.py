@@ -61,7 +61,7 @@ def _node_state(layout: Any, y: ca.SX, zn: ca.SX, zg: ca.SX, nb: int, slack: boo
     """The NLP's stage vector at a node from its window ``y`` and prescribed heights ``zn``."""
     h = zg[layout.global_params["h"].start]
     gravity = zg[layout.global_params["gravity"].start]
-    weights = [[1 / 6, 4 / 6, 1 / 6, 0], [-0.5 / h, 0, 0.5 / h, 0],
+    weights: list[list[Any]] = [[1 / 6, 4 / 6, 1 / 6, 0], [-0.5 / h, 0, 0.5 / h, 0],
                [1 / h**2, -2 / h**2, 1 / h**2, 0], [-1 / h**3, 3 / h**3, -3 / h**3, 1 / h**3]]
     axes = []
     for axis in range(2):
@@ -185,8 +185,10 @@ def _jerk_rows(nb: int) -> Array:
 
 def _check_jerk_term(layout: Any, cost: ca.SX, cost_smooth: ca.SX, inputs: list[ca.SX],
                      nb: int) -> None:
-    """The cost less its jerk-free part is exactly w_jerk h |jerk_xy|^2 (checked at random
-    inputs), which the solver's stiff rows stand for."""
+    """Check that the cost less its jerk-free part is w_jerk h |jerk_xy|^2.
+
+    The solver's stiff rows stand for that term; it is checked at random inputs.
+    """
     zg = inputs[3]
     h = zg[layout.global_params["h"].start]
     w = zg[layout.global_params["w_jerk"].start]
@@ -209,18 +211,22 @@ class _Evaluator:
         self.q = np.ascontiguousarray(q)
         self.zn = np.ascontiguousarray(zn)
         self.zg = np.ascontiguousarray(zg)
+        # CasADi's buffers read and write the arrays in place (its type stubs do not know
+        # the memoryview form, hence Any).
+        self.values_buf: Any
+        self.derivs_buf: Any
         self.values_buf, self.values_call = form.values.buffer()
         self.derivs_buf, self.derivs_call = form.derivatives.buffer()
         for buf in (self.values_buf, self.derivs_buf):
-            buf.set_arg(1, memoryview(self.q))
-            buf.set_arg(2, memoryview(self.zn))
-            buf.set_arg(3, memoryview(self.zg))
+            buf.set_arg(1, self.q.data)
+            buf.set_arg(2, self.zn.data)
+            buf.set_arg(3, self.zg.data)
         width, m = self.width, self.m
         self.outputs = [np.zeros(n), np.zeros((n, m)), np.zeros((n, width, m)),
                         np.zeros((n, width)), np.zeros((n, width * (width + 1) // 2)),
                         np.zeros((n, width))]
         for index, array in enumerate(self.outputs):
-            self.derivs_buf.set_res(index, memoryview(array))
+            self.derivs_buf.set_res(index, array.data)
         self.fold_stiff: tuple[Array, Array] | None = None
         """Stiff rows and weights to add back into the Newton blocks (Cholesky path)."""
 
@@ -228,20 +234,22 @@ class _Evaluator:
         """Node costs and rows."""
         windows = np.ascontiguousarray(windows)
         f, r = np.zeros(self.n), np.zeros((self.n, self.m))
-        self.values_buf.set_arg(0, memoryview(windows))
-        self.values_buf.set_res(0, memoryview(f))
-        self.values_buf.set_res(1, memoryview(r))
+        self.values_buf.set_arg(0, windows.data)
+        self.values_buf.set_res(0, f.data)
+        self.values_buf.set_res(1, r.data)
         self.values_call()
         return f, r
 
     def derivatives(self, windows: Array, lam: Array,
                     sigma: Array) -> interior_point.Evaluation:
-        """Values and derivatives (see :class:`optgait.nlp.interior_point.Evaluation`), in
-        buffers that the next call overwrites."""
+        """Values and derivatives (see :class:`optgait.nlp.interior_point.Evaluation`).
+
+        They are in buffers that the next call overwrites.
+        """
         inputs = [np.ascontiguousarray(a) for a in (windows, lam, sigma)]
         buf = self.derivs_buf
         for index, array in zip((0, 4, 5), inputs, strict=True):
-            buf.set_arg(index, memoryview(array))
+            buf.set_arg(index, array.data)
         self.derivs_call()
         f, r, jac, grad, newton, magnitude = self.outputs
         if self.fold_stiff is not None:
@@ -300,11 +308,11 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
     stage = layout.stage_matrix(w0)
     points = bspline.fit(stage[layout.stage["com"]][:2].T, stage[layout.stage["com_vel"]][:2].T,
                          h)
-    y0 = np.zeros((n + 3, nb))
-    y0[:, :2] = points
+    blocks = np.zeros((n + 3, nb))
+    blocks[:, :2] = points
     if form.slack:
-        y0[1:n + 1, 2] = np.maximum(stage[layout.stage["zmp_slack"]][0], 0.0)
-    y0 = y0.ravel()
+        blocks[1:n + 1, 2] = np.maximum(stage[layout.stage["zmp_slack"]][0], 0.0)
+    y0 = blocks.ravel()
 
     lb = np.full((n, form.n_rows), -np.inf)
     ub = np.full((n, form.n_rows), np.inf)
@@ -354,8 +362,10 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
 def _boundary_rows(nlp: Nlp, form: BandedForm, heights: Array, q: Array, zg: Array,
                    structure: interior_point.WindowStructure) -> tuple[Array, Array,
                                                                        NDArray[np.int_]]:
-    """The boundary rows as ``A y = b`` (they are linear in the control points), and their
-    rows in ``g``."""
+    """The boundary rows as ``A y = b``, and their rows in ``g``.
+
+    They are linear in the control points.
+    """
     n_vars = structure.n_vars
     if form.boundary is None:
         return np.zeros((0, n_vars)), np.zeros(0), np.zeros(0, dtype=np.int64)
@@ -374,6 +384,7 @@ def _boundary_rows(nlp: Nlp, form: BandedForm, heights: Array, q: Array, zg: Arr
         raise SolveError("solver.name = 'banded': a boundary row on the prescribed height "
                          "does not hold for the height spline")
     offset = next(b.row_offset for b in nlp.blocks if b.name == "boundary")
+    assert offset is not None
     return eq[reads], -r0[reads], np.flatnonzero(reads) + offset
 
 

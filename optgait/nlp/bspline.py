@@ -8,8 +8,10 @@ points ``P_{-1} .. P_{N+1}`` spans the same space without any equality constrain
 control points ``P_{k-1}, P_k, P_{k+1}``, and the jerk over interval ``k`` of the four
 ``P_{k-1} .. P_{k+2}``:
 
-    c_k = (P_{k-1} + 4 P_k + P_{k+1}) / 6        v_k = (P_{k+1} - P_{k-1}) / (2 h)
-    a_k = (P_{k-1} - 2 P_k + P_{k+1}) / h^2      j_k = (-P_{k-1} + 3 P_k - 3 P_{k+1} + P_{k+2}) / h^3
+    c_k = (P_{k-1} + 4 P_k + P_{k+1}) / 6
+    v_k = (P_{k+1} - P_{k-1}) / (2 h)
+    a_k = (P_{k-1} - 2 P_k + P_{k+1}) / h^2
+    j_k = (-P_{k-1} + 3 P_k - 3 P_{k+1} + P_{k+2}) / h^3
 
 Control point ``P_j`` is stored at array index ``j + 1`` (``N + 3`` points for ``N`` nodes), so
 node ``k``'s window is the array slice ``k .. k + 3``. ``P_{N+1}`` only enters the jerk of
@@ -76,8 +78,9 @@ def fit(position: Array, velocity: Array, h: float) -> Array:
     vel = _operator(n, h, 1)
     jerk = _operator(n, h, 3)
     rows = sp.vstack([pos, vel[[0]], vel[[n - 1]], jerk[[n - 1]]], format="csc")
-    rhs = np.vstack([position, velocity[[0]], velocity[[n - 1]], np.zeros((1,) + position.shape[1:])])
-    return np.asarray(spla.spsolve(rows, rhs)).reshape((n + 3,) + position.shape[1:])
+    rhs = np.vstack([position, velocity[[0]], velocity[[n - 1]],
+                     np.zeros((1, *position.shape[1:]))])
+    return np.asarray(spla.spsolve(rows, rhs)).reshape((n + 3, *position.shape[1:]))
 
 
 def interpolate_min_jerk(values: Array, h: float, periodic: bool) -> Array:

@@ -28,8 +28,11 @@ faster than CasADi's virtual machine (``benchmarks/nlp_scaling.py``)."""
 
 
 def cache_dir() -> Path:
-    """Where compiled libraries are kept: ``$OPTGAIT_CACHE_DIR``, else ``~/.cache/optgait``,
-    else (no writable home) a directory in the system's temporary directory."""
+    """Where compiled libraries are kept.
+
+    ``$OPTGAIT_CACHE_DIR``, else ``~/.cache/optgait``, else (no writable home) a directory in
+    the system's temporary directory.
+    """
     root = os.environ.get("OPTGAIT_CACHE_DIR")
     if root:
         return Path(root)
@@ -47,8 +50,11 @@ def compiler() -> str | None:
 
 
 def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.Function], bool]:
-    """``functions`` loaded from a compiled library (built now unless cached), and whether
-    they are compiled (False: no C compiler, the functions are returned as they are)."""
+    """``functions`` loaded from a compiled library, and whether they are compiled.
+
+    The library is built now unless cached. Without a C compiler the functions are returned
+    as they are, with False.
+    """
     cc = compiler()
     if cc is None:
         return functions, False
@@ -56,7 +62,8 @@ def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.
     for fun in functions:
         generator.add(fun)
     source = generator.dump()
-    key = hashlib.sha256("\n".join([ca.__version__, cc, *FLAGS, source]).encode()).hexdigest()
+    key = hashlib.sha256("\n".join([ca.CasadiMeta.version(), cc, *FLAGS, source]).encode()
+                         ).hexdigest()
     library = cache_dir() / "compiled" / f"{name}_{key[:20]}.so"
     if not library.exists():
         _build(source, library, cc)

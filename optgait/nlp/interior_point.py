@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -90,8 +89,11 @@ class WindowStructure:
         return out
 
     def band(self, upper: Array) -> Array:
-        """Upper band storage (LAPACK ``ab``, L rows) of the sum of per-window symmetric
-        matrices, given as their upper triangles row by row (N, L (L + 1) / 2)."""
+        """Upper band storage (LAPACK ``ab``, L rows) of a sum of window matrices.
+
+        The per-window symmetric matrices come as their upper triangles, row by row
+        (N, L (L + 1) / 2).
+        """
         width = self.width
         out = np.zeros((width, self.n_vars))
         span = self.nb * self.n_nodes
@@ -105,8 +107,10 @@ class WindowStructure:
 
 @dataclass(frozen=True)
 class Evaluation:
-    """Node values and derivatives at one point, for multipliers ``lam`` and weights
-    ``sigma`` on the rows (both (N, M))."""
+    """Node values and derivatives at one point.
+
+    For multipliers ``lam`` and weights ``sigma`` on the rows, both (N, M).
+    """
 
     f: Array
     """Node costs (N,)."""
@@ -223,8 +227,9 @@ class _CholeskyFactor:
 
 
 class _AugmentedFactor:
-    """LU factors of the Newton matrix, augmented by the stiff rows, and the Schur
-    complement of the equalities.
+    """LU factors of the Newton matrix augmented by the stiff rows, with the equalities.
+
+    The equalities enter by their Schur complement.
 
     ``K = sum_k K_k + sum_k S^T diag(w_k) S`` is factorised in the augmented form
     ``[[K0, S^T], [S, -I]]`` with ``S`` scaled by ``sqrt(w_k)``, each block's auxiliary
@@ -277,9 +282,9 @@ class _AugmentedFactor:
                 entry += 1
         scale = np.sqrt(weight)
         for q in range(p):
-            for a in np.flatnonzero(stiff[q]):
-                add(nb + q, base(a), stiff[q, a] * scale[:, q])
-                add(base(a), nb + q, stiff[q, a] * scale[:, q])
+            for col in np.flatnonzero(stiff[q]).tolist():
+                add(nb + q, base(col), stiff[q, col] * scale[:, q])
+                add(base(col), nb + q, stiff[q, col] * scale[:, q])
             add(nb + q, nb + q, -1.0)
         ab[kl + ku, self.position] += diagonal * sc[self.position] ** 2
         for j in range(n_nodes, n_blocks):  # auxiliaries of blocks that start no node
@@ -294,7 +299,7 @@ class _AugmentedFactor:
             self.schur = sla.lu_factor(eq @ self.k_inv_at)
 
     def _solve_k(self, rhs: Array) -> Array:
-        full = np.zeros((self.size,) + rhs.shape[1:])
+        full = np.zeros((self.size, *rhs.shape[1:]))
         scale = self.scale.reshape((-1,) + (1,) * (rhs.ndim - 1))
         full[self.position] = rhs
         x, _ = sla.lapack.dgbtrs(self.lu, self.kl, self.ku,
@@ -328,10 +333,13 @@ Factor = _CholeskyFactor | _AugmentedFactor
 def _regularised_factor(st: WindowStructure, problem: WindowProblem, ev: Evaluation,
                         delta: float, rd: Array, re: Array) -> tuple[Factor | None, float,
                                                                      Array]:
-    """The Newton matrix factorised, regularised by ``trial`` I until it is positive
-    definite (Ipopt's inertia correction): the Cholesky factorisation succeeds, or, in the
+    """The Newton matrix factorised and regularised until it is positive definite.
+
+    ``trial`` I is added (Ipopt's inertia correction) until the Cholesky factorisation
+    succeeds, or, in the
     augmented form, the curvature along the step ``probe = -K^-1 rd`` is positive (the
-    inertia-free test of Chiang and Zavala, since an LU factorisation shows no inertia)."""
+    inertia-free test of Chiang and Zavala, since an LU factorisation shows no inertia).
+    """
     diagonal = np.zeros(st.n_vars)
     diagonal[problem.fixed] = 1.0
     trial = delta
@@ -365,41 +373,81 @@ def _max_step(value: Array, step: Array, tau: float) -> float:
     return float(min(1.0, np.min(-tau * value[neg] / step[neg])))
 
 
+@dataclass(frozen=True)
+class _Rows:
+    """The active one-sided rows among the (N, M) node rows."""
+
+    active: NDArray[np.bool_]
+    sign: Array
+    """Sign of each active row."""
+    bound: Array
+
+    def values(self, r: Array) -> Array:
+        """``c = sign (r - bound)`` of the active rows."""
+        return self.sign * (r[self.active] - self.bound)
+
+    def place(self, values: Array) -> Array:
+        """Active-row values to the (N, M) layout, zero elsewhere."""
+        out = np.zeros(self.active.shape)
+        out[self.active] = values
+        return out
+
+    def spread(self, values: Array) -> Array:
+        """Active-row values to the (N, M) layout, signed (the rows' derivative factor)."""
+        return self.place(self.sign * values)
+
+    def jt(self, weights: Array, jac: Array) -> Array:
+        """``sum_i w_i grad c_i`` per node: (N, L)."""
+        return (self.spread(weights)[:, None, :] @ jac)[:, 0, :]
+
+
+@dataclass(frozen=True)
+class _Newton:
+    """One iteration's linearisation: residuals and the factorised Newton matrix."""
+
+    st: WindowStructure
+    rows: _Rows
+    factor: Factor
+    jac: Array
+    rd: Array
+    """Gradient of the Lagrangian."""
+    rp: Array
+    """``c - s``."""
+    re: Array
+    """``A y - b``."""
+    s: Array
+    lam: Array
+    fixed: NDArray[np.int_]
+
+    def direction(self, rc: Array) -> tuple[Array, Array, Array, Array]:
+        """Steps of y, nu, s and lam for the complementarity residual ``rc``.
+
+        The predictor's residual is ``s lam``.
+        """
+        st, s, lam = self.st, self.s, self.lam
+        rhs = -self.rd - st.scatter(self.rows.jt((rc + lam * self.rp) / s, self.jac))
+        rhs[self.fixed] = 0.0
+        dy, dnu = self.factor.solve(rhs, -self.re)
+        dc = (self.jac @ st.gather(dy)[:, :, None])[:, :, 0]
+        ds = self.rows.sign * dc[self.rows.active] + self.rp
+        return dy, dnu, ds, -(rc + lam * ds) / s
+
+
 def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> Result:
     """Minimise ``problem`` from ``y0``."""
     opts = options or Options()
     start = time.perf_counter()
     st = problem.structure
     active = problem.sign != 0.0
-    sign = problem.sign[active]
-    bound = problem.bound[active]
+    rows = _Rows(active, problem.sign[active], problem.bound[active])
     m = int(active.sum())
     A, b = problem.eq_matrix, problem.eq_rhs
     fixed = problem.fixed
     evaluator = problem.evaluator
 
-    def rows(r: Array) -> Array:
-        return sign * (r[active] - bound)
-
-    def place(values: Array) -> Array:
-        """Active-row values to the (N, M) layout, zero elsewhere."""
-        out = np.zeros(active.shape)
-        out[active] = values
-        return out
-
-    def spread(values: Array) -> Array:
-        """Active-row values to the (N, M) layout, signed (the rows' derivative factor)."""
-        out = np.zeros(active.shape)
-        out[active] = sign * values
-        return out
-
-    def jt(weights: Array, jac: Array) -> Array:
-        """``sum_i w_i grad c_i`` per node: (N, L)."""
-        return (spread(weights)[:, None, :] @ jac)[:, 0, :]
-
     y = np.array(y0, float)
     _, r0 = evaluator.values(st.gather(y))
-    s = np.maximum(rows(r0), SLACK_FLOOR)
+    s = np.maximum(rows.values(r0), SLACK_FLOOR)
     lam = MU_INIT / s
     nu = np.zeros(len(b))
     delta = 0.0
@@ -408,9 +456,9 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
 
     for it in range(opts.max_iter + 1):
         Y = st.gather(y)
-        ev = evaluator.derivatives(Y, spread(lam), place(lam / s))
+        ev = evaluator.derivatives(Y, rows.spread(lam), rows.place(lam / s))
         objective = float(ev.f.sum())
-        c = rows(ev.r)
+        c = rows.values(ev.r)
         rd = st.scatter(ev.grad_lagrangian) + A.T @ nu
         rd[fixed] = 0.0
         rp = c - s
@@ -448,19 +496,9 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
             break
         if it == opts.max_iter:
             break
-        jac = ev.jac
-
-        def direction(rc: Array, fac: Factor = factor, jac: Array = jac) -> tuple[Array, ...]:
-            """Newton step for the complementarity residual ``rc`` (predictor: ``s lam``)."""
-            rhs = -rd - st.scatter(jt((rc + lam * rp) / s, jac))
-            rhs[fixed] = 0.0
-            dy, dnu = fac.solve(rhs, -re)
-            dc = (jac @ st.gather(dy)[:, :, None])[:, :, 0]
-            ds = sign * dc[active] + rp
-            return dy, dnu, ds, -(rc + lam * ds) / s
-
+        newton = _Newton(st, rows, factor, ev.jac, rd, rp, re, s, lam, fixed)
         # Predictor (affine scaling) step, then Mehrotra's centring and corrector.
-        _, _, ds, dl = direction(comp)
+        _, _, ds, dl = newton.direction(comp)
         a_p, a_d = _max_step(s, ds, 1.0), _max_step(lam, dl, 1.0)
         mu_aff = float(((s + a_p * ds) * (lam + a_d * dl)).sum() / max(m, 1))
         target = min(1.0, (mu_aff / mu) ** 3) * mu if mu > 0 else 0.0
@@ -471,7 +509,7 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
             target = max(target, min(mu, viol))
         # No lower than the complementarity the stopping test needs (Ipopt's mu_min).
         target = max(target, opts.tol * max(1.0, abs(objective)) / max(m, 1))
-        dy, dnu, ds, dl = direction(comp + ds * dl - target)
+        dy, dnu, ds, dl = newton.direction(comp + ds * dl - target)
         tau = max(0.99, 1.0 - mu)
         a_p, a_d = _max_step(s, ds, tau), _max_step(lam, dl, tau)
         y = y + a_p * dy
@@ -479,5 +517,5 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
         lam = np.maximum(lam + a_d * dl, 1e-20)
         nu = nu + a_d * dnu
 
-    return Result(y=y, lam=place(lam), nu=nu, objective=objective, status=status,
+    return Result(y=y, lam=rows.place(lam), nu=nu, objective=objective, status=status,
                   iterations=it, error=err)
