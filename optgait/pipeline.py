@@ -91,7 +91,7 @@ class Outcome:
                 "distance_m": float(sol.com[-1, 0] - sol.com[0, 0]),
             },
             "grid": {"nodes": len(sol.t), "dt_s": float(np.diff(sol.t[:2])[0]),
-                     "variables": self.nlp.layout.nw, "constraints": int(self.nlp.g.shape[0])},
+                     "variables": self.nlp.layout.nw, "constraints": len(self.nlp.lbg)},
             "problem": problem,
             "version": __version__,
             "glossary": GLOSSARY,

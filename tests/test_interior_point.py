@@ -43,9 +43,7 @@ class Quadratic:
         jac = np.broadcast_to(self.E, (n, 1, len(self.E))).copy()
         newton = hess[None] + sigma[:, 0, None, None] * np.outer(self.E, self.E)[None]
         return ip.Evaluation(f=f, r=r, jac=jac, grad_lagrangian=grad - lam[:, :1] * self.E,
-                             newton=_upper(newton),
-                             magnitude=np.abs(grad) + np.abs(lam[:, :1]) * np.abs(self.E)
-                             + np.abs(windows) @ np.abs(hess))
+                             newton=_upper(newton))
 
 
 def _dense(problem: Quadratic, st: ip.WindowStructure) -> tuple[np.ndarray, ...]:
@@ -119,9 +117,7 @@ class Disc:
             hess[:, cur, cur] = 2.0 - 2.0 * lam[:, 0]
         newton = hess + sigma[:, 0, None, None] * jac[:, 0, :, None] * jac[:, 0, None, :]
         grad_l = grad - lam[:, :1] * jac[:, 0]
-        return ip.Evaluation(f=f, r=r, jac=jac, grad_lagrangian=grad_l, newton=_upper(newton),
-                             magnitude=np.abs(grad) + np.abs(lam[:, :1] * jac[:, 0])
-                             + (np.abs(hess) @ np.abs(windows)[:, :, None])[:, :, 0])
+        return ip.Evaluation(f=f, r=r, jac=jac, grad_lagrangian=grad_l, newton=_upper(newton))
 
 
 def test_curved_rows_match_slsqp() -> None:

@@ -149,19 +149,17 @@ class BandedForm:
         r = ca.vertcat(*rows)
         lam = ca.SX.sym("lam", col)
         sigma = ca.SX.sym("sigma", col)
-        hess, grad_l = ca.hessian(cost - ca.dot(lam, r), y)
+        grad_l = ca.gradient(cost - ca.dot(lam, r), y)
         hess_smooth, _ = ca.hessian(cost_smooth - ca.dot(lam, r), y)
         jac = ca.densify(ca.jacobian(r, y))
         weighted = ca.diag(sigma) @ jac
         # The upper triangle only (row by row): half the products of J^T diag(sigma) J.
         newton = ca.vertcat(*[hess_smooth[i, j] + ca.dot(jac[:, i], weighted[:, j])
                               for i in range(width) for j in range(i, width)])
-        magnitude = (ca.fabs(ca.gradient(cost, y)) + ca.mtimes(ca.fabs(jac).T, ca.fabs(lam))
-                     + ca.mtimes(ca.fabs(hess), ca.fabs(y)))
         n = layout.n
         values = ca.Function("optgait_node_values", [y, q, zn, zg], [cost, r])
         derivatives = ca.Function("optgait_node_derivatives", [y, q, zn, zg, lam, sigma],
-                                  [cost, r, ca.vec(jac), grad_l, newton, magnitude])
+                                  [cost, r, ca.vec(jac), grad_l, newton])
         _check_jerk_term(layout, cost, cost_smooth, [y, q, zn, zg], nb)
         compiled = False
         if nlp.problem.solver.compile:
@@ -223,8 +221,7 @@ class _Evaluator:
             buf.set_arg(3, self.zg.data)
         width, m = self.width, self.m
         self.outputs = [np.zeros(n), np.zeros((n, m)), np.zeros((n, width, m)),
-                        np.zeros((n, width)), np.zeros((n, width * (width + 1) // 2)),
-                        np.zeros((n, width))]
+                        np.zeros((n, width)), np.zeros((n, width * (width + 1) // 2))]
         for index, array in enumerate(self.outputs):
             self.derivs_buf.set_res(index, array.data)
         self.fold_stiff: tuple[Array, Array] | None = None
@@ -251,14 +248,13 @@ class _Evaluator:
         for index, array in zip((0, 4, 5), inputs, strict=True):
             buf.set_arg(index, array.data)
         self.derivs_call()
-        f, r, jac, grad, newton, magnitude = self.outputs
+        f, r, jac, grad, newton = self.outputs
         if self.fold_stiff is not None:
             stiff, weight = self.fold_stiff
             rows, cols = np.triu_indices(self.width)
             newton = newton + (weight @ (stiff[:, rows] * stiff[:, cols]))
         return interior_point.Evaluation(f=f, r=r, jac=jac.transpose(0, 2, 1),
-                                         grad_lagrangian=grad, newton=newton,
-                                         magnitude=magnitude)
+                                         grad_lagrangian=grad, newton=newton)
 
 
 def _rows(block: Any, m: int) -> NDArray[np.int_]:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -60,15 +61,15 @@ class RowInfo:
 
 @dataclass(frozen=True)
 class Nlp:
-    """An NLP for ``casadi.nlpsol``: min f(w, p) s.t. lbg <= g(w, p) <= ubg, lbw <= w <= ubw."""
+    """An NLP for ``casadi.nlpsol``: min f(w, p) s.t. lbg <= g(w, p) <= ubg, lbw <= w <= ubw.
+
+    The symbolic graph (``w``, ``p``, ``f``, ``g``) is assembled from the family blocks on
+    first use: the ``banded`` backend reads the blocks only and never needs it.
+    """
 
     problem: GaitProblem
     schedule: Schedule
     layout: Layout
-    w: ca.MX
-    f: ca.MX
-    g: ca.MX
-    p: ca.MX
     lbw: Array
     ubw: Array
     lbg: Array
@@ -85,6 +86,48 @@ class Nlp:
     build_s: float = field(default=0.0)
     """Wall time to build [s]."""
 
+    @cached_property
+    def _graph(self) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
+        """``(w, p, f, g)``: every block's node function mapped over its nodes."""
+        layout = self.layout
+        w = ca.MX.sym("w", layout.nw)
+        p = ca.MX.sym("p", layout.np_)
+        stage = layout.stage_matrix(w)
+        node_par = layout.node_param_matrix(p)
+        glob = ca.vertcat(p[layout.node_params.size * layout.n:],
+                          w[layout.stage.size * layout.n:])
+        g_parts: list[ca.MX] = []
+        f = ca.MX(0)
+        for block in self.blocks:
+            values = block.fun.map(len(block.nodes))(
+                columns(stage, block.nodes), columns(node_par, block.nodes), glob,
+                columns(stage, block.partners), columns(node_par, block.partners))
+            if block.row_offset is None:
+                f = ca.sum2(values)
+            else:
+                g_parts.append(ca.vec(values))
+        return w, p, f, ca.vertcat(*g_parts)
+
+    @property
+    def w(self) -> ca.MX:
+        """Decision variables (symbolic)."""
+        return self._graph[0]
+
+    @property
+    def p(self) -> ca.MX:
+        """Parameters (symbolic)."""
+        return self._graph[1]
+
+    @property
+    def f(self) -> ca.MX:
+        """Objective."""
+        return self._graph[2]
+
+    @property
+    def g(self) -> ca.MX:
+        """Constraint rows, in the order of ``rows``."""
+        return self._graph[3]
+
     def structure_key(self) -> tuple[object, ...]:
         """Identifies NLPs that can share one solver.
 
@@ -92,7 +135,7 @@ class Nlp:
         contact nodes, and the same switches that change the constraint expressions
         themselves (see :func:`structure_settings`).
         """
-        return (self.layout.n, self.layout.nw, self.layout.np_, int(self.g.shape[0]),
+        return (self.layout.n, self.layout.nw, self.layout.np_, len(self.lbg),
                 self.rows.families, self.rows.labels,
                 tuple(np.flatnonzero(self.schedule.contact_left)),
                 tuple(np.flatnonzero(self.schedule.contact_right)),
@@ -148,15 +191,7 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
     layout = layout_for(problem, schedule.n)
     with_slack = "zmp_slack" in layout.stage
 
-    w = ca.MX.sym("w", layout.nw)
-    p = ca.MX.sym("p", layout.np_)
-    stage = layout.stage_matrix(w)
-    node_par = layout.node_param_matrix(p)
-    glob = ca.vertcat(p[layout.node_params.size * layout.n:],
-                      w[layout.stage.size * layout.n:])
-
     families = families_of(problem)
-    g_parts: list[ca.MX] = []
     lbg: list[Array] = []
     ubg: list[Array] = []
     fam_names: list[str] = []
@@ -175,12 +210,9 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
         rows = fam.rows(sym, problem)
         fun = ca.Function(fam.name, [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
                           [rows.residual])
-        values = fun.map(len(nodes))(columns(stage, nodes), columns(node_par, nodes), glob,
-                                     columns(stage, partners), columns(node_par, partners))
         m = len(rows.labels)
         blocks.append(Block(fam.name, fun, nodes, partners, n_rows, m))
         n_rows += m * len(nodes)
-        g_parts.append(ca.vec(values))
         lbg.append(np.tile(rows.lb, len(nodes)))
         ubg.append(np.tile(rows.ub, len(nodes)))
         if fam.name not in fam_names:
@@ -197,7 +229,6 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
     sym = Symbols.create(layout)
     cost = ca.Function("cost", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
                        [objective.node_cost(sym, with_slack)])
-    f = ca.sum2(cost.map(layout.n)(stage, node_par, glob, stage, node_par))
     all_nodes = np.arange(layout.n)
     blocks.append(Block("cost", cost, all_nodes, all_nodes, None, 1))
 
@@ -211,8 +242,8 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                         np.concatenate(row_family).astype(np.int16),
                         np.concatenate(row_label).astype(np.int16),
                         np.concatenate(row_node).astype(np.int32))
-    return Nlp(problem=problem, schedule=schedule, layout=layout, w=w, f=f,
-               g=ca.vertcat(*g_parts), p=p, lbw=lbw, ubw=ubw, lbg=np.concatenate(lbg),
+    return Nlp(problem=problem, schedule=schedule, layout=layout, lbw=lbw, ubw=ubw,
+               lbg=np.concatenate(lbg),
                ubg=np.concatenate(ubg), p_value=p_value, w0=np.clip(warm, lbw, ubw),
                zmp_ref=zmp_ref, rows=rows_info, blocks=tuple(blocks),
                build_s=time.perf_counter() - start)

@@ -123,9 +123,6 @@ class Evaluation:
     newton: Array
     """``hess(f_k - lam_k . r_k) + J_k^T diag(sigma_k) J_k``, its upper triangle row by row
     (N, L (L + 1) / 2)."""
-    magnitude: Array
-    """``|grad f_k| + |J_k|^T |lam_k| + |hess| |y_k|`` (N, L): the size of the terms whose
-    sum is the gradient of the Lagrangian, for the relative stationarity test."""
 
 
 class Evaluator(Protocol):
