@@ -138,19 +138,20 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
 
     # zmp: recomputed ZMP inside the support polygon rebuilt from ankles and soles
     inside = np.empty(len(t))
-    cache: dict[tuple[object, ...], tuple[Array, Array]] = {}
-    for k in range(len(t)):
+    # One support polygon per run of nodes with the same feet on the same footholds.
+    feet_state = np.column_stack([sol.contact_left, sol.contact_right,
+                                  sol.ankle_left[:, :2] * sol.contact_left[:, None],
+                                  sol.ankle_right[:, :2] * sol.contact_right[:, None]])
+    starts = np.flatnonzero(np.r_[True, np.any(feet_state[1:] != feet_state[:-1], axis=1)])
+    for first, last in zip(starts, np.r_[starts[1:], len(t)], strict=True):
         feet = []
-        if sol.contact_left[k]:
-            feet.append((sol.ankle_left[k], sol.sole_left))
-        if sol.contact_right[k]:
-            feet.append((sol.ankle_right[k], sol.sole_right))
-        key = (*((float(a[0]), float(a[1])) for a, _ in feet), bool(sol.contact_left[k]))
-        if key not in cache:
-            vertices = geometry.support_vertices([a for a, _ in feet], [s for _, s in feet])
-            cache[key] = geometry.halfplanes(vertices)
-        a_k, b_k = cache[key]
-        inside[k] = geometry.distance_inside(p_rec[k], a_k, b_k)
+        if sol.contact_left[first]:
+            feet.append((sol.ankle_left[first], sol.sole_left))
+        if sol.contact_right[first]:
+            feet.append((sol.ankle_right[first], sol.sole_right))
+        vertices = geometry.support_vertices([a for a, _ in feet], [s for _, s in feet])
+        a_k, b_k = geometry.halfplanes(vertices)
+        inside[first:last] = geometry.distance_inside(p_rec[first:last], a_k, b_k)
     margin = cons.zmp.margin if cons.zmp.enabled else 0.0
     fams["zmp"] = _worst(inside[:, None] - margin, t, ["polygon"], "m", "zmp", cons.zmp.enabled)
 

@@ -244,7 +244,9 @@ class _AugmentedFactor:
         block = nb + p
         n_blocks = n_nodes + WINDOW - 1
         size = n_blocks * block
-        self.kl = self.ku = WINDOW * block - 1
+        # The widest coupling: a window's first and last variable, 3 blocks and nb - 1 apart
+        # (an auxiliary sits inside its own window's span).
+        self.kl = self.ku = (WINDOW - 1) * block + nb - 1
         kl, ku = self.kl, self.ku
         ab = np.zeros((2 * kl + ku + 1, size))
         blocks = np.arange(st.n_vars) // nb
