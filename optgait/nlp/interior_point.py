@@ -53,8 +53,10 @@ CENTRING_VIOLATION = 0.05
 angles), the centring target is held at the violation. On the seed 002 walk at 10 ms
 (iterations): never 300+ (stalled), always 54, above 0.01: 22, above 0.1: 22."""
 
-MU_INIT = 0.1
-"""Initial complementarity ``s lam`` of every row (Ipopt's ``mu_init``)."""
+MU_INIT = 0.01
+"""Initial complementarity ``s lam`` of every row (Ipopt's ``mu_init`` is 0.1). Iterations on
+the seed 002 walk at 10 and 5 ms, seed 000 and seed 001 at 10 ms and seed 002 at 40 ms: 19,
+22, 7, 9, 16 with 0.01; 23, 24, 8, 10, 16 with 0.1; 23, 23, 7, 10, 21 with 1."""
 
 
 @dataclass(frozen=True)
@@ -513,6 +515,7 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
         a_p, a_d = _max_step(s, ds, tau), _max_step(lam, dl, tau)
         y = y + a_p * dy
         s = np.maximum(s + a_p * ds, 1e-20)
+
         lam = np.maximum(lam + a_d * dl, 1e-20)
         nu = nu + a_d * dnu
 
