@@ -139,3 +139,19 @@ def test_refuses_what_the_spline_form_cannot_take(name: str, overrides: dict[str
                                                   field: str) -> None:
     with pytest.raises(ProblemError, match=field.replace(".", r"\.")):
         load_problem(ROOT / "problems" / f"{name}.toml", {"solver.name": "banded", **overrides})
+
+
+def test_a_sweep_with_the_banded_backend_matches_ipopt(tmp_path: Path) -> None:
+    """Sweep points solved by the banded backend: the same objectives as Ipopt's points."""
+    from optgait.sweep.api import sweep
+
+    path = ROOT / "problems" / "seed002_biped14_walk.toml"
+    grid = {"gait.step_length": [0.10, 0.14]}
+    base = {"discretisation.dt": 0.05, "solver.tol": 1e-10}
+    rows = {}
+    for solver in ("banded", "ipopt"):
+        rows[solver] = sweep(path, grid, overrides={**base, "solver.name": solver},
+                             db=tmp_path / f"{solver}.db", workers=1, verify=False)
+    assert list(rows["banded"]["status"]) == ["solved", "solved"]
+    np.testing.assert_allclose(rows["banded"]["objective"], rows["ipopt"]["objective"],
+                               rtol=1e-6)
