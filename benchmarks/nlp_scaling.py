@@ -96,6 +96,10 @@ def main() -> None:
     if args.jit_max_nodes is None:
         args.jit_max_nodes = 0 if args.smoke else 1601
 
+    # One untimed solve per backend first: the first build pays for imports and CasADi's
+    # plug-in loading, which would otherwise land on the first grid.
+    for solver in ("banded", "ipopt"):
+        measure(0.1, 1, assembled=True, solver=solver)
     rows = []
     for dt in args.dt:
         rows.append(measure(dt, args.repeats, assembled=True, solver="banded"))

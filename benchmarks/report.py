@@ -44,8 +44,54 @@ def render_compare_planners(data: dict[str, Any]) -> str:
     return machine_line(data) + "\n\n" + compare_planners.markdown(data)
 
 
+def render_nlp_scaling(data: dict[str, Any]) -> str:
+    """Every backend on every grid, with the speed-up over Ipopt on the same grid."""
+    head = ("| dt [ms] | nodes | solver | CoM height | derivatives | build [s] | setup [s] "
+            "| solve [s] | total [s] | iterations | objective | vs Ipopt |")
+    lines = [machine_line(data), "", head, "|" + " ---: |" * 2 + " --- |" * 3
+             + " ---: |" * 7]
+    for r in data["rows"]:
+        kind = "assembled" if r["assembled_derivatives"] else "CasADi AD"
+        if r["solver"] == "banded":
+            kind = "spline form"
+        elif r.get("jit"):
+            kind += " + jit"
+        speedup = r.get("speedup_vs_ipopt")
+        objective = r.get("objective")
+        lines.append(
+            f"| {1e3 * r['dt_s']:g} | {r['nodes']:,} | {r['solver']} | {r['variant'].split()[0]} "
+            f"| {kind} | {r['build_s']:.3f} | {r['setup_s']:.3f} | {r['solve_s']:.3f} "
+            f"| {r['total_s']:.3f} | {r['iterations']:.0f} | "
+            + (f"{objective:.9g}" if objective is not None else "") + " | "
+            + (f"{speedup:.1f}x" if speedup is not None else "") + " |")
+    lines.append("")
+    lines.append(f"Medians of {max(r['repeats'] for r in data['rows'])} runs (one above "
+                 "4,001 nodes for Ipopt); 'vs Ipopt' is Ipopt's total time (assembled "
+                 "derivatives, prescribed height) over the row's on the same grid.")
+    return "\n".join(lines)
+
+
+def render_scaling(data: dict[str, Any]) -> str:
+    """The points of both sweeps and the fitted exponents."""
+    lines = [machine_line(data), "",
+             "| sweep | solver | steps | dt [ms] | nodes | total [s] | iterations "
+             "| ms per iteration |", "| --- | --- |" + " ---: |" * 6]
+    for r in data["rows"]:
+        lines.append(f"| {r['sweep']} | {r['solver']} | {r['n_steps']} | {1e3 * r['dt_s']:g} "
+                     f"| {r['nodes']:,} | {r['total_s']:.3f} | {r['iterations']:.0f} "
+                     f"| {1e3 * r['per_iteration_s']:.1f} |")
+    lines += ["", "| sweep | solver | CoM height | quantity | exponent | points |",
+              "| --- | --- | --- | --- | ---: | ---: |"]
+    for fit in data["fits"]:
+        lines.append(f"| {fit['sweep']} | {fit['solver']} | {fit['variant'].split()[0]} "
+                     f"| {fit['quantity']} | {fit['alpha']:.3f} | {fit['points']} |")
+    return "\n".join(lines)
+
+
 RENDERERS: dict[str, Callable[[dict[str, Any]], str]] = {
     "compare_planners": render_compare_planners,
+    "nlp_scaling": render_nlp_scaling,
+    "scaling": render_scaling,
 }
 """Block name -> renderer of ``results/<name>.json``."""
 
