@@ -39,20 +39,27 @@ def nlp_rows(nlp: Any, w: np.ndarray) -> np.ndarray:
     return np.asarray(ca.Function("g", [nlp.w, nlp.p], [nlp.g])(w, nlp.p_value)).ravel()
 
 
-@pytest.mark.parametrize(("name", "dt"), [("seed002_biped14_walk", 0.04),
-                                          ("seed000_wap2_exo", 0.04),
-                                          ("seed001_human_like", 0.02)])
-def test_same_optimum_as_ipopt(name: str, dt: float) -> None:
-    """Rest-to-rest and periodic walks, with and without vertical motion (seed 001: D > 0)."""
-    nlp, ipopt, banded = pair(name, **{"discretisation.dt": dt})
+@pytest.mark.parametrize(("name", "dt", "extra", "rel"), [
+    ("seed002_biped14_walk", 0.04, {}, 1e-6),
+    ("seed000_wap2_exo", 0.04, {}, 1e-6),
+    ("seed001_human_like", 0.02, {}, 1e-6),
+    # Rest-to-rest with D > 0: the spline form fixes the heights' free end conditions to the
+    # least-jerk spline, Ipopt chooses them (here the same, to 2e-14 m; objective 4e-6).
+    ("seed001_human_like", 0.02, {"constraints.boundary.kind": "rest_to_rest"}, 1e-5),
+])
+def test_same_optimum_as_ipopt(name: str, dt: float, extra: dict[str, Any], rel: float) -> None:
+    """Rest-to-rest and periodic walks, with and without vertical motion (D > 0)."""
+    nlp, ipopt, banded = pair(name, **{"discretisation.dt": dt, **extra})
     assert ipopt.success and banded.success, (ipopt.return_status, banded.return_status)
     assert banded.solver == "banded" and banded.iterations > 0
-    assert banded.objective == pytest.approx(ipopt.objective, rel=1e-6, abs=1e-12)
+    assert banded.objective == pytest.approx(ipopt.objective, rel=rel, abs=1e-12)
     layout = nlp.layout
     a, b = layout.stage_matrix(banded.w), layout.stage_matrix(ipopt.w)
+    # Horizontal velocities only: the vertical one at the ends is the restriction above.
     for name_, atol in (("com", 1e-6), ("com_vel", 1e-5), ("zmp", 1e-5)):
-        np.testing.assert_allclose(a[layout.stage[name_]], b[layout.stage[name_]], atol=atol,
-                                   err_msg=name_)
+        rows = layout.stage[name_]
+        rows = slice(rows.start, rows.start + 2) if name_ == "com_vel" else rows
+        np.testing.assert_allclose(a[rows], b[rows], atol=atol, err_msg=name_)
     # Every row of Ipopt's NLP holds at the banded solution, the gaps, the ZMP relation and
     # the prescribed heights (which the spline form never evaluates) included.
     g = nlp_rows(nlp, banded.w)
@@ -115,6 +122,19 @@ def test_without_a_compiler_the_functions_stay_interpreted(monkeypatch: pytest.M
     fun = ca.Function("optgait_test_square", [x], [x**2])
     out, is_compiled = compiled.compile_functions([fun], "optgait_test")
     assert not is_compiled and out == [fun]
+
+
+def test_a_failing_compiler_leaves_the_functions_interpreted(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A compiler that fails (here ``false``) warns and falls back; nothing half-written."""
+    monkeypatch.setenv("CC", "false")
+    monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x")
+    fun = ca.Function("optgait_test_cube", [x], [x**3])
+    with pytest.warns(UserWarning, match="interpreted"):
+        out, is_compiled = compiled.compile_functions([fun], "optgait_test")
+    assert not is_compiled and out == [fun]
+    assert not list(tmp_path.rglob("*.so"))
 
 
 def test_pipeline_verifies_the_banded_walk() -> None:

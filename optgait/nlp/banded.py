@@ -1,7 +1,8 @@
 """The ``banded`` backend: the gait NLP in B-spline form, solved by a banded interior point.
 
 With the CoM height prescribed (``constraints.com_height`` on, ``D`` a parameter) the gait
-NLP is, exactly, a problem over the horizontal CoM spline alone:
+NLP is a problem over the horizontal CoM spline alone (exactly with a periodic boundary or
+D = 0; see below for rest-to-rest walks with D > 0):
 
 - the shooting gaps (``integrator``) hold by construction: a uniform cubic B-spline is the
   triple integrator with the jerk held over each interval (:mod:`optgait.nlp.bspline`);
@@ -17,9 +18,13 @@ iteration. The rows and the cost are the NLP's own per-node functions
 (:class:`optgait.nlp.derivatives.Block`), composed with the spline's node map, so the two
 backends solve one formulation and their optima agree to the solver tolerance (tested).
 
-The vertical spline's free end conditions are settled by the height alone here, where Ipopt
-settles them jointly with the rest (through the ankle-torque proxy, whose default weight is
-zero, and the vertical jerk cost, identical). The result reads like Ipopt's, with the
+Through the prescribed heights the vertical spline keeps two free end conditions (unless the
+boundary is periodic). They are settled by the vertical jerk alone here, where Ipopt settles
+them jointly with everything the vertical acceleration enters (the ZMP relation, so the
+tracking, the polygon and the friction rows): on a rest-to-rest walk with D > 0 the spline
+form solves a restriction of the NLP. Measured at 20 ms, tol 1e-10: seed 000 with D = 0.02
+and seed 001 made rest-to-rest, Ipopt's heights equal the least-jerk spline's to 2e-14 m and
+the objectives differ by 7e-7 and 4e-6 (relative). The result reads like Ipopt's, with the
 constraint multipliers in the NLP's row order; rows that hold by construction (gaps, ZMP
 relation, heights) carry a zero multiplier.
 """
@@ -324,11 +329,13 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
     # out when they hold; a violated one is left in for the solver to report.
     rng = np.random.default_rng(0)
     zeros = np.zeros_like(lb)
-    jac_a = evaluator.derivatives(structure.gather(y0), zeros, zeros)
+    # (The evaluator's outputs are buffers that its next call overwrites: copy them.)
+    first = evaluator.derivatives(structure.gather(y0), zeros, zeros)
+    jac_a, r_a = first.jac.copy(), first.r.copy()
     jac_b = evaluator.derivatives(structure.gather(y0 + 1e-3 * rng.standard_normal(len(y0))),
-                                  zeros, zeros)
-    constant = ~(np.abs(jac_a.jac).max(axis=2) > 0) & ~(np.abs(jac_b.jac).max(axis=2) > 0)
-    holds = (jac_a.r >= lb) & (jac_a.r <= ub)
+                                  zeros, zeros).jac
+    constant = ~(np.abs(jac_a).max(axis=2) > 0) & ~(np.abs(jac_b).max(axis=2) > 0)
+    holds = (r_a >= lb) & (r_a <= ub)
     lb[constant & holds] = -np.inf
     ub[constant & holds] = np.inf
     if np.any(np.isfinite(lb) & np.isfinite(ub)):  # pragma: no cover - no family has one
@@ -376,7 +383,10 @@ def _boundary_rows(nlp: Nlp, form: BandedForm, heights: Array, q: Array, zg: Arr
     start = (n - 1) * structure.nb
     eq[:, start:start + width] += jac[:, width:]
     reads = np.abs(eq).max(axis=1) > 0
-    if np.any(~reads & (np.abs(r0) > 1e-9)):
+    # A row on the heights alone holds by the height spline, to the rounding of an
+    # acceleration from positions (about eps / h^2).
+    h = float(nlp.layout.global_param(nlp.p_value, "h"))
+    if np.any(~reads & (np.abs(r0) > 1e-9 + 1e-12 / h**2)):
         raise SolveError("solver.name = 'banded': a boundary row on the prescribed height "
                          "does not hold for the height spline")
     offset = next(b.row_offset for b in nlp.blocks if b.name == "boundary")

@@ -7,17 +7,23 @@ generated C source is hashed and the library is built once under
 by every later process. The library is written to a temporary name and renamed into
 place, so concurrent processes (sweep workers) never load a half-written file.
 
-Without a C compiler (``cc``, or ``$CC``) the functions stay interpreted by CasADi's virtual
-machine; :func:`compile_functions` then returns them unchanged and says so.
+Without a C compiler (``cc``, or ``$CC``), without a writable cache directory, or when
+compiling or loading fails, the functions stay interpreted by CasADi's virtual machine;
+:func:`compile_functions` then returns them unchanged, says so with a warning (no compiler
+or no cache directory: silently) and returns False.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import platform
+import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 import casadi as ca
@@ -27,59 +33,81 @@ FLAGS = ("-O2", "-fPIC", "-shared", "-w")
 faster than CasADi's virtual machine (``benchmarks/nlp_scaling.py``)."""
 
 
-def cache_dir() -> Path:
-    """Where compiled libraries are kept.
+def _private_dir(path: Path) -> Path | None:
+    """``path`` created if needed, if it is a directory this user owns and can write."""
+    try:
+        path.mkdir(parents=True, exist_ok=True, mode=0o700)
+    except OSError:
+        return None
+    if not os.access(path, os.W_OK | os.X_OK) or path.stat().st_uid != os.getuid():
+        return None
+    return path
+
+
+def cache_dir() -> Path | None:
+    """Where compiled libraries are kept, or None when nowhere is writable.
 
     ``$OPTGAIT_CACHE_DIR``, else ``~/.cache/optgait``, else (no writable home) a directory in
-    the system's temporary directory.
+    the system's temporary directory, owned by this user and private to it (a library found
+    there is loaded into the process, so nobody else may write it).
     """
     root = os.environ.get("OPTGAIT_CACHE_DIR")
     if root:
-        return Path(root)
-    home = Path.home() / ".cache" / "optgait"
-    try:
-        home.mkdir(parents=True, exist_ok=True)
+        return _private_dir(Path(root))
+    home = _private_dir(Path.home() / ".cache" / "optgait")
+    if home is not None:
         return home
-    except OSError:
-        return Path(tempfile.gettempdir()) / f"optgait-{os.getuid()}"
+    fallback = _private_dir(Path(tempfile.gettempdir()) / f"optgait-{os.getuid()}")
+    if fallback is not None and fallback.stat().st_mode & 0o077:
+        return None  # a directory others may write into: not one to load code from
+    return fallback
 
 
-def compiler() -> str | None:
-    """The C compiler to use, or None when there is none."""
-    return shutil.which(os.environ.get("CC", "cc"))
+def compiler() -> list[str] | None:
+    """The C compiler command (``$CC`` may carry arguments, e.g. ``ccache gcc``), or None."""
+    command = shlex.split(os.environ.get("CC", "cc"))
+    if not command or shutil.which(command[0]) is None:
+        return None
+    return [shutil.which(command[0]) or command[0], *command[1:]]
 
 
 def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.Function], bool]:
     """``functions`` loaded from a compiled library, and whether they are compiled.
 
-    The library is built now unless cached. Without a C compiler the functions are returned
-    as they are, with False.
+    The library is built now unless cached. Without a C compiler, without a writable cache,
+    or when compiling or loading fails, the functions are returned as they are, with False,
+    and a warning says why.
     """
     cc = compiler()
-    if cc is None:
+    root = cache_dir()
+    if cc is None or root is None:
         return functions, False
     generator = ca.CodeGenerator(name, {"with_header": False})
     for fun in functions:
         generator.add(fun)
     source = generator.dump()
-    key = hashlib.sha256("\n".join([ca.CasadiMeta.version(), cc, *FLAGS, source]).encode()
-                         ).hexdigest()
-    library = cache_dir() / "compiled" / f"{name}_{key[:20]}.so"
-    if not library.exists():
-        _build(source, library, cc)
-    return [ca.external(fun.name(), str(library)) for fun in functions], True
+    key = hashlib.sha256("\n".join([ca.CasadiMeta.version(), *cc, *FLAGS, platform.machine(),
+                                    sys.platform, source]).encode()).hexdigest()
+    library = root / "compiled" / f"{name}_{key[:20]}.so"
+    try:
+        if not library.exists():
+            _build(source, library, cc)
+        return [ca.external(fun.name(), str(library)) for fun in functions], True
+    except (OSError, RuntimeError) as exc:
+        warnings.warn(f"optgait: the node functions run interpreted ({exc})", stacklevel=2)
+        return functions, False
 
 
-def _build(source: str, library: Path, cc: str) -> None:
+def _build(source: str, library: Path, cc: list[str]) -> None:
     """Compile ``source`` into ``library`` atomically."""
     library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
         c_file = Path(tmp) / "functions.c"
         c_file.write_text(source)
         out = Path(tmp) / library.name
-        result = subprocess.run([cc, *FLAGS, str(c_file), "-o", str(out), "-lm"],
+        result = subprocess.run([*cc, *FLAGS, str(c_file), "-o", str(out), "-lm"],
                                 capture_output=True, text=True, check=False)
         if result.returncode != 0:
-            raise RuntimeError(f"compiling the node functions with {cc} failed:\n"
-                               f"{result.stderr[-2000:]}")
+            raise RuntimeError(f"compiling with {' '.join(cc)} failed: "
+                               f"{result.stderr[-500:].strip()}")
         os.replace(out, library)

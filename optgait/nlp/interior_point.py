@@ -6,23 +6,27 @@ nodes ``k = 0 .. N-1`` and a few linear equalities ``A y = b``, where ``y_k`` is
 its neighbours'. The gait NLP in B-spline form (:mod:`optgait.nlp.banded`) is of this kind.
 
 Every Newton matrix ``H + J^T Sigma J`` is then banded with half-bandwidth ``L - 1`` and is
-assembled by strided additions and factorised by LAPACK's banded Cholesky (``pbtrf``):
-O(N) work with a small constant, where a general sparse LDL^T (Ipopt with MUMPS) spends most
-of its time. The linear equalities enter through a Schur complement of size ``len(b)``.
+assembled by strided additions: O(N) work with a small constant, where a general sparse
+LDL^T (Ipopt with MUMPS) spends most of its time. It is factorised by LAPACK's banded
+Cholesky (``pbtrf``), or, when the problem names stiff rows (terms so heavy that the matrix
+is too ill-conditioned for any factorisation of it, the jerk on fine grids), by banded LU
+(``gbtrf``) of the matrix augmented by those rows (:class:`_AugmentedFactor`). The linear
+equalities enter through a Schur complement of size ``len(b)``.
 
 Every row is one-sided, ``c = sign (r - bound) >= 0``. The method is Mehrotra's
 predictor-corrector on the slack form ``c(y) = s``, ``s >= 0``, with
 
-- Hessian regularisation when the Cholesky factorisation fails (a nonconvex iterate), grown
-  by factors of 8 from the last successful value as in Ipopt's inertia correction;
-- the centring target held at the constraint violation while the rows are violated;
+- Hessian regularisation grown by factors of 8 from the last successful value, as in
+  Ipopt's inertia correction, until the Cholesky factorisation succeeds or (LU, which shows
+  no inertia) the curvature along the Newton step is positive;
+- the centring target held at the constraint violation while the rows are far from met;
 - the fraction-to-the-boundary rule on slacks and multipliers, separate primal and dual
   steps, and no line search: a backtracking search on an l1 merit function, tried on the
   seed 002 walk, cut the steps so much that it needed 300 iterations where full steps need
   about 45;
-- Ipopt's convergence test (dual infeasibility, constraint violation and complementarity
-  below ``tol``), with the dual infeasibility relative to the size of the terms it sums and
-  the total complementarity bounded as well (see :func:`solve`).
+- a convergence test in the spirit of Ipopt's (constraint violation, complementarity, each
+  below ``tol``) with stationarity measured as the Newton decrement, which does not depend
+  on the coordinates, plus a bound on the total complementarity (see :func:`solve`).
 
 Problems it cannot solve are reported in ``Result.status``; Ipopt remains the general path.
 """
@@ -358,9 +362,9 @@ def _regularised_factor(st: WindowStructure, problem: WindowProblem, ev: Evaluat
             factor = None
         if factor is not None:
             probe = factor.solve(-rd, -re)[0]
-            if not augmented or _curvature(st, ev.newton, diagonal + trial, problem.stiff,
-                                           problem.stiff_weight, probe) > 1e-12 * float(
-                                               probe @ probe):
+            if not augmented or not probe.any() or _curvature(
+                    st, ev.newton, diagonal + trial, problem.stiff, problem.stiff_weight,
+                    probe) > 1e-12 * float(probe @ probe):
                 return factor, trial, probe
         trial = 1e-4 if trial == 0.0 else 8.0 * trial
     return None, trial, probe
@@ -475,13 +479,20 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
 
         factor, trial, probe = _regularised_factor(st, problem, ev, delta, rd, re)
         if factor is None:
-            status = "Search_Direction_Becomes_Too_Small"
+            status = "Error_In_Step_Computation"
             break
-        delta = trial / 3.0 if trial > 0.0 else 0.0
+        delta = trial / 3.0 if trial > 1e-20 else 0.0
+        newton = _Newton(st, rows, factor, ev.jac, rd, rp, re, s, lam, fixed)
+        # Predictor (affine scaling) step, then Mehrotra's centring and corrector.
+        _, _, ds, dl = newton.direction(comp)
         # Stationarity as the Newton decrement rd^T K^-1 rd: the objective decrease a
         # Newton step on the Lagrangian promises. Unlike |rd|, it does not depend on the
         # coordinates: in control points the gradient sums terms of order 1/h^3 whose
-        # rounding alone leaves |rd| far above any useful tolerance on fine grids.
+        # rounding alone leaves |rd| far above any useful tolerance on fine grids. Its
+        # blind spot: the barrier metric weighs a nearly active row's multiplier error by
+        # s / lam, so the multipliers of such rows are less certain than the primal point.
+        # Bounding the predictor's multiplier step as well was tried and never converged
+        # below 2 ms: for rows with s near 1e-13 that step is rounding noise.
         decrement = max(float(-rd @ probe), 0.0)
         scale_f = max(1.0, abs(objective))
         err = max(decrement / scale_f, viol, float(np.max(comp, initial=0.0)) / scale_d)
@@ -497,9 +508,6 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
             break
         if it == opts.max_iter:
             break
-        newton = _Newton(st, rows, factor, ev.jac, rd, rp, re, s, lam, fixed)
-        # Predictor (affine scaling) step, then Mehrotra's centring and corrector.
-        _, _, ds, dl = newton.direction(comp)
         a_p, a_d = _max_step(s, ds, 1.0), _max_step(lam, dl, 1.0)
         mu_aff = float(((s + a_p * ds) * (lam + a_d * dl)).sum() / max(m, 1))
         target = min(1.0, (mu_aff / mu) ** 3) * mu if mu > 0 else 0.0
@@ -508,8 +516,9 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
         # constraint violation while it is large.
         if viol > CENTRING_VIOLATION:
             target = max(target, min(mu, viol))
-        # No lower than the complementarity the stopping test needs (Ipopt's mu_min).
-        target = max(target, opts.tol * max(1.0, abs(objective)) / max(m, 1))
+        # No lower than a tenth of the complementarity the stopping test needs (Ipopt's
+        # mu_min): per row below tol scale_d, in all below 10 tol max(1, |f|).
+        target = max(target, 0.1 * opts.tol * min(scale_d, scale_f / max(m, 1)))
         dy, dnu, ds, dl = newton.direction(comp + ds * dl - target)
         tau = max(0.99, 1.0 - mu)
         a_p, a_d = _max_step(s, ds, tau), _max_step(lam, dl, tau)
