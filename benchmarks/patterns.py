@@ -6,8 +6,10 @@ On the 16 s walk of ``problems/seed002_biped14_walk.toml``:
   planned ZMP) and the FFT iteration (1,000 harmonics, the iterations it needs to 0.1 mm);
 * Kajita preview control of the cart-table model on the same planned ZMP: the gains (one
   Riccati equation) and the run;
-* the gait NLP (``optgait.pipeline.run``: build, solver set-up, Ipopt, check) at 10 ms and,
-  in the full mode, at 1 ms.
+* the gait NLP (``optgait.pipeline.run``: build, solver set-up, solve, check) with its banded
+  backend (``nlp``, the ratios' reference) at 10 ms and, in the full mode, at 1 ms, and with
+  Ipopt (``nlp_ipopt``) at ``--ipopt-dt`` only (10 ms: one Ipopt solve at 1 ms takes minutes,
+  ``benchmarks/nlp_scaling.py`` times it once).
 
 Medians of ``--repeats`` runs in this one process, and each method's ratio to the NLP.
 
@@ -35,7 +37,8 @@ ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed002_biped14_walk.toml"
 
 
-def measure(dt: float, nlp_dts: list[float], repeats: int, harmonics: int,
+def measure(dt: float, nlp_dts: list[float], ipopt_dts: list[float], repeats: int,
+            harmonics: int,
             tolerance: float) -> list[dict[str, Any]]:
     """One row per method."""
     problem = load_problem(PROBLEM)
@@ -65,10 +68,11 @@ def measure(dt: float, nlp_dts: list[float], repeats: int, harmonics: int,
     rows.append({"method": "preview_total", "dt_s": dt, "samples": len(walk.t),
                  "time_s": gains_s + prev_s})
 
-    for nlp_dt in nlp_dts:
-        fine = problem.replace({"discretisation.dt": nlp_dt})
+    runs = [("nlp", "banded", d) for d in nlp_dts] + [("nlp_ipopt", "ipopt", d) for d in ipopt_dts]
+    for method, solver, nlp_dt in runs:
+        fine = problem.replace({"discretisation.dt": nlp_dt, "solver.name": solver})
         nlp_s, outcome = median_time(lambda fine=fine: run(fine), repeats)
-        rows.append({"method": "nlp", "dt_s": nlp_dt, "samples": len(outcome.solution.t),
+        rows.append({"method": method, "dt_s": nlp_dt, "samples": len(outcome.solution.t),
                      "time_s": nlp_s, "iterations": outcome.result.iterations,
                      "status": outcome.status,
                      "zmp_margin_m": outcome.check.zmp_min_margin})
@@ -97,6 +101,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dt", type=float, default=0.001, help="pattern sampling time [s]")
     parser.add_argument("--nlp-dt", type=float, nargs="+", default=[0.01, 0.001])
+    parser.add_argument("--ipopt-dt", type=float, nargs="*", default=[0.01],
+                        help="grids of the Ipopt rows [s]")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--harmonics", type=int, default=1000)
     parser.add_argument("--tolerance", type=float, default=1e-4,
@@ -107,9 +113,10 @@ def main() -> None:
                         default=ROOT / "benchmarks" / "results" / "patterns.json")
     args = parser.parse_args()
     if args.smoke:
-        args.dt, args.nlp_dt, args.repeats = 0.004, [0.05], 1
+        args.dt, args.nlp_dt, args.ipopt_dt, args.repeats = 0.004, [0.05], [0.05], 1
 
-    rows = measure(args.dt, args.nlp_dt, args.repeats, args.harmonics, args.tolerance)
+    rows = measure(args.dt, args.nlp_dt, args.ipopt_dt, args.repeats, args.harmonics,
+                   args.tolerance)
     info = machine()
     print(f"seed 002 walk, {PROBLEM.name}; medians of {args.repeats} run(s) in one process; "
           f"{info['cpus']} CPUs, {info['platform']}")

@@ -11,7 +11,10 @@ def test_patterns_benchmark_smoke(tmp_path: Path) -> None:
     assert data["smoke"] is True
     rows = {r["method"]: r for r in data["rows"]}
     assert set(rows) == {"fft_setup", "fft_iteration", "fft_total", "preview_gains",
-                         "preview_run", "preview_total", "nlp"}
+                         "preview_run", "preview_total", "nlp", "nlp_ipopt"}
+    # The banded backend (nlp) and Ipopt solve one NLP.
+    assert rows["nlp_ipopt"]["status"] == "solved"
+    assert abs(rows["nlp"]["zmp_margin_m"] - rows["nlp_ipopt"]["zmp_margin_m"]) < 1e-5
     assert rows["fft_iteration"]["converged"] and rows["fft_iteration"]["iterations"] >= 2
     assert rows["fft_iteration"]["max_zmp_error_m"] <= 1e-4
     assert rows["nlp"]["status"] == "solved"
