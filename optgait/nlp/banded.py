@@ -13,8 +13,9 @@ D = 0; see below for rest-to-rest walks with D > 0):
 
 What remains are the families' inequality rows at each node, each reading the node's window
 of four control points, and the few linear boundary rows: the form
-:mod:`optgait.nlp.interior_point` solves with one banded Cholesky factorisation per
-iteration. The rows and the cost are the NLP's own per-node functions
+:mod:`optgait.nlp.interior_point` solves with one banded factorisation per iteration
+(Cholesky, or on fine grids LU with the jerk rows kept apart; see :data:`AUGMENT_RATIO`).
+The rows and the cost are the NLP's own per-node functions
 (:class:`optgait.nlp.derivatives.Block`), composed with the spline's node map, so the two
 backends solve one formulation and their optima agree to the solver tolerance (tested).
 
