@@ -22,8 +22,8 @@ predictor-corrector on the slack form ``c(y) = s``, ``s >= 0``, with
 - the centring target held at the constraint violation while the rows are far from met;
 - the fraction-to-the-boundary rule on slacks and multipliers, separate primal and dual
   steps, and no line search: a backtracking search on an l1 merit function, tried on the
-  seed 002 walk, cut the steps so much that it needed 300 iterations where full steps need
-  about 45;
+  seed 002 walk, cut the steps so much that it needed 300 iterations where full steps needed
+  about 45 (an earlier version; now about 20);
 - a convergence test in the spirit of Ipopt's (constraint violation, complementarity, each
   below ``tol``) with stationarity measured as the Newton decrement, which does not depend
   on the coordinates, plus a bound on the total complementarity (see :func:`solve`).
@@ -55,7 +55,8 @@ fraction-to-the-boundary rule on the seed 002 walk; 1 never met the tolerance)."
 CENTRING_VIOLATION = 0.05
 """While some row is violated by more than this (m for the distance rows, rad for the hip
 angles), the centring target is held at the violation. On the seed 002 walk at 10 ms
-(iterations): never 300+ (stalled), always 54, above 0.01: 22, above 0.1: 22."""
+(iterations, with an earlier stopping test): never 300+ (stalled), always 54, above 0.01: 22,
+above 0.1: 22."""
 
 MU_INIT = 0.01
 """Initial complementarity ``s lam`` of every row (Ipopt's ``mu_init`` is 0.1). Iterations on
