@@ -230,8 +230,9 @@ class _Evaluator:
                         np.zeros((n, width)), np.zeros((n, width * (width + 1) // 2))]
         for index, array in enumerate(self.outputs):
             self.derivs_buf.set_res(index, array.data)
-        self.fold_stiff: tuple[Array, Array] | None = None
-        """Stiff rows and weights to add back into the Newton blocks (Cholesky path)."""
+        self.fold_stiff: Array | None = None
+        """The stiff rows' term ``w_k S^T S`` in the Newton blocks' layout (N, L (L + 1) / 2),
+        added back to them on the Cholesky path."""
 
     def values(self, windows: Array) -> tuple[Array, Array]:
         """Node costs and rows."""
@@ -256,17 +257,9 @@ class _Evaluator:
         self.derivs_call()
         f, r, jac, grad, newton = self.outputs
         if self.fold_stiff is not None:
-            stiff, weight = self.fold_stiff
-            rows, cols = np.triu_indices(self.width)
-            newton = newton + (weight @ (stiff[:, rows] * stiff[:, cols]))
+            newton = newton + self.fold_stiff
         return interior_point.Evaluation(f=f, r=r, jac=jac.transpose(0, 2, 1),
                                          grad_lagrangian=grad, newton=newton)
-
-
-def _rows(block: Any, m: int) -> NDArray[np.int_]:
-    """Rows of ``g`` of a family block, (nodes, m)."""
-    return np.asarray(block.row_offset + np.arange(len(block.nodes))[:, None] * m
-                      + np.arange(m), dtype=np.int64)
 
 
 def _heights(nlp: Nlp) -> Array:
@@ -323,7 +316,7 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
             lb[:, col] = 0.0
             continue
         block = nlp.blocks[index]
-        rows = _rows(block, m)
+        rows = block.rows()
         lb[block.nodes, col:col + m] = nlp.lbg[rows]
         ub[block.nodes, col:col + m] = nlp.ubg[rows]
     # Rows that read no variable (the padding edges 0 p <= 1 of the support polygons) drop
@@ -354,7 +347,9 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
         p, "w_jerk")) / h**5)
     tracking = float(layout.global_param(p, "w_zmp")) * h
     augmented = float(weight.max() * np.sum(stiff[0] ** 2)) > AUGMENT_RATIO * tracking
-    evaluator.fold_stiff = None if augmented else (stiff, weight)
+    if not augmented:
+        rows_u, cols_u = np.triu_indices(structure.width)
+        evaluator.fold_stiff = weight @ (stiff[:, rows_u] * stiff[:, cols_u])
     problem = interior_point.WindowProblem(
         structure=structure, sign=sign, bound=bound, evaluator=evaluator, eq_matrix=eq,
         eq_rhs=rhs, fixed=np.array(fixed, dtype=np.int64),
@@ -439,7 +434,7 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
         if index >= 0:
             block = nlp.blocks[index]
             # CasADi's sign convention: positive on an upper bound, negative on a lower one.
-            lam_g[_rows(block, m)] = -(inst.problem.sign * result.lam)[block.nodes,
+            lam_g[block.rows()] = -(inst.problem.sign * result.lam)[block.nodes,
                                                                        col:col + m]
     lam_g[inst.boundary_rows] = result.nu
     solve_s = time.perf_counter() - start

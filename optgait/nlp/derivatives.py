@@ -41,6 +41,13 @@ class Block:
     """First row of the block in ``g``; rows are node-major (m rows per node)."""
     m: int
 
+    def rows(self) -> IntArray:
+        """The block's rows of ``g``, (nodes, m)."""
+        if self.row_offset is None:
+            raise ValueError(f"block {self.name!r} is the cost: it has no rows in g")
+        return (self.row_offset + np.arange(len(self.nodes), dtype=np.int64)[:, None] * self.m
+                + np.arange(self.m))
+
 
 def _split_symbols(layout: Layout) -> tuple[list[ca.SX], ca.SX, ca.SX]:
     ns = layout.stage.size
@@ -107,8 +114,7 @@ def derivative_functions(layout: Layout, blocks: list[Block], w: ca.MX, p: ca.MX
             if len(r_loc):
                 fun = ca.Function(f"{block.name}_jac", args, [jac.nz[:]])
                 jac_vals.append(ca.vec(fun.map(n)(*inputs)))
-                node_rows = block.row_offset + np.arange(n)[:, None] * block.m + r_loc[None, :]
-                jac_rows.append(node_rows.ravel())
+                jac_rows.append(block.rows()[:, r_loc].ravel())
                 jac_cols.append(_global_columns(layout, block.nodes, block.partners,
                                                 c_loc[None, :]).ravel())
             lam = ca.SX.sym("lam", block.m)

@@ -35,8 +35,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import scipy.linalg as sla
@@ -198,7 +199,36 @@ class Result:
     """Optimality error at the last iterate."""
 
 
-class _CholeskyFactor:
+class _Equalities:
+    """``[K A^T; A 0]`` solved from a factorised ``K`` through the Schur complement of ``A``.
+
+    Subclasses factorise ``K`` and provide ``_solve_k``; ``schur_factor`` and
+    ``schur_solve`` factorise and solve the small Schur complement ``A K^-1 A^T``.
+    """
+
+    eq: Array
+
+    def _solve_k(self, rhs: Array) -> Array:
+        raise NotImplementedError
+
+    def _factor_equalities(self, eq: Array, schur_factor: Callable[[Array], Any],
+                           schur_solve: Callable[[Any, Array], Array]) -> None:
+        self.eq = eq
+        self._schur_solve = schur_solve
+        if len(eq):
+            self.k_inv_at = self._solve_k(eq.T)
+            self.schur = schur_factor(eq @ self.k_inv_at)
+
+    def solve(self, rhs: Array, eq_rhs: Array) -> tuple[Array, Array]:
+        """``[K A^T; A 0] [dy; dnu] = [rhs; eq_rhs]``."""
+        dy = self._solve_k(rhs)
+        if not len(self.eq):
+            return dy, np.zeros(0)
+        dnu = self._schur_solve(self.schur, self.eq @ dy - eq_rhs)
+        return dy - self.k_inv_at @ dnu, dnu
+
+
+class _CholeskyFactor(_Equalities):
     """Banded Cholesky of ``K`` (Jacobi-scaled) and the Schur complement of the equalities."""
 
     def __init__(self, st: WindowStructure, upper: Array, diagonal: Array, eq: Array) -> None:
@@ -212,25 +242,14 @@ class _CholeskyFactor:
             off = width - 1 - k
             band[k, off:] *= self.d[: len(self.d) - off] * self.d[off:]
         self.chol = sla.cholesky_banded(band, lower=False, check_finite=False)
-        self.eq = eq
-        if len(eq):
-            self.k_inv_at = self._solve_k(eq.T)
-            self.schur = sla.cho_factor(eq @ self.k_inv_at)
+        self._factor_equalities(eq, sla.cho_factor, sla.cho_solve)
 
     def _solve_k(self, rhs: Array) -> Array:
         d = self.d.reshape((-1,) + (1,) * (rhs.ndim - 1))
         return d * sla.cho_solve_banded((self.chol, False), d * rhs, check_finite=False)
 
-    def solve(self, rhs: Array, eq_rhs: Array) -> tuple[Array, Array]:
-        """``[K A^T; A 0] [dy; dnu] = [rhs; eq_rhs]``."""
-        dy = self._solve_k(rhs)
-        if not len(self.eq):
-            return dy, np.zeros(0)
-        dnu = sla.cho_solve(self.schur, self.eq @ dy - eq_rhs)
-        return dy - self.k_inv_at @ dnu, dnu
 
-
-class _AugmentedFactor:
+class _AugmentedFactor(_Equalities):
     """LU factors of the Newton matrix augmented by the stiff rows, with the equalities.
 
     The equalities enter by their Schur complement.
@@ -299,10 +318,7 @@ class _AugmentedFactor:
         if info != 0:
             raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
         self.size = size
-        self.eq = eq
-        if len(eq):
-            self.k_inv_at = self._solve_k(eq.T)
-            self.schur = sla.lu_factor(eq @ self.k_inv_at)
+        self._factor_equalities(eq, sla.lu_factor, sla.lu_solve)
 
     def _solve_k(self, rhs: Array) -> Array:
         full = np.zeros((self.size, *rhs.shape[1:]))
@@ -311,14 +327,6 @@ class _AugmentedFactor:
         x, _ = sla.lapack.dgbtrs(self.lu, self.kl, self.ku,
                                  (scale * full).reshape(self.size, -1), self.piv)
         return (scale * np.asarray(x).reshape(full.shape))[self.position]
-
-    def solve(self, rhs: Array, eq_rhs: Array) -> tuple[Array, Array]:
-        """``[K A^T; A 0] [dy; dnu] = [rhs; eq_rhs]``."""
-        dy = self._solve_k(rhs)
-        if not len(self.eq):
-            return dy, np.zeros(0)
-        dnu = sla.lu_solve(self.schur, self.eq @ dy - eq_rhs)
-        return dy - self.k_inv_at @ dnu, dnu
 
 
 def _curvature(st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
@@ -337,17 +345,15 @@ Factor = _CholeskyFactor | _AugmentedFactor
 
 
 def _regularised_factor(st: WindowStructure, problem: WindowProblem, ev: Evaluation,
-                        delta: float, rd: Array, re: Array) -> tuple[Factor | None, float,
-                                                                     Array]:
+                        diagonal: Array, delta: float, rd: Array,
+                        re: Array) -> tuple[Factor | None, float, Array]:
     """The Newton matrix factorised and regularised until it is positive definite.
 
-    ``trial`` I is added (Ipopt's inertia correction) until the Cholesky factorisation
-    succeeds, or, in the
-    augmented form, the curvature along the step ``probe = -K^-1 rd`` is positive (the
+    ``trial`` I is added to ``diagonal`` (Ipopt's inertia correction) until the Cholesky
+    factorisation succeeds, or, in the augmented form, the curvature along the step
+    ``probe = -K^-1 rd`` is positive (the
     inertia-free test of Chiang and Zavala, since an LU factorisation shows no inertia).
     """
-    diagonal = np.zeros(st.n_vars)
-    diagonal[problem.fixed] = 1.0
     trial = delta
     probe = np.zeros(st.n_vars)
     augmented = problem.stiff.shape[0] > 0
@@ -450,6 +456,8 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
     A, b = problem.eq_matrix, problem.eq_rhs
     fixed = problem.fixed
     evaluator = problem.evaluator
+    fixed_diagonal = np.zeros(st.n_vars)  # unit diagonal of the variables no node reads
+    fixed_diagonal[fixed] = 1.0
 
     y = np.array(y0, float)
     _, r0 = evaluator.values(st.gather(y))
@@ -478,7 +486,8 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
             status = "Maximum_WallTime_Exceeded"
             break
 
-        factor, trial, probe = _regularised_factor(st, problem, ev, delta, rd, re)
+        factor, trial, probe = _regularised_factor(st, problem, ev, fixed_diagonal, delta, rd,
+                                                   re)
         if factor is None:
             status = "Error_In_Step_Computation"
             break
