@@ -96,9 +96,9 @@ class BandedForm:
     compiled: bool
     """The node functions run compiled (:mod:`optgait.nlp.compiled`), not interpreted."""
     values: ca.Function
-    """Mapped (windows, q, zn, zg) -> (node costs, node rows)."""
+    """(window, q, zn, zg) -> (node cost, node rows), for one node."""
     derivatives: ca.Function
-    """Mapped (windows, q, zn, zg, lam, sigma) -> the fields of
+    """(window, q, zn, zg, lam, sigma) -> for one node, the fields of
     :class:`optgait.nlp.interior_point.Evaluation` in order."""
     columns: tuple[tuple[int, int, int], ...]
     """(index in ``nlp.blocks``, first column, rows) of each family's rows in the node rows;
@@ -162,7 +162,6 @@ class BandedForm:
         # The upper triangle only (row by row): half the products of J^T diag(sigma) J.
         newton = ca.vertcat(*[hess_smooth[i, j] + ca.dot(jac[:, i], weighted[:, j])
                               for i in range(width) for j in range(i, width)])
-        n = layout.n
         values = ca.Function("optgait_node_values", [y, q, zn, zg], [cost, r])
         derivatives = ca.Function("optgait_node_derivatives", [y, q, zn, zg, lam, sigma],
                                   [cost, r, ca.vec(jac), grad_l, newton])
@@ -172,9 +171,7 @@ class BandedForm:
             (values, derivatives), compiled = compile_functions([values, derivatives],
                                                                 "optgait_banded")
         return BandedForm(nb=nb, slack=slack, compiled=compiled,
-                          values=values.map("node_values_map", "serial", n, [3], []),
-                          derivatives=derivatives.map("node_derivatives_map", "serial", n,
-                                                      [3], []),
+                          values=values, derivatives=derivatives,
                           columns=tuple(columns), boundary=boundary, n_rows=col)
 
 
@@ -207,42 +204,73 @@ def _check_jerk_term(layout: Any, cost: ca.SX, cost_smooth: ca.SX, inputs: list[
                              "w_jerk h |jerk|^2 (optgait.nlp.objective changed?)")
 
 
+CHUNK = 256
+"""Nodes per call of the mapped node functions. CasADi's ``Function.map`` costs time
+linear in the number of copies (0.13 s for 16,000 nodes, where the whole solve's
+evaluations take 0.5 s), so one map of this many nodes is called over the grid in chunks."""
+
+
 class _Evaluator:
-    """Calls the mapped node functions on NumPy arrays without copies (CasADi buffers)."""
+    """Calls the node functions on NumPy arrays without copies (CasADi buffers), in chunks.
+
+    Every array is padded to whole chunks; the padding nodes repeat the last node's inputs
+    (with zero multipliers) and their outputs are never read.
+    """
 
     def __init__(self, form: BandedForm, q: Array, zn: Array, zg: Array, n: int) -> None:
         self.n, self.m, self.width = n, form.n_rows, bspline.WINDOW * form.nb
-        self.q = np.ascontiguousarray(q)
-        self.zn = np.ascontiguousarray(zn)
-        self.zg = np.ascontiguousarray(zg)
-        # CasADi's buffers read and write the arrays in place (its type stubs do not know
-        # the memoryview form, hence Any).
-        self.values_buf: Any
-        self.derivs_buf: Any
-        self.values_buf, self.values_call = form.values.buffer()
-        self.derivs_buf, self.derivs_call = form.derivatives.buffer()
-        for buf in (self.values_buf, self.derivs_buf):
-            buf.set_arg(1, self.q.data)
-            buf.set_arg(2, self.zn.data)
-            buf.set_arg(3, self.zg.data)
         width, m = self.width, self.m
-        self.outputs = [np.zeros(n), np.zeros((n, m)), np.zeros((n, width, m)),
-                        np.zeros((n, width)), np.zeros((n, width * (width + 1) // 2))]
-        for index, array in enumerate(self.outputs):
-            self.derivs_buf.set_res(index, array.data)
+        chunk = min(CHUNK, n)
+        chunks = -(-n // chunk)
+        pad = chunks * chunk
+
+        def padded(rows: Array) -> Array:
+            out = np.empty((pad, *rows.shape[1:]))
+            out[:n] = rows
+            out[n:] = rows[-1]
+            return out
+
+        self.q, self.zn = padded(np.asarray(q, float)), padded(np.asarray(zn, float))
+        self.zg = padded(np.broadcast_to(zg, (n, len(zg))))
+        self.windows = padded(np.zeros((n, width)))
+        self.lam, self.sigma = np.zeros((pad, m)), np.zeros((pad, m))
+        self.f, self.r = np.zeros(pad), np.zeros((pad, m))
+        self.outputs = [np.zeros(pad), np.zeros((pad, m)), np.zeros((pad, width, m)),
+                        np.zeros((pad, width)), np.zeros((pad, width * (width + 1) // 2))]
+        values, derivatives = form.values.map(chunk, "serial"), form.derivatives.map(
+            chunk, "serial")
+        # CasADi's buffers read and write the arrays in place (its type stubs do not know
+        # the memoryview form, hence Any). One pair of buffers per chunk.
+        self.values_calls: list[Any] = []
+        self.derivs_calls: list[Any] = []
+        self._buffers: list[Any] = []
+        for c in range(chunks):
+            part = slice(c * chunk, (c + 1) * chunk)
+            common = (self.windows, self.q, self.zn, self.zg)
+            buf, call = values.buffer()
+            for index, array in enumerate(common):
+                buf.set_arg(index, array[part].data)
+            buf.set_res(0, self.f[part].data)
+            buf.set_res(1, self.r[part].data)
+            self._buffers.append(buf)
+            self.values_calls.append(call)
+            buf, call = derivatives.buffer()
+            for index, array in enumerate((*common, self.lam, self.sigma)):
+                buf.set_arg(index, array[part].data)
+            for index, array in enumerate(self.outputs):
+                buf.set_res(index, array[part].data)
+            self._buffers.append(buf)
+            self.derivs_calls.append(call)
         self.fold_stiff: Array | None = None
         """The stiff rows' term ``w_k S^T S`` in the Newton blocks' layout (N, L (L + 1) / 2),
         added back to them on the Cholesky path."""
 
     def values(self, windows: Array) -> tuple[Array, Array]:
-        """Node costs and rows."""
-        windows = np.ascontiguousarray(windows)
-        f, r = np.zeros(self.n), np.zeros((self.n, self.m))
-        self.values_buf.set_arg(0, windows.data)
-        self.values_buf.set_res(0, f.data)
-        self.values_buf.set_res(1, r.data)
-        self.values_call()
-        return f, r
+        """Node costs and rows (copies)."""
+        self.windows[:self.n] = windows
+        for call in self.values_calls:
+            call()
+        return self.f[:self.n].copy(), self.r[:self.n].copy()
 
     def derivatives(self, windows: Array, lam: Array,
                     sigma: Array) -> interior_point.Evaluation:
@@ -250,12 +278,13 @@ class _Evaluator:
 
         They are in buffers that the next call overwrites.
         """
-        inputs = [np.ascontiguousarray(a) for a in (windows, lam, sigma)]
-        buf = self.derivs_buf
-        for index, array in zip((0, 4, 5), inputs, strict=True):
-            buf.set_arg(index, array.data)
-        self.derivs_call()
-        f, r, jac, grad, newton = self.outputs
+        n = self.n
+        self.windows[:n] = windows
+        self.lam[:n] = lam
+        self.sigma[:n] = sigma
+        for call in self.derivs_calls:
+            call()
+        f, r, jac, grad, newton = (array[:n] for array in self.outputs)
         if self.fold_stiff is not None:
             newton = newton + self.fold_stiff
         return interior_point.Evaluation(f=f, r=r, jac=jac.transpose(0, 2, 1),
