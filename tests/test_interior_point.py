@@ -61,7 +61,34 @@ def _dense(problem: Quadratic, st: ip.WindowStructure) -> tuple[np.ndarray, ...]
     return H, g, G
 
 
-def test_quadratic_program_matches_proxsuite() -> None:
+VELOCITY = np.array([-0.5, 0.0, 0.5])
+"""A node's velocity from its first three control points (h = 1)."""
+ACCELERATION = np.array([1.0, -2.0, 1.0])
+
+
+def _equalities(kind: str, n_vars: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows A y = b: the first node's velocity zero (``start``); zero velocity and
+    acceleration at both ends (``rest``, which the solver eliminates) plus a position row
+    coupling the ends (``rest+coupled``, which stays a Schur complement)."""
+    rows = [(0, VELOCITY, 0.0)]
+    if kind.startswith("rest"):
+        rows += [(0, ACCELERATION, 0.0), (N - 1, VELOCITY, 0.0), (N - 1, ACCELERATION, 0.0)]
+    eq = np.zeros((len(rows), n_vars))
+    for i, (node, coefs, _) in enumerate(rows):
+        eq[i, node:node + 3] = coefs
+    rhs = np.array([r[2] for r in rows])
+    if kind == "rest+coupled":  # the last node's position 0.3 above the first's
+        row = np.zeros(n_vars)
+        row[:3] -= [1 / 6, 4 / 6, 1 / 6]
+        row[N - 1:N + 2] += [1 / 6, 4 / 6, 1 / 6]
+        eq, rhs = np.vstack([eq, row]), np.append(rhs, 0.3)
+    return eq, rhs
+
+
+@pytest.mark.parametrize("kind", ["start", "rest", "rest+coupled"])
+def test_quadratic_program_matches_proxsuite(kind: str) -> None:
+    """Primal point and both kinds of multipliers against proxsuite's, with equality rows
+    eliminated by substitution and kept in a Schur complement."""
     rng = np.random.default_rng(2)
     weights = np.array([1 / 6, 4 / 6, 1 / 6, 0.0])
     problem = Quadratic(B=weights[None, :], D=np.array([-1.0, 3.0, -3.0, 1.0]),
@@ -70,21 +97,44 @@ def test_quadratic_program_matches_proxsuite() -> None:
     upper = 1.2
     sign = -np.ones((N, 1))
     bound = np.full((N, 1), upper)
-    eq = np.zeros((1, st.n_vars))
-    eq[0, :3] = [-0.5, 0.0, 0.5]  # the first node's velocity (h = 1) is zero
-    result = ip.solve(ip.WindowProblem(st, sign, bound, problem, eq, np.zeros(1)),
+    eq, rhs = _equalities(kind, st.n_vars)
+    result = ip.solve(ip.WindowProblem(st, sign, bound, problem, eq, rhs),
                       rng.standard_normal(st.n_vars), ip.Options(tol=1e-10))
     assert result.status == "Solve_Succeeded"
 
     H, g, G = _dense(problem, st)
-    qp = proxsuite.proxqp.dense.QP(st.n_vars, 1, N)
+    qp = proxsuite.proxqp.dense.QP(st.n_vars, len(rhs), N)
     qp.settings.eps_abs = 1e-12
-    qp.init(H, g, eq, np.zeros(1), G, np.full(N, -1e20), np.full(N, upper))
+    qp.init(H, g, eq, rhs, G, np.full(N, -1e20), np.full(N, upper))
     qp.solve()
     np.testing.assert_allclose(result.y, qp.results.x, atol=1e-7)
+    np.testing.assert_allclose(eq @ result.y, rhs, atol=1e-10)
     # The bound is active somewhere and the multipliers are the QP's (same sign convention).
     assert np.max(G @ result.y) == pytest.approx(upper, abs=1e-8)
     np.testing.assert_allclose(result.lam[:, 0], np.maximum(qp.results.z, 0.0), atol=1e-6)
+    np.testing.assert_allclose(result.nu, qp.results.y, rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.parametrize("kind", ["start", "rest", "rest+coupled"])
+def test_substitution_eliminates_the_end_rows(kind: str) -> None:
+    """The rows at one end are solved for the variables outside one block of every reader's
+    window, and the nodes see the eliminated variables through their local maps."""
+    st = ip.WindowStructure(N, 1)
+    eq, rhs = _equalities(kind, st.n_vars)
+    sub = ip._Substitution(st, eq, rhs)
+    assert len(sub.rest) == (1 if kind == "rest+coupled" else 0)
+    z = np.random.default_rng(0).standard_normal(st.n_vars)
+    y = sub.expand(z)
+    np.testing.assert_allclose(eq[:len(eq) - len(sub.rest)] @ y, rhs[:len(eq) - len(sub.rest)],
+                               atol=1e-12)
+    windows = st.gather(y)
+    zero_elim = z.copy()
+    zero_elim[sub.elim] = 0.0  # the eliminated entries of z are never read
+    local = st.gather(zero_elim)
+    offset = st.gather(sub.expand(np.zeros(st.n_vars)))
+    for n_index, j in enumerate(sub.nodes.tolist()):
+        np.testing.assert_allclose(windows[j], sub.maps[n_index] @ local[j] + offset[j],
+                                   atol=1e-12)
 
 
 @dataclass

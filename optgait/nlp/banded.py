@@ -244,6 +244,7 @@ class _Evaluator:
         self.values_calls: list[Any] = []
         self.derivs_calls: list[Any] = []
         self._buffers: list[Any] = []
+        buf: Any
         for c in range(chunks):
             part = slice(c * chunk, (c + 1) * chunk)
             common = (self.windows, self.q, self.zn, self.zg)

@@ -266,7 +266,7 @@ class _AugmentedFactor(_Equalities):
     def __init__(self, st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
                  weight: Array, eq: Array) -> None:
         nb, width, n_nodes = st.nb, st.width, st.n_nodes
-        p = stiff.shape[0]
+        p = stiff.shape[1]
         block = nb + p
         n_blocks = n_nodes + WINDOW - 1
         size = n_blocks * block
@@ -275,18 +275,18 @@ class _AugmentedFactor(_Equalities):
         self.kl = self.ku = (WINDOW - 1) * block + nb - 1
         kl, ku = self.kl, self.ku
         ab = np.zeros((2 * kl + ku + 1, size))
-        blocks = np.arange(st.n_vars) // nb
-        self.position = blocks * block + np.arange(st.n_vars) % nb
+        self.n_blocks, self.nb, self.block = n_blocks, nb, block
         # Symmetric diagonal scaling to a unit diagonal of K: the barrier terms of nearly
         # active rows reach 1e12 beside entries of order 1, which partial pivoting alone
         # resolves badly (the dual residual stalled at 3e-2 instead of 2e-7 at 10 ms).
         rows_u, cols_u = np.triu_indices(width)
         local_diag = upper[:, rows_u == cols_u]
         if p:
-            local_diag = local_diag + weight @ stiff**2
+            local_diag = local_diag + np.einsum("nq,nqa->na", weight, stiff**2)
         k_diag = st.scatter(local_diag) + diagonal
         self.scale = np.ones(size)
-        self.scale[self.position] = 1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
+        self._variables(self.scale)[:] = (1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
+                                          ).reshape(n_blocks, nb, 1)
         sc = self.scale
 
         def add(i0: int, j0: int, values: Array | float) -> None:
@@ -307,11 +307,12 @@ class _AugmentedFactor(_Equalities):
                 entry += 1
         scale = np.sqrt(weight)
         for q in range(p):
-            for col in np.flatnonzero(stiff[q]).tolist():
-                add(nb + q, base(col), stiff[q, col] * scale[:, q])
-                add(base(col), nb + q, stiff[q, col] * scale[:, q])
+            for col in np.flatnonzero(np.abs(stiff[:, q]).max(axis=0)).tolist():
+                add(nb + q, base(col), stiff[:, q, col] * scale[:, q])
+                add(base(col), nb + q, stiff[:, q, col] * scale[:, q])
             add(nb + q, nb + q, -1.0)
-        ab[kl + ku, self.position] += diagonal * sc[self.position] ** 2
+        self._variables(ab[kl + ku])[:] += (diagonal.reshape(n_blocks, nb, 1)
+                                            * self._variables(sc) ** 2)
         for j in range(n_nodes, n_blocks):  # auxiliaries of blocks that start no node
             ab[kl + ku, j * block + nb:(j + 1) * block] = 1.0
         self.lu, self.piv, info = sla.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
@@ -320,13 +321,157 @@ class _AugmentedFactor(_Equalities):
         self.size = size
         self._factor_equalities(eq, sla.lu_factor, sla.lu_solve)
 
+    def _variables(self, full: Array) -> Array:
+        """The original variables' entries of augmented vectors (size, k), as a view."""
+        return full.reshape(self.n_blocks, self.block, -1)[:, :self.nb]
+
     def _solve_k(self, rhs: Array) -> Array:
-        full = np.zeros((self.size, *rhs.shape[1:]))
-        scale = self.scale.reshape((-1,) + (1,) * (rhs.ndim - 1))
-        full[self.position] = rhs
-        x, _ = sla.lapack.dgbtrs(self.lu, self.kl, self.ku,
-                                 (scale * full).reshape(self.size, -1), self.piv)
-        return (scale * np.asarray(x).reshape(full.shape))[self.position]
+        columns = rhs.reshape(len(rhs), -1)
+        k = columns.shape[1]
+        full = np.zeros((self.size, k))
+        self._variables(full)[:] = columns.reshape(self.n_blocks, self.nb, k)
+        full *= self.scale[:, None]
+        x, _ = sla.lapack.dgbtrs(self.lu, self.kl, self.ku, full, self.piv, overwrite_b=True)
+        x *= self.scale[:, None]
+        return self._variables(x).reshape(rhs.shape)
+
+
+@dataclass(frozen=True)
+class _Group:
+    """Equality rows solved for some of the variables they read: ``y[elim] = E y[keep] + e``."""
+
+    rows: NDArray[np.int_]
+    """Rows of ``A``."""
+    elim: NDArray[np.int_]
+    keep: NDArray[np.int_]
+    E: Array
+    e: Array
+    a_elim: Array
+    """``A[rows][:, elim]`` (square, invertible), to recover the rows' multipliers."""
+
+
+class _Substitution:
+    """The linear equalities that can be eliminated without widening the band.
+
+    A group of rows that reads only the first (or only the last) few blocks, where one block
+    of them, ``keep``, lies in the window of every node that reads the group, is solved for
+    its other variables: ``y[elim] = E y[keep] + e``. The eliminated variables are then held
+    (no node reads them any more) and each node that read them sees its window through a map
+    ``y_k = M_k z_k + c_k`` within its own window, so its gradient, Jacobian, Newton block
+    and stiff rows are transformed in place and the band keeps its width. The rest-to-rest
+    rows of the gait (zero velocity and acceleration at both ends) are of this kind: they tie
+    the spline's end control points, ``P_-1 = P_0 = P_1``. Solving them through the Schur
+    complement instead cost a solve with eight right-hand sides per iteration, a quarter of
+    the iteration's time on the 1 ms grid. The rows left (a periodic boundary couples the two
+    ends) keep the Schur complement.
+    """
+
+    def __init__(self, st: WindowStructure, A: Array, b: Array) -> None:
+        self.st = st
+        reads = [np.flatnonzero(row) for row in A]
+        head = [i for i, cols in enumerate(reads) if len(cols) and cols.max() < st.width]
+        tail = [i for i, cols in enumerate(reads)
+                if len(cols) and cols.min() >= st.n_vars - st.width and i not in head]
+        self.groups: list[_Group] = []
+        for rows in (head, tail):
+            group = self._group(np.array(rows, dtype=np.int64), A, b) if rows else None
+            if group is not None:
+                self.groups.append(group)
+        done = np.concatenate([g.rows for g in self.groups] + [np.zeros(0, dtype=np.int64)])
+        self.rest = np.setdiff1d(np.arange(len(A)), done)
+        self.elim = np.concatenate([g.elim for g in self.groups]
+                                   + [np.zeros(0, dtype=np.int64)])
+        # The remaining rows in the reduced variables: A (T z + e) = b.
+        self.a_rest = A[self.rest]
+        self.eq = self.a_rest.copy()
+        self.eq_rhs = b[self.rest].copy()
+        for g in self.groups:
+            self.eq_rhs -= self.a_rest[:, g.elim] @ g.e
+            self.eq[:, g.keep] += self.a_rest[:, g.elim] @ g.E
+            self.eq[:, g.elim] = 0.0
+        # The nodes whose windows hold an eliminated variable, and their local maps.
+        nb, width = st.nb, st.width
+        nodes = sorted({int(j) for v in self.elim.tolist()
+                        for j in range(max(0, (v - width) // nb), min(st.n_nodes, v // nb + 1))
+                        if 0 <= v - j * nb < width})
+        self.nodes = np.array(nodes, dtype=np.int64)
+        self.maps = np.repeat(np.eye(width)[None], len(nodes), axis=0)
+        for g in self.groups:
+            for i, v in enumerate(g.elim.tolist()):
+                for n_index, j in enumerate(nodes):
+                    a = v - j * nb
+                    if not 0 <= a < width:
+                        continue
+                    self.maps[n_index, a] = 0.0
+                    for k, u in enumerate(g.keep.tolist()):
+                        self.maps[n_index, a, u - j * nb] = g.E[i, k]
+        self.rd_elim = np.zeros(len(self.elim))
+
+    def _group(self, rows: NDArray[np.int_], A: Array, b: Array) -> _Group | None:
+        st = self.st
+        cols = np.flatnonzero(np.abs(A[rows]).max(axis=0))
+        blocks = cols // st.nb
+        nearby = range(max(0, (int(cols.min()) - st.width) // st.nb),
+                       min(st.n_nodes, int(cols.max()) // st.nb + 1))
+        readers = [j for j in nearby
+                   if np.any((cols >= j * st.nb) & (cols < j * st.nb + st.width))]
+        for keep_block in sorted(set(blocks.tolist())):
+            if not all(j <= keep_block < j + WINDOW for j in readers):
+                continue
+            keep, elim = cols[blocks == keep_block], cols[blocks != keep_block]
+            a_elim = A[np.ix_(rows, elim)]
+            if len(elim) != len(rows) or np.linalg.cond(a_elim) > 1e10:
+                continue
+            inv = np.linalg.inv(a_elim)
+            return _Group(rows=rows, elim=elim, keep=keep, E=-inv @ A[np.ix_(rows, keep)],
+                          e=inv @ b[rows], a_elim=a_elim)
+        return None
+
+    def expand(self, z: Array) -> Array:
+        """``y``: the eliminated variables computed from the others."""
+        y = z.copy()
+        for g in self.groups:
+            y[g.elim] = g.E @ z[g.keep] + g.e
+        return y
+
+    def transform(self, ev: Evaluation) -> None:
+        """Node derivatives in ``y`` to the reduced variables, in place.
+
+        Keeps the Lagrangian's gradient at the eliminated variables, for the multipliers.
+        """
+        if not len(self.nodes):
+            return
+        nb, width = self.st.nb, self.st.width
+        grad = ev.grad_lagrangian
+        for i, v in enumerate(self.elim.tolist()):
+            self.rd_elim[i] = sum(grad[j, v - j * nb] for j in self.nodes.tolist()
+                                  if 0 <= v - j * nb < width)
+        M = self.maps
+        grad[self.nodes] = np.einsum("nab,na->nb", M, grad[self.nodes])
+        ev.jac[self.nodes] = ev.jac[self.nodes] @ M
+        rows, cols = np.triu_indices(width)
+        full = np.zeros((len(self.nodes), width, width))
+        full[:, rows, cols] = ev.newton[self.nodes]
+        full[:, cols, rows] = ev.newton[self.nodes]
+        ev.newton[self.nodes] = (M.transpose(0, 2, 1) @ full @ M)[:, rows, cols]
+
+    def stiff(self, stiff: Array, n_nodes: int) -> Array:
+        """The stiff rows (p, L) of every node in the reduced variables (N, p, L)."""
+        out = np.repeat(stiff[None], n_nodes, axis=0)
+        if len(self.nodes) and stiff.shape[0]:
+            out[self.nodes] = out[self.nodes] @ self.maps
+        return out
+
+    def multipliers(self, nu_rest: Array, n_rows: int) -> Array:
+        """Every row's multiplier: the eliminated rows' from stationarity at their variables."""
+        nu = np.zeros(n_rows)
+        nu[self.rest] = nu_rest
+        offset = 0
+        for g in self.groups:
+            rd = self.rd_elim[offset:offset + len(g.elim)] + self.a_rest[:, g.elim].T @ nu_rest
+            nu[g.rows] = np.linalg.solve(g.a_elim.T, -rd)
+            offset += len(g.elim)
+        return nu
 
 
 def _curvature(st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
@@ -336,45 +481,62 @@ def _curvature(st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
     rows, cols = np.triu_indices(st.width)
     twice = np.where(rows == cols, 1.0, 2.0)
     value = float(np.sum(upper * windows[:, rows] * windows[:, cols] * twice))
-    if stiff.shape[0]:
-        value += float(np.sum(weight * (windows @ stiff.T) ** 2))
+    if stiff.shape[1]:
+        value += float(np.sum(weight * np.einsum("nqa,na->nq", stiff, windows) ** 2))
     return value + float(np.sum(diagonal * dy**2))
 
 
 Factor = _CholeskyFactor | _AugmentedFactor
 
 
-def _regularised_factor(st: WindowStructure, problem: WindowProblem, ev: Evaluation,
-                        diagonal: Array, delta: float, rd: Array,
-                        re: Array) -> tuple[Factor | None, float, Array]:
+@dataclass(frozen=True)
+class _System:
+    """What the Newton matrix holds besides the node blocks (fixed for one solve)."""
+
+    st: WindowStructure
+    fixed_diagonal: Array
+    """Unit diagonal of the held variables."""
+    stiff: Array
+    """Per-node stiff rows (N, p, L)."""
+    weight: Array
+    eq: Array
+    eq_rhs: Array
+
+
+def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Array,
+                        eq_rhs: Array) -> tuple[Factor | None, float, Array, Array]:
     """The Newton matrix factorised and regularised until it is positive definite.
 
     ``trial`` I is added to ``diagonal`` (Ipopt's inertia correction) until the Cholesky
-    factorisation succeeds, or, in the augmented form, the curvature along the step
-    ``probe = -K^-1 rd`` is positive (the
-    inertia-free test of Chiang and Zavala, since an LU factorisation shows no inertia).
+    factorisation succeeds, or, in the augmented form, the curvature along the first
+    right-hand side's solution (the step ``-K^-1 rd``) is positive (the inertia-free test of
+    Chiang and Zavala, since an LU factorisation shows no inertia). Returns the factor, the
+    regularisation and the solutions for the right-hand sides (n, k) and (me, k).
     """
+    st = system.st
     trial = delta
-    probe = np.zeros(st.n_vars)
-    augmented = problem.stiff.shape[0] > 0
+    dy, dnu = np.zeros(rhs.shape), np.zeros(eq_rhs.shape)
+    augmented = system.stiff.shape[1] > 0
     for _ in range(40):
         factor: Factor | None
+        diagonal = system.fixed_diagonal + trial
         try:
             if augmented:
-                factor = _AugmentedFactor(st, ev.newton, diagonal + trial, problem.stiff,
-                                          problem.stiff_weight, problem.eq_matrix)
+                factor = _AugmentedFactor(st, ev.newton, diagonal, system.stiff, system.weight,
+                                          system.eq)
             else:
-                factor = _CholeskyFactor(st, ev.newton, diagonal + trial, problem.eq_matrix)
+                factor = _CholeskyFactor(st, ev.newton, diagonal, system.eq)
         except np.linalg.LinAlgError:
             factor = None
         if factor is not None:
-            probe = factor.solve(-rd, -re)[0]
+            dy, dnu = factor.solve(rhs, eq_rhs)
+            probe = dy[:, 0]
             if not augmented or not probe.any() or _curvature(
-                    st, ev.newton, diagonal + trial, problem.stiff, problem.stiff_weight,
+                    st, ev.newton, diagonal, system.stiff, system.weight,
                     probe) > 1e-12 * float(probe @ probe):
-                return factor, trial, probe
+                return factor, trial, dy, dnu
         trial = 1e-4 if trial == 0.0 else 8.0 * trial
-    return None, trial, probe
+    return None, trial, dy, dnu
 
 
 def _max_step(value: Array, step: Array, tau: float) -> float:
@@ -415,34 +577,34 @@ class _Rows:
 
 @dataclass(frozen=True)
 class _Newton:
-    """One iteration's linearisation: residuals and the factorised Newton matrix."""
+    """One iteration's linearisation: residuals, and the steps of its Newton solutions."""
 
     st: WindowStructure
     rows: _Rows
-    factor: Factor
     jac: Array
     rd: Array
     """Gradient of the Lagrangian."""
     rp: Array
     """``c - s``."""
-    re: Array
-    """``A y - b``."""
     s: Array
     lam: Array
     fixed: NDArray[np.int_]
 
-    def direction(self, rc: Array) -> tuple[Array, Array, Array, Array]:
-        """Steps of y, nu, s and lam for the complementarity residual ``rc``.
+    def rhs(self, rc: Array) -> Array:
+        """The Newton system's right-hand side for the complementarity residual ``rc``.
 
         The predictor's residual is ``s lam``.
         """
-        st, s, lam = self.st, self.s, self.lam
-        rhs = -self.rd - st.scatter(self.rows.jt((rc + lam * self.rp) / s, self.jac))
+        s, lam = self.s, self.lam
+        rhs = -self.rd - self.st.scatter(self.rows.jt((rc + lam * self.rp) / s, self.jac))
         rhs[self.fixed] = 0.0
-        dy, dnu = self.factor.solve(rhs, -self.re)
-        dc = (self.jac @ st.gather(dy)[:, :, None])[:, :, 0]
+        return rhs
+
+    def steps(self, dy: Array, rc: Array) -> tuple[Array, Array]:
+        """Steps of s and lam that go with the step ``dy`` for the residual ``rc``."""
+        dc = (self.jac @ self.st.gather(dy)[:, :, None])[:, :, 0]
         ds = self.rows.sign * dc[self.rows.active] + self.rp
-        return dy, dnu, ds, -(rc + lam * ds) / s
+        return ds, -(rc + self.lam * ds) / self.s
 
 
 def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> Result:
@@ -453,13 +615,16 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
     active = problem.sign != 0.0
     rows = _Rows(active, problem.sign[active], problem.bound[active])
     m = int(active.sum())
-    A, b = problem.eq_matrix, problem.eq_rhs
-    fixed = problem.fixed
+    sub = _Substitution(st, problem.eq_matrix, problem.eq_rhs)
+    A, b = sub.eq, sub.eq_rhs
+    fixed = np.union1d(problem.fixed, sub.elim).astype(np.int64)
     evaluator = problem.evaluator
     fixed_diagonal = np.zeros(st.n_vars)  # unit diagonal of the variables no node reads
     fixed_diagonal[fixed] = 1.0
+    system = _System(st, fixed_diagonal, sub.stiff(problem.stiff, st.n_nodes),
+                     problem.stiff_weight, A, b)
 
-    y = np.array(y0, float)
+    y = sub.expand(np.array(y0, float))
     _, r0 = evaluator.values(st.gather(y))
     s = np.maximum(rows.values(r0), SLACK_FLOOR)
     lam = MU_INIT / s
@@ -471,6 +636,7 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
     for it in range(opts.max_iter + 1):
         Y = st.gather(y)
         ev = evaluator.derivatives(Y, rows.spread(lam), rows.place(lam / s))
+        sub.transform(ev)
         objective = float(ev.f.sum())
         c = rows.values(ev.r)
         rd = st.scatter(ev.grad_lagrangian) + A.T @ nu
@@ -486,15 +652,18 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
             status = "Maximum_WallTime_Exceeded"
             break
 
-        factor, trial, probe = _regularised_factor(st, problem, ev, fixed_diagonal, delta, rd,
-                                                   re)
+        newton = _Newton(st, rows, ev.jac, rd, rp, s, lam, fixed)
+        # One solve gives the probe -K^-1 rd (the curvature test, the decrement) and the
+        # predictor (affine scaling) step; Mehrotra's centring and corrector follow.
+        factor, trial, sol, _ = _regularised_factor(
+            system, ev, delta, np.column_stack([-rd, newton.rhs(comp)]),
+            np.column_stack([-re, -re]))
         if factor is None:
             status = "Error_In_Step_Computation"
             break
         delta = trial / 3.0 if trial > 1e-20 else 0.0
-        newton = _Newton(st, rows, factor, ev.jac, rd, rp, re, s, lam, fixed)
-        # Predictor (affine scaling) step, then Mehrotra's centring and corrector.
-        _, _, ds, dl = newton.direction(comp)
+        probe = sol[:, 0]
+        ds, dl = newton.steps(sol[:, 1], comp)
         # Stationarity as the Newton decrement rd^T K^-1 rd: the objective decrease a
         # Newton step on the Lagrangian promises. Unlike |rd|, it does not depend on the
         # coordinates: in control points the gradient sums terms of order 1/h^3 whose
@@ -529,14 +698,16 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
         # No lower than a tenth of the complementarity the stopping test needs (Ipopt's
         # mu_min): per row below tol scale_d, in all below 10 tol max(1, |f|).
         target = max(target, 0.1 * opts.tol * min(scale_d, scale_f / max(m, 1)))
-        dy, dnu, ds, dl = newton.direction(comp + ds * dl - target)
+        rc = comp + ds * dl - target
+        dy, dnu = factor.solve(newton.rhs(rc), -re)
+        ds, dl = newton.steps(dy, rc)
         tau = max(0.99, 1.0 - mu)
         a_p, a_d = _max_step(s, ds, tau), _max_step(lam, dl, tau)
-        y = y + a_p * dy
+        y = sub.expand(y + a_p * dy)
         s = np.maximum(s + a_p * ds, 1e-20)
 
         lam = np.maximum(lam + a_d * dl, 1e-20)
         nu = nu + a_d * dnu
 
-    return Result(y=y, lam=rows.place(lam), nu=nu, objective=objective, status=status,
-                  iterations=it, error=err)
+    return Result(y=y, lam=rows.place(lam), nu=sub.multipliers(nu, len(problem.eq_rhs)),
+                  objective=objective, status=status, iterations=it, error=err)
