@@ -249,6 +249,52 @@ class _CholeskyFactor(_Equalities):
         return d * sla.cho_solve_banded((self.chol, False), d * rhs, check_finite=False)
 
 
+class _AugmentedLayout:
+    """Where the node blocks and stiff rows go in the augmented band (fixed for one solve).
+
+    Holds the band buffer that every factorisation of the solve fills anew.
+    """
+
+    def __init__(self, st: WindowStructure, stiff: Array, weight: Array) -> None:
+        nb, width = st.nb, st.width
+        p = stiff.shape[1]
+        self.st, self.nb = st, nb
+        self.block = block = nb + p
+        self.n_blocks = st.n_nodes + WINDOW - 1
+        self.size = self.n_blocks * block
+        # The widest coupling: a window's first and last variable, 3 blocks and nb - 1 apart
+        # (an auxiliary sits inside its own window's span).
+        self.kl = self.ku = (WINDOW - 1) * block + nb - 1
+        diagonal_row = self.kl + self.ku
+        self.band = np.zeros((2 * self.kl + self.ku + 1, self.size))
+        """Filled by strided additions along its rows, which are cheap in C order (in
+        LAPACK's column order they took 20 ms instead of 8 on the 1 ms grid, more than the
+        copy to column order that ``gbtrf`` then makes)."""
+
+        def base(a: int) -> int:
+            return (a // nb) * block + a % nb
+
+        self.upper_rows, self.upper_cols = np.triu_indices(width)
+        self.diagonal_entries = np.flatnonzero(self.upper_rows == self.upper_cols)
+        pairs = []
+        for entry, (a, b) in enumerate(zip(self.upper_rows.tolist(),
+                                           self.upper_cols.tolist(), strict=True)):
+            pairs.append((diagonal_row + base(a) - base(b), base(b), entry))
+            if a != b:
+                pairs.append((diagonal_row + base(b) - base(a), base(a), entry))
+        self.upper_pairs = tuple(pairs)
+        stiff_pairs = []
+        for q in range(p):
+            for a in np.flatnonzero(np.abs(stiff[:, q]).max(axis=0)).tolist():
+                stiff_pairs.append((diagonal_row + nb + q - base(a), base(a), q, a))
+                stiff_pairs.append((diagonal_row + base(a) - nb - q, nb + q, q, a))
+        self.stiff_pairs = tuple(stiff_pairs)
+        self.stiff_scaled = stiff * np.sqrt(weight)[:, :, None]
+        """``sqrt(w_k) S_k`` (N, p, L): the stiff rows as they enter the augmented matrix."""
+        self.stiff_diagonal = np.einsum("nq,nqa->na", weight, stiff**2)
+        """Their share of the diagonal of K per node (N, L)."""
+
+
 class _AugmentedFactor(_Equalities):
     """LU factors of the Newton matrix augmented by the stiff rows, with the equalities.
 
@@ -263,62 +309,39 @@ class _AugmentedFactor(_Equalities):
     LU with partial pivoting (``gbtrf``) takes it.
     """
 
-    def __init__(self, st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
-                 weight: Array, eq: Array) -> None:
-        nb, width, n_nodes = st.nb, st.width, st.n_nodes
-        p = stiff.shape[1]
-        block = nb + p
-        n_blocks = n_nodes + WINDOW - 1
-        size = n_blocks * block
-        # The widest coupling: a window's first and last variable, 3 blocks and nb - 1 apart
-        # (an auxiliary sits inside its own window's span).
-        self.kl = self.ku = (WINDOW - 1) * block + nb - 1
-        kl, ku = self.kl, self.ku
-        ab = np.zeros((2 * kl + ku + 1, size))
-        self.n_blocks, self.nb, self.block = n_blocks, nb, block
+    def __init__(self, layout: _AugmentedLayout, upper: Array, diagonal: Array,
+                 eq: Array) -> None:
+        lay = self.layout = layout
+        st, nb, n_blocks, block = lay.st, lay.nb, lay.n_blocks, lay.block
+        kl, ku, n_nodes = lay.kl, lay.ku, st.n_nodes
+        self.kl, self.ku = kl, ku
+        self.n_blocks, self.nb, self.block, self.size = n_blocks, nb, block, lay.size
         # Symmetric diagonal scaling to a unit diagonal of K: the barrier terms of nearly
         # active rows reach 1e12 beside entries of order 1, which partial pivoting alone
         # resolves badly (the dual residual stalled at 3e-2 instead of 2e-7 at 10 ms).
-        rows_u, cols_u = np.triu_indices(width)
-        local_diag = upper[:, rows_u == cols_u]
-        if p:
-            local_diag = local_diag + np.einsum("nq,nqa->na", weight, stiff**2)
-        k_diag = st.scatter(local_diag) + diagonal
-        self.scale = np.ones(size)
-        self._variables(self.scale)[:] = (1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
-                                          ).reshape(n_blocks, nb, 1)
-        sc = self.scale
-
-        def add(i0: int, j0: int, values: Array | float) -> None:
-            """``A[i0 + k block, j0 + k block] += values[k]`` for every node k (scaled)."""
-            step = slice(None, block * n_nodes, block)
-            ab[kl + ku + i0 - j0, j0:j0 + block * n_nodes:block] += (
-                values * sc[i0:][step] * sc[j0:][step])
-
-        def base(a: int) -> int:
-            return (a // nb) * block + a % nb
-
-        entry = 0
-        for a in range(width):
-            for b in range(a, width):
-                add(base(a), base(b), upper[:, entry])
-                if a != b:
-                    add(base(b), base(a), upper[:, entry])
-                entry += 1
-        scale = np.sqrt(weight)
-        for q in range(p):
-            for col in np.flatnonzero(np.abs(stiff[:, q]).max(axis=0)).tolist():
-                add(nb + q, base(col), stiff[:, q, col] * scale[:, q])
-                add(base(col), nb + q, stiff[:, q, col] * scale[:, q])
-            add(nb + q, nb + q, -1.0)
-        self._variables(ab[kl + ku])[:] += (diagonal.reshape(n_blocks, nb, 1)
-                                            * self._variables(sc) ** 2)
-        for j in range(n_nodes, n_blocks):  # auxiliaries of blocks that start no node
-            ab[kl + ku, j * block + nb:(j + 1) * block] = 1.0
-        self.lu, self.piv, info = sla.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
+        k_diag = st.scatter(upper[:, lay.diagonal_entries] + lay.stiff_diagonal) + diagonal
+        scale_vars = 1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
+        self.scale = np.ones(lay.size)
+        self._variables(self.scale)[:] = scale_vars.reshape(n_blocks, nb, 1)
+        windows = st.gather(scale_vars)
+        scaled = windows[:, lay.upper_rows]
+        scaled *= windows[:, lay.upper_cols]
+        scaled *= upper
+        stiff = lay.stiff_scaled * windows[:, None, :]
+        ab = lay.band
+        ab[kl:] = 0.0  # rows 0 .. kl - 1 are gbtrf's workspace for the fill-in
+        span = block * n_nodes
+        for row, col, entry in lay.upper_pairs:
+            ab[row, col:col + span:block] += scaled[:, entry]
+        for row, col, q, a in lay.stiff_pairs:
+            ab[row, col:col + span:block] += stiff[:, q, a]
+        diag = ab[kl + ku].reshape(n_blocks, block)
+        diag[:n_nodes, nb:] -= 1.0
+        diag[n_nodes:, nb:] = 1.0  # auxiliaries of blocks that start no node
+        diag[:, :nb] += (diagonal * scale_vars**2).reshape(n_blocks, nb)
+        self.lu, self.piv, info = sla.lapack.dgbtrf(ab, kl, ku)
         if info != 0:
             raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
-        self.size = size
         self._factor_equalities(eq, sla.lu_factor, sla.lu_solve)
 
     def _variables(self, full: Array) -> Array:
@@ -501,6 +524,8 @@ class _System:
     weight: Array
     eq: Array
     eq_rhs: Array
+    augmented: _AugmentedLayout | None
+    """The band layout when there are stiff rows (else banded Cholesky)."""
 
 
 def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Array,
@@ -516,14 +541,13 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
     st = system.st
     trial = delta
     dy, dnu = np.zeros(rhs.shape), np.zeros(eq_rhs.shape)
-    augmented = system.stiff.shape[1] > 0
+    augmented = system.augmented is not None
     for _ in range(40):
         factor: Factor | None
         diagonal = system.fixed_diagonal + trial
         try:
-            if augmented:
-                factor = _AugmentedFactor(st, ev.newton, diagonal, system.stiff, system.weight,
-                                          system.eq)
+            if system.augmented is not None:
+                factor = _AugmentedFactor(system.augmented, ev.newton, diagonal, system.eq)
             else:
                 factor = _CholeskyFactor(st, ev.newton, diagonal, system.eq)
         except np.linalg.LinAlgError:
@@ -621,8 +645,10 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
     evaluator = problem.evaluator
     fixed_diagonal = np.zeros(st.n_vars)  # unit diagonal of the variables no node reads
     fixed_diagonal[fixed] = 1.0
-    system = _System(st, fixed_diagonal, sub.stiff(problem.stiff, st.n_nodes),
-                     problem.stiff_weight, A, b)
+    stiff = sub.stiff(problem.stiff, st.n_nodes)
+    system = _System(st, fixed_diagonal, stiff, problem.stiff_weight, A, b,
+                     _AugmentedLayout(st, stiff, problem.stiff_weight) if len(problem.stiff)
+                     else None)
 
     y = sub.expand(np.array(y0, float))
     _, r0 = evaluator.values(st.gather(y))
