@@ -189,22 +189,28 @@ def _load_share(problem: GaitProblem, t: Array) -> Array:
 
 def _support_polygons(contact: dict[Side, NDArray[np.bool_]], ankle: dict[Side, Array],
                       soles: dict[Side, Array]) -> tuple[Array, Array]:
+    """Half-planes of the support polygon at every node.
+
+    Computed once per run of nodes with the same contacts and footholds.
+    """
     n = len(contact[Side.LEFT])
     poly_a = np.zeros((n, geometry.MAX_EDGES, 2))
     poly_b = np.ones((n, geometry.MAX_EDGES))
-    cache: dict[tuple[object, ...], tuple[Array, Array]] = {}
-    for k in range(n):
+    # What the polygon depends on: each side's contact and, when in contact, its foothold.
+    key = np.column_stack([np.column_stack([contact[s], np.where(contact[s][:, None],
+                                                                  ankle[s][:, :2], 0.0)])
+                           for s in Side])
+    starts = np.flatnonzero(np.r_[True, np.any(key[1:] != key[:-1], axis=1)])
+    ends = np.r_[starts[1:], n]
+    for k, end in zip(starts.tolist(), ends.tolist(), strict=True):
         sides = [s for s in Side if contact[s][k]]
-        key = tuple((s.value, float(ankle[s][k, 0]), float(ankle[s][k, 1])) for s in sides)
         if not sides:  # flight: no support (walking problems never have it)
-            poly_a[k, 0] = (1.0, 0.0)
-            poly_b[k, 0] = -np.inf
+            poly_a[k:end, 0] = (1.0, 0.0)
+            poly_b[k:end, 0] = -np.inf
             continue
-        if key not in cache:
-            vertices = geometry.support_vertices([ankle[s][k] for s in sides],
-                                                 [soles[s] for s in sides])
-            cache[key] = geometry.padded_halfplanes(vertices)
-        poly_a[k], poly_b[k] = cache[key]
+        vertices = geometry.support_vertices([ankle[s][k] for s in sides],
+                                             [soles[s] for s in sides])
+        poly_a[k:end], poly_b[k:end] = geometry.padded_halfplanes(vertices)
     return poly_a, poly_b
 
 
