@@ -350,15 +350,13 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
         lb[block.nodes, col:col + m] = nlp.lbg[rows]
         ub[block.nodes, col:col + m] = nlp.ubg[rows]
     # Rows that read no variable (the padding edges 0 p <= 1 of the support polygons) drop
-    # out when they hold; a violated one is left in for the solver to report.
+    # out when they hold; a violated one is left in for the solver to report. Such a row
+    # keeps its value at two random points (a row that reads a variable changes there with
+    # probability one); values cost a tenth of derivatives.
     rng = np.random.default_rng(0)
-    zeros = np.zeros_like(lb)
-    # (The evaluator's outputs are buffers that its next call overwrites: copy them.)
-    first = evaluator.derivatives(structure.gather(y0), zeros, zeros)
-    jac_a, r_a = first.jac.copy(), first.r.copy()
-    jac_b = evaluator.derivatives(structure.gather(y0 + 1e-3 * rng.standard_normal(len(y0))),
-                                  zeros, zeros).jac
-    constant = ~(np.abs(jac_a).max(axis=2) > 0) & ~(np.abs(jac_b).max(axis=2) > 0)
+    r_a = evaluator.values(structure.gather(y0))[1]
+    r_b = evaluator.values(structure.gather(y0 + 1e-3 * rng.standard_normal(len(y0))))[1]
+    constant = r_a == r_b
     holds = (r_a >= lb) & (r_a <= ub)
     lb[constant & holds] = -np.inf
     ub[constant & holds] = np.inf

@@ -2,7 +2,7 @@
 
 CasADi's own ``jit`` compiles at every solver creation. The per-node functions of the
 ``banded`` backend are small and the same for every problem of one structure, so here the
-generated C source is hashed and the library is built once under
+serialised functions are hashed and the library is built once under
 ``$OPTGAIT_CACHE_DIR`` (default ``~/.cache/optgait``), then loaded with ``casadi.external``
 by every later process. The library is written to a temporary name and renamed into
 place, so concurrent processes (sweep workers) never load a half-written file.
@@ -82,16 +82,19 @@ def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.
     root = cache_dir()
     if cc is None or root is None:
         return functions, False
-    generator = ca.CodeGenerator(name, {"with_header": False})
-    for fun in functions:
-        generator.add(fun)
-    source = generator.dump()
+    # The generated source is a function of the serialised functions and CasADi's version:
+    # hashing those is four times faster than generating the source (7 ms for the banded
+    # backend's functions), which only a build needs.
     key = hashlib.sha256("\n".join([ca.CasadiMeta.version(), *cc, *FLAGS, platform.machine(),
-                                    sys.platform, source]).encode()).hexdigest()
+                                    sys.platform, name, *(f.serialize() for f in functions)]
+                                   ).encode()).hexdigest()
     library = root / "compiled" / f"{name}_{key[:20]}.so"
     try:
         if not library.exists():
-            _build(source, library, cc)
+            generator = ca.CodeGenerator(name, {"with_header": False})
+            for fun in functions:
+                generator.add(fun)
+            _build(generator.dump(), library, cc)
         return [ca.external(fun.name(), str(library)) for fun in functions], True
     except (OSError, RuntimeError) as exc:
         warnings.warn(f"optgait: the node functions run interpreted ({exc})", stacklevel=2)

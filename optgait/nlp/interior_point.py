@@ -568,35 +568,37 @@ def _max_step(value: Array, step: Array, tau: float) -> float:
     neg = step < 0.0
     if not neg.any():
         return 1.0
-    return float(min(1.0, np.min(-tau * value[neg] / step[neg])))
+    return min(1.0, -tau / float(np.min(step[neg] / value[neg])))
 
 
-@dataclass(frozen=True)
 class _Rows:
-    """The active one-sided rows among the (N, M) node rows."""
+    """The active one-sided rows among the (N, M) node rows (by flat index)."""
 
-    active: NDArray[np.bool_]
-    sign: Array
-    """Sign of each active row."""
-    bound: Array
+    def __init__(self, active: NDArray[np.bool_], sign: Array, bound: Array) -> None:
+        self.active = active
+        self.shape = active.shape
+        self.index = np.flatnonzero(active.ravel())
+        self.sign = sign[active]
+        """Sign of each active row."""
+        self.bound = bound[active]
 
     def values(self, r: Array) -> Array:
         """``c = sign (r - bound)`` of the active rows."""
-        return self.sign * (r[self.active] - self.bound)
+        return self.sign * (np.take(r, self.index) - self.bound)
 
     def place(self, values: Array) -> Array:
         """Active-row values to the (N, M) layout, zero elsewhere."""
-        out = np.zeros(self.active.shape)
-        out[self.active] = values
+        out = np.zeros(self.shape)
+        out.ravel()[self.index] = values
         return out
 
     def spread(self, values: Array) -> Array:
         """Active-row values to the (N, M) layout, signed (the rows' derivative factor)."""
         return self.place(self.sign * values)
 
-    def jt(self, weights: Array, jac: Array) -> Array:
-        """``sum_i w_i grad c_i`` per node: (N, L)."""
-        return (self.spread(weights)[:, None, :] @ jac)[:, 0, :]
+    def jt(self, weights: Array, jac_t: Array) -> Array:
+        """``sum_i w_i grad c_i`` per node (N, L), from the transposed Jacobians (N, L, M)."""
+        return (jac_t @ self.spread(weights)[:, :, None])[:, :, 0]
 
 
 @dataclass(frozen=True)
@@ -605,7 +607,9 @@ class _Newton:
 
     st: WindowStructure
     rows: _Rows
-    jac: Array
+    jac_t: Array
+    """The row Jacobians transposed (N, L, M), contiguous: the products below take them so
+    (a transposed view costs a copy in every product, 18 MB on the 1 ms grid)."""
     rd: Array
     """Gradient of the Lagrangian."""
     rp: Array
@@ -620,14 +624,14 @@ class _Newton:
         The predictor's residual is ``s lam``.
         """
         s, lam = self.s, self.lam
-        rhs = -self.rd - self.st.scatter(self.rows.jt((rc + lam * self.rp) / s, self.jac))
+        rhs = -self.rd - self.st.scatter(self.rows.jt((rc + lam * self.rp) / s, self.jac_t))
         rhs[self.fixed] = 0.0
         return rhs
 
     def steps(self, dy: Array, rc: Array) -> tuple[Array, Array]:
         """Steps of s and lam that go with the step ``dy`` for the residual ``rc``."""
-        dc = (self.jac @ self.st.gather(dy)[:, :, None])[:, :, 0]
-        ds = self.rows.sign * dc[self.rows.active] + self.rp
+        dc = (self.st.gather(dy)[:, None, :] @ self.jac_t)[:, 0, :]
+        ds = self.rows.sign * np.take(dc, self.rows.index) + self.rp
         return ds, -(rc + self.lam * ds) / self.s
 
 
@@ -637,7 +641,7 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
     start = time.perf_counter()
     st = problem.structure
     active = problem.sign != 0.0
-    rows = _Rows(active, problem.sign[active], problem.bound[active])
+    rows = _Rows(active, problem.sign, problem.bound)
     m = int(active.sum())
     sub = _Substitution(st, problem.eq_matrix, problem.eq_rhs)
     A, b = sub.eq, sub.eq_rhs
@@ -678,7 +682,8 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
             status = "Maximum_WallTime_Exceeded"
             break
 
-        newton = _Newton(st, rows, ev.jac, rd, rp, s, lam, fixed)
+        newton = _Newton(st, rows, np.ascontiguousarray(ev.jac.transpose(0, 2, 1)), rd, rp, s,
+                         lam, fixed)
         # One solve gives the probe -K^-1 rd (the curvature test, the decrement) and the
         # predictor (affine scaling) step; Mehrotra's centring and corrector follow.
         factor, trial, sol, _ = _regularised_factor(
