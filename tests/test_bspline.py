@@ -66,3 +66,16 @@ def test_min_jerk_interpolation_is_the_least_jerk_spline() -> None:
                     options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 4000})
     assert np.sum(j[:-1] ** 2) == pytest.approx(best.fun, rel=1e-6)
     np.testing.assert_allclose([v[0], v[-1]], best.x, rtol=1e-4)
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_constant_heights_give_the_constant_spline(periodic: bool) -> None:
+    """The shortcut for a constant height (D = 0) is the general construction's answer."""
+    values = np.full(20, 0.77)
+    points = bspline.interpolate_min_jerk(values, H, periodic)
+    c, v, a, j = bspline.node_states(points, H)
+    np.testing.assert_allclose(c, values, atol=1e-15)
+    for derivative in (v, a, j):
+        np.testing.assert_allclose(derivative, 0.0, atol=1e-8)  # rounding / h^3
+    general = bspline.interpolate_min_jerk(values + np.linspace(0, 1e-9, 20), H, periodic)
+    np.testing.assert_allclose(general, points, atol=1e-8)

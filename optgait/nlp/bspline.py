@@ -22,6 +22,7 @@ form reaches the same by letting the jerk cost drive it to zero.
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
@@ -73,14 +74,23 @@ def fit(position: Array, velocity: Array, h: float) -> Array:
     last node is zero. Used to bring an initial guess in the NLP's layout into spline form.
     """
     position = np.asarray(position, float)
+    velocity = np.asarray(velocity, float)
     n = position.shape[0]
-    pos = _operator(n, h, 0)
-    vel = _operator(n, h, 1)
-    jerk = _operator(n, h, 3)
-    rows = sp.vstack([pos, vel[[0]], vel[[n - 1]], jerk[[n - 1]]], format="csc")
-    rhs = np.vstack([position, velocity[[0]], velocity[[n - 1]],
-                     np.zeros((1, *position.shape[1:]))])
-    return np.asarray(spla.spsolve(rows, rhs)).reshape((n + 3, *position.shape[1:]))
+    weights = node_weights(h)
+    # The rows in the order first velocity, positions, last velocity, last jerk: row i then
+    # reads control points i - 3 .. i + 2, a band LAPACK solves in O(n).
+    lower, upper = 3, 2
+    band = np.zeros((lower + upper + 1, n + 3))
+    for c in range(WINDOW - 1):  # row k + 1: node k's position, from P_{k-1+c}
+        band[upper + 1 - c, c:c + n] = weights[0][c]
+    for i, node, coefs in ((0, 0, weights[1]), (n + 1, n - 1, weights[1]),
+                           (n + 2, n - 1, weights[3])):
+        for c in range(WINDOW):
+            if coefs[c] != 0.0:
+                band[upper + i - (node + c), node + c] = coefs[c]
+    rhs = np.concatenate([velocity[:1], position, velocity[-1:],
+                          np.zeros((1, *position.shape[1:]))])
+    return np.asarray(sla.solve_banded((lower, upper), band, rhs, check_finite=False))
 
 
 def interpolate_min_jerk(values: Array, h: float, periodic: bool) -> Array:
@@ -93,6 +103,8 @@ def interpolate_min_jerk(values: Array, h: float, periodic: bool) -> Array:
     """
     values = np.asarray(values, float)
     n = len(values)
+    if np.all(values == values[0]):  # a constant height: the constant spline, no jerk
+        return np.full(n + 3, values[0])
     pos = _operator(n, h, 0)
     jerk = _operator(n, h, 3)
     if periodic:
