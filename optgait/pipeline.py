@@ -55,7 +55,9 @@ class Outcome:
     def message(self) -> str:
         """One line for people."""
         if self.status == "solved":
-            return (f"solved in {self.result.iterations} iterations; objective "
+            coarse = (f" (after {self.result.coarse_iterations} on a coarse grid)"
+                      if self.result.coarse_iterations else "")
+            return (f"solved in {self.result.iterations} iterations{coarse}; objective "
                     f"{self.result.objective:.6g}")
         backend = {"ipopt": "Ipopt"}.get(self.result.solver, self.result.solver)
         parts = [f"{backend}: {self.result.return_status}"]
@@ -76,6 +78,7 @@ class Outcome:
             "verified": None if self.verification is None else bool(self.verification.ok),
             "message": self.message(),
             "solver": {"name": res.solver, "iterations": res.iterations,
+                       "coarse_iterations": res.coarse_iterations,
                        "return_status": res.return_status},
             "timing": {"build_s": self.nlp.build_s + res.setup_s, "solve_s": res.solve_s,
                        "nlp_build_s": self.nlp.build_s, "solver_setup_s": res.setup_s},
@@ -126,6 +129,9 @@ GLOSSARY: dict[str, str] = {
                                  "safety margins included, in that family's unit; negative "
                                  "means violated by that much ('margin' is the same number, "
                                  "kept for older readers)",
+    "solver.coarse_iterations": "banded backend: iterations of the solve on the coarse grid "
+                                "(solver.coarse_dt) that started this one, not counted in "
+                                "solver.iterations; its time is in timing.solve_s",
     "key_figures.*_margin_m": "distance to the physical limit (the sole's support polygon, "
                               "the stability annulus), before the safety margins are taken "
                               "off [m]",

@@ -137,6 +137,27 @@ def test_a_failing_compiler_leaves_the_functions_interpreted(
     assert not list(tmp_path.rglob("*.so"))
 
 
+def test_a_fine_grid_starts_from_the_coarse_solution() -> None:
+    """Eight times finer than ``solver.coarse_dt``, the solve starts from the coarse grid's
+    solution, refined exactly, and reaches the optimum of the start from the closed-form
+    guess; a given initial guess skips the coarse solve."""
+    path = ROOT / "problems" / "seed000_wap2_exo.toml"
+    base = {**TIGHT, "discretisation.dt": 0.0025, "solver.name": "banded"}
+    nlp = build_nlp(load_problem(path, base))
+    assert (nlp.layout.n - 1) % 8 == 0
+    warm = solve(nlp)
+    cold = solve(build_nlp(load_problem(path, {**base, "solver.coarse_dt": 0.0})))
+    assert warm.success and cold.success, (warm.return_status, cold.return_status)
+    assert warm.coarse_iterations > 0 and cold.coarse_iterations == 0
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-7)
+    com = nlp.layout.stage["com"]
+    np.testing.assert_allclose(nlp.layout.stage_matrix(warm.w)[com],
+                               nlp.layout.stage_matrix(cold.w)[com], atol=1e-6)
+    assert solve(nlp, w0=cold.w).coarse_iterations == 0
+    outcome = run(load_problem(path, base))
+    assert "coarse" in outcome.message()
+
+
 def test_pipeline_verifies_the_banded_walk() -> None:
     """``optgait solve`` with solver.name = "banded": checked and verified whole-body."""
     problem = load_problem(ROOT / "problems" / "seed002_biped14_walk.toml",

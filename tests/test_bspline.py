@@ -79,3 +79,28 @@ def test_constant_heights_give_the_constant_spline(periodic: bool) -> None:
         np.testing.assert_allclose(derivative, 0.0, atol=1e-8)  # rounding / h^3
     general = bspline.interpolate_min_jerk(values + np.linspace(0, 1e-9, 20), H, periodic)
     np.testing.assert_allclose(general, points, atol=1e-8)
+
+
+def test_refine_keeps_the_spline_and_evaluate_matches_the_nodes() -> None:
+    """A spline refined by an integer factor is the same function (checked between the coarse
+    knots against ``evaluate``), and ``evaluate`` at the knots is ``node_states``."""
+    rng = np.random.default_rng(5)
+    points = rng.standard_normal((23, 2))
+    c, v, _, _ = bspline.node_states(points, H)
+    knots = np.arange(20) * H
+    at_knots = bspline.evaluate(points, H, knots)
+    np.testing.assert_allclose(at_knots[0], c, atol=1e-12)
+    np.testing.assert_allclose(at_knots[1], v, atol=1e-9)
+    fine = bspline.refine(points, H, 5)
+    assert fine.shape == (19 * 5 + 4, 2)
+    fc, fv, fa, _ = bspline.node_states(fine, H / 5)
+    t = np.arange(19 * 5 + 1) * H / 5
+    between = bspline.evaluate(points, H, t)
+    np.testing.assert_allclose(fc, between[0], atol=1e-11)
+    np.testing.assert_allclose(fv, between[1], atol=1e-8)
+    # The acceleration too, from the second derivatives of the uniform cubic basis.
+    k = np.minimum(np.arange(len(t)) // 5, 18)
+    u = t / H - k
+    second = np.stack([1 - u, 3 * u - 2, 1 - 3 * u, u], axis=1) / H**2
+    ref_a = np.einsum("mi,mid->md", second, np.stack([points[k + i] for i in range(4)], axis=1))
+    np.testing.assert_allclose(fa, ref_a, atol=1e-6 * np.abs(ref_a).max())

@@ -32,6 +32,7 @@ relation, heights) carry a zero multiplier.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -40,11 +41,11 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from optgait.errors import SolveError
+from optgait.errors import ProblemError, SolveError
 from optgait.nlp import bspline, interior_point
-from optgait.nlp.build import Nlp
+from optgait.nlp.build import Nlp, build_nlp, structure_settings
 from optgait.nlp.compiled import compile_functions
-from optgait.problem import BoundaryKind, banded_unsupported
+from optgait.problem import BoundaryKind, banded_unsupported, validate
 
 if TYPE_CHECKING:
     from optgait.nlp.solve import SolverCache, SolverResult
@@ -320,7 +321,11 @@ class _Instance:
     """Rows of ``g`` behind the equalities ``A y = b``."""
 
 
-def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
+def _instance(nlp: Nlp, form: BandedForm, w0: Array, start: Array | None = None) -> _Instance:
+    """The spline form's numbers.
+
+    The initial spline is fitted to ``w0``, or is ``start``'s control points (n + 3, nb).
+    """
     layout, n, nb = nlp.layout, nlp.layout.n, form.nb
     p = nlp.p_value
     q = layout.node_param_matrix(p).T  # (N, nq)
@@ -330,14 +335,16 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array) -> _Instance:
     structure = interior_point.WindowStructure(n, nb)
     h = float(layout.global_param(p, "h"))
 
-    stage = layout.stage_matrix(w0)
-    points = bspline.fit(stage[layout.stage["com"]][:2].T, stage[layout.stage["com_vel"]][:2].T,
-                         h)
-    blocks = np.zeros((n + 3, nb))
-    blocks[:, :2] = points
-    if form.slack:
-        blocks[1:n + 1, 2] = np.maximum(stage[layout.stage["zmp_slack"]][0], 0.0)
-    y0 = blocks.ravel()
+    if start is not None:
+        y0 = start.ravel()
+    else:
+        stage = layout.stage_matrix(w0)
+        blocks = np.zeros((n + 3, nb))
+        blocks[:, :2] = bspline.fit(stage[layout.stage["com"]][:2].T,
+                                    stage[layout.stage["com_vel"]][:2].T, h)
+        if form.slack:
+            blocks[1:n + 1, 2] = np.maximum(stage[layout.stage["zmp_slack"]][0], 0.0)
+        y0 = blocks.ravel()
 
     lb = np.full((n, form.n_rows), -np.inf)
     ub = np.full((n, form.n_rows), np.inf)
@@ -439,18 +446,80 @@ def _stage_matrix(nlp: Nlp, form: BandedForm, y: Array, heights: Array) -> Array
     return stage
 
 
+def form_key(nlp: Nlp) -> tuple[object, ...]:
+    """What the node functions depend on (the key of the cached form).
+
+    The families and their rows, the optional variables and the switches, not the grid:
+    NLPs on other grids share the functions.
+    """
+    layout = nlp.layout
+    return ("banded", tuple((b.name, b.m) for b in nlp.blocks), nlp.rows.labels,
+            layout.stage.size, layout.node_params.size, layout.global_params.size,
+            structure_settings(nlp.problem), nlp.problem.solver.compile)
+
+
+MIN_COARSENING = 8
+"""The coarse start (``solver.coarse_dt``) needs a coarse grid at least this much coarser:
+it costs a build and a solve of its own. From 20 ms, fine iterations and total times
+(2026-12-13): seed 002 at 1 ms 33 -> 17 iterations, 4.2 -> 2.2 s; at 2 ms 25 -> 18, 1.38 ->
+1.09 s; at 4 ms (5x) 25 -> 23, no gain; seed 001 at 2 ms (10 iterations cold) 0.17 ->
+0.21 s."""
+
+
+def _coarse_start(nlp: Nlp, form: BandedForm,
+                  cache: SolverCache) -> tuple[Array, int] | None:
+    """Control points (n + 3, nb) from the problem solved on a coarser grid.
+
+    With the coarse solve's iterations; None where no coarse grid applies or its solve fails.
+    """
+    problem, layout = nlp.problem, nlp.layout
+    n = layout.n
+    h = float(layout.global_param(nlp.p_value, "h"))
+    coarse_dt = problem.solver.coarse_dt
+    factor = next((r for r in range(int(coarse_dt / h + 1e-9), MIN_COARSENING - 1, -1)
+                   if (n - 1) % r == 0), None)
+    if factor is None:
+        return None
+    coarse = dataclasses.replace(
+        problem, discretisation=dataclasses.replace(problem.discretisation, dt=factor * h),
+        solver=dataclasses.replace(problem.solver, coarse_dt=0.0))
+    try:
+        validate(coarse, "the coarse start")
+    except ProblemError:  # e.g. the coarse grid leaves a contact phase one interval
+        return None
+    coarse_nlp = build_nlp(coarse)
+    result = solve(coarse_nlp, cache)
+    if not result.success:
+        return None
+    stage = coarse_nlp.layout.stage_matrix(result.w)
+    points = bspline.fit(stage[coarse_nlp.layout.stage["com"]][:2].T,
+                         stage[coarse_nlp.layout.stage["com_vel"]][:2].T, factor * h)
+    start = np.zeros((n + 3, form.nb))
+    start[:, :2] = bspline.refine(points, factor * h, factor)
+    if form.slack:
+        coarse_t = np.arange(coarse_nlp.layout.n) * factor * h
+        start[1:n + 1, 2] = np.interp(np.arange(n) * h, coarse_t,
+                                      np.maximum(stage[layout.stage["zmp_slack"]][0], 0.0))
+    return start, result.iterations
+
+
 def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult:
-    """Solve ``nlp`` in spline form; the result reads like the Ipopt path's."""
+    """Solve ``nlp`` in spline form; the result reads like the Ipopt path's.
+
+    Without ``w0``, on a grid fine enough for ``solver.coarse_dt``, the solve starts from the
+    problem's solution on the coarse grid (counted in ``solve_s``), else from the problem's
+    closed-form guess.
+    """
     from optgait.nlp.solve import SolverResult
 
     reason = banded_unsupported(nlp.problem)
     if reason is not None:
         raise SolveError(f"solver.name = 'banded': {reason[0]} {reason[1]}")
-    form, setup_s = cache.get_or_create(("banded", nlp.structure_key(),
-                                         nlp.problem.solver.compile),
-                                        lambda: BandedForm.create(nlp))
+    form, setup_s = cache.get_or_create(form_key(nlp), lambda: BandedForm.create(nlp))
     start = time.perf_counter()
-    inst = _instance(nlp, form, nlp.w0 if w0 is None else w0)
+    coarse = _coarse_start(nlp, form, cache) if w0 is None else None
+    inst = _instance(nlp, form, nlp.w0 if w0 is None else w0,
+                     None if coarse is None else coarse[0])
     options = nlp.problem.solver
     result = interior_point.solve(inst.problem, inst.y0, interior_point.Options(
         tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
@@ -470,4 +539,4 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
     return SolverResult(w=w, objective=result.objective, lam_g=lam_g, success=success,
                         infeasible=False, return_status=result.status,
                         iterations=result.iterations, setup_s=setup_s, solve_s=solve_s,
-                        solver="banded")
+                        solver="banded", coarse_iterations=0 if coarse is None else coarse[1])

@@ -60,6 +60,35 @@ def node_states(points: Array, h: float) -> tuple[Array, Array, Array, Array]:
     return out[0], out[1], out[2], out[3]
 
 
+def evaluate(points: Array, h: float, t: Array) -> tuple[Array, Array]:
+    """Position and velocity (m, ...) of the spline ``points`` at times ``t`` (m,).
+
+    The knots are at ``k h``; ``t`` lies in ``[0, (n - 1) h]``.
+    """
+    n = points.shape[0] - 3
+    k = np.clip(np.floor(np.asarray(t, float) / h).astype(np.int64), 0, n - 1)
+    u = np.asarray(t, float) / h - k
+    basis = np.stack([(1 - u) ** 3, 3 * u**3 - 6 * u**2 + 4, -3 * u**3 + 3 * u**2 + 3 * u + 1,
+                      u**3], axis=1) / 6.0
+    slope = np.stack([-3 * (1 - u) ** 2, 9 * u**2 - 12 * u, -9 * u**2 + 6 * u + 3,
+                      3 * u**2], axis=1) / (6.0 * h)
+    win = np.stack([points[k + i] for i in range(WINDOW)], axis=1)  # (m, 4, ...)
+    return (np.einsum("mi,mi...->m...", basis, win), np.einsum("mi,mi...->m...", slope, win))
+
+
+def refine(points: Array, h: float, factor: int) -> Array:
+    """The same spline (knots ``k h``) on the grid ``h / factor``: its control points there.
+
+    Exact on the grid's span: the coarse knots are fine knots, so the coarse spline lies in
+    the fine spline space (the fine one's last node jerk, beyond the end, is set to zero).
+    """
+    n = points.shape[0] - 3
+    fine = h / factor
+    t = np.arange((n - 1) * factor + 1) * fine
+    position, velocity = evaluate(points, h, t)
+    return fit(position, velocity, fine)
+
+
 def _operator(n: int, h: float, row: int) -> sp.csr_matrix:
     """The sparse (n, n + 3) map from control points to one node quantity (0: position...)."""
     w = node_weights(h)[row]

@@ -48,6 +48,9 @@ class SolverResult:
     solve_s: float
     """Time inside the solver call [s]."""
     solver: str = "ipopt"
+    coarse_iterations: int = 0
+    """Iterations of the coarse solve that gave the initial guess (``solver.coarse_dt``, banded
+    backend; 0: none)."""
 
 
 def ipopt_options(options: Solver) -> dict[str, Any]:
