@@ -571,9 +571,18 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
         if factor is not None:
             dy, dnu = factor.solve(rhs, eq_rhs)
             probe = dy[:, 0]
-            if not augmented or not probe.any() or _curvature(
-                    st, ev.newton, diagonal, system.stiff, system.weight,
-                    probe) > 1e-12 * float(probe @ probe):
+            if not augmented or not probe.any():
+                return factor, trial, dy, dnu
+            # probe^T K probe, first from the solve itself (K probe = rhs - A^T nu), then,
+            # where that is not clearly positive, from the node blocks. The two agree in exact
+            # arithmetic; on the 1 ms grid they agree to 1e-6 (relative) in the first
+            # iterations and disagree even in sign once the curvature is down to 1e-8 (both
+            # sum terms of order 1e15 w |S probe|^2): a step either calls positive is taken.
+            threshold = 1e-12 * float(probe @ probe)
+            from_solve = float(probe @ rhs[:, 0]) - (
+                float(eq_rhs[:, 0] @ dnu[:, 0]) if len(system.eq) else 0.0)
+            if from_solve > threshold or _curvature(
+                    st, ev.newton, diagonal, system.stiff, system.weight, probe) > threshold:
                 return factor, trial, dy, dnu
         trial = 1e-4 if trial == 0.0 else 8.0 * trial
     return None, trial, dy, dnu
@@ -638,16 +647,26 @@ class _Newton:
 
         The predictor's residual is ``s lam``.
         """
-        s, lam = self.s, self.lam
-        rhs = -self.rd - self.st.scatter(self.rows.jt((rc + lam * self.rp) / s, self.jac_t))
+        weights = self.lam * self.rp
+        weights += rc
+        weights /= self.s
+        rhs = self.st.scatter(self.rows.jt(weights, self.jac_t))
+        rhs += self.rd
+        np.negative(rhs, out=rhs)
         rhs[self.fixed] = 0.0
         return rhs
 
     def steps(self, dy: Array, rc: Array) -> tuple[Array, Array]:
         """Steps of s and lam that go with the step ``dy`` for the residual ``rc``."""
         dc = (self.st.gather(dy)[:, None, :] @ self.jac_t)[:, 0, :]
-        ds = self.rows.sign * np.take(dc, self.rows.index) + self.rp
-        return ds, -(rc + self.lam * ds) / self.s
+        ds = np.take(dc, self.rows.index)
+        ds *= self.rows.sign
+        ds += self.rp
+        dl = self.lam * ds
+        dl += rc
+        dl /= self.s
+        np.negative(dl, out=dl)
+        return ds, dl
 
 
 def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> Result:
