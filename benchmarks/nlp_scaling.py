@@ -48,7 +48,7 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
     if free_height:
         overrides["constraints.com_height.enabled"] = False
     problem = load_problem(PROBLEM, overrides)
-    build, setup, solve_s, iters, status = [], [], [], [], ""
+    build, setup, solve_s, iters, coarse, status = [], [], [], [], [], ""
     nodes, objective = 0, float("nan")
     for _ in range(repeats):
         start = time.perf_counter()
@@ -59,6 +59,7 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
         setup.append(result.setup_s)
         solve_s.append(result.solve_s)
         iters.append(result.iterations)
+        coarse.append(result.coarse_iterations)
         status = result.return_status
         nodes = nlp.layout.n
         objective = result.objective
@@ -66,6 +67,7 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
     return {"dt_s": dt, "nodes": nodes, "build_s": statistics.median(build),
             "setup_s": statistics.median(setup), "solve_s": statistics.median(solve_s),
             "total_s": statistics.median(total), "iterations": statistics.median(iters),
+            "coarse_iterations": statistics.median(coarse),
             "status": status, "assembled_derivatives": assembled, "repeats": repeats,
             "solver": solver, "variant": "free height" if free_height else "prescribed height",
             "jit": jit, "objective": objective}

@@ -44,6 +44,12 @@ def render_compare_planners(data: dict[str, Any]) -> str:
     return machine_line(data) + "\n\n" + compare_planners.markdown(data)
 
 
+def _iterations(row: dict[str, Any]) -> str:
+    """Iterations, with those of a coarse start (``solver.coarse_dt``) after a plus."""
+    coarse = row.get("coarse_iterations") or 0
+    return f"{row['iterations']:.0f}" + (f" + {coarse:.0f} coarse" if coarse else "")
+
+
 def render_nlp_scaling(data: dict[str, Any]) -> str:
     """Every backend on every grid, with the speed-up over Ipopt on the same grid."""
     head = ("| dt [ms] | nodes | solver | CoM height | derivatives | build [s] | setup [s] "
@@ -61,13 +67,16 @@ def render_nlp_scaling(data: dict[str, Any]) -> str:
         lines.append(
             f"| {1e3 * r['dt_s']:g} | {r['nodes']:,} | {r['solver']} | {r['variant'].split()[0]} "
             f"| {kind} | {r['build_s']:.3f} | {r['setup_s']:.3f} | {r['solve_s']:.3f} "
-            f"| {r['total_s']:.3f} | {r['iterations']:.0f} | "
+            f"| {r['total_s']:.3f} | {_iterations(r)} | "
             + (f"{objective:.9g}" if objective is not None else "") + " | "
             + (f"{speedup:.1f}x" if speedup is not None else "") + " |")
     lines.append("")
     lines.append(f"Medians of {max(r['repeats'] for r in data['rows'])} runs (one above "
                  "4,001 nodes for Ipopt); 'vs Ipopt' is Ipopt's total time (assembled "
-                 "derivatives, prescribed height) over the row's on the same grid.")
+                 "derivatives, prescribed height) over the row's on the same grid. "
+                 "'+ n coarse': the banded backend's start from the problem solved on a "
+                 "20 ms grid (solver.coarse_dt), whose build and solve are in the row's "
+                 "solve time.")
     return "\n".join(lines)
 
 
@@ -78,7 +87,7 @@ def render_scaling(data: dict[str, Any]) -> str:
              "| ms per iteration |", "| --- | --- |" + " ---: |" * 6]
     for r in data["rows"]:
         lines.append(f"| {r['sweep']} | {r['solver']} | {r['n_steps']} | {1e3 * r['dt_s']:g} "
-                     f"| {r['nodes']:,} | {r['total_s']:.3f} | {r['iterations']:.0f} "
+                     f"| {r['nodes']:,} | {r['total_s']:.3f} | {_iterations(r)} "
                      f"| {1e3 * r['per_iteration_s']:.1f} |")
     lines += ["", "| sweep | solver | CoM height | quantity | exponent | points |",
               "| --- | --- | --- | --- | ---: | ---: |"]

@@ -61,7 +61,7 @@ def measure(n_steps: int, dt: float, solver: str, repeats: int,
     if free_height:
         overrides["constraints.com_height.enabled"] = False
     problem = load_problem(PROBLEM, overrides)
-    build, setup, solve_s, iters, statuses = [], [], [], [], []
+    build, setup, solve_s, iters, coarse, statuses = [], [], [], [], [], []
     nodes = 0
     for _ in range(repeats):
         start = time.perf_counter()
@@ -72,6 +72,7 @@ def measure(n_steps: int, dt: float, solver: str, repeats: int,
         setup.append(result.setup_s)
         solve_s.append(result.solve_s)
         iters.append(result.iterations)
+        coarse.append(result.coarse_iterations)
         statuses.append(result.return_status)
         nodes = nlp.layout.n
     total = [b + s + v for b, s, v in zip(build, setup, solve_s, strict=True)]
@@ -80,7 +81,7 @@ def measure(n_steps: int, dt: float, solver: str, repeats: int,
             "n_steps": n_steps, "dt_s": dt, "nodes": nodes,
             "build_s": statistics.median(build), "setup_s": statistics.median(setup),
             "solve_s": statistics.median(solve_s), "total_s": statistics.median(total),
-            "iterations": iterations,
+            "iterations": iterations, "coarse_iterations": statistics.median(coarse),
             "per_iteration_s": statistics.median(solve_s) / max(iterations, 1),
             "status": statuses[-1], "all_solved": all(s == statuses[0] for s in statuses)
             and statuses[0] in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),

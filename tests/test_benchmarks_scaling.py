@@ -63,8 +63,10 @@ def test_figure_and_printout(smoke: tuple[str, dict, Path]) -> None:
     assert "exponent" in stdout and "nodes" in stdout
 
 
-def test_fit_needs_two_points() -> None:
+def test_fit_needs_two_points(monkeypatch: pytest.MonkeyPatch) -> None:
     import importlib.util
+
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))  # for its ``_common``
 
     spec = importlib.util.spec_from_file_location("scaling", ROOT / "benchmarks" / "scaling.py")
     assert spec is not None and spec.loader is not None
