@@ -46,6 +46,8 @@ def nlp_rows(nlp: Any, w: np.ndarray) -> np.ndarray:
     # Rest-to-rest with D > 0: the spline form fixes the heights' free end conditions to the
     # least-jerk spline, Ipopt chooses them (here the same, to 2e-14 m; objective 4e-6).
     ("seed001_human_like", 0.02, {"constraints.boundary.kind": "rest_to_rest"}, 1e-5),
+    # The ZMP margin reward adds a slack per node (a third variable per control point).
+    ("seed001_human_like", 0.02, {"objective.zmp_margin": 0.5}, 1e-6),
 ])
 def test_same_optimum_as_ipopt(name: str, dt: float, extra: dict[str, Any], rel: float) -> None:
     """Rest-to-rest and periodic walks, with and without vertical motion (D > 0)."""

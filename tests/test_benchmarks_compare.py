@@ -77,8 +77,10 @@ def test_stress_cases_separate_the_planners(smoke: tuple[dict, str, Path]) -> No
     assert high["preview"]["metrics"]["stability_margin_m"] < -0.01
     assert "stability_circle" in high["preview"]["violated"]
     low = cases["wap2_low_mu"]
-    assert low["nlp"]["metrics"]["friction_usage_point_mass"] <= 1.0 + 1e-6
-    assert low["banded"]["metrics"]["friction_usage_point_mass"] <= 1.0 + 1e-6
+    # The cone row is |f_t|^2 - mu^2 f_n^2 <= 0 in units of the weight, held to the solver's
+    # 1e-7: at mu = 0.08 that allows a usage of 1 + 1e-7 / (2 mu^2) = 1 + 8e-6.
+    assert low["nlp"]["metrics"]["friction_usage_point_mass"] <= 1.0 + 1e-5
+    assert low["banded"]["metrics"]["friction_usage_point_mass"] <= 1.0 + 1e-5
     assert low["preview"]["metrics"]["friction_usage_point_mass"] > 1.05
     assert "friction" in low["preview"]["violated"]
 

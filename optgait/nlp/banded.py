@@ -491,15 +491,16 @@ def _coarse_start(nlp: Nlp, form: BandedForm,
     result = solve(coarse_nlp, cache)
     if not result.success:
         return None
-    stage = coarse_nlp.layout.stage_matrix(result.w)
-    points = bspline.fit(stage[coarse_nlp.layout.stage["com"]][:2].T,
-                         stage[coarse_nlp.layout.stage["com_vel"]][:2].T, factor * h)
+    coarse_layout = coarse_nlp.layout
+    stage = coarse_layout.stage_matrix(result.w)
+    points = bspline.fit(stage[coarse_layout.stage["com"]][:2].T,
+                         stage[coarse_layout.stage["com_vel"]][:2].T, factor * h)
     start = np.zeros((n + 3, form.nb))
     start[:, :2] = bspline.refine(points, factor * h, factor)
     if form.slack:
-        coarse_t = np.arange(coarse_nlp.layout.n) * factor * h
-        start[1:n + 1, 2] = np.interp(np.arange(n) * h, coarse_t,
-                                      np.maximum(stage[layout.stage["zmp_slack"]][0], 0.0))
+        coarse_t = np.arange(coarse_layout.n) * factor * h
+        start[1:n + 1, 2] = np.interp(np.arange(n) * h, coarse_t, np.maximum(
+            stage[coarse_layout.stage["zmp_slack"]][0], 0.0))
     return start, result.iterations
 
 

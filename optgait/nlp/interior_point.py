@@ -59,15 +59,6 @@ angles), the centring target is held at the violation. On the seed 002 walk at 1
 (iterations, with an earlier stopping test): never 300+ (stalled), always 54, above 0.01: 22,
 above 0.1: 22."""
 
-CHOLESKY_SHIFT = 1e-10
-"""When the Jacobi-scaled Cholesky factorisation fails, it is tried once more with this added
-to the scaled (unit) diagonal before the regularisation grows: near the optimum the barrier
-terms of the active rows make the scaled matrix singular to rounding, which the growing
-absolute regularisation of the unscaled diagonal cured only at 1 to 4e3 (decrement and step
-then computed with that shift). On the seed 002 walk at 10 ms:
-31 factorisations for 19 iterations without it, 23 with it, the objective the same to
-3e-8 (relative)."""
-
 MU_INIT = 0.01
 """Initial complementarity ``s lam`` of every row (Ipopt's ``mu_init`` is 0.1). Iterations on
 the seed 002 walk at 10 and 5 ms, seed 000 and seed 001 at 10 ms and seed 002 at 40 ms: 19,
@@ -240,9 +231,7 @@ class _Equalities:
 class _CholeskyFactor(_Equalities):
     """Banded Cholesky of ``K`` (Jacobi-scaled) and the Schur complement of the equalities."""
 
-    def __init__(self, st: WindowStructure, upper: Array, diagonal: Array, eq: Array,
-                 shift: float = 0.0) -> None:
-        """``shift`` is added to the scaled matrix's unit diagonal."""
+    def __init__(self, st: WindowStructure, upper: Array, diagonal: Array, eq: Array) -> None:
         band = st.band(upper)
         band[-1] += diagonal
         width = band.shape[0]
@@ -252,7 +241,6 @@ class _CholeskyFactor(_Equalities):
         for k in range(width):
             off = width - 1 - k
             band[k, off:] *= self.d[: len(self.d) - off] * self.d[off:]
-        band[-1] += shift
         self.chol = sla.cholesky_banded(band, lower=False, check_finite=False)
         self._factor_equalities(eq, sla.cho_factor, sla.cho_solve)
 
@@ -561,11 +549,7 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
             if system.augmented is not None:
                 factor = _AugmentedFactor(system.augmented, ev.newton, diagonal, system.eq)
             else:
-                try:
-                    factor = _CholeskyFactor(st, ev.newton, diagonal, system.eq)
-                except np.linalg.LinAlgError:
-                    factor = _CholeskyFactor(st, ev.newton, diagonal, system.eq,
-                                             CHOLESKY_SHIFT)
+                factor = _CholeskyFactor(st, ev.newton, diagonal, system.eq)
         except np.linalg.LinAlgError:
             factor = None
         if factor is not None:
