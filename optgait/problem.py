@@ -389,11 +389,11 @@ class Solver:
     warm_start: WarmStart = WarmStart.LIP
     """Initial guess."""
     coarse_dt: float = _num(0.02, "s", ge=0.0)
-    """``solver.name = 'banded'`` only: on a grid at least four times finer than this, the
-    problem is first solved on the coarser grid (this step, rounded so that it divides the
-    walk into whole intervals of the fine grid) and the fine solve starts from that
-    solution, refined exactly onto the fine grid, instead of the closed-form guess; 0 turns
-    it off. Ignored when an initial guess is given."""
+    """``solver.name = 'banded'`` only: on a grid at least eight times finer than this, the
+    problem is first solved on a coarser grid (a whole number of fine intervals near this
+    step that divides the walk; without one, no coarse start) and the fine solve starts
+    from that solution, refined exactly onto the fine grid, instead of the closed-form
+    guess; 0 turns it off. Ignored when an initial guess is given (``--warm-start``)."""
     compile: bool = True
     """``solver.name = 'banded'`` only: compile its node functions with the system C compiler
     (once per machine, cached under ``$OPTGAIT_CACHE_DIR`` or ``~/.cache/optgait``); false,

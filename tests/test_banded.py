@@ -46,8 +46,13 @@ def nlp_rows(nlp: Any, w: np.ndarray) -> np.ndarray:
     # Rest-to-rest with D > 0: the spline form fixes the heights' free end conditions to the
     # least-jerk spline, Ipopt chooses them (here the same, to 2e-14 m; objective 4e-6).
     ("seed001_human_like", 0.02, {"constraints.boundary.kind": "rest_to_rest"}, 1e-5),
-    # The ZMP margin reward adds a slack per node (a third variable per control point).
+    # The ZMP margin reward adds a slack per node (a third variable per control point), on a
+    # periodic walk and on a rest-to-rest one (whose end rows are eliminated). On the second
+    # the banded solve stops 8e-8 above Ipopt's objective, which nets the reward against the
+    # tracking (0.0116: 7e-6 relative), with the CoM 2e-7 m apart; so did the code before the
+    # elimination (the decrement's blind spot for nearly active rows, interior_point.solve).
     ("seed001_human_like", 0.02, {"objective.zmp_margin": 0.5}, 1e-6),
+    ("seed002_biped14_walk", 0.04, {"objective.zmp_margin": 0.5}, 1e-5),
 ])
 def test_same_optimum_as_ipopt(name: str, dt: float, extra: dict[str, Any], rel: float) -> None:
     """Rest-to-rest and periodic walks, with and without vertical motion (D > 0)."""
@@ -156,8 +161,24 @@ def test_a_fine_grid_starts_from_the_coarse_solution() -> None:
     np.testing.assert_allclose(nlp.layout.stage_matrix(warm.w)[com],
                                nlp.layout.stage_matrix(cold.w)[com], atol=1e-6)
     assert solve(nlp, w0=cold.w).coarse_iterations == 0
+    assert solve(build_nlp(load_problem(path, base), warm=cold.w)).coarse_iterations == 0
     outcome = run(load_problem(path, base))
     assert "coarse" in outcome.message()
+
+
+def test_small_chunks_give_the_same_solution(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The node functions called in 58 chunks of 7 nodes (401 nodes, 5 of them padding)
+    instead of 2 of 201: the same solution to the last bit."""
+    from optgait.nlp import banded
+
+    problem = load_problem(ROOT / "problems" / "seed002_biped14_walk.toml",
+                           {"discretisation.dt": 0.04, "solver.name": "banded"})
+    whole = solve(build_nlp(problem))
+    monkeypatch.setattr(banded, "CHUNK", 7)
+    chunked = solve(build_nlp(problem))
+    assert whole.success and chunked.success
+    assert chunked.iterations == whole.iterations
+    np.testing.assert_array_equal(chunked.w, whole.w)
 
 
 def test_pipeline_verifies_the_banded_walk() -> None:

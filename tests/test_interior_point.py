@@ -199,3 +199,101 @@ def test_curved_rows_match_slsqp() -> None:
     assert result.objective == pytest.approx(ref.fun, rel=1e-8)
     # Every target lies outside the disc: every row is active, with a positive multiplier.
     assert np.all(result.lam[:, 0] > 1e-3)
+
+
+def _dense_of_blocks(st: ip.WindowStructure, upper: np.ndarray) -> np.ndarray:
+    """The sum of the per-node symmetric blocks (upper triangles row by row), dense."""
+    rows, cols = np.triu_indices(st.width)
+    H = np.zeros((st.n_vars, st.n_vars))
+    for k in range(st.n_nodes):
+        block = np.zeros((st.width, st.width))
+        block[rows, cols] = upper[k]
+        block[cols, rows] = upper[k]
+        sl = slice(k * st.nb, k * st.nb + st.width)
+        H[sl, sl] += block
+    return H
+
+
+@pytest.mark.parametrize("nb", [1, 2, 3])
+def test_substitution_transforms_like_the_dense_chain_rule(nb: int) -> None:
+    """With several variables per block (nb = 3 is the gait with its ZMP slack), rows on some
+    of them at both ends: the transformed gradients, Jacobians and Newton blocks are the
+    dense chain rule through ``y = T z + e``, and the multipliers make the gradient
+    stationary at the eliminated variables."""
+    n = 9
+    st = ip.WindowStructure(n, nb)
+    rows = []
+    specs = [(VELOCITY, 0), (ACCELERATION, 0)] + ([(VELOCITY, nb - 1)] if nb > 1 else [])
+    for first in (0, (n - 1) * nb):  # node 0's and node n-1's first three blocks
+        for coefs, var in specs:
+            row = np.zeros(st.n_vars)
+            row[first + var:first + var + 3 * nb:nb] = coefs
+            rows.append(row)
+    A = np.array(rows)
+    b = np.random.default_rng(1).standard_normal(len(A))
+    sub = ip._Substitution(st, A, b)
+    assert len(sub.rest) == 0 and len(sub.groups) == 2
+    # T and e of y = T z + e, numerically from expand (it is affine).
+    e = sub.expand(np.zeros(st.n_vars))
+    T = np.column_stack([sub.expand(np.eye(st.n_vars)[j]) - e for j in range(st.n_vars)])
+    np.testing.assert_allclose(A @ e, b, atol=1e-12)
+    np.testing.assert_allclose(A @ T, 0.0, atol=1e-12)
+    rng = np.random.default_rng(2)
+    width = st.width
+    grad = rng.standard_normal((n, width))
+    jac = rng.standard_normal((n, 2, width))
+    sym = rng.standard_normal((n, width, width))
+    newton = _upper(sym + sym.transpose(0, 2, 1))
+    ev = ip.Evaluation(f=np.zeros(n), r=np.zeros((n, 2)), jac=jac.copy(),
+                       grad_lagrangian=grad.copy(), newton=newton.copy())
+    sub.transform(ev)
+    H_y = _dense_of_blocks(st, newton)
+    np.testing.assert_allclose(_dense_of_blocks(st, ev.newton), T.T @ H_y @ T, atol=1e-9)
+    np.testing.assert_allclose(st.scatter(ev.grad_lagrangian), T.T @ st.scatter(grad),
+                               atol=1e-9)
+    for k in range(n):  # each row's Jacobian through the node's own map
+        J_y = np.zeros((2, st.n_vars))
+        J_y[:, k * nb:k * nb + width] = jac[k]
+        J_z = np.zeros((2, st.n_vars))
+        J_z[:, k * nb:k * nb + width] = ev.jac[k]
+        np.testing.assert_allclose(J_z, J_y @ T, atol=1e-9)
+    # Stationarity at the eliminated variables with the recovered multipliers.
+    nu = sub.multipliers(np.zeros(0), len(A))
+    np.testing.assert_allclose((st.scatter(grad) + A.T @ nu)[sub.elim], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("nb", [1, 2, 3])
+def test_augmented_factor_solves_the_folded_system(nb: int) -> None:
+    """Banded LU of ``[[K0, sqrt(w) S^T], [sqrt(w) S, -I]]`` with a Schur complement for one
+    equality row solves the dense KKT system of ``K0 + S^T diag(w) S`` (stiff weights 1e9
+    beside blocks of order 1, as the jerk beside the tracking)."""
+    n = 11
+    st = ip.WindowStructure(n, nb)
+    rng = np.random.default_rng(3)
+    width = st.width
+    half = rng.standard_normal((n, width, width))
+    blocks = half @ half.transpose(0, 2, 1) / width + 0.1 * np.eye(width)
+    stiff = np.zeros((n, 2, width))
+    stiff[:, 0, 0::nb] = [-1.0, 3.0, -3.0, 1.0]  # a third difference of the first variable
+    stiff[:, 1, nb - 1::nb] = [1.0, -2.0, 1.0, 0.0]
+    weight = np.column_stack([np.full(n, 1e9), rng.uniform(1.0, 2.0, n)])
+    diagonal = np.zeros(st.n_vars)
+    diagonal[::5] = 0.5  # as the held variables' unit diagonal and the regularisation enter
+    eq = np.zeros((1, st.n_vars))
+    eq[0, 0] = eq[0, -1] = 1.0
+    layout = ip._AugmentedLayout(st, stiff, weight)
+    factor = ip._AugmentedFactor(layout, _upper(blocks), diagonal, eq)
+    # The reference: the same system with the auxiliaries u = sqrt(w) S y, dense (the folded
+    # matrix K0 + S^T W S is too ill-conditioned for a dense solve to be a reference).
+    K0 = _dense_of_blocks(st, _upper(blocks)) + np.diag(diagonal)
+    S = np.zeros((2 * n, st.n_vars))
+    for k in range(n):
+        S[2 * k:2 * k + 2, k * nb:k * nb + width] = np.sqrt(weight[k])[:, None] * stiff[k]
+    kkt = np.block([[K0, S.T, eq.T], [S, -np.eye(2 * n), np.zeros((2 * n, 1))],
+                    [eq, np.zeros((1, 2 * n + 1))]])
+    rhs = rng.standard_normal((st.n_vars, 2))
+    eq_rhs = rng.standard_normal((1, 2))
+    dy, dnu = factor.solve(rhs, eq_rhs)
+    ref = np.linalg.solve(kkt, np.vstack([rhs, np.zeros((2 * n, 2)), eq_rhs]))
+    np.testing.assert_allclose(dy, ref[:st.n_vars], rtol=1e-7, atol=1e-10)
+    np.testing.assert_allclose(dnu, ref[-1:], rtol=1e-7, atol=1e-10)

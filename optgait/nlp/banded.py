@@ -28,6 +28,14 @@ and seed 001 made rest-to-rest, Ipopt's heights equal the least-jerk spline's to
 the objectives differ by 7e-7 and 4e-6 (relative). The result reads like Ipopt's, with the
 constraint multipliers in the NLP's row order; rows that hold by construction (gaps, ZMP
 relation, heights) carry a zero multiplier.
+
+On fine grids the solve starts from the same problem solved on a coarse grid
+(``solver.coarse_dt``, :func:`_coarse_start`), not from the closed-form guess. The NLP is not
+convex (the stability circle's reach and hip rows), and which of its nearby local optima a
+solve reaches depends on the start and even on rounding. On the seed 002 walk at 1 ms (every
+row satisfied in each case): the cold start 0.3071847 (0.3071831 to 0.3071962 with earlier
+versions of this code), the coarse start from 20 ms 0.3071958, from 10, 40 and 80 ms
+0.3072109, 0.3072251 and 0.3075954; Ipopt 0.3072464.
 """
 
 from __future__ import annotations
@@ -214,15 +222,16 @@ evaluations take 0.5 s), so one map of this many nodes is called over the grid i
 class _Evaluator:
     """Calls the node functions on NumPy arrays without copies (CasADi buffers), in chunks.
 
-    Every array is padded to whole chunks; the padding nodes repeat the last node's inputs
-    (with zero multipliers) and their outputs are never read.
+    The chunks are of equal size, at most :data:`CHUNK` nodes, and the arrays are padded to
+    whole chunks (fewer padding nodes than chunks): the padding nodes take the last node's
+    parameters, zero windows and zero multipliers, and their outputs are never read.
     """
 
     def __init__(self, form: BandedForm, q: Array, zn: Array, zg: Array, n: int) -> None:
         self.n, self.m, self.width = n, form.n_rows, bspline.WINDOW * form.nb
         width, m = self.width, self.m
-        chunk = min(CHUNK, n)
-        chunks = -(-n // chunk)
+        chunks = -(-n // CHUNK)
+        chunk = -(-n // chunks)
         pad = chunks * chunk
 
         def padded(rows: Array) -> Array:
@@ -475,9 +484,10 @@ def _coarse_start(nlp: Nlp, form: BandedForm,
     problem, layout = nlp.problem, nlp.layout
     n = layout.n
     h = float(layout.global_param(nlp.p_value, "h"))
-    coarse_dt = problem.solver.coarse_dt
-    factor = next((r for r in range(int(coarse_dt / h + 1e-9), MIN_COARSENING - 1, -1)
-                   if (n - 1) % r == 0), None)
+    # The coarse step: a whole number of fine intervals near coarse_dt that divides the walk
+    # (h is the target dt stretched so that the grid spans the walk exactly, hence round).
+    factor = next((r for r in range(round(problem.solver.coarse_dt / h), MIN_COARSENING - 1,
+                                    -1) if (n - 1) % r == 0), None)
     if factor is None:
         return None
     coarse = dataclasses.replace(
@@ -488,7 +498,10 @@ def _coarse_start(nlp: Nlp, form: BandedForm,
     except ProblemError:  # e.g. the coarse grid leaves a contact phase one interval
         return None
     coarse_nlp = build_nlp(coarse)
-    result = solve(coarse_nlp, cache)
+    try:
+        result = solve(coarse_nlp, cache)
+    except SolveError:
+        return None
     if not result.success:
         return None
     coarse_layout = coarse_nlp.layout
@@ -507,9 +520,10 @@ def _coarse_start(nlp: Nlp, form: BandedForm,
 def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult:
     """Solve ``nlp`` in spline form; the result reads like the Ipopt path's.
 
-    Without ``w0``, on a grid fine enough for ``solver.coarse_dt``, the solve starts from the
-    problem's solution on the coarse grid (counted in ``solve_s``), else from the problem's
-    closed-form guess.
+    Without an initial guess (``w0``, or one given to :func:`optgait.nlp.build.build_nlp`),
+    on a grid fine enough for ``solver.coarse_dt``, the solve starts from the problem's
+    solution on the coarse grid (counted in ``solve_s`` and in ``solver.max_wall_time``),
+    else from the closed-form guess.
     """
     from optgait.nlp.solve import SolverResult
 
@@ -518,13 +532,15 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
         raise SolveError(f"solver.name = 'banded': {reason[0]} {reason[1]}")
     form, setup_s = cache.get_or_create(form_key(nlp), lambda: BandedForm.create(nlp))
     start = time.perf_counter()
-    coarse = _coarse_start(nlp, form, cache) if w0 is None else None
+    coarse = (_coarse_start(nlp, form, cache) if w0 is None and not nlp.warm_started
+              else None)
     inst = _instance(nlp, form, nlp.w0 if w0 is None else w0,
                      None if coarse is None else coarse[0])
     options = nlp.problem.solver
     result = interior_point.solve(inst.problem, inst.y0, interior_point.Options(
         tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
-        max_wall_time=options.max_wall_time, print_level=options.print_level))
+        max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
+        print_level=options.print_level))
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)
     lam_g = np.zeros(len(nlp.lbg))

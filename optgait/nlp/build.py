@@ -85,6 +85,9 @@ class Nlp:
     """Per-family node functions, for the assembled derivatives."""
     build_s: float = field(default=0.0)
     """Wall time to build [s]."""
+    warm_started: bool = False
+    """``w0`` is a given initial guess (``build_nlp(..., warm=...)``), not the closed-form
+    one."""
 
     @cached_property
     def _graph(self) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
@@ -236,6 +239,7 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
     p_value = layout.pack_params(_node_params(problem, schedule, layout, zmp_ref),
                                  _global_params(problem, schedule))
     lbw, ubw = _variable_bounds(problem, layout)
+    warm_started = warm is not None
     if warm is None:
         warm = initial_guess(problem, schedule, layout, zmp_ref)
     rows_info = RowInfo(tuple(fam_names), tuple(label_names),
@@ -246,7 +250,7 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                lbg=np.concatenate(lbg),
                ubg=np.concatenate(ubg), p_value=p_value, w0=np.clip(warm, lbw, ubw),
                zmp_ref=zmp_ref, rows=rows_info, blocks=tuple(blocks),
-               build_s=time.perf_counter() - start)
+               build_s=time.perf_counter() - start, warm_started=warm_started)
 
 
 def zmp_reference(problem: GaitProblem, schedule: Schedule) -> Array:

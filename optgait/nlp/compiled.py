@@ -33,6 +33,10 @@ FLAGS = ("-O2", "-fPIC", "-shared", "-w")
 faster than CasADi's virtual machine (``benchmarks/nlp_scaling.py``)."""
 
 
+CODEGEN = {"with_header": False}
+"""CasADi code-generator options (part of the library's key)."""
+
+
 def _private_dir(path: Path) -> Path | None:
     """``path`` created if needed, if it is a directory this user owns and can write."""
     try:
@@ -86,12 +90,13 @@ def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.
     # hashing those is four times faster than generating the source (7 ms for the banded
     # backend's functions), which only a build needs.
     key = hashlib.sha256("\n".join([ca.CasadiMeta.version(), *cc, *FLAGS, platform.machine(),
-                                    sys.platform, name, *(f.serialize() for f in functions)]
+                                    sys.platform, name, repr(sorted(CODEGEN.items())),
+                                    *(f.serialize() for f in functions)]
                                    ).encode()).hexdigest()
     library = root / "compiled" / f"{name}_{key[:20]}.so"
     try:
         if not library.exists():
-            generator = ca.CodeGenerator(name, {"with_header": False})
+            generator = ca.CodeGenerator(name, CODEGEN)
             for fun in functions:
                 generator.add(fun)
             _build(generator.dump(), library, cc)

@@ -10,8 +10,10 @@ assembled by strided additions: O(N) work with a small constant, where a general
 LDL^T (Ipopt with MUMPS) spends most of its time. It is factorised by LAPACK's banded
 Cholesky (``pbtrf``), or, when the problem names stiff rows (terms so heavy that the matrix
 is too ill-conditioned for any factorisation of it, the jerk on fine grids), by banded LU
-(``gbtrf``) of the matrix augmented by those rows (:class:`_AugmentedFactor`). The linear
-equalities enter through a Schur complement of size ``len(b)``.
+(``gbtrf``) of the matrix augmented by those rows (:class:`_AugmentedFactor`). Linear
+equalities that read only the first or only the last window are eliminated by substitution
+(:class:`_Substitution`), the band unchanged; the others enter through a Schur complement of
+their number.
 
 Every row is one-sided, ``c = sign (r - bound) >= 0``. The method is Mehrotra's
 predictor-corrector on the slack form ``c(y) = s``, ``s >= 0``, with
@@ -396,10 +398,15 @@ class _Substitution:
         tail = [i for i, cols in enumerate(reads)
                 if len(cols) and cols.min() >= st.n_vars - st.width and i not in head]
         self.groups: list[_Group] = []
+        # A group is eliminated whole or not at all (a row that cannot be eliminated sends its
+        # group's rows to the Schur complement); a group that reads a variable of the one
+        # before (a grid of fewer than two windows) stays there too.
+        taken: set[int] = set()
         for rows in (head, tail):
             group = self._group(np.array(rows, dtype=np.int64), A, b) if rows else None
-            if group is not None:
+            if group is not None and not taken & set(np.r_[group.elim, group.keep].tolist()):
                 self.groups.append(group)
+                taken |= set(np.r_[group.elim, group.keep].tolist())
         done = np.concatenate([g.rows for g in self.groups] + [np.zeros(0, dtype=np.int64)])
         self.rest = np.setdiff1d(np.arange(len(A)), done)
         self.elim = np.concatenate([g.elim for g in self.groups]
@@ -532,7 +539,7 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
                         eq_rhs: Array) -> tuple[Factor | None, float, Array, Array]:
     """The Newton matrix factorised and regularised until it is positive definite.
 
-    ``trial`` I is added to ``diagonal`` (Ipopt's inertia correction) until the Cholesky
+    ``trial`` I is added to the diagonal (Ipopt's inertia correction) until the Cholesky
     factorisation succeeds, or, in the augmented form, the curvature along the first
     right-hand side's solution (the step ``-K^-1 rd``) is positive (the inertia-free test of
     Chiang and Zavala, since an LU factorisation shows no inertia). Returns the factor, the
