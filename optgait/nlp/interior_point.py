@@ -316,8 +316,6 @@ class _AugmentedFactor(_Equalities):
         lay = self.layout = layout
         st, nb, n_blocks, block = lay.st, lay.nb, lay.n_blocks, lay.block
         kl, ku, n_nodes = lay.kl, lay.ku, st.n_nodes
-        self.kl, self.ku = kl, ku
-        self.n_blocks, self.nb, self.block, self.size = n_blocks, nb, block, lay.size
         # Symmetric diagonal scaling to a unit diagonal of K: the barrier terms of nearly
         # active rows reach 1e12 beside entries of order 1, which partial pivoting alone
         # resolves badly (the dual residual stalled at 3e-2 instead of 2e-7 at 10 ms).
@@ -348,15 +346,17 @@ class _AugmentedFactor(_Equalities):
 
     def _variables(self, full: Array) -> Array:
         """The original variables' entries of augmented vectors (size, k), as a view."""
-        return full.reshape(self.n_blocks, self.block, -1)[:, :self.nb]
+        lay = self.layout
+        return full.reshape(lay.n_blocks, lay.block, -1)[:, :lay.nb]
 
     def _solve_k(self, rhs: Array) -> Array:
+        lay = self.layout
         columns = rhs.reshape(len(rhs), -1)
         k = columns.shape[1]
-        full = np.zeros((self.size, k))
-        self._variables(full)[:] = columns.reshape(self.n_blocks, self.nb, k)
+        full = np.zeros((lay.size, k))
+        self._variables(full)[:] = columns.reshape(lay.n_blocks, lay.nb, k)
         full *= self.scale[:, None]
-        x, _ = sla.lapack.dgbtrs(self.lu, self.kl, self.ku, full, self.piv, overwrite_b=True)
+        x, _ = sla.lapack.dgbtrs(self.lu, lay.kl, lay.ku, full, self.piv, overwrite_b=True)
         x *= self.scale[:, None]
         return self._variables(x).reshape(rhs.shape)
 
@@ -419,22 +419,24 @@ class _Substitution:
             self.eq_rhs -= self.a_rest[:, g.elim] @ g.e
             self.eq[:, g.keep] += self.a_rest[:, g.elim] @ g.E
             self.eq[:, g.elim] = 0.0
-        # The nodes whose windows hold an eliminated variable, and their local maps.
+        # Where the eliminated variables sit in the windows: (index in elim, node, position
+        # in the node's window) for every window that holds one; the nodes and their maps.
         nb, width = st.nb, st.width
-        nodes = sorted({int(j) for v in self.elim.tolist()
-                        for j in range(max(0, (v - width) // nb), min(st.n_nodes, v // nb + 1))
-                        if 0 <= v - j * nb < width})
-        self.nodes = np.array(nodes, dtype=np.int64)
-        self.maps = np.repeat(np.eye(width)[None], len(nodes), axis=0)
-        for g in self.groups:
-            for i, v in enumerate(g.elim.tolist()):
-                for n_index, j in enumerate(nodes):
-                    a = v - j * nb
-                    if not 0 <= a < width:
-                        continue
-                    self.maps[n_index, a] = 0.0
-                    for k, u in enumerate(g.keep.tolist()):
-                        self.maps[n_index, a, u - j * nb] = g.E[i, k]
+        places = np.array([(i, j, v - j * nb) for i, v in enumerate(self.elim.tolist())
+                           for j in range(max(0, (v - width) // nb), min(st.n_nodes, v // nb + 1))
+                           if 0 <= v - j * nb < width], dtype=np.int64).reshape(-1, 3)
+        self._place_elim, place_node, self._place_pos = places.T
+        self.nodes = np.unique(place_node)
+        self._place_row = np.searchsorted(self.nodes, place_node)
+        """Each place's row in ``nodes`` and ``maps``."""
+        # Each eliminated variable's row of y[elim] = E y[keep] + e: the kept variables, E's row.
+        solved_for = [(g.keep, g.E[i]) for g in self.groups for i in range(len(g.elim))]
+        self.maps = np.repeat(np.eye(width)[None], len(self.nodes), axis=0)
+        for i, j, row, a in zip(self._place_elim.tolist(), place_node.tolist(),
+                                self._place_row.tolist(), self._place_pos.tolist(), strict=True):
+            keep, coefs = solved_for[i]
+            self.maps[row, a] = 0.0
+            self.maps[row, a, keep - j * nb] = coefs
         self.rd_elim = np.zeros(len(self.elim))
 
     def _group(self, rows: NDArray[np.int_], A: Array, b: Array) -> _Group | None:
@@ -471,11 +473,11 @@ class _Substitution:
         """
         if not len(self.nodes):
             return
-        nb, width = self.st.nb, self.st.width
+        width = self.st.width
         grad = ev.grad_lagrangian
-        for i, v in enumerate(self.elim.tolist()):
-            self.rd_elim[i] = sum(grad[j, v - j * nb] for j in self.nodes.tolist()
-                                  if 0 <= v - j * nb < width)
+        self.rd_elim[:] = 0.0
+        np.add.at(self.rd_elim, self._place_elim,
+                  grad[self.nodes[self._place_row], self._place_pos])
         M = self.maps
         grad[self.nodes] = np.einsum("nab,na->nb", M, grad[self.nodes])
         ev.jac[self.nodes] = ev.jac[self.nodes] @ M
