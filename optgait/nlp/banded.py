@@ -330,6 +330,15 @@ class _Instance:
     """Rows of ``g`` behind the equalities ``A y = b``."""
 
 
+def _horizontal_spline(layout: Any, stage: Array, h: float) -> Array:
+    """Control points (n + 3, 2) of the horizontal CoM of a stage matrix.
+
+    Through its positions, with its end velocities (:func:`optgait.nlp.bspline.fit`).
+    """
+    return bspline.fit(stage[layout.stage["com"]][:2].T, stage[layout.stage["com_vel"]][:2].T,
+                       h)
+
+
 def _instance(nlp: Nlp, form: BandedForm, w0: Array, start: Array | None = None) -> _Instance:
     """The spline form's numbers.
 
@@ -349,8 +358,7 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array, start: Array | None = None)
     else:
         stage = layout.stage_matrix(w0)
         blocks = np.zeros((n + 3, nb))
-        blocks[:, :2] = bspline.fit(stage[layout.stage["com"]][:2].T,
-                                    stage[layout.stage["com_vel"]][:2].T, h)
+        blocks[:, :2] = _horizontal_spline(layout, stage, h)
         if form.slack:
             blocks[1:n + 1, 2] = np.maximum(stage[layout.stage["zmp_slack"]][0], 0.0)
         y0 = blocks.ravel()
@@ -506,10 +514,9 @@ def _coarse_start(nlp: Nlp, form: BandedForm,
         return None
     coarse_layout = coarse_nlp.layout
     stage = coarse_layout.stage_matrix(result.w)
-    points = bspline.fit(stage[coarse_layout.stage["com"]][:2].T,
-                         stage[coarse_layout.stage["com_vel"]][:2].T, factor * h)
     start = np.zeros((n + 3, form.nb))
-    start[:, :2] = bspline.refine(points, factor * h, factor)
+    start[:, :2] = bspline.refine(_horizontal_spline(coarse_layout, stage, factor * h),
+                                  factor * h, factor)
     if form.slack:
         coarse_t = np.arange(coarse_layout.n) * factor * h
         start[1:n + 1, 2] = np.interp(np.arange(n) * h, coarse_t, np.maximum(
