@@ -550,7 +550,6 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
     st = system.st
     trial = delta
     dy, dnu = np.zeros(rhs.shape), np.zeros(eq_rhs.shape)
-    augmented = system.augmented is not None
     for _ in range(40):
         factor: Factor | None
         diagonal = system.fixed_diagonal + trial
@@ -564,7 +563,7 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
         if factor is not None:
             dy, dnu = factor.solve(rhs, eq_rhs)
             probe = dy[:, 0]
-            if not augmented or not probe.any():
+            if system.augmented is None or not probe.any():
                 return factor, trial, dy, dnu
             # probe^T K probe, first from the solve itself (K probe = rhs - A^T nu), then,
             # where that is not clearly positive, from the node blocks. The two agree in exact
@@ -592,7 +591,6 @@ class _Rows:
     """The active one-sided rows among the (N, M) node rows (by flat index)."""
 
     def __init__(self, active: NDArray[np.bool_], sign: Array, bound: Array) -> None:
-        self.active = active
         self.shape = active.shape
         self.index = np.flatnonzero(active.ravel())
         self.sign = sign[active]
