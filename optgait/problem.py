@@ -395,9 +395,10 @@ class Solver:
     from that solution, refined exactly onto the fine grid, instead of the closed-form
     guess; 0 turns it off. Ignored when an initial guess is given (``--warm-start``)."""
     compile: bool = True
-    """``solver.name = 'banded'`` only: compile its node functions with the system C compiler
-    (once per machine, cached under ``$OPTGAIT_CACHE_DIR`` or ``~/.cache/optgait``); false,
-    or no compiler, leaves them interpreted by CasADi, several times slower."""
+    """``solver.name = 'banded'`` only: compile its node functions and its banded LDL^T with
+    the system C compiler (once per machine, cached under ``$OPTGAIT_CACHE_DIR`` or
+    ``~/.cache/optgait``); false, or no compiler, leaves the functions interpreted by CasADi,
+    several times slower, and factorises by LAPACK's banded LU."""
 
 
 @dataclass(frozen=True)

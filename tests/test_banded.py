@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from optgait.errors import ProblemError
-from optgait.nlp import compiled
+from optgait.nlp import banded, compiled
 from optgait.nlp.build import build_nlp
 from optgait.nlp.solve import SolverCache, SolverResult, solve
 from optgait.pipeline import run
@@ -164,6 +164,22 @@ def test_a_fine_grid_starts_from_the_coarse_solution() -> None:
     assert solve(build_nlp(load_problem(path, base), warm=cold.w)).coarse_iterations == 0
     outcome = run(load_problem(path, base))
     assert "coarse" in outcome.message()
+
+
+def test_the_fine_solve_starts_its_barrier_path_near_the_coarse_optimum(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """From the coarse solution the slacks start at least 3e-3 and mu at 1e-3
+    (``banded.WARM_START``) instead of the cold start's 0.1 and 1e-2: the same optimum in
+    fewer fine iterations (seed 000 at 2.5 ms: 4 against 9, 2026-12-13)."""
+    path = ROOT / "problems" / "seed000_wap2_exo.toml"
+    base = {**TIGHT, "discretisation.dt": 0.0025, "solver.name": "banded"}
+    near = solve(build_nlp(load_problem(path, base)))
+    monkeypatch.setattr(banded, "WARM_START", {})
+    far = solve(build_nlp(load_problem(path, base)))
+    assert near.success and far.success
+    assert near.coarse_iterations == far.coarse_iterations > 0
+    assert near.iterations < far.iterations
+    assert near.objective == pytest.approx(far.objective, rel=1e-7)
 
 
 def test_small_chunks_give_the_same_solution(monkeypatch: pytest.MonkeyPatch) -> None:

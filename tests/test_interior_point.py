@@ -262,11 +262,12 @@ def test_substitution_transforms_like_the_dense_chain_rule(nb: int) -> None:
     np.testing.assert_allclose((st.scatter(grad) + A.T @ nu)[sub.elim], 0.0, atol=1e-9)
 
 
+@pytest.mark.parametrize("ldl", [True, False], ids=["ldl", "lu"])
 @pytest.mark.parametrize("nb", [1, 2, 3])
-def test_augmented_factor_solves_the_folded_system(nb: int) -> None:
-    """Banded LU of ``[[K0, sqrt(w) S^T], [sqrt(w) S, -I]]`` with a Schur complement for one
-    equality row solves the dense KKT system of ``K0 + S^T diag(w) S`` (stiff weights 1e9
-    beside blocks of order 1, as the jerk beside the tracking)."""
+def test_augmented_factor_solves_the_folded_system(nb: int, ldl: bool) -> None:
+    """The banded LDL^T (or LU) of ``[[K0, sqrt(w) S^T], [sqrt(w) S, -I]]`` with a Schur
+    complement for one equality row solves the dense KKT system of ``K0 + S^T diag(w) S``
+    (stiff weights 1e9 beside blocks of order 1, as the jerk beside the tracking)."""
     n = 11
     st = ip.WindowStructure(n, nb)
     rng = np.random.default_rng(3)
@@ -281,8 +282,9 @@ def test_augmented_factor_solves_the_folded_system(nb: int) -> None:
     diagonal[::5] = 0.5  # as the held variables' unit diagonal and the regularisation enter
     eq = np.zeros((1, st.n_vars))
     eq[0, 0] = eq[0, -1] = 1.0
-    layout = ip._AugmentedLayout(st, stiff, weight)
+    layout = ip._AugmentedLayout(st, stiff, weight, ldl)
     factor = ip._AugmentedFactor(layout, _upper(blocks), diagonal, eq)
+    assert (factor.ldl is not None) == ldl
     # The reference: the same system with the auxiliaries u = sqrt(w) S y, dense (the folded
     # matrix K0 + S^T W S is too ill-conditioned for a dense solve to be a reference).
     K0 = _dense_of_blocks(st, _upper(blocks)) + np.diag(diagonal)

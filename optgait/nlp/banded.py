@@ -14,7 +14,7 @@ D = 0; see below for rest-to-rest walks with D > 0):
 What remains are the families' inequality rows at each node, each reading the node's window
 of four control points, and the few linear boundary rows: the form
 :mod:`optgait.nlp.interior_point` solves with one banded factorisation per iteration
-(Cholesky, or on fine grids LU with the jerk rows kept apart; see :data:`AUGMENT_RATIO`).
+(Cholesky, or on fine grids LDL^T with the jerk rows kept apart; see :data:`AUGMENT_RATIO`).
 The rows and the cost are the NLP's own per-node functions
 (:class:`optgait.nlp.derivatives.Block`), composed with the spline's node map, so the two
 backends solve one formulation and their optima agree to the solver tolerance (tested).
@@ -64,9 +64,12 @@ IMPLIED = ("integrator", "dynamics", "com_height")
 """Families the spline form satisfies by construction."""
 
 AUGMENT_RATIO = 1e13
-"""The jerk rows are factorised apart (banded LU of the augmented matrix) when their
+"""The jerk rows are factorised apart (banded LDL^T of the augmented matrix) when their
 stiffness, 2 w_jerk / h^5 |S|^2, exceeds this times the ZMP tracking curvature w_zmp h; else
-the Newton matrix is folded and factorised by banded Cholesky, ten times faster. The ratio
+the Newton matrix is folded and factorised by banded Cholesky, which is faster (at 10 ms
+the whole run takes 0.105 s against 0.112 s in the augmented form with the compiled LDL^T,
+medians of 15, 2026-12-13; LAPACK's banded LU of the augmented form, without a compiler,
+is several times slower per factorisation). The ratio
 is the reduced matrix's condition number, roughly: on the seed 002 walk 1e11 at 10 ms and
 8e12 at 5 ms, where Cholesky reaches the optimum, and 2e15 at 2 ms, where its objective
 stalls 2.5e-7 above the augmented form's (at 1 ms, 1e-3 above)."""
@@ -483,6 +486,18 @@ it costs a build and a solve of its own. From 20 ms, fine iterations and total t
 0.21 s."""
 
 
+WARM_START = {"slack_floor": 3e-3, "mu_init": 1e-3}
+"""The barrier path's start from the coarse solution (:class:`interior_point.Options`): the
+cold start's slack floor of 0.1 (:data:`interior_point.SLACK_FLOOR`) put the nearly active
+rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the coarse
+optimum (on the seed 002 walk at 1 ms the objective rose from 0.25 to 1.4 before it came
+back). Fine iterations on seed 002 at 1 and 2 ms, seed 001 at 1 and 2.5 ms, seed 000 at 1
+and 2.5 ms (2026-12-13), cold start values against these: 29, 18, 10, 10, 9, 8 against 15,
+13, 9, 7, 4, 4, with objectives equal to 1e-6 or lower. Floors of 0.01 and 0.001, mu of 3e-4
+and 3e-3: 52 to 66 iterations in all, these 52; the seed 002 walk at 1 ms took 15 to 21 of
+them, and reached objectives from 0.3071838 to 0.3075639 (a non-convex problem)."""
+
+
 def _coarse_start(nlp: Nlp, form: BandedForm,
                   cache: SolverCache) -> tuple[Array, int] | None:
     """Control points (n + 3, nb) from the problem solved on a coarser grid.
@@ -547,7 +562,8 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
     result = interior_point.solve(inst.problem, inst.y0, interior_point.Options(
         tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
         max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
-        print_level=options.print_level))
+        print_level=options.print_level, compiled=options.compile,
+        **({} if coarse is None else WARM_START)))
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)
     lam_g = np.zeros(len(nlp.lbg))

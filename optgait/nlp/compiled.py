@@ -1,4 +1,7 @@
-"""CasADi functions compiled to a shared library once per machine, kept in a disk cache.
+"""C compiled to a shared library once per machine, kept in a disk cache.
+
+Two users: CasADi functions (:func:`compile_functions`) and optgait's own C kernels
+(:func:`compile_source`, the banded LDL^T of :mod:`optgait.nlp.band_ldl`).
 
 CasADi's own ``jit`` compiles at every solver creation. The per-node functions of the
 ``banded`` backend are small and the same for every problem of one structure, so here the
@@ -89,11 +92,8 @@ def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.
     # The generated source is a function of the serialised functions and CasADi's version:
     # hashing those is four times faster than generating the source (7 ms for the banded
     # backend's functions), which only a build needs.
-    key = hashlib.sha256("\n".join([ca.CasadiMeta.version(), *cc, *FLAGS, platform.machine(),
-                                    sys.platform, name, repr(sorted(CODEGEN.items())),
-                                    *(f.serialize() for f in functions)]
-                                   ).encode()).hexdigest()
-    library = root / "compiled" / f"{name}_{key[:20]}.so"
+    library = _library(root, name, cc, [ca.CasadiMeta.version(), repr(sorted(CODEGEN.items())),
+                                        *(f.serialize() for f in functions)])
     try:
         if not library.exists():
             generator = ca.CodeGenerator(name, CODEGEN)
@@ -104,6 +104,29 @@ def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.
     except (OSError, RuntimeError) as exc:
         warnings.warn(f"optgait: the node functions run interpreted ({exc})", stacklevel=2)
         return functions, False
+
+
+def compile_source(source: str, name: str) -> Path | None:
+    """The shared library of the C ``source``, built now unless cached.
+
+    None without a C compiler or a writable cache directory; a failed build raises
+    ``RuntimeError`` (or ``OSError``), for the caller to fall back on.
+    """
+    cc = compiler()
+    root = cache_dir()
+    if cc is None or root is None:
+        return None
+    library = _library(root, name, cc, [source])
+    if not library.exists():
+        _build(source, library, cc)
+    return library
+
+
+def _library(root: Path, name: str, cc: list[str], parts: list[str]) -> Path:
+    """Where the library of ``parts`` (what its source is a function of) is cached."""
+    key = hashlib.sha256("\n".join([*cc, *FLAGS, platform.machine(), sys.platform, name,
+                                    *parts]).encode()).hexdigest()
+    return root / "compiled" / f"{name}_{key[:20]}.so"
 
 
 def _build(source: str, library: Path, cc: list[str]) -> None:

@@ -9,8 +9,9 @@ Every Newton matrix ``H + J^T Sigma J`` is then banded with half-bandwidth ``L -
 assembled by strided additions: O(N) work with a small constant, where a general sparse
 LDL^T (Ipopt with MUMPS) spends most of its time. It is factorised by LAPACK's banded
 Cholesky (``pbtrf``), or, when the problem names stiff rows (terms so heavy that the matrix
-is too ill-conditioned for any factorisation of it, the jerk on fine grids), by banded LU
-(``gbtrf``) of the matrix augmented by those rows (:class:`_AugmentedFactor`). Linear
+is too ill-conditioned for any factorisation of it, the jerk on fine grids), the matrix
+augmented by those rows is (:class:`_AugmentedFactor`): by a compiled banded LDL^T
+(:mod:`optgait.nlp.band_ldl`), or without a compiler by LAPACK's banded LU (``gbtrf``). Linear
 equalities that read only the first or only the last window are eliminated by substitution
 (:class:`_Substitution`), the band unchanged; the others enter through a Schur complement of
 their number.
@@ -19,8 +20,8 @@ Every row is one-sided, ``c = sign (r - bound) >= 0``. The method is Mehrotra's
 predictor-corrector on the slack form ``c(y) = s``, ``s >= 0``, with
 
 - Hessian regularisation grown by factors of 8 from the last successful value, as in
-  Ipopt's inertia correction, until the Cholesky factorisation succeeds or (LU, which shows
-  no inertia) the curvature along the Newton step is positive;
+  Ipopt's inertia correction, until the Cholesky factorisation succeeds or (augmented form)
+  the curvature along the Newton step is positive;
 - the centring target held at the constraint violation while the rows are far from met;
 - the fraction-to-the-boundary rule on slacks and multipliers, separate primal and dual
   steps, and no line search: a backtracking search on an l1 merit function, tried on the
@@ -44,6 +45,8 @@ from typing import Any, Protocol
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
+
+from optgait.nlp import band_ldl
 
 Array = NDArray[np.float64]
 
@@ -166,22 +169,29 @@ class WindowProblem:
     stiff: Array = field(default_factory=lambda: np.zeros((0, 0)))
     """Stiff rows ``S`` (p, L), the same at every node, whose weighted squares
     ``w_k (S y_k)^2 / 2`` belong to the cost but not to ``Evaluation.newton``: the solver
-    factorises them in augmented form (:class:`_AugmentedFactor`, banded LU). Without them
-    (p = 0) ``K`` is factorised by banded Cholesky (:class:`_CholeskyFactor`), about ten
-    times faster, which suits a well-conditioned ``K``."""
+    factorises them in augmented form (:class:`_AugmentedFactor`, banded LDL^T). Without them
+    (p = 0) ``K`` is factorised by banded Cholesky (:class:`_CholeskyFactor`), which is
+    faster and suits a well-conditioned ``K``."""
     stiff_weight: Array = field(default_factory=lambda: np.zeros((0, 0)))
     """``w_k`` (N, p)."""
 
 
 @dataclass(frozen=True)
 class Options:
-    """Stopping rules."""
+    """Stopping rules, the barrier path's start, the augmented form's factorisation."""
 
     tol: float = 1e-7
     constr_viol_tol: float = 1e-7
     max_iter: int = 300
     max_wall_time: float = 600.0
     print_level: int = 0
+    slack_floor: float = SLACK_FLOOR
+    """Initial slacks are at least this."""
+    mu_init: float = MU_INIT
+    """Initial complementarity of every row."""
+    compiled: bool = True
+    """Factorise the augmented form by the compiled banded LDL^T (:mod:`optgait.nlp.band_ldl`)
+    where a C compiler can build it; False, or without a compiler: LAPACK's banded LU."""
 
 
 @dataclass(frozen=True)
@@ -254,51 +264,60 @@ class _CholeskyFactor(_Equalities):
 class _AugmentedLayout:
     """Where the node blocks and stiff rows go in the augmented band (fixed for one solve).
 
-    Holds the band buffer that every factorisation of the solve fills anew.
+    Holds the band buffer that every factorisation of the solve fills anew: the lower band
+    by columns (``band[c, d] = M[c + d, c]``), the storage of :class:`~optgait.nlp.band_ldl.
+    BandLdl`.
     """
 
-    def __init__(self, st: WindowStructure, stiff: Array, weight: Array) -> None:
+    def __init__(self, st: WindowStructure, stiff: Array, weight: Array, ldl: bool) -> None:
         nb, width = st.nb, st.width
         p = stiff.shape[1]
-        self.st, self.nb = st, nb
+        self.st, self.nb, self.ldl = st, nb, ldl
         self.block = block = nb + p
         self.n_blocks = st.n_nodes + WINDOW - 1
         self.size = self.n_blocks * block
         # The widest coupling: a window's first and last variable, 3 blocks and nb - 1 apart
         # (an auxiliary sits inside its own window's span).
-        self.kl = self.ku = (WINDOW - 1) * block + nb - 1
-        diagonal_row = self.kl + self.ku
-        self.band = np.zeros((2 * self.kl + self.ku + 1, self.size))
-        """Filled by strided additions along its rows, which are cheap in C order (in
-        LAPACK's column order they took 20 ms instead of 8 on the 1 ms grid, more than the
-        copy to column order that ``gbtrf`` then makes)."""
+        self.k = (WINDOW - 1) * block + nb - 1
+        self.band = np.zeros((self.size, self.k + 1))
 
         def base(a: int) -> int:
             return (a // nb) * block + a % nb
 
         self.upper_rows, self.upper_cols = np.triu_indices(width)
         self.diagonal_entries = np.flatnonzero(self.upper_rows == self.upper_cols)
-        pairs = []
-        for entry, (a, b) in enumerate(zip(self.upper_rows.tolist(),
-                                           self.upper_cols.tolist(), strict=True)):
-            pairs.append((diagonal_row + base(a) - base(b), base(b), entry))
-            if a != b:
-                pairs.append((diagonal_row + base(b) - base(a), base(a), entry))
-        self.upper_pairs = tuple(pairs)
+        # (column, distance below the diagonal, entry) of node 0's values: a <= b in the
+        # window, so the entry sits at (base(b), base(a)) of the lower triangle.
+        self.upper_pairs = np.array([(base(a), base(b) - base(a), entry) for entry, (a, b)
+                                     in enumerate(zip(self.upper_rows.tolist(),
+                                                      self.upper_cols.tolist(), strict=True))],
+                                    dtype=np.int64).reshape(-1, 3)
         stiff_pairs = []
         for q in range(p):
             for a in np.flatnonzero(np.abs(stiff[:, q]).max(axis=0)).tolist():
-                stiff_pairs.append((diagonal_row + nb + q - base(a), base(a), q, a))
-                stiff_pairs.append((diagonal_row + base(a) - nb - q, nb + q, q, a))
-        self.stiff_pairs = tuple(stiff_pairs)
-        self.stiff_scaled = stiff * np.sqrt(weight)[:, :, None]
-        """``sqrt(w_k) S_k`` (N, p, L): the stiff rows as they enter the augmented matrix."""
+                first, second = sorted((base(a), nb + q))
+                stiff_pairs.append((first, second - first, q * width + a))
+        self.stiff_pairs = np.array(stiff_pairs, dtype=np.int64).reshape(-1, 3)
+        self.stiff_scaled = (stiff * np.sqrt(weight)[:, :, None]).reshape(st.n_nodes, -1)
+        """``sqrt(w_k) S_k`` (N, p L): the stiff rows as they enter the augmented matrix."""
         self.stiff_diagonal = np.einsum("nq,nqa->na", weight, stiff**2)
         """Their share of the diagonal of K per node (N, L)."""
 
+    def general_band(self) -> Array:
+        """The matrix in ``band`` in LAPACK's general band storage for ``gbtrf``.
+
+        ``ab[2k + i - j, j] = M[i, j]``; the first k rows are ``gbtrf``'s room for fill-in.
+        """
+        k, size = self.k, self.size
+        ab = np.zeros((3 * k + 1, size))
+        for d in range(k + 1):
+            ab[2 * k + d, :size - d] = self.band[:size - d, d]
+            ab[2 * k - d, d:] = self.band[:size - d, d]
+        return ab
+
 
 class _AugmentedFactor(_Equalities):
-    """LU factors of the Newton matrix augmented by the stiff rows, with the equalities.
+    """Factors of the Newton matrix augmented by the stiff rows, with the equalities.
 
     The equalities enter by their Schur complement.
 
@@ -307,42 +326,49 @@ class _AugmentedFactor(_Equalities):
     variables after its own variables, so the band stays narrow. For the gait the stiff rows
     are the jerk's: their weight 2 w_jerk h / h^6 makes the reduced matrix ``K`` as
     ill-conditioned as 1e17 on a 1 ms grid, beyond any factorisation in double precision,
-    while the augmented matrix stays as well conditioned as Ipopt's KKT matrix. LAPACK's banded
-    LU with partial pivoting (``gbtrf``) takes it.
+    while the augmented matrix stays as well conditioned as Ipopt's KKT matrix. It is
+    quasi-definite, and factorised by the compiled banded LDL^T (:mod:`optgait.nlp.band_ldl`)
+    where the layout says so; else, or where that meets a zero pivot, by LAPACK's banded LU
+    with partial pivoting (``gbtrf``).
     """
 
     def __init__(self, layout: _AugmentedLayout, upper: Array, diagonal: Array,
                  eq: Array) -> None:
-        lay = self.layout = layout
+        self.layout = lay = layout
+        self.ldl: band_ldl.BandLdl | None = None
+        self._assemble(upper, diagonal)
+        if lay.ldl:
+            try:
+                self.ldl = band_ldl.BandLdl(lay.band)
+            except np.linalg.LinAlgError:
+                self._assemble(upper, diagonal)  # the failed factorisation overwrote it
+        if self.ldl is None:
+            self.lu, self.piv, info = sla.lapack.dgbtrf(lay.general_band(), lay.k, lay.k)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
+        self._factor_equalities(eq, sla.lu_factor, sla.lu_solve)
+
+    def _assemble(self, upper: Array, diagonal: Array) -> None:
+        """The scaled augmented matrix into the layout's band."""
+        lay = self.layout
         st, nb, n_blocks, block = lay.st, lay.nb, lay.n_blocks, lay.block
-        kl, ku, n_nodes = lay.kl, lay.ku, st.n_nodes
+        compiled = lay.ldl
+        band = lay.band
+        band[:] = 0.0
+        band_ldl.add_windows(band, lay.upper_pairs, np.ascontiguousarray(upper), block, compiled)
+        band_ldl.add_windows(band, lay.stiff_pairs, lay.stiff_scaled, block, compiled)
+        diag = band[:, 0].reshape(n_blocks, block)
+        diag[:st.n_nodes, nb:] = -1.0
+        diag[st.n_nodes:, nb:] = 1.0  # auxiliaries of blocks that start no node
+        diag[:, :nb] += diagonal.reshape(n_blocks, nb)
         # Symmetric diagonal scaling to a unit diagonal of K: the barrier terms of nearly
         # active rows reach 1e12 beside entries of order 1, which partial pivoting alone
         # resolves badly (the dual residual stalled at 3e-2 instead of 2e-7 at 10 ms).
         k_diag = st.scatter(upper[:, lay.diagonal_entries] + lay.stiff_diagonal) + diagonal
-        scale_vars = 1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
         self.scale = np.ones(lay.size)
-        self._variables(self.scale)[:] = scale_vars.reshape(n_blocks, nb, 1)
-        windows = st.gather(scale_vars)
-        scaled = windows[:, lay.upper_rows]
-        scaled *= windows[:, lay.upper_cols]
-        scaled *= upper
-        stiff = lay.stiff_scaled * windows[:, None, :]
-        ab = lay.band
-        ab[kl:] = 0.0  # rows 0 .. kl - 1 are gbtrf's workspace for the fill-in
-        span = block * n_nodes
-        for row, col, entry in lay.upper_pairs:
-            ab[row, col:col + span:block] += scaled[:, entry]
-        for row, col, q, a in lay.stiff_pairs:
-            ab[row, col:col + span:block] += stiff[:, q, a]
-        diag = ab[kl + ku].reshape(n_blocks, block)
-        diag[:n_nodes, nb:] -= 1.0
-        diag[n_nodes:, nb:] = 1.0  # auxiliaries of blocks that start no node
-        diag[:, :nb] += (diagonal * scale_vars**2).reshape(n_blocks, nb)
-        self.lu, self.piv, info = sla.lapack.dgbtrf(ab, kl, ku)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
-        self._factor_equalities(eq, sla.lu_factor, sla.lu_solve)
+        self._variables(self.scale)[:] = (1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
+                                          ).reshape(n_blocks, nb, 1)
+        band_ldl.scale_symmetric(band, self.scale, compiled)
 
     def _variables(self, full: Array) -> Array:
         """The original variables' entries of augmented vectors (size, k), as a view."""
@@ -356,7 +382,10 @@ class _AugmentedFactor(_Equalities):
         full = np.zeros((lay.size, k))
         self._variables(full)[:] = columns.reshape(lay.n_blocks, lay.nb, k)
         full *= self.scale[:, None]
-        x, _ = sla.lapack.dgbtrs(self.lu, lay.kl, lay.ku, full, self.piv, overwrite_b=True)
+        if self.ldl is not None:
+            x = self.ldl.solve(full)
+        else:
+            x, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full, self.piv, overwrite_b=True)
         x *= self.scale[:, None]
         return self._variables(x).reshape(rhs.shape)
 
@@ -544,8 +573,12 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
     ``trial`` I is added to the diagonal (Ipopt's inertia correction) until the Cholesky
     factorisation succeeds, or, in the augmented form, the curvature along the first
     right-hand side's solution (the step ``-K^-1 rd``) is positive (the inertia-free test of
-    Chiang and Zavala, since an LU factorisation shows no inertia). Returns the factor, the
-    regularisation and the solutions for the right-hand sides (n, k) and (me, k).
+    Chiang and Zavala: the LU shows no inertia). The LDL^T's pivots do show it, but
+    demanding a positive definite K there (K's inertia) was measured worse: on the seed 002
+    walk at 1 ms 20 fine iterations to an objective of 0.3104881, against 15 to 0.3071838
+    with the curvature test (2026-12-13; the other five cases of ``banded.WARM_START`` alike
+    to 1e-6). Returns the factor, the regularisation and the solutions for the right-hand
+    sides (n, k) and (me, k).
     """
     st = system.st
     trial = delta
@@ -676,13 +709,14 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
     fixed_diagonal[fixed] = 1.0
     stiff = sub.stiff(problem.stiff, st.n_nodes)
     system = _System(st, fixed_diagonal, stiff, problem.stiff_weight, A, b,
-                     _AugmentedLayout(st, stiff, problem.stiff_weight) if len(problem.stiff)
-                     else None)
+                     _AugmentedLayout(st, stiff, problem.stiff_weight,
+                                      opts.compiled and band_ldl.available())
+                     if len(problem.stiff) else None)
 
     y = sub.expand(np.array(y0, float))
     _, r0 = evaluator.values(st.gather(y))
-    s = np.maximum(rows.values(r0), SLACK_FLOOR)
-    lam = MU_INIT / s
+    s = np.maximum(rows.values(r0), opts.slack_floor)
+    lam = opts.mu_init / s
     nu = np.zeros(len(b))
     delta = 0.0
     status, it, err = "Maximum_Iterations_Exceeded", 0, math.inf

@@ -1,0 +1,149 @@
+"""Symmetric banded LDL^T without pivoting, compiled once per machine (C, ``band_ldl.c``).
+
+For the quasi-definite augmented Newton matrices of :mod:`optgait.nlp.interior_point`
+(``[[K0, S^T], [S, -I]]`` with ``K0`` positive semi-definite): such a matrix has an LDL^T
+factorisation in any symmetric order, so no pivot search is needed and the band keeps its
+width ``k``. LAPACK has no such routine: its banded LU (``gbtrf``) of the same matrix needs
+the band ``2 kl + ku + 1`` rows wide for its row interchanges and about six times the
+flops. On the seed 002 walk at 1 ms (64,012 unknowns, k = 13; 2 vCPU Xeon, 2026-12-13) the
+factorisation took 3.3 ms against 15 to 20 ms for ``gbtrf`` (plus 5 ms for the copy of the
+band to column order), and over a whole solve its residuals ``|M x - b| / (|M| |x|)`` were
+2e-17 to 9e-17 against LU's 1e-17 to 8e-17: backward stable on these matrices. A zero or
+non-finite pivot is reported (:class:`BandLdl` raises), and the caller falls back to LU.
+
+The pivots' signs are the matrix's inertia (Sylvester's law), which the LU does not show.
+
+The library is built with the C compiler into optgait's cache
+(:func:`optgait.nlp.compiled.compile_source`); without a compiler :func:`available` is
+False and callers keep LAPACK.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import threading
+import warnings
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait.nlp.compiled import compile_source
+
+Array = NDArray[np.float64]
+
+SOURCE = Path(__file__).with_name("band_ldl.c")
+
+_lock = threading.Lock()
+_library: ctypes.CDLL | None = None
+_tried = False
+
+
+def _load() -> ctypes.CDLL | None:
+    """The compiled kernels, built on first use (None when that is impossible)."""
+    global _library, _tried
+    with _lock:
+        if not _tried:
+            _tried = True
+            try:
+                path = compile_source(SOURCE.read_text(), "optgait_band_ldl")
+                if path is not None:
+                    lib = ctypes.CDLL(str(path))
+                    lib.optgait_band_ldlt.restype = ctypes.c_long
+                    lib.optgait_band_ldlt.argtypes = [
+                        ctypes.c_long, ctypes.c_long, ctypes.c_void_p,
+                        ctypes.POINTER(ctypes.c_long)]
+                    lib.optgait_band_ldlt_solve.restype = None
+                    lib.optgait_band_ldlt_solve.argtypes = [
+                        ctypes.c_long, ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                        ctypes.c_void_p]
+                    lib.optgait_band_add.restype = None
+                    lib.optgait_band_add.argtypes = [
+                        ctypes.c_long, ctypes.c_long, ctypes.c_long, ctypes.c_long,
+                        ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p]
+                    lib.optgait_band_scale.restype = None
+                    lib.optgait_band_scale.argtypes = [
+                        ctypes.c_long, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p]
+                    _library = lib
+            except (OSError, RuntimeError) as exc:
+                warnings.warn(f"optgait: the banded LDL^T is not compiled, LAPACK's banded LU "
+                              f"serves instead ({exc})", stacklevel=3)
+        return _library
+
+
+def available() -> bool:
+    """Whether the compiled factorisation can be used (compiling it now if needed)."""
+    return _load() is not None
+
+
+class BandLdl:
+    """``M = L D L^T`` of a symmetric band matrix, factorised in place.
+
+    Args:
+        band: The lower band by columns, C-contiguous (n, k + 1): ``band[j, d] = M[j + d, j]``
+            (entries past the last row are ignored). Overwritten by the factors.
+
+    Raises:
+        np.linalg.LinAlgError: A pivot is zero or not finite (no factorisation without
+            pivoting), or the kernels are not available.
+
+    """
+
+    def __init__(self, band: Array) -> None:
+        lib = _load()
+        if lib is None:
+            raise np.linalg.LinAlgError("the banded LDL^T is not compiled")
+        if band.dtype != np.float64 or band.ndim != 2 or not band.flags.c_contiguous:
+            raise ValueError("band: a C-contiguous float64 array (n, k + 1) is needed")
+        self._lib, self.band = lib, band
+        self.n, self.k = band.shape[0], band.shape[1] - 1
+        negative = ctypes.c_long(0)
+        failed = lib.optgait_band_ldlt(self.n, self.k, band.ctypes.data, ctypes.byref(negative))
+        if failed:
+            raise np.linalg.LinAlgError(f"zero or non-finite pivot {failed - 1} in the banded "
+                                        "LDL^T")
+        self.negative = int(negative.value)
+        """Negative pivots: the number of negative eigenvalues of ``M``."""
+
+    def solve(self, rhs: Array) -> Array:
+        """``M^-1 rhs`` for ``rhs`` (n,) or (n, r); a new array."""
+        columns = np.array(rhs.reshape(self.n, -1).T, dtype=np.float64, order="C")
+        self._lib.optgait_band_ldlt_solve(self.n, self.k, self.band.ctypes.data,
+                                          columns.shape[0], columns.ctypes.data)
+        return columns.T.reshape(rhs.shape)
+
+
+def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
+                compiled: bool = True) -> None:
+    """Per-node values added into a lower band (n, k + 1), in place.
+
+    Node ``j``'s value ``values[j, e]`` goes to ``band[c + j step, d]`` for each pair
+    ``(c, d, e)`` of ``pairs`` (P, 3): the entry ``d`` below the diagonal in column
+    ``c + j step``. ``values`` (N, E) is C-contiguous; compiled where available (a loop that
+    NumPy can only do as one strided addition per pair).
+    """
+    n_nodes = values.shape[0]
+    lib = _load() if compiled else None
+    if lib is not None:
+        if not (band.flags.c_contiguous and values.flags.c_contiguous
+                and pairs.flags.c_contiguous and pairs.dtype == np.int64):
+            raise ValueError("add_windows: C-contiguous band, values and int64 pairs needed")
+        lib.optgait_band_add(n_nodes, step, band.shape[1] - 1, len(pairs), pairs.ctypes.data,
+                             values.shape[1], values.ctypes.data, band.ctypes.data)
+        return
+    span = step * n_nodes
+    for col, d, entry in pairs.tolist():
+        band[col:col + span:step, d] += values[:, entry]
+
+
+def scale_symmetric(band: Array, scale: Array, compiled: bool = True) -> None:
+    """``M <- diag(scale) M diag(scale)`` for the lower band (n, k + 1) of ``M``, in place."""
+    n, k = band.shape[0], band.shape[1] - 1
+    lib = _load() if compiled else None
+    if lib is not None:
+        if not (band.flags.c_contiguous and scale.flags.c_contiguous):
+            raise ValueError("scale_symmetric: C-contiguous band and scale needed")
+        lib.optgait_band_scale(n, k, band.ctypes.data, np.asarray(scale, np.float64).ctypes.data)
+        return
+    for d in range(k + 1):
+        band[:n - d, d] *= scale[:n - d] * scale[d:]

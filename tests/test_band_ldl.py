@@ -1,0 +1,142 @@
+"""The compiled banded LDL^T and its band kernels against dense NumPy references."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from optgait.nlp import band_ldl
+from optgait.nlp import interior_point as ip
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The library goes to a session directory, not the user's cache."""
+    monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
+def _lower_band(M: np.ndarray, k: int) -> np.ndarray:
+    """``band[j, d] = M[j + d, j]`` (zero past the last row)."""
+    n = len(M)
+    band = np.zeros((n, k + 1))
+    for d in range(k + 1):
+        band[:n - d, d] = np.diagonal(M, -d)
+    return band
+
+
+def _quasi_definite(n_pos: int, n_neg: int, k: int, seed: int) -> np.ndarray:
+    """A symmetric band matrix ``[[H, B^T], [B, -C]]`` (H, C positive definite), its rows
+    interleaved so that the band is k wide."""
+    rng = np.random.default_rng(seed)
+    n = n_pos + n_neg
+    order = rng.permutation(n)  # which slots are "positive" unknowns
+    positive = np.zeros(n, dtype=bool)
+    positive[order[:n_pos]] = True
+    M = np.zeros((n, n))
+    for i in range(n):
+        for j in range(max(0, i - k), i):
+            M[i, j] = M[j, i] = rng.standard_normal() if positive[i] != positive[j] else (
+                0.1 * rng.standard_normal() * (1.0 if positive[i] else -1.0))
+    # Diagonal dominance within each sign keeps H and C definite.
+    for i in range(n):
+        same = np.abs(M[i, (positive == positive[i])]).sum()
+        M[i, i] = (1.0 + same) * (1.0 if positive[i] else -1.0)
+    return M
+
+
+@pytest.mark.parametrize(("n_pos", "n_neg", "k"), [(1, 0, 0), (30, 10, 3), (40, 40, 7),
+                                                   (25, 50, 13)])
+def test_solves_like_a_dense_solve_and_counts_the_inertia(n_pos: int, n_neg: int,
+                                                          k: int) -> None:
+    assert band_ldl.available()
+    M = _quasi_definite(n_pos, n_neg, k, seed=n_pos + k)
+    factor = band_ldl.BandLdl(_lower_band(M, k))
+    rng = np.random.default_rng(7)
+    for shape in ((len(M),), (len(M), 3)):
+        rhs = rng.standard_normal(shape)
+        x = factor.solve(rhs)
+        assert x.shape == rhs.shape
+        np.testing.assert_allclose(x, np.linalg.solve(M, rhs), rtol=1e-10, atol=1e-12)
+    assert factor.negative == int(np.sum(np.linalg.eigvalsh(M) < 0)) == n_neg
+
+
+def test_a_zero_pivot_is_reported() -> None:
+    """``[[0, 1], [1, 0]]`` has no LDL^T without pivoting; a NaN entry neither."""
+    with pytest.raises(np.linalg.LinAlgError, match="pivot 0"):
+        band_ldl.BandLdl(np.array([[0.0, 1.0], [0.0, 0.0]]))
+    with pytest.raises(np.linalg.LinAlgError, match="pivot 1"):
+        band_ldl.BandLdl(np.array([[1.0, 1.0], [np.nan, 0.0]]))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        band_ldl.BandLdl(np.zeros((3, 2)).T)
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
+def test_band_kernels_match_dense_sums(compiled: bool) -> None:
+    """Per-node values added at (column + node step, distance), then scaled symmetrically,
+    equal the dense matrix built entry by entry."""
+    rng = np.random.default_rng(5)
+    n_nodes, step, k = 9, 3, 5
+    n = n_nodes * step + k
+    pairs = np.array([(0, 0, 0), (0, 2, 1), (1, 4, 2), (2, 1, 3), (0, 2, 4)], dtype=np.int64)
+    values = rng.standard_normal((n_nodes, 5))
+    scale = rng.uniform(0.5, 2.0, n)
+    band = np.zeros((n, k + 1))
+    band_ldl.add_windows(band, pairs, values, step, compiled)
+    band_ldl.scale_symmetric(band, scale, compiled)
+    dense = np.zeros((n, n))
+    for j in range(n_nodes):
+        for col, d, entry in pairs.tolist():
+            dense[col + j * step + d, col + j * step] += values[j, entry]
+    dense = scale[:, None] * dense * scale[None, :]
+    np.testing.assert_allclose(band, _lower_band(dense, k), rtol=1e-14, atol=0.0)
+
+
+def test_a_matrix_without_ldl_falls_back_to_lu() -> None:
+    """K0 = 0 and no regularisation: the first pivot is zero, the banded LU takes over and
+    the solve matches the dense augmented system."""
+    n, nb = 6, 1
+    st = ip.WindowStructure(n, nb)
+    width = st.width
+    stiff = np.zeros((n, 2, width))
+    stiff[:, 0] = [-1.0, 3.0, -3.0, 1.0]
+    stiff[:, 1] = [1.0, 1.0, 1.0, 1.0]
+    weight = np.ones((n, 2))
+    layout = ip._AugmentedLayout(st, stiff, weight, ldl=True)
+    upper = np.zeros((n, width * (width + 1) // 2))
+    diagonal = np.zeros(st.n_vars)
+    factor = ip._AugmentedFactor(layout, upper, diagonal, np.zeros((0, st.n_vars)))
+    assert factor.ldl is None
+    S = np.zeros((2 * n, st.n_vars))
+    for j in range(n):
+        S[2 * j:2 * j + 2, j:j + width] = stiff[j]
+    rhs = np.random.default_rng(2).standard_normal(st.n_vars)
+    dy, _ = factor.solve(rhs[:, None], np.zeros((0, 1)))
+    np.testing.assert_allclose(S.T @ S @ dy[:, 0], rhs, rtol=1e-9, atol=1e-9)
+
+
+def test_without_a_compiler_lapack_serves(monkeypatch: pytest.MonkeyPatch,
+                                          tmp_path: Path) -> None:
+    """No compiler: not available (no library written), and the band kernels run in NumPy."""
+    monkeypatch.setenv("CC", "no-such-compiler-optgait")
+    monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(band_ldl, "_library", None)
+    monkeypatch.setattr(band_ldl, "_tried", False)
+    assert not band_ldl.available()
+    assert not list(tmp_path.rglob("*.so"))
+    with pytest.raises(np.linalg.LinAlgError, match="not compiled"):
+        band_ldl.BandLdl(np.ones((2, 2)))
+    band = np.zeros((4, 2))
+    band_ldl.add_windows(band, np.array([(0, 1, 0)], dtype=np.int64), np.ones((2, 1)), 2)
+    np.testing.assert_array_equal(band[:, 1], [1.0, 0.0, 1.0, 0.0])
+
+
+def test_a_failing_compiler_warns_once_and_lapack_serves(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv("CC", "false")
+    monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(band_ldl, "_library", None)
+    monkeypatch.setattr(band_ldl, "_tried", False)
+    with pytest.warns(UserWarning, match="LAPACK"):
+        assert not band_ldl.available()
+    assert not band_ldl.available()  # decided once per process
+    assert not list(tmp_path.rglob("*.so"))
