@@ -105,20 +105,29 @@ def test_multipliers_have_casadis_signs() -> None:
 
 def test_interpreted_functions_give_the_compiled_result(tmp_path: Path,
                                                         monkeypatch: pytest.MonkeyPatch) -> None:
-    """``solver.compile = false`` (CasADi's virtual machine) and the compiled library agree,
-    and the library is built once: a second solver loads it from the cache."""
+    """``solver.compile = false`` (CasADi's virtual machine, LAPACK's banded Cholesky) and
+    the compiled library (with the compiled LDL^T) agree, and the library is built once: a
+    second solver loads it from the cache. The two factorisations round differently: at
+    50 ms the CoM agrees to 2e-10 m and the jerk, a third difference over h^3, to 1.3e-8."""
     monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(banded, "_forms", type(banded._forms)())  # none kept in the process
     path = ROOT / "problems" / "seed002_biped14_walk.toml"
     base = {"discretisation.dt": 0.05, "solver.name": "banded"}
-    fast = solve(build_nlp(load_problem(path, base)))
-    libraries = list((tmp_path / "compiled").glob("*.so"))
+    nlp = build_nlp(load_problem(path, base))
+    fast = solve(nlp)
+    libraries = list((tmp_path / "compiled").glob("optgait_banded_*.so"))
     assert len(libraries) == 1
     built = libraries[0].stat().st_mtime_ns
+    banded._forms.clear()
     again = solve(build_nlp(load_problem(path, base)), SolverCache())
     assert libraries[0].stat().st_mtime_ns == built
     slow = solve(build_nlp(load_problem(path, {**base, "solver.compile": False})))
     assert fast.success and slow.success
-    np.testing.assert_allclose(fast.w, slow.w, atol=1e-9)
+    assert fast.objective == pytest.approx(slow.objective, rel=1e-12)
+    com = nlp.layout.stage["com"]
+    np.testing.assert_allclose(nlp.layout.stage_matrix(fast.w)[com],
+                               nlp.layout.stage_matrix(slow.w)[com], atol=1e-9)
+    np.testing.assert_allclose(fast.w, slow.w, atol=1e-7)
     np.testing.assert_allclose(again.w, fast.w, atol=0.0)
 
 

@@ -299,3 +299,30 @@ def test_augmented_factor_solves_the_folded_system(nb: int, ldl: bool) -> None:
     ref = np.linalg.solve(kkt, np.vstack([rhs, np.zeros((2 * n, 2)), eq_rhs]))
     np.testing.assert_allclose(dy, ref[:st.n_vars], rtol=1e-7, atol=1e-10)
     np.testing.assert_allclose(dnu, ref[-1:], rtol=1e-7, atol=1e-10)
+
+
+@pytest.mark.parametrize("ldl", [True, False], ids=["ldl", "cholesky"])
+def test_folded_factor_solves_the_dense_system_and_rejects_indefinite_ones(ldl: bool) -> None:
+    """The compiled LDL^T and LAPACK's Cholesky of ``K`` (with one equality row through the
+    Schur complement) solve the dense KKT system; an indefinite ``K`` is refused by both."""
+    n, nb = 9, 2
+    st = ip.WindowStructure(n, nb)
+    rng = np.random.default_rng(11)
+    half = rng.standard_normal((n, st.width, st.width))
+    blocks = half @ half.transpose(0, 2, 1) + np.eye(st.width)
+    diagonal = rng.uniform(0.0, 1e6, st.n_vars)  # barrier terms spanning decades
+    eq = np.zeros((1, st.n_vars))
+    eq[0, :3] = 1.0
+    layout = ip._FoldedLayout(st, ldl)
+    factor = ip._CholeskyFactor(layout, _upper(blocks), diagonal, eq)
+    assert (factor.ldl is not None) == ldl
+    K = _dense_of_blocks(st, _upper(blocks)) + np.diag(diagonal)
+    kkt = np.block([[K, eq.T], [eq, np.zeros((1, 1))]])
+    rhs, eq_rhs = rng.standard_normal((st.n_vars, 2)), rng.standard_normal((1, 2))
+    dy, dnu = factor.solve(rhs, eq_rhs)
+    ref = np.linalg.solve(kkt, np.vstack([rhs, eq_rhs]))
+    np.testing.assert_allclose(dy, ref[:-1], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(dnu, ref[-1:], rtol=1e-9)
+    blocks[4] -= 3.0 * (np.linalg.eigvalsh(blocks[4]).max()) * np.eye(st.width)
+    with pytest.raises(np.linalg.LinAlgError):
+        ip._CholeskyFactor(layout, _upper(blocks), np.zeros(st.n_vars), eq)

@@ -41,8 +41,10 @@ versions of this code), the coarse start from 20 ms 0.3071958, from 10, 40 and 8
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
@@ -118,6 +120,15 @@ class BandedForm:
     boundary: ca.Function | None
     """(window_0, q_0, zn_0, window_last, q_last, zn_last, zg) -> boundary residuals."""
     n_rows: int
+    _maps: dict[int, tuple[ca.Function, ca.Function]] = field(
+        default_factory=dict, compare=False, repr=False)
+
+    def mapped(self, chunk: int) -> tuple[ca.Function, ca.Function]:
+        """``values`` and ``derivatives`` mapped over ``chunk`` nodes (made once per size)."""
+        if chunk not in self._maps:
+            self._maps[chunk] = (self.values.map(chunk, "serial"),
+                                 self.derivatives.map(chunk, "serial"))
+        return self._maps[chunk]
 
     @staticmethod
     def create(nlp: Nlp) -> BandedForm:
@@ -250,8 +261,7 @@ class _Evaluator:
         self.f, self.r = np.zeros(pad), np.zeros((pad, m))
         self.outputs = [np.zeros(pad), np.zeros((pad, m)), np.zeros((pad, width, m)),
                         np.zeros((pad, width)), np.zeros((pad, width * (width + 1) // 2))]
-        values, derivatives = form.values.map(chunk, "serial"), form.derivatives.map(
-            chunk, "serial")
+        values, derivatives = form.mapped(chunk)
         # CasADi's buffers read and write the arrays in place (its type stubs do not know
         # the memoryview form, hence Any). One pair of buffers per chunk.
         self.values_calls: list[Any] = []
@@ -478,6 +488,35 @@ def form_key(nlp: Nlp) -> tuple[object, ...]:
             structure_settings(nlp.problem), nlp.problem.solver.compile)
 
 
+FORMS_KEPT = 16
+"""Forms kept in the process (:func:`_form`), the least recently used dropped first."""
+
+_forms: OrderedDict[tuple[object, ...], BandedForm] = OrderedDict()
+_forms_lock = threading.Lock()
+
+
+def _form(nlp: Nlp) -> BandedForm:
+    """The form of ``nlp``'s structure, created once per process.
+
+    Creating it (the symbolic node functions, their derivatives, the compiled library's
+    lookup) takes about 15 ms, as long as a third of a solve at 10 ms, and a notebook or a
+    sweep builds many NLPs of one structure, each with a fresh :class:`SolverCache` unless
+    the caller keeps one. The forms hold nothing of any one NLP's numbers.
+    """
+    key = form_key(nlp)
+    with _forms_lock:
+        form = _forms.get(key)
+        if form is not None:
+            _forms.move_to_end(key)
+            return form
+    form = BandedForm.create(nlp)
+    with _forms_lock:
+        _forms[key] = form
+        while len(_forms) > FORMS_KEPT:
+            _forms.popitem(last=False)
+    return form
+
+
 MIN_COARSENING = 8
 """The coarse start (``solver.coarse_dt``) needs a coarse grid at least this much coarser:
 it costs a build and a solve of its own. From 20 ms, fine iterations and total times
@@ -552,7 +591,7 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
     reason = banded_unsupported(nlp.problem)
     if reason is not None:
         raise SolveError(f"solver.name = 'banded': {reason[0]} {reason[1]}")
-    form, setup_s = cache.get_or_create(form_key(nlp), lambda: BandedForm.create(nlp))
+    form, setup_s = cache.get_or_create(form_key(nlp), lambda: _form(nlp))
     start = time.perf_counter()
     coarse = (_coarse_start(nlp, form, cache) if w0 is None and not nlp.warm_started
               else None)

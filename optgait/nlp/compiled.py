@@ -1,7 +1,7 @@
 """C compiled to a shared library once per machine, kept in a disk cache.
 
 Two users: CasADi functions (:func:`compile_functions`) and optgait's own C kernels
-(:func:`compile_source`, the banded LDL^T of :mod:`optgait.nlp.band_ldl`).
+(:func:`compile_source`, the banded LDL^T of :mod:`optgait.nlp.kernels`).
 
 CasADi's own ``jit`` compiles at every solver creation. The per-node functions of the
 ``banded`` backend are small and the same for every problem of one structure, so here the

@@ -11,7 +11,7 @@ LDL^T (Ipopt with MUMPS) spends most of its time. It is factorised by LAPACK's b
 Cholesky (``pbtrf``), or, when the problem names stiff rows (terms so heavy that the matrix
 is too ill-conditioned for any factorisation of it, the jerk on fine grids), the matrix
 augmented by those rows is (:class:`_AugmentedFactor`): by a compiled banded LDL^T
-(:mod:`optgait.nlp.band_ldl`), or without a compiler by LAPACK's banded LU (``gbtrf``). Linear
+(:mod:`optgait.nlp.kernels`), or without a compiler by LAPACK's banded LU (``gbtrf``). Linear
 equalities that read only the first or only the last window are eliminated by substitution
 (:class:`_Substitution`), the band unchanged; the others enter through a Schur complement of
 their number.
@@ -46,7 +46,7 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from optgait.nlp import band_ldl
+from optgait.nlp import kernels
 
 Array = NDArray[np.float64]
 
@@ -190,7 +190,7 @@ class Options:
     mu_init: float = MU_INIT
     """Initial complementarity of every row."""
     compiled: bool = True
-    """Factorise the augmented form by the compiled banded LDL^T (:mod:`optgait.nlp.band_ldl`)
+    """Factorise the augmented form by the compiled banded LDL^T (:mod:`optgait.nlp.kernels`)
     where a C compiler can build it; False, or without a compiler: LAPACK's banded LU."""
 
 
@@ -240,24 +240,61 @@ class _Equalities:
         return dy - self.k_inv_at @ dnu, dnu
 
 
-class _CholeskyFactor(_Equalities):
-    """Banded Cholesky of ``K`` (Jacobi-scaled) and the Schur complement of the equalities."""
+class _FoldedLayout:
+    """Where the node blocks go in the band of ``K`` itself (fixed for one solve)."""
 
-    def __init__(self, st: WindowStructure, upper: Array, diagonal: Array, eq: Array) -> None:
-        band = st.band(upper)
-        band[-1] += diagonal
-        width = band.shape[0]
-        # Scaled to a unit diagonal first: the diagonal spans many decades (barrier terms of
-        # nearly active rows against the rest), which the factorisation tolerates badly.
-        self.d = 1.0 / np.sqrt(np.maximum(band[-1], 1e-300))
-        for k in range(width):
-            off = width - 1 - k
-            band[k, off:] *= self.d[: len(self.d) - off] * self.d[off:]
-        self.chol = sla.cholesky_banded(band, lower=False, check_finite=False)
+    def __init__(self, st: WindowStructure, ldl: bool) -> None:
+        self.st, self.ldl = st, ldl
+        rows, cols = np.triu_indices(st.width)
+        self.pairs = np.column_stack([rows, cols - rows, np.arange(len(rows))]).astype(np.int64)
+        """(column, distance below the diagonal, entry) of node 0's upper triangle."""
+        self.band = np.zeros((st.n_vars, st.width)) if ldl else np.zeros((0, 0))
+        """The lower band by columns, for :class:`~optgait.nlp.kernels.BandLdl`."""
+
+
+class _CholeskyFactor(_Equalities):
+    """``K`` (Jacobi-scaled) factorised where positive definite, and the equalities' Schur.
+
+    By the compiled banded LDL^T (:mod:`optgait.nlp.kernels`; positive pivots only: the
+    Cholesky factorisation in other terms, without its square roots), else by LAPACK's
+    banded Cholesky. The compiled path assembles in C as well: on the seed 002 walk at
+    10 ms it took 0.2 ms per factorisation against 0.4 ms (2026-12-13).
+    """
+
+    def __init__(self, layout: _FoldedLayout, upper: Array, diagonal: Array,
+                 eq: Array) -> None:
+        st = layout.st
+        self.ldl: kernels.BandLdl | None = None
+        if layout.ldl:
+            band = layout.band
+            band[:] = 0.0
+            kernels.add_windows(band, layout.pairs, np.ascontiguousarray(upper), st.nb)
+            band[:, 0] += diagonal
+            if not np.all(band[:, 0] > 0.0):
+                raise np.linalg.LinAlgError("K is not positive definite (its diagonal)")
+            # Scaled to a unit diagonal first: the diagonal spans many decades (barrier
+            # terms of nearly active rows against the rest), which the factorisation
+            # tolerates badly.
+            self.d = 1.0 / np.sqrt(band[:, 0])
+            kernels.scale_symmetric(band, self.d)
+            self.ldl = kernels.BandLdl(band)
+            if self.ldl.negative:
+                raise np.linalg.LinAlgError("K is not positive definite (a negative pivot)")
+        else:
+            band = st.band(upper)
+            band[-1] += diagonal
+            width = band.shape[0]
+            self.d = 1.0 / np.sqrt(np.maximum(band[-1], 1e-300))
+            for k in range(width):
+                off = width - 1 - k
+                band[k, off:] *= self.d[: len(self.d) - off] * self.d[off:]
+            self.chol = sla.cholesky_banded(band, lower=False, check_finite=False)
         self._factor_equalities(eq, sla.cho_factor, sla.cho_solve)
 
     def _solve_k(self, rhs: Array) -> Array:
         d = self.d.reshape((-1,) + (1,) * (rhs.ndim - 1))
+        if self.ldl is not None:
+            return d * self.ldl.solve(d * rhs)
         return d * sla.cho_solve_banded((self.chol, False), d * rhs, check_finite=False)
 
 
@@ -265,7 +302,7 @@ class _AugmentedLayout:
     """Where the node blocks and stiff rows go in the augmented band (fixed for one solve).
 
     Holds the band buffer that every factorisation of the solve fills anew: the lower band
-    by columns (``band[c, d] = M[c + d, c]``), the storage of :class:`~optgait.nlp.band_ldl.
+    by columns (``band[c, d] = M[c + d, c]``), the storage of :class:`~optgait.nlp.kernels.
     BandLdl`.
     """
 
@@ -327,7 +364,7 @@ class _AugmentedFactor(_Equalities):
     are the jerk's: their weight 2 w_jerk h / h^6 makes the reduced matrix ``K`` as
     ill-conditioned as 1e17 on a 1 ms grid, beyond any factorisation in double precision,
     while the augmented matrix stays as well conditioned as Ipopt's KKT matrix. It is
-    quasi-definite, and factorised by the compiled banded LDL^T (:mod:`optgait.nlp.band_ldl`)
+    quasi-definite, and factorised by the compiled banded LDL^T (:mod:`optgait.nlp.kernels`)
     where the layout says so; else, or where that meets a zero pivot, by LAPACK's banded LU
     with partial pivoting (``gbtrf``).
     """
@@ -335,11 +372,11 @@ class _AugmentedFactor(_Equalities):
     def __init__(self, layout: _AugmentedLayout, upper: Array, diagonal: Array,
                  eq: Array) -> None:
         self.layout = lay = layout
-        self.ldl: band_ldl.BandLdl | None = None
+        self.ldl: kernels.BandLdl | None = None
         self._assemble(upper, diagonal)
         if lay.ldl:
             try:
-                self.ldl = band_ldl.BandLdl(lay.band)
+                self.ldl = kernels.BandLdl(lay.band)
             except np.linalg.LinAlgError:
                 self._assemble(upper, diagonal)  # the failed factorisation overwrote it
         if self.ldl is None:
@@ -355,8 +392,8 @@ class _AugmentedFactor(_Equalities):
         compiled = lay.ldl
         band = lay.band
         band[:] = 0.0
-        band_ldl.add_windows(band, lay.upper_pairs, np.ascontiguousarray(upper), block, compiled)
-        band_ldl.add_windows(band, lay.stiff_pairs, lay.stiff_scaled, block, compiled)
+        kernels.add_windows(band, lay.upper_pairs, np.ascontiguousarray(upper), block, compiled)
+        kernels.add_windows(band, lay.stiff_pairs, lay.stiff_scaled, block, compiled)
         diag = band[:, 0].reshape(n_blocks, block)
         diag[:st.n_nodes, nb:] = -1.0
         diag[st.n_nodes:, nb:] = 1.0  # auxiliaries of blocks that start no node
@@ -368,7 +405,7 @@ class _AugmentedFactor(_Equalities):
         self.scale = np.ones(lay.size)
         self._variables(self.scale)[:] = (1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
                                           ).reshape(n_blocks, nb, 1)
-        band_ldl.scale_symmetric(band, self.scale, compiled)
+        kernels.scale_symmetric(band, self.scale, compiled)
 
     def _variables(self, full: Array) -> Array:
         """The original variables' entries of augmented vectors (size, k), as a view."""
@@ -564,6 +601,7 @@ class _System:
     eq_rhs: Array
     augmented: _AugmentedLayout | None
     """The band layout when there are stiff rows (else banded Cholesky)."""
+    folded: _FoldedLayout
 
 
 def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Array,
@@ -590,7 +628,7 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
             if system.augmented is not None:
                 factor = _AugmentedFactor(system.augmented, ev.newton, diagonal, system.eq)
             else:
-                factor = _CholeskyFactor(st, ev.newton, diagonal, system.eq)
+                factor = _CholeskyFactor(system.folded, ev.newton, diagonal, system.eq)
         except np.linalg.LinAlgError:
             factor = None
         if factor is not None:
@@ -647,7 +685,6 @@ class _Rows:
     def jt(self, weights: Array, jac_t: Array) -> Array:
         """``sum_i w_i grad c_i`` per node (N, L), from the transposed Jacobians (N, L, M)."""
         return (jac_t @ self.spread(weights)[:, :, None])[:, :, 0]
-
 
 @dataclass(frozen=True)
 class _Newton:
@@ -708,10 +745,11 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
     fixed_diagonal = np.zeros(st.n_vars)  # unit diagonal of the variables no node reads
     fixed_diagonal[fixed] = 1.0
     stiff = sub.stiff(problem.stiff, st.n_nodes)
+    ldl = opts.compiled and kernels.available()
     system = _System(st, fixed_diagonal, stiff, problem.stiff_weight, A, b,
-                     _AugmentedLayout(st, stiff, problem.stiff_weight,
-                                      opts.compiled and band_ldl.available())
-                     if len(problem.stiff) else None)
+                     _AugmentedLayout(st, stiff, problem.stiff_weight, ldl)
+                     if len(problem.stiff) else None,
+                     _FoldedLayout(st, ldl and not len(problem.stiff)))
 
     y = sub.expand(np.array(y0, float))
     _, r0 = evaluator.values(st.gather(y))

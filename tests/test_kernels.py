@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from optgait.nlp import band_ldl
 from optgait.nlp import interior_point as ip
+from optgait.nlp import kernels
 
 
 @pytest.fixture(autouse=True)
@@ -48,9 +48,9 @@ def _quasi_definite(n_pos: int, n_neg: int, k: int, seed: int) -> np.ndarray:
                                                    (25, 50, 13)])
 def test_solves_like_a_dense_solve_and_counts_the_inertia(n_pos: int, n_neg: int,
                                                           k: int) -> None:
-    assert band_ldl.available()
+    assert kernels.available()
     M = _quasi_definite(n_pos, n_neg, k, seed=n_pos + k)
-    factor = band_ldl.BandLdl(_lower_band(M, k))
+    factor = kernels.BandLdl(_lower_band(M, k))
     rng = np.random.default_rng(7)
     for shape in ((len(M),), (len(M), 3)):
         rhs = rng.standard_normal(shape)
@@ -63,11 +63,11 @@ def test_solves_like_a_dense_solve_and_counts_the_inertia(n_pos: int, n_neg: int
 def test_a_zero_pivot_is_reported() -> None:
     """``[[0, 1], [1, 0]]`` has no LDL^T without pivoting; a NaN entry neither."""
     with pytest.raises(np.linalg.LinAlgError, match="pivot 0"):
-        band_ldl.BandLdl(np.array([[0.0, 1.0], [0.0, 0.0]]))
+        kernels.BandLdl(np.array([[0.0, 1.0], [0.0, 0.0]]))
     with pytest.raises(np.linalg.LinAlgError, match="pivot 1"):
-        band_ldl.BandLdl(np.array([[1.0, 1.0], [np.nan, 0.0]]))
+        kernels.BandLdl(np.array([[1.0, 1.0], [np.nan, 0.0]]))
     with pytest.raises(ValueError, match="C-contiguous"):
-        band_ldl.BandLdl(np.zeros((3, 2)).T)
+        kernels.BandLdl(np.zeros((3, 2)).T)
 
 
 @pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
@@ -81,8 +81,8 @@ def test_band_kernels_match_dense_sums(compiled: bool) -> None:
     values = rng.standard_normal((n_nodes, 5))
     scale = rng.uniform(0.5, 2.0, n)
     band = np.zeros((n, k + 1))
-    band_ldl.add_windows(band, pairs, values, step, compiled)
-    band_ldl.scale_symmetric(band, scale, compiled)
+    kernels.add_windows(band, pairs, values, step, compiled)
+    kernels.scale_symmetric(band, scale, compiled)
     dense = np.zeros((n, n))
     for j in range(n_nodes):
         for col, d, entry in pairs.tolist():
@@ -119,14 +119,14 @@ def test_without_a_compiler_lapack_serves(monkeypatch: pytest.MonkeyPatch,
     """No compiler: not available (no library written), and the band kernels run in NumPy."""
     monkeypatch.setenv("CC", "no-such-compiler-optgait")
     monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(band_ldl, "_library", None)
-    monkeypatch.setattr(band_ldl, "_tried", False)
-    assert not band_ldl.available()
+    monkeypatch.setattr(kernels, "_library", None)
+    monkeypatch.setattr(kernels, "_tried", False)
+    assert not kernels.available()
     assert not list(tmp_path.rglob("*.so"))
     with pytest.raises(np.linalg.LinAlgError, match="not compiled"):
-        band_ldl.BandLdl(np.ones((2, 2)))
+        kernels.BandLdl(np.ones((2, 2)))
     band = np.zeros((4, 2))
-    band_ldl.add_windows(band, np.array([(0, 1, 0)], dtype=np.int64), np.ones((2, 1)), 2)
+    kernels.add_windows(band, np.array([(0, 1, 0)], dtype=np.int64), np.ones((2, 1)), 2)
     np.testing.assert_array_equal(band[:, 1], [1.0, 0.0, 1.0, 0.0])
 
 
@@ -134,9 +134,10 @@ def test_a_failing_compiler_warns_once_and_lapack_serves(
         monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setenv("CC", "false")
     monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(band_ldl, "_library", None)
-    monkeypatch.setattr(band_ldl, "_tried", False)
+    monkeypatch.setattr(kernels, "_library", None)
+    monkeypatch.setattr(kernels, "_tried", False)
     with pytest.warns(UserWarning, match="LAPACK"):
-        assert not band_ldl.available()
-    assert not band_ldl.available()  # decided once per process
+        assert not kernels.available()
+    assert not kernels.available()  # decided once per process
     assert not list(tmp_path.rglob("*.so"))
+

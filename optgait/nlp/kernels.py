@@ -1,15 +1,24 @@
-"""Symmetric banded LDL^T without pivoting, compiled once per machine (C, ``band_ldl.c``).
+"""Compiled kernels of the banded interior point (C, ``kernels.c``, built once per machine).
 
-For the quasi-definite augmented Newton matrices of :mod:`optgait.nlp.interior_point`
-(``[[K0, S^T], [S, -I]]`` with ``K0`` positive semi-definite): such a matrix has an LDL^T
-factorisation in any symmetric order, so no pivot search is needed and the band keeps its
-width ``k``. LAPACK has no such routine: its banded LU (``gbtrf``) of the same matrix needs
-the band ``2 kl + ku + 1`` rows wide for its row interchanges and about six times the
-flops. On the seed 002 walk at 1 ms (64,012 unknowns, k = 13; 2 vCPU Xeon, 2026-12-13) the
-factorisation took 3.3 ms against 15 to 20 ms for ``gbtrf`` (plus 5 ms for the copy of the
-band to column order), and over a whole solve its residuals ``|M x - b| / (|M| |x|)`` were
-2e-17 to 9e-17 against LU's 1e-17 to 8e-17: backward stable on these matrices. A zero or
-non-finite pivot is reported (:class:`BandLdl` raises), and the caller falls back to LU.
+- :class:`BandLdl`: symmetric banded LDL^T without pivoting;
+- :func:`add_windows`, :func:`scale_symmetric`: the Newton matrix's band assembled from the
+  node blocks, and scaled (each also in NumPy, without a compiler and as the tests'
+  reference).
+
+The products with the row Jacobians stay in NumPy: written in C they were no faster (0.12
+ms at 1,601 nodes, 1.0 to 1.2 ms at 16,001, as NumPy's batched products; 2026-12-13).
+
+The LDL^T is made for the augmented Newton matrices of :mod:`optgait.nlp.interior_point`,
+``[[K0, S^T], [S, -I]]``. With ``K0`` positive definite such a matrix is quasi-definite and
+has an LDL^T in any symmetric order (Vanderbei 1995), so no pivot search is needed and the
+band keeps its width ``k``; ``K0`` may be only semi-definite (no regularisation), hence the
+check of every pivot. LAPACK has no such routine: its banded LU (``gbtrf``) of the same
+matrix needs a band ``2 kl + ku + 1`` rows wide for its row interchanges and several times
+the flops. On the seed 002 walk at 1 ms (64,012 unknowns, k = 13; 2 vCPU Xeon, 2026-12-13)
+the factorisation took 3.3 ms against 15 to 20 ms for ``gbtrf`` (plus 5 ms for the copy of
+the band to column order), and over a whole solve its residuals ``|M x - b| / (|M| |x|)``
+were 2e-17 to 9e-17 against LU's 1e-17 to 8e-17: backward stable on these matrices. A zero
+or non-finite pivot is reported (:class:`BandLdl` raises), and the caller falls back to LU.
 
 The pivots' signs are the matrix's inertia (Sylvester's law), which the LU does not show.
 
@@ -32,7 +41,7 @@ from optgait.nlp.compiled import compile_source
 
 Array = NDArray[np.float64]
 
-SOURCE = Path(__file__).with_name("band_ldl.c")
+SOURCE = Path(__file__).with_name("kernels.c")
 
 _lock = threading.Lock()
 _library: ctypes.CDLL | None = None
@@ -46,7 +55,7 @@ def _load() -> ctypes.CDLL | None:
         if not _tried:
             _tried = True
             try:
-                path = compile_source(SOURCE.read_text(), "optgait_band_ldl")
+                path = compile_source(SOURCE.read_text(), "optgait_kernels")
                 if path is not None:
                     lib = ctypes.CDLL(str(path))
                     lib.optgait_band_ldlt.restype = ctypes.c_long
@@ -147,3 +156,4 @@ def scale_symmetric(band: Array, scale: Array, compiled: bool = True) -> None:
         return
     for d in range(k + 1):
         band[:n - d, d] *= scale[:n - d] * scale[d:]
+

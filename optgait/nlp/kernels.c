@@ -1,6 +1,6 @@
-/* Symmetric banded LDL^T without pivoting (optgait.nlp.band_ldl).
+/* The compiled kernels of optgait's banded interior point (optgait.nlp.kernels).
  *
- * Storage: column j of the lower band of the n x n matrix M is a[j (k + 1) .. j (k + 1) + k],
+ * Symmetric banded LDL^T without pivoting. Storage: column j of the lower band of the n x n matrix M is a[j (k + 1) .. j (k + 1) + k],
  * a[j (k + 1) + d] = M[j + d, j] for d = 0 .. k (entries past the last row unused). The
  * factorisation overwrites it in place: a[j (k + 1)] = D[j], a[j (k + 1) + d] = L[j + d, j].
  */
@@ -91,3 +91,4 @@ void optgait_band_scale(long n, long k, double *a, const double *scale) {
         }
     }
 }
+
