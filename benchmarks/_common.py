@@ -12,13 +12,19 @@ from pathlib import Path
 from typing import Any
 
 
-def median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    """Median wall time [s] of ``repeats`` calls, and the last call's value."""
+def run_times(fn: Callable[[], Any], repeats: int) -> tuple[list[float], Any]:
+    """Wall times [s] of ``repeats`` calls in order, and the last call's value."""
     times, value = [], None
     for _ in range(repeats):
         start = time.perf_counter()
         value = fn()
         times.append(time.perf_counter() - start)
+    return times, value
+
+
+def median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
+    """Median wall time [s] of ``repeats`` calls, and the last call's value."""
+    times, value = run_times(fn, repeats)
     return statistics.median(times), value
 
 

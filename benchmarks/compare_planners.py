@@ -38,6 +38,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -46,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import machine, median_time
+from _common import machine, run_times
 
 from optgait.check import check
 from optgait.nlp.build import zmp_reference
@@ -124,6 +125,8 @@ class Row:
     detail: str = ""
     violated: list[str] = field(default_factory=list)
     """The problem's constraint families that optgait's check finds violated."""
+    times_s: list[float] = field(default_factory=list)
+    """Every timed run, in order (the median is ``time_s``)."""
 
 
 def drake_planner() -> Any | None:
@@ -292,8 +295,9 @@ def run_case(case: Case, problem: GaitProblem, repeats: int, drake: Any | None,
     for name in planners:
         if name not in makers:
             continue
-        seconds, (solution, status, detail) = median_time(makers[name], repeats)
-        row = Row(name, seconds, status, detail=detail)
+        times, (solution, status, detail) = run_times(makers[name], repeats)
+        seconds = statistics.median(times)
+        row = Row(name, seconds, status, detail=detail, times_s=times)
         try:
             row.metrics, row.violated = quality(problem, solution)
         except ValueError as exc:  # e.g. a CoM that falls faster than gravity
@@ -438,13 +442,15 @@ def main(argv: list[str] | None = None) -> int:
             "overrides": overrides, "dt_s": problem.discretisation.dt,
             "nodes": build_schedule(problem).n,
             "rows": [{"planner": r.planner, "time_s": r.time_s, "ratio": r.time_s / nlp,
-                      "status": r.status, "detail": r.detail, "metrics": r.metrics,
-                      "violated": r.violated}
+                      "times_s": r.times_s, "status": r.status, "detail": r.detail,
+                      "metrics": r.metrics, "violated": r.violated}
                      for r in rows]})
     notes += ["Times are wall-clock medians of "
               f"{repeats} run(s) in one process; '/ banded NLP' is the ratio to optgait's NLP "
               "with its banded backend on the same case (build, set-up and solve, check; cold "
-              "start; 'nlp' is the same NLP with Ipopt).",
+              "start; 'nlp' is the same NLP with Ipopt). The banded backend keeps its node "
+              "functions per process (optgait.nlp.banded.FORMS_KEPT): the first banded run "
+              "also creates them; every run's time is in compare_planners.json ('times_s').",
               "ZMP out: largest distance outside the support polygon (0: inside); friction "
               "usage, sole force and ankle torque from the whole-body verification; "
               "stability margin: smallest distance of a stance hip inside its stability "

@@ -33,7 +33,7 @@ from typing import Any
 
 from _common import machine
 
-from optgait.nlp import build_nlp
+from optgait.nlp import banded, build_nlp
 from optgait.nlp.solve import SolverCache, solve
 from optgait.problem import load_problem
 
@@ -55,6 +55,7 @@ def measure(dt: float, repeats: int, assembled: bool, solver: str = "ipopt",
         nlp = build_nlp(problem)
         build.append(time.perf_counter() - start)
         cache = SolverCache(assembled_derivatives=assembled, jit=jit)
+        banded.forget_forms()  # the banded node functions too are created in every run
         result = solve(nlp, cache)  # creates the solver: its set-up time is in the result
         setup.append(result.setup_s)
         solve_s.append(result.solve_s)

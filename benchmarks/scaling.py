@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from _common import machine
 
-from optgait.nlp import build_nlp
+from optgait.nlp import banded, build_nlp
 from optgait.nlp.solve import SolverCache, solve
 from optgait.problem import SolverName, load_problem, total_duration
 
@@ -68,6 +68,7 @@ def measure(n_steps: int, dt: float, solver: str, repeats: int,
         nlp = build_nlp(problem)
         build.append(time.perf_counter() - start)
         cache = SolverCache()
+        banded.forget_forms()  # set-up timed in every run, as for Ipopt
         result = solve(nlp, cache)
         setup.append(result.setup_s)
         solve_s.append(result.solve_s)

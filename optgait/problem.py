@@ -398,7 +398,7 @@ class Solver:
     """``solver.name = 'banded'`` only: compile its node functions and its banded LDL^T with
     the system C compiler (once per machine, cached under ``$OPTGAIT_CACHE_DIR`` or
     ``~/.cache/optgait``); false, or no compiler, leaves the functions interpreted by CasADi,
-    several times slower, and factorises by LAPACK's banded LU."""
+    several times slower, and factorises by LAPACK (banded Cholesky and LU)."""
 
 
 @dataclass(frozen=True)

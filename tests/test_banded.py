@@ -179,7 +179,7 @@ def test_the_fine_solve_starts_its_barrier_path_near_the_coarse_optimum(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """From the coarse solution the slacks start at least 3e-3 and mu at 1e-3
     (``banded.WARM_START``) instead of the cold start's 0.1 and 1e-2: the same optimum in
-    fewer fine iterations (seed 000 at 2.5 ms: 4 against 9, 2026-12-13)."""
+    fewer fine iterations (seed 000 at 2.5 ms and tol 1e-10: 4 against 9, 2026-12-13)."""
     path = ROOT / "problems" / "seed000_wap2_exo.toml"
     base = {**TIGHT, "discretisation.dt": 0.0025, "solver.name": "banded"}
     near = solve(build_nlp(load_problem(path, base)))

@@ -8,8 +8,20 @@ import pytest
 from scipy.optimize import minimize
 
 from optgait.nlp import interior_point as ip
+from optgait.nlp import kernels
 
 N = 12
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Compiled libraries go to a session directory, not the user's cache."""
+    monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
+def _needs_kernels(ldl: bool) -> None:
+    if ldl and not kernels.available():
+        pytest.skip("no C compiler for optgait.nlp.kernels")
 
 
 def _upper(matrices: np.ndarray) -> np.ndarray:
@@ -268,6 +280,7 @@ def test_augmented_factor_solves_the_folded_system(nb: int, ldl: bool) -> None:
     """The banded LDL^T (or LU) of ``[[K0, sqrt(w) S^T], [sqrt(w) S, -I]]`` with a Schur
     complement for one equality row solves the dense KKT system of ``K0 + S^T diag(w) S``
     (stiff weights 1e9 beside blocks of order 1, as the jerk beside the tracking)."""
+    _needs_kernels(ldl)
     n = 11
     st = ip.WindowStructure(n, nb)
     rng = np.random.default_rng(3)
@@ -305,6 +318,7 @@ def test_augmented_factor_solves_the_folded_system(nb: int, ldl: bool) -> None:
 def test_folded_factor_solves_the_dense_system_and_rejects_indefinite_ones(ldl: bool) -> None:
     """The compiled LDL^T and LAPACK's Cholesky of ``K`` (with one equality row through the
     Schur complement) solve the dense KKT system; an indefinite ``K`` is refused by both."""
+    _needs_kernels(ldl)
     n, nb = 9, 2
     st = ip.WindowStructure(n, nb)
     rng = np.random.default_rng(11)
@@ -314,7 +328,7 @@ def test_folded_factor_solves_the_dense_system_and_rejects_indefinite_ones(ldl: 
     eq = np.zeros((1, st.n_vars))
     eq[0, :3] = 1.0
     layout = ip._FoldedLayout(st, ldl)
-    factor = ip._CholeskyFactor(layout, _upper(blocks), diagonal, eq)
+    factor = ip._FoldedFactor(layout, _upper(blocks), diagonal, eq)
     assert (factor.ldl is not None) == ldl
     K = _dense_of_blocks(st, _upper(blocks)) + np.diag(diagonal)
     kkt = np.block([[K, eq.T], [eq, np.zeros((1, 1))]])
@@ -323,6 +337,45 @@ def test_folded_factor_solves_the_dense_system_and_rejects_indefinite_ones(ldl: 
     ref = np.linalg.solve(kkt, np.vstack([rhs, eq_rhs]))
     np.testing.assert_allclose(dy, ref[:-1], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(dnu, ref[-1:], rtol=1e-9)
-    blocks[4] -= 3.0 * (np.linalg.eigvalsh(blocks[4]).max()) * np.eye(st.width)
-    with pytest.raises(np.linalg.LinAlgError):
-        ip._CholeskyFactor(layout, _upper(blocks), np.zeros(st.n_vars), eq)
+    # Indefinite with a positive diagonal: minus a multiple of u u^T over window 4, u
+    # alternating in sign, which only the pivots can tell.
+    u = np.where(np.arange(st.width) % 2 == 0, 1.0, -1.0) / np.sqrt(st.width)
+    window = slice(4 * nb, 4 * nb + st.width)
+    curvature = float(u @ K[window, window] @ u) - float(u @ np.diag(diagonal)[window,
+                                                                              window] @ u)
+    bad = blocks.copy()
+    bad[4] -= (curvature + 1.0) * np.outer(u, u)
+    K_bad = _dense_of_blocks(st, _upper(bad))
+    assert np.all(np.diag(K_bad) > 0.0) and np.linalg.eigvalsh(K_bad).min() < 0.0
+    with pytest.raises(np.linalg.LinAlgError, match="negative pivot" if ldl else None):
+        ip._FoldedFactor(layout, _upper(bad), np.zeros(st.n_vars), eq)
+
+
+def test_a_large_ldl_residual_sends_the_augmented_form_to_lu(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The first solve checks the LDL^T's backward error; above ``LDL_RESIDUAL`` (here any)
+    the factor is redone by LU and solves the dense system just the same. A factor whose
+    buffer has been refilled since refuses to solve."""
+    _needs_kernels(True)
+    n, nb = 8, 2
+    st = ip.WindowStructure(n, nb)
+    rng = np.random.default_rng(4)
+    half = rng.standard_normal((n, st.width, st.width))
+    blocks = half @ half.transpose(0, 2, 1) / st.width + 0.1 * np.eye(st.width)
+    stiff = np.zeros((n, 1, st.width))
+    stiff[:, 0, 0::nb] = [-1.0, 3.0, -3.0, 1.0]
+    weight = np.full((n, 1), 1e6)
+    layout = ip._AugmentedLayout(st, stiff, weight, ldl=True)
+    no_eq = np.zeros((0, st.n_vars))
+    rhs = rng.standard_normal((st.n_vars, 1))
+    reference = ip._AugmentedFactor(layout, _upper(blocks), np.zeros(st.n_vars), no_eq)
+    assert reference.ldl is not None
+    expected, _ = reference.solve(rhs, np.zeros((0, 1)))
+    assert reference.ldl is not None  # its residual passed
+    monkeypatch.setattr(ip, "LDL_RESIDUAL", -1.0)
+    factor = ip._AugmentedFactor(layout, _upper(blocks), np.zeros(st.n_vars), no_eq)
+    dy, _ = factor.solve(rhs, np.zeros((0, 1)))
+    assert factor.ldl is None
+    np.testing.assert_allclose(dy, expected, rtol=1e-9, atol=1e-12)
+    with pytest.raises(RuntimeError, match="refilled"):
+        reference.solve(rhs, np.zeros((0, 1)))

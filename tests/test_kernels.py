@@ -1,5 +1,6 @@
 """The compiled banded LDL^T and its band kernels against dense NumPy references."""
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +75,7 @@ def test_a_zero_pivot_is_reported() -> None:
 def test_band_kernels_match_dense_sums(compiled: bool) -> None:
     """Per-node values added at (column + node step, distance), then scaled symmetrically,
     equal the dense matrix built entry by entry."""
+    assert kernels.available() or not compiled
     rng = np.random.default_rng(5)
     n_nodes, step, k = 9, 3, 5
     n = n_nodes * step + k
@@ -94,6 +96,7 @@ def test_band_kernels_match_dense_sums(compiled: bool) -> None:
 def test_a_matrix_without_ldl_falls_back_to_lu() -> None:
     """K0 = 0 and no regularisation: the first pivot is zero, the banded LU takes over and
     the solve matches the dense augmented system."""
+    assert kernels.available()  # else the LU serves anyway, and nothing is tested
     n, nb = 6, 1
     st = ip.WindowStructure(n, nb)
     width = st.width
@@ -138,6 +141,32 @@ def test_a_failing_compiler_warns_once_and_lapack_serves(
     monkeypatch.setattr(kernels, "_tried", False)
     with pytest.warns(UserWarning, match="LAPACK"):
         assert not kernels.available()
-    assert not kernels.available()  # decided once per process
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert not kernels.available()  # decided once per process, warned once
     assert not list(tmp_path.rglob("*.so"))
 
+
+
+def test_band_product_and_bad_arguments() -> None:
+    """``symv`` against the dense product; arguments the C code could overrun are refused."""
+    M = _quasi_definite(12, 8, 4, seed=3)
+    band = _lower_band(M, 4)
+    x = np.random.default_rng(1).standard_normal(len(M))
+    for compiled in (True, False):
+        np.testing.assert_allclose(kernels.symv(band, x, compiled), M @ x, rtol=1e-13,
+                                   atol=1e-13)
+    with pytest.raises(ValueError, match="outside"):
+        kernels.add_windows(band, np.array([(17, 3, 0)]), np.ones((1, 1)), 1)
+    with pytest.raises(ValueError, match="outside"):
+        kernels.add_windows(band, np.array([(0, 5, 0)]), np.ones((1, 1)), 1)
+    with pytest.raises(ValueError, match="outside"):
+        kernels.add_windows(band, np.array([(0, 0, 1)]), np.ones((1, 1)), 1)
+    with pytest.raises(ValueError, match="outside"):
+        kernels.add_windows(band, np.array([(0, 0, 0)]), np.ones((21, 1)), 1)
+    with pytest.raises(ValueError, match="scale of shape"):
+        kernels.scale_symmetric(band, np.ones(3))
+    with pytest.raises(ValueError, match="k >= 0"):
+        kernels.BandLdl(np.zeros((3, 0)))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        kernels.symv(np.asfortranarray(band), x)

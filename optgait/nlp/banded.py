@@ -14,7 +14,8 @@ D = 0; see below for rest-to-rest walks with D > 0):
 What remains are the families' inequality rows at each node, each reading the node's window
 of four control points, and the few linear boundary rows: the form
 :mod:`optgait.nlp.interior_point` solves with one banded factorisation per iteration
-(Cholesky, or on fine grids LDL^T with the jerk rows kept apart; see :data:`AUGMENT_RATIO`).
+(of the Newton matrix, or on fine grids of its form with the jerk rows kept apart; see
+:data:`AUGMENT_RATIO`).
 The rows and the cost are the NLP's own per-node functions
 (:class:`optgait.nlp.derivatives.Block`), composed with the spline's node map, so the two
 backends solve one formulation and their optima agree to the solver tolerance (tested).
@@ -52,7 +53,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgait.errors import ProblemError, SolveError
-from optgait.nlp import bspline, interior_point
+from optgait.nlp import bspline, interior_point, kernels
 from optgait.nlp.build import Nlp, build_nlp, structure_settings
 from optgait.nlp.compiled import compile_functions
 from optgait.problem import BoundaryKind, banded_unsupported, validate
@@ -125,10 +126,11 @@ class BandedForm:
 
     def mapped(self, chunk: int) -> tuple[ca.Function, ca.Function]:
         """``values`` and ``derivatives`` mapped over ``chunk`` nodes (made once per size)."""
-        if chunk not in self._maps:
-            self._maps[chunk] = (self.values.map(chunk, "serial"),
-                                 self.derivatives.map(chunk, "serial"))
-        return self._maps[chunk]
+        with _forms_lock:
+            if chunk not in self._maps:
+                self._maps[chunk] = (self.values.map(chunk, "serial"),
+                                     self.derivatives.map(chunk, "serial"))
+            return self._maps[chunk]
 
     @staticmethod
     def create(nlp: Nlp) -> BandedForm:
@@ -193,6 +195,7 @@ class BandedForm:
         if nlp.problem.solver.compile:
             (values, derivatives), compiled = compile_functions([values, derivatives],
                                                                 "optgait_banded")
+            kernels.available()  # the solver's kernels built or loaded now, in the set-up
         return BandedForm(nb=nb, slack=slack, compiled=compiled,
                           values=values, derivatives=derivatives,
                           columns=tuple(columns), boundary=boundary, n_rows=col)
@@ -501,20 +504,26 @@ def _form(nlp: Nlp) -> BandedForm:
     Creating it (the symbolic node functions, their derivatives, the compiled library's
     lookup) takes about 15 ms, as long as a third of a solve at 10 ms, and a notebook or a
     sweep builds many NLPs of one structure, each with a fresh :class:`SolverCache` unless
-    the caller keeps one. The forms hold nothing of any one NLP's numbers.
+    the caller keeps one. The forms hold nothing of any one NLP's numbers; threads share
+    their functions, each evaluator with its own CasADi buffers. A form made interpreted
+    (no compiler, or a failed build) stays so for the process; :func:`forget_forms` forgets
+    them all (:func:`forget_forms`; the set-up benchmarks do, to time set-up).
     """
     key = form_key(nlp)
-    with _forms_lock:
+    with _forms_lock:  # held while creating: threads of one process build a form once
         form = _forms.get(key)
-        if form is not None:
-            _forms.move_to_end(key)
-            return form
-    form = BandedForm.create(nlp)
+        if form is None:
+            form = _forms[key] = BandedForm.create(nlp)
+            while len(_forms) > FORMS_KEPT:
+                _forms.popitem(last=False)
+        _forms.move_to_end(key)
+        return form
+
+
+def forget_forms() -> None:
+    """Drop the forms kept in this process (:func:`_form`): the next solve creates its own."""
     with _forms_lock:
-        _forms[key] = form
-        while len(_forms) > FORMS_KEPT:
-            _forms.popitem(last=False)
-    return form
+        _forms.clear()
 
 
 MIN_COARSENING = 8

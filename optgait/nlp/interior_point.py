@@ -7,11 +7,11 @@ its neighbours'. The gait NLP in B-spline form (:mod:`optgait.nlp.banded`) is of
 
 Every Newton matrix ``H + J^T Sigma J`` is then banded with half-bandwidth ``L - 1`` and is
 assembled by strided additions: O(N) work with a small constant, where a general sparse
-LDL^T (Ipopt with MUMPS) spends most of its time. It is factorised by LAPACK's banded
-Cholesky (``pbtrf``), or, when the problem names stiff rows (terms so heavy that the matrix
-is too ill-conditioned for any factorisation of it, the jerk on fine grids), the matrix
-augmented by those rows is (:class:`_AugmentedFactor`): by a compiled banded LDL^T
-(:mod:`optgait.nlp.kernels`), or without a compiler by LAPACK's banded LU (``gbtrf``). Linear
+LDL^T (Ipopt with MUMPS) spends most of its time. It is factorised by a compiled banded
+LDL^T (:mod:`optgait.nlp.kernels`; :class:`_FoldedFactor`), or, when the problem names stiff
+rows (terms so heavy that the matrix is too ill-conditioned for any factorisation of it, the
+jerk on fine grids), the matrix augmented by those rows is (:class:`_AugmentedFactor`).
+Without a compiler LAPACK serves: banded Cholesky (``pbtrf``), banded LU (``gbtrf``). Linear
 equalities that read only the first or only the last window are eliminated by substitution
 (:class:`_Substitution`), the band unchanged; the others enter through a Schur complement of
 their number.
@@ -68,6 +68,14 @@ MU_INIT = 0.01
 """Initial complementarity ``s lam`` of every row (Ipopt's ``mu_init`` is 0.1). Iterations on
 the seed 002 walk at 10 and 5 ms, seed 000 and seed 001 at 10 ms and seed 002 at 40 ms: 19,
 22, 7, 9, 16 with 0.01; 23, 24, 8, 10, 16 with 0.1; 23, 23, 7, 10, 21 with 1."""
+
+
+LDL_RESIDUAL = 1e-12
+"""Largest backward error ``|M x - b| / (|M| |x| + |b|)`` (max norms) of the augmented
+LDL^T's first solve before the factorisation is redone by banded LU with partial pivoting.
+Without pivoting the multipliers can grow (on the seed 002 walk at 1 ms up to 9e12, at the
+last node's block), but the backward errors stayed at 2e-17 to 1e-16 over whole solves,
+LU's 1e-17 to 8e-17 (2026-12-13)."""
 
 
 @dataclass(frozen=True)
@@ -170,7 +178,7 @@ class WindowProblem:
     """Stiff rows ``S`` (p, L), the same at every node, whose weighted squares
     ``w_k (S y_k)^2 / 2`` belong to the cost but not to ``Evaluation.newton``: the solver
     factorises them in augmented form (:class:`_AugmentedFactor`, banded LDL^T). Without them
-    (p = 0) ``K`` is factorised by banded Cholesky (:class:`_CholeskyFactor`), which is
+    (p = 0) ``K`` is factorised by banded Cholesky (:class:`_FoldedFactor`), which is
     faster and suits a well-conditioned ``K``."""
     stiff_weight: Array = field(default_factory=lambda: np.zeros((0, 0)))
     """``w_k`` (N, p)."""
@@ -190,8 +198,9 @@ class Options:
     mu_init: float = MU_INIT
     """Initial complementarity of every row."""
     compiled: bool = True
-    """Factorise the augmented form by the compiled banded LDL^T (:mod:`optgait.nlp.kernels`)
-    where a C compiler can build it; False, or without a compiler: LAPACK's banded LU."""
+    """Assemble and factorise the Newton matrices with the compiled kernels
+    (:mod:`optgait.nlp.kernels`, banded LDL^T) where a C compiler can build them; False, or
+    without a compiler: NumPy and LAPACK (banded Cholesky, or LU for the augmented form)."""
 
 
 @dataclass(frozen=True)
@@ -240,7 +249,28 @@ class _Equalities:
         return dy - self.k_inv_at @ dnu, dnu
 
 
-class _FoldedLayout:
+class _Buffer:
+    """A band buffer that every factorisation of one solve refills.
+
+    A compiled factor reads the buffer in its solves, so only the newest factor may solve:
+    ``generation`` counts the fillings, and each factor checks that it is still current.
+    """
+
+    band: Array
+    generation: int = 0
+
+    def refill(self) -> int:
+        """Start a new filling; its generation."""
+        self.generation += 1
+        return self.generation
+
+    def check(self, generation: int) -> None:
+        """Refuse a factor whose buffer was refilled since."""
+        if generation != self.generation:
+            raise RuntimeError("a banded factor was used after its buffer was refilled")
+
+
+class _FoldedLayout(_Buffer):
     """Where the node blocks go in the band of ``K`` itself (fixed for one solve)."""
 
     def __init__(self, st: WindowStructure, ldl: bool) -> None:
@@ -252,13 +282,15 @@ class _FoldedLayout:
         """The lower band by columns, for :class:`~optgait.nlp.kernels.BandLdl`."""
 
 
-class _CholeskyFactor(_Equalities):
+class _FoldedFactor(_Equalities):
     """``K`` (Jacobi-scaled) factorised where positive definite, and the equalities' Schur.
 
-    By the compiled banded LDL^T (:mod:`optgait.nlp.kernels`; positive pivots only: the
-    Cholesky factorisation in other terms, without its square roots), else by LAPACK's
-    banded Cholesky. The compiled path assembles in C as well: on the seed 002 walk at
-    10 ms it took 0.2 ms per factorisation against 0.4 ms (2026-12-13).
+    The stiff rows, if any, are folded into the node blocks. By the compiled banded LDL^T
+    (:mod:`optgait.nlp.kernels`) with every pivot positive, the Cholesky factorisation in
+    other terms (without its square roots; for a positive definite matrix it is as stable as
+    Cholesky's), else by LAPACK's banded Cholesky. The compiled path assembles in C as well:
+    on the seed 002 walk at 10 ms it took 0.2 ms per factorisation against 0.4 ms
+    (2026-12-13).
     """
 
     def __init__(self, layout: _FoldedLayout, upper: Array, diagonal: Array,
@@ -266,9 +298,10 @@ class _CholeskyFactor(_Equalities):
         st = layout.st
         self.ldl: kernels.BandLdl | None = None
         if layout.ldl:
+            self.layout, self.generation = layout, layout.refill()
             band = layout.band
             band[:] = 0.0
-            kernels.add_windows(band, layout.pairs, np.ascontiguousarray(upper), st.nb)
+            kernels.add_windows(band, layout.pairs, upper, st.nb)
             band[:, 0] += diagonal
             if not np.all(band[:, 0] > 0.0):
                 raise np.linalg.LinAlgError("K is not positive definite (its diagonal)")
@@ -294,16 +327,17 @@ class _CholeskyFactor(_Equalities):
     def _solve_k(self, rhs: Array) -> Array:
         d = self.d.reshape((-1,) + (1,) * (rhs.ndim - 1))
         if self.ldl is not None:
+            self.layout.check(self.generation)
             return d * self.ldl.solve(d * rhs)
         return d * sla.cho_solve_banded((self.chol, False), d * rhs, check_finite=False)
 
 
-class _AugmentedLayout:
+class _AugmentedLayout(_Buffer):
     """Where the node blocks and stiff rows go in the augmented band (fixed for one solve).
 
     Holds the band buffer that every factorisation of the solve fills anew: the lower band
     by columns (``band[c, d] = M[c + d, c]``), the storage of :class:`~optgait.nlp.kernels.
-    BandLdl`.
+    BandLdl`, and a copy of the matrix for the check of the factorisation's first solve.
     """
 
     def __init__(self, st: WindowStructure, stiff: Array, weight: Array, ldl: bool) -> None:
@@ -317,6 +351,8 @@ class _AugmentedLayout:
         # (an auxiliary sits inside its own window's span).
         self.k = (WINDOW - 1) * block + nb - 1
         self.band = np.zeros((self.size, self.k + 1))
+        self.matrix = np.zeros((self.size, self.k + 1)) if ldl else np.zeros((0, 0))
+        """The matrix as assembled, kept while ``band`` holds its LDL^T factors."""
 
         def base(a: int) -> int:
             return (a // nb) * block + a % nb
@@ -340,16 +376,16 @@ class _AugmentedLayout:
         self.stiff_diagonal = np.einsum("nq,nqa->na", weight, stiff**2)
         """Their share of the diagonal of K per node (N, L)."""
 
-    def general_band(self) -> Array:
-        """The matrix in ``band`` in LAPACK's general band storage for ``gbtrf``.
+    def general_band(self, lower: Array) -> Array:
+        """The matrix of the lower band ``lower`` in LAPACK's general band storage.
 
         ``ab[2k + i - j, j] = M[i, j]``; the first k rows are ``gbtrf``'s room for fill-in.
         """
         k, size = self.k, self.size
         ab = np.zeros((3 * k + 1, size))
         for d in range(k + 1):
-            ab[2 * k + d, :size - d] = self.band[:size - d, d]
-            ab[2 * k - d, d:] = self.band[:size - d, d]
+            ab[2 * k + d, :size - d] = lower[:size - d, d]
+            ab[2 * k - d, d:] = lower[:size - d, d]
         return ab
 
 
@@ -364,26 +400,36 @@ class _AugmentedFactor(_Equalities):
     are the jerk's: their weight 2 w_jerk h / h^6 makes the reduced matrix ``K`` as
     ill-conditioned as 1e17 on a 1 ms grid, beyond any factorisation in double precision,
     while the augmented matrix stays as well conditioned as Ipopt's KKT matrix. It is
-    quasi-definite, and factorised by the compiled banded LDL^T (:mod:`optgait.nlp.kernels`)
-    where the layout says so; else, or where that meets a zero pivot, by LAPACK's banded LU
-    with partial pivoting (``gbtrf``).
+    quasi-definite where ``K0`` is positive definite, and factorised by the compiled banded
+    LDL^T (:mod:`optgait.nlp.kernels`) where the layout says so; else, where that meets a
+    zero pivot, or where its first solve's backward error exceeds :data:`LDL_RESIDUAL`, by
+    LAPACK's banded LU with partial pivoting (``gbtrf``).
     """
 
     def __init__(self, layout: _AugmentedLayout, upper: Array, diagonal: Array,
                  eq: Array) -> None:
         self.layout = lay = layout
+        self.generation = lay.refill()
         self.ldl: kernels.BandLdl | None = None
         self._assemble(upper, diagonal)
         if lay.ldl:
+            np.copyto(lay.matrix, lay.band)
             try:
                 self.ldl = kernels.BandLdl(lay.band)
             except np.linalg.LinAlgError:
-                self._assemble(upper, diagonal)  # the failed factorisation overwrote it
+                pass
+            self._unchecked = self.ldl is not None
         if self.ldl is None:
-            self.lu, self.piv, info = sla.lapack.dgbtrf(lay.general_band(), lay.k, lay.k)
-            if info != 0:
-                raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
+            self._lu(lay.matrix if lay.ldl else lay.band)
         self._factor_equalities(eq, sla.lu_factor, sla.lu_solve)
+
+    def _lu(self, lower: Array) -> None:
+        """LAPACK's banded LU with partial pivoting of the matrix in ``lower``."""
+        lay = self.layout
+        self.ldl = None
+        self.lu, self.piv, info = sla.lapack.dgbtrf(lay.general_band(lower), lay.k, lay.k)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
 
     def _assemble(self, upper: Array, diagonal: Array) -> None:
         """The scaled augmented matrix into the layout's band."""
@@ -419,9 +465,20 @@ class _AugmentedFactor(_Equalities):
         full = np.zeros((lay.size, k))
         self._variables(full)[:] = columns.reshape(lay.n_blocks, lay.nb, k)
         full *= self.scale[:, None]
+        lay.check(self.generation)
+        x = None
         if self.ldl is not None:
             x = self.ldl.solve(full)
-        else:
+            if self._unchecked:  # the first solve checks the factorisation's backward error
+                self._unchecked = False
+                residual = max(float(np.max(np.abs(kernels.symv(lay.matrix, x[:, c])
+                                                   - full[:, c]))) for c in range(k))
+                size = float(np.max(np.abs(lay.matrix))) * float(np.max(np.abs(x))) + float(
+                    np.max(np.abs(full)))
+                if not residual <= LDL_RESIDUAL * size:
+                    self._lu(lay.matrix)
+                    x = None
+        if x is None:
             x, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full, self.piv, overwrite_b=True)
         x *= self.scale[:, None]
         return self._variables(x).reshape(rhs.shape)
@@ -584,7 +641,7 @@ def _curvature(st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
     return value + float(np.sum(diagonal * dy**2))
 
 
-Factor = _CholeskyFactor | _AugmentedFactor
+Factor = _FoldedFactor | _AugmentedFactor
 
 
 @dataclass(frozen=True)
@@ -628,7 +685,7 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
             if system.augmented is not None:
                 factor = _AugmentedFactor(system.augmented, ev.newton, diagonal, system.eq)
             else:
-                factor = _CholeskyFactor(system.folded, ev.newton, diagonal, system.eq)
+                factor = _FoldedFactor(system.folded, ev.newton, diagonal, system.eq)
         except np.linalg.LinAlgError:
             factor = None
         if factor is not None:

@@ -14,11 +14,15 @@ has an LDL^T in any symmetric order (Vanderbei 1995), so no pivot search is need
 band keeps its width ``k``; ``K0`` may be only semi-definite (no regularisation), hence the
 check of every pivot. LAPACK has no such routine: its banded LU (``gbtrf``) of the same
 matrix needs a band ``2 kl + ku + 1`` rows wide for its row interchanges and several times
-the flops. On the seed 002 walk at 1 ms (64,012 unknowns, k = 13; 2 vCPU Xeon, 2026-12-13)
+the flops. On the seed 002 walk at 1 ms (64,016 unknowns, k = 13; 2 vCPU Xeon, 2026-12-13)
 the factorisation took 3.3 ms against 15 to 20 ms for ``gbtrf`` (plus 5 ms for the copy of
 the band to column order), and over a whole solve its residuals ``|M x - b| / (|M| |x|)``
-were 2e-17 to 9e-17 against LU's 1e-17 to 8e-17: backward stable on these matrices. A zero
-or non-finite pivot is reported (:class:`BandLdl` raises), and the caller falls back to LU.
+were 2e-17 to 9e-17 against LU's 1e-17 to 8e-17: backward stable on these matrices,
+although its multipliers grew to 9e12 (at the last node's block). A zero or non-finite pivot
+is reported (:class:`BandLdl` raises); the interior point then, or where the first solve's
+backward error is large, refactorises the augmented matrix by LU. The same LDL^T
+factorises the positive definite Newton matrices of coarser grids, where positive pivots
+stand for a Cholesky factorisation.
 
 The pivots' signs are the matrix's inertia (Sylvester's law), which the LU does not show.
 
@@ -47,6 +51,15 @@ _lock = threading.Lock()
 _library: ctypes.CDLL | None = None
 _tried = False
 
+_I, _P = ctypes.c_int64, ctypes.c_void_p
+_SIGNATURES = {
+    "optgait_band_ldlt": (_I, [_I, _I, _P, ctypes.POINTER(_I)]),
+    "optgait_band_ldlt_solve": (None, [_I, _I, _P, _I, _P]),
+    "optgait_band_symv": (None, [_I, _I, _P, _P, _P]),
+    "optgait_band_add": (None, [_I, _I, _I, _I, _P, _I, _P, _P]),
+    "optgait_band_scale": (None, [_I, _I, _P, _P]),
+}
+
 
 def _load() -> ctypes.CDLL | None:
     """The compiled kernels, built on first use (None when that is impossible)."""
@@ -58,35 +71,35 @@ def _load() -> ctypes.CDLL | None:
                 path = compile_source(SOURCE.read_text(), "optgait_kernels")
                 if path is not None:
                     lib = ctypes.CDLL(str(path))
-                    lib.optgait_band_ldlt.restype = ctypes.c_long
-                    lib.optgait_band_ldlt.argtypes = [
-                        ctypes.c_long, ctypes.c_long, ctypes.c_void_p,
-                        ctypes.POINTER(ctypes.c_long)]
-                    lib.optgait_band_ldlt_solve.restype = None
-                    lib.optgait_band_ldlt_solve.argtypes = [
-                        ctypes.c_long, ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
-                        ctypes.c_void_p]
-                    lib.optgait_band_add.restype = None
-                    lib.optgait_band_add.argtypes = [
-                        ctypes.c_long, ctypes.c_long, ctypes.c_long, ctypes.c_long,
-                        ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p]
-                    lib.optgait_band_scale.restype = None
-                    lib.optgait_band_scale.argtypes = [
-                        ctypes.c_long, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p]
+                    for name, (restype, argtypes) in _SIGNATURES.items():
+                        fun = getattr(lib, name)
+                        fun.restype, fun.argtypes = restype, argtypes
                     _library = lib
-            except (OSError, RuntimeError) as exc:
-                warnings.warn(f"optgait: the banded LDL^T is not compiled, LAPACK's banded LU "
-                              f"serves instead ({exc})", stacklevel=3)
+            except (OSError, RuntimeError, AttributeError) as exc:
+                warnings.warn(f"optgait: the banded kernels are not compiled, LAPACK and NumPy "
+                              f"serve instead ({exc})", stacklevel=3)
         return _library
 
 
 def available() -> bool:
-    """Whether the compiled factorisation can be used (compiling it now if needed)."""
+    """Whether the compiled kernels can be used (compiling them now if needed)."""
     return _load() is not None
+
+
+def _band_arg(band: Array, name: str) -> tuple[int, int]:
+    """(n, k) of a lower band (n, k + 1) that the C code may read and write."""
+    if (band.dtype != np.float64 or band.ndim != 2 or band.shape[1] < 1
+            or not band.flags.c_contiguous or not band.flags.writeable):
+        raise ValueError(f"{name}: a writeable C-contiguous float64 array (n, k + 1) with "
+                         f"k >= 0 is needed, not {band.dtype} {band.shape}")
+    return band.shape[0], band.shape[1] - 1
 
 
 class BandLdl:
     """``M = L D L^T`` of a symmetric band matrix, factorised in place.
+
+    The factor reads ``band`` in every solve: whoever owns the array must not refill it
+    while the factor is in use.
 
     Args:
         band: The lower band by columns, C-contiguous (n, k + 1): ``band[j, d] = M[j + d, j]``
@@ -102,11 +115,9 @@ class BandLdl:
         lib = _load()
         if lib is None:
             raise np.linalg.LinAlgError("the banded LDL^T is not compiled")
-        if band.dtype != np.float64 or band.ndim != 2 or not band.flags.c_contiguous:
-            raise ValueError("band: a C-contiguous float64 array (n, k + 1) is needed")
+        self.n, self.k = _band_arg(band, "band")
         self._lib, self.band = lib, band
-        self.n, self.k = band.shape[0], band.shape[1] - 1
-        negative = ctypes.c_long(0)
+        negative = _I(0)
         failed = lib.optgait_band_ldlt(self.n, self.k, band.ctypes.data, ctypes.byref(negative))
         if failed:
             raise np.linalg.LinAlgError(f"zero or non-finite pivot {failed - 1} in the banded "
@@ -122,22 +133,46 @@ class BandLdl:
         return columns.T.reshape(rhs.shape)
 
 
+def symv(band: Array, x: Array, compiled: bool = True) -> Array:
+    """``M x`` for the lower band (n, k + 1) of ``M`` and ``x`` (n,)."""
+    n, k = _band_arg(band, "band")
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if x.shape != (n,):
+        raise ValueError(f"symv: x of shape ({n},) is needed, not {x.shape}")
+    lib = _load() if compiled else None
+    if lib is not None:
+        y = np.empty(n)
+        lib.optgait_band_symv(n, k, band.ctypes.data, x.ctypes.data, y.ctypes.data)
+        return y
+    y = band[:, 0] * x
+    for d in range(1, k + 1):
+        y[d:] += band[:n - d, d] * x[:n - d]
+        y[:n - d] += band[:n - d, d] * x[d:]
+    return y
+
+
 def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
                 compiled: bool = True) -> None:
     """Per-node values added into a lower band (n, k + 1), in place.
 
     Node ``j``'s value ``values[j, e]`` goes to ``band[c + j step, d]`` for each pair
     ``(c, d, e)`` of ``pairs`` (P, 3): the entry ``d`` below the diagonal in column
-    ``c + j step``. ``values`` (N, E) is C-contiguous; compiled where available (a loop that
-    NumPy can only do as one strided addition per pair).
+    ``c + j step``. Compiled where available (a loop that NumPy can only do as one strided
+    addition per pair); every pair is checked to stay inside ``band`` and ``values`` first.
     """
+    n, k = _band_arg(band, "band")
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    pairs = np.ascontiguousarray(pairs, dtype=np.int64)
     n_nodes = values.shape[0]
+    if pairs.ndim != 2 or pairs.shape[1] != 3:
+        raise ValueError(f"add_windows: pairs (P, 3) are needed, not {pairs.shape}")
+    if len(pairs) and n_nodes and (
+            pairs.min() < 0 or pairs[:, 1].max() > k or pairs[:, 2].max() >= values.shape[1]
+            or (pairs[:, 0] + pairs[:, 1]).max() + (n_nodes - 1) * step >= n):
+        raise ValueError("add_windows: a pair reaches outside the band or the values")
     lib = _load() if compiled else None
     if lib is not None:
-        if not (band.flags.c_contiguous and values.flags.c_contiguous
-                and pairs.flags.c_contiguous and pairs.dtype == np.int64):
-            raise ValueError("add_windows: C-contiguous band, values and int64 pairs needed")
-        lib.optgait_band_add(n_nodes, step, band.shape[1] - 1, len(pairs), pairs.ctypes.data,
+        lib.optgait_band_add(n_nodes, step, k, len(pairs), pairs.ctypes.data,
                              values.shape[1], values.ctypes.data, band.ctypes.data)
         return
     span = step * n_nodes
@@ -147,13 +182,13 @@ def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
 
 def scale_symmetric(band: Array, scale: Array, compiled: bool = True) -> None:
     """``M <- diag(scale) M diag(scale)`` for the lower band (n, k + 1) of ``M``, in place."""
-    n, k = band.shape[0], band.shape[1] - 1
+    n, k = _band_arg(band, "band")
+    scale = np.ascontiguousarray(scale, dtype=np.float64)
+    if scale.shape != (n,):
+        raise ValueError(f"scale_symmetric: scale of shape ({n},) is needed, not {scale.shape}")
     lib = _load() if compiled else None
     if lib is not None:
-        if not (band.flags.c_contiguous and scale.flags.c_contiguous):
-            raise ValueError("scale_symmetric: C-contiguous band and scale needed")
-        lib.optgait_band_scale(n, k, band.ctypes.data, np.asarray(scale, np.float64).ctypes.data)
+        lib.optgait_band_scale(n, k, band.ctypes.data, scale.ctypes.data)
         return
     for d in range(k + 1):
         band[:n - d, d] *= scale[:n - d] * scale[d:]
-
