@@ -26,7 +26,9 @@ whole-body ``verify``, exactly as the NLP's. The closed-form planners keep the C
 constant and enforce neither the stability circle nor the friction cone nor the ZMP margin;
 the WAP-2 cases (a lower CoM, a low friction coefficient) show where that matters.
 
-Wall times are medians of ``--repeats`` runs in this one process (quality from the last run).
+Wall times are medians of ``--repeats`` runs in this one process after one warm-up run per
+planner and case, whose time is recorded too (``first_s``: a process's first solve also
+imports and loads what later ones reuse); quality from the last run.
 
     python benchmarks/compare_planners.py            # the cases below, full grids
     python benchmarks/compare_planners.py --smoke    # coarse grids, one run each (seconds)
@@ -127,6 +129,8 @@ class Row:
     """The problem's constraint families that optgait's check finds violated."""
     times_s: list[float] = field(default_factory=list)
     """Every timed run, in order (the median is ``time_s``)."""
+    first_s: float = math.nan
+    """The warm-up run before them (NaN without one)."""
 
 
 def drake_planner() -> Any | None:
@@ -282,7 +286,7 @@ def quality(problem: GaitProblem, solution: Solution) -> tuple[dict[str, float],
 
 
 def run_case(case: Case, problem: GaitProblem, repeats: int, drake: Any | None,
-             planners: tuple[str, ...]) -> list[Row]:
+             planners: tuple[str, ...], warm_up: bool = True) -> list[Row]:
     """Time every planner on ``problem`` and judge its CoM."""
     makers: dict[str, Callable[[], tuple[Solution, str, str]]] = {
         "nlp": lambda: plan_nlp(problem),
@@ -295,9 +299,11 @@ def run_case(case: Case, problem: GaitProblem, repeats: int, drake: Any | None,
     for name in planners:
         if name not in makers:
             continue
-        times, (solution, status, detail) = run_times(makers[name], repeats)
+        times, (solution, status, detail) = run_times(makers[name],
+                                                      repeats + (1 if warm_up else 0))
+        first, times = (times[0], times[1:]) if warm_up else (math.nan, times)
         seconds = statistics.median(times)
-        row = Row(name, seconds, status, detail=detail, times_s=times)
+        row = Row(name, seconds, status, detail=detail, times_s=times, first_s=first)
         try:
             row.metrics, row.violated = quality(problem, solution)
         except ValueError as exc:  # e.g. a CoM that falls faster than gravity
@@ -408,7 +414,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true",
                         help="coarse grids, one run each (seconds)")
-    parser.add_argument("--repeats", type=int, default=3, help="timed runs per planner")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="timed runs per planner, after one warm-up run")
     parser.add_argument("--cases", nargs="+", metavar="PREFIX",
                         help="only the cases whose names start with one of these")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
@@ -435,22 +442,28 @@ def main(argv: list[str] | None = None) -> int:
         if args.smoke:
             overrides["discretisation.dt"] = case.smoke_dt
         problem = load_problem(PROBLEMS / case.problem, overrides)
-        rows = run_case(case, problem, repeats, drake, case.planners)
+        rows = run_case(case, problem, repeats, drake, case.planners, warm_up=not args.smoke)
         nlp = next((r.time_s for r in rows if r.planner == REFERENCE), math.nan)
         cases.append({
             "name": case.name, "what": case.what, "problem": case.problem,
             "overrides": overrides, "dt_s": problem.discretisation.dt,
             "nodes": build_schedule(problem).n,
             "rows": [{"planner": r.planner, "time_s": r.time_s, "ratio": r.time_s / nlp,
-                      "times_s": r.times_s, "status": r.status, "detail": r.detail,
+                      "times_s": r.times_s,
+                      "first_s": None if math.isnan(r.first_s) else r.first_s,
+                      "status": r.status,
+                      "detail": r.detail,
                       "metrics": r.metrics, "violated": r.violated}
                      for r in rows]})
     notes += ["Times are wall-clock medians of "
-              f"{repeats} run(s) in one process; '/ banded NLP' is the ratio to optgait's NLP "
+              f"{repeats} run(s) in one process"
+              f"{'' if args.smoke else ', after one warm-up run per planner and case'}; "
+              "'/ banded NLP' is the ratio to optgait's NLP "
               "with its banded backend on the same case (build, set-up and solve, check; cold "
               "start; 'nlp' is the same NLP with Ipopt). The banded backend keeps its node "
-              "functions per process (optgait.nlp.banded.FORMS_KEPT): the first banded run "
-              "also creates them; every run's time is in compare_planners.json ('times_s').",
+              "functions per process (optgait.nlp.banded.FORMS_KEPT), which the warm-up run "
+              "creates; every run's time, the warm-up's too, is in compare_planners.json "
+              "('times_s', 'first_s').",
               "ZMP out: largest distance outside the support polygon (0: inside); friction "
               "usage, sole force and ankle torque from the whole-body verification; "
               "stability margin: smallest distance of a stance hip inside its stability "

@@ -31,6 +31,9 @@ def smoke(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str, Path]:
 def test_smoke_rows_and_outputs(smoke: tuple[dict, str, Path]) -> None:
     data, stdout, out = smoke
     assert data["smoke"] is True and data["repeats"] == 1
+    for case in data["cases"]:  # smoke mode: one timed run, no warm-up
+        for row in case["rows"]:
+            assert row["first_s"] is None and row["times_s"] == [row["time_s"]]
     names = [c["name"] for c in data["cases"]]
     assert names == [c.name for c in cp.CASES]
     expected_drake = cp.drake_planner() is not None

@@ -344,3 +344,19 @@ def test_seed001_problem_uses_the_fig7_parameters() -> None:
     # which Table 1's legs cannot reach.
     assert pr.robot.com_height < 0.935
     assert Side.LEFT is pr.gait.first_swing
+
+
+@pytest.mark.parametrize("shape", [(1601,), (16001, 2)])
+def test_bounded_solution_recursions_are_scipys_filters(shape: tuple[int, ...]) -> None:
+    """The two first-order recursions equal ``scipy.signal.lfilter`` with the steady state
+    of the held ends as its initial condition (the form the function had before)."""
+    from scipy.signal import lfilter
+
+    p = np.random.default_rng(8).standard_normal(shape)
+    h = 0.001 if shape[0] > 2000 else 0.01
+    d = float(np.exp(-OMEGA * h))
+    forward = lfilter([1.0], [1.0, -d], p, axis=0, zi=(d / (1.0 - d) * p[:1]))[0]
+    backward = lfilter([1.0], [1.0, -d], p[::-1], axis=0, zi=(d / (1.0 - d) * p[-1:]))[0][::-1]
+    expected = (1.0 - d) / (1.0 + d) * (forward + backward - p)
+    np.testing.assert_allclose(lip.bounded_solution(p, h, OMEGA), expected, rtol=1e-10,
+                               atol=1e-12)

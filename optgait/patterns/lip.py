@@ -27,13 +27,24 @@ def bounded_solution(p: Array, h: float, omega: float) -> Array:
     ``p`` (N, ...) with spacing ``h`` the kernel becomes (1 - d) / (1 + d) d^|m| with
     d = exp(-omega h), normalised to sum to one, and the signal is held constant beyond both
     ends (a standing start and end). It is evaluated in O(N) as a forward plus a backward
-    first-order filter.
+    first-order recursion, ``y_k = p_k + d y_(k-1)``, each solved as a bidiagonal system
+    (scipy.linalg; ``scipy.signal.lfilter`` computes the same, tested, but importing
+    scipy.signal took 0.6 s of a 0.7 s first solve at 10 ms).
     """
-    from scipy.signal import lfilter  # imported here: scipy.signal costs ~1 s at start-up
-
     p = np.asarray(p, dtype=float)
     d = float(np.exp(-omega * h))
-    a = [1.0, -d]
-    forward = lfilter([1.0], a, p, axis=0, zi=(d / (1.0 - d) * p[:1]))[0]
-    backward = lfilter([1.0], a, p[::-1], axis=0, zi=(d / (1.0 - d) * p[-1:]))[0][::-1]
+    steady = d / (1.0 - d)  # the recursion's state after a constant signal: d / (1 - d) p
+    forward = _recursion(p, d, steady * p[0])
+    backward = _recursion(p[::-1], d, steady * p[-1])[::-1]
     return (1.0 - d) / (1.0 + d) * (forward + backward - p)
+
+
+def _recursion(p: Array, d: float, start: Array) -> Array:
+    """``y_0 = p_0 + start``, ``y_k = p_k + d y_(k-1)`` along the first axis of ``p``."""
+    from scipy.linalg import solve_banded
+
+    rhs = np.array(p, dtype=float)
+    rhs[0] = rhs[0] + start
+    bidiagonal = np.ones((2, len(p)))
+    bidiagonal[1] = -d
+    return np.asarray(solve_banded((1, 0), bidiagonal, rhs, check_finite=False))
