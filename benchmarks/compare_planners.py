@@ -26,9 +26,10 @@ whole-body ``verify``, exactly as the NLP's. The closed-form planners keep the C
 constant and enforce neither the stability circle nor the friction cone nor the ZMP margin;
 the WAP-2 cases (a lower CoM, a low friction coefficient) show where that matters.
 
-Wall times are medians of ``--repeats`` runs in this one process after one warm-up run per
-planner and case, whose time is recorded too (``first_s``: a process's first solve also
-imports and loads what later ones reuse); quality from the last run.
+Wall times are medians of ``--repeats`` runs in this one process, the planners of a case taking
+turns (round-robin), after one warm-up run of each, whose time is recorded too (``first_s``:
+a process's first solve also imports and loads what later ones reuse); quality from the
+last run.
 
     python benchmarks/compare_planners.py            # the cases below, full grids
     python benchmarks/compare_planners.py --smoke    # coarse grids, one run each (seconds)
@@ -295,15 +296,25 @@ def run_case(case: Case, problem: GaitProblem, repeats: int, drake: Any | None,
         "fft": lambda: plan_fft(problem)}
     if drake is not None:
         makers["drake"] = lambda: plan_drake(problem, drake)
+    names = [name for name in planners if name in makers]
+    times: dict[str, list[float]] = {name: [] for name in names}
+    first: dict[str, float] = dict.fromkeys(names, math.nan)
+    last: dict[str, tuple[Solution, str, str]] = {}
+    if warm_up:
+        for name in names:
+            (first[name],), last[name] = run_times(makers[name], 1)
+    # Round-robin, so that the shared machine's drifts reach every planner alike (the
+    # ratios are the point).
+    for _ in range(repeats):
+        for name in names:
+            (seconds,), last[name] = run_times(makers[name], 1)
+            times[name].append(seconds)
     rows = []
-    for name in planners:
-        if name not in makers:
-            continue
-        times, (solution, status, detail) = run_times(makers[name],
-                                                      repeats + (1 if warm_up else 0))
-        first, times = (times[0], times[1:]) if warm_up else (math.nan, times)
-        seconds = statistics.median(times)
-        row = Row(name, seconds, status, detail=detail, times_s=times, first_s=first)
+    for name in names:
+        solution, status, detail = last[name]
+        seconds = statistics.median(times[name])
+        row = Row(name, seconds, status, detail=detail, times_s=times[name],
+                  first_s=first[name])
         try:
             row.metrics, row.violated = quality(problem, solution)
         except ValueError as exc:  # e.g. a CoM that falls faster than gravity
@@ -455,9 +466,9 @@ def main(argv: list[str] | None = None) -> int:
                       "detail": r.detail,
                       "metrics": r.metrics, "violated": r.violated}
                      for r in rows]})
+    turns = "" if args.smoke else ", the planners of a case in turn, after a warm-up run of each"
     notes += ["Times are wall-clock medians of "
-              f"{repeats} run(s) in one process"
-              f"{'' if args.smoke else ', after one warm-up run per planner and case'}; "
+              f"{repeats} run(s) in one process{turns}; "
               "'/ banded NLP' is the ratio to optgait's NLP "
               "with its banded backend on the same case (build, set-up and solve, check; cold "
               "start; 'nlp' is the same NLP with Ipopt). The banded backend keeps its node "
