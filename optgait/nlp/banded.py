@@ -495,7 +495,8 @@ FORMS_KEPT = 16
 """Forms kept in the process (:func:`_form`), the least recently used dropped first."""
 
 _forms: OrderedDict[tuple[object, ...], BandedForm] = OrderedDict()
-_forms_lock = threading.Lock()
+_forms_lock = threading.RLock()
+"""Guards ``_forms`` and every form's mapped functions (reentrant: creating a form may map)."""
 
 
 def _form(nlp: Nlp) -> BandedForm:
@@ -506,8 +507,8 @@ def _form(nlp: Nlp) -> BandedForm:
     sweep builds many NLPs of one structure, each with a fresh :class:`SolverCache` unless
     the caller keeps one. The forms hold nothing of any one NLP's numbers; threads share
     their functions, each evaluator with its own CasADi buffers. A form made interpreted
-    (no compiler, or a failed build) stays so for the process; :func:`forget_forms` forgets
-    them all (:func:`forget_forms`; the set-up benchmarks do, to time set-up).
+    (no compiler, or a failed build) stays so for the process. :func:`forget_forms` forgets
+    them all (the set-up benchmarks do, to time set-up).
     """
     key = form_key(nlp)
     with _forms_lock:  # held while creating: threads of one process build a form once

@@ -657,8 +657,9 @@ class _System:
     eq: Array
     eq_rhs: Array
     augmented: _AugmentedLayout | None
-    """The band layout when there are stiff rows (else banded Cholesky)."""
+    """The band layout when there are stiff rows (else ``folded``)."""
     folded: _FoldedLayout
+    """The band layout of ``K`` itself, without stiff rows."""
 
 
 def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Array,
