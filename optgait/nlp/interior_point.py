@@ -109,22 +109,6 @@ class WindowStructure:
             out[a:a + span:self.nb] += local[:, a]
         return out
 
-    def band(self, upper: Array) -> Array:
-        """Upper band storage (LAPACK ``ab``, L rows) of a sum of window matrices.
-
-        The per-window symmetric matrices come as their upper triangles, row by row
-        (N, L (L + 1) / 2).
-        """
-        width = self.width
-        out = np.zeros((width, self.n_vars))
-        span = self.nb * self.n_nodes
-        entry = 0
-        for a in range(width):
-            for b in range(a, width):
-                out[width - 1 - (b - a), b:b + span:self.nb] += upper[:, entry]
-                entry += 1
-        return out
-
 
 @dataclass(frozen=True)
 class Evaluation:
@@ -278,8 +262,9 @@ class _FoldedLayout(_Buffer):
         rows, cols = np.triu_indices(st.width)
         self.pairs = np.column_stack([rows, cols - rows, np.arange(len(rows))]).astype(np.int64)
         """(column, distance below the diagonal, entry) of node 0's upper triangle."""
-        self.band = np.zeros((st.n_vars, st.width)) if ldl else np.zeros((0, 0))
-        """The lower band by columns, for :class:`~optgait.nlp.kernels.BandLdl`."""
+        self.band = np.zeros((st.n_vars, st.width))
+        """The lower band by columns (``band[c, d] = M[c + d, c]``), the storage of
+        :class:`~optgait.nlp.kernels.BandLdl` and, transposed, of LAPACK's lower band."""
 
 
 class _FoldedFactor(_Equalities):
@@ -288,40 +273,32 @@ class _FoldedFactor(_Equalities):
     The stiff rows, if any, are folded into the node blocks. By the compiled banded LDL^T
     (:mod:`optgait.nlp.kernels`) with every pivot positive, the Cholesky factorisation in
     other terms (without its square roots; for a positive definite matrix it is as stable as
-    Cholesky's), else by LAPACK's banded Cholesky. The compiled path assembles in C as well:
-    on the seed 002 walk at 10 ms it took 0.2 ms per factorisation against 0.4 ms
-    (2026-12-13).
+    Cholesky's), else by LAPACK's banded Cholesky of the same band. The compiled path
+    assembles in C as well: on the seed 002 walk at 10 ms it took 0.2 ms per factorisation
+    against 0.4 ms (2026-12-13).
     """
 
     def __init__(self, layout: _FoldedLayout, upper: Array, diagonal: Array,
                  eq: Array) -> None:
         st = layout.st
+        self.layout, self.generation = layout, layout.refill()
+        band = layout.band
+        band[:] = 0.0
+        kernels.add_windows(band, layout.pairs, upper, st.nb, layout.ldl)
+        band[:, 0] += diagonal
+        if not np.all(band[:, 0] > 0.0):
+            raise np.linalg.LinAlgError("K is not positive definite (its diagonal)")
+        # Scaled to a unit diagonal first: the diagonal spans many decades (barrier terms of
+        # nearly active rows against the rest), which the factorisation tolerates badly.
+        self.d = 1.0 / np.sqrt(band[:, 0])
+        kernels.scale_symmetric(band, self.d, layout.ldl)
         self.ldl: kernels.BandLdl | None = None
         if layout.ldl:
-            self.layout, self.generation = layout, layout.refill()
-            band = layout.band
-            band[:] = 0.0
-            kernels.add_windows(band, layout.pairs, upper, st.nb)
-            band[:, 0] += diagonal
-            if not np.all(band[:, 0] > 0.0):
-                raise np.linalg.LinAlgError("K is not positive definite (its diagonal)")
-            # Scaled to a unit diagonal first: the diagonal spans many decades (barrier
-            # terms of nearly active rows against the rest), which the factorisation
-            # tolerates badly.
-            self.d = 1.0 / np.sqrt(band[:, 0])
-            kernels.scale_symmetric(band, self.d)
             self.ldl = kernels.BandLdl(band)
             if self.ldl.negative:
                 raise np.linalg.LinAlgError("K is not positive definite (a negative pivot)")
-        else:
-            band = st.band(upper)
-            band[-1] += diagonal
-            width = band.shape[0]
-            self.d = 1.0 / np.sqrt(np.maximum(band[-1], 1e-300))
-            for k in range(width):
-                off = width - 1 - k
-                band[k, off:] *= self.d[: len(self.d) - off] * self.d[off:]
-            self.chol = sla.cholesky_banded(band, lower=False, check_finite=False)
+        else:  # LAPACK's lower band storage, ab[d, j] = M[j + d, j], is ours transposed
+            self.chol = sla.cholesky_banded(band.T, lower=True, check_finite=False)
         self._factor_equalities(eq, sla.cho_factor, sla.cho_solve)
 
     def _solve_k(self, rhs: Array) -> Array:
@@ -329,7 +306,7 @@ class _FoldedFactor(_Equalities):
         if self.ldl is not None:
             self.layout.check(self.generation)
             return d * self.ldl.solve(d * rhs)
-        return d * sla.cho_solve_banded((self.chol, False), d * rhs, check_finite=False)
+        return d * sla.cho_solve_banded((self.chol, True), d * rhs, check_finite=False)
 
 
 class _AugmentedLayout(_Buffer):

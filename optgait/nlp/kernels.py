@@ -133,12 +133,18 @@ class BandLdl:
         return columns.T.reshape(rhs.shape)
 
 
+def _vector_arg(vector: Array, n: int, name: str) -> Array:
+    """``vector`` as a C-contiguous float64 array, which must be of shape (n,)."""
+    vector = np.ascontiguousarray(vector, dtype=np.float64)
+    if vector.shape != (n,):
+        raise ValueError(f"{name} of shape ({n},) is needed, not {vector.shape}")
+    return vector
+
+
 def symv(band: Array, x: Array, compiled: bool = True) -> Array:
     """``M x`` for the lower band (n, k + 1) of ``M`` and ``x`` (n,)."""
     n, k = _band_arg(band, "band")
-    x = np.ascontiguousarray(x, dtype=np.float64)
-    if x.shape != (n,):
-        raise ValueError(f"symv: x of shape ({n},) is needed, not {x.shape}")
+    x = _vector_arg(x, n, "symv: x")
     lib = _load() if compiled else None
     if lib is not None:
         y = np.empty(n)
@@ -183,9 +189,7 @@ def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
 def scale_symmetric(band: Array, scale: Array, compiled: bool = True) -> None:
     """``M <- diag(scale) M diag(scale)`` for the lower band (n, k + 1) of ``M``, in place."""
     n, k = _band_arg(band, "band")
-    scale = np.ascontiguousarray(scale, dtype=np.float64)
-    if scale.shape != (n,):
-        raise ValueError(f"scale_symmetric: scale of shape ({n},) is needed, not {scale.shape}")
+    scale = _vector_arg(scale, n, "scale_symmetric: scale")
     lib = _load() if compiled else None
     if lib is not None:
         lib.optgait_band_scale(n, k, band.ctypes.data, scale.ctypes.data)
