@@ -59,7 +59,8 @@ class CheckReport:
 
     families: dict[str, FamilyCheck]
     zmp_min_margin: float
-    """Smallest distance of the recomputed ZMP inside the support polygon [m]."""
+    """Smallest distance of the recomputed ZMP (plus the whole-body correction, if any) inside
+    the support polygon [m]."""
     friction_max_usage: float
     """Largest |F_t| / (mu F_n) (1: on the cone)."""
     stability_min_margin: float
@@ -136,7 +137,9 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
                   - sol.com[:, 2:3] * sol.com_acc[:, :2]) / g
     fams["dynamics"] = _worst(dyn, t, ["x", "y"], "m", "dynamics", cons.dynamics.enabled)
 
-    # zmp: recomputed ZMP inside the support polygon rebuilt from ankles and soles
+    # zmp: recomputed ZMP inside the support polygon rebuilt from ankles and soles; with a
+    # whole-body correction the polygons held for the corrected (whole-body) ZMP
+    p_held = p_rec + sol.zmp_correction
     inside = np.empty(len(t))
     # One support polygon per run of nodes with the same feet on the same footholds.
     feet_state = np.column_stack([sol.contact_left, sol.contact_right,
@@ -151,7 +154,7 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
             feet.append((sol.ankle_right[first], sol.sole_right))
         vertices = geometry.support_vertices([a for a, _ in feet], [s for _, s in feet])
         a_k, b_k = geometry.halfplanes(vertices)
-        inside[first:last] = geometry.distance_inside(p_rec[first:last], a_k, b_k)
+        inside[first:last] = geometry.distance_inside(p_held[first:last], a_k, b_k)
     margin = cons.zmp.margin if cons.zmp.enabled else 0.0
     fams["zmp"] = _worst(inside[:, None] - margin, t, ["polygon"], "m", "zmp", cons.zmp.enabled)
 

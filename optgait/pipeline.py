@@ -6,7 +6,6 @@ Used by the command line, the sweeps and the notebooks, so that all of them prod
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from optgait.problem import GaitProblem
 from optgait.solution import Solution, from_result
 
 if TYPE_CHECKING:
+    from optgait.correct import Correction
     from optgait.wholebody.base import WholeBodyModel
     from optgait.wholebody.verify import Verification
 
@@ -38,6 +38,8 @@ class Outcome:
     check: CheckReport
     verification: Verification | None = None
     """The whole-body verdict (``run(..., verify=True)`` on a solved gait with a model)."""
+    correction: Correction | None = None
+    """The whole-body correction loop's record (:mod:`optgait.correct`), with the verdict."""
 
     @property
     def status(self) -> str:
@@ -99,7 +101,8 @@ class Outcome:
             "version": __version__,
             "glossary": GLOSSARY,
         } | ({"verification": integral_counts(self.verification.to_dict())}
-             if self.verification else {})
+             if self.verification else {}) | ({"correction": self.correction.to_dict()}
+                                              if self.correction else {})
 
     def summary(self) -> str:
         """A short human summary for the terminal."""
@@ -119,6 +122,8 @@ class Outcome:
         lines += [f"  violated  {describe(fc)}" for fc in chk.violated()]
         if self.verification is not None:
             lines.append(self.verification.summary())
+        if self.correction is not None:
+            lines.append(self.correction.summary())
         return "\n".join(lines)
 
 
@@ -182,18 +187,21 @@ def run(problem: GaitProblem, cache: SolverCache | None = None,
     """Build, solve and check ``problem``.
 
     With ``verify``, a solved gait whose problem names a whole-body model (``robot.model``)
-    is also verified with it (:func:`optgait.wholebody.verify.verify`); ``model`` is that
-    model when the caller has loaded it already (default: loaded from the problem).
+    is also verified with it and corrected until the whole-body ZMP meets the plan
+    (:func:`optgait.correct.correct`, ``[wholebody]``); ``model`` is that model when the
+    caller has loaded it already (default: loaded from the problem).
     """
     nlp = build_nlp(problem, warm=warm)
     result = solve(nlp, cache)
     solution = from_result(nlp, result)
     outcome = Outcome(problem, nlp, result, solution, check(solution, problem))
     if verify and outcome.status == "solved" and problem.robot.model.value != "none":
-        from optgait.wholebody.verify import verify as verify_gait
+        from optgait.correct import correct
+        from optgait.wholebody.models import model_for
 
-        outcome = dataclasses.replace(outcome, verification=verify_gait(problem, solution,
-                                                                          model))
+        done = correct(nlp, result, solution, cache, model or model_for(problem))
+        outcome = Outcome(problem, done.nlp, done.result, done.solution, done.check,
+                          done.verification, done.correction)
     return outcome
 
 

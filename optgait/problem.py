@@ -402,6 +402,26 @@ class Solver:
 
 
 @dataclass(frozen=True)
+class WholeBody:
+    """Whole-body verification and the correction loop.
+
+    Read when ``robot.model`` names a model and the gait is verified.
+    """
+
+    correction_iterations: int = field(default=5, metadata={"ge": 0, "le": 50})
+    """Re-solves of the whole-body correction loop (``optgait.correct``): after each solve
+    the whole-body ZMP minus the point-mass ZMP at every node shifts the support polygons
+    and the ZMP reference of the next solve, so that the constraints hold for the whole-body
+    ZMP. 0: plan once and verify (no correction)."""
+    correction_tol: float = _num(0.0005, "m", gt=0.0)
+    """The loop stops when the correction changes by less than this at every node [m]; the
+    whole-body ZMP is then within this distance of the planned (corrected) ZMP."""
+    com_deviation: float = _num(0.01, "m", gt=0.0)
+    """Largest distance, horizontal or vertical, of the whole-body CoM from the planned CoM
+    that the verdict accepts [m] (a model with a balance weight lets its CoM height drift)."""
+
+
+@dataclass(frozen=True)
 class GaitProblem:
     """A complete gait design problem."""
 
@@ -417,6 +437,7 @@ class GaitProblem:
     objective: Objective = field(default_factory=Objective)
     discretisation: Discretisation = field(default_factory=Discretisation)
     solver: Solver = field(default_factory=Solver)
+    wholebody: WholeBody = field(default_factory=WholeBody)
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved problem as plain TOML/JSON-compatible values (enums as strings)."""

@@ -6,7 +6,7 @@ benchmarks read them. Per-node arrays have N rows; booleans are booleans.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +80,18 @@ class Solution:
     """c_z0: standing CoM height [m]."""
     D: float
     """Vertical CoM amplitude [m] (the optimised value when it is free)."""
+    zmp_correction: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    """(N, 2) whole-body ZMP minus point-mass ZMP that the NLP was corrected by
+    (``optgait.correct``): the support polygons and the ZMP reference held for
+    ``zmp + zmp_correction``, the planned whole-body ZMP [m]. Zeros without a correction
+    (an empty array given is read as zeros)."""
+
+    def __post_init__(self) -> None:
+        if np.shape(self.zmp_correction) != np.shape(self.zmp):
+            if np.size(self.zmp_correction):
+                raise ValueError(f"zmp_correction must have shape {np.shape(self.zmp)}, got "
+                                 f"{np.shape(self.zmp_correction)}")
+            object.__setattr__(self, "zmp_correction", np.zeros(np.shape(self.zmp)))
 
     def save(self, path: str | Path) -> None:
         """Write an ``.npz`` readable with ``np.load(path, allow_pickle=False)``."""
@@ -92,6 +104,8 @@ class Solution:
         with np.load(path, allow_pickle=False) as data:
             values: dict[str, Any] = {}
             for f in fields(Solution):
+                if f.name not in data and f.default_factory is not MISSING:
+                    continue  # written before the field existed: its default
                 value = data[f.name]
                 values[f.name] = float(value) if value.ndim == 0 else value
         return Solution(**values)

@@ -324,7 +324,9 @@ def test_warm_start_from_file_or_directory(urdf_run: tuple[Path, Path],
         results[name] = json.loads((out / "report.json").read_text(encoding="utf-8"))
     assert results["dir"]["solver"] == results["file"]["solver"]
     cold = json.loads((res / "report.json").read_text(encoding="utf-8"))
-    assert results["file"]["objective"] == pytest.approx(cold["objective"], rel=1e-6)
+    # the cold run was corrected by the whole-body loop; its first solve is uncorrected
+    uncorrected = cold["correction"]["iterations"][0]["objective"]
+    assert results["file"]["objective"] == pytest.approx(uncorrected, rel=1e-6)
     a = Solution.load(tmp_path / "dir" / "solution.npz")
     b = Solution.load(tmp_path / "file" / "solution.npz")
     np.testing.assert_array_equal(a.com, b.com)

@@ -419,7 +419,7 @@ def _step(jac: Array, e: Array, damping2: float) -> tuple[Array, _Factor]:
 
 
 def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None = None,
-             q0: Array | None = None) -> IkResult:
+             q0: Array | None = None, q_guess: Array | None = None) -> IkResult:
     """Joint trajectory that puts the CoM, ankles and trunk on their targets.
 
     Each sample starts from the extrapolation of the last two solutions.  When the last
@@ -440,6 +440,10 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     q0
         Initial guess for the first sample (default ``wb.q_neutral`` shifted so that its CoM
         is above the first target).
+    q_guess
+        (N, nq) initial guesses of every sample (e.g. the joint trajectory of a slightly
+        different plan); each sample then starts from its guess moved by the change the
+        extrapolation predicts, and ``q0`` is ignored.
 
     Returns
     -------
@@ -456,7 +460,11 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     errors = np.empty((n, kin.rows))
     converged = np.zeros(n, dtype=bool)
     iterations = np.zeros(n, dtype=np.int64)
-    if q0 is None:
+    if q_guess is not None and np.shape(q_guess) != (n, model.nq):
+        raise ValueError(f"q_guess must have shape ({n}, {model.nq}), got {np.shape(q_guess)}")
+    if q_guess is not None:
+        q = np.asarray(q_guess[0], dtype=float).copy()
+    elif q0 is None:
         q = wb.q_neutral.copy()
         pin.centerOfMass(model, kin.data, q)
         q[:3] += targets.com[0] - kin.data.com[0]
@@ -483,7 +491,11 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     stall2 = settings.stall_ratio ** 2
     factor: _Factor | None = None  # carried over from sample to sample
     for k in range(n):
-        if k >= 3:  # quadratic extrapolation of the last three solutions
+        if q_guess is not None:
+            if k:  # the guess, shifted by how far the last sample moved from its own guess
+                q = pin.integrate(model, q_guess[k], pin.difference(model, q_guess[k - 1],
+                                                                    q_all[k - 1]))
+        elif k >= 3:  # quadratic extrapolation of the last three solutions
             d1 = pin.difference(model, q_all[k - 2], q_all[k - 1])
             d0 = pin.difference(model, q_all[k - 3], q_all[k - 2])
             q = pin.integrate(model, q_all[k - 1], 2.0 * d1 - d0)

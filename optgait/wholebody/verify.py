@@ -7,7 +7,10 @@ contact wrenches the motion needs (:mod:`optgait.wholebody.dynamics`) and judges
 =================================  ==============================================  ==========
 check (``checks`` key)             what                                            verified if
 =================================  ==============================================  ==========
-``zmp_distance_max_m``             whole-body ZMP vs the planned ZMP               (reported)
+``zmp_distance_max_m``             whole-body ZMP vs the planned ZMP (the          (reported)
+                                   point-mass ZMP plus the correction loop's
+                                   ``Solution.zmp_correction``)
+``zmp_pointmass_distance_max_m``   whole-body ZMP vs the point-mass ZMP            (reported)
 ``zmp_margin_min_m``               whole-body ZMP inside the support polygon       >= 0
 ``friction_usage_max``             largest ``|F_t| / (mu F_n)`` of a loaded foot   <= 1
 ``sole_normal_force_min_N``        smallest normal force at a sole point           >= -tol
@@ -15,6 +18,11 @@ check (``checks`` key)             what                                         
 ``torque_limit_ratio_max``         largest ``|tau| / effortLimit``                 <= 1
 ``joint_range_violation_max_rad``  largest excursion outside a joint range         <= tol
 ``ik_residual_max_m``              largest CoM or ankle position residual          <= tol
+``com_deviation_horizontal_max_m`` largest horizontal distance of the whole-body   <= bound
+                                   CoM from the planned CoM
+``com_deviation_vertical_max_m``   largest vertical distance of the whole-body     <= bound
+                                   CoM from the planned CoM (a balance weight
+                                   lets the height drift)
 ``ik_rotation_residual_max_rad``   largest ankle or trunk orientation residual     <= tol
 ``ik_failed_samples``              samples where the IK did not converge           0
 ``split_failed_samples``           double-support samples with no split inside     0
@@ -23,6 +31,8 @@ check (``checks`` key)             what                                         
 ``base_wrench_residual``           largest free-flyer entry of ``tau`` (the split  (reported)
                                    adding up to the total; round-off when it does)
 =================================  ==============================================  ==========
+
+The model's gravity is the problem's (``Solution.gravity``), whatever the model file says.
 
 Velocities and accelerations are second-order finite differences of the IK's joint
 trajectory (see :mod:`optgait.wholebody.ik`), so a finer grid (:func:`refine`) gives more
@@ -88,6 +98,9 @@ class Tolerances:
     """Largest IK position residual [m]."""
     ik_rotation_rad: float = 1e-6
     """Largest IK orientation residual [rad]."""
+    com_deviation_m: float = 0.01
+    """Largest horizontal or vertical distance of the whole-body CoM from the planned one
+    [m] (``wholebody.com_deviation`` of the problem by default)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,6 +171,9 @@ class Verification:
             f"most, margin {1e3 * c['zmp_margin_min_m']:.1f} mm; friction usage "
             f"{100 * c['friction_usage_max']:.0f} %; sole force min "
             f"{c['sole_normal_force_min_N']:.1f} N",
+            f"  CoM       whole body {1e3 * c['com_deviation_horizontal_max_m']:.1f} mm "
+            f"(horizontal), {1e3 * c['com_deviation_vertical_max_m']:.1f} mm (vertical) from "
+            f"the plan at most",
             f"  joints    torque max {c['torque_max_Nm']:.1f} N m "
             f"({100 * c['torque_limit_ratio_max']:.0f} % of its limit), IK residual "
             f"{c['ik_residual_max_m']:.2g} m",
@@ -288,7 +304,8 @@ def targets_from_solution(problem: GaitProblem,
 
 def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | None = None,
            tolerances: Tolerances | None = None,
-           ik_settings: IkSettings | None = None) -> Verification:
+           ik_settings: IkSettings | None = None,
+           q_guess: Array | None = None) -> Verification:
     """Verify ``solution`` of ``problem`` with a whole-body model.
 
     Parameters
@@ -303,6 +320,9 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
         Limits of the verdict (default :class:`Tolerances`).
     ik_settings
         IK tolerances and iterations (default :class:`~optgait.wholebody.ik.IkSettings`).
+    q_guess
+        (N, nq) a joint trajectory near the answer (the previous iteration's of the
+        correction loop), the IK's initial guess at every sample.
 
     Returns
     -------
@@ -314,14 +334,14 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
         from optgait.wholebody.models import model_for
 
         model = model_for(problem)
-    tol = tolerances or Tolerances()
+    tol = tolerances or Tolerances(com_deviation_m=problem.wholebody.com_deviation)
     timing: dict[str, float] = {}
     start = time.perf_counter()
     targets, notes = targets_from_solution(problem, solution)
-    ik = solve_ik(model, targets, ik_settings)
+    ik = solve_ik(model, targets, ik_settings, q_guess=q_guess)
     timing["ik_s"] = time.perf_counter() - start
     start = time.perf_counter()
-    rnea = generalized_forces(model.model, ik.q, ik.v, ik.a)
+    rnea = generalized_forces(with_gravity(model.model, solution.gravity), ik.q, ik.v, ik.a)
     settings = ContactSettings(mu=solution.mu)
     forces = contact_forces(model, ik.q, rnea, solution.ankle_left, solution.ankle_right,
                             solution.contact_left, solution.contact_right, settings)
@@ -337,10 +357,27 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
         stick_points=stick_points, stick_parents=stick_parents,
         verdict="verified" if not reasons else "not verified", reasons=reasons,
         checks=checks, model=model, t=np.asarray(solution.t, dtype=float), ik=ik, tau=tau,
-        contact=forces, zmp_planned=np.asarray(solution.zmp, dtype=float),
+        contact=forces, zmp_planned=np.asarray(solution.zmp + solution.zmp_correction,
+                                                dtype=float),
         contact_left=np.asarray(solution.contact_left, dtype=bool),
         contact_right=np.asarray(solution.contact_right, dtype=bool), mu=solution.mu,
         tolerances=tol, timing=timing)
+
+
+def with_gravity(model: pin.Model, gravity: float) -> pin.Model:
+    """``model`` itself when its gravity is (0, 0, -``gravity``), else a copy with that."""
+    target = np.array([0.0, 0.0, -float(gravity)])
+    if np.array_equal(np.asarray(model.gravity.linear), target):
+        return model
+    copy = pin.Model(model)
+    copy.gravity.linear = target
+    return copy
+
+
+def com_trajectory(model: pin.Model, q: Array) -> Array:
+    """Whole-body CoM (N, 3) of configurations ``q`` (N, nq) [m]."""
+    data = model.createData()
+    return np.array([pin.centerOfMass(model, data, qk) for qk in q])
 
 
 def refine(problem: GaitProblem, solution: Solution, dt: float) -> tuple[GaitProblem, Solution]:
@@ -447,8 +484,13 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
         k = int(np.flatnonzero(~loaded)[0])
         reasons.append(f"{int(np.sum(~loaded))} samples need a total normal force <= 0 (the "
                        f"feet would have to pull), first at {at(k)}")
-    dist = np.where(loaded, np.linalg.norm(np.nan_to_num(forces.zmp) - solution.zmp, axis=1),
+    planned = solution.zmp + solution.zmp_correction
+    dist = np.where(loaded, np.linalg.norm(np.nan_to_num(forces.zmp) - planned, axis=1),
                     -np.inf)
+    pointmass = np.where(loaded, np.linalg.norm(np.nan_to_num(forces.zmp) - solution.zmp,
+                                                axis=1), -np.inf)
+    checks["zmp_pointmass_distance_max_m"] = (float(pointmass.max()) if loaded.any()
+                                              else float("nan"))
     k = int(np.argmax(dist))
     checks["zmp_distance_max_m"] = float(dist[k]) if loaded.any() else float("nan")
     if tol.zmp_distance_m is not None and dist[k] > tol.zmp_distance_m:
@@ -525,6 +567,17 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
         k, j = (int(i) for i in np.unravel_index(int(np.argmax(excess)), excess.shape))
         reasons.append(f"joint coordinate {j} is {worst:.3g} rad outside its range at "
                        f"t = {t[k]:.3f} s")
+    # the realised CoM against the plan
+    com = com_trajectory(model.model, ik.q)
+    horizontal = np.linalg.norm(com[:, :2] - solution.com[:, :2], axis=1)
+    vertical = np.abs(com[:, 2] - solution.com[:, 2])
+    for key, dev, word in (("com_deviation_horizontal_max_m", horizontal, "horizontally"),
+                           ("com_deviation_vertical_max_m", vertical, "vertically")):
+        k = int(np.argmax(dev))
+        checks[key] = float(dev[k])
+        if dev[k] > tol.com_deviation_m:
+            reasons.append(f"whole-body CoM {1e3 * dev[k]:.1f} mm from the planned CoM "
+                           f"{word} (limit {1e3 * tol.com_deviation_m:.1f} mm) at {at(k)}")
     # IK
     checks["ik_residual_max_m"] = float(ik.position_residual.max())
     checks["ik_rotation_residual_max_rad"] = float(ik.rotation_residual.max())

@@ -1,0 +1,243 @@
+"""The whole-body correction loop: plan, correct, verify.
+
+The gait NLP plans a point mass; the whole-body model's ZMP also counts the rate of change
+of the links' angular momentum, the balance weight's CoM height drift and the finite
+differences of the joint trajectory, and lands up to a few centimetres away. The loop closes
+that gap the way seed 002's iterated FFT planning and two-stage preview control do, here on
+the NLP:
+
+1. solve the NLP; verify the plan with the whole-body model (IK, inverse dynamics);
+2. ``delta_k`` = whole-body ZMP - point-mass ZMP at every node k;
+3. give the NLP ``delta`` as parameters: each node's support polygon ``a_i p <= b_i`` becomes
+   ``a_i (p + delta_k) <= b_i`` (``polygon_b -= a_i . delta_k``) and its ZMP reference
+   ``p_ref - delta_k``, so that the constraints and the tracking term hold for the
+   whole-body ZMP ``p + delta``;
+4. re-solve on the same built solver (the corrections change ``Nlp.p_value`` only, so the
+   Ipopt solver of :class:`~optgait.nlp.solve.SolverCache` and the banded backend's
+   compiled node functions are reused), from the last solution; verify again, the IK
+   starting from the last joint trajectory;
+5. stop when the correction the verification asks for differs from the one the solve used
+   by less than ``wholebody.correction_tol`` at every node (the whole-body ZMP is then that
+   close to the planned ``p + delta``), or after ``wholebody.correction_iterations``
+   re-solves.
+
+``delta`` depends on the plan only weakly (through the motion's accelerations), so this
+plain fixed-point iteration contracts: the change of ``delta`` falls by a factor of 2.5 to
+10 per iteration on the bundled walks. Samples where the IK failed or the feet would have to
+pull carry no whole-body ZMP; their correction is left at 0.
+
+This module sits above :mod:`optgait.nlp` and :mod:`optgait.wholebody` (neither imports the
+other) and is called by :func:`optgait.pipeline.run`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optgait.check import CheckReport, check
+from optgait.nlp.build import Nlp
+from optgait.nlp.solve import SolverCache, SolverResult, solve
+from optgait.solution import Solution, from_result
+from optgait.wholebody.base import WholeBodyModel
+from optgait.wholebody.verify import Verification, verify
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Iteration:
+    """One solve of the loop and the verification of its plan."""
+
+    index: int
+    """0: the uncorrected plan; i: the i-th re-solve."""
+    correction_max_m: float
+    """Largest |delta| the solve was corrected by [m]."""
+    change_m: float
+    """Largest difference, over the nodes, between the correction the verification asks for
+    and the one the solve used [m]: the whole-body ZMP's distance from the planned one."""
+    zmp_margin_min_m: float
+    """Smallest margin of the whole-body ZMP inside the support polygon [m]."""
+    planned_zmp_margin_min_m: float
+    """Smallest margin of the planned (corrected) ZMP inside the support polygon [m]."""
+    verdict: str
+    """``verified`` or ``not verified``."""
+    reasons: tuple[str, ...]
+    """Why not (empty when verified)."""
+    objective: float
+    """The solve's objective (of the corrected NLP)."""
+    solver_status: str
+    solver_iterations: int
+    solve_s: float
+    """Wall time of the solve [s] (0 for the first, timed by the caller)."""
+    verify_s: float
+    """Wall time of the verification [s]."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return {**dataclasses.asdict(self), "reasons": list(self.reasons)}
+
+
+@dataclass(frozen=True)
+class Correction:
+    """The loop's iterations and why it stopped."""
+
+    iterations: tuple[Iteration, ...]
+    max_iterations: int
+    """``wholebody.correction_iterations``."""
+    tol_m: float
+    """``wholebody.correction_tol`` [m]."""
+    converged: bool
+    """The last verified correction changed by less than ``tol_m``."""
+    stopped: str
+    """Why the loop stopped, in words."""
+    chosen: int
+    """Index of the iteration whose plan is returned: the last one, unless it is not
+    verified and an earlier one is (then the latest verified one)."""
+
+    @property
+    def resolves(self) -> int:
+        """Re-solves made (iterations after the first)."""
+        return len(self.iterations) - 1
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``correction`` section of ``report.json``."""
+        last = self.iterations[self.chosen]
+        return {"converged": self.converged, "stopped": self.stopped,
+                "resolves": self.resolves, "max_iterations": self.max_iterations,
+                "tol_m": self.tol_m, "chosen": self.chosen,
+                "final_change_m": last.change_m, "violated": list(last.reasons),
+                "iterations": [it.to_dict() for it in self.iterations]}
+
+    def summary(self) -> str:
+        """A few lines for the terminal: one per iteration, then the outcome."""
+        lines = [f"  correction {self.stopped}"]
+        for it in self.iterations:
+            lines.append(f"    {it.index}: correction {1e3 * it.correction_max_m:5.1f} mm, "
+                         f"change {1e3 * it.change_m:6.2f} mm, whole-body ZMP margin "
+                         f"{1e3 * it.zmp_margin_min_m:5.1f} mm (planned "
+                         f"{1e3 * it.planned_zmp_margin_min_m:.1f}), {it.verdict} "
+                         f"({it.solver_iterations} solver iterations, solve "
+                         f"{it.solve_s:.2f} s, verify {it.verify_s:.2f} s)")
+        if self.iterations[self.chosen].reasons:
+            lines.append(f"  still violated after {self.resolves} re-solves: "
+                         + "; ".join(self.iterations[self.chosen].reasons))
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Corrected:
+    """The plan the loop returns, its check and verification, and the loop's record."""
+
+    nlp: Nlp
+    result: SolverResult
+    solution: Solution
+    check: CheckReport
+    verification: Verification
+    correction: Correction
+
+
+def corrected_nlp(nlp: Nlp, delta: Array) -> Nlp:
+    """The uncorrected ``nlp`` with support polygons and ZMP reference for ``zmp + delta``.
+
+    ``delta`` is (N, 2) [m]. Only the parameter values change: ``polygon_b -= a_i . delta``
+    per edge and node, ``zmp_ref -= delta``; every solver built for ``nlp`` solves the result.
+    """
+    layout = nlp.layout
+    node = layout.node_param_matrix(nlp.p_value).copy()  # (node_params.size, N)
+    a = nlp.schedule.polygon_a  # (N, edges, 2): unit outward normals, 0 on padding edges
+    node[layout.node_params["polygon_b"]] -= np.einsum("nkj,nj->kn", a, delta)
+    node[layout.node_params["zmp_ref"]] -= delta.T
+    p = nlp.p_value.copy()
+    p[: layout.node_params.size * layout.n] = node.T.reshape(-1)
+    return dataclasses.replace(nlp, p_value=p)
+
+
+def wholebody_delta(verification: Verification, solution: Solution) -> Array:
+    """Whole-body ZMP minus point-mass ZMP (N, 2) [m]; 0 where the model gives no ZMP.
+
+    No ZMP: the sample is unloaded (the feet would pull) or its IK did not converge (the
+    motion's finite differences there carry the IK's jumps).
+    """
+    zmp = verification.contact.zmp
+    ok = np.isfinite(zmp).all(axis=1) & verification.ik.converged
+    return np.where(ok[:, None], np.nan_to_num(zmp) - solution.zmp, 0.0)
+
+
+def _iteration(index: int, used: Array, wanted: Array, chk: CheckReport,
+               ver: Verification, result: SolverResult, solve_s: float) -> Iteration:
+    return Iteration(
+        index=index, correction_max_m=float(np.linalg.norm(used, axis=1).max()),
+        change_m=float(np.linalg.norm(wanted - used, axis=1).max()),
+        zmp_margin_min_m=float(ver.checks["zmp_margin_min_m"]),
+        planned_zmp_margin_min_m=float(chk.zmp_min_margin), verdict=ver.verdict,
+        reasons=tuple(ver.reasons), objective=result.objective,
+        solver_status=result.return_status,
+        solver_iterations=result.iterations, solve_s=solve_s,
+        verify_s=float(sum(ver.timing.values())))
+
+
+def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCache | None,
+            model: WholeBodyModel) -> Corrected:
+    """Verify the solved, uncorrected plan ``solution`` of ``nlp`` and correct it.
+
+    The loop of the module docstring, with the problem's ``[wholebody]`` settings; with
+    ``correction_iterations = 0`` this is one verification. ``cache`` holds the solver that
+    solved ``nlp`` (default: a new one, built at the first re-solve).
+    """
+    problem = nlp.problem
+    settings = problem.wholebody
+    cache = cache or SolverCache()
+    chk = check(solution, problem)
+    ver = verify(problem, solution, model)
+    used = np.zeros_like(solution.zmp)
+    wanted = wholebody_delta(ver, solution)
+    plans = [(nlp, result, solution, chk, ver)]
+    iterations = [_iteration(0, used, wanted, chk, ver, result, result.solve_s)]
+    converged = iterations[-1].change_m < settings.correction_tol
+    stopped = ""
+    while not converged and len(iterations) <= settings.correction_iterations:
+        used = wanted
+        fixed = corrected_nlp(nlp, used)
+        start = time.perf_counter()
+        result = solve(fixed, cache, w0=plans[-1][1].w)
+        solve_s = time.perf_counter() - start
+        solution = dataclasses.replace(from_result(fixed, result), zmp_correction=used)
+        chk = check(solution, problem)
+        if not (result.success and chk.ok):
+            failed = [fc.name for fc in chk.violated()]
+            stopped = (f"stopped: re-solve {len(iterations)} with the correction was not "
+                       f"solved ({result.return_status}"
+                       + (f"; violated: {', '.join(failed)}" if failed else "") + ")")
+            break
+        ver = verify(problem, solution, model, q_guess=plans[-1][4].ik.q)
+        wanted = wholebody_delta(ver, solution)
+        plans.append((fixed, result, solution, chk, ver))
+        iterations.append(_iteration(len(iterations), used, wanted, chk, ver, result,
+                                     solve_s))
+        converged = iterations[-1].change_m < settings.correction_tol
+    if converged:
+        stopped = (f"converged after {len(iterations) - 1} re-solves: the whole-body ZMP is "
+                   f"{1e3 * iterations[-1].change_m:.2f} mm from the plan at most (tolerance "
+                   f"{1e3 * settings.correction_tol:.2f} mm)")
+    elif not stopped:
+        stopped = (f"not converged after {len(iterations) - 1} re-solves: the whole-body ZMP "
+                   f"is {1e3 * iterations[-1].change_m:.2f} mm from the plan at most "
+                   f"(tolerance {1e3 * settings.correction_tol:.2f} mm)")
+        if settings.correction_iterations == 0:
+            stopped = "off (wholebody.correction_iterations = 0): the plan verified once"
+    chosen = len(plans) - 1
+    if not plans[chosen][4].ok:
+        chosen = next((i for i in range(chosen, -1, -1) if plans[i][4].ok), chosen)
+    nlp_c, result_c, solution_c, chk_c, ver_c = plans[chosen]
+    result_c = dataclasses.replace(result_c, setup_s=plans[0][1].setup_s)  # built once
+    return Corrected(nlp_c, result_c, solution_c, chk_c, ver_c,
+                     Correction(iterations=tuple(iterations),
+                                max_iterations=settings.correction_iterations,
+                                tol_m=settings.correction_tol, converged=converged,
+                                stopped=stopped, chosen=chosen))
