@@ -180,6 +180,25 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
     fams["stability_circle"] = _worst(np.hstack(slacks), t, names, "m or rad",
                                       "stability_circle", cons.stability_circle.enabled)
 
+    # swing reach: swing hips inside the same annulus (and hip range) along the ankle path
+    swing = cons.swing_reach
+    slacks = []
+    for hip, ankle, contact in ((sol.hip_left, sol.ankle_left, sol.contact_left),
+                                (sol.hip_right, sol.ankle_right, sol.contact_right)):
+        d = np.linalg.norm(hip - ankle, axis=1)
+        cols = [d - r_min - swing.margin, r_max - swing.margin - d]
+        if swing.hip_angle:
+            theta = hip_flexion(hip, ankle, float(sol.leg_lengths[0]),
+                                float(sol.leg_lengths[1]))
+            cols += [theta - sol.hip_range[0], sol.hip_range[1] - theta]
+        block = np.column_stack(cols)
+        block[contact] = np.inf
+        slacks.append(block)
+    names = [f"{side}_{lab}" for side in ("left", "right")
+             for lab in labels[: slacks[0].shape[1]]]
+    fams["swing_reach"] = _worst(np.hstack(slacks), t, names, "m or rad", "swing_reach",
+                                 swing.enabled)
+
     # friction: resultant ground force m (c'' + g e_z)
     force = sol.mass * (sol.com_acc + np.array([0.0, 0.0, g]))
     weight = sol.mass * g

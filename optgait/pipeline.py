@@ -146,7 +146,7 @@ GLOSSARY: dict[str, str] = {
 
 def _unit(name: str, where: str, unit: str) -> str:
     """One unit per check: the families whose rows mix units get the worst row's unit."""
-    if name == "stability_circle":
+    if name in ("stability_circle", "swing_reach"):
         return "rad" if where.endswith(("hip_extension", "hip_flexion")) else "m"
     if name == "boundary":
         kind = where.rsplit("_", 1)[-1]

@@ -292,6 +292,19 @@ class StabilityCircleConstraint:
 
 
 @dataclass(frozen=True)
+class SwingReachConstraint:
+    """Hip-to-ankle distance of each swing leg in the same annulus, along its ankle path."""
+
+    enabled: bool = True
+    """Impose the annulus (and the hip flexion range) on every leg off the ground, so that
+    the whole-body model can follow the swing (``optgait.nlp.constraints.swing_reach``)."""
+    margin: float = _num(0.005, "m", ge=0.0)
+    """Distance the hip keeps from both circles of the annulus while the leg swings [m]."""
+    hip_angle: bool = True
+    """Also bound the swing leg's hip flexion angle by the robot's hip range of motion."""
+
+
+@dataclass(frozen=True)
 class FrictionConstraint:
     """Friction cone on the resultant ground force m (c'' + g e_z)."""
 
@@ -336,6 +349,7 @@ class Constraints:
     dynamics: DynamicsConstraint = field(default_factory=DynamicsConstraint)
     zmp: ZmpConstraint = field(default_factory=ZmpConstraint)
     stability_circle: StabilityCircleConstraint = field(default_factory=StabilityCircleConstraint)
+    swing_reach: SwingReachConstraint = field(default_factory=SwingReachConstraint)
     friction: FrictionConstraint = field(default_factory=FrictionConstraint)
     com_height: ComHeightConstraint = field(default_factory=ComHeightConstraint)
     boundary: BoundaryConstraint = field(default_factory=BoundaryConstraint)

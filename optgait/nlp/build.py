@@ -28,6 +28,7 @@ from optgait.nlp.constraints.dynamics import Dynamics
 from optgait.nlp.constraints.friction import FrictionCone
 from optgait.nlp.constraints.integrator import Integrator
 from optgait.nlp.constraints.stability_circle import StabilityCircle
+from optgait.nlp.constraints.swing_reach import SwingReach
 from optgait.nlp.constraints.zmp import ZmpPolygon
 from optgait.nlp.derivatives import Block
 from optgait.nlp.layout import Layout, columns
@@ -149,7 +150,8 @@ def structure_settings(problem: GaitProblem) -> tuple[object, ...]:
     """Problem settings that change the NLP's expressions rather than its parameter values."""
     cons = problem.constraints
     return (cons.dynamics.enabled, cons.zmp.enabled, cons.stability_circle.enabled,
-            cons.stability_circle.hip_angle, cons.friction.enabled, cons.com_height.enabled,
+            cons.stability_circle.hip_angle, cons.swing_reach.enabled,
+            cons.swing_reach.hip_angle, cons.friction.enabled, cons.com_height.enabled,
             cons.com_height.D_free, cons.boundary.enabled, cons.boundary.kind.value,
             problem.gait.n_steps % 2, problem.objective.zmp_margin > 0.0)
 
@@ -171,6 +173,8 @@ def families_of(problem: GaitProblem) -> list[ConstraintFamily]:
         out.append(ZmpPolygon(with_slack=problem.objective.zmp_margin > 0.0))
     if cons.stability_circle.enabled:
         out += [StabilityCircle(side, cons.stability_circle.hip_angle) for side in Side]
+    if cons.swing_reach.enabled:
+        out += [SwingReach(side, cons.swing_reach.hip_angle) for side in Side]
     if cons.friction.enabled:
         out.append(FrictionCone())
     if cons.com_height.enabled:
@@ -280,6 +284,7 @@ def _global_params(problem: GaitProblem, schedule: Schedule) -> dict[str, float]
     robot, cons, obj = problem.robot, problem.constraints, problem.objective
     r_min, r_max = annulus(robot)
     margin = cons.stability_circle.margin
+    swing_margin = cons.swing_reach.margin
     return {
         "h": schedule.h, "gravity": problem.environment.gravity, "mass": robot.mass,
         "com_height": robot.com_height, "D": problem.gait.D,
@@ -287,6 +292,7 @@ def _global_params(problem: GaitProblem, schedule: Schedule) -> dict[str, float]
         "min_normal_force": cons.friction.min_normal_force,
         "advance": problem.gait.n_steps * problem.gait.step_length,
         "r_min": r_min + margin, "r_max": r_max - margin,
+        "swing_r_min": r_min + swing_margin, "swing_r_max": r_max - swing_margin,
         "hip_offset": robot.hip_offset, "hip_half_width": 0.5 * robot.hip_width,
         "thigh": robot.thigh_length, "shank": robot.shank_length,
         "hip_min": math.radians(robot.hip_flexion_min),

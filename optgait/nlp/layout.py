@@ -60,7 +60,8 @@ STAGE_ITEMS = [("com", 3), ("com_vel", 3), ("com_acc", 3), ("zmp", 2), ("jerk", 
 NODE_PARAMS = [("polygon_a", 16), ("polygon_b", 8), ("ankle_left", 3), ("ankle_right", 3),
                ("zmp_ref", 2), ("load_left", 1), ("height_shape", 1)]
 GLOBAL_PARAMS = ["h", "gravity", "mass", "com_height", "D", "mu", "min_normal_force", "advance",
-                 "r_min", "r_max", "hip_offset", "hip_half_width", "thigh", "shank",
+                 "r_min", "r_max", "swing_r_min", "swing_r_max", "hip_offset", "hip_half_width",
+                 "thigh", "shank",
                  "hip_min", "hip_max", "zmp_margin", "w_zmp", "w_jerk", "w_ankle", "w_margin"]
 
 

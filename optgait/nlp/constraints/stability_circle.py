@@ -48,20 +48,29 @@ class StabilityCircle(NodeFamily):
 
     def rows(self, s: Symbols, problem: GaitProblem) -> NodeRows:
         """Distance slack to both circles [m], then hip-angle slack to both limits [rad]."""
-        hip = hip_position(s.var("com"), self.side, s.glob("hip_offset"),
-                           s.glob("hip_half_width"))
-        ankle = s.par(f"ankle_{self.side.value}")
-        v = ankle - hip
-        d = ca.sqrt(ca.sumsqr(v) + 1e-12)
-        rows = [d - s.glob("r_min"), s.glob("r_max") - d]
-        labels = [f"{self.side.value}_inner", f"{self.side.value}_outer"]
-        if self.hip_angle:
-            l1, l2 = s.glob("thigh"), s.glob("shank")
-            cos_beta = (l1**2 + d**2 - l2**2) / (2 * l1 * d)
-            sin_beta = ca.sqrt(ca.fmax(1.0 - cos_beta**2, 1e-12))
-            theta = ca.atan2(v[0], -v[2]) + ca.atan2(sin_beta, cos_beta)
-            rows += [theta - s.glob("hip_min"), s.glob("hip_max") - theta]
-            labels += [f"{self.side.value}_hip_extension", f"{self.side.value}_hip_flexion"]
-        n = len(rows)
-        return NodeRows(ca.vertcat(*rows), tuple(labels), np.zeros(n), np.full(n, np.inf),
-                        "m or rad")
+        return reach_rows(s, self.side, self.hip_angle, s.glob("r_min"), s.glob("r_max"))
+
+
+def reach_rows(s: Symbols, side: Side, hip_angle: bool, r_min: ca.SX,
+               r_max: ca.SX) -> NodeRows:
+    """Rows keeping ``side``'s hip-to-ankle distance in [r_min, r_max] (and the hip angle).
+
+    The ankle is the node's ``ankle_<side>`` parameter (the foothold in contact, the swing
+    path in the air); shared by the stance and the swing families.
+    """
+    hip = hip_position(s.var("com"), side, s.glob("hip_offset"), s.glob("hip_half_width"))
+    ankle = s.par(f"ankle_{side.value}")
+    v = ankle - hip
+    d = ca.sqrt(ca.sumsqr(v) + 1e-12)
+    rows = [d - r_min, r_max - d]
+    labels = [f"{side.value}_inner", f"{side.value}_outer"]
+    if hip_angle:
+        l1, l2 = s.glob("thigh"), s.glob("shank")
+        cos_beta = (l1**2 + d**2 - l2**2) / (2 * l1 * d)
+        sin_beta = ca.sqrt(ca.fmax(1.0 - cos_beta**2, 1e-12))
+        theta = ca.atan2(v[0], -v[2]) + ca.atan2(sin_beta, cos_beta)
+        rows += [theta - s.glob("hip_min"), s.glob("hip_max") - theta]
+        labels += [f"{side.value}_hip_extension", f"{side.value}_hip_flexion"]
+    n = len(rows)
+    return NodeRows(ca.vertcat(*rows), tuple(labels), np.zeros(n), np.full(n, np.inf),
+                    "m or rad")
