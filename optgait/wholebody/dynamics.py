@@ -6,14 +6,23 @@ actuator in its first six rows, so ``rnea(q, v, a)[:6]`` *is* the total contact 
 feet, ``tau = rnea(q, v, a) - J_L^T w_L - J_R^T w_R`` (whose base rows then vanish).
 
 - Single support: the stance foot carries the total wrench.
-- Double support: a QP (proxsuite) splits it.  Unknowns: each foot's wrench ``w = (f, n)``
-  at its ankle frame origin in world axes.  Equalities: the two add up to the total.
-  Inequalities, per foot: ``f_z >= min_normal_force``; the friction pyramid inscribed in the
-  cone, ``|f_x|, |f_y| <= mu f_z / sqrt(2)`` (so a feasible split is inside the true cone);
-  the centre of pressure inside the convex hull of the foot's sole points.  The yaw moment is
-  left free.  Criterion: minimise ``sum_feet |f|^2 + |n_c|^2 / l^2``, with ``n_c`` the moment
-  about the centre of the sole points on the ground and ``l = moment_length`` (0.1 m): the
-  smallest forces, each foot's centre of pressure as central as the total wrench allows.
+- Double support: a QP (proxsuite) splits it so that the worst friction usage
+  ``|f_t| / (mu f_z)`` of the two feet is as small as the total wrench allows.  Unknowns:
+  each foot's wrench ``w = (f, n)`` at its ankle frame origin in world axes.  Equalities:
+  the two add up to the total.  Inequalities, per foot: ``f_z >= min_normal_force``; the
+  friction cone as the polygon of :data:`CONE_FACETS` facets inscribed in it (so a feasible
+  split is inside the true cone, and every split inside the cone shrunk by
+  ``cos(pi / CONE_FACETS)`` is feasible); the centre of pressure inside the convex hull of
+  the foot's sole points.  The yaw moment is left free.  Since ``|F_t| <= sum |f_t,i| <=
+  max_i(usage_i) mu F_z``, no split has a worst usage below the total's, ``|F_t| / (mu
+  F_z)``, and the split with each foot's tangential force proportional to its normal
+  force, ``f_t,i = f_z,i F_t / F_z``, attains it.  So the QP is first solved with those two
+  extra equalities (the right foot's follow); where the soles cannot take that split, it is
+  solved without them, which still keeps both feet inside their cones whenever some split
+  does.  Criterion on the remaining freedom: minimise ``sum_feet |f|^2 + |n_c|^2 / l^2``,
+  with ``n_c`` the moment about the centre of the sole points on the ground and ``l =
+  moment_length`` (0.1 m): the smallest forces, each foot's centre of pressure as central
+  as the total wrench allows.
 - Sole points: the normal forces at the model's sole points (A, B, C of seed 002, exactly
   determined by ``optgait.contact.three_point_forces``; four corners otherwise, the
   minimum-norm non-negative set) carry each foot's normal force and horizontal moments.
@@ -25,7 +34,7 @@ NLP plans them; wrenches are forces of the ground on the robot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -39,13 +48,17 @@ from optgait.zmp import zmp_from_wrench
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
+CONE_FACETS = 16
+"""Facets of the polygon inscribed in each foot's friction cone in the double-support split:
+it keeps a split inside the true cone and loses ``1 - cos(pi / 16)`` = 1.9 % of mu."""
+
 
 @dataclass(frozen=True)
 class ContactSettings:
     """Physical limits and the criterion of the double-support split."""
 
     mu: float = 0.7
-    """Friction coefficient (the pyramid uses mu / sqrt(2))."""
+    """Friction coefficient (of the cone whose inscribed polygon the split keeps)."""
     min_normal_force: float = 0.0
     """Smallest normal force a loaded foot may carry in double support [N]."""
     moment_length: float = 0.1
@@ -76,6 +89,9 @@ class ContactForces:
     """(N, k) normal forces at the right sole points [N]."""
     zmp: Array
     """(N, 2) ZMP of the total wrench on z = 0 [m] (NaN where the normal force is <= 0)."""
+    split_proportional: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    """(N,) the double-support split has each foot's tangential force proportional to its
+    normal force: its worst friction usage is the total's, the least possible."""
 
 
 def skew(r: Array) -> Array:
@@ -136,11 +152,9 @@ class _FootGeometry:
             raise ValueError("the sole points span no area; a foot needs three points not on "
                              "a line")
         normals, offsets = halfplanes(hull)
-        m = mu / math.sqrt(2.0)
-        rows = [
-            [1.0, 0.0, -m, 0.0, 0.0, 0.0], [-1.0, 0.0, -m, 0.0, 0.0, 0.0],
-            [0.0, 1.0, -m, 0.0, 0.0, 0.0], [0.0, -1.0, -m, 0.0, 0.0, 0.0],
-        ]
+        m = mu * math.cos(math.pi / CONE_FACETS)  # the apothem of the inscribed polygon
+        angles = 2.0 * math.pi * (np.arange(CONE_FACETS) + 0.5) / CONE_FACETS
+        rows = [[math.cos(a), math.sin(a), -m, 0.0, 0.0, 0.0] for a in angles]
         # CoP (dx, dy) = (-(n_y + h f_x), n_x - h f_y) / f_z; a . d <= b  times f_z > 0
         for (ax, ay), b in zip(normals, offsets, strict=True):
             rows.append([-ax * h, -ay * h, -b, ay, -ax, 0.0])
@@ -167,7 +181,7 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
                          sole_left: Array, sole_right: Array,
                          settings: ContactSettings | None = None
                          ) -> tuple[Array, Array, BoolArray]:
-    """Split total wrenches between two flat feet with the QP described in the module.
+    """Split total wrenches between two flat feet with the QPs described in the module.
 
     Parameters
     ----------
@@ -182,13 +196,60 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
 
     Returns
     -------
-    ``(left, right, ok)``: (N, 6) wrenches at each ankle (world axes) and (N,) whether the QP
-    was solved; where it was not (no split inside the cones and soles), the equality-only
+    ``(left, right, ok)``: (N, 6) wrenches at each ankle (world axes) and (N,) whether a
+    split inside both cones and soles was found; where it was not, the equality-only
     minimiser of the criterion is returned instead.
 
     """
-    from proxsuite import proxqp
+    left, right, ok, _ = friction_split(total, ankle_left, ankle_right, sole_left, sole_right,
+                                        settings)
+    return left, right, ok
 
+
+class _SplitQp:
+    """One proxsuite QP of the split, warm-started from sample to sample."""
+
+    def __init__(self, hess: Array, c: Array, lo: Array, hi: Array, n_eq: int,
+                 settings: ContactSettings) -> None:
+        from proxsuite import proxqp
+
+        self.proxqp = proxqp
+        self.hess, self.c, self.lo, self.hi = hess, c, lo, hi
+        self.eps = settings.eps
+        self.qp = proxqp.dense.QP(12, n_eq, len(lo))
+        qs = self.qp.settings
+        qs.eps_abs = settings.eps
+        qs.eps_rel = 0.0
+        qs.max_iter = settings.max_iter
+        qs.verbose = False
+        qs.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self.started = False
+
+    def solve(self, eq: Array, b: Array) -> tuple[Array, bool]:
+        """The split for equalities ``eq x = b``; solved: found and checked."""
+        proxqp, qp = self.proxqp, self.qp
+        if not self.started:
+            qp.init(self.hess, np.zeros(12), eq, b, self.c, self.lo, self.hi)
+            self.started = True
+        else:
+            qp.update(A=eq, b=b)
+        done = proxqp.QPSolverOutput.PROXQP_SOLVED
+        x, solved = _solve(qp, done, eq, b, self.c, self.lo, self.hi, self.eps)
+        if not solved:  # a warm start from an infeasible sample can stall: start cold
+            qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+            x, solved = _solve(qp, done, eq, b, self.c, self.lo, self.hi, self.eps)
+            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return x, solved
+
+
+def friction_split(total: Array, ankle_left: Array, ankle_right: Array, sole_left: Array,
+                   sole_right: Array, settings: ContactSettings | None = None
+                   ) -> tuple[Array, Array, BoolArray, BoolArray]:
+    """:func:`split_double_support`, and (N,) where the split is the proportional one.
+
+    Proportional: each foot's tangential force is its normal force times ``F_t / F_z`` of
+    the total, the split of least worst friction usage (see the module docstring).
+    """
     settings = settings or ContactSettings()
     n = len(total)
     feet = [_FootGeometry(sole_left, settings.mu, settings.min_normal_force),
@@ -204,38 +265,28 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     left = np.zeros((n, 6))
     right = np.zeros((n, 6))
     ok = np.zeros(n, dtype=bool)
-    qp = proxqp.dense.QP(12, 6, len(lo))
-    qp.settings.eps_abs = settings.eps
-    qp.settings.eps_rel = 0.0
-    qp.settings.max_iter = settings.max_iter
-    qp.settings.verbose = False
-    qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-    done = proxqp.QPSolverOutput.PROXQP_SOLVED
-    last_anchor: tuple[float, ...] | None = None
-    g = np.zeros(12)
-    eq = np.zeros((6, 12))
-    eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
+    proportional = np.zeros(n, dtype=bool)
+    free = _SplitQp(hess, c, lo, hi, 6, settings)
+    tied = _SplitQp(hess, c, lo, hi, 8, settings)
+    eq = np.zeros((8, 12))
+    eq[:3, :3] = eq[:3, 6:9] = eq[3:6, 3:6] = eq[3:6, 9:12] = np.eye(3)
+    eq[6, 0] = eq[7, 1] = 1.0
+    b = np.zeros(8)
     for k in range(n):
-        anchor = (*ankle_left[k], *ankle_right[k])
-        if anchor != last_anchor:
-            eq[3:, :3] = skew(ankle_left[k])
-            eq[3:, 6:9] = skew(ankle_right[k])
-            if last_anchor is None:
-                qp.init(hess, g, eq, total[k], c, lo, hi)
-            else:
-                qp.update(A=eq, b=total[k])
-            last_anchor = anchor
-        else:
-            qp.update(b=total[k])
-        x, solved = _solve(qp, done, eq, total[k], c, lo, hi, settings.eps)
-        if not solved:  # a warm start from an infeasible sample can stall: start cold
-            qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
-            x, solved = _solve(qp, done, eq, total[k], c, lo, hi, settings.eps)
-            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        eq[3:6, :3] = skew(ankle_left[k])
+        eq[3:6, 6:9] = skew(ankle_right[k])
+        b[:6] = total[k]
+        solved = False
+        if total[k, 2] > 0.0:  # f_t,L = f_z,L F_t / F_z
+            eq[6, 2], eq[7, 2] = -total[k, 0] / total[k, 2], -total[k, 1] / total[k, 2]
+            x, solved = tied.solve(eq, b)
+            proportional[k] = solved
         if not solved:
-            x = _equality_only(hess, eq, total[k])
+            x, solved = free.solve(eq[:6], b[:6])
+        if not solved:
+            x = _equality_only(hess, eq[:6], total[k])
         left[k], right[k], ok[k] = x[:6], x[6:], solved
-    return left, right, ok
+    return left, right, ok, proportional
 
 
 def _solve(qp: Any, solved: Any, eq: Array, b: Array, c: Array, lo: Array, hi: Array,
@@ -331,11 +382,11 @@ def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
                          "contact wrench to verify")
     left[only_left] = shift_wrench(total[only_left], ankle_left[only_left])
     right[only_right] = shift_wrench(total[only_right], ankle_right[only_right])
+    proportional = np.zeros(n, dtype=bool)
     if both.any():
-        wl, wr, ok_ds = split_double_support(total[both], ankle_left[both],
-                                             ankle_right[both], wb.sole_left, wb.sole_right,
-                                             settings)
-        left[both], right[both], ok[both] = wl, wr, ok_ds
+        wl, wr, ok_ds, prop = friction_split(total[both], ankle_left[both], ankle_right[both],
+                                             wb.sole_left, wb.sole_right, settings)
+        left[both], right[both], ok[both], proportional[both] = wl, wr, ok_ds, prop
     sole_l = np.zeros((n, len(wb.sole_left)))
     sole_r = np.zeros((n, len(wb.sole_right)))
     if contact_left.any():
@@ -346,7 +397,7 @@ def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
     loaded = total[:, 2] > 1e-9  # an unloaded sample (a failed IK's motion) has no ZMP
     zmp[loaded] = zmp_from_wrench(total[loaded, :3], total[loaded, 3:])
     return ContactForces(total=total, left=left, right=right, split_ok=ok, sole_left=sole_l,
-                         sole_right=sole_r, zmp=zmp)
+                         sole_right=sole_r, zmp=zmp, split_proportional=proportional)
 
 
 def joint_torques(wb: WholeBodyModel, q: Array, rnea: Array, left: Array,
