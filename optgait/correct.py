@@ -69,6 +69,9 @@ class Iteration:
     """``verified`` or ``not verified``."""
     reasons: tuple[str, ...]
     """Why not (empty when verified)."""
+    violated: tuple[tuple[str, float], ...]
+    """The whole-body check (a ``verification.checks`` key) and the time [s] of each
+    reason."""
     objective: float
     """The solve's objective (of the corrected NLP)."""
     solver_status: str
@@ -80,7 +83,8 @@ class Iteration:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
-        return {**dataclasses.asdict(self), "reasons": list(self.reasons)}
+        return {**dataclasses.asdict(self), "reasons": list(self.reasons),
+                "violated": [{"check": key, "t": t} for key, t in self.violated]}
 
 
 @dataclass(frozen=True)
@@ -111,7 +115,9 @@ class Correction:
         return {"converged": self.converged, "stopped": self.stopped,
                 "resolves": self.resolves, "max_iterations": self.max_iterations,
                 "tol_m": self.tol_m, "chosen": self.chosen,
-                "final_change_m": last.change_m, "violated": list(last.reasons),
+                "final_change_m": last.change_m, "reasons": list(last.reasons),
+                "violated": [{"check": key, "t": t, "after_resolves": self.chosen}
+                             for key, t in last.violated],
                 "iterations": [it.to_dict() for it in self.iterations]}
 
     def summary(self) -> str:
@@ -169,6 +175,54 @@ def wholebody_delta(verification: Verification, solution: Solution) -> Array:
     return np.where(ok[:, None], np.nan_to_num(zmp) - solution.zmp, 0.0)
 
 
+ANDERSON_MEMORY = 2
+"""Past steps the Anderson mixing of :class:`AndersonMixer` combines (0: the damped
+fixed-point iteration). Re-solves to 0.5 mm on the four bundled problems at 10 ms (banded):
+memory 2 with damping 0.5: 3, 3, 3, 5 (seed 000, 001, 001 sec. IV, 002); memory 3 undamped:
+3, 2, 3, 6; the plain iteration: 3, 4, 4 and 10 (0.59 mm), its seed 002 residual
+alternating in sign."""
+ANDERSON_DAMPING = 0.5
+"""beta: the fraction of the residual each step takes (the first step's correction is
+half the one asked for), which damps the alternating mode of the seed 002 walk."""
+
+
+class AndersonMixer:
+    """Anderson acceleration of the fixed-point iteration ``x <- G(x)``.
+
+    Walker and Ni (2011), with mixing ``beta`` and ``m`` past differences. With residuals
+    ``f_j = G(x_j) - x_j`` and differences ``dX``, ``dF`` of the last ``m + 1`` iterates
+    and residuals, the next iterate is ``x_k + beta f_k - (dX + beta dF) gamma`` where
+    ``gamma`` minimises ``|f_k - dF gamma|``: the combination of the last steps that the
+    linearised map predicts to have the smallest residual (``m = 0``: the damped step
+    ``x_k + beta f_k``). A residual larger than the last one restarts the memory, so a poor
+    prediction costs one iteration.
+    """
+
+    def __init__(self, memory: int, beta: float = 1.0) -> None:
+        self.memory = memory
+        self.beta = beta
+        self.xs: list[Array] = []
+        self.gs: list[Array] = []
+
+    def next(self, x: Array, g: Array) -> Array:
+        """The iterate after ``x`` whose map value is ``g``."""
+        beta = self.beta
+        f = (g - x).ravel()
+        if self.xs and np.linalg.norm(f) > np.linalg.norm(self.gs[-1] - self.xs[-1]):
+            self.xs, self.gs = [], []
+        self.xs.append(x.ravel().copy())
+        self.gs.append(g.ravel().copy())
+        self.xs, self.gs = self.xs[-self.memory - 1:], self.gs[-self.memory - 1:]
+        if len(self.xs) < 2 or self.memory == 0:
+            return (x.ravel() + beta * f).reshape(g.shape)
+        xs = np.array(self.xs)
+        fs = np.array(self.gs) - xs
+        d_f = np.diff(fs, axis=0).T  # (n, m)
+        d_x = np.diff(xs, axis=0).T
+        gamma = np.linalg.lstsq(d_f, f, rcond=None)[0]
+        return (x.ravel() + beta * f - (d_x + beta * d_f) @ gamma).reshape(g.shape)
+
+
 def _iteration(index: int, used: Array, wanted: Array, chk: CheckReport,
                ver: Verification, result: SolverResult, solve_s: float) -> Iteration:
     return Iteration(
@@ -176,7 +230,7 @@ def _iteration(index: int, used: Array, wanted: Array, chk: CheckReport,
         change_m=float(np.linalg.norm(wanted - used, axis=1).max()),
         zmp_margin_min_m=float(ver.checks["zmp_margin_min_m"]),
         planned_zmp_margin_min_m=float(chk.zmp_min_margin), verdict=ver.verdict,
-        reasons=tuple(ver.reasons), objective=result.objective,
+        reasons=tuple(ver.reasons), violated=tuple(ver.violated), objective=result.objective,
         solver_status=result.return_status,
         solver_iterations=result.iterations, solve_s=solve_s,
         verify_s=float(sum(ver.timing.values())))
@@ -198,11 +252,17 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
     used = np.zeros_like(solution.zmp)
     wanted = wholebody_delta(ver, solution)
     plans = [(nlp, result, solution, chk, ver)]
+    mixer = AndersonMixer(ANDERSON_MEMORY, ANDERSON_DAMPING)
     iterations = [_iteration(0, used, wanted, chk, ver, result, result.solve_s)]
     converged = iterations[-1].change_m < settings.correction_tol
     stopped = ""
     while not converged and len(iterations) <= settings.correction_iterations:
-        used = wanted
+        if not ver.ik.ok:  # the legs cannot follow the plan: no ZMP correction changes that
+            stopped = (f"stopped after {len(iterations) - 1} re-solves: the whole-body IK "
+                       f"cannot follow the plan ({ver.ik.failure()}); a ZMP correction "
+                       "cannot change that")
+            break
+        used = mixer.next(used, wanted)
         fixed = corrected_nlp(nlp, used)
         start = time.perf_counter()
         result = solve(fixed, cache, w0=plans[-1][1].w)

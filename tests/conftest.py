@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Callable
@@ -29,9 +30,11 @@ def run_benchmark_smoke(script: str, out: Path, *args: str) -> tuple[str, Any]:
     Returns its standard output and the JSON it wrote; a non-zero exit fails the test with the
     script's standard error.
     """
+    # this checkout's optgait, not whichever one the interpreter has installed
+    path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--smoke",
                            "--out", str(out), *args], capture_output=True, text=True,
-                          timeout=300, check=False)
+                          timeout=300, check=False, env={**os.environ, "PYTHONPATH": path})
     assert proc.returncode == 0, proc.stderr
     return proc.stdout, json.loads(out.read_text())
 

@@ -146,6 +146,8 @@ class Verification:
     """What the verification assumed (e.g. flat feet), for the report."""
     timing: dict[str, float] = field(default_factory=dict)
     """Wall time of each stage [s]: ``ik_s``, ``dynamics_s``, ``checks_s``."""
+    violated: list[tuple[str, float]] = field(default_factory=list)
+    """The check (a ``checks`` key) and the time [s] of each of ``reasons``."""
 
     @property
     def ok(self) -> bool:
@@ -187,6 +189,7 @@ class Verification:
             "verdict": self.verdict,
             "ok": self.ok,
             "reasons": list(self.reasons),
+            "violated": [{"check": key, "t": t} for key, t in self.violated],
             "checks": dict(self.checks),
             "model": self.model.name,
             "model_notes": list(self.model.notes),
@@ -348,7 +351,7 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
     tau = joint_torques(model, ik.q, rnea, forces.left, forces.right)
     timing["dynamics_s"] = time.perf_counter() - start
     start = time.perf_counter()
-    checks, reasons = _checks(model, solution, ik, tau, forces, tol)
+    checks, reasons, violated = _checks(model, solution, ik, tau, forces, tol)
     timing["checks_s"] = time.perf_counter() - start
     stick_index = np.unique(np.linspace(0, len(solution.t) - 1, 41).round().astype(np.int64))
     stick_points, stick_parents = stick_diagram(model, ik.q[stick_index])
@@ -356,6 +359,7 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
         com_planned=np.asarray(solution.com, dtype=float), stick_index=stick_index, notes=notes,
         stick_points=stick_points, stick_parents=stick_parents,
         verdict="verified" if not reasons else "not verified", reasons=reasons,
+        violated=violated,
         checks=checks, model=model, t=np.asarray(solution.t, dtype=float), ik=ik, tau=tau,
         contact=forces, zmp_planned=np.asarray(solution.zmp + solution.zmp_correction,
                                                 dtype=float),
@@ -469,9 +473,11 @@ def support_margin(solution: Solution, points: Array) -> Array:
 
 
 def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
-            forces: ContactForces, tol: Tolerances) -> tuple[dict[str, float], list[str]]:
+            forces: ContactForces, tol: Tolerances
+            ) -> tuple[dict[str, float], list[str], list[tuple[str, float]]]:
     t = solution.t
     reasons: list[str] = []
+    violated: list[tuple[str, float]] = []  # (check, time) of each reason
     checks: dict[str, float] = {}
 
     def at(worst: int) -> str:
@@ -484,6 +490,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
         k = int(np.flatnonzero(~loaded)[0])
         reasons.append(f"{int(np.sum(~loaded))} samples need a total normal force <= 0 (the "
                        f"feet would have to pull), first at {at(k)}")
+        violated.append(("unloaded_samples", float(t[k])))
     planned = solution.zmp + solution.zmp_correction
     dist = np.where(loaded, np.linalg.norm(np.nan_to_num(forces.zmp) - planned, axis=1),
                     -np.inf)
@@ -496,12 +503,14 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
     if tol.zmp_distance_m is not None and dist[k] > tol.zmp_distance_m:
         reasons.append(f"whole-body ZMP {1e3 * dist[k]:.1f} mm from the planned ZMP (limit "
                        f"{1e3 * tol.zmp_distance_m:.1f} mm) at {at(k)}")
+        violated.append(("zmp_distance_max_m", float(t[k])))
     margin = np.where(loaded, support_margin(solution, np.nan_to_num(forces.zmp)), np.inf)
     k = int(np.argmin(margin))
     checks["zmp_margin_min_m"] = float(margin[k]) if loaded.any() else float("nan")
     if margin[k] < tol.zmp_margin_m:
         reasons.append(f"whole-body ZMP {1e3 * -margin[k]:.1f} mm outside the support polygon "
                        f"at {at(k)}")
+        violated.append(("zmp_margin_min_m", float(t[k])))
     # friction and sole-point forces of the loaded feet
     usage = np.zeros(len(t))
     sole_min = np.full(len(t), np.inf)
@@ -518,6 +527,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
     if usage[k] > tol.friction_usage:
         reasons.append(f"friction usage {usage[k]:.3g} > {tol.friction_usage:g} at "
                        f"{at(k)}")
+        violated.append(("friction_usage_max", float(t[k])))
     k = int(np.argmin(sole_min))
     checks["sole_normal_force_min_N"] = float(sole_min[k])
     if sole_min[k] < -tol.sole_normal_force_N:
@@ -529,6 +539,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
                 which = f" (point {names[int(np.argmin(sole[k]))]} of the {side} sole)"
         reasons.append(f"sole normal force {sole_min[k]:.3g} N < 0{which} at {at(k)}: "
                        "the ground would have to pull")
+        violated.append(("sole_normal_force_min_N", float(t[k])))
     split_failed = int(np.sum(~forces.split_ok))
     checks["split_failed_samples"] = float(split_failed)
     if split_failed:
@@ -536,6 +547,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
         reasons.append(f"{split_failed} double-support samples have no split of the contact "
                        f"wrench inside both friction cones and soles (first at t = "
                        f"{t[k]:.3f} s)")
+        violated.append(("split_failed_samples", float(t[k])))
     # torques
     joints = tau[:, 6:]
     joint_names = joint_velocity_names(model.model)[6:]
@@ -550,6 +562,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
             name = np.array(joint_names)[limited][j]
             reasons.append(f"joint {name} needs {joints[k, np.flatnonzero(limited)[j]]:.3g} N m,"
                            f" {ratio[k, j]:.2f} x its limit, at t = {t[k]:.3f} s")
+            violated.append(("torque_limit_ratio_max", float(t[k])))
     else:
         checks["torque_limit_ratio_max"] = 0.0
     checks["base_wrench_residual"] = float(np.abs(tau[:, :6]).max())
@@ -567,6 +580,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
         k, j = (int(i) for i in np.unravel_index(int(np.argmax(excess)), excess.shape))
         reasons.append(f"joint coordinate {j} is {worst:.3g} rad outside its range at "
                        f"t = {t[k]:.3f} s")
+        violated.append(("joint_range_violation_max_rad", float(t[k])))
     # the realised CoM against the plan
     com = com_trajectory(model.model, ik.q)
     horizontal = np.linalg.norm(com[:, :2] - solution.com[:, :2], axis=1)
@@ -578,6 +592,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
         if dev[k] > tol.com_deviation_m:
             reasons.append(f"whole-body CoM {1e3 * dev[k]:.1f} mm from the planned CoM "
                            f"{word} (limit {1e3 * tol.com_deviation_m:.1f} mm) at {at(k)}")
+            violated.append((key, float(t[k])))
     # IK
     checks["ik_residual_max_m"] = float(ik.position_residual.max())
     checks["ik_rotation_residual_max_rad"] = float(ik.rotation_residual.max())
@@ -587,4 +602,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
             or checks["ik_rotation_residual_max_rad"] > tol.ik_rotation_rad):
         detail = str(failure) if failure is not None else "IK residual above its tolerance"
         reasons.append(f"{int(checks['ik_failed_samples'])} samples not reached: {detail}")
-    return checks, reasons
+        first_t = (failure.t if failure is not None
+                   else t[int(np.argmax(ik.position_residual))])
+        violated.append(("ik_failed_samples", float(first_t)))
+    return checks, reasons, violated

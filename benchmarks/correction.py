@@ -1,0 +1,115 @@
+"""What the whole-body correction loop costs: time and iterations per bundled problem.
+
+For each bundled problem on a 10 ms grid (and the seed 002 walk at 1 ms with ``--fine``),
+in one process: the one-shot path (build, solve, verify once:
+``wholebody.correction_iterations = 0``) against the loop (``optgait.correct``, the
+problem's ``[wholebody]`` settings), each timed end to end through ``pipeline.run`` with the
+whole-body model loaded once beforehand (as ``optgait solve`` does). A first untimed run
+loads the banded backend's compiled node functions; the rows are medians of ``--repeats``
+runs, one-shot and loop taking turns.
+
+    python benchmarks/correction.py --repeats 3          # the four problems at 10 ms
+    python benchmarks/correction.py --repeats 3 --fine   # and the seed 002 walk at 1 ms
+    python benchmarks/correction.py --smoke              # seed 002 at 50 ms (the tests)
+
+The goal of issue 13: the whole loop at 10 ms under 1 s for the seed 002 walk with the banded
+backend.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+from _common import machine
+
+from optgait.nlp.solve import SolverCache
+from optgait.pipeline import Outcome, run
+from optgait.problem import load_problem
+from optgait.wholebody.models import model_for
+
+ROOT = Path(__file__).resolve().parent.parent
+BUNDLED = ("seed000_wap2_exo", "seed001_human_like", "seed001_human_like_sec4",
+           "seed002_biped14_walk")
+
+
+def _timed(problem: Any, model: Any) -> tuple[float, Outcome]:
+    start = time.perf_counter()
+    outcome = run(problem, SolverCache(), verify=True, model=model)
+    return time.perf_counter() - start, outcome
+
+
+def measure(name: str, dt: float, solver: str, repeats: int) -> dict[str, object]:
+    """One-shot and loop of ``name`` at ``dt`` with ``solver`` (medians of ``repeats``)."""
+    path = ROOT / "problems" / f"{name}.toml"
+    loop_problem = load_problem(path, {"discretisation.dt": dt, "solver.name": solver})
+    once_problem = loop_problem.replace({"wholebody.correction_iterations": 0})
+    model = model_for(loop_problem)
+    run(once_problem, verify=True, model=model)  # warm-up: compiled forms, caches
+    once_times, loop_times = [], []
+    once = loop = None
+    load_before = os.getloadavg()[0]
+    for _ in range(max(repeats, 1)):
+        t, once = _timed(once_problem, model)
+        once_times.append(t)
+        t, loop = _timed(loop_problem, model)
+        loop_times.append(t)
+    assert once is not None and loop is not None
+    assert once.verification is not None and loop.verification is not None
+    corr = loop.correction
+    assert corr is not None
+    its = corr.iterations
+    return {
+        "problem": name, "dt_s": dt, "solver": solver, "nodes": len(loop.solution.t),
+        "once_s": statistics.median(once_times), "loop_s": statistics.median(loop_times),
+        "loop_min_s": min(loop_times), "repeats": len(loop_times),
+        "resolves": corr.resolves, "converged": corr.converged, "stopped": corr.stopped,
+        "changes_mm": [1e3 * it.change_m for it in its],
+        "solve_s": [it.solve_s for it in its], "verify_s": [it.verify_s for it in its],
+        "solver_iterations": [it.solver_iterations for it in its],
+        "once_verdict": once.verification.verdict, "loop_verdict": loop.verification.verdict,
+        "once_zmp_margin_mm": 1e3 * once.verification.checks["zmp_margin_min_m"],
+        "loop_zmp_margin_mm": 1e3 * loop.verification.checks["zmp_margin_min_m"],
+        "designed_margin_mm": 1e3 * loop_problem.constraints.zmp.margin,
+        "once_zmp_distance_mm": 1e3 * once.verification.checks["zmp_distance_max_m"],
+        "loop_zmp_distance_mm": 1e3 * loop.verification.checks["zmp_distance_max_m"],
+        "load_average_before": load_before, "load_average_after": os.getloadavg()[0],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--smoke", action="store_true", help="seed 002 at 50 ms, seconds")
+    parser.add_argument("--fine", action="store_true", help="also seed 002 at 1 ms")
+    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--solver", default="banded", choices=["banded", "ipopt"])
+    parser.add_argument("--out", type=Path, help="write the results as JSON here")
+    args = parser.parse_args()
+    cases = ([("seed002_biped14_walk", 0.05)] if args.smoke
+             else [(name, 0.01) for name in BUNDLED])
+    if args.fine and not args.smoke:
+        cases.append(("seed002_biped14_walk", 0.001))
+    rows = []
+    for name, dt in cases:
+        row = measure(name, dt, args.solver, args.repeats)
+        rows.append(row)
+        changes = " -> ".join(f"{c:.2f}" for c in row["changes_mm"])  # type: ignore[attr-defined]
+        print(f"{name} at {dt * 1e3:g} ms ({row['solver']}, {row['nodes']} nodes): one-shot "
+              f"{row['once_s']:.2f} s ({row['once_verdict']}, margin "
+              f"{row['once_zmp_margin_mm']:.1f} mm), loop {row['loop_s']:.2f} s "
+              f"({row['loop_verdict']}, margin {row['loop_zmp_margin_mm']:.1f} mm of "
+              f"{row['designed_margin_mm']:.1f}), {row['resolves']} re-solves, change "
+              f"{changes} mm; load average {row['load_average_before']:.1f} -> "
+              f"{row['load_average_after']:.1f}")
+    if args.out:
+        args.out.write_text(json.dumps({"machine": machine(), "rows": rows}, indent=2) + "\n",
+                            encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()

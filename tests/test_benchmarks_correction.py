@@ -1,0 +1,18 @@
+"""benchmarks/correction.py runs in smoke mode (the seed 002 walk at 50 ms) in the suite."""
+
+from pathlib import Path
+
+from conftest import run_benchmark_smoke
+
+
+def test_correction_benchmark_smoke(tmp_path: Path) -> None:
+    out = tmp_path / "correction.json"
+    stdout, data = run_benchmark_smoke("correction.py", out)
+    row = data["rows"][0]
+    assert row["problem"] == "seed002_biped14_walk" and row["dt_s"] == 0.05
+    assert row["resolves"] == len(row["changes_mm"]) - 1 == len(row["solve_s"]) - 1
+    assert row["once_s"] > 0.0 and row["loop_s"] > 0.0
+    # the loop brings the whole-body ZMP to the plan; the one-shot distance is its start
+    assert row["loop_zmp_distance_mm"] <= row["once_zmp_distance_mm"]
+    assert row["changes_mm"][0] == row["once_zmp_distance_mm"]
+    assert "re-solves" in stdout

@@ -1,0 +1,176 @@
+"""The whole-body correction loop (``optgait.correct``) and the honest whole-body numbers.
+
+Every figure is recomputed from the arrays of the outcome: the whole-body ZMP from the
+total contact wrench, its margin in the support polygon by Qhull, the mean normal force
+from the wrenches; the loop's claims (converged, iterations, distances) are checked
+against them.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import PROBLEM_DIR, coarse_problem
+
+from optgait.cli import main
+from optgait.nlp.solve import SolverCache
+from optgait.pipeline import Outcome, run
+from optgait.wholebody.models import model_for
+from optgait.wholebody.verify import verify
+
+SEED002 = "seed002_biped14_walk"
+
+
+@pytest.fixture(scope="module")
+def corrected() -> dict[str, tuple[Outcome, SolverCache]]:
+    """The seed 002 walk on the coarse grid, corrected, with each backend."""
+    out = {}
+    for solver in ("banded", "ipopt"):
+        problem = coarse_problem(SEED002, {"solver.name": solver})
+        cache = SolverCache()
+        out[solver] = (run(problem, cache, verify=True), cache)
+    return out
+
+
+def _outside_distance(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Distance of ``points`` outside the hull of ``corners`` (0 inside), by Qhull edges."""
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(corners)
+    # equations: n . x + d <= 0 inside, n unit
+    signed = points @ hull.equations[:, :2].T + hull.equations[:, 2]
+    return signed.max(axis=1)
+
+
+@pytest.mark.parametrize("solver", ["banded", "ipopt"])
+def test_the_loop_reaches_its_fixed_point(corrected: dict[str, tuple[Outcome, SolverCache]],
+                                          solver: str) -> None:
+    outcome, cache = corrected[solver]
+    problem = outcome.problem
+    corr, ver, sol = outcome.correction, outcome.verification, outcome.solution
+    assert corr is not None and ver is not None
+    tol = problem.wholebody.correction_tol
+    assert corr.converged, corr.stopped
+    assert 1 <= corr.resolves <= problem.wholebody.correction_iterations
+    # the first plan's whole-body ZMP was off by far more than the tolerance
+    assert corr.iterations[0].change_m > 10 * tol
+    # whole-body ZMP from the wrench, against the plan's corrected ZMP, at every node
+    total = ver.contact.total
+    zmp_wb = np.column_stack([-total[:, 4], total[:, 3]]) / total[:, 2:3]
+    planned = sol.zmp + sol.zmp_correction
+    distance = np.linalg.norm(zmp_wb - planned, axis=1)
+    assert distance.max() < tol
+    assert distance.max() == pytest.approx(corr.iterations[-1].change_m, abs=1e-9)
+    assert np.abs(sol.zmp_correction).max() > 10 * tol  # the correction did something
+    # the whole-body ZMP keeps the designed margin (minus the tolerance), by Qhull
+    margin = problem.constraints.zmp.margin
+    worst = -np.inf
+    for k in range(len(sol.t)):
+        corners = [getattr(sol, f"ankle_{s}")[k, :2] + getattr(sol, f"sole_{s}")
+                   for s in ("left", "right") if getattr(sol, f"contact_{s}")[k]]
+        worst = max(worst, float(_outside_distance(zmp_wb[k:k + 1], np.vstack(corners))[0]))
+    assert -worst >= margin - tol
+    assert ver.ok and outcome.status == "solved" and outcome.check.ok
+    # corrections entered as parameters: one solver (Ipopt) or one form (banded) in all
+    assert len(cache._solvers) == 1
+    report = outcome.report()
+    assert report["correction"]["resolves"] == corr.resolves
+    assert len(report["correction"]["iterations"]) == corr.resolves + 1
+    assert report["verified"] is True
+    assert "correction converged" in outcome.summary()
+
+
+def test_both_backends_agree_on_the_corrected_plan(
+        corrected: dict[str, tuple[Outcome, SolverCache]]) -> None:
+    banded, ipopt = corrected["banded"][0], corrected["ipopt"][0]
+    # the same corrected NLP's optimum: the CoM within 0.1 mm (the solvers' tolerances
+    # and the loop's, 0.5 mm on the ZMP, damped by the pendulum)
+    np.testing.assert_allclose(banded.solution.com, ipopt.solution.com, atol=1e-3)
+
+
+def test_zero_iterations_verifies_once() -> None:
+    problem = coarse_problem(SEED002, {"solver.name": "banded",
+                                       "wholebody.correction_iterations": 0})
+    outcome = run(problem, verify=True)
+    assert outcome.correction is not None and outcome.verification is not None
+    assert outcome.correction.resolves == 0
+    assert not np.any(outcome.solution.zmp_correction)
+    plain = verify(problem, run(problem).solution)
+    for key in ("zmp_distance_max_m", "zmp_margin_min_m", "friction_usage_max"):
+        assert outcome.verification.checks[key] == pytest.approx(plain.checks[key], abs=1e-9)
+
+
+def test_gravity_is_the_problems() -> None:
+    """Mean vertical contact force over the walk / mass: g (the CoM starts and ends at rest,
+    so its mean vertical acceleration is (v_end - v_start) / T = 0 up to the links'
+    finite differences)."""
+    for g in (9.5, 9.81):
+        problem = coarse_problem(SEED002, {"solver.name": "banded", "environment.gravity": g,
+                                           "wholebody.correction_iterations": 0})
+        outcome = run(problem, verify=True)
+        ver = outcome.verification
+        assert ver is not None
+        mean = float(np.mean(ver.contact.left[:, 2] + ver.contact.right[:, 2]))
+        assert mean / problem.robot.mass == pytest.approx(g, rel=1e-3)
+
+
+def test_com_deviation_beyond_its_bound_fails_the_verdict(
+        corrected: dict[str, tuple[Outcome, SolverCache]]) -> None:
+    outcome = corrected["banded"][0]
+    ver = outcome.verification
+    assert ver is not None
+    # the balance weight lets the CoM height drift by a few mm (by design)
+    drift = ver.checks["com_deviation_vertical_max_m"]
+    com = np.array([c for c in _realised_com(outcome)])
+    assert drift == pytest.approx(np.abs(com[:, 2] - outcome.solution.com[:, 2]).max(),
+                                  abs=1e-12)
+    assert 1e-4 < drift < outcome.problem.wholebody.com_deviation
+    strict = outcome.problem.replace({"wholebody.com_deviation": 0.5 * drift})
+    judged = verify(strict, outcome.solution)
+    assert not judged.ok
+    assert [key for key, _ in judged.violated] == ["com_deviation_vertical_max_m"]
+
+
+def _realised_com(outcome: Outcome) -> list[np.ndarray]:
+    import pinocchio as pin
+
+    ver = outcome.verification
+    assert ver is not None
+    model = ver.model.model
+    data = model.createData()
+    return [pin.centerOfMass(model, data, q).copy() for q in ver.q]
+
+
+def test_unreachable_footholds_name_the_condition(tmp_path: Path) -> None:
+    """The NLP's legs (0.2 m links) are longer than the model's (0.15 m): the plan solves,
+    the whole-body IK cannot follow; exit code 1, results written, the report says which
+    condition, when, after how many re-solves."""
+    out = tmp_path / "res"
+    code = main(["solve", str(PROBLEM_DIR / f"{SEED002}.toml"), "--set",
+                 "discretisation.dt=0.05", "--set", "solver.name=banded", "--set",
+                 "gait.step_length=0.24", "--set", "robot.thigh_length=0.2", "--set",
+                 "robot.shank_length=0.2", "--out", str(out), "--no-figures", "--quiet"])
+    assert code == 1
+    report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert report["status"] == "solved" and report["verified"] is False
+    assert (out / "wholebody.npz").exists() and (out / "solution.npz").exists()
+    corr = report["correction"]
+    assert not corr["converged"] and "IK cannot follow" in corr["stopped"]
+    checks = {v["check"]: v for v in corr["violated"]}
+    assert "ik_failed_samples" in checks
+    assert checks["ik_failed_samples"]["after_resolves"] == corr["resolves"]
+    ik = np.load(out / "wholebody.npz")
+    first_failed = float(ik["t"][np.flatnonzero(~ik["ik_converged"])[0]])
+    assert checks["ik_failed_samples"]["t"] == pytest.approx(first_failed)
+
+
+def test_model_is_loaded_once_and_reused() -> None:
+    """``run(..., model=...)`` verifies every iteration with the given model."""
+    problem = coarse_problem(SEED002, {"solver.name": "banded",
+                                       "wholebody.correction_iterations": 1})
+    model = model_for(problem)
+    outcome = run(problem, verify=True, model=model)
+    assert outcome.verification is not None and outcome.verification.model is model
