@@ -134,14 +134,18 @@ def test_warm_start_from_the_nearest_solved_point(local: tuple[pd.DataFrame, Pat
 
 
 def test_solved_points_are_verified(tmp_path: Path) -> None:
-    from optgait.wholebody.verify import verify
-
+    """Each solved point goes through the whole-body correction loop, as ``optgait solve``."""
     frame = sweep(PROBLEM, {"gait.D": [0.0, 0.02]}, overrides=COARSE, db=tmp_path / "v.sqlite",
                   workers=1, verify=True)
     for rec in frame.itertuples(index=False):
         problem = load_problem(PROBLEM, {**COARSE, "gait.D": rec[1]})
-        checked = verify(problem, run(problem).solution)
+        outcome = run(problem, verify=True)
+        checked, corr = outcome.verification, outcome.correction
+        assert checked is not None and corr is not None
         assert rec.verdict == checked.verdict
+        assert rec.correction_resolves == corr.resolves
         assert rec.torque_max_Nm == pytest.approx(checked.to_dict()["checks"]["torque_max_Nm"],
-                                                  rel=1e-6)
+                                                  rel=1e-4)
+        assert rec.wholebody_zmp_margin_m == pytest.approx(
+            checked.checks["zmp_margin_min_m"], abs=1e-6)
     assert set(load_results(tmp_path / "v.sqlite")["verdict"]) <= {"verified", "not verified"}

@@ -102,6 +102,17 @@ class Workspace:
     def __init__(self) -> None:
         self.cache = SolverCache()
         self.solved: deque[tuple[int, dict[str, Value], Solution]] = deque(maxlen=MEMORY)
+        self.models: dict[str, Any] = {}
+
+    def model(self, problem: GaitProblem) -> Any:
+        """The whole-body model of ``problem``, loaded once per robot and foot."""
+        from optgait.wholebody.models import model_for
+
+        key = json.dumps([problem.to_dict()["robot"], problem.to_dict()["foot"]],
+                         sort_keys=True)
+        if key not in self.models:
+            self.models[key] = model_for(problem)
+        return self.models[key]
 
     def nearest(self, values: dict[str, Value],
                 scales: dict[str, float]) -> tuple[int, Solution] | None:
@@ -168,12 +179,23 @@ def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, An
         workspace.solved.append((task.index, dict(task.values), outcome.solution))
         if options.verify and problem.robot.model.value != "none":  # as pipeline.run does
             try:
-                from optgait.wholebody.verify import verify
+                from optgait.correct import correct
 
-                checked = verify(problem, outcome.solution)
+                done = correct(outcome.nlp, res, outcome.solution, workspace.cache,
+                               workspace.model(problem))
+                checked = done.verification
                 row["verdict"] = str(checked.verdict)
                 row["reasons"] = json.dumps(list(checked.reasons)) if checked.reasons else None
                 row["torque_max_Nm"] = checked.to_dict()["checks"]["torque_max_Nm"]
+                row["correction_resolves"] = done.correction.resolves
+                row["wholebody_zmp_margin_m"] = checked.checks["zmp_margin_min_m"]
+                # the corrected plan's figures; the re-solves' time in the solve time
+                row.update(objective=done.result.objective,
+                           zmp_min_margin_m=done.check.zmp_min_margin,
+                           friction_max_usage=done.check.friction_max_usage,
+                           stability_min_margin_m=done.check.stability_min_margin,
+                           solve_s=res.solve_s + sum(it.solve_s for it in
+                                                     done.correction.iterations[1:]))
             except Exception as exc:  # not verified: the gait was not shown to be feasible
                 row["verdict"] = "not verified"
                 row["error"] = f"verification failed: {type(exc).__name__}: {exc}"

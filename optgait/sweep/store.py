@@ -40,6 +40,8 @@ FIGURES: tuple[tuple[str, str, str], ...] = (
     ("friction_max_usage", "REAL", "largest |F_t| / (mu F_n)"),
     ("stability_min_margin_m", "REAL", "smallest stance-hip margin to the annulus [m]"),
     ("torque_max_Nm", "REAL", "largest whole-body joint torque [N m]"),
+    ("correction_resolves", "INTEGER", "re-solves of the whole-body correction loop"),
+    ("wholebody_zmp_margin_m", "REAL", "smallest whole-body ZMP margin in the polygon [m]"),
 )
 """Numeric key figures of a point: column name, SQL type, meaning."""
 
@@ -59,7 +61,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
 """Columns of the ``points`` table (``params``: JSON object key -> value; ``reasons``: why
 the whole-body verification said ``not verified``, a JSON array of one sentence per reason;
 ``error``: why a point failed, or why its verification could not run)."""
-ADDED = ("reasons",)
+ADDED = ("reasons", "correction_resolves", "wholebody_zmp_margin_m")
 """Columns added since the first release: a database without them gets them on opening
 (NULL in its old rows) and reads back with them empty."""
 
