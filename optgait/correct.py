@@ -16,14 +16,18 @@ the NLP:
    Ipopt solver of :class:`~optgait.nlp.solve.SolverCache` and the banded backend's
    compiled node functions are reused), from the last solution; verify again, the IK
    starting from the last joint trajectory;
-5. stop when the correction the verification asks for differs from the one the solve used
-   by less than ``wholebody.correction_tol`` at every node (the whole-body ZMP is then that
-   close to the planned ``p + delta``), or after ``wholebody.correction_iterations``
-   re-solves.
+5. the same for the hips the stability circle and the swing reach read
+   (``wholebody.correct_hips``): the NLP puts them at ``com + (0, +-w/2, -l_h)``, the model
+   where its kinematics put them (on the seed 001 biped up to 9 cm away: its CoM is ahead
+   of its pelvis and sways relative to it); their difference enters as the node parameters
+   ``hip_correction_<side>``, so the NLP keeps the model's own hips within the legs' reach;
+6. stop when the corrections the verification asks for differ from the ones the solve used
+   by less than ``wholebody.correction_tol`` at every node (the whole-body ZMP and hips are
+   then that close to the plan's), or after ``wholebody.correction_iterations`` re-solves.
+   The iteration is accelerated (:class:`AndersonMixer`).
 
-``delta`` depends on the plan only weakly (through the motion's accelerations), so this
-plain fixed-point iteration contracts: the change of ``delta`` falls by a factor of 2.5 to
-10 per iteration on the bundled walks. Samples where the IK failed or the feet would have to
+``delta`` depends on the plan only weakly (through the motion's accelerations), so the
+fixed-point iteration contracts. Samples where the IK failed or the feet would have to
 pull carry no whole-body ZMP; their correction is left at 0.
 
 This module sits above :mod:`optgait.nlp` and :mod:`optgait.wholebody` (neither imports the
@@ -43,9 +47,10 @@ from numpy.typing import NDArray
 from optgait.check import CheckReport, check
 from optgait.nlp.build import Nlp
 from optgait.nlp.solve import SolverCache, SolverResult, solve
-from optgait.solution import Solution, from_result
+from optgait.problem import GaitProblem
+from optgait.solution import Solution, from_result, nominal_hip_shift
 from optgait.wholebody.base import WholeBodyModel
-from optgait.wholebody.verify import Verification, verify
+from optgait.wholebody.verify import Verification, hip_trajectories, verify
 
 Array = NDArray[np.float64]
 
@@ -57,10 +62,17 @@ class Iteration:
     index: int
     """0: the uncorrected plan; i: the i-th re-solve."""
     correction_max_m: float
-    """Largest |delta| the solve was corrected by [m]."""
+    """Largest |delta| (ZMP) the solve was corrected by [m]."""
+    hip_correction_max_m: float
+    """Largest distance between the model's hip and the NLP's ``com - offset`` that the
+    solve was corrected by [m] (0 with ``wholebody.correct_hips = false``)."""
     change_m: float
     """Largest difference, over the nodes, between the correction the verification asks for
-    and the one the solve used [m]: the whole-body ZMP's distance from the planned one."""
+    and the one the solve used [m], ZMP or hips: the larger of the two below."""
+    zmp_change_m: float
+    """The ZMP part: the whole-body ZMP's largest distance from the planned one [m]."""
+    hip_change_m: float
+    """The hip part: the model's hips' largest distance from the NLP's corrected hips [m]."""
     zmp_margin_min_m: float
     """Smallest margin of the whole-body ZMP inside the support polygon [m]."""
     planned_zmp_margin_min_m: float
@@ -124,8 +136,10 @@ class Correction:
         """A few lines for the terminal: one per iteration, then the outcome."""
         lines = [f"  correction {self.stopped}"]
         for it in self.iterations:
-            lines.append(f"    {it.index}: correction {1e3 * it.correction_max_m:5.1f} mm, "
-                         f"change {1e3 * it.change_m:6.2f} mm, whole-body ZMP margin "
+            lines.append(f"    {it.index}: correction ZMP {1e3 * it.correction_max_m:5.1f} mm, "
+                         f"hips {1e3 * it.hip_correction_max_m:5.1f} mm; change ZMP "
+                         f"{1e3 * it.zmp_change_m:6.2f} mm, hips {1e3 * it.hip_change_m:6.2f} "
+                         f"mm; whole-body ZMP margin "
                          f"{1e3 * it.zmp_margin_min_m:5.1f} mm (planned "
                          f"{1e3 * it.planned_zmp_margin_min_m:.1f}), {it.verdict} "
                          f"({it.solver_iterations} solver iterations, solve "
@@ -148,31 +162,46 @@ class Corrected:
     correction: Correction
 
 
-def corrected_nlp(nlp: Nlp, delta: Array) -> Nlp:
-    """The uncorrected ``nlp`` with support polygons and ZMP reference for ``zmp + delta``.
+def corrected_nlp(nlp: Nlp, correction: Array) -> Nlp:
+    """The uncorrected ``nlp`` with the whole-body corrections (N, 8) as parameters.
 
-    ``delta`` is (N, 2) [m]. Only the parameter values change: ``polygon_b -= a_i . delta``
-    per edge and node, ``zmp_ref -= delta``; every solver built for ``nlp`` solves the result.
+    Columns: ``delta`` (2, the ZMP) and the left and right hip corrections (3 each) [m].
+    Only the parameter values change: ``polygon_b -= a_i . delta`` per edge and node,
+    ``zmp_ref -= delta``, ``hip_correction_<side>``; every solver built for ``nlp`` solves
+    the result.
     """
     layout = nlp.layout
+    delta = correction[:, :2]
     node = layout.node_param_matrix(nlp.p_value).copy()  # (node_params.size, N)
     a = nlp.schedule.polygon_a  # (N, edges, 2): unit outward normals, 0 on padding edges
     node[layout.node_params["polygon_b"]] -= np.einsum("nkj,nj->kn", a, delta)
     node[layout.node_params["zmp_ref"]] -= delta.T
+    node[layout.node_params["hip_correction_left"]] = correction[:, 2:5].T
+    node[layout.node_params["hip_correction_right"]] = correction[:, 5:8].T
     p = nlp.p_value.copy()
     p[: layout.node_params.size * layout.n] = node.T.reshape(-1)
     return dataclasses.replace(nlp, p_value=p)
 
 
-def wholebody_delta(verification: Verification, solution: Solution) -> Array:
-    """Whole-body ZMP minus point-mass ZMP (N, 2) [m]; 0 where the model gives no ZMP.
+def wholebody_correction(problem: GaitProblem, verification: Verification,
+                         solution: Solution, hips: bool = True) -> Array:
+    """The corrections (N, 8) the verification asks for (columns of :func:`corrected_nlp`).
 
-    No ZMP: the sample is unloaded (the feet would pull) or its IK did not converge (the
+    ``delta``: whole-body ZMP minus point-mass ZMP; the hips: the model's hip frames minus
+    the NLP's ``com + nominal_hip_shift`` (0 without ``hips``). All 0 where the model gives
+    no ZMP: the sample is unloaded (the feet would pull) or its IK did not converge (the
     motion's finite differences there carry the IK's jumps).
     """
     zmp = verification.contact.zmp
     ok = np.isfinite(zmp).all(axis=1) & verification.ik.converged
-    return np.where(ok[:, None], np.nan_to_num(zmp) - solution.zmp, 0.0)
+    out = np.zeros((len(zmp), 8))
+    out[:, :2] = np.nan_to_num(zmp) - solution.zmp
+    if hips:
+        left, right = hip_trajectories(verification.model, verification.q)
+        shift = nominal_hip_shift(problem)
+        out[:, 2:5] = left - (solution.com + shift)
+        out[:, 5:8] = right - (solution.com + shift * np.array([1.0, -1.0, 1.0]))
+    return np.where(ok[:, None], out, 0.0)
 
 
 ANDERSON_MEMORY = 2
@@ -223,11 +252,21 @@ class AndersonMixer:
         return (x.ravel() + beta * f - (d_x + beta * d_f) @ gamma).reshape(g.shape)
 
 
+def _largest(values: Array) -> float:
+    """Largest row norm of the ZMP (N, 2) or hip (N, 6: both hips) columns [m]."""
+    if values.shape[1] == 2:
+        return float(np.linalg.norm(values, axis=1).max())
+    return float(max(np.linalg.norm(values[:, :3], axis=1).max(),
+                     np.linalg.norm(values[:, 3:], axis=1).max()))
+
+
 def _iteration(index: int, used: Array, wanted: Array, chk: CheckReport,
                ver: Verification, result: SolverResult, solve_s: float) -> Iteration:
+    zmp_change, hip_change = _largest((wanted - used)[:, :2]), _largest((wanted - used)[:, 2:])
     return Iteration(
-        index=index, correction_max_m=float(np.linalg.norm(used, axis=1).max()),
-        change_m=float(np.linalg.norm(wanted - used, axis=1).max()),
+        index=index, correction_max_m=_largest(used[:, :2]),
+        hip_correction_max_m=_largest(used[:, 2:]), change_m=max(zmp_change, hip_change),
+        zmp_change_m=zmp_change, hip_change_m=hip_change,
         zmp_margin_min_m=float(ver.checks["zmp_margin_min_m"]),
         planned_zmp_margin_min_m=float(chk.zmp_min_margin), verdict=ver.verdict,
         reasons=tuple(ver.reasons), violated=tuple(ver.violated), objective=result.objective,
@@ -249,8 +288,8 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
     cache = cache or SolverCache()
     chk = check(solution, problem)
     ver = verify(problem, solution, model)
-    used = np.zeros_like(solution.zmp)
-    wanted = wholebody_delta(ver, solution)
+    used = np.zeros((len(solution.t), 8))
+    wanted = wholebody_correction(problem, ver, solution, settings.correct_hips)
     plans = [(nlp, result, solution, chk, ver)]
     mixer = AndersonMixer(ANDERSON_MEMORY, ANDERSON_DAMPING)
     iterations = [_iteration(0, used, wanted, chk, ver, result, result.solve_s)]
@@ -267,7 +306,8 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
         start = time.perf_counter()
         result = solve(fixed, cache, w0=plans[-1][1].w)
         solve_s = time.perf_counter() - start
-        solution = dataclasses.replace(from_result(fixed, result), zmp_correction=used)
+        solution = dataclasses.replace(from_result(fixed, result),
+                                       zmp_correction=used[:, :2].copy())
         chk = check(solution, problem)
         if not (result.success and chk.ok):
             failed = [fc.name for fc in chk.violated()]
@@ -276,18 +316,20 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
                        + (f"; violated: {', '.join(failed)}" if failed else "") + ")")
             break
         ver = verify(problem, solution, model, q_guess=plans[-1][4].ik.q)
-        wanted = wholebody_delta(ver, solution)
+        wanted = wholebody_correction(problem, ver, solution, settings.correct_hips)
         plans.append((fixed, result, solution, chk, ver))
         iterations.append(_iteration(len(iterations), used, wanted, chk, ver, result,
                                      solve_s))
         converged = iterations[-1].change_m < settings.correction_tol
     if converged:
         stopped = (f"converged after {len(iterations) - 1} re-solves: the whole-body ZMP is "
-                   f"{1e3 * iterations[-1].change_m:.2f} mm from the plan at most (tolerance "
-                   f"{1e3 * settings.correction_tol:.2f} mm)")
+                   f"{1e3 * iterations[-1].zmp_change_m:.2f} mm, the model's hips "
+                   f"{1e3 * iterations[-1].hip_change_m:.2f} mm from the plan at most "
+                   f"(tolerance {1e3 * settings.correction_tol:.2f} mm)")
     elif not stopped:
         stopped = (f"not converged after {len(iterations) - 1} re-solves: the whole-body ZMP "
-                   f"is {1e3 * iterations[-1].change_m:.2f} mm from the plan at most "
+                   f"is {1e3 * iterations[-1].zmp_change_m:.2f} mm, the model's hips "
+                   f"{1e3 * iterations[-1].hip_change_m:.2f} mm from the plan at most "
                    f"(tolerance {1e3 * settings.correction_tol:.2f} mm)")
         if settings.correction_iterations == 0:
             stopped = "off (wholebody.correction_iterations = 0): the plan verified once"

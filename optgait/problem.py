@@ -430,6 +430,9 @@ class WholeBody:
     correction_tol: float = _num(0.0005, "m", gt=0.0)
     """The loop stops when the correction changes by less than this at every node [m]; the
     whole-body ZMP is then within this distance of the planned (corrected) ZMP."""
+    correct_hips: bool = True
+    """Also feed back the model's hip positions: the stability circle and the swing reach
+    then keep the model's own hips (not ``com - offset``) within the legs' reach."""
     com_deviation: float = _num(0.01, "m", gt=0.0)
     """Largest distance, horizontal or vertical, of the whole-body CoM from the planned CoM
     that the verdict accepts [m] (a model with a balance weight lets its CoM height drift)."""

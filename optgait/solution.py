@@ -49,7 +49,9 @@ class Solution:
     contact_right: NDArray[np.bool_]
     """(N,) right foot on the ground."""
     hip_left: Array
-    """(N, 3) left hip joint, the point the stability circle constrains [m]."""
+    """(N, 3) left hip joint, the point the stability circle constrains [m]: the CoM
+    shifted by :func:`nominal_hip_shift`, plus the whole-body correction loop's hip
+    correction (the model's own hips; ``optgait.correct``)."""
     hip_right: Array
     """(N, 3) right hip joint [m]."""
     sole_left: Array
@@ -111,18 +113,26 @@ class Solution:
         return Solution(**values)
 
 
+def nominal_hip_shift(problem: GaitProblem) -> Array:
+    """Left hip minus CoM for an upright trunk (3,): half the hip width left, l_h down [m]."""
+    robot = problem.robot
+    return np.array([0.0, 0.5 * robot.hip_width, -robot.hip_offset])
+
+
 def from_result(nlp: Nlp, result: SolverResult) -> Solution:
     """Solution arrays from the solver's decision vector and the problem's schedule."""
     layout = nlp.layout
     stage = layout.stage_matrix(result.w)
     D = float(layout.global_var(result.w, "D")) if "D" in layout.globals else nlp.problem.gait.D
     node_par = layout.node_param_matrix(nlp.p_value)
+    hips = (node_par[layout.node_params["hip_correction_left"]].T.copy(),
+            node_par[layout.node_params["hip_correction_right"]].T.copy())
     return _assemble(nlp.problem, nlp.schedule, stage[layout.stage["com"]].T.copy(),
                      stage[layout.stage["com_vel"]].T.copy(),
                      stage[layout.stage["com_acc"]].T.copy(),
                      stage[layout.stage["jerk"]].T.copy(), stage[layout.stage["zmp"]].T.copy(),
                      nlp.zmp_ref.copy(), node_par[layout.node_params["height_shape"]].ravel(),
-                     D)
+                     D, hips)
 
 
 def from_trajectory(problem: GaitProblem, com: Array, com_vel: Array, com_acc: Array,
@@ -173,15 +183,17 @@ def from_trajectory(problem: GaitProblem, com: Array, com_vel: Array, com_acc: A
 
 def _assemble(problem: GaitProblem, schedule: Schedule, com: Array, com_vel: Array,
               com_acc: Array, com_jerk: Array, zmp: Array, zmp_ref: Array, shape: Array,
-              D: float) -> Solution:
+              D: float, hip_correction: tuple[Array, Array] | None = None) -> Solution:
     robot = problem.robot
-    shift_left = np.array([0.0, 0.5 * robot.hip_width, -robot.hip_offset])
+    shift_left = nominal_hip_shift(problem)
+    corr_left, corr_right = hip_correction or (0.0, 0.0)
     return Solution(
         t=schedule.t.copy(), com=com, com_vel=com_vel, com_acc=com_acc, com_jerk=com_jerk,
         zmp=zmp, zmp_ref=zmp_ref,
         ankle_left=schedule.ankle_left.copy(), ankle_right=schedule.ankle_right.copy(),
         contact_left=schedule.contact_left.copy(), contact_right=schedule.contact_right.copy(),
-        hip_left=com + shift_left, hip_right=com + shift_left * np.array([1.0, -1.0, 1.0]),
+        hip_left=com + shift_left + corr_left,
+        hip_right=com + shift_left * np.array([1.0, -1.0, 1.0]) + corr_right,
         sole_left=schedule.sole_left.copy(), sole_right=schedule.sole_right.copy(),
         annulus=np.array(annulus(robot)),
         hip_range=np.radians([robot.hip_flexion_min, robot.hip_flexion_max]),

@@ -174,3 +174,29 @@ def test_model_is_loaded_once_and_reused() -> None:
     model = model_for(problem)
     outcome = run(problem, verify=True, model=model)
     assert outcome.verification is not None and outcome.verification.model is model
+
+
+def test_the_stability_circle_reads_the_models_hips() -> None:
+    """Seed 001's biped carries its CoM up to 10 cm from ``com - offset``'s hips; after the
+    loop the plan's hips (which the stance and swing reach rows read) are the model's, by
+    forward kinematics of its hip frames, to the tolerance."""
+    import pinocchio as pin
+
+    problem = coarse_problem("seed001_human_like", {"solver.name": "banded"})
+    outcome = run(problem, verify=True)
+    corr, ver, sol = outcome.correction, outcome.verification, outcome.solution
+    assert corr is not None and ver is not None
+    assert corr.converged, corr.stopped
+    assert corr.iterations[0].hip_change_m > 0.05  # the uncorrected hips were far off
+    model = ver.model.model
+    data = model.createData()
+    for side in ("left", "right"):
+        frame = model.getFrameId(getattr(ver.model, f"{side}_hip"))
+        hips = []
+        for q in ver.q:
+            pin.framesForwardKinematics(model, data, q)
+            hips.append(data.oMf[frame].translation.copy())
+        gap = np.linalg.norm(np.array(hips) - getattr(sol, f"hip_{side}"), axis=1)
+        assert gap.max() < problem.wholebody.correction_tol
+    assert outcome.check.families["stability_circle"].ok
+    assert outcome.check.families["swing_reach"].ok

@@ -57,7 +57,7 @@ from numpy.typing import NDArray
 
 from optgait.geometry import distance_inside, halfplanes, support_vertices
 from optgait.problem import GaitProblem
-from optgait.solution import Solution
+from optgait.solution import Solution, nominal_hip_shift
 from optgait.wholebody.base import WholeBodyModel
 from optgait.wholebody.dynamics import (
     ContactForces,
@@ -384,6 +384,19 @@ def com_trajectory(model: pin.Model, q: Array) -> Array:
     return np.array([pin.centerOfMass(model, data, qk) for qk in q])
 
 
+def hip_trajectories(wb: WholeBodyModel, q: Array) -> tuple[Array, Array]:
+    """The model's left and right hip frames (N, 3) at configurations ``q`` (N, nq) [m]."""
+    model = wb.model
+    data = model.createData()
+    frames = (model.getFrameId(wb.left_hip), model.getFrameId(wb.right_hip))
+    out = np.empty((2, len(q), 3))
+    for k, qk in enumerate(q):
+        pin.forwardKinematics(model, data, qk)
+        for i, frame in enumerate(frames):
+            out[i, k] = pin.updateFramePlacement(model, data, frame).translation
+    return out[0], out[1]
+
+
 def refine(problem: GaitProblem, solution: Solution, dt: float) -> tuple[GaitProblem, Solution]:
     """The problem and its planned gait on a finer grid of step ``dt`` [s].
 
@@ -412,8 +425,15 @@ def refine(problem: GaitProblem, solution: Solution, dt: float) -> tuple[GaitPro
     acc = a0 + j0 * tau
     g = solution.gravity
     zmp = com[:, :2] - com[:, 2:3] * acc[:, :2] / (g + acc[:, 2:3])
-    shift = solution.hip_left[0] - solution.com[0]
+    shift = nominal_hip_shift(problem)
     mirror = np.array([1.0, -1.0, 1.0])
+
+    def fine_grid(values: Array) -> Array:  # a per-node correction, linear between nodes
+        return np.column_stack([np.interp(t, solution.t, v) for v in values.T])
+
+    hip_left = com + shift + fine_grid(solution.hip_left - solution.com - shift)
+    hip_right = com + shift * mirror + fine_grid(solution.hip_right - solution.com
+                                                 - shift * mirror)
     zmp_ref = np.column_stack([np.interp(t, solution.t, solution.zmp_ref[:, i])
                                for i in range(2)])
     shape = np.interp(t, solution.t, solution.height_shape)
@@ -421,7 +441,8 @@ def refine(problem: GaitProblem, solution: Solution, dt: float) -> tuple[GaitPro
         solution, t=t, com=com, com_vel=vel, com_acc=acc, com_jerk=j0.copy(), zmp=zmp,
         zmp_ref=zmp_ref, ankle_left=schedule.ankle_left, ankle_right=schedule.ankle_right,
         contact_left=schedule.contact_left, contact_right=schedule.contact_right,
-        hip_left=com + shift, hip_right=com + shift * mirror, load_left=schedule.load_left,
+        hip_left=hip_left, hip_right=hip_right, load_left=schedule.load_left,
+        zmp_correction=fine_grid(solution.zmp_correction),
         touchdown_left=schedule.touchdown_left, touchdown_right=schedule.touchdown_right,
         height_shape=shape)
 

@@ -56,9 +56,12 @@ def reach_rows(s: Symbols, side: Side, hip_angle: bool, r_min: ca.SX,
     """Rows keeping ``side``'s hip-to-ankle distance in [r_min, r_max] (and the hip angle).
 
     The ankle is the node's ``ankle_<side>`` parameter (the foothold in contact, the swing
-    path in the air); shared by the stance and the swing families.
+    path in the air), the hip :func:`hip_position` plus the node's ``hip_correction_<side>``
+    (0 unless the whole-body correction loop, ``optgait.correct``, put the model's own hip
+    there); shared by the stance and the swing families.
     """
-    hip = hip_position(s.var("com"), side, s.glob("hip_offset"), s.glob("hip_half_width"))
+    hip = (hip_position(s.var("com"), side, s.glob("hip_offset"), s.glob("hip_half_width"))
+           + s.par(f"hip_correction_{side.value}"))
     ankle = s.par(f"ankle_{side.value}")
     v = ankle - hip
     d = ca.sqrt(ca.sumsqr(v) + 1e-12)
