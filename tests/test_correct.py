@@ -200,3 +200,17 @@ def test_the_stability_circle_reads_the_models_hips() -> None:
         assert gap.max() < problem.wholebody.correction_tol
     assert outcome.check.families["stability_circle"].ok
     assert outcome.check.families["swing_reach"].ok
+
+
+def test_a_solution_saved_before_the_correction_reads_as_uncorrected(tmp_path: Path) -> None:
+    from optgait.solution import Solution
+
+    outcome = run(coarse_problem(SEED002, {"solver.name": "banded"}))
+    path = tmp_path / "old.npz"
+    outcome.solution.save(path)
+    with np.load(path) as data:  # a file written before zmp_correction existed
+        arrays = {k: data[k] for k in data.files if k != "zmp_correction"}
+    np.savez(path, **arrays)  # type: ignore[arg-type]
+    loaded = Solution.load(path)
+    assert loaded.zmp_correction.shape == loaded.zmp.shape
+    assert not loaded.zmp_correction.any()

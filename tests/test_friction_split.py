@@ -11,7 +11,7 @@ vertices, by Andrew's monotone chain here), and
 the worst friction usage of a split is max(|f_t,L| / (mu alpha F_z),
 |F_t - f_t,L| / (mu (1 - alpha) F_z)). The oracle evaluates that on a grid of normal shares
 and left tangential forces and keeps the best possible split; it shares no code with the
-QPs of :mod:`optgait.wholebody.dynamics`.
+QP of :mod:`optgait.wholebody.dynamics`.
 """
 
 from __future__ import annotations
@@ -22,20 +22,16 @@ import numpy as np
 import pytest
 from test_ik import simple_biped
 
-from optgait.wholebody.dynamics import (
-    CONE_FACETS,
-    ContactSettings,
-    friction_split,
-    shift_wrench,
-)
+from optgait.wholebody.dynamics import ContactSettings, shift_wrench, split_double_support
 
 MU = 0.3
 ANKLE_L = np.array([0.05, 0.09, 0.06])
 ANKLE_R = np.array([-0.10, -0.09, 0.06])
 
 
-def _inside_hull(points: np.ndarray, p: np.ndarray) -> bool:
-    """``p`` inside the convex hull of ``points`` (Andrew's monotone chain, then edges)."""
+def _inside_hull(points: np.ndarray, p: np.ndarray, tol: float = 0.0) -> bool:
+    """``p`` inside the convex hull of ``points``, or within ``tol`` of it [m] (Andrew's
+    monotone chain, then the edges)."""
     pts = sorted(map(tuple, points))
 
     def chain(seq: list[tuple[float, ...]]) -> list[tuple[float, ...]]:
@@ -50,7 +46,8 @@ def _inside_hull(points: np.ndarray, p: np.ndarray) -> bool:
     hull = np.array(chain(pts) + chain(pts[::-1]))  # counter-clockwise
     edges = np.roll(hull, -1, axis=0) - hull
     rel = p - hull
-    return bool(np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= 0.0))
+    cross = edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0]
+    return bool(np.all(cross >= -tol * np.linalg.norm(edges, axis=1)))
 
 
 def _brute_force(total: np.ndarray, sole_l: np.ndarray, sole_r: np.ndarray,
@@ -101,7 +98,7 @@ def test_worst_usage_is_the_brute_force_optimum() -> None:
     wb = simple_biped()
     totals = _totals()
     n = len(totals)
-    left, right, ok, proportional = friction_split(
+    left, right, ok = split_double_support(
         totals, np.tile(ANKLE_L, (n, 1)), np.tile(ANKLE_R, (n, 1)), wb.sole_left,
         wb.sole_right, ContactSettings(mu=MU))
     back = shift_wrench(left, -np.tile(ANKLE_L, (n, 1))) + shift_wrench(
@@ -109,7 +106,14 @@ def test_worst_usage_is_the_brute_force_optimum() -> None:
     np.testing.assert_allclose(back, totals, atol=1e-6)
     for k in range(n):
         best, step = _brute_force(totals[k], wb.sole_left, wb.sole_right, MU)
-        assert ok[k] and proportional[k]
+        assert ok[k]
+        for w, ankle, sole in ((left[k], ANKLE_L, wb.sole_left), (right[k], ANKLE_R,
+                                                                  wb.sole_right)):
+            # its centre of pressure on the ground inside its sole
+            h = ankle[2]
+            cop = ankle[:2] + np.array([-(w[4] + h * w[0]), w[3] - h * w[1]]) / w[2]
+            # (the QP's tolerance, 1e-8 N, on a 300 N foot: 1e-9 m at the sole's edge)
+            assert _inside_hull(ankle[:2] + sole[:, :2], cop, tol=1e-9)
         got = max(_usage(left[k], MU), _usage(right[k], MU))
         # the grid's best is above the optimum by at most one tangential step over the
         # lighter foot's mu f_z (>= 1 % of the weight), and never below it
@@ -131,24 +135,33 @@ def test_a_split_the_old_pyramid_refused_is_found() -> None:
     best, step = _brute_force(total[0], wb.sole_left, wb.sole_right, MU)
     # beyond the old pyramid, inside the cone (to the grid's resolution)
     assert 1.0 / math.sqrt(2.0) < best <= 0.9 + step / (MU * 0.01 * 300.0)
-    left, right, ok, _ = friction_split(total, ANKLE_L[None], ANKLE_R[None], wb.sole_left,
-                                        wb.sole_right, ContactSettings(mu=MU))
+    left, right, ok = split_double_support(total, ANKLE_L[None], ANKLE_R[None],
+                                           wb.sole_left, wb.sole_right, ContactSettings(mu=MU))
     assert ok[0]
     assert max(_usage(left[0], MU), _usage(right[0], MU)) == pytest.approx(0.9, abs=1e-6)
 
 
-def test_no_split_when_even_the_best_exceeds_the_cone() -> None:
+def test_beyond_the_cone_the_usage_is_the_least_possible() -> None:
+    """The total itself outside the cone: no split is inside both (brute force), and the
+    split's usage is the least any split has, so the verdict's friction figure names it."""
     wb = simple_biped()
-    f = np.array([1.05 * MU * 300.0, 0.0, 300.0])  # the total itself outside the cone
-    total = np.concatenate([f, np.cross(np.zeros(3), f)])[None, :]
-    best, _ = _brute_force(total[0], wb.sole_left, wb.sole_right, MU)
-    assert best > 1.0
-    _, _, ok, proportional = friction_split(total, ANKLE_L[None], ANKLE_R[None],
-                                            wb.sole_left, wb.sole_right, ContactSettings(mu=MU))
-    assert not ok[0] and not proportional[0]
-    # and just inside the inscribed polygon it is found
-    f = np.array([math.cos(math.pi / CONE_FACETS) * MU * 299.0, 0.0, 300.0])
+    f = np.array([1.05 * MU * 300.0, 0.0, 300.0])
     total = np.concatenate([f, np.zeros(3)])[None, :]
-    _, _, ok, _ = friction_split(total, ANKLE_L[None], ANKLE_R[None], wb.sole_left,
-                                 wb.sole_right, ContactSettings(mu=MU))
-    assert ok[0]
+    best, step = _brute_force(total[0], wb.sole_left, wb.sole_right, MU)
+    assert best > 1.0
+    left, right, ok = split_double_support(total, ANKLE_L[None], ANKLE_R[None],
+                                           wb.sole_left, wb.sole_right, ContactSettings(mu=MU))
+    assert ok[0]  # the soles take it; friction is what fails
+    got = max(_usage(left[0], MU), _usage(right[0], MU))
+    assert got == pytest.approx(1.05, abs=1e-9)
+    assert best - step / (MU * 0.01 * 300.0) <= got <= best + 1e-9
+
+
+def test_a_zmp_outside_both_soles_has_no_split() -> None:
+    wb = simple_biped()
+    f = np.array([0.0, 0.0, 300.0])
+    total = np.concatenate([f, np.cross(np.array([0.5, 0.0, 0.0]), f)])[None, :]
+    assert _brute_force(total[0], wb.sole_left, wb.sole_right, MU)[0] == math.inf
+    _, _, ok = split_double_support(total, ANKLE_L[None], ANKLE_R[None], wb.sole_left,
+                                    wb.sole_right, ContactSettings(mu=MU))
+    assert not ok[0]

@@ -31,8 +31,11 @@ Coarse = Callable[..., GaitProblem]
 SEED001 = str(PROBLEM_DIR / "seed001_human_like.toml")
 SEED002 = str(PROBLEM_DIR / "seed002_biped14_walk.toml")
 DT = "discretisation.dt=0.05"
-FAMILIES = {"integrator", "dynamics", "zmp", "stability_circle", "friction", "com_height",
-            "boundary"}
+FAMILIES = {"integrator", "dynamics", "zmp", "stability_circle", "swing_reach", "friction",
+            "com_height", "boundary"}
+ONE_SHOT = ("--set", "wholebody.correction_iterations=0")
+"""The point-mass plan as the NLP made it (verified once, not corrected), for the checks
+of the NLP's own constraints."""
 
 TOL_M = 1e-6
 """Geometric tolerance [m]: an order below the library's own acceptance (1e-5) and far above
@@ -450,8 +453,8 @@ def test_cli_solve_writes_results_and_respects_force(
 def test_cli_step_length_override(bundled: dict[str, Solved], coarse: Coarse,
                                   tmp_path: Path) -> None:
     out = tmp_path / "long"
-    code = main(["solve", SEED001, "--set", DT, "--set", "gait.step_length=0.25", "--out",
-                 str(out), "--no-figures", "--quiet"])
+    code = main(["solve", SEED001, "--set", DT, "--set", "gait.step_length=0.25", *ONE_SHOT,
+                 "--out", str(out), "--no-figures", "--quiet"])
     assert code == 0
     arr = load(out / "solution.npz")
     base = footprint_xs(load(bundled["seed001_human_like"].npz))
@@ -466,8 +469,8 @@ def test_cli_step_length_override(bundled: dict[str, Solved], coarse: Coarse,
 def test_cli_amplitude_override(bundled: dict[str, Solved], coarse: Coarse,
                                 tmp_path: Path) -> None:
     out = tmp_path / "flat"
-    code = main(["solve", SEED001, "--set", DT, "--set", "gait.D=0.01", "--out", str(out),
-                 "--no-figures", "--quiet"])
+    code = main(["solve", SEED001, "--set", DT, "--set", "gait.D=0.01", *ONE_SHOT, "--out",
+                 str(out), "--no-figures", "--quiet"])
     assert code == 0
     arr = load(out / "solution.npz")
     base = load(bundled["seed001_human_like"].npz)

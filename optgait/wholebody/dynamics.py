@@ -6,23 +6,24 @@ actuator in its first six rows, so ``rnea(q, v, a)[:6]`` *is* the total contact 
 feet, ``tau = rnea(q, v, a) - J_L^T w_L - J_R^T w_R`` (whose base rows then vanish).
 
 - Single support: the stance foot carries the total wrench.
-- Double support: a QP (proxsuite) splits it so that the worst friction usage
-  ``|f_t| / (mu f_z)`` of the two feet is as small as the total wrench allows.  Unknowns:
-  each foot's wrench ``w = (f, n)`` at its ankle frame origin in world axes.  Equalities:
-  the two add up to the total.  Inequalities, per foot: ``f_z >= min_normal_force``; the
-  friction cone as the polygon of :data:`CONE_FACETS` facets inscribed in it (so a feasible
-  split is inside the true cone, and every split inside the cone shrunk by
-  ``cos(pi / CONE_FACETS)`` is feasible); the centre of pressure inside the convex hull of
-  the foot's sole points.  The yaw moment is left free.  Since ``|F_t| <= sum |f_t,i| <=
-  max_i(usage_i) mu F_z``, no split has a worst usage below the total's, ``|F_t| / (mu
-  F_z)``, and the split with each foot's tangential force proportional to its normal
-  force, ``f_t,i = f_z,i F_t / F_z``, attains it.  So the QP is first solved with those two
-  extra equalities (the right foot's follow); where the soles cannot take that split, it is
-  solved without them, which still keeps both feet inside their cones whenever some split
-  does.  Criterion on the remaining freedom: minimise ``sum_feet |f|^2 + |n_c|^2 / l^2``,
-  with ``n_c`` the moment about the centre of the sole points on the ground and ``l =
-  moment_length`` (0.1 m): the smallest forces, each foot's centre of pressure as central
-  as the total wrench allows.
+- Double support: the split with the least worst friction usage ``|f_t| / (mu f_z)``.
+  Written as each foot's force at its centre of pressure c_i on the ground plus a yaw
+  moment, a split must satisfy ``sum_i f_z,i c_i = F_z p`` (p the ZMP; the tangential forces
+  act in the ground plane and drop out of the horizontal moments), so which normal forces
+  and centres of pressure are possible does not depend on how the tangential force is
+  shared. And since ``|F_t| <= sum |f_t,i| <= max_i(usage_i) mu F_z``, no split has a worst
+  usage below the total's, ``|F_t| / (mu F_z)``, which the proportional share
+  ``f_t,i = f_z,i F_t / F_z`` attains. So a QP (proxsuite) first chooses the normal forces
+  and moments, and the proportional tangential share then replaces its own (each foot's
+  centre of pressure kept, the yaw moments shifted so that the total's holds). The QP's
+  unknowns: each foot's wrench ``w = (f, n)`` at its ankle frame origin in world axes.
+  Equalities: the two add up to the total. Inequalities, per foot: ``f_z >=
+  min_normal_force`` and the centre of pressure inside the convex hull of the foot's sole
+  points. The yaw moment is left free. Criterion: minimise ``sum_feet |f|^2 + |n_c|^2 /
+  l^2``, with ``n_c`` the moment about the centre of the sole points on the ground and
+  ``l = moment_length`` (0.1 m): the smallest forces, each foot's centre of pressure as
+  central as the total wrench allows. Both feet are then inside their friction cones
+  exactly when the total is; the verdict judges that by the friction usage.
 - Sole points: the normal forces at the model's sole points (A, B, C of seed 002, exactly
   determined by ``optgait.contact.three_point_forces``; four corners otherwise, the
   minimum-norm non-negative set) carry each foot's normal force and horizontal moments.
@@ -33,8 +34,7 @@ NLP plans them; wrenches are forces of the ground on the robot.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -48,9 +48,6 @@ from optgait.zmp import zmp_from_wrench
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-CONE_FACETS = 16
-"""Facets of the polygon inscribed in each foot's friction cone in the double-support split:
-it keeps a split inside the true cone and loses ``1 - cos(pi / 16)`` = 1.9 % of mu."""
 
 
 @dataclass(frozen=True)
@@ -58,7 +55,8 @@ class ContactSettings:
     """Physical limits and the criterion of the double-support split."""
 
     mu: float = 0.7
-    """Friction coefficient (of the cone whose inscribed polygon the split keeps)."""
+    """Friction coefficient the usage is judged with (the split's tangential share is the
+    least-usage one for every mu)."""
     min_normal_force: float = 0.0
     """Smallest normal force a loaded foot may carry in double support [N]."""
     moment_length: float = 0.1
@@ -81,17 +79,14 @@ class ContactForces:
     right: Array
     """(N, 6) right foot wrench, moment about the right ankle frame origin."""
     split_ok: BoolArray
-    """(N,) the double-support QP found a split inside both cones and soles (True in
-    single support)."""
+    """(N,) the double-support QP found a split with both centres of pressure inside their
+    soles (True in single support); friction is judged by the usage, the least possible."""
     sole_left: Array
     """(N, k) normal forces at the left sole points [N] (0 while the foot swings)."""
     sole_right: Array
     """(N, k) normal forces at the right sole points [N]."""
     zmp: Array
     """(N, 2) ZMP of the total wrench on z = 0 [m] (NaN where the normal force is <= 0)."""
-    split_proportional: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    """(N,) the double-support split has each foot's tangential force proportional to its
-    normal force: its worst friction usage is the total's, the least possible."""
 
 
 def skew(r: Array) -> Array:
@@ -141,9 +136,9 @@ def shift_wrench(wrench: Array, point: Array) -> Array:
 
 
 class _FootGeometry:
-    """Inequality rows on one foot's wrench (at the ankle, world axes): cone, CoP, f_z."""
+    """Inequality rows on one foot's wrench (at the ankle, world axes): CoP, f_z."""
 
-    def __init__(self, sole: Array, mu: float, f_min: float) -> None:
+    def __init__(self, sole: Array, f_min: float) -> None:
         sole = np.asarray(sole, dtype=float)
         self.height = float(-np.mean(sole[:, 2]))
         h = self.height
@@ -152,9 +147,7 @@ class _FootGeometry:
             raise ValueError("the sole points span no area; a foot needs three points not on "
                              "a line")
         normals, offsets = halfplanes(hull)
-        m = mu * math.cos(math.pi / CONE_FACETS)  # the apothem of the inscribed polygon
-        angles = 2.0 * math.pi * (np.arange(CONE_FACETS) + 0.5) / CONE_FACETS
-        rows = [[math.cos(a), math.sin(a), -m, 0.0, 0.0, 0.0] for a in angles]
+        rows = []
         # CoP (dx, dy) = (-(n_y + h f_x), n_x - h f_y) / f_z; a . d <= b  times f_z > 0
         for (ax, ay), b in zip(normals, offsets, strict=True):
             rows.append([-ax * h, -ay * h, -b, ay, -ax, 0.0])
@@ -181,7 +174,7 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
                          sole_left: Array, sole_right: Array,
                          settings: ContactSettings | None = None
                          ) -> tuple[Array, Array, BoolArray]:
-    """Split total wrenches between two flat feet with the QPs described in the module.
+    """Split total wrenches between two flat feet as described in the module.
 
     Parameters
     ----------
@@ -192,68 +185,23 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     sole_left, sole_right
         (k, 3) sole points in the ankle frames [m].
     settings
-        Friction coefficient, smallest normal force, criterion length.
+        Smallest normal force, criterion length, QP tolerances.
 
     Returns
     -------
     ``(left, right, ok)``: (N, 6) wrenches at each ankle (world axes) and (N,) whether a
-    split inside both cones and soles was found; where it was not, the equality-only
-    minimiser of the criterion is returned instead.
+    split with both centres of pressure inside their soles was found; where it was not, the
+    equality-only minimiser of the criterion is returned instead (its tangential share
+    proportional too). Each foot's friction usage is the total's wherever both feet carry a
+    positive normal force.
 
     """
-    left, right, ok, _ = friction_split(total, ankle_left, ankle_right, sole_left, sole_right,
-                                        settings)
-    return left, right, ok
+    from proxsuite import proxqp
 
-
-class _SplitQp:
-    """One proxsuite QP of the split, warm-started from sample to sample."""
-
-    def __init__(self, hess: Array, c: Array, lo: Array, hi: Array, n_eq: int,
-                 settings: ContactSettings) -> None:
-        from proxsuite import proxqp
-
-        self.proxqp = proxqp
-        self.hess, self.c, self.lo, self.hi = hess, c, lo, hi
-        self.eps = settings.eps
-        self.qp = proxqp.dense.QP(12, n_eq, len(lo))
-        qs = self.qp.settings
-        qs.eps_abs = settings.eps
-        qs.eps_rel = 0.0
-        qs.max_iter = settings.max_iter
-        qs.verbose = False
-        qs.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        self.started = False
-
-    def solve(self, eq: Array, b: Array) -> tuple[Array, bool]:
-        """The split for equalities ``eq x = b``; solved: found and checked."""
-        proxqp, qp = self.proxqp, self.qp
-        if not self.started:
-            qp.init(self.hess, np.zeros(12), eq, b, self.c, self.lo, self.hi)
-            self.started = True
-        else:
-            qp.update(A=eq, b=b)
-        done = proxqp.QPSolverOutput.PROXQP_SOLVED
-        x, solved = _solve(qp, done, eq, b, self.c, self.lo, self.hi, self.eps)
-        if not solved:  # a warm start from an infeasible sample can stall: start cold
-            qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
-            x, solved = _solve(qp, done, eq, b, self.c, self.lo, self.hi, self.eps)
-            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        return x, solved
-
-
-def friction_split(total: Array, ankle_left: Array, ankle_right: Array, sole_left: Array,
-                   sole_right: Array, settings: ContactSettings | None = None
-                   ) -> tuple[Array, Array, BoolArray, BoolArray]:
-    """:func:`split_double_support`, and (N,) where the split is the proportional one.
-
-    Proportional: each foot's tangential force is its normal force times ``F_t / F_z`` of
-    the total, the split of least worst friction usage (see the module docstring).
-    """
     settings = settings or ContactSettings()
     n = len(total)
-    feet = [_FootGeometry(sole_left, settings.mu, settings.min_normal_force),
-            _FootGeometry(sole_right, settings.mu, settings.min_normal_force)]
+    feet = [_FootGeometry(sole_left, settings.min_normal_force),
+            _FootGeometry(sole_right, settings.min_normal_force)]
     hess = np.zeros((12, 12))
     hess[:6, :6] = _criterion(feet[0].centre, settings.moment_length)
     hess[6:, 6:] = _criterion(feet[1].centre, settings.moment_length)
@@ -265,28 +213,85 @@ def friction_split(total: Array, ankle_left: Array, ankle_right: Array, sole_lef
     left = np.zeros((n, 6))
     right = np.zeros((n, 6))
     ok = np.zeros(n, dtype=bool)
-    proportional = np.zeros(n, dtype=bool)
-    free = _SplitQp(hess, c, lo, hi, 6, settings)
-    tied = _SplitQp(hess, c, lo, hi, 8, settings)
-    eq = np.zeros((8, 12))
-    eq[:3, :3] = eq[:3, 6:9] = eq[3:6, 3:6] = eq[3:6, 9:12] = np.eye(3)
-    eq[6, 0] = eq[7, 1] = 1.0
-    b = np.zeros(8)
+    qp = proxqp.dense.QP(12, 6, len(lo))
+    qp.settings.eps_abs = settings.eps
+    qp.settings.eps_rel = 0.0
+    qp.settings.max_iter = settings.max_iter
+    qp.settings.verbose = False
+    qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    done = proxqp.QPSolverOutput.PROXQP_SOLVED
+    last_anchor: tuple[float, ...] | None = None
+    g = np.zeros(12)
+    eq = np.zeros((6, 12))
+    eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
     for k in range(n):
-        eq[3:6, :3] = skew(ankle_left[k])
-        eq[3:6, 6:9] = skew(ankle_right[k])
-        b[:6] = total[k]
-        solved = False
-        if total[k, 2] > 0.0:  # f_t,L = f_z,L F_t / F_z
-            eq[6, 2], eq[7, 2] = -total[k, 0] / total[k, 2], -total[k, 1] / total[k, 2]
-            x, solved = tied.solve(eq, b)
-            proportional[k] = solved
+        anchor = (*ankle_left[k], *ankle_right[k])
+        if anchor != last_anchor:
+            eq[3:, :3] = skew(ankle_left[k])
+            eq[3:, 6:9] = skew(ankle_right[k])
+            if last_anchor is None:
+                qp.init(hess, g, eq, total[k], c, lo, hi)
+            else:
+                qp.update(A=eq, b=total[k])
+            last_anchor = anchor
+        else:
+            qp.update(b=total[k])
+        x, solved = _solve(qp, done, eq, total[k], c, lo, hi, settings.eps)
+        if not solved:  # a warm start from an infeasible sample can stall: start cold
+            qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+            x, solved = _solve(qp, done, eq, total[k], c, lo, hi, settings.eps)
+            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         if not solved:
-            x, solved = free.solve(eq[:6], b[:6])
-        if not solved:
-            x = _equality_only(hess, eq[:6], total[k])
+            x = _equality_only(hess, eq, total[k])
         left[k], right[k], ok[k] = x[:6], x[6:], solved
-    return left, right, ok, proportional
+    left, right = proportional_share(total, left, right, ankle_left, ankle_right,
+                                     feet[0].height, feet[1].height)
+    return left, right, ok
+
+
+def proportional_share(total: Array, left: Array, right: Array, ankle_left: Array,
+                       ankle_right: Array, h_left: float, h_right: float
+                       ) -> tuple[Array, Array]:
+    """The split ``left``, ``right`` (N, 6) with the tangential force in proportion to f_z.
+
+    ``f_t,i = f_z,i F_t / F_z``; the wrenches are at the ankles. Each foot's normal force
+    and centre of pressure on the ground (``h_*`` below its ankle) are kept, so the
+    horizontal moments still add up; the yaw moments change by the change of
+    ``(c_i x f_i)_z``, shared in proportion to the normal forces, so that the total's
+    holds. Samples whose total or a foot's normal force is not positive are left as given.
+    """
+    out_l, out_r = left.copy(), right.copy()
+    fz = total[:, 2]
+    good = (fz > 0.0) & (left[:, 2] > 0.0) & (right[:, 2] > 0.0)
+    if not good.any():
+        return out_l, out_r
+    ratio = total[good, :2] / fz[good, None]
+    share = left[good, 2] / fz[good]
+    new, old, cops = [], [], []
+    for w, ankle, h in ((left[good], ankle_left[good], h_left),
+                        (right[good], ankle_right[good], h_right)):
+        f, m = w[:, :3], w[:, 3:]
+        cop = np.column_stack([ankle[:, 0] - (m[:, 1] + h * f[:, 0]) / f[:, 2],
+                               ankle[:, 1] + (m[:, 0] - h * f[:, 1]) / f[:, 2],
+                               ankle[:, 2] - h])
+        f_new = np.column_stack([ratio * f[:, 2:3], f[:, 2]])
+        new.append(f_new)
+        old.append(f)
+        cops.append(cop)
+    # the yaw each foot's force change adds about the origin, paid back by the yaw moments
+    yaw = sum(np.cross(c, fo)[:, 2] - np.cross(c, fn)[:, 2]
+              for c, fo, fn in zip(cops, old, new, strict=True))
+    for out, w, ankle, c, fo, fn, part in ((out_l, left, ankle_left, cops[0], old[0], new[0],
+                                            share),
+                                           (out_r, right, ankle_right, cops[1], old[1], new[1],
+                                            1.0 - share)):
+        arm = c - ankle[good]
+        tau = w[good, 5] - np.cross(arm, fo)[:, 2] + part * yaw
+        moment = np.cross(arm, fn)
+        moment[:, 2] += tau
+        out[good, :3] = fn
+        out[good, 3:] = moment
+    return out_l, out_r
 
 
 def _solve(qp: Any, solved: Any, eq: Array, b: Array, c: Array, lo: Array, hi: Array,
@@ -382,11 +387,11 @@ def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
                          "contact wrench to verify")
     left[only_left] = shift_wrench(total[only_left], ankle_left[only_left])
     right[only_right] = shift_wrench(total[only_right], ankle_right[only_right])
-    proportional = np.zeros(n, dtype=bool)
     if both.any():
-        wl, wr, ok_ds, prop = friction_split(total[both], ankle_left[both], ankle_right[both],
-                                             wb.sole_left, wb.sole_right, settings)
-        left[both], right[both], ok[both], proportional[both] = wl, wr, ok_ds, prop
+        wl, wr, ok_ds = split_double_support(total[both], ankle_left[both],
+                                             ankle_right[both], wb.sole_left, wb.sole_right,
+                                             settings)
+        left[both], right[both], ok[both] = wl, wr, ok_ds
     sole_l = np.zeros((n, len(wb.sole_left)))
     sole_r = np.zeros((n, len(wb.sole_right)))
     if contact_left.any():
@@ -397,7 +402,7 @@ def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
     loaded = total[:, 2] > 1e-9  # an unloaded sample (a failed IK's motion) has no ZMP
     zmp[loaded] = zmp_from_wrench(total[loaded, :3], total[loaded, 3:])
     return ContactForces(total=total, left=left, right=right, split_ok=ok, sole_left=sole_l,
-                         sole_right=sole_r, zmp=zmp, split_proportional=proportional)
+                         sole_right=sole_r, zmp=zmp)
 
 
 def joint_torques(wb: WholeBodyModel, q: Array, rnea: Array, left: Array,

@@ -13,6 +13,7 @@ check (``checks`` key)             what                                         
 ``zmp_pointmass_distance_max_m``   whole-body ZMP vs the point-mass ZMP            (reported)
 ``zmp_margin_min_m``               whole-body ZMP inside the support polygon       >= 0
 ``friction_usage_max``             largest ``|F_t| / (mu F_n)`` of a loaded foot   <= 1
+                                   (in double support the least any split has)
 ``sole_normal_force_min_N``        smallest normal force at a sole point           >= -tol
 ``torque_max_Nm``                  largest joint torque                            (reported)
 ``torque_limit_ratio_max``         largest ``|tau| / effortLimit``                 <= 1
@@ -25,8 +26,8 @@ check (``checks`` key)             what                                         
                                    lets the height drift)
 ``ik_rotation_residual_max_rad``   largest ankle or trunk orientation residual     <= tol
 ``ik_failed_samples``              samples where the IK did not converge           0
-``split_failed_samples``           double-support samples with no split inside     0
-                                   both friction cones and soles
+``split_failed_samples``           double-support samples with no split whose      0
+                                   centres of pressure are inside both soles
 ``unloaded_samples``               samples whose total normal force is <= 0        0
 ``base_wrench_residual``           largest free-flyer entry of ``tau`` (the split  (reported)
                                    adding up to the total; round-off when it does)
@@ -474,22 +475,24 @@ def stick_diagram(wb: WholeBodyModel, q: Array) -> tuple[Array, NDArray[np.int64
 
 
 def support_margin(solution: Solution, points: Array) -> Array:
-    """Signed distance (N,) of ``points`` (N, 2) inside each sample's support polygon [m]."""
+    """Signed distance (N,) of ``points`` (N, 2) inside each sample's support polygon [m].
+
+    One polygon per run of samples with the same feet on the same footholds.
+    """
     n = len(points)
     out = np.empty(n)
-    cache: dict[tuple[float, ...], tuple[Array, Array]] = {}
-    for k in range(n):
+    left, right = solution.contact_left, solution.contact_right
+    state = np.column_stack([left, right, solution.ankle_left[:, :2] * left[:, None],
+                             solution.ankle_right[:, :2] * right[:, None]])
+    starts = np.flatnonzero(np.r_[True, np.any(state[1:] != state[:-1], axis=1)])
+    for first, last in zip(starts, np.r_[starts[1:], n], strict=True):
         feet = []
-        if solution.contact_left[k]:
-            feet.append(("L", solution.ankle_left[k, :2], solution.sole_left))
-        if solution.contact_right[k]:
-            feet.append(("R", solution.ankle_right[k, :2], solution.sole_right))
-        key = tuple(float(x) for name, a, _ in feet for x in (ord(name), *a))
-        if key not in cache:
-            vertices = support_vertices([a for _, a, _ in feet], [s for _, _, s in feet])
-            cache[key] = halfplanes(vertices)
-        a, b = cache[key]
-        out[k] = float(distance_inside(points[k], a, b))
+        if left[first]:
+            feet.append((solution.ankle_left[first, :2], solution.sole_left))
+        if right[first]:
+            feet.append((solution.ankle_right[first, :2], solution.sole_right))
+        a, b = halfplanes(support_vertices([f for f, _ in feet], [s for _, s in feet]))
+        out[first:last] = distance_inside(points[first:last], a, b)
     return out
 
 
@@ -566,7 +569,7 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
     if split_failed:
         k = int(np.flatnonzero(~forces.split_ok)[0])
         reasons.append(f"{split_failed} double-support samples have no split of the contact "
-                       f"wrench inside both friction cones and soles (first at t = "
+                       f"wrench with both centres of pressure inside the soles (first at t = "
                        f"{t[k]:.3f} s)")
         violated.append(("split_failed_samples", float(t[k])))
     # torques
