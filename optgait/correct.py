@@ -188,9 +188,10 @@ def wholebody_correction(problem: GaitProblem, verification: Verification,
     """The corrections (N, 8) the verification asks for (columns of :func:`corrected_nlp`).
 
     ``delta``: whole-body ZMP minus point-mass ZMP; the hips: the model's hip frames minus
-    the NLP's ``com + nominal_hip_shift`` (0 without ``hips``). All 0 where the model gives
-    no ZMP: the sample is unloaded (the feet would pull) or its IK did not converge (the
-    motion's finite differences there carry the IK's jumps).
+    the NLP's ``com + nominal_hip_shift`` (0 without ``hips``). Where the model gives no
+    ZMP (the sample is unloaded: the feet would pull; or its IK did not converge: the
+    motion's finite differences there carry the IK's jumps), the corrections are
+    interpolated in time from the samples that have one (0 where none has).
     """
     zmp = verification.contact.zmp
     ok = np.isfinite(zmp).all(axis=1) & verification.ik.converged
@@ -201,7 +202,12 @@ def wholebody_correction(problem: GaitProblem, verification: Verification,
         shift = nominal_hip_shift(problem)
         out[:, 2:5] = left - (solution.com + shift)
         out[:, 5:8] = right - (solution.com + shift * np.array([1.0, -1.0, 1.0]))
-    return np.where(ok[:, None], out, 0.0)
+    if ok.all() or not ok.any():
+        return np.where(ok[:, None], out, 0.0)
+    # across samples without a ZMP, the corrections of their neighbours (linear in time):
+    # the hips there are where a reach problem is, and the loop may remove it
+    t, good = solution.t, np.flatnonzero(ok)
+    return np.column_stack([np.interp(t, t[good], col[good]) for col in out.T])
 
 
 ANDERSON_MEMORY = 2
@@ -296,10 +302,12 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
     converged = iterations[-1].change_m < settings.correction_tol
     stopped = ""
     while not converged and len(iterations) <= settings.correction_iterations:
-        if not ver.ik.ok:  # the legs cannot follow the plan: no ZMP correction changes that
+        failed = int(np.sum(~ver.ik.converged))
+        if failed and len(plans) > 1 and failed >= int(np.sum(~plans[-2][4].ik.converged)):
+            # the legs cannot follow the plan, and the last correction did not help
             stopped = (f"stopped after {len(iterations) - 1} re-solves: the whole-body IK "
-                       f"cannot follow the plan ({ver.ik.failure()}); a ZMP correction "
-                       "cannot change that")
+                       f"cannot follow the plan ({ver.ik.failure()}), and the corrections "
+                       "do not change that")
             break
         used = mixer.next(used, wanted)
         fixed = corrected_nlp(nlp, used)
