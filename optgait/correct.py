@@ -318,10 +318,10 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
                                        zmp_correction=used[:, :2].copy())
         chk = check(solution, problem)
         if not (result.success and chk.ok):
-            failed = [fc.name for fc in chk.violated()]
+            families = [fc.name for fc in chk.violated()]
             stopped = (f"stopped: re-solve {len(iterations)} with the correction was not "
                        f"solved ({result.return_status}"
-                       + (f"; violated: {', '.join(failed)}" if failed else "") + ")")
+                       + (f"; violated: {', '.join(families)}" if families else "") + ")")
             break
         ver = verify(problem, solution, model, q_guess=plans[-1][4].ik.q)
         wanted = wholebody_correction(problem, ver, solution, settings.correct_hips)

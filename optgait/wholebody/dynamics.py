@@ -15,7 +15,8 @@ feet, ``tau = rnea(q, v, a) - J_L^T w_L - J_R^T w_R`` (whose base rows then vani
   usage below the total's, ``|F_t| / (mu F_z)``, which the proportional share
   ``f_t,i = f_z,i F_t / F_z`` attains. So a QP (proxsuite) first chooses the normal forces
   and moments, and the proportional tangential share then replaces its own (each foot's
-  centre of pressure kept, the yaw moments shifted so that the total's holds). The QP's
+  moment about the world origin and so its centre of pressure kept, its free yaw moment
+  about the ankle changed; :func:`proportional_share`). The QP's
   unknowns: each foot's wrench ``w = (f, n)`` at its ankle frame origin in world axes.
   Equalities: the two add up to the total. Inequalities, per foot: ``f_z >=
   min_normal_force`` and the centre of pressure inside the convex hull of the foot's sole
@@ -244,53 +245,34 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
         if not solved:
             x = _equality_only(hess, eq, total[k])
         left[k], right[k], ok[k] = x[:6], x[6:], solved
-    left, right = proportional_share(total, left, right, ankle_left, ankle_right,
-                                     feet[0].height, feet[1].height)
+    left, right = proportional_share(total, left, right, ankle_left, ankle_right)
     return left, right, ok
 
 
 def proportional_share(total: Array, left: Array, right: Array, ankle_left: Array,
-                       ankle_right: Array, h_left: float, h_right: float
-                       ) -> tuple[Array, Array]:
+                       ankle_right: Array) -> tuple[Array, Array]:
     """The split ``left``, ``right`` (N, 6) with the tangential force in proportion to f_z.
 
-    ``f_t,i = f_z,i F_t / F_z``; the wrenches are at the ankles. Each foot's normal force
-    and centre of pressure on the ground (``h_*`` below its ankle) are kept, so the
-    horizontal moments still add up; the yaw moments change by the change of
-    ``(c_i x f_i)_z``, shared in proportion to the normal forces, so that the total's
-    holds. Samples whose total or a foot's normal force is not positive are left as given.
+    ``f_t,i = s_i F_t`` with ``s_L = clip(f_z,L / F_z, 0, 1)``, ``s_R = 1 - s_L`` (a foot at
+    the QP's ``f_z >= 0`` bound, -1e-10 N, gets none). Each foot's moment about its ankle
+    ``a_i`` changes by ``-a_i x df_i``, so its moment about the world origin, and hence the
+    total, is unchanged, and so is its centre of pressure on the ground (its horizontal
+    moment about the ground point below the ankle is unchanged); only the free yaw moments
+    move. The wrenches are at the ankles, world axes; samples whose total normal force is
+    not positive are left as given.
     """
     out_l, out_r = left.copy(), right.copy()
     fz = total[:, 2]
-    good = (fz > 0.0) & (left[:, 2] > 0.0) & (right[:, 2] > 0.0)
+    good = fz > 0.0
     if not good.any():
         return out_l, out_r
-    ratio = total[good, :2] / fz[good, None]
-    share = left[good, 2] / fz[good]
-    new, old, cops = [], [], []
-    for w, ankle, h in ((left[good], ankle_left[good], h_left),
-                        (right[good], ankle_right[good], h_right)):
-        f, m = w[:, :3], w[:, 3:]
-        cop = np.column_stack([ankle[:, 0] - (m[:, 1] + h * f[:, 0]) / f[:, 2],
-                               ankle[:, 1] + (m[:, 0] - h * f[:, 1]) / f[:, 2],
-                               ankle[:, 2] - h])
-        f_new = np.column_stack([ratio * f[:, 2:3], f[:, 2]])
-        new.append(f_new)
-        old.append(f)
-        cops.append(cop)
-    # the yaw each foot's force change adds about the origin, paid back by the yaw moments
-    yaw = sum(np.cross(c, fo)[:, 2] - np.cross(c, fn)[:, 2]
-              for c, fo, fn in zip(cops, old, new, strict=True))
-    for out, w, ankle, c, fo, fn, part in ((out_l, left, ankle_left, cops[0], old[0], new[0],
-                                            share),
-                                           (out_r, right, ankle_right, cops[1], old[1], new[1],
-                                            1.0 - share)):
-        arm = c - ankle[good]
-        tau = w[good, 5] - np.cross(arm, fo)[:, 2] + part * yaw
-        moment = np.cross(arm, fn)
-        moment[:, 2] += tau
-        out[good, :3] = fn
-        out[good, 3:] = moment
+    share = np.clip(left[good, 2] / fz[good], 0.0, 1.0)
+    for out, w, ankle, part in ((out_l, left, ankle_left, share),
+                                (out_r, right, ankle_right, 1.0 - share)):
+        df = np.zeros((int(good.sum()), 3))
+        df[:, :2] = part[:, None] * total[good, :2] - w[good, :2]
+        out[good, :2] = w[good, :2] + df[:, :2]
+        out[good, 3:] = w[good, 3:] - np.cross(ankle[good], df)
     return out_l, out_r
 
 

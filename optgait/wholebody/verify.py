@@ -543,7 +543,11 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
         fn = wrench[:, 2]
         ft = np.hypot(wrench[:, 0], wrench[:, 1])
         with np.errstate(divide="ignore", invalid="ignore"):
-            foot_usage = np.where(fn > 0.0, ft / (solution.mu * fn), np.inf)
+            # a foot in contact that carries nothing needs no friction (a pull shows in
+            # the sole forces); one that carries a tangential force without a normal one
+            # slips
+            foot_usage = np.where(fn > 0.0, ft / (solution.mu * fn),
+                                  np.where(ft <= 1e-9, 0.0, np.inf))
         usage = np.where(contact, np.maximum(usage, foot_usage), usage)
         sole_min = np.where(contact, np.minimum(sole_min, sole.min(axis=1)), sole_min)
     k = int(np.argmax(usage))
