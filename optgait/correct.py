@@ -302,12 +302,12 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
     converged = iterations[-1].change_m < settings.correction_tol
     stopped = ""
     while not converged and len(iterations) <= settings.correction_iterations:
-        failed = int(np.sum(~ver.ik.converged))
-        if failed and len(plans) > 1 and failed >= int(np.sum(~plans[-2][4].ik.converged)):
-            # the legs cannot follow the plan, and the last correction did not help
+        failed = [int(np.sum(~plan[4].ik.converged)) for plan in plans[-3:]]
+        if len(failed) == 3 and failed[-1] and failed[-1] >= failed[-2] >= failed[-3]:
+            # the legs cannot follow the plan, and two corrections did not help
             stopped = (f"stopped after {len(iterations) - 1} re-solves: the whole-body IK "
-                       f"cannot follow the plan ({ver.ik.failure()}), and the corrections "
-                       "do not change that")
+                       f"cannot follow the plan ({ver.ik.failure()}), and two corrections "
+                       "did not change that")
             break
         used = mixer.next(used, wanted)
         fixed = corrected_nlp(nlp, used)
