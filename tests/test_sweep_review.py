@@ -27,16 +27,17 @@ from optgait.sweep.store import Identity, Store
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed001_human_like.toml"
-COARSE = {"discretisation.dt": 0.1}
+COARSE = {"discretisation.dt": 0.1, "wholebody.correction_iterations": 0}
 GRID = ["gait.step_length=0.1,0.25", "gait.D=0,0.03"]
-"""At dt = 0.1 s the point (0.25 m, 3 cm) solves but is not verified (its whole-body IK does
-not reach the planned CoM); the other three are verified."""
+"""At dt = 0.1 s, verified once (no whole-body correction), the point (0.25 m, 3 cm) solves
+but is not verified (its whole-body IK does not reach the planned CoM); the other three are
+verified. (The correction loop verifies all four.)"""
 
 
 def sweep_args(db: Path, *extra: str, grid: list[str] = GRID,
                problem: Path = PROBLEM) -> list[str]:
-    args = ["sweep", str(problem), "--set", "discretisation.dt=0.1", "--db", str(db),
-            "--quiet", "--workers", "1"]
+    args = ["sweep", str(problem), "--set", "discretisation.dt=0.1", "--set",
+            "wholebody.correction_iterations=0", "--db", str(db), "--quiet", "--workers", "1"]
     for spec in grid:
         args += ["--grid", spec]
     return args + list(extra)
