@@ -10,6 +10,7 @@ runs, one-shot and loop taking turns.
 
     python benchmarks/correction.py --repeats 3          # the four problems at 10 ms
     python benchmarks/correction.py --repeats 3 --fine   # and the seed 002 walk at 1 ms
+    python benchmarks/correction.py --fine-only          # the seed 002 walk at 1 ms alone
     python benchmarks/correction.py --smoke              # seed 002 at 50 ms (the tests)
 
 The goal of issue 13: the whole loop at 10 ms under 1 s for the seed 002 walk with the banded
@@ -86,13 +87,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="seed 002 at 50 ms, seconds")
     parser.add_argument("--fine", action="store_true", help="also seed 002 at 1 ms")
+    parser.add_argument("--fine-only", action="store_true", help="only seed 002 at 1 ms")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--solver", default="banded", choices=["banded", "ipopt"])
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
     args = parser.parse_args()
     cases = ([("seed002_biped14_walk", 0.05)] if args.smoke
              else [(name, 0.01) for name in BUNDLED])
-    if args.fine and not args.smoke:
+    if args.fine_only and not args.smoke:
+        cases = []
+    if (args.fine or args.fine_only) and not args.smoke:
         cases.append(("seed002_biped14_walk", 0.001))
     rows = []
     for name, dt in cases:

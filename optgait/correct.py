@@ -18,7 +18,7 @@ the NLP:
    starting from the last joint trajectory;
 5. the same for the hips the stability circle and the swing reach read
    (``wholebody.correct_hips``): the NLP puts them at ``com + (0, +-w/2, -l_h)``, the model
-   where its kinematics put them (on the seed 001 biped up to 9 cm away: its CoM is ahead
+   where its kinematics put them (on the seed 001 biped up to 10 cm away: its CoM is ahead
    of its pelvis and sways relative to it); their difference enters as the node parameters
    ``hip_correction_<side>``, so the NLP keeps the model's own hips within the legs' reach;
 6. stop when the corrections the verification asks for differ from the ones the solve used
@@ -28,7 +28,9 @@ the NLP:
 
 ``delta`` depends on the plan only weakly (through the motion's accelerations), so the
 fixed-point iteration contracts. Samples where the IK failed or the feet would have to
-pull carry no whole-body ZMP; their correction is left at 0.
+pull carry no whole-body ZMP; their corrections are interpolated from their neighbours'.
+Where the IK fails at no fewer samples after two re-solves, the legs cannot follow the
+plan and the loop stops; the report names each check still violated and when.
 
 This module sits above :mod:`optgait.nlp` and :mod:`optgait.wholebody` (neither imports the
 other) and is called by :func:`optgait.pipeline.run`.
@@ -145,7 +147,8 @@ class Correction:
                          f"({it.solver_iterations} solver iterations, solve "
                          f"{it.solve_s:.2f} s, verify {it.verify_s:.2f} s)")
         if self.iterations[self.chosen].reasons:
-            lines.append(f"  still violated after {self.resolves} re-solves: "
+            lines.append(f"  still violated (the plan of re-solve {self.chosen}, after "
+                         f"{self.resolves} re-solves): "
                          + "; ".join(self.iterations[self.chosen].reasons))
         return "\n".join(lines)
 

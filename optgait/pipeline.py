@@ -140,6 +140,9 @@ GLOSSARY: dict[str, str] = {
     "key_figures.*_margin_m": "distance to the physical limit (the sole's support polygon, "
                               "the stability annulus), before the safety margins are taken "
                               "off [m]",
+    "correction": "the whole-body correction loop ([wholebody]): one entry per solve in "
+                  "'iterations' (0: the uncorrected plan); the returned plan is 'chosen'; "
+                  "'violated' names each whole-body check still failing and when",
 }
 """What the easily confused keys of ``report.json`` mean (written into the report)."""
 
