@@ -214,3 +214,26 @@ def test_a_solution_saved_before_the_correction_reads_as_uncorrected(tmp_path: P
     loaded = Solution.load(path)
     assert loaded.zmp_correction.shape == loaded.zmp.shape
     assert not loaded.zmp_correction.any()
+
+
+def test_anderson_mixing_finds_the_fixed_point_of_a_linear_map() -> None:
+    """G(x) = A x + b with the modes the loop meets (one alternating, -0.8; one slow, 0.6):
+    the mixer reaches the fixed point (I - A)^-1 b to 1e-10 in a few steps, the plain
+    iteration is still 1e-2 away after 20 (0.8^20)."""
+    from optgait.correct import AndersonMixer
+
+    rng = np.random.default_rng(5)
+    q, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+    a = q @ np.diag([-0.8, 0.6, 0.3, -0.2, 0.1, 0.0]) @ q.T
+    b = rng.standard_normal(6)
+    fixed = np.linalg.solve(np.eye(6) - a, b)
+    plain = np.zeros(6)
+    for _ in range(20):
+        plain = a @ plain + b
+    assert np.abs(plain - fixed).max() > 1e-3
+    for memory, steps in ((6, 8), (2, 40)):
+        mixer = AndersonMixer(memory, 0.5)
+        x = np.zeros((6, 1))
+        for _ in range(steps):
+            x = mixer.next(x, (a @ x.ravel() + b)[:, None])
+        np.testing.assert_allclose(x.ravel(), fixed, atol=1e-10)

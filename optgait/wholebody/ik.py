@@ -441,9 +441,10 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
         Initial guess for the first sample (default ``wb.q_neutral`` shifted so that its CoM
         is above the first target).
     q_guess
-        (N, nq) initial guesses of every sample (e.g. the joint trajectory of a slightly
-        different plan); each sample then starts from its guess moved by the change the
-        extrapolation predicts, and ``q0`` is ignored.
+        (N, nq) the joint trajectory of a slightly different plan (the last iteration of
+        the correction loop): each sample then starts from the quadratic extrapolation of
+        its three predecessors plus the guess's own departure from its extrapolation there
+        (what the two plans share), and ``q0`` is ignored.
 
     Returns
     -------
@@ -491,14 +492,18 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     stall2 = settings.stall_ratio ** 2
     factor: _Factor | None = None  # carried over from sample to sample
     for k in range(n):
-        if q_guess is not None:
-            if k:  # the guess, shifted by how far the last sample moved from its own guess
-                q = pin.integrate(model, q_guess[k], pin.difference(model, q_guess[k - 1],
-                                                                    q_all[k - 1]))
-        elif k >= 3:  # quadratic extrapolation of the last three solutions
+        if k >= 3:  # quadratic extrapolation of the last three solutions
             d1 = pin.difference(model, q_all[k - 2], q_all[k - 1])
             d0 = pin.difference(model, q_all[k - 3], q_all[k - 2])
             q = pin.integrate(model, q_all[k - 1], 2.0 * d1 - d0)
+            if q_guess is not None:  # plus the guess's own departure from its extrapolation
+                g1 = pin.difference(model, q_guess[k - 2], q_guess[k - 1])
+                g0 = pin.difference(model, q_guess[k - 3], q_guess[k - 2])
+                q = pin.integrate(model, q, pin.difference(
+                    model, pin.integrate(model, q_guess[k - 1], 2.0 * g1 - g0), q_guess[k]))
+        elif q_guess is not None and k:  # the guess, moved as the last sample moved
+            q = pin.integrate(model, q_guess[k], pin.difference(model, q_guess[k - 1],
+                                                                q_all[k - 1]))
         elif k == 2:  # linear extrapolation of the last two
             q = pin.integrate(model, q_all[k - 1], pin.difference(model, q_all[k - 2],
                                                                   q_all[k - 1]))
