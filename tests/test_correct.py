@@ -237,3 +237,23 @@ def test_anderson_mixing_finds_the_fixed_point_of_a_linear_map() -> None:
         for _ in range(steps):
             x = mixer.next(x, (a @ x.ravel() + b)[:, None])
         np.testing.assert_allclose(x.ravel(), fixed, atol=1e-10)
+
+
+def test_low_friction_walk_verifies_with_the_least_friction_usage() -> None:
+    """Seed 001 at mu = 0.3: in double support both feet use exactly the total wrench's
+    friction |F_t| / (mu F_z) (the least any split has), recomputed from the saved wrenches;
+    the walk verifies."""
+    problem = coarse_problem("seed001_human_like", {"solver.name": "banded",
+                                                    "constraints.friction.mu": 0.3})
+    outcome = run(problem, verify=True)
+    ver, sol = outcome.verification, outcome.solution
+    assert ver is not None and ver.ok, ver.reasons if ver else None
+    both = sol.contact_left & sol.contact_right
+    assert both.sum() > 10
+    total = ver.contact.left + ver.contact.right  # forces add up (moments are at the ankles)
+    least = np.hypot(total[both, 0], total[both, 1]) / (0.3 * total[both, 2])
+    for w in (ver.contact.left[both], ver.contact.right[both]):
+        loaded = w[:, 2] > 1e-6 * total[both, 2]
+        usage = np.hypot(w[:, 0], w[:, 1]) / (0.3 * w[:, 2])
+        np.testing.assert_allclose(usage[loaded], least[loaded], rtol=1e-9)
+    assert 0.1 < ver.checks["friction_usage_max"] < 1.0
