@@ -257,3 +257,20 @@ def test_low_friction_walk_verifies_with_the_least_friction_usage() -> None:
         usage = np.hypot(w[:, 0], w[:, 1]) / (0.3 * w[:, 2])
         np.testing.assert_allclose(usage[loaded], least[loaded], rtol=1e-9)
     assert 0.1 < ver.checks["friction_usage_max"] < 1.0
+
+
+@pytest.mark.parametrize(("key", "value", "allowed"), [
+    ("wholebody.correction_iterations", -1, ">= 0"),
+    ("wholebody.correction_iterations", 1.5, "integer"),
+    ("wholebody.correction_tol", 0.0, "> 0 m"),
+    ("wholebody.com_deviation", -0.01, "> 0 m"),
+    ("wholebody.correct_hips", 1, "true or false"),
+    ("constraints.swing_reach.margin", -0.001, ">= 0 m"),
+])
+def test_bad_loop_settings_are_refused_with_the_field(key: str, value: object,
+                                                      allowed: str) -> None:
+    from optgait.errors import ProblemError
+
+    with pytest.raises(ProblemError) as info:
+        coarse_problem(SEED002, {key: value})
+    assert key in str(info.value) and allowed in str(info.value)
