@@ -425,11 +425,13 @@ class WholeBody:
     correction_iterations: int = field(default=5, metadata={"ge": 0, "le": 50})
     """Re-solves of the whole-body correction loop (``optgait.correct``): after each solve
     the whole-body ZMP minus the point-mass ZMP at every node shifts the support polygons
-    and the ZMP reference of the next solve, so that the constraints hold for the whole-body
-    ZMP. 0: plan once and verify (no correction)."""
+    and the ZMP reference of the next solve (and the model's hips replace ``com - offset``
+    in the reach rows, see ``correct_hips``), so that the constraints hold for the whole
+    body. 0: plan once and verify (no correction)."""
     correction_tol: float = _num(0.0005, "m", gt=0.0)
-    """The loop stops when the correction changes by less than this at every node [m]; the
-    whole-body ZMP is then within this distance of the planned (corrected) ZMP."""
+    """The loop stops when the corrections change by less than this at every node [m]; the
+    whole-body ZMP (and hips) are then within this distance of the planned (corrected)
+    ones."""
     correct_hips: bool = True
     """Also feed back the model's hip positions: the stability circle and the swing reach
     then keep the model's own hips (not ``com - offset``) within the legs' reach."""

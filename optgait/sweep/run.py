@@ -34,13 +34,16 @@ from collections.abc import Generator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from optgait.nlp.solve import SolverCache
 from optgait.problem import GaitProblem
 from optgait.solution import Solution
 from optgait.sweep.errors import SweepError
 from optgait.sweep.plan import Value
+
+if TYPE_CHECKING:
+    from optgait.wholebody.base import WholeBodyModel
 
 WARM_START_DEFAULT = False
 """Warm-start each point from the nearest solved one? Measured (``benchmarks/sweep.py`` and a
@@ -102,9 +105,9 @@ class Workspace:
     def __init__(self) -> None:
         self.cache = SolverCache()
         self.solved: deque[tuple[int, dict[str, Value], Solution]] = deque(maxlen=MEMORY)
-        self.models: dict[str, Any] = {}
+        self.models: dict[str, WholeBodyModel] = {}
 
-    def model(self, problem: GaitProblem) -> Any:
+    def model(self, problem: GaitProblem) -> WholeBodyModel:
         """The whole-body model of ``problem``, loaded once per robot and foot."""
         from optgait.wholebody.models import model_for
 
