@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/sweep.py
 	$(BIN)/python benchmarks/compare_planners.py
 	if test -f benchmarks/scaling.py; then $(BIN)/python benchmarks/scaling.py; fi
+	$(BIN)/python benchmarks/correction.py --repeats 3 --fine --out benchmarks/results/correction.json
 	$(BIN)/python benchmarks/report.py
 
 clean:
