@@ -26,18 +26,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optgait.plot.style import LEFT_COLOUR, RIGHT_COLOUR
+from optgait.viz.colours import (
+    BODY_COLOUR,
+    COM_COLOUR,
+    LEGEND,
+    SIDE_COLOURS,
+    SUPPORT_COLOUR,
+    WHOLEBODY_COLOUR,
+    ZMP_COLOUR,
+)
 from optgait.viz.motion import Motion, Side
 
 Array = NDArray[np.float64]
-
-# The other colours of the views (the figures' palette: matplotlib's tab colours).
-BODY_COLOUR = "#4d4d4d"
-COM_COLOUR = "#2ca02c"
-ZMP_COLOUR = "#000000"
-WHOLEBODY_COLOUR = "#9467bd"
-SUPPORT_COLOUR = "#8c8c8c"
-SIDE_COLOURS = {Side.LEFT: LEFT_COLOUR, Side.RIGHT: RIGHT_COLOUR, Side.BODY: BODY_COLOUR}
 
 ROOT = "optgait"
 """meshcat path of everything drawn (links under ``optgait/robot/<link>``)."""
@@ -193,8 +193,7 @@ def _draw(vis: Any, motion: Motion, settings: SceneSettings) -> None:
 
 
 def _camera(vis: Any, motion: Motion, settings: SceneSettings) -> None:
-    """Look at the middle of the walk from the front right (x to the right), all of it in
-    view."""
+    """Look at the middle of the walk from the front right (x to the right), all in view."""
     import meshcat.geometry as g
 
     ends = motion.bone_ends().reshape(-1, 3)
@@ -251,12 +250,6 @@ def keyframe_stride(motion: Motion, settings: SceneSettings) -> int:
     return max(1, int(np.floor(settings.keyframe_dt / dt + 1e-9)))
 
 
-_LEGEND = (
-    (LEFT_COLOUR, "left leg and sole"), (RIGHT_COLOUR, "right leg and sole"),
-    (SUPPORT_COLOUR, "support polygon of the moment"), (ZMP_COLOUR, "ZMP planned"),
-    (WHOLEBODY_COLOUR, "ZMP whole body"), (COM_COLOUR, "CoM and its ground path"),
-)
-
 _PAGE_SCRIPT = """
 (function () {
   var info = JSON.parse(document.getElementById("optgait-info").textContent);
@@ -295,7 +288,7 @@ _PAGE_SCRIPT = """
 def _page_extras(motion: Motion) -> str:
     """Legend, status line and the script that reads ``#t=``."""
     rows = "".join(f'<div><span style="background:{c}"></span>{html.escape(label)}</div>'
-                   for c, label in _LEGEND)
+                   for c, label in LEGEND)
     verdict = f", whole body {motion.verdict}" if motion.verdict else ""
     info = {"start": float(motion.t[0]), "duration": float(motion.t[-1] - motion.t[0]),
             "phases": _phases(motion), "samples": motion.n, "links": list(motion.links)}
