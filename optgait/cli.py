@@ -31,7 +31,7 @@ BUNDLED = Path(__file__).resolve().parent.parent / "problems"
 
 #: Modules that add commands (each defines ``register(subparsers)``).
 COMMAND_MODULES: tuple[str, ...] = ("optgait.sweep.command", "optgait.wholebody.urdf_command",
-                                     "optgait.wholebody.verify_command")
+                                     "optgait.wholebody.verify_command", "optgait.viz.command")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -54,6 +54,9 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--no-verify", action="store_true",
                        help="skip the whole-body verification (run by default when the "
                        "problem names a robot.model)")
+    solve.add_argument("--animate", action="store_true",
+                       help="also write animation.html (3-D replay) and animation.gif of the "
+                       "verified walk (as optgait animate DIR)")
     solve.add_argument("--quiet", action="store_true", help="print nothing on success")
 
     pre = sub.add_parser("precheck", help="judge one step before it starts: the hip inside "
@@ -143,6 +146,10 @@ def _solve(args: argparse.Namespace) -> int:
     if out.exists() and not args.force:
         with atomic_directory(out, overwrite=False):
             pass
+    if args.animate and (args.no_verify or problem.robot.model.value == "none"):
+        raise ProblemError("--animate", "", "replays the whole-body verification: "
+                           + ("drop --no-verify" if args.no_verify else
+                              "the problem names no robot.model"))
     model = None
     if not args.no_verify and problem.robot.model.value != "none":
         from optgait.wholebody.models import model_for
@@ -155,7 +162,8 @@ def _solve(args: argparse.Namespace) -> int:
         warm = guess_from_solution(problem, _warm_solution(args.warm_start))
     outcome = _interruptible(lambda: run(problem, warm=warm, verify=not args.no_verify,
                                          model=model))
-    write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures)
+    write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures,
+                  animate=args.animate)
     verified = outcome.verification is None or outcome.verification.ok
     code = 0 if outcome.status == "solved" and verified else 1
     if not args.quiet or code:
@@ -165,6 +173,8 @@ def _solve(args: argparse.Namespace) -> int:
                 files += ["wholebody.npz", f"{outcome.verification.model.name}.urdf"]
             if not args.no_figures:
                 files.append("figures/")
+            if args.animate and outcome.verification is not None:
+                files += ["animation.html", "animation.gif"]
             print(outcome.summary())
             print(f"  results   {shown.rstrip('/') or '/'}/ ({', '.join(files)})")
         except BrokenPipeError:  # piped into e.g. `head`: the results are written already

@@ -198,11 +198,12 @@ def run(problem: GaitProblem, cache: SolverCache | None = None,
 
 
 def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False,
-                  figures: bool = True) -> Path:
+                  figures: bool = True, animate: bool = False) -> Path:
     """Write ``solution.npz``, ``report.json`` and figures atomically into ``out_dir``.
 
     A verified outcome also writes ``wholebody.npz``, the model's URDF and the whole-body
-    figures (``figures/wholebody/``).
+    figures (``figures/wholebody/``), and with ``animate`` its 3-D replay and GIF
+    (``animation.html``, ``animation.gif``: :mod:`optgait.viz`).
     """
     out_dir = Path(out_dir)
     with atomic_directory(out_dir, overwrite) as tmp:
@@ -218,4 +219,8 @@ def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False
             report["verification"] = integral_counts(save_verification(outcome.verification,
                                                                        tmp, figures))
         write_json(tmp / "report.json", report)
+        if animate and outcome.verification is not None:
+            from optgait.viz.animate import write_animations
+
+            write_animations(tmp)  # reads the files above, as optgait animate DIR does
     return out_dir

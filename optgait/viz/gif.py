@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.animation import PillowWriter
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
@@ -110,6 +111,11 @@ class _View:
                                     for m in motion.masses], axis=1)
                           if motion.masses else np.zeros((motion.n, 0, 3)))
 
+    def moving(self) -> list[Artist]:
+        """The artists a frame changes."""
+        return [self.support, self.bones, *self.feet, self.masses, self.com,
+                self.com_ground, self.zmp, self.zmp_whole]
+
     def update(self, k: int) -> None:
         m, i = self.motion, self.axis
         self.bones.set_segments(list(self.ends[k][:, :, [i, 2]]))
@@ -126,6 +132,32 @@ class _View:
             self.support.set_data(_limits(m.supports[s][:, i], 0.0), [0.0, 0.0])
         else:
             self.support.set_data([], [])
+
+
+def _freeze_background(fig: Figure, moving: list[Artist]) -> None:
+    """Draw everything that does not move once, as one image behind the moving artists.
+
+    Axes, ticks, legend and the static lines cost nine tenths of a frame's drawing; the
+    layout is fixed first (constrained layout on every frame doubled the time again).
+    """
+    fig.canvas.draw()  # the layout, with room for every artist
+    fig.set_layout_engine("none")
+    shown = {a: a.get_visible() for a in moving}
+    for artist in moving:
+        artist.set_visible(False)
+    fig.canvas.draw()
+    background = np.asarray(fig.canvas.buffer_rgba()).copy()  # type: ignore[attr-defined]
+    for artist, visible in shown.items():
+        artist.set_visible(visible)
+    for ax in fig.axes:
+        for artist in ax.get_children():
+            if artist not in shown:
+                artist.set_visible(False)
+        ax.set_axis_off()
+    for legend in fig.legends:
+        legend.set_visible(False)
+    fig.patch.set_visible(False)
+    fig.figimage(background, origin="upper", zorder=-1)
 
 
 def animation_figure(motion: Motion, settings: GifSettings
@@ -161,8 +193,7 @@ def animation_figure(motion: Motion, settings: GifSettings
     clock = fig.suptitle(f"{motion.name}: t = 00.00 s, left single support", fontsize=9)
     samples = frame_samples(motion, settings)
     speed = playback_speed(motion, settings)
-    fig.canvas.draw()  # lay the panels out once: the frames only move lines, and
-    fig.set_layout_engine("none")  # constrained layout on every frame doubled the time
+    _freeze_background(fig, [a for view in views for a in view.moving()] + [clock])
 
     def draw(frame: int) -> None:
         k = int(samples[frame])
