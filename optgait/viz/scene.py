@@ -8,8 +8,9 @@ inlines the viewer's JavaScript (shipped in the meshcat wheel): the page needs n
 Exporting goes through meshcat's scene server, a subprocess on the loopback interface that is
 stopped before the function returns.
 
-The page adds a legend, the time and the support phase of the moment, and reads ``#t=SECONDS``
-from its address: it then pauses there (``animation.html#t=7.5`` shows the walk at 7.5 s).
+The page adds a legend, the time and the support phase of the moment, and reads its address:
+``#t=SECONDS`` pauses the walk there (``animation.html#t=7.5`` shows it at 7.5 s) and
+``clean`` (``#t=7.5&clean``) shows the scene alone, without legend and controls, for a still.
 Play, pause and the time slider are meshcat's (Controls, Animations).
 """
 
@@ -19,6 +20,7 @@ import contextlib
 import html
 import io
 import json
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -114,7 +116,9 @@ _DISC_UP = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 
 @contextlib.contextmanager
 def _visualizer() -> Iterator[Any]:
     """A meshcat Visualizer whose scene server is stopped on exit (by its process)."""
-    import meshcat
+    with warnings.catch_warnings():  # its server module uses a deprecated pyzmq loop
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
 
     with contextlib.redirect_stdout(io.StringIO()):  # it prints the viewer's URL
         vis = meshcat.Visualizer()
@@ -192,24 +196,40 @@ def _draw(vis: Any, motion: Motion, settings: SceneSettings) -> None:
         root[name]["disc"].set_transform(_translation(np.array([0.0, 0.0, z])) @ _DISC_UP)
 
 
-def _camera(vis: Any, motion: Motion, settings: SceneSettings) -> None:
-    """Look at the middle of the walk from the front right (x to the right), all in view."""
-    import meshcat.geometry as g
+def _three(p: Array) -> list[float]:
+    """A world point (z up) in three.js's world coordinates (y up): (x, z, -y)."""
+    return [float(p[0]), float(p[2]), float(-p[1])]
 
+
+def camera_target(motion: Motion) -> Array:
+    """The point the camera looks at: the middle of the walk, at mid height [m]."""
     ends = motion.bone_ends().reshape(-1, 3)
     low, high = ends.min(axis=0), ends.max(axis=0)
-    target = np.array([0.5 * (low[0] + high[0]), 0.5 * (low[1] + high[1]),
-                       0.45 * high[2]])
-    size = max(high[0] - low[0] + 0.3, 1.4 * high[2], 0.6)  # what must fit in view [m]
-    distance = 0.7 * size / np.tan(np.radians(settings.camera_fov) / 2)
-    direction = np.array([0.35, -0.9, 0.35])
-    offset = distance * direction / np.linalg.norm(direction)
-    vis["/Cameras/default"].set_transform(_translation(target))
-    camera = vis["/Cameras/default/rotated/<object>"]
-    camera.set_object(g.PerspectiveCamera(fov=settings.camera_fov, near=0.01, far=100.0))
-    # The camera node is turned by 90 deg about x (three.js has y up): world (x, y, z) is
-    # (x, z, -y) in it.
-    camera.set_property("position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+    return np.array([0.5 * (low[0] + high[0]), 0.5 * (low[1] + high[1]), 0.45 * high[2]])
+
+
+def camera_position(motion: Motion, settings: SceneSettings) -> Array:
+    """Where the camera stands: front right of the target, far enough to see the walk [m]."""
+    ends = motion.bone_ends().reshape(-1, 3)
+    low, high = ends.min(axis=0), ends.max(axis=0)
+    size = max(high[0] - low[0] + 0.3, 1.3 * high[2], 0.6)  # what must fit in view [m]
+    distance = 0.45 * size / np.tan(np.radians(settings.camera_fov) / 2)
+    direction = np.array([0.3, -0.9, 0.3])
+    return camera_target(motion) + distance * direction / np.linalg.norm(direction)
+
+
+def _camera(vis: Any, motion: Motion, settings: SceneSettings) -> None:
+    """Look at the middle of the walk from the front right (x to the right), all in view.
+
+    meshcat's orbit controls look at the world origin; the page turns them to
+    :func:`camera_target` once loaded.
+    """
+    position = camera_position(motion, settings)
+    camera = vis["/Cameras/default/rotated/<object>"]  # the viewer's own camera
+    camera.set_property("fov", settings.camera_fov)
+    # The "rotated" node undoes the scene's turn to z up: the camera is placed in three.js's
+    # world coordinates.
+    camera.set_property("position", _three(position))
     vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
     vis["/Background"].set_property("bottom_color", [0.80, 0.84, 0.90])
     vis["/Axes"].set_property("visible", False)
@@ -236,7 +256,9 @@ def _animate(vis: Any, motion: Motion) -> None:
             for i in range(len(motion.supports)):
                 now = motion.support_index[k] == i
                 before = k > 0 and motion.support_index[k - 1] == i
-                if k == 0 or now != before:  # discrete track: a key where it changes
+                # Discrete track: a key where it changes, and at the end, since each clip
+                # loops over its own last key (a shorter clip would replay on its own).
+                if k in (0, motion.n - 1) or now != before:
                     scene["support"][f"{i:02d}"].set_property("visible", "boolean",
                                                               bool(now))
     vis.set_animation(anim, play=True, repetitions=float("inf"))
@@ -268,8 +290,22 @@ _PAGE_SCRIPT = """
     requestAnimationFrame(tick);
   }
   function ready() {
-    if (!viewer.animator.actions.length) { setTimeout(ready, 20); return; }
-    viewer.gui.open();
+    // The embedded commands arrive one by one: wait for the animation and the camera's
+    // place, then turn the orbit controls to the target (they look at the origin).
+    var c = viewer.camera, p = info.camera;
+    var placed = c.fov === info.fov && Math.abs(c.position.x - p[0]) < 1e-6 &&
+      Math.abs(c.position.y - p[1]) < 1e-6 && Math.abs(c.position.z - p[2]) < 1e-6;
+    if (!viewer.animator.actions.length || !placed) { setTimeout(ready, 20); return; }
+    var clean = /(^#|&)clean(&|$)/.test(location.hash);
+    if (clean) {
+      document.getElementById("optgait-legend").style.display = "none";
+      viewer.gui.domElement.style.display = "none";
+    } else {
+      viewer.gui.open();
+    }
+    viewer.controls.target.set(info.target[0], info.target[1], info.target[2]);
+    viewer.controls.update();
+    viewer.set_dirty();
     var m = /t=([0-9.eE+-]+)/.exec(location.hash);
     if (m) {
       var t = Math.max(0, Math.min(info.duration, parseFloat(m[1]) - info.start));
@@ -285,13 +321,15 @@ _PAGE_SCRIPT = """
 """
 
 
-def _page_extras(motion: Motion) -> str:
+def _page_extras(motion: Motion, settings: SceneSettings) -> str:
     """Legend, status line and the script that reads ``#t=``."""
     rows = "".join(f'<div><span style="background:{c}"></span>{html.escape(label)}</div>'
                    for c, label in LEGEND)
     verdict = f", whole body {motion.verdict}" if motion.verdict else ""
     info = {"start": float(motion.t[0]), "duration": float(motion.t[-1] - motion.t[0]),
-            "phases": _phases(motion), "samples": motion.n, "links": list(motion.links)}
+            "phases": _phases(motion), "samples": motion.n, "links": list(motion.links),
+            "target": _three(camera_target(motion)),
+            "camera": _three(camera_position(motion, settings)), "fov": settings.camera_fov}
     data = json.dumps(info).replace("</", "<\\/")  # nothing in it may close the script
     return f"""
 <style>
@@ -326,4 +364,4 @@ def animation_html(motion: Motion, settings: SceneSettings | None = None) -> str
     title = f"<title>optgait: {html.escape(motion.name)}</title>"
     page = page.replace("<title>MeshCat</title>", title, 1)
     cut = page.rfind("</body>")
-    return page[:cut] + _page_extras(motion) + page[cut:]
+    return page[:cut] + _page_extras(motion, settings) + page[cut:]
