@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-talos lint bench clean
+.PHONY: demo test test-talos test-browser lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,15 @@ test: $(STAMP)
 test-talos: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[dev,talos]'
 	$(BIN)/python -m pytest -q -m talos tests/test_models.py
+
+# The 3-D replay rendered in headless Chromium (Debian's package, installed with apt-get when
+# missing: root and the system package manager, so not part of `make test`).
+test-browser: $(STAMP)
+	command -v chromium >/dev/null 2>&1 || (apt-get update && apt-get install -y chromium)
+	$(BIN)/optgait solve problems/seed002_biped14_walk.toml --out out/browser/seed002 --force \
+	    --animate --no-figures --quiet
+	$(BIN)/python tests/browser/check_animation.py out/browser/seed002/animation.html \
+	    --shots out/browser
 
 # Every benchmark at full size (minutes; run it on a quiet machine), then the README's marked
 # blocks from the results.  The bench extra brings pydrake for Drake's ZmpPlanner row.

@@ -213,7 +213,7 @@ def camera_position(motion: Motion, settings: SceneSettings) -> Array:
     ends = motion.bone_ends().reshape(-1, 3)
     low, high = ends.min(axis=0), ends.max(axis=0)
     size = max(high[0] - low[0] + 0.3, 1.3 * high[2], 0.6)  # what must fit in view [m]
-    distance = 0.45 * size / np.tan(np.radians(settings.camera_fov) / 2)
+    distance = 0.55 * size / np.tan(np.radians(settings.camera_fov) / 2)
     direction = np.array([0.3, -0.9, 0.3])
     return camera_target(motion) + distance * direction / np.linalg.norm(direction)
 
