@@ -25,7 +25,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--no-gif", action="store_true", help="write animation.html only")
     parser.add_argument("--gif-speed", type=float, default=2.0, metavar="X",
                         help="seconds of walk per second of GIF (default: 2)")
-    parser.add_argument("--gif-fps", type=float, default=12.0, metavar="F",
+    parser.add_argument("--gif-fps", type=int, default=12, metavar="F",
                         help="frames per second of the GIF (default: 12)")
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
     parser.set_defaults(handler=run_animate)

@@ -43,7 +43,7 @@ Array = NDArray[np.float64]
 class GifSettings:
     """Timing and size of the GIF."""
 
-    fps: float = 12.0
+    fps: int = 12
     """Frames per second of the GIF [1/s]."""
     speed: float = 2.0
     """Seconds of walk per second of GIF (2: twice as fast as real time)."""

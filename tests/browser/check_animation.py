@@ -34,8 +34,9 @@ MIN_PIXELS = 150
 """Fewest pixels of each leg's and of the body's colour in a screenshot: a thigh alone covers
 some 400 at this window size."""
 MIN_CHANGED = 4000
-"""Fewest pixels that must change between the two screenshots of a pair: two runs of one
-still differ by some 1500 (antialiasing, timing), two times of the walk by over 10 000."""
+"""Fewest pixels that must change between the two screenshots of a pair: two screenshots of
+the playing page after the same virtual time differed by some 1500 (load timing), two times
+of the walk by over 10 000."""
 BUDGET_MS = 8000
 """Virtual time the page gets before a paused screenshot [ms] (loading the inline scene)."""
 
