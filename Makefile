@@ -29,8 +29,8 @@ test-talos: $(STAMP)
 # missing: root and the system package manager, so not part of `make test`).
 test-browser: $(STAMP)
 	command -v chromium >/dev/null 2>&1 || (apt-get update && apt-get install -y chromium)
-	$(BIN)/optgait solve problems/seed002_biped14_walk.toml --out out/browser/seed002 --force \
-	    --animate --no-figures --quiet
+	$(BIN)/python -m optgait.cli solve problems/seed002_biped14_walk.toml --out out/browser/seed002 \
+	    --force --animate --no-figures --quiet
 	$(BIN)/python tests/browser/check_animation.py out/browser/seed002/animation.html \
 	    --shots out/browser
 
