@@ -216,3 +216,23 @@ def test_solve_animate_needs_the_verification(tmp_path: Path, extra: list[str],
     assert main(["solve", SEED002, *COARSE, "--out", str(out), "--animate", *extra]) == 2
     assert "--animate" in _one_line_error(capsys)
     assert not out.exists()
+
+
+def test_motion_matches_the_verification_snapshots(animated: Path) -> None:
+    """load_motion's links, run through Pinocchio again, land on the joints and sole points
+    that the verification itself stored for its stick diagram (its own kinematics)."""
+    from optgait.viz.motion import load_motion
+
+    motion = load_motion(animated)
+    with np.load(animated / "wholebody.npz") as data:
+        index, points = data["stick_index"], data["stick_points"]  # (S,), (S, P, 3)
+    ends = motion.bone_ends()[index].reshape(len(index), -1, 3)
+    soles = np.concatenate([motion.sole(motion.left), motion.sole(motion.right)], axis=1)
+    drawn = np.concatenate([ends, soles[index]], axis=1)
+    for snapshot, ours in zip(points, drawn, strict=True):
+        # every stored point is drawn (stacked joints appear once among the bone ends) ...
+        gap = np.min(np.linalg.norm(snapshot[:, None] - ours[None], axis=-1), axis=1)
+        assert gap.max() < 1e-9
+        # ... and every drawn point is a stored one, or the sole centre and the balance mass
+        extra = np.min(np.linalg.norm(ours[:, None] - snapshot[None], axis=-1), axis=1)
+        assert np.count_nonzero(extra > 1e-9) <= 3
