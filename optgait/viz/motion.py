@@ -303,10 +303,9 @@ def load_motion(directory: str | Path) -> Motion:
                         float(model.inertias[j].mass))
                    for j in range(1, model.njoints)
                    if model.inertias[j].mass >= HEAVY_SHARE * total)
-    for heavy in masses:  # the rod that carries a balance weight, when nothing else shows it
+    for heavy in masses:  # a rod to the mass (a balance weight's, a trunk's), attached
         origin = in_link(heavy.link, np.zeros(3))
-        if not any(b.link == heavy.link for b in bones) \
-                and np.linalg.norm(heavy.centre - origin) >= SHORTEST_BONE_M:
+        if np.linalg.norm(heavy.centre - origin) >= SHORTEST_BONE_M:
             bones.append(Bone(heavy.link, origin, heavy.centre, Side.BODY,
                               f"{model.names[heavy.link + 1]}_mass"))
 
