@@ -53,7 +53,7 @@ import numpy as np
 from _common import machine, run_times
 
 from optgait.check import check
-from optgait.nlp.build import zmp_reference
+from optgait.patterns.reference import zmp_reference
 from optgait.pipeline import run
 from optgait.problem import GaitProblem, SolverName, load_problem, parse_override
 from optgait.schedule import build_schedule

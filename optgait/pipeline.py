@@ -7,6 +7,7 @@ Used by the command line, the sweeps and the notebooks, so that all of them prod
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +19,8 @@ from optgait import __version__
 from optgait.check import CheckReport, check
 from optgait.io import atomic_directory, write_json
 from optgait.nlp.build import Nlp, build_nlp
-from optgait.nlp.solve import SolverCache, SolverResult, solve
+from optgait.nlp.result import SolverCache, SolverResult
+from optgait.nlp.solve import solve
 from optgait.problem import GaitProblem
 from optgait.solution import Solution, from_result
 
@@ -77,12 +79,15 @@ class Outcome:
             "status": self.status,
             "verified": None if self.verification is None else bool(self.verification.ok),
             "message": self.message(),
-            "solver": {"name": res.solver, "iterations": res.iterations,
+            "solver": {"name": res.solver, "requested": res.requested or res.solver,
+                       "fallback": res.fallback, "iterations": res.iterations,
                        "coarse_iterations": res.coarse_iterations,
-                       "return_status": res.return_status},
+                       "return_status": res.return_status,
+                       "attempts": [{"backend": b, "return_status": st, "solve_s": t}
+                                    for b, st, t in res.attempts]},
             "timing": {"build_s": self.nlp.build_s + res.setup_s, "solve_s": res.solve_s,
                        "nlp_build_s": self.nlp.build_s, "solver_setup_s": res.setup_s},
-            "objective": res.objective,
+            "objective": res.objective if math.isfinite(res.objective) else None,
             "violations": _violations(chk),
             "violated": [describe(fc) for fc in chk.violated()],
             "key_figures": {
@@ -107,6 +112,7 @@ class Outcome:
         lines = [
             f"{self.problem.name}: {self.status} ({res.return_status}, {res.iterations} "
             f"iterations)",
+            f"  solver    {backend_line(res)}",
             f"  grid      {len(self.solution.t)} nodes over {self.solution.t[-1]:.2f} s",
             f"  time      build {self.nlp.build_s + res.setup_s:.2f} s, solve "
             f"{res.solve_s:.2f} s",
@@ -129,6 +135,10 @@ GLOSSARY: dict[str, str] = {
                                  "safety margins included, in that family's unit; negative "
                                  "means violated by that much ('margin' is the same number, "
                                  "kept for older readers)",
+    "solver.name": "the backend that produced the result (ipopt, banded or fatrop); "
+                   "solver.requested is what the problem asked for (auto: banded, with "
+                   "Ipopt where banded does not apply or its result is in doubt), "
+                   "solver.fallback why auto handed over to Ipopt (null: it did not)",
     "solver.coarse_iterations": "banded backend: iterations of the solve on the coarse grid "
                                 "(solver.coarse_dt) that started this one, not counted in "
                                 "solver.iterations; its time is in timing.solve_s",
@@ -160,6 +170,16 @@ def _violations(chk: CheckReport) -> dict[str, Any]:
     return table
 
 
+def backend_line(res: SolverResult) -> str:
+    """'banded (auto)' or 'ipopt (auto: banded ended with ...)' for the summary."""
+    requested = res.requested or res.solver
+    if requested == res.solver:
+        return res.solver
+    if res.fallback is None:
+        return f"{res.solver} ({requested})"
+    return f"{res.solver} ({requested}: {res.fallback})"
+
+
 def integral_counts(section: dict[str, Any]) -> dict[str, Any]:
     """Sample counts (``*_samples``) as integers, not as floats."""
     checks = section.get("checks")
@@ -186,9 +206,24 @@ def run(problem: GaitProblem, cache: SolverCache | None = None,
     model when the caller has loaded it already (default: loaded from the problem).
     """
     nlp = build_nlp(problem, warm=warm)
-    result = solve(nlp, cache)
-    solution = from_result(nlp, result)
-    outcome = Outcome(problem, nlp, result, solution, check(solution, problem))
+    checked: list[tuple[np.ndarray, Solution, CheckReport]] = []  # each iterate checked once
+
+    def checked_solution(res: SolverResult) -> tuple[Solution, CheckReport]:
+        for w, sol, report in checked:
+            if w is res.w:
+                return sol, report
+        sol = from_result(nlp, res)
+        checked.append((res.w, sol, check(sol, problem)))
+        return checked[-1][1:]
+
+    def accept(res: SolverResult) -> str | None:
+        # auto hands a banded success to Ipopt when the independent check contradicts it
+        violated = checked_solution(res)[1].violated()
+        return None if not violated else "; ".join(describe(fc) for fc in violated)
+
+    result = solve(nlp, cache, accept=accept)
+    solution, report = checked_solution(result)
+    outcome = Outcome(problem, nlp, result, solution, report)
     if verify and outcome.status == "solved" and problem.robot.model.value != "none":
         from optgait.wholebody.verify import verify as verify_gait
 

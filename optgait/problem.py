@@ -77,8 +77,12 @@ class ZmpReference(str, enum.Enum):
 class SolverName(str, enum.Enum):
     """NLP solver backends."""
 
+    AUTO = "auto"
+    """The default: the banded backend where it applies, Ipopt where it does not and wherever
+    the banded result is in doubt (failed, raised, infeasible to confirm; see
+    ``optgait.nlp.solve``)."""
     IPOPT = "ipopt"
-    """Ipopt with MUMPS: every problem (the default)."""
+    """Ipopt with MUMPS: every problem."""
     FATROP = "fatrop"
     """fatrop's Riccati interior point (``optgait.nlp.fatrop``): no ``constraints.com_height``
     and no periodic boundary (see :func:`fatrop_unsupported`)."""
@@ -371,9 +375,9 @@ class Discretisation:
 class Solver:
     """Solver options."""
 
-    name: SolverName = SolverName.IPOPT
-    """NLP solver: 'ipopt', 'fatrop' or 'banded' (the last two take subsets, see
-    ``SolverName``)."""
+    name: SolverName = SolverName.AUTO
+    """NLP solver: 'auto' (banded with Ipopt as fallback), 'ipopt', 'fatrop' or 'banded' (the
+    last two take subsets, see ``SolverName``)."""
     linear_solver: LinearSolver = LinearSolver.MUMPS
     """Ipopt linear solver."""
     max_iter: int = field(default=300, metadata={"ge": 1})

@@ -214,6 +214,11 @@ def _support_polygons(contact: dict[Side, NDArray[np.bool_]], ankle: dict[Side, 
     return poly_a, poly_b
 
 
+def height_shape(tau: Array, step_period: float, walking: NDArray[np.bool_]) -> Array:
+    """Shape of the vertical CoM sinusoid: 1 - cos(2 pi tau / T) while walking, 0 standing."""
+    return np.where(walking, 1.0 - np.cos(2.0 * np.pi * tau / step_period), 0.0)
+
+
 def support_centre(schedule: Schedule) -> Array:
     """ZMP reference (N, 2): the stance sole's centre, blended by the load share."""
     centre = {}

@@ -8,16 +8,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from optgait.nlp.build import Nlp, zmp_reference
-from optgait.nlp.constraints.com_height import height_shape
-from optgait.nlp.solve import SolverResult
+from optgait.patterns.reference import zmp_reference
 from optgait.problem import GaitProblem, annulus
-from optgait.schedule import Schedule, build_schedule
+from optgait.schedule import Schedule, build_schedule, height_shape
+
+if TYPE_CHECKING:  # only to unpack a solve: describing a trajectory needs no CasADi
+    from optgait.nlp.build import Nlp
+    from optgait.nlp.result import SolverResult
 
 Array = NDArray[np.float64]
 

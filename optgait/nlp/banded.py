@@ -20,13 +20,10 @@ The rows and the cost are the NLP's own per-node functions
 (:class:`optgait.nlp.derivatives.Block`), composed with the spline's node map, so the two
 backends solve one formulation and their optima agree to the solver tolerance (tested).
 
-Through the prescribed heights the vertical spline keeps two free end conditions (unless the
-boundary is periodic). They are settled by the vertical jerk alone here, where Ipopt settles
-them jointly with everything the vertical acceleration enters (the ZMP relation, so the
-tracking, the polygon and the friction rows): on a rest-to-rest walk with D > 0 the spline
-form solves a restriction of the NLP. Measured at 20 ms, tol 1e-10: seed 000 with D = 0.02
-and seed 001 made rest-to-rest, Ipopt's heights equal the least-jerk spline's to 2e-14 m and
-the objectives differ by 7e-7 and 4e-6 (relative). The result reads like Ipopt's, with the
+Through the prescribed heights the vertical spline keeps two free end conditions; the NLP's
+boundary rows settle them (rest-to-rest: zero vertical velocity at both ends; periodic: equal
+end velocity and acceleration), and so does the height spline here, so the vertical motion
+of both forms is the same. The result reads like Ipopt's, with the
 constraint multipliers in the NLP's row order; rows that hold by construction (gaps, ZMP
 relation, heights) carry a zero multiplier.
 
@@ -46,7 +43,7 @@ import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -56,10 +53,8 @@ from optgait.errors import ProblemError, SolveError
 from optgait.nlp import bspline, interior_point, kernels
 from optgait.nlp.build import Nlp, build_nlp, structure_settings
 from optgait.nlp.compiled import compile_functions
+from optgait.nlp.result import SolverCache, SolverResult
 from optgait.problem import BoundaryKind, banded_unsupported, validate
-
-if TYPE_CHECKING:
-    from optgait.nlp.solve import SolverCache, SolverResult
 
 Array = NDArray[np.float64]
 
@@ -327,7 +322,7 @@ def _heights(nlp: Nlp) -> Array:
                + float(layout.global_param(p, "D")) * node[layout.node_params["height_shape"]][0])
     cons = nlp.problem.constraints
     periodic = cons.boundary.enabled and cons.boundary.kind is BoundaryKind.PERIODIC
-    points = bspline.interpolate_min_jerk(heights, h, periodic)
+    points = bspline.interpolate_heights(heights, h, periodic)
     cz, vz, az, jz = bspline.node_states(points, h)
     jz = jz.copy()
     jz[-1] = 0.0
@@ -596,8 +591,6 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
     solution on the coarse grid (counted in ``solve_s`` and in ``solver.max_wall_time``),
     else from the closed-form guess.
     """
-    from optgait.nlp.solve import SolverResult
-
     reason = banded_unsupported(nlp.problem)
     if reason is not None:
         raise SolveError(f"solver.name = 'banded': {reason[0]} {reason[1]}")

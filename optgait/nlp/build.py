@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from optgait.nlp import objective
 from optgait.nlp.constraints.base import ConstraintFamily, Symbols
 from optgait.nlp.constraints.boundary import Boundary
-from optgait.nlp.constraints.com_height import ComHeight, height_shape
+from optgait.nlp.constraints.com_height import ComHeight
 from optgait.nlp.constraints.dynamics import Dynamics
 from optgait.nlp.constraints.friction import FrictionCone
 from optgait.nlp.constraints.integrator import Integrator
@@ -31,9 +31,10 @@ from optgait.nlp.constraints.stability_circle import StabilityCircle
 from optgait.nlp.constraints.zmp import ZmpPolygon
 from optgait.nlp.derivatives import Block
 from optgait.nlp.layout import Layout, columns
-from optgait.patterns import human_like, lip
-from optgait.problem import GaitProblem, Side, WarmStart, ZmpReference, annulus
-from optgait.schedule import Schedule, build_schedule, support_centre
+from optgait.patterns import lip
+from optgait.patterns.reference import zmp_reference
+from optgait.problem import GaitProblem, Side, WarmStart, annulus
+from optgait.schedule import Schedule, build_schedule, height_shape
 
 if TYPE_CHECKING:
     from optgait.solution import Solution
@@ -251,13 +252,6 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                ubg=np.concatenate(ubg), p_value=p_value, w0=np.clip(warm, lbw, ubw),
                zmp_ref=zmp_ref, rows=rows_info, blocks=tuple(blocks),
                build_s=time.perf_counter() - start, warm_started=warm_started)
-
-
-def zmp_reference(problem: GaitProblem, schedule: Schedule) -> Array:
-    """The ZMP reference of the tracking term (N, 2): support centre or human-like."""
-    if problem.objective.zmp_reference is ZmpReference.HUMAN_LIKE:
-        return human_like.zmp_reference(problem, schedule)
-    return support_centre(schedule)
 
 
 def _node_params(problem: GaitProblem, schedule: Schedule, layout: Layout,

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -53,10 +53,8 @@ from numpy.typing import NDArray
 from optgait.errors import SolveError
 from optgait.nlp.build import Nlp
 from optgait.nlp.constraints.integrator import flow
+from optgait.nlp.result import SolverCache, SolverResult
 from optgait.problem import Solver, fatrop_unsupported
-
-if TYPE_CHECKING:
-    from optgait.nlp.solve import SolverCache, SolverResult
 
 IntArray = NDArray[np.int_]
 Array = NDArray[np.float64]
@@ -201,8 +199,6 @@ class FatropSolver:
 
 def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult:
     """Solve ``nlp`` with fatrop; the result reads like the Ipopt path's."""
-    from optgait.nlp.solve import SolverResult
-
     key = ("fatrop", nlp.structure_key(), tuple(sorted(
         fatrop_options(nlp.problem.solver).items())))
     solver, setup_s = cache.get_or_create(key, lambda: FatropSolver.create(nlp))

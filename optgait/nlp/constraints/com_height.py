@@ -13,11 +13,6 @@ from optgait.nlp.constraints.base import NodeFamily, NodeRows, Symbols
 from optgait.problem import GaitProblem
 
 
-def height_shape(tau: np.ndarray, step_period: float, walking: np.ndarray) -> np.ndarray:
-    """1 - cos(2 pi tau / T) while walking, 0 while standing."""
-    return np.where(walking, 1.0 - np.cos(2.0 * np.pi * tau / step_period), 0.0)
-
-
 class ComHeight(NodeFamily):
     """c_z - c_z0 - D shape = 0 at every node."""
 
