@@ -1,11 +1,12 @@
 """Parameter-sweep throughput: 200 points of the seed 001 walk on a coarse grid.
 
 A grid over step length (20 values) and vertical amplitude D (10 values) at dt = 50 ms, run
-as ``optgait.sweep.sweep`` does it, with
+as ``optgait.sweep.sweep`` does it, on the default backend (``auto``) unless said, with
 
 - 1 and 2 local worker processes (the speed-up),
 - a 2-worker Dask ``LocalCluster`` (processes, one thread each) against 2 local processes,
 - 2 local processes warm-starting each point from the nearest solved one (against cold),
+- 2 local processes with whole-body verification, on the default backend and on Ipopt alone,
 
 and, in this process on a subset of the points, one solver reused from the cache against a
 solver created per point. The per-point overhead outside Ipopt is measured inside the worker
@@ -46,12 +47,15 @@ SMOKE = {"grid": {"gait.step_length": "0.15:0.3:3", "gait.D": "0:0.02:2"}, "dt":
          "subset": 2}
 
 
-def timed_sweep(tmp: Path, name: str, grid: dict[str, str], dt: float,
-                **kwargs: Any) -> tuple[pd.DataFrame, float]:
-    """One sweep into a fresh database and its wall time [s]."""
+def timed_sweep(tmp: Path, name: str, grid: dict[str, str], dt: float, solver: str = "",
+                verify: bool = False, **kwargs: Any) -> tuple[pd.DataFrame, float]:
+    """One sweep into a fresh database and its wall time [s] (default backend: ``auto``)."""
+    overrides: dict[str, Any] = {"discretisation.dt": dt}
+    if solver:
+        overrides["solver.name"] = solver
     start = time.perf_counter()
-    frame = sweep(PROBLEM, grid, overrides={"discretisation.dt": dt}, db=tmp / f"{name}.sqlite",
-                  verify=False, **kwargs)
+    frame = sweep(PROBLEM, grid, overrides=overrides, db=tmp / f"{name}.sqlite",
+                  verify=verify, **kwargs)
     return frame, time.perf_counter() - start
 
 
@@ -113,6 +117,12 @@ def main() -> None:
         one, wall1 = timed_sweep(tmp, "local1", grid, dt, workers=1)
         two, wall2 = timed_sweep(tmp, "local2", grid, dt, workers=2)
         warm, wall_warm = timed_sweep(tmp, "warm2", grid, dt, workers=2, warm_start=True)
+        # With whole-body verification, as `optgait sweep` runs by default: the default
+        # backend against Ipopt alone.
+        verified, wall_verified = timed_sweep(tmp, "verified2", grid, dt, workers=2,
+                                              verify=True)
+        ipopt, wall_ipopt = timed_sweep(tmp, "ipopt2", grid, dt, solver="ipopt", workers=2,
+                                        verify=True)
         from distributed import Client, LocalCluster
 
         start = time.perf_counter()
@@ -129,6 +139,10 @@ def main() -> None:
     results["local_2"] = figures(two, wall2, 2)
     results["dask_2"] = {**figures(dask, wall_dask, 2), "cluster_start_s": cluster_start}
     results["warm_2"] = figures(warm, wall_warm, 2)
+    results["verified_2"] = figures(verified, wall_verified, 2)
+    results["ipopt_verified_2"] = figures(ipopt, wall_ipopt, 2)
+    results["default_over_ipopt_points_per_s"] = (results["verified_2"]["points_per_s"]
+                                                  / results["ipopt_verified_2"]["points_per_s"])
     results["speed_up_1_to_2"] = wall1 / wall2
     results["dask_over_local"] = wall_dask / wall2
     # Without the start-up of the local workers (the Dask cluster was running already):
@@ -143,20 +157,23 @@ def main() -> None:
         "mean_point_s": results["warm_2"]["mean_point_s"] / results["local_2"]["mean_point_s"]}
     results["same_statuses"] = {
         "dask_vs_local": list(dask["status"]) == list(two["status"]),
-        "warm_vs_cold": list(warm["status"]) == list(two["status"])}
+        "warm_vs_cold": list(warm["status"]) == list(two["status"]),
+        "default_vs_ipopt": list(verified["status"]) == list(ipopt["status"])}
     results["cached_vs_rebuilt"] = cached_vs_rebuilt(grid, dt, setup["subset"])
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
     r = results
     print(f"{r['local_1']['points']} points at dt = {dt * 1e3:g} ms "
           f"(load average {r['machine']['load_average'][0]:.1f} at the start)")
-    for key in ("local_1", "local_2", "dask_2", "warm_2"):
+    for key in ("local_1", "local_2", "dask_2", "warm_2", "verified_2", "ipopt_verified_2"):
         f = r[key]
-        print(f"  {key:8s} wall {f['wall_s']:7.2f} s  {f['points_per_s']:6.2f} points/s  "
-              f"point {f['mean_point_s']:.3f} s (Ipopt {f['mean_solve_s']:.3f} s, "
+        print(f"  {key:16s} wall {f['wall_s']:7.2f} s  {f['points_per_s']:6.2f} points/s  "
+              f"point {f['mean_point_s']:.3f} s (solve {f['mean_solve_s']:.3f} s, "
               f"{f['mean_iterations']:.1f} it)  overhead in worker "
               f"{100 * f['overhead_in_worker']:.0f} %, of sweep "
               f"{100 * f['overhead_of_sweep']:.0f} %  solvers built {f['solver_builds']}")
+    print(f"  verified sweep, default backend / Ipopt alone: "
+          f"{r['default_over_ipopt_points_per_s']:.2f}x the points per second")
     c = r["cached_vs_rebuilt"]
     print(f"  speed-up 1 -> 2 workers {r['speed_up_1_to_2']:.2f}x "
           f"({r['speed_up_1_to_2_steady']:.2f}x without start-up); Dask / local wall "

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -86,7 +87,9 @@ class Outcome:
                        "attempts": [{"backend": b, "return_status": st, "solve_s": t}
                                     for b, st, t in res.attempts]},
             "timing": {"build_s": self.nlp.build_s + res.setup_s, "solve_s": res.solve_s,
-                       "nlp_build_s": self.nlp.build_s, "solver_setup_s": res.setup_s},
+                       "nlp_build_s": self.nlp.build_s, "solver_setup_s": res.setup_s,
+                       "verify_s": (sum(self.verification.timing.values())
+                                    if self.verification is not None else 0.0)},
             "objective": res.objective if math.isfinite(res.objective) else None,
             "violations": _violations(chk),
             "violated": [describe(fc) for fc in chk.violated()],
@@ -139,6 +142,8 @@ GLOSSARY: dict[str, str] = {
                    "solver.requested is what the problem asked for (auto: banded, with "
                    "Ipopt where banded does not apply or its result is in doubt), "
                    "solver.fallback why auto handed over to Ipopt (null: it did not)",
+    "timing.write_s": "time to write the figures, wholebody.npz and the URDF (the arrays and "
+                      "this report take milliseconds more) [s]",
     "solver.coarse_iterations": "banded backend: iterations of the solve on the coarse grid "
                                 "(solver.coarse_dt) that started this one, not counted in "
                                 "solver.iterations; its time is in timing.solve_s",
@@ -243,6 +248,7 @@ def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False
     with atomic_directory(out_dir, overwrite) as tmp:
         outcome.solution.save(tmp / "solution.npz")
         report = outcome.report()
+        start = time.perf_counter()
         if figures:
             from optgait.plot import gait_figures
 
@@ -252,5 +258,6 @@ def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False
 
             report["verification"] = integral_counts(save_verification(outcome.verification,
                                                                        tmp, figures))
+        report["timing"]["write_s"] = time.perf_counter() - start
         write_json(tmp / "report.json", report)
     return out_dir

@@ -18,6 +18,7 @@ def test_interrupt_keeps_previous_results(tmp_path: Path) -> None:
     proc = subprocess.Popen(
         [sys.executable, "-m", "optgait.cli", "solve",
          str(ROOT / "problems" / "seed002_biped14_walk.toml"), "--set", "discretisation.dt=0.002",
+         "--set", "solver.name=ipopt",
          "--out", str(out), "--force", "--no-figures"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)

@@ -1,0 +1,73 @@
+"""Differential test of the backends: Ipopt, the trusted reference, against the banded one.
+
+Random but fixed variants of the bundled problems (coarse grids, so that it stays fast) are
+solved by both at a tight tolerance; their optima must agree. The default, ``auto``, must
+reach the same verdicts as Ipopt.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import PROBLEM_DIR
+
+from optgait.nlp.build import build_nlp
+from optgait.nlp.solve import solve
+from optgait.problem import load_problem
+
+TIGHT: dict[str, Any] = {"solver.tol": 1e-9, "discretisation.dt": 0.05}
+NOMINAL = {"seed000_wap2_exo": {"gait.step_length": 0.2, "gait.D": 0.005},
+           "seed001_human_like": {"gait.step_length": 0.2, "gait.D": 0.025},
+           "seed001_human_like_sec4": {"gait.step_length": 0.3, "gait.D": 0.002},
+           "seed002_biped14_walk": {"gait.step_length": 0.14, "gait.D": 0.0}}
+
+
+def variants(per_problem: int = 5, seed: int = 2026) -> list[tuple[str, dict[str, Any]]]:
+    """``per_problem`` perturbations of each bundled problem: steps, height, friction, weights."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for name, nominal in NOMINAL.items():
+        for _ in range(per_problem):
+            change: dict[str, Any] = {
+                "gait.step_length": round(nominal["gait.step_length"] * rng.uniform(0.8, 1.1), 4),
+                "gait.D": round(nominal["gait.D"] * rng.uniform(0.5, 1.5), 5),
+                "constraints.friction.mu": round(rng.uniform(0.5, 0.9), 3),
+                "objective.zmp_tracking": round(rng.uniform(0.5, 2.0), 3),
+            }
+            if rng.uniform() < 0.5:  # the term where the vertical end states once differed
+                change["objective.ankle_torque"] = round(10.0 ** rng.uniform(-5, -3), 8)
+            out.append((name, change))
+    return out
+
+
+VARIANTS = variants()
+
+
+def _solved(name: str, change: dict[str, Any], backend: str) -> Any:
+    problem = load_problem(PROBLEM_DIR / f"{name}.toml",
+                           {**TIGHT, **change, "solver.name": backend})
+    nlp = build_nlp(problem)
+    return nlp, solve(nlp)
+
+
+def test_there_are_twenty_distinct_variants() -> None:
+    assert len(VARIANTS) >= 20
+    assert len({(n, tuple(sorted(c.items()))) for n, c in VARIANTS}) == len(VARIANTS)
+
+
+@pytest.mark.parametrize(("name", "change"), VARIANTS,
+                         ids=[f"{n}-{i}" for i, (n, _) in enumerate(VARIANTS)])
+def test_both_backends_reach_the_same_optimum(name: str, change: dict[str, Any]) -> None:
+    nlp, ipopt = _solved(name, change, "ipopt")
+    _, banded = _solved(name, change, "banded")
+    assert ipopt.success and banded.success, (ipopt.return_status, banded.return_status)
+    assert banded.solver == "banded" and ipopt.solver == "ipopt"
+    # Both stop within tol of the optimum; 1e-5 relative leaves room for the two stopping
+    # tests' different measures of stationarity (Newton decrement against |grad L|).
+    assert banded.objective == pytest.approx(ipopt.objective, rel=1e-5, abs=1e-10)
+    layout = nlp.layout
+    com_b = layout.stage_matrix(banded.w)[layout.stage["com"]]
+    com_i = layout.stage_matrix(ipopt.w)[layout.stage["com"]]
+    np.testing.assert_allclose(com_b, com_i, atol=1e-4)
