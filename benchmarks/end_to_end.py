@@ -75,7 +75,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         # One unrecorded run per path first: compiled node functions and .pyc files exist
         # after it, as they do for a user from the second solve on.
-        for name, flags in PATHS.items():
+        for flags in PATHS.values():
             one_run(problem, [*extra, *flags], Path(tmp) / "warm")
         for i in range(repeats):
             starts.append(startup_s())

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
-from scipy.optimize import minimize
 
 from optgait.nlp import bspline
 from tests.oracles import triple_integrator_flow
