@@ -46,7 +46,7 @@ class Outcome:
     def status(self) -> str:
         """``solved``, ``infeasible`` or ``failed``.
 
-        ``solved`` needs both Ipopt's success and the independent check; a solver success
+        ``solved`` needs both the solver's success and the independent check; a solver success
         that the check contradicts is ``failed``.
         """
         if self.result.success and self.check.ok:
