@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 import tempfile
 import time
+import warnings
+from collections import Counter
 from collections.abc import Generator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +20,8 @@ from tqdm import tqdm
 
 from optgait.io import atomic_directory
 from optgait.problem import GaitProblem, load_problem
-from optgait.sweep.errors import SweepError
+from optgait.sweep.codes import ExitCode
+from optgait.sweep.errors import SweepError, SweepFaultWarning
 from optgait.sweep.plan import (
     MAX_POINTS,
     Mode,
@@ -33,11 +36,13 @@ from optgait.sweep.plan import (
     unit_of,
 )
 from optgait.sweep.run import (
+    FAULT,
     WARM_START_DEFAULT,
     LocalPool,
     Options,
     StartMethod,
     Task,
+    close_client,
     connect,
     run_dask,
 )
@@ -57,7 +62,7 @@ if TYPE_CHECKING:
 
 @dataclass
 class Summary:
-    """What a sweep run did."""
+    """What a sweep run did, and the state of the whole sweep in its database afterwards."""
 
     planned: int
     """Points in the plan."""
@@ -71,21 +76,54 @@ class Summary:
     """Wall time of this run [s]."""
     interrupted: bool = False
     """Stopped by Ctrl-C (the finished rows are kept)."""
+    lost: int = 0
+    """Points of this run lost to faults of their infrastructure (not stored)."""
+    faults: list[str] = field(default_factory=list)
+    """Why each of those points was lost, in the order they were lost."""
+    reclaimed: int = 0
+    """Rows of an earlier release that had stored a fault as ``failed``: moved to the
+    ``faults`` table when the database was opened, so this run computed those points."""
+    stored: int = 0
+    """Points of the plan with a row after this run (resumed ones included)."""
+    not_feasible: int = 0
+    """Of those, the rows that are not solved-and-verified-where-verified."""
 
     @property
     def written(self) -> int:
         """Rows written by this run."""
         return sum(self.counts.values())
 
+    @property
+    def exit_code(self) -> ExitCode:
+        """The command's exit code (see :class:`optgait.sweep.codes.ExitCode`)."""
+        if self.interrupted:
+            return ExitCode.INTERRUPTED
+        if self.lost or self.stored < self.planned:
+            return ExitCode.FAULTS
+        return ExitCode.NOT_FEASIBLE if self.not_feasible else ExitCode.FEASIBLE
+
     def text(self) -> str:
         """One line for people."""
         verdicts = f" ({verdict_text(self.verdicts)})" if any(self.verdicts.values()) else ""
         parts = ", ".join(f"{n} {status}{verdicts if status == 'solved' else ''}"
                           for status, n in self.counts.items())
-        missing = self.planned - self.resumed - self.written
-        head = "interrupted" if self.interrupted else "done"
-        tail = f"; {missing} points left (run the same command again to resume)" \
-            if missing else ""
+        head = "interrupted" if self.interrupted else "incomplete" if self.lost else "done"
+        tail = ""
+        if self.reclaimed:
+            tail += (f"; {self.reclaimed} points an earlier release had stored as failed "
+                     "after a fault of its workers or scheduler were computed again")
+        if self.lost:
+            reason, count = Counter(self.faults).most_common(1)[0]
+            more = f"; {self.lost - count} for other reasons" if count < self.lost else ""
+            tail += (f"; {self.lost} points lost to faults of the workers, scheduler or "
+                     f"connections, not stored ({count}: {reason}{more}): run the same "
+                     "command again to compute them")
+        missing = self.planned - self.stored - self.lost
+        if missing > 0:
+            tail += f"; {missing} points left (run the same command again to resume)"
+        elif not self.lost and not self.interrupted and self.not_feasible:
+            tail += (f"; {self.not_feasible} of the {self.planned} points are infeasible, "
+                     "failed, timed out or not verified")
         return (f"sweep {head}: {parts} in {self.elapsed_s:.1f} s; {self.resumed} of "
                 f"{self.planned} points were already stored{tail}")
 
@@ -129,7 +167,7 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
             None runs local processes.
         verify: Verify each solved point with the whole-body model.
         warm_start: Start each point from the nearest point its worker solved.
-        point_timeout: Wall-time limit of one point [s] (Ipopt's own limit).
+        point_timeout: Wall-time limit of one point [s] (the solver's own limit).
         timeout_grace: Time beyond ``point_timeout`` before a point is stopped from outside
             [s] (default: :func:`optgait.sweep.run.hard_limit`'s).
         keep_solutions: Directory for each point's ``point-NNNNN/solution.npz``.
@@ -179,7 +217,7 @@ def execute(problem: GaitProblem, plan: Plan, db: str | Path, *, workers: int | 
                             start_method, start)
     finally:
         if client is not None and client is not scheduler:
-            client.close()
+            close_client(client)
 
 
 def _execute(store: Store, points: list[Resolved], options: Options, workers: int | None,
@@ -187,7 +225,7 @@ def _execute(store: Store, points: list[Resolved], options: Options, workers: in
              start_method: StartMethod | None, start: float) -> Summary:
     """The body of :func:`execute` once the database is open."""
     done = store.done()
-    summary = Summary(planned=len(points), resumed=len(done))
+    summary = Summary(planned=len(points), resumed=len(done), reclaimed=store.reclaimed)
     todo = [p for p in points if p.index not in done]
     tasks = [Task(p.index, p.values, p.problem) for p in todo if p.problem is not None]
     rows: Generator[dict[str, Any], None, None] | None = None
@@ -214,6 +252,11 @@ def _execute(store: Store, points: list[Resolved], options: Options, workers: in
             pool.close()
         bar.close()
         summary.elapsed_s = time.perf_counter() - start
+    planned = {p.index for p in points}
+    outcomes = {k: v for k, v in store.outcomes().items() if k in planned}
+    summary.stored = len(outcomes)
+    summary.not_feasible = sum(1 for status, verdict in outcomes.values()
+                               if status != "solved" or verdict not in (None, "verified"))
     return summary
 
 
@@ -234,7 +277,18 @@ def _progress(total: int, show: bool) -> Any:
 
 def _store(store: Store, keep: Path | None, row: dict[str, Any], summary: Summary,
            bar: Any) -> None:
-    """Write a point's solution (when kept), then its row; count it."""
+    """Write a point's solution (when kept), then its row; count it.
+
+    A point lost to a fault (a :func:`optgait.sweep.run.fault_row`) gets no row: the fault is
+    logged and counted, and the next run computes the point.
+    """
+    if FAULT in row:
+        store.record_fault(row["point"], row[FAULT], row.get("worker"))
+        summary.lost += 1
+        summary.faults.append(row[FAULT])
+        bar.set_postfix({"lost": summary.lost}, refresh=False)
+        bar.update(1)
+        return
     npz = row.pop("solution_npz", None)
     if keep is not None and npz is not None:
         with atomic_directory(keep / f"point-{row['point']:05d}", overwrite=True) as tmp:
@@ -289,6 +343,9 @@ def sweep(problem_or_path: GaitProblem | str | Path,
 
     Returns:
         The stored rows (see :func:`load_results`), the points of this plan only.
+        ``frame.attrs["lost_to_faults"]`` counts the points of this run lost to faults of
+        their infrastructure: they have no row, a :class:`SweepFaultWarning` says so, and
+        the same call again (same ``db``) computes exactly them.
 
     """
     if isinstance(problem_or_path, GaitProblem):
@@ -311,6 +368,11 @@ def sweep(problem_or_path: GaitProblem | str | Path,
         frame = load_results(db)
     if summary.interrupted:
         raise KeyboardInterrupt
+    frame.attrs["lost_to_faults"] = summary.lost
+    if summary.lost:
+        warnings.warn(f"{summary.lost} points lost to faults of the workers, scheduler or "
+                      f"connections ({summary.faults[0]}); they have no row: run the same "
+                      "sweep again (same db) to compute them", SweepFaultWarning, stacklevel=2)
     return frame
 
 
@@ -322,6 +384,7 @@ def load_results(db: str | Path) -> pd.DataFrame:
     the key figures of :data:`optgait.sweep.store.FIGURES`; ``verdict``; ``return_status``;
     ``reasons`` (why the whole-body verification said not verified: a JSON array of
     sentences, ``json.loads`` gives the list);
+    ``solver`` (the backend that solved the point: ipopt, banded, fatrop);
     ``error``; ``warm_from``; ``worker``; ``finished_at`` (Unix time [s]).
 
     ``frame.attrs["parameters"]`` lists the swept keys and ``frame.attrs["units"]`` their

@@ -3,11 +3,14 @@
 ``optgait sweep PROBLEM.toml --grid gait.step_length=0.2:0.5:16 --grid gait.D=0:0.05:11
 --db out/sweep.sqlite`` runs every missing point of the plan (resuming the database) with a
 progress bar on stderr and prints a summary (rows by status, the solved ones by whole-body
-verdict). Exit codes: 0 every planned point has its row (whatever its status), 130
-interrupted by Ctrl-C (the finished rows are kept; the same command resumes), 2 bad input
-(nothing run, no database made): a grid value its field cannot take, a key both ``--set``
-and swept, a plan above ``--max-points``, a whole-body model that does not load (when
-verifying), an unreachable ``--scheduler``, a ``--db`` that cannot be written.
+verdict, points lost to faults). Exit codes (:class:`optgait.sweep.codes.ExitCode`, about every
+point of the plan in the database): 0 all stored, solved and verified where verified; 1 all
+stored, some infeasible, failed, timed out or not verified; 2 bad input (nothing run, no
+database made): a grid value its field cannot take, a key both ``--set`` and swept, a plan
+above ``--max-points``, a whole-body model that does not load (when verifying), an
+unreachable ``--scheduler``, a ``--db`` that cannot be written; 3 some points lost to faults
+of their workers, scheduler or connections (not stored; the same command computes exactly
+them); 130 interrupted by Ctrl-C (the finished rows are kept; the same command resumes).
 
 ``optgait sweep-report DB`` draws figures of the stored rows over one or two swept keys and
 exports the rows as CSV or Parquet. Every option and destination is checked, and every
@@ -18,9 +21,12 @@ and renamed when complete.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any
+
+from optgait.sweep.codes import EPILOG, ExitCode
 
 DEFAULT_FIGURES = ("objective", "zmp_min_margin_m", "friction_max_usage",
                    "stability_min_margin_m", "torque_max_Nm", "iterations", "solve_s")
@@ -30,7 +36,11 @@ def register(subparsers: Any) -> None:
     """Add the ``sweep`` and ``sweep-report`` commands."""
     run = subparsers.add_parser(
         "sweep", help="solve a problem over a grid (or random / Latin-hypercube points) of "
-        "parameter values; resumable, parallel, one SQLite row per point")
+        "parameter values; resumable, parallel, one SQLite row per point",
+        description="Solve a problem at every point of a grid (or of random / "
+        "Latin-hypercube samples) and store one SQLite row per point; the same command "
+        "again computes only the points without a row.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     run.add_argument("problem", help="problem file (TOML)")
     run.add_argument("--grid", action="append", default=[], metavar="KEY=SPEC",
                      help="a swept key: KEY=START:STOP:COUNT (inclusive), KEY=a,b,c, or "
@@ -46,7 +56,8 @@ def register(subparsers: Any) -> None:
                       "of the full grid")
     run.add_argument("--seed", type=int, default=0, help="seed of --random/--lhs (default 0)")
     run.add_argument("--workers", type=int, metavar="N",
-                     help="local worker processes (default: the number of cores)")
+                     help="local worker processes (default: the number of cores, "
+                     f"{os.cpu_count() or 1} here)")
     run.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                      help="run the points on this Dask distributed scheduler instead")
     run.add_argument("--point-timeout", type=float, metavar="S",
@@ -104,10 +115,10 @@ def _sweep(args: argparse.Namespace) -> int:
                       point_timeout=args.point_timeout, keep_solutions=args.keep_solutions,
                       new=args.new, progress=not args.quiet)
     print(summary.text(), file=sys.stderr)
-    if summary.interrupted:
-        return 130
-    print(f"rows in {args.db}; figures: optgait sweep-report {args.db}")
-    return 0
+    code = summary.exit_code
+    if code is not ExitCode.INTERRUPTED:
+        print(f"rows in {args.db}; figures: optgait sweep-report {args.db}")
+    return int(code)
 
 
 def _report(args: argparse.Namespace) -> int:

@@ -7,3 +7,7 @@ from optgait.errors import OptgaitError
 
 class SweepError(OptgaitError):
     """A sweep cannot start as asked (bad ``--grid``, a database of another sweep, ...)."""
+
+
+class SweepFaultWarning(UserWarning):
+    """Points of a sweep were lost to faults of their infrastructure (not stored; rerun)."""

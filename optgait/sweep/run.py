@@ -10,9 +10,17 @@ Two executors yield the same rows:
 - :func:`run_dask`: the tasks of an existing Dask distributed cluster; each worker thread keeps
   its own workspace. Rows travel back to the client, which alone writes the database.
 
-A point's time limit is enforced twice: Ipopt's own ``max_wall_time`` is set to the limit (a
-clean stop, recorded as ``timeout``), and a hard limit of :func:`hard_limit` seconds stops the
-point wherever it is (a worker process is killed; on Dask the stuck thread is abandoned).
+A point's time limit is enforced twice: the solver's own ``max_wall_time`` is set to the limit
+(a clean stop, recorded as ``timeout``), and a hard limit of :func:`hard_limit` seconds stops
+the point wherever it is (a worker process is killed; on Dask the stuck thread is abandoned).
+
+Faults of the infrastructure are not results. :func:`evaluate` turns every failure of the
+point itself (an exception while building, solving or verifying, a failed or infeasible
+solve) into a row, so anything else that ends a point is the machinery's: a local worker
+process that died (killed, out of memory, crashed), and any exception a Dask future raises
+(the worker died, ``KilledWorker``, the scheduler connection was lost, the future was
+cancelled, the task could not be unpickled on the worker). Such a point yields a
+:func:`fault_row` (key ``fault``, no ``status``): it is not stored, and the next run computes it.
 """
 
 from __future__ import annotations
@@ -61,8 +69,8 @@ def hard_limit(point_timeout: float, grace: float | None = None) -> float:
     """Wall time after which a point is stopped from outside [s].
 
     The limit plus a grace (default: half of the limit, at least 2 s) for building the NLP,
-    checking and verifying: Ipopt's own limit (the point timeout) normally stops the point
-    first.
+    checking and verifying: the solver's own limit (the point timeout) normally stops the
+    point first.
     """
     return point_timeout + (max(2.0, 0.5 * point_timeout) if grace is None else grace)
 
@@ -158,7 +166,7 @@ def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, An
     status = "timeout" if res.return_status in TIMEOUT_STATUSES else outcome.status
     row.update(status=status, objective=res.objective, iterations=res.iterations,
                solve_s=res.solve_s, build_s=outcome.nlp.build_s + res.setup_s,
-               setup_s=res.setup_s,
+               setup_s=res.setup_s, solver=res.solver,
                zmp_min_margin_m=chk.zmp_min_margin, friction_max_usage=chk.friction_max_usage,
                stability_min_margin_m=chk.stability_min_margin,
                return_status=res.return_status)
@@ -183,6 +191,15 @@ def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, An
         row["solution_npz"] = buffer.getvalue()
     row["point_s"] = time.perf_counter() - start
     return row
+
+
+FAULT = "fault"
+"""Key of a row that is no result: why the point's infrastructure failed (see the module)."""
+
+
+def fault_row(task: Task, reason: str, worker: str | None = None) -> dict[str, Any]:
+    """The row of a point lost to a fault of its worker, scheduler or connection."""
+    return {"point": task.index, "params": dict(task.values), FAULT: reason, "worker": worker}
 
 
 def timeout_row(task: Task, limit: float, where: str) -> dict[str, Any]:
@@ -316,6 +333,18 @@ class _Worker:
         self.conn.close()
 
 
+def _exit_text(code: int | None) -> str:
+    """``killed by SIGKILL``, ``exit code 1`` (a process's end as people say it)."""
+    if code is None:
+        return "exit code unknown"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
 class LocalPool:
     """``workers`` local processes evaluating ``tasks``, one point at a time each.
 
@@ -341,10 +370,17 @@ class LocalPool:
             else hard_limit(options.point_timeout, options.timeout_grace)
         try:
             while pending or any(w.task is not None for w in pool):
-                for worker in pool:
+                for i, worker in enumerate(pool):
                     if worker.ready and worker.task is None and pending:
-                        worker.task, worker.started = pending.popleft(), time.monotonic()
-                        worker.conn.send(worker.task)
+                        task = pending.popleft()
+                        try:
+                            worker.conn.send(task)
+                        except OSError:  # died while idle: its point never started
+                            pending.appendleft(task)
+                            worker.stop(kill=True)
+                            pool[i] = _Worker(options, self.method, pool)
+                            continue
+                        worker.task, worker.started = task, time.monotonic()
                 waiting = [w for w in pool if w.task is not None or not w.ready]
                 busy = [w for w in waiting if w.task is not None]
                 wait = None
@@ -364,10 +400,9 @@ class LocalPool:
                                                  f"starting (exit code {code}); see its "
                                                  "message above") from None
                             pool[i] = _Worker(options, self.method, pool)
-                            yield {"point": task.index, "params": dict(task.values),
-                                   "status": "failed", "worker": f"pid {worker.pid}",
-                                   "error": f"the worker process died (exit code {code})",
-                                   "point_s": time.monotonic() - worker.started}
+                            yield fault_row(task, f"the worker process {worker.pid} died "
+                                            f"({_exit_text(code)}) while evaluating the point",
+                                            f"{socket.gethostname()}:{worker.pid}")
                             continue
                         if not worker.ready:
                             worker.ready = message == READY
@@ -451,6 +486,30 @@ def connect(scheduler: Any, timeout: float | None = None) -> Any:
                          f"({type(exc).__name__}: {exc})") from None
 
 
+CLOSE_TIMEOUT = 10.0
+"""How long closing a Dask client may take [s] (its scheduler may be gone)."""
+
+
+def close_client(client: Any) -> None:
+    """Close a ``distributed.Client``, quietly when its scheduler is gone.
+
+    After a lost scheduler, the client's reconnection attempt, cancelled by the close, logs
+    a traceback that says nothing the sweep's own summary does not.
+    """
+    import logging
+
+    logger = logging.getLogger("distributed.client")
+    level = logger.level
+    if client.status != "running":
+        logger.setLevel(logging.CRITICAL)
+    try:
+        client.close(timeout=CLOSE_TIMEOUT)
+    except Exception:  # closing is best effort: the rows are stored already
+        pass
+    finally:
+        logger.setLevel(level)
+
+
 def run_dask(tasks: Sequence[Task], options: Options,
              scheduler: Any) -> Generator[dict[str, Any], None, None]:
     """Evaluate ``tasks`` on a Dask cluster: ``scheduler`` is an address or a ``Client``.
@@ -470,14 +529,13 @@ def run_dask(tasks: Sequence[Task], options: Options,
         for future in as_completed(list(futures)):
             try:
                 row = future.result()
-            except Exception as exc:  # the worker died or the task could not run
-                task = futures[future]
-                row = {"point": task.index, "params": dict(task.values), "status": "failed",
-                       "error": f"Dask: {type(exc).__name__}: {exc}"}
+            except Exception as exc:  # evaluate() returns the point's own failures as rows
+                text = (str(exc).strip().splitlines() or [""])[0].replace(future.key, "task")
+                row = fault_row(futures[future], f"Dask {type(exc).__name__}: {text}")
             yield row
     finally:
         pending = [f for f in futures if not f.done()]
-        if pending:
+        if pending and client.status == "running":
             client.cancel(pending)
         if own:
-            client.close()
+            close_client(client)

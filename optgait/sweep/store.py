@@ -1,11 +1,17 @@
 """The sweep database: one SQLite row per finished point, safe to kill and resume.
 
-The file is in WAL mode with ``synchronous = FULL``: each row is one transaction, committed as
-its point finishes, so a sweep killed at any moment (Ctrl-C, SIGKILL, power loss) keeps every
-committed row whole and loses at most the points that were running. The point number is the
-primary key, so a point can never be stored twice. A ``meta`` table holds the resolved problem,
-the plan and their SHA-256 digests; reopening the file for a different problem or plan is
-refused unless the caller starts anew.
+While a sweep runs the file is in WAL mode with ``synchronous = FULL``: each row is one
+transaction, committed as its point finishes, so a sweep killed at any moment (Ctrl-C,
+SIGKILL, power loss) keeps every committed row whole and loses at most the points that were
+running. Closing checkpoints the log and returns the file to the rollback-journal mode, so a
+finished sweep is one file (no ``-wal``, ``-shm``), which readers open without creating either.
+The point number is the primary key, so a point can never be stored twice. A ``meta`` table
+holds the resolved problem, the plan and their SHA-256 digests; reopening the file for a
+different problem or plan is refused unless the caller starts anew.
+
+A row is a point's result. A point lost to its infrastructure (its worker process, Dask worker
+or scheduler died, a connection was lost) has no row, so the next run computes it; each such
+loss is logged in the ``faults`` table (point, reason, worker, time), which the rows never read.
 """
 
 from __future__ import annotations
@@ -31,8 +37,8 @@ VERDICTS = ("verified", "not verified")
 
 FIGURES: tuple[tuple[str, str, str], ...] = (
     ("objective", "REAL", "objective value at the solution"),
-    ("iterations", "INTEGER", "Ipopt iterations"),
-    ("solve_s", "REAL", "time inside Ipopt [s]"),
+    ("iterations", "INTEGER", "solver iterations"),
+    ("solve_s", "REAL", "time inside the solver [s]"),
     ("build_s", "REAL", "NLP build plus solver creation [s]"),
     ("setup_s", "REAL", "solver creation alone (0 s when the worker's cache had it) [s]"),
     ("point_s", "REAL", "wall time of the whole point in its worker [s]"),
@@ -51,6 +57,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("verdict", "TEXT"),
     ("reasons", "TEXT"),
     ("return_status", "TEXT"),
+    ("solver", "TEXT"),
     ("error", "TEXT"),
     ("warm_from", "INTEGER"),
     ("worker", "TEXT"),
@@ -58,12 +65,23 @@ COLUMNS: tuple[tuple[str, str], ...] = (
 )
 """Columns of the ``points`` table (``params``: JSON object key -> value; ``reasons``: why
 the whole-body verification said ``not verified``, a JSON array of one sentence per reason;
-``error``: why a point failed, or why its verification could not run)."""
-ADDED = ("reasons",)
+``solver``: the backend that produced the result, ``SolverResult.solver``: ipopt, banded,
+fatrop; NULL for a point that never reached a solver; ``error``: why a point failed, or why its
+verification could not run)."""
+ADDED = ("reasons", "solver")
 """Columns added since the first release: a database without them gets them on opening
 (NULL in its old rows) and reads back with them empty."""
 
 NAMES = tuple(name for name, _ in COLUMNS)
+
+FAULTS_TABLE = ("CREATE TABLE IF NOT EXISTS faults (id INTEGER PRIMARY KEY, point INTEGER NOT "
+                "NULL, error TEXT NOT NULL, worker TEXT, at REAL NOT NULL)")
+"""One row per point lost to a fault of its infrastructure (never a result)."""
+LEGACY_FAULTS = "status = 'failed' AND (error LIKE 'Dask: %' OR error LIKE " \
+    "'the worker process died%')"
+"""Rows that releases before the ``faults`` table stored as ``failed`` for a point lost to its
+infrastructure (every exception of a Dask future, a dead local worker): not results, so they
+move to ``faults`` when the file is opened, and the run computes those points."""
 
 
 @dataclass(frozen=True)
@@ -110,6 +128,8 @@ class Store:
 
         """
         self.path = Path(path)
+        self.reclaimed = 0
+        """Rows of earlier releases that recorded a fault as ``failed`` (moved to ``faults``)."""
         if self.path.exists() and self.path.is_dir():
             raise SweepError(f"{self.path}: is a directory, not a database file")
         _writable(self.path)
@@ -144,6 +164,12 @@ class Store:
                 if name not in have:
                     conn.execute(f"ALTER TABLE points ADD COLUMN {name} "
                                  f"{dict(COLUMNS)[name]}")
+            conn.execute(FAULTS_TABLE)
+            with self._conn_tx():
+                self.reclaimed = conn.execute(
+                    "INSERT INTO faults (point, error, worker, at) SELECT point, error, worker, "
+                    f"coalesce(finished_at, 0) FROM points WHERE {LEGACY_FAULTS}").rowcount
+                conn.execute(f"DELETE FROM points WHERE {LEGACY_FAULTS}")
             return
         if tables:
             raise SweepError(f"{self.path}: an SQLite file that is not a sweep database "
@@ -153,6 +179,7 @@ class Store:
         try:
             conn.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
             conn.execute(f"CREATE TABLE points (\n  {columns}\n)")
+            conn.execute(FAULTS_TABLE)
             meta_rows = {**wanted, "problem": json.dumps(identity.problem, sort_keys=True),
                          "plan": json.dumps(identity.plan, sort_keys=True),
                          "settings": json.dumps(identity.settings, sort_keys=True),
@@ -191,6 +218,17 @@ class Store:
         """Numbers of the points that have a row."""
         return {row[0] for row in self._conn.execute("SELECT point FROM points")}
 
+    def outcomes(self) -> dict[int, tuple[str, str | None]]:
+        """Point number -> (status, verdict) of every stored row."""
+        return {point: (status, verdict) for point, status, verdict in
+                self._conn.execute("SELECT point, status, verdict FROM points")}
+
+    def record_fault(self, point: int, error: str, worker: str | None = None) -> None:
+        """Log that ``point`` was lost to a fault of its infrastructure (it stays unstored)."""
+        with self._conn_tx():
+            self._conn.execute("INSERT INTO faults (point, error, worker, at) "
+                               "VALUES (?, ?, ?, ?)", (point, error, worker, time.time()))
+
     def write(self, row: dict[str, Any]) -> None:
         """Store one finished point in its own transaction.
 
@@ -223,8 +261,19 @@ class Store:
         return _Transaction(self._conn)
 
     def close(self) -> None:
-        """Close the connection (committed rows are on disk already)."""
-        self._conn.close()
+        """Checkpoint the log into the file, leave WAL mode, and close.
+
+        Committed rows are on disk already; this only removes the ``-wal`` and ``-shm`` files.
+        While another process reads the file (e.g. ``sweep-report`` during the run) SQLite
+        cannot leave WAL mode: the file then stays in WAL mode, which is just as safe.
+        """
+        try:
+            self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+            self._conn.execute("PRAGMA journal_mode = DELETE")
+        except sqlite3.OperationalError:  # busy: another connection has the file open
+            pass
+        finally:
+            self._conn.close()
 
     def __enter__(self) -> Store:
         return self
