@@ -110,12 +110,12 @@ class Summary:
         head = "interrupted" if self.interrupted else "incomplete" if self.lost else "done"
         tail = ""
         if self.reclaimed:
-            tail += (f"; {self.reclaimed} points an earlier release had stored as failed "
-                     "after a fault of its workers or scheduler were computed again")
+            tail += (f"; {_points(self.reclaimed)} that an earlier release had stored as "
+                     "failed after a fault of its workers or scheduler computed again")
         if self.lost:
             reason, count = Counter(self.faults).most_common(1)[0]
             more = f"; {self.lost - count} for other reasons" if count < self.lost else ""
-            tail += (f"; {self.lost} points lost to faults of the workers, scheduler or "
+            tail += (f"; {_points(self.lost)} lost to faults of the workers, scheduler or "
                      f"connections, not stored ({count}: {reason}{more}): run the same "
                      "command again to compute them")
         missing = self.planned - self.stored - self.lost
@@ -126,6 +126,11 @@ class Summary:
                      "failed, timed out or not verified")
         return (f"sweep {head}: {parts} in {self.elapsed_s:.1f} s; {self.resumed} of "
                 f"{self.planned} points were already stored{tail}")
+
+
+def _points(n: int) -> str:
+    """``1 point``, ``3 points``."""
+    return f"{n} point{'' if n == 1 else 's'}"
 
 
 def verdict_text(verdicts: Mapping[str, int]) -> str:
