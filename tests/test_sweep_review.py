@@ -44,11 +44,14 @@ def sweep_args(db: Path, *extra: str, grid: list[str] = GRID,
 
 @pytest.fixture(scope="module")
 def verified(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
-    """The 2 x 2 grid swept with verification by the command; its database and stderr."""
+    """The 2 x 2 grid swept with verification by the command; its database and stderr.
+
+    A point not verified makes the command exit 1, as ``optgait solve`` does for it.
+    """
     db = tmp_path_factory.mktemp("review") / "verified.sqlite"
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        assert main(sweep_args(db)) == 0
+        assert main(sweep_args(db)) == 1
     return db, err.getvalue()
 
 

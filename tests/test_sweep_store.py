@@ -30,8 +30,11 @@ def test_rows_round_trip_in_wal_mode(tmp_path: Path, coarse) -> None:
         store.write({"point": 0, "params": {"gait.D": 0.0}, "status": "failed",
                      "error": "boom", "objective": math.nan})
         assert store.done() == {0, 1}
-    conn = sqlite3.connect(db)
-    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        conn = sqlite3.connect(db)  # WAL while the sweep writes ...
+        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        conn.close()
+    conn = sqlite3.connect(db)  # ... and one plain file once closed
+    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "delete"
     conn.close()
     rows = read_rows(db)
     assert [r["point"] for r in rows] == [0, 1]

@@ -372,15 +372,15 @@ class LocalPool:
             while pending or any(w.task is not None for w in pool):
                 for i, worker in enumerate(pool):
                     if worker.ready and worker.task is None and pending:
-                        task = pending.popleft()
+                        given = pending.popleft()
                         try:
-                            worker.conn.send(task)
+                            worker.conn.send(given)
                         except OSError:  # died while idle: its point never started
-                            pending.appendleft(task)
+                            pending.appendleft(given)
                             worker.stop(kill=True)
                             pool[i] = _Worker(options, self.method, pool)
                             continue
-                        worker.task, worker.started = task, time.monotonic()
+                        worker.task, worker.started = given, time.monotonic()
                 waiting = [w for w in pool if w.task is not None or not w.ready]
                 busy = [w for w in waiting if w.task is not None]
                 wait = None
