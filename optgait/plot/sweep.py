@@ -29,7 +29,7 @@ INFEASIBLE_COLOUR = "tab:red"
 
 LABELS = {
     "objective": "objective",
-    "iterations": "Ipopt iterations",
+    "iterations": "solver iterations",
     "solve_s": "solve time [s]",
     "build_s": "build time [s]",
     "point_s": "point time [s]",
