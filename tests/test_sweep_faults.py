@@ -157,4 +157,9 @@ def test_a_killed_local_worker_process_loses_only_its_point(tmp_path: Path) -> N
     faults = table(db, "SELECT point, error FROM faults")
     assert len(faults) == 1 and faults[0][0] not in before
     assert f"worker process {workers[0].pid} died (killed by SIGKILL)" in faults[0][1]
+    report = subprocess.run([sys.executable, "-m", "optgait.cli", "sweep-report", str(db),
+                             "--no-figures"], capture_output=True, text=True, timeout=60,
+                            check=False)
+    assert report.returncode == 0, report.stderr
+    assert f"1 of {TOTAL} planned points have no row, 1 of them lost to faults" in report.stdout
     rerun_computes_exactly_the_missing_points(db, before)

@@ -124,7 +124,7 @@ def _sweep(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from optgait.sweep.api import load_results, verdict_text
     from optgait.sweep.errors import SweepError
-    from optgait.sweep.store import VERDICTS, check_writable
+    from optgait.sweep.store import VERDICTS, check_writable, read_faults, read_meta
 
     frame = load_results(args.db)
     params: list[str] = list(frame.attrs["parameters"])
@@ -161,6 +161,12 @@ def _report(args: argparse.Namespace) -> int:
         parts[0] += " (" + verdict_text({v: int(verdicts.get(v, 0)) for v in VERDICTS}) + ")"
     print(f"{args.db}: {len(frame)} points ({', '.join(parts)}); "
           f"{int(frame['feasible'].sum())} feasible")
+    planned = int(read_meta(args.db).get("points_planned", len(frame)))
+    if planned > len(frame):
+        lost = {f["point"] for f in read_faults(args.db)} - set(frame["point"])
+        why = f", {len(lost)} of them lost to faults of workers or scheduler" if lost else ""
+        print(f"  {planned - len(frame)} of {planned} planned points have no row{why}: "
+              "the same optgait sweep command computes them")
     for path in written:
         print(f"  wrote {path}")
     return 0

@@ -388,3 +388,17 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
     for row in rows:
         row["params"] = json.loads(row["params"])
     return rows
+
+
+def read_faults(path: str | Path) -> list[dict[str, Any]]:
+    """Every logged fault (``point``, ``error``, ``worker``, ``at``), oldest first.
+
+    A database of a release before the ``faults`` table reads as none.
+    """
+    with _read_only(path) as conn:
+        try:
+            cursor = conn.execute("SELECT point, error, worker, at FROM faults ORDER BY id")
+        except sqlite3.OperationalError:  # no such table
+            return []
+        return [dict(zip(("point", "error", "worker", "at"), values, strict=True))
+                for values in cursor]
