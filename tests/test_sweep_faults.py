@@ -93,31 +93,45 @@ def rerun_computes_exactly_the_missing_points(db: Path, before: set[int]) -> Non
         == [db.name]  # checkpointed and closed: no -wal, no -shm
 
 
+def start(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
+    """``python -m dask ARGS`` in its own session (its process group is what gets killed)."""
+    return subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True, cwd=ROOT,
+                            env=None if env is None else {**os.environ, **env})
+
+
+def scheduler(port: int, env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
+    return start("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                 env=env)
+
+
+def worker(address: str) -> subprocess.Popen[bytes]:
+    return start("worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
+                 "--no-dashboard")
+
+
+def kill(processes: list[subprocess.Popen[bytes]]) -> None:
+    for process in processes:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+
+
 def test_killed_dask_scheduler_and_workers_lose_points_that_a_rerun_computes(
         tmp_path: Path) -> None:
     pytest.importorskip("distributed")
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL,
-             "start_new_session": True, "cwd": ROOT}
-    cluster = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host",
-                                 "127.0.0.1", "--port", str(port), "--no-dashboard"], **quiet)]
-    cluster += [subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--host",
-                                  "127.0.0.1", "--nthreads", "1", "--no-nanny",
-                                  "--no-dashboard"], **quiet) for _ in range(2)]
+    cluster = [scheduler(port), worker(address), worker(address)]
     db = tmp_path / "sweep.sqlite"
     try:
         proc = subprocess.Popen(command(db, "--scheduler", address), stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         wait_for_rows(proc, db, 3)
-        for member in cluster:  # the workers and the scheduler, all at once
-            os.killpg(member.pid, signal.SIGKILL)
+        kill(cluster)  # the workers and the scheduler
         _, err = proc.communicate(timeout=60)
     finally:
-        for member in cluster:
-            if member.poll() is None:
-                os.killpg(member.pid, signal.SIGKILL)
-            member.wait()
+        kill(cluster)
     assert proc.returncode == 3, err
     assert "Traceback" not in err and "sweep incomplete" in err, err
     before = stored(db)
@@ -138,6 +152,35 @@ def test_killed_dask_scheduler_and_workers_lose_points_that_a_rerun_computes(
                                          "gait.D": first["gait.D"]}))
     assert first["objective"] == pytest.approx(outcome.result.objective, rel=1e-6)
     rerun_computes_exactly_the_missing_points(db, before)
+
+
+def test_dask_workers_killed_under_a_live_scheduler_lose_their_points(tmp_path: Path) -> None:
+    # With every worker gone Dask waits for new ones (the sweep goes on when they come); a
+    # scheduler told to give up after 1 s without workers fails the tasks (NoWorkerError).
+    pytest.importorskip("distributed")
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    cluster = [scheduler(port, {"DASK_DISTRIBUTED__SCHEDULER__NO_WORKERS_TIMEOUT": "1s"})]
+    workers = [worker(address)]
+    db = tmp_path / "sweep.sqlite"
+    try:
+        proc = subprocess.Popen(command(db, "--scheduler", address), stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        wait_for_rows(proc, db, 3)
+        kill(workers)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 3, err
+        before = stored(db)
+        lost = LOST.search(err)
+        assert lost is not None and int(lost.group(1)) == TOTAL - len(before), err
+        assert "NoWorkerError" in err
+    finally:
+        kill(cluster + workers)
+    frame = load_results(db)  # the rows are results; the lost points have none
+    assert (frame["status"] == "solved").all() and frame["error"].isna().all()
+    faults = table(db, "SELECT point, error FROM faults")
+    assert {p for p, _ in faults} == set(range(TOTAL)) - before
+    assert all("NoWorkerError" in error for _, error in faults)
 
 
 def test_a_killed_local_worker_process_loses_only_its_point(tmp_path: Path) -> None:

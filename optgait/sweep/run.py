@@ -530,7 +530,7 @@ def run_dask(tasks: Sequence[Task], options: Options,
             try:
                 row = future.result()
             except Exception as exc:  # evaluate() returns the point's own failures as rows
-                text = (str(exc).strip().splitlines() or [""])[0].replace(future.key, "task")
+                text = (str(exc).strip().splitlines() or [""])[0].replace(future.key, "<point>")
                 row = fault_row(futures[future], f"Dask {type(exc).__name__}: {text}")
             yield row
     finally:
