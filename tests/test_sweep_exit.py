@@ -13,8 +13,6 @@ from pathlib import Path
 import pytest
 
 from optgait.cli import main
-from optgait.pipeline import run
-from optgait.problem import load_problem
 from optgait.sweep import load_results, sweep
 from optgait.sweep.codes import ExitCode
 from optgait.sweep.store import Identity, Store
@@ -53,18 +51,24 @@ def test_exit_0_all_feasible_1_some_not_and_the_rerun_says_the_same(tmp_path: Pa
     good = tmp_path / "good.sqlite"
     assert main(sweep_args(good, "gait.D=0,0.01")) == 0
     assert "sweep done: 2 solved" in capsys.readouterr().err
-    # max_iter 2 stops Ipopt early: that point's own failure, a stored row, exit 1 as solve.
+    # max_iter 2 stops the solver early; takeoff 1.7 s with a 0.4 s landing exceeds the 2 s
+    # step. The points' own failures are stored rows, and the code is 1, as solve's.
     bad = tmp_path / "bad.sqlite"
-    assert main(sweep_args(bad, "solver.max_iter=2,300")) == 1
+    grid = ("solver.max_iter=2,300", "gait.takeoff=0.5,1.7")
+    assert main(sweep_args(bad, *grid)) == 1
     err = capsys.readouterr().err
-    assert "1 solved, 0 infeasible, 1 failed" in err
-    assert "1 of the 2 points are infeasible, failed, timed out or not verified" in err
-    assert list(load_results(bad)["status"]) == ["failed", "solved"]
-    assert main(sweep_args(bad, "solver.max_iter=2,300")) == 1  # resumed: nothing run
-    assert "2 of 2 points were already stored" in capsys.readouterr().err
+    assert "1 solved, 0 infeasible, 3 failed" in err
+    assert "3 of the 4 points are infeasible, failed, timed out or not verified" in err
+    assert list(load_results(bad)["status"]) == ["failed", "failed", "solved", "failed"]
+    assert main(sweep_args(bad, *grid)) == 1  # resumed: nothing run, the same answer
+    assert "4 of 4 points were already stored" in capsys.readouterr().err
     assert main(sweep_args(good, "gait.D=0,0.01")) == 0  # resumed, nothing run, still 0
-    problem = load_problem(PROBLEM, {**COARSE, "solver.max_iter": 2})
-    assert run(problem).status == "failed"  # the oracle: solve says the same of that point
+    # The oracle: solve says the same of the solver's failure, and refuses the bad takeoff.
+    assert main(["solve", str(PROBLEM), "--set", "discretisation.dt=0.1", "--set",
+                 "solver.max_iter=2", "--no-verify", "--no-figures", "--quiet", "--out",
+                 str(tmp_path / "solve")]) == 1
+    assert main(["solve", str(PROBLEM), "--set", "gait.takeoff=1.7", "--out",
+                 str(tmp_path / "solve2")]) == 2
 
 
 def test_a_finished_sweep_leaves_one_file(tmp_path: Path) -> None:

@@ -108,8 +108,10 @@ def test_timeouts_by_ipopt_and_by_the_hard_limit(tmp_path: Path) -> None:
     # the worker is killed at 2 s; a fresh worker takes the next point. At mu = 0.01 the walk
     # is infeasible and Ipopt would iterate for about 5 s on the 100 ms grid: its own limit
     # stops it.
+    # Ipopt named: the subject is the sweep's two limits, not the default backend's speed.
     frame = sweep(PROBLEM, {"discretisation.dt": [0.001, 0.1]},
-                  overrides={"constraints.friction.mu": 0.01}, db=tmp_path / "t.sqlite",
+                  overrides={"constraints.friction.mu": 0.01, "solver.name": "ipopt"},
+                  db=tmp_path / "t.sqlite",
                   workers=1, verify=False, point_timeout=0.5, timeout_grace=1.5)
     assert list(frame["status"]) == ["timeout", "timeout"]
     assert "hard limit of 2 s" in frame.loc[0, "error"]

@@ -137,13 +137,25 @@ def worker_name() -> str:
 def evaluate(task: Task, options: Options, workspace: Workspace) -> dict[str, Any]:
     """Solve, check and (optionally) verify one point; every outcome becomes a row.
 
-    Never raises for a point's own failure: an exception while building, solving or verifying
-    is recorded in the row's ``error`` with status ``failed``.
+    Never raises for a point's own failure: an exception while building, solving, checking,
+    verifying or describing the result is recorded in the row's ``error`` with status
+    ``failed``. So whatever ends a point without a row is its infrastructure's fault.
     """
+    start = time.perf_counter()
+    try:
+        return _evaluate(task, options, workspace, start)
+    except Exception as exc:  # a point's failure is data, never the sweep's end
+        return {"point": task.index, "params": dict(task.values), "worker": worker_name(),
+                "status": "failed", "error": f"{type(exc).__name__}: {exc}",
+                "point_s": time.perf_counter() - start}
+
+
+def _evaluate(task: Task, options: Options, workspace: Workspace,
+              start: float) -> dict[str, Any]:
+    """The body of :func:`evaluate`: build, solve, check, verify, describe."""
     from optgait.nlp.build import guess_from_solution
     from optgait.pipeline import run
 
-    start = time.perf_counter()
     row: dict[str, Any] = {"point": task.index, "params": dict(task.values),
                            "worker": worker_name()}
     try:
