@@ -206,3 +206,41 @@ def test_a_killed_local_worker_process_loses_only_its_point(tmp_path: Path) -> N
     assert report.returncode == 0, report.stderr
     assert f"1 of {TOTAL} planned points have no row, 1 of them lost to faults" in report.stdout
     rerun_computes_exactly_the_missing_points(db, before)
+
+
+def test_the_python_api_warns_of_lost_points_and_resumes_them(tmp_path: Path) -> None:
+    import threading
+
+    from optgait.sweep import sweep
+    from optgait.sweep.errors import SweepFaultWarning
+    from optgait.sweep.run import StartMethod
+
+    db = tmp_path / "api.sqlite"
+    grid = {"gait.step_length": [0.1, 0.2, 0.3, 0.4], "gait.D": [0.0, 0.03]}
+    killed: list[int] = []
+
+    def kill_a_busy_worker() -> None:  # as the out-of-memory killer would
+        deadline = time.monotonic() + 60
+        while len(stored(db)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        for child in psutil.Process().children():
+            if "optgait.sweep.worker" in " ".join(child.cmdline()):
+                child.send_signal(signal.SIGKILL)
+                killed.append(child.pid)
+                return
+
+    killer = threading.Thread(target=kill_a_busy_worker)
+    killer.start()
+    with pytest.warns(SweepFaultWarning, match="1 point lost to faults"):
+        frame = sweep(PROBLEM, grid, overrides={"discretisation.dt": 0.1}, db=db, workers=1,
+                      verify=False, start_method=StartMethod.SUBPROCESS)
+    killer.join()
+    assert len(killed) == 1
+    assert frame.attrs["lost_to_faults"] == 1 and len(frame) == 7
+    assert (frame["status"] == "solved").all()
+    again = sweep(PROBLEM, grid, overrides={"discretisation.dt": 0.1}, db=db, workers=1,
+                  verify=False, start_method=StartMethod.SUBPROCESS)
+    assert again.attrs["lost_to_faults"] == 0 and list(again["point"]) == list(range(8))
+    finished = dict(zip(again["point"], again["finished_at"], strict=True))
+    assert [p for p in range(8) if finished[p] > frame["finished_at"].max()] \
+        == sorted(set(range(8)) - set(frame["point"]))  # only the lost point was computed

@@ -375,7 +375,7 @@ def sweep(problem_or_path: GaitProblem | str | Path,
         raise KeyboardInterrupt
     frame.attrs["lost_to_faults"] = summary.lost
     if summary.lost:
-        warnings.warn(f"{summary.lost} points lost to faults of the workers, scheduler or "
+        warnings.warn(f"{_points(summary.lost)} lost to faults of the workers, scheduler or "
                       f"connections ({summary.faults[0]}); they have no row: run the same "
                       "sweep again (same db) to compute them", SweepFaultWarning, stacklevel=2)
     return frame
