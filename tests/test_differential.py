@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from conftest import PROBLEM_DIR
 
+from optgait.nlp import banded
 from optgait.nlp.build import build_nlp
 from optgait.nlp.solve import solve
 from optgait.problem import load_problem
@@ -71,3 +72,23 @@ def test_both_backends_reach_the_same_optimum(name: str, change: dict[str, Any])
     com_b = layout.stage_matrix(banded.w)[layout.stage["com"]]
     com_i = layout.stage_matrix(ipopt.w)[layout.stage["com"]]
     np.testing.assert_allclose(com_b, com_i, atol=1e-4)
+
+
+IPOPT_OBJECTIVE_2MS = 0.303403204619783
+"""Ipopt's (MUMPS) objective on the seed 002 walk at 2 ms, ``solver.tol = 1e-9``: 165
+iterations, 503 s on the 2 shared cores (2026-12-21), too slow to recompute in the suite."""
+
+
+@pytest.mark.slow
+def test_seed002_at_2ms_through_the_augmented_factorisation() -> None:
+    """The fine-grid path (jerk rows kept apart, banded LDL^T of the augmented matrix)."""
+    problem = load_problem(PROBLEM_DIR / "seed002_biped14_walk.toml",
+                           {"discretisation.dt": 0.002, "solver.tol": 1e-9,
+                            "solver.name": "banded"})
+    nlp = build_nlp(problem)
+    inst = banded._instance(nlp, banded._form(nlp), nlp.w0, None)
+    assert inst.problem.stiff.shape[0] == 2  # the augmented form, not the folded one
+    res = solve(nlp)
+    assert res.success, res.return_status
+    assert res.coarse_iterations > 0  # started from the 20 ms solution
+    assert res.objective == pytest.approx(IPOPT_OBJECTIVE_2MS, rel=1e-6)
