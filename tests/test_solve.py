@@ -333,7 +333,8 @@ def test_report_content_and_json(bundled: dict[str, Solved]) -> None:
     outcome = bundled["seed001_human_like"].outcome
     report = outcome.report()
     assert report["status"] == "solved"
-    assert report["solver"]["name"] == "ipopt"
+    assert report["solver"]["name"] == "banded"  # the default, auto, takes it
+    assert report["solver"]["requested"] == "auto" and report["solver"]["fallback"] is None
     assert report["solver"]["iterations"] == outcome.result.iterations
     assert isinstance(report["solver"]["iterations"], int) and report["solver"]["iterations"] > 0
     assert report["solver"]["return_status"] == outcome.result.return_status
