@@ -5,14 +5,18 @@ A sub-package adds a command by listing its module in ``COMMAND_MODULES``; the m
 arguments returning the exit code).  Heavy imports belong inside the handler, so that
 ``optgait --help`` stays fast.
 
-Exit codes: 0 success, 1 the gait is infeasible or the solve failed (the report is still
-written), the whole-body verification finds it "not verified", or the pre-step check finds
-the step unstable, 2 bad input (one line on stderr, no traceback, nothing written).
+Exit codes (``EXIT_CODES``, also in ``optgait --help``): 0 success, 1 the gait is infeasible
+or the solve failed (the report is still written), the whole-body verification finds it "not
+verified", or the pre-step check finds the step unstable, 2 bad input (one line on stderr, no
+traceback, nothing written).  A solved gait whose verification did not run (no
+``robot.model``, ``--no-verify``) exits 0; the summary and ``report.json``'s
+``verification.reason`` say why it was not verified.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
 import math
 import os
@@ -22,6 +26,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
+from optgait import __version__
 from optgait.errors import OptgaitError, ProblemError
 
 if TYPE_CHECKING:
@@ -33,13 +38,34 @@ BUNDLED = Path(__file__).resolve().parent.parent / "problems"
 COMMAND_MODULES: tuple[str, ...] = ("optgait.sweep.command", "optgait.wholebody.urdf_command",
                                      "optgait.wholebody.verify_command")
 
+EXIT_CODES = """\
+exit codes of optgait solve:
+  0  solved, and verified by the whole-body model when the verification ran; a solve
+     without a robot.model or with --no-verify is not verified and still exits 0 (the
+     summary and report.json's verification.reason say why)
+  1  infeasible or failed (the report is still written), or the whole-body
+     verification ran and says "not verified"
+  2  bad input: one line on stderr, nothing written
+  130  interrupted (Ctrl-C): nothing written"""
+"""What each exit code of ``optgait solve`` means (the epilog of ``optgait solve --help``)."""
+
+EXIT_CODES_ALL = """\
+exit codes: 0 success; 1 a negative answer (infeasible, failed, not verified, unstable; the
+results are still written); 2 bad input (one line on stderr, nothing written); 130
+interrupted.  `optgait solve --help` details them."""
+
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="optgait", description="Gait trajectory optimisation "
-                                     "with CasADi and Ipopt.")
+                                     "with CasADi and Ipopt.", epilog=EXIT_CODES_ALL,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"optgait {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    solve = sub.add_parser("solve", help="solve a problem file and write its results")
+    solve = sub.add_parser("solve", help="solve a problem file and write its results",
+                           description="Solve a problem file and write its results.",
+                           epilog=EXIT_CODES,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     solve.add_argument("problem", help="problem file (TOML)")
     solve.add_argument("--set", dest="overrides", action="append", default=[],
                        metavar="KEY=VALUE",
@@ -57,7 +83,8 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--quiet", action="store_true", help="print nothing on success")
 
     pre = sub.add_parser("precheck", help="judge one step before it starts: the hip inside "
-                         "the stability circle over a LIP step (seed 000)")
+                         "the stability circle over a LIP step (seed 000)",
+                         epilog="exit codes: 0 stable, 1 unstable, 2 bad input")
     pre.add_argument("problem", help="problem file (TOML): the robot, gravity and step timing")
     pre.add_argument("--hip-height", type=float, required=True, metavar="H",
                      help="hip height above the stance foot at step start [m]")
@@ -155,6 +182,8 @@ def _solve(args: argparse.Namespace) -> int:
         warm = guess_from_solution(problem, _warm_solution(args.warm_start))
     outcome = _interruptible(lambda: run(problem, warm=warm, verify=not args.no_verify,
                                          model=model))
+    if args.no_verify and problem.robot.model.value != "none":
+        outcome = dataclasses.replace(outcome, not_verified_because="skipped (--no-verify)")
     write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures)
     verified = outcome.verification is None or outcome.verification.ok
     code = 0 if outcome.status == "solved" and verified else 1

@@ -82,6 +82,50 @@ def probe_folder(folder: Path) -> None:
     os.rmdir(tempfile.mkdtemp(prefix=".optgait-probe.", dir=folder))
 
 
+def _umask() -> int:
+    """The process's umask (reading it means setting it: set it straight back)."""
+    umask = os.umask(0o077)
+    os.umask(umask)
+    return umask
+
+
+def atomic_file(target: str | Path, text: str) -> Path:
+    """Write ``text`` to the file ``target`` atomically, as an ordinary file.
+
+    The text goes to a hidden temporary sibling that replaces ``target`` when complete. Its
+    mode is that of any file the process creates (0666 less the umask, 0644 usually), not
+    the 0600 of :func:`tempfile.mkstemp`, so it matches the other outputs.
+
+    Raises:
+        OutputError: ``target`` is a directory, its folder does not exist, or any OSError
+            while writing (one line; ``target`` is left as it was).
+
+    """
+    path = Path(target)
+    if path.is_dir():
+        raise OutputError(f"{path}: is a directory; a file name is expected")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError(f"{path}: the folder {folder} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write in {folder} ({_reason(exc)})") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            os.fchmod(handle.fileno(), 0o666 & ~_umask())  # mkstemp's 0600 is for secrets
+            handle.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise OutputError(f"{path}: cannot write it ({_reason(exc)}); nothing was "
+                          "written") from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
 @contextlib.contextmanager
 def atomic_directory(target: str | Path, overwrite: bool) -> Iterator[Path]:
     """Yield a temporary directory that becomes ``target`` when the block succeeds.
@@ -111,10 +155,8 @@ def atomic_directory(target: str | Path, overwrite: bool) -> Iterator[Path]:
                                     dir=target.parent))
     except OSError as exc:
         raise OutputError(f"{target}: cannot create it ({_reason(exc)})") from None
-    umask = os.umask(0)
-    os.umask(umask)
     try:
-        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; results are not
         yield tmp
         inside = _is_cwd(target)
         backup = None

@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from optgait import __version__
-from optgait.check import CheckReport, check
+from optgait.check import TOLERANCE, CheckReport, check
+from optgait.fmt import number
 from optgait.io import atomic_directory, write_json
 from optgait.nlp.build import Nlp, build_nlp
 from optgait.nlp.solve import SolverCache, SolverResult, solve
@@ -38,6 +39,8 @@ class Outcome:
     check: CheckReport
     verification: Verification | None = None
     """The whole-body verdict (``run(..., verify=True)`` on a solved gait with a model)."""
+    not_verified_because: str = ""
+    """Why no whole-body verification ran (set by :func:`run`; empty when it ran)."""
 
     @property
     def status(self) -> str:
@@ -98,8 +101,21 @@ class Outcome:
             "problem": problem,
             "version": __version__,
             "glossary": GLOSSARY,
-        } | ({"verification": integral_counts(self.verification.to_dict())}
-             if self.verification else {})
+            "verification": self.verification_section(),
+        }
+
+    def verification_section(self) -> dict[str, Any]:
+        """``report.json``'s ``verification``: whether it ran and, if not, why not."""
+        if self.verification is None:
+            return {"ran": False, "reason": self.unverified_reason()}
+        return {"ran": True, **integral_counts(self.verification.to_dict())}
+
+    def unverified_reason(self) -> str:
+        """Why the gait was not verified ("" when the verification ran)."""
+        if self.verification is not None:
+            return ""
+        return (self.not_verified_because
+                or _why_not_verified(self.problem, self.status, True) or "not run")
 
     def summary(self) -> str:
         """A short human summary for the terminal."""
@@ -112,19 +128,27 @@ class Outcome:
             f"{res.solve_s:.2f} s",
             f"  objective {res.objective:.6g}",
             f"  margins   (to the physical limits, before safety margins) ZMP "
-            f"{1e3 * chk.zmp_min_margin:.1f} mm, stability circle "
-            f"{1e3 * chk.stability_min_margin:.1f} mm, friction usage "
-            f"{100 * chk.friction_max_usage:.0f} %",
+            f"{number(1e3 * chk.zmp_min_margin, 1, least=0.0, tol=1e3 * TOLERANCE)} mm, "
+            f"stability circle "
+            f"{number(1e3 * chk.stability_min_margin, 1, least=0.0, tol=1e3 * TOLERANCE)} mm,"
+            f" friction usage "
+            f"{number(100 * chk.friction_max_usage, 0, most=100.0, tol=100 * TOLERANCE)} %",
         ]
         lines += [f"  violated  {describe(fc)}" for fc in chk.violated()]
         if self.verification is not None:
             lines.append(self.verification.summary())
+        else:
+            lines.append(f"  whole body not verified, verification not run: "
+                         f"{self.unverified_reason()}")
         return "\n".join(lines)
 
 
 GLOSSARY: dict[str, str] = {
     "verified": "the whole-body verdict: true (verified), false (not verified; exit code 1) "
                 "or null (not run: no robot.model, --no-verify, or the gait was not solved)",
+    "verification.ran": "whether the whole-body verification ran; when false, "
+                        "verification.reason says why (no robot.model, --no-verify, the gait "
+                        "was not solved) and the exit code is that of the solve alone",
     "violations.<family>.slack": "distance inside the constraint as the NLP poses it, "
                                  "safety margins included, in that family's unit; negative "
                                  "means violated by that much ('margin' is the same number, "
@@ -194,7 +218,21 @@ def run(problem: GaitProblem, cache: SolverCache | None = None,
 
         outcome = dataclasses.replace(outcome, verification=verify_gait(problem, solution,
                                                                           model))
+    else:
+        outcome = dataclasses.replace(outcome, not_verified_because=_why_not_verified(
+            problem, outcome.status, verify))
     return outcome
+
+
+def _why_not_verified(problem: GaitProblem, status: str, verify: bool) -> str:
+    """Why :func:`run` does not verify the gait, or "" when it does."""
+    if problem.robot.model.value == "none":
+        return "no whole-body model named (robot.model = 'none')"
+    if not verify:
+        return "not requested (run(..., verify=False))"
+    if status != "solved":
+        return f"the gait was not solved ({status})"
+    return ""
 
 
 def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False,
@@ -215,7 +253,7 @@ def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False
         if outcome.verification is not None:
             from optgait.wholebody.verify import save_verification
 
-            report["verification"] = integral_counts(save_verification(outcome.verification,
-                                                                       tmp, figures))
+            report["verification"] = {"ran": True, **integral_counts(
+                save_verification(outcome.verification, tmp, figures))}
         write_json(tmp / "report.json", report)
     return out_dir

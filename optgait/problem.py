@@ -474,7 +474,10 @@ def sole_polygon(foot: Foot, side: Side) -> list[tuple[float, float]]:
 
 
 def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> GaitProblem:
-    """Load and validate a problem file, applying ``--set`` style dotted overrides."""
+    """Load and validate a problem file, applying ``--set`` style dotted overrides.
+
+    An empty file (no key at all: zero bytes, or only comments and whitespace) is refused.
+    """
     path = Path(path)
     source = str(path)
     try:
@@ -487,6 +490,9 @@ def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> G
         raw = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
         raise ProblemError(source, "", f"not valid TOML ({exc})") from None
+    if not raw:  # a truncated or unsaved file, not a request for the default problem
+        raise ProblemError(source, "", "empty problem file (no key: zero bytes or only "
+                           "comments and whitespace); was it saved? Set at least one field")
     for key, value in (overrides or {}).items():
         _set_path(raw, key, value, "--set")
     _resolve_urdf_path(raw, path.parent)

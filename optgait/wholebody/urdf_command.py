@@ -7,10 +7,7 @@ joint is added (``pin.buildModelFromXML(text, pin.JointModelFreeFlyer())``).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
-from pathlib import Path
 from typing import Any
 
 SEED_NAMES = ("seed000_wap2", "seed001_biped12", "seed002_biped14")
@@ -32,7 +29,7 @@ def register(subparsers: Any) -> None:
 
 def _export(args: argparse.Namespace) -> int:
     from optgait.errors import ProblemError
-    from optgait.io import check_writable
+    from optgait.io import atomic_file, check_writable
     from optgait.problem import RobotModel, load_problem, parse_override
     from optgait.wholebody.models import SEED_MODELS, model_for
 
@@ -51,31 +48,6 @@ def _export(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(wb.urdf)
         return 0
-    _write_atomically(Path(args.out), wb.urdf)
+    atomic_file(args.out, wb.urdf)
     print(f"{wb.name}: {wb.model.nv - 6} joints, {wb.mass:.3f} kg -> {args.out}")
     return 0
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    from optgait.errors import OutputError
-
-    if path.is_dir():
-        raise OutputError(f"{path}: is a directory; --out names a file")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise OutputError(f"{path}: the folder {folder} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write in {folder} ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise OutputError(f"{path}: cannot write it ({exc.strerror}); nothing was "
-                          "written") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

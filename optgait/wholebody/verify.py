@@ -45,6 +45,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from optgait.fmt import number
 from optgait.geometry import distance_inside, halfplanes, support_vertices
 from optgait.problem import GaitProblem
 from optgait.solution import Solution
@@ -150,17 +151,21 @@ class Verification:
 
     def summary(self) -> str:
         """A few lines for the terminal."""
-        c = self.checks
+        c, tol = self.checks, self.tolerances
+        # Each number as its limit needs: 100.4 %, not 100 %, for a usage above the limit.
+        margin = number(1e3 * c["zmp_margin_min_m"], 1, least=1e3 * tol.zmp_margin_m)
+        usage = number(100 * c["friction_usage_max"], 0, most=100 * tol.friction_usage)
+        force = number(c["sole_normal_force_min_N"], 1, least=-tol.sole_normal_force_N)
+        ratio = number(100 * c["torque_limit_ratio_max"], 0, most=100 * tol.torque_limit_ratio)
+        residual = number(c["ik_residual_max_m"], 2, "g", most=tol.ik_residual_m)
         lines = [
             f"  whole body {self.verdict} with {self.model.name} ({len(self.t)} samples, "
             f"{sum(self.timing.values()):.2f} s)",
-            f"  ZMP       whole body {1e3 * c['zmp_distance_max_m']:.1f} mm from the plan at "
-            f"most, margin {1e3 * c['zmp_margin_min_m']:.1f} mm; friction usage "
-            f"{100 * c['friction_usage_max']:.0f} %; sole force min "
-            f"{c['sole_normal_force_min_N']:.1f} N",
-            f"  joints    torque max {c['torque_max_Nm']:.1f} N m "
-            f"({100 * c['torque_limit_ratio_max']:.0f} % of its limit), IK residual "
-            f"{c['ik_residual_max_m']:.2g} m",
+            f"  ZMP       whole body {number(1e3 * c['zmp_distance_max_m'], 1)} mm from the "
+            f"plan at most, margin {margin} mm; friction usage {usage} %; sole force min "
+            f"{force} N",
+            f"  joints    torque max {number(c['torque_max_Nm'], 1)} N m ({ratio} % of its "
+            f"limit), IK residual {residual} m",
         ]
         lines += [f"  not met   {reason}" for reason in self.reasons]
         return "\n".join(lines)
@@ -452,14 +457,15 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
     k = int(np.argmax(dist))
     checks["zmp_distance_max_m"] = float(dist[k]) if loaded.any() else float("nan")
     if tol.zmp_distance_m is not None and dist[k] > tol.zmp_distance_m:
-        reasons.append(f"whole-body ZMP {1e3 * dist[k]:.1f} mm from the planned ZMP (limit "
+        reasons.append(f"whole-body ZMP {number(1e3 * dist[k], 1, most=1e3 * tol.zmp_distance_m)}"
+                       f" mm from the planned ZMP (limit "
                        f"{1e3 * tol.zmp_distance_m:.1f} mm) at {at(k)}")
     margin = np.where(loaded, support_margin(solution, np.nan_to_num(forces.zmp)), np.inf)
     k = int(np.argmin(margin))
     checks["zmp_margin_min_m"] = float(margin[k]) if loaded.any() else float("nan")
     if margin[k] < tol.zmp_margin_m:
-        reasons.append(f"whole-body ZMP {1e3 * -margin[k]:.1f} mm outside the support polygon "
-                       f"at {at(k)}")
+        outside = number(-1e3 * margin[k], 1, most=-1e3 * tol.zmp_margin_m)
+        reasons.append(f"whole-body ZMP {outside} mm outside the support polygon at {at(k)}")
     # friction and sole-point forces of the loaded feet
     usage = np.zeros(len(t))
     sole_min = np.full(len(t), np.inf)
@@ -474,8 +480,8 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
     k = int(np.argmax(usage))
     checks["friction_usage_max"] = float(usage[k])
     if usage[k] > tol.friction_usage:
-        reasons.append(f"friction usage {usage[k]:.3g} > {tol.friction_usage:g} at "
-                       f"{at(k)}")
+        shown = number(float(usage[k]), 3, "g", most=tol.friction_usage)
+        reasons.append(f"friction usage {shown} > {tol.friction_usage:g} at {at(k)}")
     k = int(np.argmin(sole_min))
     checks["sole_normal_force_min_N"] = float(sole_min[k])
     if sole_min[k] < -tol.sole_normal_force_N:
@@ -507,7 +513,8 @@ def _checks(model: WholeBodyModel, solution: Solution, ik: IkResult, tau: Array,
         if ratio[k, j] > tol.torque_limit_ratio:
             name = np.array(joint_names)[limited][j]
             reasons.append(f"joint {name} needs {joints[k, np.flatnonzero(limited)[j]]:.3g} N m,"
-                           f" {ratio[k, j]:.2f} x its limit, at t = {t[k]:.3f} s")
+                           f" {number(float(ratio[k, j]), 2, most=tol.torque_limit_ratio)} x "
+                           f"its limit, at t = {t[k]:.3f} s")
     else:
         checks["torque_limit_ratio_max"] = 0.0
     checks["base_wrench_residual"] = float(np.abs(tau[:, :6]).max())

@@ -117,8 +117,8 @@ def run_verify(args: argparse.Namespace) -> int:
                     shutil.copytree(item, tmp / item.name)
             else:
                 shutil.copy2(item, tmp / item.name)
-        report["verification"] = integral_counts(save_verification(
-            verification, tmp, figures=not args.no_figures))
+        report["verification"] = {"ran": True, **integral_counts(save_verification(
+            verification, tmp, figures=not args.no_figures))}
         report["verified"] = bool(verification.ok)
         write_json(tmp / "report.json", report)
     if not args.quiet or not verification.ok:
