@@ -1,10 +1,17 @@
-"""Every notebook in notebooks/ runs top to bottom without an error (and is committed clean)."""
+"""Every notebook in notebooks/ runs top to bottom without an error (and is committed clean).
+
+Each notebook is executed once per session (:func:`executed`); the tests of what a notebook
+computes read its results from that run.
+"""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -14,6 +21,41 @@ nbclient = pytest.importorskip("nbclient")
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 CELL_TIMEOUT = 120  # [s] per cell
+SWEEP = "03_parameter_sweep.ipynb"
+PROBES = {SWEEP: (
+    'import json\n'
+    'json.dump({"rows": rows[["gait.step_length", "gait.D", "status", "return_status"]]'
+    '.to_dict("records"), "coarse": COARSE}, open("probe.json", "w"))')}
+"""A cell appended to a notebook's copy: what it computed, as JSON, for the tests to read."""
+
+STATUSES = {"solved", "infeasible", "failed"}
+"""What notebook 03 may call a point: the solver's and the check's answer, never a time."""
+
+
+def _execute(path: Path, work: Path) -> tuple[Any, Path]:
+    """Run a copy of ``path`` (its folder copied to ``work``); the notebook and ``work``."""
+    shutil.copytree(path.parent, work)
+    nb = nbformat.read(work / path.name, as_version=4)
+    if path.name in PROBES:
+        nb.cells.append(nbformat.v4.new_code_cell(PROBES[path.name]))
+    client = nbclient.NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
+                                     resources={"metadata": {"path": str(work)}},
+                                     allow_errors=False)
+    client.execute(env={**os.environ, "MPLBACKEND": "Agg"}, cwd=str(work))
+    return nb, work
+
+
+@pytest.fixture(scope="session")
+def executed(tmp_path_factory: pytest.TempPathFactory) -> Callable[[Path], tuple[Any, Path]]:
+    """``executed(path)``: the notebook run once per session, and its working folder."""
+    done: dict[Path, tuple[Any, Path]] = {}
+
+    def get(path: Path) -> tuple[Any, Path]:
+        if path not in done:
+            done[path] = _execute(path, tmp_path_factory.mktemp(path.stem) / "notebooks")
+        return done[path]
+
+    return get
 
 
 def test_there_are_notebooks() -> None:
@@ -30,17 +72,27 @@ def test_outputs_are_cleared(path: Path) -> None:
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    work = tmp_path / "notebooks"
-    shutil.copytree(path.parent, work)
-    copy = work / path.name
-    nb = nbformat.read(copy, as_version=4)
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.chdir(work)
-    client = nbclient.NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
-                                     resources={"metadata": {"path": str(work)}},
-                                     allow_errors=False)
-    client.execute(env={**os.environ, "MPLBACKEND": "Agg"})
+def test_notebook_runs(path: Path, executed: Callable[[Path], tuple[Any, Path]]) -> None:
+    nb, _ = executed(path)
     errors = [out for cell in nb.cells if cell.cell_type == "code"
               for out in cell.get("outputs", []) if out.get("output_type") == "error"]
     assert not errors, errors
+
+
+def test_sweep_notebook_classifies_by_solver_status(
+        executed: Callable[[Path], tuple[Any, Path]]) -> None:
+    _, work = executed(ROOT / "notebooks" / SWEEP)
+    probe = json.loads((work / "probe.json").read_text(encoding="utf-8"))
+    rows = {(r["gait.step_length"], r["gait.D"]): r for r in probe["rows"]}
+    assert {r["status"] for r in rows.values()} <= STATUSES
+    assert "solver.max_iter" in probe["coarse"]  # an iteration budget, not a time limit
+    for row in rows.values():  # each status follows from Ipopt's return status
+        infeasible = row["return_status"] == "Infeasible_Problem_Detected"
+        assert (row["status"] == "infeasible") == infeasible, row
+        if row["status"] == "solved":
+            assert row["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    # Known points of the 100 ms seed 001 walk: a short flat step is feasible; bobbing by
+    # 6 cm is not, which Ipopt proves in 53 and 57 of its 100 iterations.
+    assert rows[(0.3, 0.0)]["status"] == "solved"
+    assert rows[(0.3, 0.06)]["status"] == "infeasible"
+    assert rows[(0.5, 0.06)]["status"] == "infeasible"
