@@ -141,3 +141,40 @@ def test_subprocess_missing_file(tmp_path: Path) -> None:
     assert len(lines) == 1, result.stderr
     assert lines[0].startswith("optgait: error: missing.toml")
     assert list(tmp_path.iterdir()) == []  # not even out/
+
+
+EMPTY_FILES = {"zero-bytes": "", "whitespace": " \n\t\n", "comments": "# name = \"walk\"\n\n#\n"}
+"""Problem files without a single key: truncated or unsaved, not a request for defaults."""
+
+
+def _empty_file_args(command: str, problem: Path, tmp_path: Path) -> tuple[list[str], Path]:
+    """The command line of ``command`` on ``problem``, and the output it would write."""
+    out = tmp_path / "results" / "out"
+    args = {"solve": ["solve", str(problem), "--out", str(out)],
+            "precheck": ["precheck", str(problem), "--hip-height", "0.5", "--hip-x", "-0.1"],
+            "export-urdf": ["export-urdf", str(problem), "--out", str(out)],
+            "sweep": ["sweep", str(problem), "--grid", "gait.D=0:0.02:2", "--db", str(out),
+                      "--workers", "1"]}[command]
+    return args, out
+
+
+@pytest.mark.parametrize("content", sorted(EMPTY_FILES))
+@pytest.mark.parametrize("command", ["solve", "precheck", "export-urdf", "sweep"])
+def test_empty_problem_file_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                         command: str, content: str) -> None:
+    problem = tmp_path / "walk.toml"
+    problem.write_text(EMPTY_FILES[content], encoding="utf-8")
+    args, out = _empty_file_args(command, problem, tmp_path)
+    line = _check_one_line_error(capsys, main(args))
+    assert line.startswith(f"optgait: error: {problem}: empty problem file"), line
+    assert not out.parent.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.toml"]
+
+
+def test_a_file_with_one_key_is_not_empty(tmp_path: Path) -> None:
+    """The other side of the test above: one key is a problem, every other value defaulted."""
+    from optgait.problem import load_problem
+
+    path = tmp_path / "walk.toml"
+    path.write_text("# a comment\nname = \"walk\"\n", encoding="utf-8")
+    assert load_problem(path).name == "walk"
