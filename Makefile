@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-talos lint bench clean
+.PHONY: demo test test-talos lint bench figures lab clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -36,6 +36,17 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/compare_planners.py
 	if test -f benchmarks/scaling.py; then $(BIN)/python benchmarks/scaling.py; fi
 	$(BIN)/python benchmarks/report.py
+
+# The README's images (docs/images/*.png) from real solves and a sweep (about a minute).
+figures: $(STAMP)
+	$(BIN)/python docs/make_figures.py
+
+# JupyterLab (the `lab` extra, from PyPI) installed only when missing, then notebooks/ in it.
+# LAB_ARGS passes options, e.g. make lab LAB_ARGS='--no-browser --port 8890'.
+LAB_ARGS ?=
+lab: $(STAMP)
+	$(BIN)/python -c 'import jupyterlab' 2>/dev/null || $(BIN)/python -m pip install --quiet -e '.[dev,lab]'
+	$(BIN)/jupyter lab --notebook-dir=notebooks $(LAB_ARGS)
 
 clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache

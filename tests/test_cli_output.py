@@ -305,7 +305,9 @@ def test_report_verified_is_null_without_verification() -> None:
     problem = load_problem(str(SEED001), {"discretisation.dt": 0.1})
     outcome = optgait.pipeline.run(problem, verify=False)
     report = outcome.report()
-    assert report["verified"] is None and "verification" not in report
+    assert report["verified"] is None
+    assert report["verification"] == {"ran": False,
+                                      "reason": "not requested (run(..., verify=False))"}
 
 
 # --------------------------------------------------------------------------------------
