@@ -5,12 +5,12 @@ A sub-package adds a command by listing its module in ``COMMAND_MODULES``; the m
 arguments returning the exit code).  Heavy imports belong inside the handler, so that
 ``optgait --help`` stays fast.
 
-Exit codes (``EXIT_CODES``, also in ``optgait --help``): 0 success, 1 the gait is infeasible
-or the solve failed (the report is still written), the whole-body verification finds it "not
-verified", or the pre-step check finds the step unstable, 2 bad input (one line on stderr, no
-traceback, nothing written).  A solved gait whose verification did not run (no
-``robot.model``, ``--no-verify``) exits 0; the summary and ``report.json``'s
-``verification.reason`` say why it was not verified.
+Exit codes (``EXIT_CODES``, also in ``optgait solve --help``): 0 success, 1 the gait is
+infeasible or the solve failed (the report is still written), the whole-body verification
+finds it "not verified", or the pre-step check finds the step unstable, 2 bad input (one line
+on stderr, no traceback, nothing written), 130 interrupted.  A solved gait whose
+verification did not run (no ``robot.model``, ``--no-verify``) exits 0; the summary and
+``report.json``'s ``verification.reason`` say why it was not verified.
 """
 
 from __future__ import annotations
