@@ -176,11 +176,9 @@ def test_friction_just_over_its_limit_reads_over(written: Written) -> None:
     verified = written.outcome
     assert verified.verification is not None
     usage = verified.verification.checks["friction_usage_max"]
-    limit = float(f"{usage:.3g}")  # the 3-digit rounding of the value itself...
-    if limit >= usage:
-        limit = float(f"{usage - 5e-4:.3g}")
-    limit = max(limit, usage - 4e-4)  # ...or just below it: "0.188 > 0.188" was possible
-    assert limit < usage
+    # The limit: the value rounded down to as few digits as possible (at 3, the value
+    # printed to 3 digits, as before, read "0.187 > 0.187"); at most 6, which :g prints.
+    limit = next(r for r in (float(f"{usage:.{k}g}") for k in range(3, 7)) if r < usage)
     again = verify(verified.problem, verified.solution,
                    verified.verification.model, Tolerances(friction_usage=limit))
     match = next(re.search(r"friction usage (\S+) > (\S+) at", r) for r in again.reasons
