@@ -15,10 +15,11 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/optgait solve problems/seed001_human_like.toml --out out/seed001_human_like --force
 
+# pytest-xdist spreads the tests over one process per core (-n auto).
 test: $(STAMP)
-	$(BIN)/ruff check optgait tests benchmarks
+	$(BIN)/ruff check optgait tests benchmarks docs
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
 # Talos (example-robot-data: a 131 MB download, 414 MB installed) is an optional extra, installed here only.
 test-talos: $(STAMP)
