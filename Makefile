@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/verify.py --out benchmarks/results/verify.json
 	$(BIN)/python benchmarks/sweep.py
 	$(BIN)/python benchmarks/compare_planners.py
+	$(BIN)/python benchmarks/end_to_end.py
 	if test -f benchmarks/scaling.py; then $(BIN)/python benchmarks/scaling.py; fi
 	$(BIN)/python benchmarks/report.py
 
