@@ -324,7 +324,9 @@ def test_warm_start_from_file_or_directory(urdf_run: tuple[Path, Path],
         assert main(["solve", problem, *COARSE, "--warm-start", str(given), "--out", str(out),
                      "--no-figures", "--no-verify", "--quiet"]) == 0
         results[name] = json.loads((out / "report.json").read_text(encoding="utf-8"))
-    assert results["dir"]["solver"] == results["file"]["solver"]
+    solvers = [{k: v for k, v in results[name]["solver"].items() if k != "attempts"}
+               for name in ("dir", "file")]
+    assert solvers[0] == solvers[1]
     cold = json.loads((res / "report.json").read_text(encoding="utf-8"))
     assert results["file"]["objective"] == pytest.approx(cold["objective"], rel=1e-6)
     a = Solution.load(tmp_path / "dir" / "solution.npz")

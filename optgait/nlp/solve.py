@@ -5,8 +5,9 @@ applies, since it is much faster on every bundled problem, and hands the problem
 (:mod:`optgait.nlp.ipopt`), the trusted general path, whenever the banded result is in doubt:
 
 - the problem is outside the banded form (no prescribed CoM height): Ipopt from the guess;
-- the banded solve fails, raises, or returns a non-finite iterate: Ipopt, warm-started from
-  the banded iterate where that is finite;
+- the banded solve fails, raises, or returns a non-finite iterate: Ipopt from the problem's
+  own guess, so that its verdict is the one Ipopt alone gives (started from a failed banded
+  iterate, Ipopt ran into its iteration limit on a walk it proves infeasible from the guess);
 - the banded solve reports ``infeasible``: Ipopt from the problem's own guess confirms it (or
   finds a solution, which is then the result);
 - the caller's ``accept`` test rejects a banded success (the pipeline passes the independent
@@ -89,8 +90,7 @@ def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None,
     if first.infeasible and finite:
         return _fallback(nlp, cache, first, "banded reported the problem infeasible; "
                                             "Ipopt was asked to confirm", w0)
-    return _fallback(nlp, cache, first, f"banded ended with {first.return_status}",
-                     first.w if finite else w0)
+    return _fallback(nlp, cache, first, f"banded ended with {first.return_status}", w0)
 
 
 def _fallback(nlp: Nlp, cache: SolverCache, first: SolverResult, why: str,
