@@ -9,6 +9,8 @@ tests/browser/check_animation.py) renders the page itself; here the page is deco
 from __future__ import annotations
 
 import base64
+import fcntl
+import os
 import re
 import shutil
 import xml.etree.ElementTree as ET
@@ -34,11 +36,21 @@ GIF_BOUND = 2 * 1024 * 1024
 
 @pytest.fixture(scope="session")
 def animated(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``optgait solve seed002 --animate`` on the coarse grid: a verified, animated dir."""
-    out = tmp_path_factory.mktemp("animate") / "seed002"
-    code = main(["solve", SEED002, *COARSE, "--out", str(out), "--no-figures", "--animate",
-                 "--quiet"])
-    assert code == 0
+    """``optgait solve seed002 --animate`` on the coarse grid: a verified, animated dir.
+
+    Made once per run: pytest-xdist's workers share it through their common temporary
+    folder, the first one writing it under a lock (the GIF alone takes seconds).
+    """
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the workers' common folder
+    out = base / "animated_seed002"
+    with open(base / "animated_seed002.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (out / "animation.gif").is_file():
+            code = main(["solve", SEED002, *COARSE, "--out", str(out), "--no-figures",
+                         "--animate", "--quiet", "--force"])
+            assert code == 0
     return out
 
 
