@@ -187,6 +187,15 @@ def test_animate_command_rewrites_from_the_directory_alone(
     assert not [p for p in copy.iterdir() if p.name.startswith(".")]  # no temporary left
 
 
+def test_verify_drops_the_replay_of_the_old_verification(animated: Path,
+                                                         tmp_path: Path) -> None:
+    copy = tmp_path / "copy"
+    shutil.copytree(animated, copy)
+    assert main(["verify", str(copy), "--no-figures", "--quiet"]) == 0
+    assert (copy / "wholebody.npz").is_file()
+    assert not (copy / "animation.html").exists() and not (copy / "animation.gif").exists()
+
+
 def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
     out, err = capsys.readouterr()
     assert out == "" and "Traceback" not in err

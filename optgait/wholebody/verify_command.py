@@ -107,7 +107,9 @@ def run_verify(args: argparse.Namespace) -> int:
     verification = verify(problem, solution, model)
     with atomic_directory(directory, overwrite=True) as tmp:
         for item in directory.iterdir():
-            if item.name in (WHOLEBODY_NPZ, f"{model.name}.urdf"):
+            # The replay of the old verification goes with it (optgait animate DIR remakes it).
+            if item.name in (WHOLEBODY_NPZ, f"{model.name}.urdf", "animation.html",
+                             "animation.gif"):
                 continue
             if item.is_dir():
                 if item.name == "figures":
