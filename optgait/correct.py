@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -284,6 +285,17 @@ def _iteration(index: int, used: Array, wanted: Array, chk: CheckReport,
         verify_s=float(sum(ver.timing.values())))
 
 
+def _acceptance(nlp: Nlp, problem: GaitProblem) -> Callable[[SolverResult], str | None]:
+    """``solve``'s test of a banded success (``auto``): the independent check's violations."""
+
+    def accept(result: SolverResult) -> str | None:
+        violated = check(from_result(nlp, result), problem).violated()
+        return "; ".join(f"{fc.name} violated by {fc.violation:.3g} {fc.unit}"
+                         for fc in violated) or None
+
+    return accept
+
+
 def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCache | None,
             model: WholeBodyModel) -> Corrected:
     """Verify the solved, uncorrected plan ``solution`` of ``nlp`` and correct it.
@@ -315,7 +327,7 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
         used = mixer.next(used, wanted)
         fixed = corrected_nlp(nlp, used)
         start = time.perf_counter()
-        result = solve(fixed, cache, w0=plans[-1][1].w)
+        result = solve(fixed, cache, w0=plans[-1][1].w, accept=_acceptance(fixed, problem))
         solve_s = time.perf_counter() - start
         solution = dataclasses.replace(from_result(fixed, result),
                                        zmp_correction=used[:, :2].copy())
