@@ -82,9 +82,11 @@ iterations, 503 s on the 2 shared cores (2026-12-21), too slow to recompute in t
 @pytest.mark.slow
 def test_seed002_at_2ms_through_the_augmented_factorisation() -> None:
     """The fine-grid path (jerk rows kept apart, banded LDL^T of the augmented matrix)."""
+    # the stored objective predates the swing-reach family (active on this walk)
     problem = load_problem(PROBLEM_DIR / "seed002_biped14_walk.toml",
                            {"discretisation.dt": 0.002, "solver.tol": 1e-9,
-                            "solver.name": "banded"})
+                            "solver.name": "banded",
+                            "constraints.swing_reach.enabled": False})
     nlp = build_nlp(problem)
     inst = banded._instance(nlp, banded._form(nlp), nlp.w0, None)
     assert inst.problem.stiff.shape[0] == 2  # the augmented form, not the folded one
