@@ -89,6 +89,8 @@ class Iteration:
     reason."""
     objective: float
     """The solve's objective (of the corrected NLP)."""
+    solver: str
+    """The backend that solved it (``auto`` may hand a banded result to Ipopt)."""
     solver_status: str
     solver_iterations: int
     solve_s: float
@@ -280,16 +282,26 @@ def _iteration(index: int, used: Array, wanted: Array, chk: CheckReport,
         zmp_margin_min_m=float(ver.checks["zmp_margin_min_m"]),
         planned_zmp_margin_min_m=float(chk.zmp_min_margin), verdict=ver.verdict,
         reasons=tuple(ver.reasons), violated=tuple(ver.violated), objective=result.objective,
-        solver_status=result.return_status,
+        solver=result.solver, solver_status=result.return_status,
         solver_iterations=result.iterations, solve_s=solve_s,
         verify_s=float(sum(ver.timing.values())))
 
 
-def _acceptance(nlp: Nlp, problem: GaitProblem) -> Callable[[SolverResult], str | None]:
+def _corrected_solution(nlp: Nlp, result: SolverResult, correction: Array) -> Solution:
+    """The solution of the corrected ``nlp``, with the ZMP part of ``correction``.
+
+    Its hip corrections are in the parameters that ``from_result`` reads.
+    """
+    return dataclasses.replace(from_result(nlp, result),
+                               zmp_correction=correction[:, :2].copy())
+
+
+def _acceptance(nlp: Nlp, problem: GaitProblem,
+                correction: Array) -> Callable[[SolverResult], str | None]:
     """``solve``'s test of a banded success (``auto``): the independent check's violations."""
 
     def accept(result: SolverResult) -> str | None:
-        violated = check(from_result(nlp, result), problem).violated()
+        violated = check(_corrected_solution(nlp, result, correction), problem).violated()
         return "; ".join(f"{fc.name} violated by {fc.violation:.3g} {fc.unit}"
                          for fc in violated) or None
 
@@ -327,10 +339,10 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
         used = mixer.next(used, wanted)
         fixed = corrected_nlp(nlp, used)
         start = time.perf_counter()
-        result = solve(fixed, cache, w0=plans[-1][1].w, accept=_acceptance(fixed, problem))
+        result = solve(fixed, cache, w0=plans[-1][1].w,
+                       accept=_acceptance(fixed, problem, used))
         solve_s = time.perf_counter() - start
-        solution = dataclasses.replace(from_result(fixed, result),
-                                       zmp_correction=used[:, :2].copy())
+        solution = _corrected_solution(fixed, result, used)
         chk = check(solution, problem)
         if not (result.success and chk.ok):
             families = [fc.name for fc in chk.violated()]

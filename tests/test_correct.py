@@ -274,3 +274,13 @@ def test_bad_loop_settings_are_refused_with_the_field(key: str, value: object,
     with pytest.raises(ProblemError) as info:
         coarse_problem(SEED002, {key: value})
     assert key in str(info.value) and allowed in str(info.value)
+
+
+def test_auto_keeps_the_banded_backend_through_the_loop() -> None:
+    """With ``auto`` every re-solve's banded success is checked against the corrected
+    polygons (zmp + zmp_correction): none is handed to Ipopt for the correction itself."""
+    problem = coarse_problem(SEED002, {"solver.name": "auto"})
+    outcome = run(problem, verify=True)
+    assert outcome.correction is not None and outcome.correction.converged
+    assert outcome.result.solver == "banded" and outcome.result.fallback is None
+    assert {it.solver for it in outcome.correction.iterations} == {"banded"}
