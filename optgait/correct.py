@@ -139,16 +139,14 @@ class Correction:
 
     def summary(self) -> str:
         """A few lines for the terminal: one per iteration, then the outcome."""
-        lines = [f"  correction {self.stopped}"]
+        lines = [f"  correction {self.stopped}",
+                 "    re-solve: change ZMP, hips | whole-body ZMP margin | verdict | "
+                 "iterations, solve + verify"]
         for it in self.iterations:
-            lines.append(f"    {it.index}: correction ZMP {1e3 * it.correction_max_m:5.1f} mm, "
-                         f"hips {1e3 * it.hip_correction_max_m:5.1f} mm; change ZMP "
-                         f"{1e3 * it.zmp_change_m:6.2f} mm, hips {1e3 * it.hip_change_m:6.2f} "
-                         f"mm; whole-body ZMP margin "
-                         f"{1e3 * it.zmp_margin_min_m:5.1f} mm (planned "
-                         f"{1e3 * it.planned_zmp_margin_min_m:.1f}), {it.verdict} "
-                         f"({it.solver_iterations} solver iterations, solve "
-                         f"{it.solve_s:.2f} s, verify {it.verify_s:.2f} s)")
+            lines.append(f"    {it.index:2d}: {1e3 * it.zmp_change_m:6.2f}, "
+                         f"{1e3 * it.hip_change_m:6.2f} mm | {1e3 * it.zmp_margin_min_m:6.1f} mm | "
+                         f"{it.verdict} | {it.solver_iterations}, {it.solve_s:.2f} + "
+                         f"{it.verify_s:.2f} s")
         if self.iterations[self.chosen].reasons:
             lines.append(f"  still violated (the plan of re-solve {self.chosen}, after "
                          f"{self.resolves} re-solves): "
@@ -357,13 +355,13 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
                                      solve_s))
         converged = iterations[-1].change_m < settings.correction_tol
     if converged:
-        stopped = (f"converged after {len(iterations) - 1} re-solves: the whole-body ZMP is "
-                   f"{1e3 * iterations[-1].zmp_change_m:.2f} mm, the model's hips "
+        stopped = (f"converged after {len(iterations) - 1} re-solves: whole-body ZMP "
+                   f"{1e3 * iterations[-1].zmp_change_m:.2f} mm, hips "
                    f"{1e3 * iterations[-1].hip_change_m:.2f} mm from the plan at most "
                    f"(tolerance {1e3 * settings.correction_tol:.2f} mm)")
     elif not stopped:
-        stopped = (f"not converged after {len(iterations) - 1} re-solves: the whole-body ZMP "
-                   f"is {1e3 * iterations[-1].zmp_change_m:.2f} mm, the model's hips "
+        stopped = (f"not converged after {len(iterations) - 1} re-solves: whole-body ZMP "
+                   f"{1e3 * iterations[-1].zmp_change_m:.2f} mm, hips "
                    f"{1e3 * iterations[-1].hip_change_m:.2f} mm from the plan at most "
                    f"(tolerance {1e3 * settings.correction_tol:.2f} mm)")
         if settings.correction_iterations == 0:
