@@ -310,8 +310,8 @@ def test_every_drawn_line_has_a_legend_entry(solution: Solution,
         labels = _legend_labels(fig)
         for ax in fig.axes:
             for artist in [*ax.lines, *ax.collections, *ax.patches]:
-                if artist.get_gid() == "zero":
-                    continue  # the 0 N axis mark of the sole forces
+                if artist.get_gid() in ("zero", wb.GUIDE_GID):
+                    continue  # axis marks: the 0 N line, the front views' ground and slots
                 label = str(artist.get_label()).lstrip("_")
                 assert label in labels, f"{name}: {type(artist).__name__} {label!r} " \
                     f"not among the legend entries {sorted(labels)}"

@@ -13,28 +13,28 @@ from typing import Literal
 import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Annulus, Circle, Polygon
 from numpy.typing import NDArray
 
 from optgait import geometry
+from optgait.plot.canvas import LEGEND_FONT, grid, inches, new_figure, save
+from optgait.plot.style import (
+    COM_COLOUR,
+    EXIT_COLOUR,
+    LEFT_COLOUR,
+    LEFT_SHADE,
+    REF_COLOUR,
+    RIGHT_COLOUR,
+    RIGHT_SHADE,
+    SUPPORT_COLOUR,
+    ZMP_COLOUR,
+)
+from optgait.plot.support import SupportTrack, support_track
 from optgait.solution import Solution
 
 Array = NDArray[np.float64]
-
-DPI = 150
-"""Resolution of the saved PNG files [dots per inch]."""
-
-LEFT_COLOUR = "tab:blue"
-RIGHT_COLOUR = "tab:red"
-LEFT_SHADE = "#dbe8f6"
-RIGHT_SHADE = "#f8dcdc"
-SUPPORT_COLOUR = "0.55"
-COM_COLOUR = "tab:green"
-ZMP_COLOUR = "black"
-REF_COLOUR = "tab:orange"
 
 SOLE_GID = "sole"
 """Prefix of the ``gid`` of every drawn sole outline ("sole-left", "sole-right")."""
@@ -46,6 +46,10 @@ BAND_LABEL = "allowed band, r_min to r_max"
 """Legend label of the shaded annulus of the stability-circle figure."""
 TOUCHDOWN_OWN = "touchdown of this foot"
 TOUCHDOWN_OTHER = "touchdown of the other foot"
+SUPPORT_LABEL = "support polygon: min to max"
+"""Legend label of the band of the support polygon's extent in the time series."""
+EXIT_LABEL = "ZMP outside the support"
+"""Legend label of the markers at the nodes where a ZMP lies outside the support polygon."""
 
 
 def footholds(contact: NDArray[np.bool_], ankle: Array) -> list[tuple[int, int]]:
@@ -58,18 +62,14 @@ def footholds(contact: NDArray[np.bool_], ankle: Array) -> list[tuple[int, int]]
     :mod:`optgait.schedule`, but two footholds of one foot could in principle touch without
     a swing node between them.
     """
-    flags = np.asarray(contact, dtype=bool).ravel()
     xy = np.asarray(ankle, dtype=float)[:, :2]
     runs: list[tuple[int, int]] = []
-    start: int | None = None
-    for i, on in enumerate(flags):
-        if start is not None and (not on or np.any(np.abs(xy[i] - xy[start]) > _SAME_POINT)):
-            runs.append((start, i))
-            start = None
-        if on and start is None:
-            start = i
-    if start is not None:
-        runs.append((start, len(flags)))
+    for start, stop in _runs(np.asarray(contact, dtype=bool).ravel()):
+        while start < stop:
+            moved = np.any(np.abs(xy[start:stop] - xy[start]) > _SAME_POINT, axis=1)
+            split = start + int(np.argmax(moved)) if moved.any() else stop
+            runs.append((start, split))
+            start = split
     return runs
 
 
@@ -82,38 +82,99 @@ def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
 
 def _sole_outline(ankle: Array, sole: Array) -> Array:
     """Sole polygon in world coordinates: ankle xy plus the sole vertices [m]."""
-    return np.asarray(ankle, dtype=float)[:2] + np.asarray(sole, dtype=float)
+    return np.asarray(ankle, dtype=float)[:2] + np.asarray(sole, dtype=float)[:, :2]
 
 
-def _double_support_polygons(sol: Solution) -> list[Array]:
+def double_support_polygons(contact_left: NDArray[np.bool_], contact_right: NDArray[np.bool_],
+                            ankle_left: Array, ankle_right: Array, sole_left: Array,
+                            sole_right: Array) -> list[Array]:
     """Support polygon of every distinct double-support phase (both feet in contact)."""
-    both = np.asarray(sol.contact_left, bool) & np.asarray(sol.contact_right, bool)
+    both = np.asarray(contact_left, bool) & np.asarray(contact_right, bool)
     polygons: list[Array] = []
     seen: set[tuple[float, ...]] = set()
     for start, _ in _runs(both):
-        key = tuple(np.round(np.concatenate([sol.ankle_left[start, :2],
-                                             sol.ankle_right[start, :2]]), 6))
+        key = tuple(np.round(np.concatenate([ankle_left[start, :2],
+                                             ankle_right[start, :2]]), 6))
         if key in seen:
             continue
         seen.add(key)
         polygons.append(geometry.support_vertices(
-            [sol.ankle_left[start], sol.ankle_right[start]], [sol.sole_left, sol.sole_right]))
+            [ankle_left[start], ankle_right[start]],
+            [np.asarray(sole_left)[:, :2], np.asarray(sole_right)[:, :2]]))
     return polygons
 
 
-def _new_figure(width: float, height: float) -> Figure:
-    """Create a constrained-layout figure with an Agg canvas attached."""
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+def draw_ground_support(ax: Axes, contact_left: NDArray[np.bool_],
+                        contact_right: NDArray[np.bool_], ankle_left: Array,
+                        ankle_right: Array, sole_left: Array, sole_right: Array,
+                        double_support: bool = True) -> None:
+    """Draw the soles of every foothold and (optionally) the double-support polygons.
+
+    Sole outlines carry ``gid`` "sole-left" / "sole-right", one patch per foothold, in the
+    feet's colours; double-support polygons are grey. Shared by the footprints figure and
+    the whole-body ZMP and stick figures, so the ground reads the same in all of them.
+    """
+    polygons = double_support_polygons(contact_left, contact_right, ankle_left, ankle_right,
+                                       sole_left, sole_right) if double_support else []
+    for k, poly in enumerate(polygons):
+        if len(poly) >= 3:
+            ax.add_patch(Polygon(poly, closed=True, facecolor=SUPPORT_COLOUR, alpha=0.15,
+                                 edgecolor=SUPPORT_COLOUR, linewidth=0.6, zorder=1,
+                                 label="double-support polygon" if k == 0
+                                 else "_double-support polygon"))
+    for side, colour, ankle, contact, sole in (
+            ("left", LEFT_COLOUR, ankle_left, contact_left, sole_left),
+            ("right", RIGHT_COLOUR, ankle_right, contact_right, sole_right)):
+        for k, (start, _) in enumerate(footholds(contact, ankle)):
+            ax.add_patch(Polygon(_sole_outline(ankle[start], sole), closed=True,
+                                 facecolor=colour, alpha=0.25, edgecolor=colour,
+                                 linewidth=1.2, zorder=2, gid=f"{SOLE_GID}-{side}",
+                                 label=f"{side} sole" if k == 0 else f"_{side} sole"))
 
 
-def _save(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` as a PNG (parents created) and return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, format="png")
-    return path
+def mark_exits(ax: Axes, x: Array, y: Array, outside: NDArray[np.bool_],
+               label: str = EXIT_LABEL) -> int:
+    """Mark the nodes ``outside`` the support at (``x``, ``y``); return how many there are.
+
+    Nothing is drawn when there are none, so the legend never names a marker that is not
+    in the picture.
+    """
+    count = int(np.count_nonzero(outside))
+    if count:
+        ax.plot(np.asarray(x)[outside], np.asarray(y)[outside], linestyle="none", marker="X",
+                markersize=5, markerfacecolor=EXIT_COLOUR, markeredgecolor="black",
+                markeredgewidth=0.4, zorder=6, label=label)
+    return count
+
+
+def exits_note(count: int, t: Array, outside: NDArray[np.bool_]) -> str:
+    """A few words on the nodes outside the support, for a title."""
+    if not count:
+        return "ZMP inside the support throughout"
+    first = float(np.asarray(t)[np.argmax(outside)])
+    return f"ZMP outside the support at {count} nodes, first t = {first:.2f} s"
+
+
+def solution_support(sol: Solution) -> SupportTrack:
+    """The support polygon of every node of ``sol``."""
+    return support_track(sol.contact_left, sol.contact_right, sol.ankle_left,
+                         sol.ankle_right, sol.sole_left, sol.sole_right)
+
+
+def bottom_legend(fig: Figure, handles: list[Artist], labels: list[str], ncol: int) -> None:
+    """One legend centred under the panels, in the figure's bottom margin."""
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=inches(fig, 0.5 *
+               float(fig.get_size_inches()[0]), 0.05), ncol=ncol, frameon=False,
+               fontsize=LEGEND_FONT)
+
+
+def figure_entries(fig: Figure) -> tuple[list[Artist], list[str]]:
+    """Every labelled artist of every panel, each label once, in the order first drawn."""
+    entries: dict[str, Artist] = {}
+    for ax in fig.axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    return list(entries.values()), list(entries)
 
 
 # --------------------------------------------------------------------------------------
@@ -124,7 +185,8 @@ def _save(fig: Figure, path: Path) -> Path:
 def footprints_figure(sol: Solution) -> Figure:
     """Top view of the walk: soles, double-support polygons, ZMP and CoM ground paths.
 
-    Sole outlines carry ``gid`` "sole-left" / "sole-right", one patch per foothold.
+    Sole outlines carry ``gid`` "sole-left" / "sole-right", one patch per foothold. Nodes
+    where the ZMP lies outside the support polygon of the moment are marked.
     """
     corners = [sol.zmp, sol.zmp_ref, sol.com[:, :2]]
     for ankle, contact, sole in ((sol.ankle_left, sol.contact_left, sol.sole_left),
@@ -134,46 +196,36 @@ def footprints_figure(sol: Solution) -> Figure:
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     span = np.ptp(pts, axis=0) if len(pts) else np.ones(2)
     width = 10.0
-    height = float(np.clip(width * (span[1] + 0.1) / (span[0] + 0.1) + 1.6, 3.6, 8.0))
-    fig = _new_figure(width, height)
-    ax = fig.add_subplot()
+    height = float(np.clip((width - 1.0) * (span[1] + 0.1) / (span[0] + 0.1) + 1.6, 3.6, 8.0))
+    fig = new_figure(width, height)
+    ax = fig.add_subplot(grid(fig, 1, 1, bottom=1.0, top=0.35, left=0.8)[0])
 
-    for k, poly in enumerate(_double_support_polygons(sol)):
-        if len(poly) >= 3:
-            ax.add_patch(Polygon(poly, closed=True, facecolor=SUPPORT_COLOUR, alpha=0.15,
-                                 edgecolor=SUPPORT_COLOUR, linewidth=0.6, zorder=1,
-                                 label="double-support polygon" if k == 0
-                                 else "_double-support polygon"))
-
-    for side, colour, ankle, contact, sole in (
-            ("left", LEFT_COLOUR, sol.ankle_left, sol.contact_left, sol.sole_left),
-            ("right", RIGHT_COLOUR, sol.ankle_right, sol.contact_right, sol.sole_right)):
-        for k, (start, _) in enumerate(footholds(contact, ankle)):
-            ax.add_patch(Polygon(_sole_outline(ankle[start], sole), closed=True,
-                                 facecolor=colour, alpha=0.25, edgecolor=colour,
-                                 linewidth=1.4, zorder=2, gid=f"{SOLE_GID}-{side}",
-                                 label=f"{side} sole" if k == 0 else f"_{side} sole"))
-
+    draw_ground_support(ax, sol.contact_left, sol.contact_right, sol.ankle_left,
+                        sol.ankle_right, sol.sole_left, sol.sole_right)
     ax.plot(sol.com[:, 0], sol.com[:, 1], color=COM_COLOUR, linewidth=1.4, zorder=3,
             label="CoM ground path")
     ax.plot(sol.zmp_ref[:, 0], sol.zmp_ref[:, 1], color=REF_COLOUR, linestyle="--",
             linewidth=1.2, zorder=4, label="ZMP reference")
     ax.plot(sol.zmp[:, 0], sol.zmp[:, 1], color=ZMP_COLOUR, linewidth=1.0, zorder=5,
             label="ZMP")
+    outside = solution_support(sol).outside(sol.zmp)
+    count = mark_exits(ax, sol.zmp[:, 0], sol.zmp[:, 1], outside)
 
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
     ax.set_xlabel("x (forward) [m]")
     ax.set_ylabel("y (left) [m]")
-    ax.set_title("Footprints, support polygons, ZMP and CoM (top view)")
+    ax.set_title(f"Footprints, support polygons, ZMP and CoM (top view); "
+                 f"{exits_note(count, sol.t, outside)}", fontsize="medium")
     ax.grid(True, linewidth=0.4, alpha=0.5)
-    fig.legend(loc="outside lower center", ncol=6, frameon=False)
+    handles, labels = ax.get_legend_handles_labels()
+    bottom_legend(fig, handles, labels, ncol=4)
     return fig
 
 
 def plot_footprints(sol: Solution, path: Path) -> Path:
     """Write the footprints figure (:func:`footprints_figure`) to ``path``; return ``path``."""
-    return _save(footprints_figure(sol), path)
+    return save(footprints_figure(sol), path)
 
 
 # --------------------------------------------------------------------------------------
@@ -201,17 +253,38 @@ def _shade_single_support(ax: Axes, sol: Solution, label: bool) -> None:
                        linewidth=0, label=name if label and k == 0 else f"_{name}")
 
 
+def shade_support_bounds(ax: Axes, t: Array, track: SupportTrack, axis: int,
+                         label: bool) -> None:
+    """Shade the extent of the support polygon of the moment along ``axis`` (0: x, 1: y)."""
+    lower, upper = track.lower[:, axis], track.upper[:, axis]
+    ax.fill_between(t, lower, upper, where=np.isfinite(lower), facecolor=SUPPORT_COLOUR,
+                    alpha=0.22, edgecolor=SUPPORT_COLOUR, linewidth=0.6, zorder=1,
+                    label=SUPPORT_LABEL if label else f"_{SUPPORT_LABEL}")
+
+
 def time_series_figure(sol: Solution) -> Figure:
-    """CoM, ZMP and ZMP reference against time: x, y and CoM z on three shared axes."""
-    fig = _new_figure(10.0, 7.5)
-    axes = fig.subplots(3, 1, sharex=True)
+    """CoM, ZMP and ZMP reference against time: x, y and CoM z on three shared axes.
+
+    The x and y panels shade the support polygon's extent along that axis at each node
+    (its smallest to largest vertex coordinate), so a ZMP leaving the band has left the
+    support; nodes where the ZMP lies outside the polygon itself are marked.
+    """
+    fig = new_figure(10.0, 7.5)
+    spec = grid(fig, 3, 1, left=0.85, top=0.4, bottom=1.05, hspace=0.12)
+    axes = [fig.add_subplot(spec[0])]
+    axes += [fig.add_subplot(spec[i], sharex=axes[0]) for i in (1, 2)]
+    track = solution_support(sol)
+    outside = track.outside(sol.zmp)
     for i, (ax, name) in enumerate(zip(axes[:2], ("x", "y"), strict=True)):
         _shade_single_support(ax, sol, label=i == 0)
+        shade_support_bounds(ax, sol.t, track, i, label=i == 0)
         ax.plot(sol.t, sol.com[:, i], color=COM_COLOUR, linewidth=1.4, label="CoM")
         ax.plot(sol.t, sol.zmp[:, i], color=ZMP_COLOUR, linewidth=1.0, label="ZMP")
         ax.plot(sol.t, sol.zmp_ref[:, i], color=REF_COLOUR, linestyle="--", linewidth=1.2,
                 label="ZMP reference")
+        mark_exits(ax, sol.t, sol.zmp[:, i], outside)
         ax.set_ylabel(f"{name} [m]")
+        ax.tick_params(labelbottom=False)
     _shade_single_support(axes[2], sol, label=False)
     axes[2].plot(sol.t, sol.com[:, 2], color=COM_COLOUR, linewidth=1.4, label="_CoM")
     axes[2].set_ylabel("CoM z [m]")
@@ -219,15 +292,17 @@ def time_series_figure(sol: Solution) -> Figure:
     for ax in axes:
         ax.grid(True, linewidth=0.4, alpha=0.5)
         ax.margins(x=0.0)
-    axes[0].set_title("CoM and ZMP (shaded: single support)")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=5, frameon=False)
+    count = int(np.count_nonzero(outside))
+    axes[0].set_title(f"CoM and ZMP (shaded: single support; grey band: support polygon); "
+                      f"{exits_note(count, sol.t, outside)}", fontsize="medium")
+    handles, labels = figure_entries(fig)
+    bottom_legend(fig, handles, labels, ncol=5)
     return fig
 
 
 def plot_time_series(sol: Solution, path: Path) -> Path:
     """Write the time-series figure (:func:`time_series_figure`) to ``path``; return ``path``."""
-    return _save(time_series_figure(sol), path)
+    return save(time_series_figure(sol), path)
 
 
 # --------------------------------------------------------------------------------------
@@ -376,10 +451,19 @@ def stability_circle_figure(sol: Solution) -> Figure:
                              for _, _, contact, ankle, hip in legs])
     window = _window(stance, r_min, r_max)
 
+    # Panels sized to the view under the equal aspect, so no band of the figure is empty.
     x0, x1, z0, z1 = window
-    height = float(np.clip(4.5 * (z1 - z0) / max(x1 - x0, 1e-9) + 2.2, 3.8, 8.5))
-    fig = _new_figure(11.0, height)
-    axes = fig.subplots(1, 2, sharey=True)
+    ratio = (z1 - z0) / max(x1 - x0, 1e-9)
+    left, right, gap, top, bottom = 0.85, 0.2, 0.3, 0.65, 1.05
+    panel_w = (11.0 - left - right - gap) / 2
+    panel_h = panel_w * ratio
+    if panel_h > 6.0:
+        panel_h = 6.0
+        panel_w = panel_h / ratio
+    fig = new_figure(2 * panel_w + left + right + gap, panel_h + top + bottom)
+    spec = grid(fig, 1, 2, left=left, right=right, top=top, bottom=bottom, wspace=gap)
+    first = fig.add_subplot(spec[0])
+    axes = [first, fig.add_subplot(spec[1], sharey=first)]
     entries: dict[str, Artist] = {}
     for ax, (side, colour, contact, ankle, hip) in zip(axes, legs, strict=True):
         for handle, label in _stability_panel(ax, sol, side, colour, contact, ankle, hip,
@@ -391,19 +475,18 @@ def stability_circle_figure(sol: Solution) -> Figure:
                                     markersize=7)
     entries[TOUCHDOWN_OTHER] = Line2D([], [], marker="o", markerfacecolor="white",
                                       markeredgecolor="0.3", linestyle="none", markersize=7)
-    fig.legend(list(entries.values()), list(entries), loc="outside lower center", ncol=4,
-               frameon=False, fontsize="small")
+    bottom_legend(fig, list(entries.values()), list(entries), ncol=4)
     hidden = [f"{name} = {r:.3f} m" for name, r in (("r_min", r_min), ("r_max", r_max))
               if not circle_in_view(r, window)]
     note = f" ({', '.join(hidden)}: outside the view)" if hidden else ""
     fig.suptitle(f"Hip relative to the stance ankle, in the leg plane{note}",
-                 fontsize="medium")
+                 fontsize="medium", y=1.0 - inches(fig, 0.0, 0.12)[1], va="top")
     return fig
 
 
 def plot_stability_circle(sol: Solution, path: Path) -> Path:
     """Write the stability-circle figure (:func:`stability_circle_figure`); return ``path``."""
-    return _save(stability_circle_figure(sol), path)
+    return save(stability_circle_figure(sol), path)
 
 
 # --------------------------------------------------------------------------------------

@@ -16,7 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
-from optgait.plot.gait import COM_COLOUR, REF_COLOUR, ZMP_COLOUR
+from optgait.plot.style import COM_COLOUR, REF_COLOUR, ZMP_COLOUR
 
 Array = NDArray[np.float64]
 

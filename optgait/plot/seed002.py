@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from optgait.contact import ContactCheck
 from optgait.patterns.fft_trunk import FftTrunkResult, Seed002Walk
-from optgait.plot.gait import LEFT_COLOUR, REF_COLOUR, RIGHT_COLOUR, ZMP_COLOUR
+from optgait.plot.style import LEFT_COLOUR, REF_COLOUR, RIGHT_COLOUR, ZMP_COLOUR
 
 POINT_COLOURS = ("tab:purple", "tab:olive", "tab:cyan")
 """Colours of the sole points A, B, C."""

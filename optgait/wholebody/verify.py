@@ -121,6 +121,10 @@ class Verification:
     """Friction coefficient used."""
     com_planned: Array = field(default_factory=lambda: np.zeros((0, 3)))
     """(N, 3) the planned CoM [m]."""
+    ankle_left_planned: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    """(N, 3) the planned left ankle [m]: with the soles, the support polygon of the figures."""
+    ankle_right_planned: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    """(N, 3) the planned right ankle [m]."""
     stick_index: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
     """(S,) samples of the stick-diagram snapshots."""
     stick_points: Array = field(default_factory=lambda: np.zeros((0, 0, 3)))
@@ -196,7 +200,8 @@ class Verification:
             "ik_converged": self.ik.converged, "ik_residual": self.ik.task_residual,
             "split_ok": self.contact.split_ok, "mu": np.array(self.mu),
             "effort_limit": np.asarray(self.model.model.effortLimit, dtype=float),
-            "com_planned": self.com_planned, "stick_index": self.stick_index,
+            "com_planned": self.com_planned, "ankle_left_planned": self.ankle_left_planned,
+            "ankle_right_planned": self.ankle_right_planned, "stick_index": self.stick_index,
             "stick_points": self.stick_points, "stick_parents": self.stick_parents,
         }
 
@@ -334,6 +339,8 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
     stick_points, stick_parents = stick_diagram(model, ik.q[stick_index])
     return Verification(
         com_planned=np.asarray(solution.com, dtype=float), stick_index=stick_index, notes=notes,
+        ankle_left_planned=np.asarray(solution.ankle_left, dtype=float),
+        ankle_right_planned=np.asarray(solution.ankle_right, dtype=float),
         stick_points=stick_points, stick_parents=stick_parents,
         verdict="verified" if not reasons else "not verified", reasons=reasons,
         checks=checks, model=model, t=np.asarray(solution.t, dtype=float), ik=ik, tau=tau,

@@ -1,0 +1,66 @@
+"""Figures on the Agg canvas with fixed layouts: the one place that creates and saves them.
+
+A layout engine (constrained or tight) re-draws the whole figure to measure its texts
+before the real draw, which doubled the cost of every figure; the figures of optgait have
+known contents, so their margins are given here in inches and converted once.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.gridspec import GridSpec
+
+DPI = 100
+"""Resolution of the saved PNG files [dots per inch]: a 10 in wide figure is 1000 px, enough
+for 10 pt text and 1 px lines, at less than half the pixels (and time) of 150 dpi."""
+
+LEGEND_FONT = 8.5
+"""Font size of the figure legends [pt]."""
+
+
+def new_figure(width: float, height: float) -> Figure:
+    """A figure of ``width`` x ``height`` [in] with an Agg canvas attached and no layout."""
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def grid(fig: Figure, nrows: int, ncols: int, *, left: float = 0.75, right: float = 0.2,
+         top: float = 0.4, bottom: float = 0.6, wspace: float = 0.6, hspace: float = 0.5,
+         **kwargs: object) -> GridSpec:
+    """A grid of panels with margins and gaps given in inches.
+
+    ``left``, ``right``, ``top`` and ``bottom`` are the margins [in] between the figure's
+    edge and the panels (room for tick and axis labels, titles and a legend); ``wspace``
+    and ``hspace`` the gaps between panels [in]. Other keywords (``width_ratios``,
+    ``height_ratios``) go to :class:`~matplotlib.gridspec.GridSpec`.
+    """
+    width, height = fig.get_size_inches()
+    inner_w = width - left - right
+    inner_h = height - top - bottom
+    if inner_w <= 0 or inner_h <= 0:
+        raise ValueError(f"margins leave no room for panels in a {width} x {height} in figure")
+    panel_w = (inner_w - (ncols - 1) * wspace) / ncols
+    panel_h = (inner_h - (nrows - 1) * hspace) / nrows
+    return fig.add_gridspec(nrows, ncols, left=left / width, right=1 - right / width,
+                            bottom=bottom / height, top=1 - top / height,
+                            wspace=wspace / panel_w if ncols > 1 else 0.0,
+                            hspace=hspace / panel_h if nrows > 1 else 0.0,
+                            **kwargs)  # type: ignore[arg-type]
+
+
+def inches(fig: Figure, x: float, y: float) -> tuple[float, float]:
+    """Figure coordinates (fractions) of the point ``x``, ``y`` [in] from the lower left."""
+    width, height = fig.get_size_inches()
+    return x / width, y / height
+
+
+def save(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG at :data:`DPI` (parent directories created); return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI, format="png")
+    return path
