@@ -11,12 +11,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from matplotlib.collections import LineCollection
+from matplotlib.axes import Axes
+from matplotlib.collections import Collection, LineCollection
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.legend import Legend
-from matplotlib.patches import Circle
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch
+from matplotlib.path import Path as MplPath
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
+from scipy.spatial import ConvexHull
 
 from optgait.plot import (
     FIGURES,
@@ -26,8 +31,10 @@ from optgait.plot import (
     stability_circle_figure,
     time_series_figure,
 )
+from optgait.plot import style
 from optgait.plot import wholebody as wb
-from optgait.plot.gait import BAND_LABEL, circle_in_view
+from optgait.plot.gait import BAND_LABEL, SUPPORT_LABEL, circle_in_view
+from optgait.plot.support import support_track
 from optgait.solution import Solution
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -212,6 +219,7 @@ def synthetic_wholebody(sol: Solution) -> dict[str, np.ndarray]:
         "mu": np.array(0.6), "sole_point_names": np.array(["heel_in", "toe_in", "toe_out",
                                                            "heel_out"]),
         "com_planned": sol.com, "zmp_planned": sol.zmp,
+        "ankle_left_planned": sol.ankle_left, "ankle_right_planned": sol.ankle_right,
         "zmp_wholebody": sol.zmp + np.array([0.004, -0.003]),
     }
     index = np.unique(np.linspace(0, n - 1, 21).round().astype(np.int64))
@@ -406,14 +414,239 @@ def test_stick_top_view_shows_footholds_and_paths_not_sticks(
             expected = sole + np.array(xy)
             assert sorted(map(tuple, np.round(outline, 9))) == \
                 sorted(map(tuple, np.round(expected, 9)))
-    fig = wb.stick_figure(wholebody_data)
-    side_view, front, above = fig.axes
-    assert above.get_title() == "above"
-    assert not [c for c in above.collections if isinstance(c, LineCollection)]
-    assert {line.get_label() for line in above.lines} == {
-        wb.COM_LABEL, "ZMP planned", "ZMP whole body"}
-    assert len(above.patches) == len(LEFT_HOLDS) + len(RIGHT_HOLDS)
-    n_bones = int(np.count_nonzero(wholebody_data["stick_parents"] >= 0))
-    for ax in (side_view, front):
-        (sticks,) = [c for c in ax.collections if isinstance(c, LineCollection)]
-        assert len(sticks.get_segments()) == n_bones * len(wholebody_data["stick_index"])
+    for data in (wholebody_data, {k: v for k, v in wholebody_data.items()
+                                  if not k.startswith("ankle_")}):  # planned ankles or not
+        fig = wb.stick_figure(data)
+        above = _panel(fig, "above")
+        assert not [c for c in above.collections if isinstance(c, LineCollection)]
+        assert {line.get_label() for line in above.lines} == {
+            wb.COM_LABEL, "ZMP planned", "ZMP whole body"}
+        assert len(above.patches) == len(LEFT_HOLDS) + len(RIGHT_HOLDS)
+
+
+def _panel(fig: Figure, start: str) -> Axes:
+    """The one panel of ``fig`` whose title starts with ``start``."""
+    (ax,) = [ax for ax in fig.axes if ax.get_title().startswith(start)]
+    return ax
+
+
+def _rgb(colour: object) -> tuple[float, ...]:
+    return tuple(np.round(to_rgb(colour), 3))  # type: ignore[arg-type]
+
+
+def test_stick_snapshots_bounded_and_legs_in_their_colours(
+        wholebody_data: dict[str, np.ndarray]) -> None:
+    data = dict(wholebody_data)
+    n = len(data["t"])
+    index = np.arange(0, n, 4)  # 50 stored snapshots: more than the figure may draw
+    data["stick_index"] = index
+    data["stick_points"] = np.repeat(wholebody_data["stick_points"][:1], len(index), axis=0)
+    fig = wb.stick_figure(data)
+    sides = wb.stick_sides(data)
+    # Synthetic points: base, left hip/knee/ankle, right hip/knee/ankle, weight, soles.
+    assert list(sides[:8]) == ["trunk", "left", "left", "left", "right", "right", "right",
+                               "trunk"]
+    assert set(sides[8:12]) == {"left"} and set(sides[12:]) == {"right"}
+    parents = data["stick_parents"]
+    bones = {part: int(np.count_nonzero((parents >= 0) & (sides == part)))
+             for part in ("left", "right", "trunk")}
+    for name in ("side", "front"):
+        ax = _panel(fig, name)
+        sticks = {str(c.get_label()): c for c in ax.collections
+                  if isinstance(c, LineCollection) and c.get_gid() != wb.GUIDE_GID}
+        assert set(sticks) == set(wb.STICK_LABELS.values())
+        for part, label in wb.STICK_LABELS.items():
+            segments = sticks[label].get_segments()
+            assert len(segments) == bones[part] * wb.STICK_SNAPSHOTS
+            colours = {_rgb(c) for c in sticks[label].get_colors()}
+            base = np.array(to_rgb(wb.PART_COLOURS[part]))
+            # every shade is the part's colour blended with white: same hue, one per snapshot
+            for c in colours:
+                w = (1.0 - np.array(c)) / np.maximum(1.0 - base, 1e-9)
+                assert np.ptp(w[base < 0.95]) < 0.02, (part, c)
+            assert len(colours) == (wb.STICK_SNAPSHOTS if name == "side" else 1)
+    front = _panel(fig, "front")
+    chosen = np.unique(np.linspace(0, len(index) - 1, wb.STICK_SNAPSHOTS).round().astype(int))
+    expected = [f"{t:.1f} s" for t in data["t"][index[chosen]]]
+    assert [t.get_text() for t in front.get_xticklabels()] == expected
+    proxies = {t.get_text(): h for t, h in zip(fig.legends[0].get_texts(),
+                                               fig.legends[0].legend_handles, strict=True)}
+    assert _rgb(proxies["left leg"].get_color()) == _rgb(style.LEFT_COLOUR)
+    assert _rgb(proxies["right leg"].get_color()) == _rgb(style.RIGHT_COLOUR)
+
+
+def _artist_colours(artist: object) -> set[tuple[float, ...]]:
+    """The RGB colours an artist draws with (lines, edges, faces; alpha left out)."""
+    colours: set[tuple[float, ...]] = set()
+    if isinstance(artist, Line2D):
+        colours.add(_rgb(artist.get_color()))
+        if artist.get_marker() not in (None, "None", "none", ""):
+            colours.add(_rgb(artist.get_markerfacecolor()))
+    elif isinstance(artist, Patch):
+        colours |= {_rgb(artist.get_edgecolor()), _rgb(artist.get_facecolor())}
+    elif isinstance(artist, Collection):
+        colours |= {_rgb(c) for c in artist.get_edgecolor()}
+        colours |= {_rgb(c) for c in artist.get_facecolor()}
+    return colours
+
+
+def test_left_and_right_take_the_same_colours_in_every_figure(
+        solution: Solution, wholebody_data: dict[str, np.ndarray]) -> None:
+    left = {_rgb(style.LEFT_COLOUR), _rgb(style.LEFT_SHADE)}
+    right = {_rgb(style.RIGHT_COLOUR), _rgb(style.RIGHT_SHADE)}
+    seen = {"left": 0, "right": 0}
+    for name, fig in _all_figures(solution, wholebody_data):
+        for ax in fig.axes:
+            for artist in [*ax.lines, *ax.patches, *ax.collections]:
+                label = str(artist.get_label()).lstrip("_")
+                words = label.replace(":", " ").split()
+                if name == "wholebody_stick" and isinstance(artist, LineCollection):
+                    continue  # faded per snapshot: checked in the stick test
+                for side, allowed in (("left", left), ("right", right)):
+                    if side in words:  # "left sole", "right hip (foot in contact)", ...
+                        drawn = _artist_colours(artist) - {_rgb("white"), _rgb("black")}
+                        assert drawn and drawn <= allowed, (name, label, drawn)
+                        seen[side] += 1
+    assert seen["left"] >= 10 and seen["right"] >= 10, seen
+
+
+def _outside_brute_force(sol: Solution, points: np.ndarray) -> np.ndarray:
+    """Nodes where ``points`` lie outside the hull of the soles in contact (scipy, matplotlib
+    paths: independent of optgait.geometry)."""
+    out = np.zeros(len(points), dtype=bool)
+    for k in range(len(points)):
+        corners = [getattr(sol, f"ankle_{s}")[k, :2] + getattr(sol, f"sole_{s}")
+                   for s in ("left", "right") if getattr(sol, f"contact_{s}")[k]]
+        pts = np.vstack(corners)
+        hull = MplPath(pts[ConvexHull(pts).vertices])
+        out[k] = not hull.contains_point(points[k], radius=-2e-6) and \
+            not hull.contains_point(points[k], radius=2e-6)
+    return out
+
+
+def test_support_track_matches_a_brute_force_hull(solution: Solution) -> None:
+    track = support_track(solution.contact_left, solution.contact_right,
+                          solution.ankle_left, solution.ankle_right, solution.sole_left,
+                          solution.sole_right)
+    for k in range(N):
+        corners = np.vstack([getattr(solution, f"ankle_{s}")[k, :2]
+                             + getattr(solution, f"sole_{s}") for s in ("left", "right")
+                             if getattr(solution, f"contact_{s}")[k]])
+        assert track.lower[k] == pytest.approx(corners.min(axis=0), abs=1e-12)
+        assert track.upper[k] == pytest.approx(corners.max(axis=0), abs=1e-12)
+    # Two footholds per foot: 3 double-support phases and 2 single-support phases.
+    assert len(track.polygons) == 5
+    rng = np.random.default_rng(7)
+    points = solution.zmp + rng.normal(0.0, 0.08, size=(N, 2))
+    expected = _outside_brute_force(solution, points)
+    assert 20 < expected.sum() < N - 20  # both outcomes well represented
+    assert np.array_equal(track.outside(points), expected)
+
+
+def _with_zmp(data: dict[str, np.ndarray], zmp: np.ndarray) -> dict[str, np.ndarray]:
+    return {**data, "zmp_wholebody": np.array(zmp, dtype=float)}
+
+
+def _exit_marks(fig: Figure, label: str) -> dict[str, np.ndarray]:
+    """Panel x label -> x data of the markers named ``label`` (empty when none drawn)."""
+    marks: dict[str, np.ndarray] = {}
+    for ax in fig.axes:
+        lines = [line for line in ax.lines if line.get_label() == label]
+        assert len(lines) <= 1
+        marks[ax.get_ylabel()] = np.asarray(lines[0].get_xdata()) if lines else np.zeros(0)
+    return marks
+
+
+def test_zmp_figure_draws_the_support_and_marks_exits(
+        solution: Solution, wholebody_data: dict[str, np.ndarray]) -> None:
+    label = "whole-body ZMP outside the support"
+    t = wholebody_data["t"]
+    # The centre of the soles in contact is inside at every node: nothing to mark.
+    fig = wb.zmp_figure(_with_zmp(wholebody_data, solution.zmp_ref))
+    ground = _panel_by_ylabel(fig, "y [m]")
+    gids = [p.get_gid() for p in ground.patches]
+    assert gids.count("sole-left") == len(LEFT_HOLDS)
+    assert gids.count("sole-right") == len(RIGHT_HOLDS)
+    # the three double-support phases stand on three distinct pairs of footholds
+    assert sum(str(p.get_label()).lstrip("_") == "double-support polygon"
+               for p in ground.patches) == 3
+    assert all(len(x) == 0 for x in _exit_marks(fig, label).values())
+    assert "whole-body ZMP inside the support throughout" in fig.get_suptitle()
+
+    # The synthetic whole-body ZMP lags at the phase changes, and 0.3 m further left at
+    # nodes 50-55 (left single support at y = 0.1) it is outside: every node the brute-force
+    # hull finds outside is marked in all three panels, and no other.
+    zmp = np.array(wholebody_data["zmp_wholebody"])
+    zmp[50:56, 1] += 0.3
+    expected = np.flatnonzero(_outside_brute_force(solution, zmp))
+    assert set(range(50, 56)) <= set(expected.tolist()) and len(expected) > 6
+    fig = wb.zmp_figure(_with_zmp(wholebody_data, zmp))
+    marks = _exit_marks(fig, label)
+    assert marks["ZMP x [m]"] == pytest.approx(t[expected])
+    assert marks["ZMP y [m]"] == pytest.approx(t[expected])
+    assert marks["y [m]"] == pytest.approx(zmp[expected, 0])
+    assert label in _legend_labels(fig)
+    assert f"outside the support at {len(expected)} nodes, first t = {t[expected[0]]:.2f} s" \
+        in fig.get_suptitle()
+    # without the planned ankles (older files) the figure says so and draws no support
+    old = {k: v for k, v in wholebody_data.items() if not k.startswith("ankle_")}
+    fig = wb.zmp_figure(old)
+    assert "support polygon not recorded" in fig.get_suptitle()
+    assert not [c for ax in fig.axes for c in ax.collections]
+
+
+def _panel_by_ylabel(fig: Figure, ylabel: str) -> Axes:
+    (ax,) = [ax for ax in fig.axes if ax.get_ylabel() == ylabel]
+    return ax
+
+
+def test_time_series_shades_the_support_bounds(solution: Solution) -> None:
+    fig = time_series_figure(solution)
+    track = support_track(solution.contact_left, solution.contact_right,
+                          solution.ankle_left, solution.ankle_right, solution.sole_left,
+                          solution.sole_right)
+    for axis, ax in enumerate(fig.axes[:2]):
+        (band,) = [c for c in ax.collections
+                   if str(c.get_label()).lstrip("_") == SUPPORT_LABEL]
+        vertices = np.vstack([path.vertices for path in band.get_paths()])
+        for k in (0, 45, 100, 150, 199):  # double, left single, double, ... support
+            for bound in (track.lower[k, axis], track.upper[k, axis]):
+                hits = np.isclose(vertices[:, 0], solution.t[k]) & \
+                    np.isclose(vertices[:, 1], bound)
+                assert hits.any(), (axis, k, bound)
+    assert SUPPORT_LABEL in _legend_labels(fig)
+    # the smoothed synthetic ZMP lags behind the support at the phase changes
+    outside = np.flatnonzero(_outside_brute_force(solution, solution.zmp))
+    assert len(outside) > 0
+    assert f"ZMP outside the support at {len(outside)} nodes, first t = " \
+        f"{solution.t[outside[0]]:.2f} s" in fig.axes[0].get_title()
+    for ax in fig.axes[:2]:
+        (marks,) = [line for line in ax.lines if line.get_label() == "ZMP outside the support"]
+        assert np.asarray(marks.get_xdata()) == pytest.approx(solution.t[outside])
+
+
+def test_sole_forces_legend_writes_the_friction_bound_in_math(
+        wholebody_data: dict[str, np.ndarray]) -> None:
+    fig = wb.sole_forces_figure(wholebody_data)
+    labels = _legend_labels(fig)
+    assert "$\\mu F_n$ ($\\mu$ = 0.6)" in labels
+    assert not any(lab.startswith("mu ") for lab in labels)
+    (legend,) = fig.legends
+    (text,) = [t for t in legend.get_texts() if "mu" in t.get_text()]
+    assert text._preprocess_math(text.get_text())[1] is True  # rendered as mathtext
+    fig.canvas.draw()  # and it parses
+
+
+def test_stability_circle_leaves_no_empty_band(solution: Solution) -> None:
+    for sol in (solution, dataclasses.replace(solution, annulus=np.array([0.6, 0.8]))):
+        fig = stability_circle_figure(sol)
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+        top = max(ax.get_tightbbox(renderer).y1 for ax in fig.axes)  # panel titles included
+        bottom = min(ax.get_tightbbox(renderer).y0 for ax in fig.axes)
+        title = fig._suptitle.get_window_extent(renderer)  # type: ignore[union-attr]
+        legend = fig.legends[0].get_window_extent(renderer)
+        dpi = fig.dpi
+        assert 0.0 <= title.y0 - top < 0.35 * dpi  # under 0.35 in between title and panels
+        assert 0.0 <= bottom - legend.y1 < 0.35 * dpi
+        assert fig.get_size_inches()[1] * dpi - title.y1 < 0.3 * dpi

@@ -8,10 +8,13 @@ known contents, so their margins are given here in inches and converted once.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.gridspec import GridSpec
+from matplotlib.text import Text
 
 DPI = 100
 """Resolution of the saved PNG files [dots per inch]: a 10 in wide figure is 1000 px, enough
@@ -58,9 +61,21 @@ def inches(fig: Figure, x: float, y: float) -> tuple[float, float]:
     return x / width, y / height
 
 
+def title(ax: Axes, text: str, **kwargs: Any) -> Text:
+    """Set the title of ``ax`` at a fixed height just above the panel.
+
+    A title left to matplotlib is moved above any tick labels on top of the panel, which
+    costs a measure of every tick label at each draw; no panel here has ticks on top.
+    """
+    return ax.set_title(text, y=1.0, **kwargs)
+
+
 def save(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG at :data:`DPI` (parent directories created); return the path."""
+    """Write ``fig`` as a PNG at :data:`DPI` (parent directories created); return the path.
+
+    zlib level 3 instead of 6: a third less encoding time for files about 10 % larger.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, format="png")
+    fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": 3})
     return path

@@ -19,7 +19,7 @@ from matplotlib.patches import Annulus, Circle, Polygon
 from numpy.typing import NDArray
 
 from optgait import geometry
-from optgait.plot.canvas import LEGEND_FONT, grid, inches, new_figure, save
+from optgait.plot.canvas import LEGEND_FONT, grid, inches, new_figure, save, title
 from optgait.plot.style import (
     COM_COLOUR,
     EXIT_COLOUR,
@@ -215,7 +215,7 @@ def footprints_figure(sol: Solution) -> Figure:
     ax.autoscale_view()
     ax.set_xlabel("x (forward) [m]")
     ax.set_ylabel("y (left) [m]")
-    ax.set_title(f"Footprints, support polygons, ZMP and CoM (top view); "
+    title(ax, f"Footprints, support polygons, ZMP and CoM (top view); "
                  f"{exits_note(count, sol.t, outside)}", fontsize="medium")
     ax.grid(True, linewidth=0.4, alpha=0.5)
     handles, labels = ax.get_legend_handles_labels()
@@ -293,7 +293,7 @@ def time_series_figure(sol: Solution) -> Figure:
         ax.grid(True, linewidth=0.4, alpha=0.5)
         ax.margins(x=0.0)
     count = int(np.count_nonzero(outside))
-    axes[0].set_title(f"CoM and ZMP (shaded: single support; grey band: support polygon); "
+    title(axes[0], f"CoM and ZMP (shaded: single support; grey band: support polygon); "
                       f"{exits_note(count, sol.t, outside)}", fontsize="medium")
     handles, labels = figure_entries(fig)
     bottom_legend(fig, handles, labels, ncol=5)
@@ -430,7 +430,7 @@ def _stability_panel(ax: Axes, sol: Solution, side: str, colour: str,
     ax.set_ylim(z0, z1)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("hip x \N{MINUS SIGN} ankle x [m]")
-    ax.set_title(f"{side.capitalize()} leg", fontsize="medium")
+    title(ax, f"{side.capitalize()} leg", fontsize="medium")
     ax.grid(True, linewidth=0.4, alpha=0.5)
     return drawn
 

@@ -17,7 +17,6 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.colors import to_hex, to_rgb
@@ -27,7 +26,7 @@ from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
 from optgait import geometry
-from optgait.plot.canvas import DPI, LEGEND_FONT, grid, new_figure, save
+from optgait.plot.canvas import DPI, grid, new_figure, save, title
 from optgait.plot.gait import (
     bottom_legend,
     draw_ground_support,
@@ -130,7 +129,7 @@ def torques_figure(data: Mapping[str, np.ndarray]) -> Figure:
             handles.append(Line2D([], [], color="0.3", ls=":", lw=0.8))
             labels.append(LIMIT_LABEL)
         ax.set_ylabel("torque [N m]")
-        ax.set_title(group, fontsize=9)
+        title(ax, group, fontsize=9)
         ax.grid(alpha=0.3)
         ax.margins(x=0.0)
         ax.legend(handles, labels, fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5),
@@ -164,7 +163,7 @@ def sole_forces_figure(data: Mapping[str, np.ndarray]) -> Figure:
             ax.plot(t, forces[:, j], lw=1.0, color=POINT_COLOURS[j % len(POINT_COLOURS)],
                     label=points[j] if j < len(points) else str(j))
         ax.axhline(0.0, color="black", lw=0.8, gid="zero")
-        ax.set_title(f"{side} sole: normal forces", fontsize=9)
+        title(ax, f"{side} sole: normal forces", fontsize=9)
         ax.set_ylabel("normal force [N]")
         ax.grid(alpha=0.3)
         wrench = np.asarray(data[f"wrench_{side}"])
@@ -175,7 +174,7 @@ def sole_forces_figure(data: Mapping[str, np.ndarray]) -> Figure:
         ax.plot(t, bound, color="black", ls="--", lw=1.0, label=FRICTION_LABEL.format(mu=mu))
         ax.set_ylabel("force [N]")
         ax.set_xlabel("t [s]")
-        ax.set_title(f"{side} foot: friction", fontsize=9)
+        title(ax, f"{side} foot: friction", fontsize=9)
         ax.grid(alpha=0.3)
     handles, labels = figure_entries(fig)
     bottom_legend(fig, handles, labels, ncol=min(len(labels), 5))
@@ -343,7 +342,7 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
     if com is not None and len(com):
         side_ax.plot(com[:, 0], com[:, 2], color=COM_COLOUR, lw=1.2, label=COM_LABEL)
     side_ax.autoscale_view()
-    side_ax.set_title(f"side: {len(points)} snapshots (light: early, dark: late)",
+    title(side_ax, f"side: {len(points)} snapshots (light: early, dark: late)",
                       fontsize=9)
     side_ax.set_xlabel("x [m]")
     side_ax.set_ylabel("z [m]")
@@ -362,7 +361,7 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
                  colors="0.6", linestyles=":", lw=0.7, gid=GUIDE_GID, zorder=1)
     front.set_xticks(slots, [f"{t:.1f} s" for t in times])
     front.set_xlim(slots[0] - 0.5 * spacing, slots[-1] + 0.5 * spacing)
-    front.set_title("front (the robot faces you: its left leg on your right), one slot per "
+    title(front, "front (the robot faces you: its left leg on your right), one slot per "
                     "snapshot", fontsize=9)
     front.set_xlabel("snapshot time")
     front.set_ylabel("z [m]")
@@ -375,7 +374,7 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
     above.plot(*np.asarray(data["zmp_wholebody"])[:, :2].T, color=WHOLEBODY_COLOUR, lw=1.0,
                label="ZMP whole body")
     above.autoscale_view()
-    above.set_title("above", fontsize=9)
+    title(above, "above", fontsize=9)
     above.set_xlabel("x [m]")
     above.set_ylabel("y [m]")
     for ax in (side_ax, above, front):

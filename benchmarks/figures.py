@@ -1,0 +1,170 @@
+"""Time to draw the figures of each bundled problem: today's code against an older commit's.
+
+Each problem is solved once (banded backend, whole-body verification on) and its figures
+are then drawn again and again from the same data into a scratch directory: the three
+point-mass figures of ``optgait.plot.gait_figures`` and the four whole-body figures of
+``optgait.plot.wholebody.wholebody_figures``. The older path is the same two modules as
+they were at ``--baseline`` (read with ``git show`` and run in this process, on the same
+data, taking turns with today's), so both are measured under the same load. Also timed: the
+import of the figure modules (matplotlib included) in a fresh interpreter.
+
+    python benchmarks/figures.py                # full grids, median of 3 rounds
+    python benchmarks/figures.py --smoke        # one coarse problem, one round (the tests)
+
+Wall and CPU times are medians over the rounds; the machine may be shared, so the load
+average is recorded before and after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+from _common import machine
+
+from optgait.pipeline import run
+from optgait.plot import gait as gait_plot
+from optgait.plot import wholebody as wholebody_plot
+from optgait.problem import load_problem
+from optgait.solution import Solution
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEMS = ("seed000_wap2_exo", "seed001_human_like", "seed001_human_like_sec4",
+            "seed002_biped14_walk")
+BASELINE = "3956c16"
+"""The last commit before the figures were made fast (constrained layout, 150 dpi)."""
+
+Draw = Callable[[Path], None]
+
+
+def old_modules(revision: str) -> tuple[ModuleType, ModuleType] | None:
+    """``optgait.plot.gait`` and ``optgait.plot.wholebody`` as they were at ``revision``.
+
+    ``None`` when git or the revision is not at hand (a source archive without history).
+    """
+    modules = []
+    for name in ("gait", "wholebody"):
+        try:
+            source = subprocess.run(["git", "-C", str(ROOT), "show",
+                                     f"{revision}:optgait/plot/{name}.py"], check=True,
+                                    capture_output=True, text=True).stdout
+        except (OSError, subprocess.CalledProcessError):
+            return None
+        spec = importlib.util.spec_from_loader(f"_baseline_{name}", loader=None)
+        assert spec is not None
+        module = importlib.util.module_from_spec(spec)
+        exec(compile(source, f"{revision}:optgait/plot/{name}.py", "exec"), module.__dict__)
+        modules.append(module)
+    return modules[0], modules[1]
+
+
+def figure_calls(gait: ModuleType, wholebody: ModuleType, sol: Solution,
+                 data: Mapping[str, np.ndarray]) -> dict[str, Draw]:
+    """Figure name -> a call drawing it (built and saved as a PNG) into a directory."""
+    calls: dict[str, Draw] = {}
+    for name, plot in gait.FIGURES.items():
+        calls[name] = lambda out, plot=plot, name=name: plot(sol, out / f"{name}.png")
+    for name, build in wholebody.FIGURES.items():
+        def draw(out: Path, build: Any = build, name: str = name) -> None:
+            build(data).savefig(out / f"{name}.png", dpi=wholebody.DPI, format="png")
+        calls[f"wholebody/{name}"] = draw
+    return calls
+
+
+def import_time(repeats: int) -> float:
+    """Median wall time [s] to import the figure modules in a fresh interpreter."""
+    code = ("import time; t = time.perf_counter(); import optgait.plot.gait, "
+            "optgait.plot.wholebody; print(time.perf_counter() - t)")
+    times = [float(subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT,
+                                  capture_output=True, text=True).stdout)
+             for _ in range(repeats)]
+    return statistics.median(times)
+
+
+def measure(name: str, overrides: dict[str, Any], rounds: int,
+            baseline: tuple[ModuleType, ModuleType] | None) -> dict[str, Any]:
+    """Solve ``name`` once, then draw its figures ``rounds`` times on each path."""
+    problem = load_problem(ROOT / "problems" / f"{name}.toml", overrides)
+    outcome = run(problem, verify=True)
+    if outcome.verification is None:
+        raise SystemExit(f"{name}: {outcome.status}, no whole-body verification to draw")
+    sol, data = outcome.solution, outcome.verification.arrays()
+    paths = {"new": figure_calls(gait_plot, wholebody_plot, sol, data)}
+    if baseline is not None:
+        paths["old"] = figure_calls(*baseline, sol, data)
+    wall: dict[str, dict[str, list[float]]] = {p: {f: [] for f in c} for p, c in paths.items()}
+    cpu: dict[str, dict[str, list[float]]] = {p: {f: [] for f in c} for p, c in paths.items()}
+    with tempfile.TemporaryDirectory() as scratch:
+        out = Path(scratch)
+        (out / "wholebody").mkdir()
+        for call in paths["new"].values():  # warm-up: fonts, caches, mathtext
+            call(out)
+        for _ in range(rounds):
+            for path, calls in paths.items():  # the paths take turns under the same load
+                for figure, call in calls.items():
+                    start, start_cpu = time.perf_counter(), time.process_time()
+                    call(out)
+                    wall[path][figure].append(time.perf_counter() - start)
+                    cpu[path][figure].append(time.process_time() - start_cpu)
+    row: dict[str, Any] = {"problem": name, "samples": len(sol.t), "rounds": rounds,
+                           "status": outcome.status}
+    for path in paths:
+        row[path] = {figure: statistics.median(times) for figure, times in wall[path].items()}
+        row[f"{path}_total_s"] = statistics.median(
+            sum(times[k] for times in wall[path].values()) for k in range(rounds))
+        row[f"{path}_cpu_total_s"] = statistics.median(
+            sum(times[k] for times in cpu[path].values()) for k in range(rounds))
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--smoke", action="store_true",
+                        help="the seed 002 walk on a 50 ms grid, one round")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of drawing per path")
+    parser.add_argument("--baseline", default=BASELINE,
+                        help="git revision of the older figure modules ('' for none)")
+    parser.add_argument("--out", type=Path, help="write the results as JSON here")
+    args = parser.parse_args()
+    names = ("seed002_biped14_walk",) if args.smoke else PROBLEMS
+    overrides: dict[str, Any] = {"solver.name": "banded"}
+    if args.smoke:
+        overrides["discretisation.dt"] = 0.05
+    rounds = 1 if args.smoke else max(args.rounds, 1)
+    baseline = old_modules(args.baseline) if args.baseline else None
+    load_before = os.getloadavg()
+    rows = [measure(name, overrides, rounds, baseline) for name in names]
+    imports = import_time(1 if args.smoke else 3)
+    load_after = os.getloadavg()
+    for row in rows:
+        old = f", old {row['old_total_s']:.3f} s (cpu {row['old_cpu_total_s']:.3f} s)" \
+            if "old" in row else ""
+        print(f"{row['problem']} ({row['samples']} nodes): figures new "
+              f"{row['new_total_s']:.3f} s (cpu {row['new_cpu_total_s']:.3f} s){old}")
+        for figure, seconds in row["new"].items():
+            before = f"  old {row['old'][figure]:.3f} s" if "old" in row else ""
+            print(f"  {figure:34s} new {seconds:.3f} s{before}")
+    print(f"import of the figure modules (fresh interpreter): {imports:.3f} s")
+    print(f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after "
+          f"({os.cpu_count()} CPUs; the machine may be shared)")
+    if args.out:
+        args.out.write_text(json.dumps({
+            "rows": rows, "import_s": imports, "baseline": args.baseline if baseline else None,
+            "machine": machine(), "load_average_before": load_before,
+            "load_average_after": load_after}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
