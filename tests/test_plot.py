@@ -29,9 +29,9 @@ from optgait.plot import (
     footprints_figure,
     gait_figures,
     stability_circle_figure,
+    style,
     time_series_figure,
 )
-from optgait.plot import style
 from optgait.plot import wholebody as wb
 from optgait.plot.gait import BAND_LABEL, SUPPORT_LABEL, circle_in_view
 from optgait.plot.support import support_track

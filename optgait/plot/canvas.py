@@ -52,7 +52,7 @@ def grid(fig: Figure, nrows: int, ncols: int, *, left: float = 0.75, right: floa
                             bottom=bottom / height, top=1 - top / height,
                             wspace=wspace / panel_w if ncols > 1 else 0.0,
                             hspace=hspace / panel_h if nrows > 1 else 0.0,
-                            **kwargs)  # type: ignore[arg-type]
+                            **kwargs)
 
 
 def inches(fig: Figure, x: float, y: float) -> tuple[float, float]:
