@@ -109,8 +109,9 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
     with tempfile.TemporaryDirectory() as scratch:
         out = Path(scratch)
         (out / "wholebody").mkdir()
-        for call in paths["new"].values():  # warm-up: fonts, caches, mathtext
-            call(out)
+        if rounds > 1:  # warm-up of the full run: fonts, caches, mathtext
+            for call in paths["new"].values():
+                call(out)
         for _ in range(rounds):
             for path, calls in paths.items():  # the paths take turns under the same load
                 for figure, call in calls.items():

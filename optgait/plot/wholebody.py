@@ -331,8 +331,8 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
     weights = np.linspace(0.35, 1.0, len(points)) if len(points) > 1 else np.ones(1)
     com = np.asarray(data["com_planned"], dtype=float) if "com_planned" in data else None
 
-    fig = new_figure(12.0, 7.4)
-    spec = grid(fig, 2, 2, left=0.75, right=0.2, top=0.35, bottom=1.35, wspace=0.75,
+    fig = new_figure(12.0, 7.1)
+    spec = grid(fig, 2, 2, left=0.75, right=0.2, top=0.35, bottom=1.05, wspace=0.75,
                 hspace=0.75, width_ratios=[1.6, 1.0], height_ratios=[1.45, 1.0])
     side_ax = fig.add_subplot(spec[0, 0])
     above = fig.add_subplot(spec[0, 1])
@@ -360,7 +360,11 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
     front.vlines(slots, ground, float(np.nanmax(points[..., 2])) if points.size else 1.0,
                  colors="0.6", linestyles=":", lw=0.7, gid=GUIDE_GID, zorder=1)
     front.set_xticks(slots, [f"{t:.1f} s" for t in times])
-    front.set_xlim(slots[0] - 0.5 * spacing, slots[-1] + 0.5 * spacing)
+    # Room for half a slot at each end (data limits: the equal aspect may still widen them).
+    front.update_datalim([(slots[0] - 0.5 * spacing, ground),
+                          (slots[-1] + 0.5 * spacing, ground)])
+    front.margins(x=0.0)
+    front.autoscale_view()
     title(front, "front (the robot faces you: its left leg on your right), one slot per "
                     "snapshot", fontsize=9)
     front.set_xlabel("snapshot time")

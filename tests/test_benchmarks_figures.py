@@ -1,0 +1,24 @@
+"""benchmarks/figures.py runs in smoke mode (the seed 002 walk at 50 ms, one round)."""
+
+from pathlib import Path
+
+from conftest import run_benchmark_smoke
+
+from optgait.plot import FIGURES
+from optgait.plot.wholebody import FIGURES as WHOLEBODY_FIGURES
+
+
+def test_figures_benchmark_smoke(tmp_path: Path) -> None:
+    out = tmp_path / "figures.json"
+    stdout, data = run_benchmark_smoke("figures.py", out)
+    (row,) = data["rows"]
+    assert row["problem"] == "seed002_biped14_walk" and row["samples"] == 321
+    names = set(FIGURES) | {f"wholebody/{name}" for name in WHOLEBODY_FIGURES}
+    assert set(row["new"]) == names
+    assert all(seconds > 0.0 for seconds in row["new"].values())
+    # the round's total is the sum of its figures (one round: the medians are the values)
+    assert abs(row["new_total_s"] - sum(row["new"].values())) < 1e-9
+    if data["baseline"] is not None:  # a checkout with its git history: the older path too
+        assert set(row["old"]) == names and row["old_total_s"] > 0.0
+    assert data["import_s"] > 0.0
+    assert "figures new" in stdout and "import of the figure modules" in stdout
