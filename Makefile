@@ -32,6 +32,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/nlp_scaling.py
 	$(BIN)/python benchmarks/patterns.py
 	$(BIN)/python benchmarks/verify.py --out benchmarks/results/verify.json
+	$(BIN)/python benchmarks/figures.py --out benchmarks/results/figures.json
 	$(BIN)/python benchmarks/sweep.py
 	$(BIN)/python benchmarks/compare_planners.py
 	if test -f benchmarks/scaling.py; then $(BIN)/python benchmarks/scaling.py; fi

@@ -27,5 +27,6 @@ WHOLEBODY_COLOUR = "#9467bd"
 """ZMP of the whole-body model (tab:purple)."""
 TRUNK_COLOUR = "#4d4d4d"
 """Trunk and pelvis of the whole-body model (dark grey)."""
-EXIT_COLOUR = "#e377c2"
-"""Marks where a ZMP leaves its support polygon (tab:pink)."""
+EXIT_COLOUR = "#f5c400"
+"""Marks where a ZMP leaves its support polygon (yellow, drawn with a black edge: no foot's
+colour, visible on the grey support and on both feet's shades)."""
