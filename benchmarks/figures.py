@@ -4,9 +4,9 @@ Each problem is solved once (banded backend, whole-body verification on) and its
 are then drawn again and again from the same data into a scratch directory: the three
 point-mass figures of ``optgait.plot.gait_figures`` and the four whole-body figures of
 ``optgait.plot.wholebody.wholebody_figures``. The older path is the same two modules as
-they were at ``--baseline`` (read with ``git show`` and run in this process, on the same
-data, taking turns with today's), so both are measured under the same load. Also timed: the
-import of the figure modules (matplotlib included) in a fresh interpreter.
+they were at ``--baseline`` (read with ``git show`` and run in this process on the same
+data, each figure drawn by the two in turn), so both are measured under the same load.
+Also timed: the import of the figure modules (matplotlib included) in a fresh interpreter.
 
     python benchmarks/figures.py                # full grids, median of 3 rounds
     python benchmarks/figures.py --smoke        # one coarse problem, one round (the tests)
@@ -113,10 +113,10 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
             for call in paths["new"].values():
                 call(out)
         for _ in range(rounds):
-            for path, calls in paths.items():  # the paths take turns under the same load
-                for figure, call in calls.items():
+            for figure in paths["new"]:
+                for path, calls in paths.items():  # each figure's paths take turns
                     start, start_cpu = time.perf_counter(), time.process_time()
-                    call(out)
+                    calls[figure](out)
                     wall[path][figure].append(time.perf_counter() - start)
                     cpu[path][figure].append(time.process_time() - start_cpu)
     row: dict[str, Any] = {"problem": name, "samples": len(sol.t), "rounds": rounds,
