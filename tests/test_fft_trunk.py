@@ -227,6 +227,10 @@ def test_figures_draw_the_result_data(walk) -> None:
     lines = fig.axes[2].get_lines()
     np.testing.assert_allclose(lines[0].get_ydata(), res.balance[:, 0])
     np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), walk.zmp_plan[:, 0])
+    # the support polygon's extent is shaded in both ZMP panels; the multi-mass ZMP stays in
+    for ax in fig.axes[:2]:
+        assert [c.get_label() for c in ax.collections] == ["support polygon: min to max"]
+        assert not any("outside" in str(line.get_label()) for line in ax.get_lines())
     conv = figs.convergence_figure(res)
     np.testing.assert_allclose(conv.axes[0].get_lines()[0].get_ydata(), res.max_error)
     sw = sole_wrenches(res, G)

@@ -16,7 +16,9 @@ from matplotlib.figure import Figure
 
 from optgait.contact import ContactCheck
 from optgait.patterns.fft_trunk import FftTrunkResult, Seed002Walk
+from optgait.plot.gait import mark_exits, shade_support_bounds
 from optgait.plot.style import LEFT_COLOUR, REF_COLOUR, RIGHT_COLOUR, ZMP_COLOUR
+from optgait.plot.support import support_track
 
 POINT_COLOURS = ("tab:purple", "tab:olive", "tab:cyan")
 """Colours of the sole points A, B, C."""
@@ -62,14 +64,23 @@ def feet_figure(walk: Seed002Walk) -> Figure:
 
 
 def balance_figure(result: FftTrunkResult) -> Figure:
-    """Fig. 8: planned and multi-mass ZMP, and the balance weight relative to body 1."""
+    """Fig. 8: planned and multi-mass ZMP, and the balance weight relative to body 1.
+
+    The ZMP panels shade the support polygon's extent along x and y (soles A, B, C of the
+    feet on the ground) and mark the samples where the multi-mass ZMP lies outside it.
+    """
     walk = result.walk
     fig, axes = _figure(4, height=1.9)
+    track = support_track(walk.contact_left, walk.contact_right, walk.ground_ankle_left,
+                          walk.ground_ankle_right, walk.sole_left, walk.sole_right)
+    outside = track.outside(result.zmp)
     for i, name in enumerate("xy"):
         ax = axes[i]
         ax.plot(walk.t, walk.zmp_plan[:, i], color=REF_COLOUR, lw=2.0, label="planned ZMP")
         ax.plot(walk.t, result.zmp[:, i], color=ZMP_COLOUR, lw=0.8, ls="--",
                 label="multi-mass ZMP (eqs. 20, 21)")
+        shade_support_bounds(ax, walk.t, track, i, label=True)
+        mark_exits(ax, walk.t, result.zmp[:, i], outside, label="multi-mass ZMP outside")
         ax.set_ylabel(f"ZMP {name} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper left", fontsize="small")
