@@ -33,8 +33,8 @@ from optgait.plot import (
     time_series_figure,
 )
 from optgait.plot import wholebody as wb
-from optgait.plot.gait import BAND_LABEL, SUPPORT_LABEL, circle_in_view
-from optgait.plot.support import support_track
+from optgait.plot.gait import BAND_LABEL, circle_in_view
+from optgait.plot.support import SUPPORT_LABEL, support_track
 from optgait.solution import Solution
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

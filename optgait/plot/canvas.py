@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -79,3 +80,19 @@ def save(fig: Figure, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": 3})
     return path
+
+
+def bottom_legend(fig: Figure, handles: list[Artist], labels: list[str], ncol: int) -> None:
+    """One legend centred under the panels, in the figure's bottom margin."""
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=inches(fig, 0.5 *
+               float(fig.get_size_inches()[0]), 0.05), ncol=ncol, frameon=False,
+               fontsize=LEGEND_FONT)
+
+
+def figure_entries(fig: Figure) -> tuple[list[Artist], list[str]]:
+    """Every labelled artist of every panel, each label once, in the order first drawn."""
+    entries: dict[str, Artist] = {}
+    for ax in fig.axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    return list(entries.values()), list(entries)

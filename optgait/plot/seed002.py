@@ -16,9 +16,8 @@ from matplotlib.figure import Figure
 
 from optgait.contact import ContactCheck
 from optgait.patterns.fft_trunk import FftTrunkResult, Seed002Walk
-from optgait.plot.gait import mark_exits, shade_support_bounds
 from optgait.plot.style import LEFT_COLOUR, REF_COLOUR, RIGHT_COLOUR, ZMP_COLOUR
-from optgait.plot.support import support_track
+from optgait.plot.support import mark_exits, shade_support_bounds, support_track
 
 POINT_COLOURS = ("tab:purple", "tab:olive", "tab:cyan")
 """Colours of the sole points A, B, C."""

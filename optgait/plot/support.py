@@ -1,9 +1,10 @@
-"""The support polygon of the moment along a gait, for figures: its bounds and the exits.
+"""The support polygon of the moment along a gait, for figures: computed and drawn.
 
 Every figure of a ZMP shows where the ZMP may be: the convex hull of the soles in contact
 at each node (:func:`optgait.geometry.support_vertices`, the definition the NLP, the check
 and the verification share), its extent along x and y, and the nodes where a ZMP lies
-outside it.
+outside it. The footholds, their soles and the double-support polygons are drawn here too,
+so the ground reads the same in every figure.
 """
 
 from __future__ import annotations
@@ -11,11 +12,26 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import Polygon
 from numpy.typing import ArrayLike, NDArray
 
 from optgait import geometry
+from optgait.plot.style import EXIT_COLOUR, LEFT_COLOUR, RIGHT_COLOUR, SUPPORT_COLOUR
 
 Array = NDArray[np.float64]
+
+SOLE_GID = "sole"
+"""Prefix of the ``gid`` of every drawn sole outline ("sole-left", "sole-right")."""
+
+_SAME_POINT = 1e-9
+"""Ankle displacement [m] below which two contact nodes stand on the same foothold."""
+
+SUPPORT_LABEL = "support polygon: min to max"
+"""Legend label of the band of the support polygon's extent in the time series."""
+EXIT_LABEL = "ZMP outside the support"
+"""Legend label of the markers at the nodes where a ZMP lies outside the support polygon."""
+
 
 EXIT_TOLERANCE = 1e-6
 """Distance outside the support polygon [m] from which a ZMP counts as having left it: far
@@ -100,3 +116,115 @@ def support_track(contact_left: ArrayLike, contact_right: ArrayLike, ankle_left:
         upper[nodes] = polygon.max(axis=0)
         polygons.append(polygon)
     return SupportTrack(polygons=polygons, which=which, lower=lower, upper=upper)
+
+
+def footholds(contact: NDArray[np.bool_], ankle: Array) -> list[tuple[int, int]]:
+    """Footholds of one foot as half-open node ranges ``(start, stop)``, in time order.
+
+    A foothold is a run of consecutive nodes in contact (``contact``, shape (N,)) with the
+    ankle at one ground position (``ankle``, shape (N, 2) or (N, 3), only x and y are read).
+    Nodes ``start .. stop - 1`` are in contact, so ``contact[start:stop]`` is all True. A
+    contact run is also split where the ankle's xy moves: it does not in schedules built by
+    :mod:`optgait.schedule`, but two footholds of one foot could in principle touch without
+    a swing node between them.
+    """
+    xy = np.asarray(ankle, dtype=float)[:, :2]
+    holds: list[tuple[int, int]] = []
+    for start, stop in runs(np.asarray(contact, dtype=bool).ravel()):
+        while start < stop:
+            moved = np.any(np.abs(xy[start:stop] - xy[start]) > _SAME_POINT, axis=1)
+            split = start + int(np.argmax(moved)) if moved.any() else stop
+            holds.append((start, split))
+            start = split
+    return holds
+
+
+def runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """Half-open ``(start, stop)`` ranges of the True runs of a boolean array."""
+    padded = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def sole_outline(ankle: Array, sole: Array) -> Array:
+    """Sole polygon in world coordinates: ankle xy plus the sole vertices [m]."""
+    return np.asarray(ankle, dtype=float)[:2] + np.asarray(sole, dtype=float)[:, :2]
+
+
+def double_support_polygons(contact_left: NDArray[np.bool_], contact_right: NDArray[np.bool_],
+                            ankle_left: Array, ankle_right: Array, sole_left: Array,
+                            sole_right: Array) -> list[Array]:
+    """Support polygon of every distinct double-support phase (both feet in contact)."""
+    both = np.asarray(contact_left, bool) & np.asarray(contact_right, bool)
+    polygons: list[Array] = []
+    seen: set[tuple[float, ...]] = set()
+    for start, _ in runs(both):
+        key = tuple(np.round(np.concatenate([ankle_left[start, :2],
+                                             ankle_right[start, :2]]), 6))
+        if key in seen:
+            continue
+        seen.add(key)
+        polygons.append(geometry.support_vertices(
+            [ankle_left[start], ankle_right[start]],
+            [np.asarray(sole_left)[:, :2], np.asarray(sole_right)[:, :2]]))
+    return polygons
+
+
+def draw_ground_support(ax: Axes, contact_left: NDArray[np.bool_],
+                        contact_right: NDArray[np.bool_], ankle_left: Array,
+                        ankle_right: Array, sole_left: Array, sole_right: Array,
+                        double_support: bool = True) -> None:
+    """Draw the soles of every foothold and (optionally) the double-support polygons.
+
+    Sole outlines carry ``gid`` "sole-left" / "sole-right", one patch per foothold, in the
+    feet's colours; double-support polygons are grey. Shared by the footprints figure and
+    the whole-body ZMP and stick figures, so the ground reads the same in all of them.
+    """
+    polygons = double_support_polygons(contact_left, contact_right, ankle_left, ankle_right,
+                                       sole_left, sole_right) if double_support else []
+    for k, poly in enumerate(polygons):
+        if len(poly) >= 3:
+            ax.add_patch(Polygon(poly, closed=True, facecolor=SUPPORT_COLOUR, alpha=0.15,
+                                 edgecolor=SUPPORT_COLOUR, linewidth=0.6, zorder=1,
+                                 label="double-support polygon" if k == 0
+                                 else "_double-support polygon"))
+    for side, colour, ankle, contact, sole in (
+            ("left", LEFT_COLOUR, ankle_left, contact_left, sole_left),
+            ("right", RIGHT_COLOUR, ankle_right, contact_right, sole_right)):
+        for k, (start, _) in enumerate(footholds(contact, ankle)):
+            ax.add_patch(Polygon(sole_outline(ankle[start], sole), closed=True,
+                                 facecolor=colour, alpha=0.25, edgecolor=colour,
+                                 linewidth=1.2, zorder=2, gid=f"{SOLE_GID}-{side}",
+                                 label=f"{side} sole" if k == 0 else f"_{side} sole"))
+
+
+def mark_exits(ax: Axes, x: Array, y: Array, outside: NDArray[np.bool_],
+               label: str = EXIT_LABEL) -> int:
+    """Mark the nodes ``outside`` the support at (``x``, ``y``); return how many there are.
+
+    Nothing is drawn when there are none, so the legend never names a marker that is not
+    in the picture.
+    """
+    count = int(np.count_nonzero(outside))
+    if count:
+        ax.plot(np.asarray(x)[outside], np.asarray(y)[outside], linestyle="none", marker="X",
+                markersize=5, markerfacecolor=EXIT_COLOUR, markeredgecolor="black",
+                markeredgewidth=0.4, zorder=6, label=label)
+    return count
+
+
+def exits_note(count: int, t: Array, outside: NDArray[np.bool_]) -> str:
+    """A few words on the nodes outside the support, for a title."""
+    if not count:
+        return "ZMP inside the support throughout"
+    first = float(np.asarray(t)[np.argmax(outside)])
+    return f"ZMP outside the support at {count} nodes, first t = {first:.2f} s"
+
+
+def shade_support_bounds(ax: Axes, t: Array, track: SupportTrack, axis: int,
+                         label: bool) -> None:
+    """Shade the extent of the support polygon of the moment along ``axis`` (0: x, 1: y)."""
+    lower, upper = track.lower[:, axis], track.upper[:, axis]
+    ax.fill_between(t, lower, upper, where=np.isfinite(lower), facecolor=SUPPORT_COLOUR,
+                    alpha=0.22, edgecolor=SUPPORT_COLOUR, linewidth=0.6, zorder=1,
+                    label=SUPPORT_LABEL if label else f"_{SUPPORT_LABEL}")

@@ -26,15 +26,7 @@ from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
 from optgait import geometry
-from optgait.plot.canvas import DPI, grid, new_figure, save, title
-from optgait.plot.gait import (
-    bottom_legend,
-    draw_ground_support,
-    exits_note,
-    figure_entries,
-    mark_exits,
-    shade_support_bounds,
-)
+from optgait.plot.canvas import DPI, bottom_legend, figure_entries, grid, new_figure, save, title
 from optgait.plot.style import (
     COM_COLOUR,
     LEFT_COLOUR,
@@ -43,7 +35,14 @@ from optgait.plot.style import (
     WHOLEBODY_COLOUR,
     ZMP_COLOUR,
 )
-from optgait.plot.support import SupportTrack, support_track
+from optgait.plot.support import (
+    SupportTrack,
+    draw_ground_support,
+    exits_note,
+    mark_exits,
+    shade_support_bounds,
+    support_track,
+)
 
 Array = NDArray[np.float64]
 
