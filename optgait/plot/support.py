@@ -199,7 +199,7 @@ def draw_ground_support(ax: Axes, contact_left: NDArray[np.bool_],
 
 
 def mark_exits(ax: Axes, x: Array, y: Array, outside: NDArray[np.bool_],
-               label: str = EXIT_LABEL) -> int:
+               label: str = EXIT_LABEL, marker: str = "X") -> int:
     """Mark the nodes ``outside`` the support at (``x``, ``y``); return how many there are.
 
     Nothing is drawn when there are none, so the legend never names a marker that is not
@@ -207,7 +207,7 @@ def mark_exits(ax: Axes, x: Array, y: Array, outside: NDArray[np.bool_],
     """
     count = int(np.count_nonzero(outside))
     if count:
-        ax.plot(np.asarray(x)[outside], np.asarray(y)[outside], linestyle="none", marker="X",
+        ax.plot(np.asarray(x)[outside], np.asarray(y)[outside], linestyle="none", marker=marker,
                 markersize=5, markerfacecolor=EXIT_COLOUR, markeredgecolor="black",
                 markeredgewidth=0.4, zorder=6, label=label)
     return count

@@ -407,8 +407,8 @@ def zmp_figure(data: Mapping[str, np.ndarray]) -> Figure:
     track = wholebody_support(data)
     out_whole = track.outside(whole) if track else np.zeros(len(t), dtype=bool)
     out_planned = track.outside(planned) if track else np.zeros(len(t), dtype=bool)
-    marks = (("planned ZMP outside the support", planned, out_planned),
-             ("whole-body ZMP outside the support", whole, out_whole))
+    marks = (("planned ZMP outside the support", planned, out_planned, "o"),
+             ("whole-body ZMP outside the support", whole, out_whole, "X"))
 
     fig = new_figure(10.5, 5.0)
     spec = grid(fig, 2, 2, left=0.8, right=0.2, top=0.4, bottom=0.95, wspace=0.8,
@@ -420,8 +420,8 @@ def zmp_figure(data: Mapping[str, np.ndarray]) -> Figure:
             shade_support_bounds(ax, t, track, row, label=row == 0)
         ax.plot(t, planned[:, row], color=ZMP_COLOUR, lw=1.0, label=PLANNED_LABEL)
         ax.plot(t, whole[:, row], color=WHOLEBODY_COLOUR, lw=1.0, label=WHOLEBODY_LABEL)
-        for label, zmp, outside in marks:
-            mark_exits(ax, t, zmp[:, row], outside, label=label)
+        for label, zmp, outside, marker in marks:
+            mark_exits(ax, t, zmp[:, row], outside, label=label, marker=marker)
         ax.set_ylabel(f"ZMP {axis} [m]")
         ax.grid(alpha=0.3)
         ax.margins(x=0.0)
@@ -431,8 +431,8 @@ def zmp_figure(data: Mapping[str, np.ndarray]) -> Figure:
     _top_view_ground(ax, data, double_support=True)
     ax.plot(planned[:, 0], planned[:, 1], color=ZMP_COLOUR, lw=1.0, label=PLANNED_LABEL)
     ax.plot(whole[:, 0], whole[:, 1], color=WHOLEBODY_COLOUR, lw=1.0, label=WHOLEBODY_LABEL)
-    for label, zmp, outside in marks:
-        mark_exits(ax, zmp[:, 0], zmp[:, 1], outside, label=label)
+    for label, zmp, outside, marker in marks:
+        mark_exits(ax, zmp[:, 0], zmp[:, 1], outside, label=label, marker=marker)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
