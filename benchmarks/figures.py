@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from _common import machine
 
+import optgait
 from optgait.pipeline import run
 from optgait.plot import gait as gait_plot
 from optgait.plot import wholebody as wholebody_plot
@@ -158,11 +159,13 @@ def main() -> None:
             before = f"  old {row['old'][figure]:.3f} s" if "old" in row else ""
             print(f"  {figure:34s} new {seconds:.3f} s{before}")
     print(f"import of the figure modules (fresh interpreter): {imports:.3f} s")
+    print(f"optgait imported from {Path(optgait.__file__).parent}")
     print(f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after "
           f"({os.cpu_count()} CPUs; the machine may be shared)")
     if args.out:
         args.out.write_text(json.dumps({
             "rows": rows, "import_s": imports, "baseline": args.baseline if baseline else None,
+            "optgait": str(Path(optgait.__file__).parent),
             "machine": machine(), "load_average_before": load_before,
             "load_average_after": load_after}, indent=2) + "\n")
 
