@@ -11,6 +11,10 @@ Also timed: the import of the figure modules (matplotlib included) in a fresh in
     python benchmarks/figures.py                # full grids, median of 3 rounds
     python benchmarks/figures.py --smoke        # one coarse problem, one round (the tests)
 
+Each problem's figures are also drawn from its saved files by a fresh interpreter, as
+``optgait solve`` draws them once after its solve: the import of the figure modules and the
+first drawing of each figure (fonts, mathtext) are then included.
+
 Wall and CPU times are medians over the rounds; the machine may be shared, so the load
 average is recorded before and after.
 """
@@ -94,9 +98,49 @@ def import_time(repeats: int) -> float:
     return statistics.median(times)
 
 
+COLD = """
+import sys, time
+start = time.perf_counter()
+from pathlib import Path
+import numpy as np
+from optgait.solution import Solution
+directory, out, revision = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
+sol = Solution.load(directory / "solution.npz")
+data = dict(np.load(directory / "wholebody.npz", allow_pickle=False))
+loaded = time.perf_counter()
+if revision:
+    sys.path.insert(0, sys.argv[4])
+    from figures import old_modules
+    gait, wholebody = old_modules(revision)
+else:
+    from optgait.plot import gait, wholebody
+imported = time.perf_counter()
+gait.gait_figures(sol, out / "figures")
+wholebody.wholebody_figures(data, out / "figures" / "wholebody")
+print(imported - loaded, time.perf_counter() - imported)
+"""
+"""A fresh interpreter that imports the figure modules and draws every figure once, as
+``optgait solve`` does after its solve: prints the import and the drawing time [s]."""
+
+
+def cold(directory: Path, revision: str) -> dict[str, float]:
+    """Import and drawing time [s] of every figure in a fresh interpreter (``revision``:
+    the older modules' commit, or "" for today's)."""
+    with tempfile.TemporaryDirectory() as out:
+        line = subprocess.run([sys.executable, "-c", COLD, str(directory), out, revision,
+                               str(Path(__file__).parent)], check=True, cwd=ROOT,
+                              capture_output=True, text=True).stdout
+    import_s, draw_s = (float(x) for x in line.split())
+    return {"import_s": import_s, "draw_s": draw_s, "total_s": import_s + draw_s}
+
+
 def measure(name: str, overrides: dict[str, Any], rounds: int,
-            baseline: tuple[ModuleType, ModuleType] | None) -> dict[str, Any]:
-    """Solve ``name`` once, then draw its figures ``rounds`` times on each path."""
+            baseline: tuple[ModuleType, ModuleType] | None, revision: str) -> dict[str, Any]:
+    """Solve ``name`` once, then draw its figures ``rounds`` times on each path.
+
+    ``baseline`` holds the older modules, read at ``revision``; without them only today's
+    figures are timed.
+    """
     problem = load_problem(ROOT / "problems" / f"{name}.toml", overrides)
     outcome = run(problem, verify=True)
     if outcome.verification is None:
@@ -120,8 +164,19 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
                     calls[figure](out)
                     wall[path][figure].append(time.perf_counter() - start)
                     cpu[path][figure].append(time.process_time() - start_cpu)
+        # Fresh interpreters on the saved files: what one command pays, imports included.
+        outcome.solution.save(out / "solution.npz")
+        outcome.verification.save(out)
+        cold_paths = list(paths) if rounds > 1 else ["new"]  # smoke: today's only
+        cold_runs: dict[str, list[dict[str, float]]] = {path: [] for path in cold_paths}
+        for _ in range(rounds):
+            for path in cold_paths:  # the paths take turns here too
+                cold_runs[path].append(cold(out, revision if path == "old" else ""))
     row: dict[str, Any] = {"problem": name, "samples": len(sol.t), "rounds": rounds,
                            "status": outcome.status}
+    for path, found in cold_runs.items():
+        row[f"{path}_cold"] = {key: statistics.median(r[key] for r in found)
+                               for key in found[0]}
     for path in paths:
         row[path] = {figure: statistics.median(times) for figure, times in wall[path].items()}
         row[f"{path}_total_s"] = statistics.median(
@@ -147,7 +202,7 @@ def main() -> None:
     rounds = 1 if args.smoke else max(args.rounds, 1)
     baseline = old_modules(args.baseline) if args.baseline else None
     load_before = os.getloadavg()
-    rows = [measure(name, overrides, rounds, baseline) for name in names]
+    rows = [measure(name, overrides, rounds, baseline, args.baseline) for name in names]
     imports = import_time(1 if args.smoke else 3)
     load_after = os.getloadavg()
     for row in rows:
@@ -158,6 +213,11 @@ def main() -> None:
         for figure, seconds in row["new"].items():
             before = f"  old {row['old'][figure]:.3f} s" if "old" in row else ""
             print(f"  {figure:34s} new {seconds:.3f} s{before}")
+        for path in ("new", "old"):
+            if f"{path}_cold" in row:
+                c = row[f"{path}_cold"]
+                print(f"  fresh interpreter, {path}: import {c['import_s']:.3f} s + draw "
+                      f"{c['draw_s']:.3f} s = {c['total_s']:.3f} s")
     print(f"import of the figure modules (fresh interpreter): {imports:.3f} s")
     print(f"optgait imported from {Path(optgait.__file__).parent}")
     print(f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after "

@@ -20,5 +20,8 @@ def test_figures_benchmark_smoke(tmp_path: Path) -> None:
     assert abs(row["new_total_s"] - sum(row["new"].values())) < 1e-9
     if data["baseline"] is not None:  # a checkout with its git history: the older path too
         assert set(row["old"]) == names and row["old_total_s"] > 0.0
+    cold = row["new_cold"]  # a fresh interpreter: import, then every figure once
+    assert cold["import_s"] > 0.0 and cold["draw_s"] > 0.0
+    assert abs(cold["total_s"] - cold["import_s"] - cold["draw_s"]) < 1e-9
     assert data["import_s"] > 0.0
     assert "figures new" in stdout and "import of the figure modules" in stdout
