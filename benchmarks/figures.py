@@ -6,7 +6,6 @@ point-mass figures of ``optgait.plot.gait_figures`` and the four whole-body figu
 ``optgait.plot.wholebody.wholebody_figures``. The older path is the same two modules as
 they were at ``--baseline`` (read with ``git show`` and run in this process on the same
 data, each figure drawn by the two in turn), so both are measured under the same load.
-Also timed: the import of the figure modules (matplotlib included) in a fresh interpreter.
 
     python benchmarks/figures.py                # full grids, median of 3 rounds
     python benchmarks/figures.py --smoke        # one coarse problem, one round (the tests)
@@ -86,16 +85,6 @@ def figure_calls(gait: ModuleType, wholebody: ModuleType, sol: Solution,
             build(data).savefig(out / f"{name}.png", dpi=wholebody.DPI, format="png")
         calls[f"wholebody/{name}"] = draw
     return calls
-
-
-def import_time(repeats: int) -> float:
-    """Median wall time [s] to import the figure modules in a fresh interpreter."""
-    code = ("import time; t = time.perf_counter(); import optgait.plot.gait, "
-            "optgait.plot.wholebody; print(time.perf_counter() - t)")
-    times = [float(subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT,
-                                  capture_output=True, text=True).stdout)
-             for _ in range(repeats)]
-    return statistics.median(times)
 
 
 COLD = """
@@ -203,7 +192,6 @@ def main() -> None:
     baseline = old_modules(args.baseline) if args.baseline else None
     load_before = os.getloadavg()
     rows = [measure(name, overrides, rounds, baseline, args.baseline) for name in names]
-    imports = import_time(1 if args.smoke else 3)
     load_after = os.getloadavg()
     for row in rows:
         old = f", old {row['old_total_s']:.3f} s (cpu {row['old_cpu_total_s']:.3f} s)" \
@@ -218,13 +206,12 @@ def main() -> None:
                 c = row[f"{path}_cold"]
                 print(f"  fresh interpreter, {path}: import {c['import_s']:.3f} s + draw "
                       f"{c['draw_s']:.3f} s = {c['total_s']:.3f} s")
-    print(f"import of the figure modules (fresh interpreter): {imports:.3f} s")
     print(f"optgait imported from {Path(optgait.__file__).parent}")
     print(f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after "
           f"({os.cpu_count()} CPUs; the machine may be shared)")
     if args.out:
         args.out.write_text(json.dumps({
-            "rows": rows, "import_s": imports, "baseline": args.baseline if baseline else None,
+            "rows": rows, "baseline": args.baseline if baseline else None,
             "optgait": str(Path(optgait.__file__).parent),
             "machine": machine(), "load_average_before": load_before,
             "load_average_after": load_after}, indent=2) + "\n")

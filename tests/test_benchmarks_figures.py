@@ -23,5 +23,4 @@ def test_figures_benchmark_smoke(tmp_path: Path) -> None:
     cold = row["new_cold"]  # a fresh interpreter: import, then every figure once
     assert cold["import_s"] > 0.0 and cold["draw_s"] > 0.0
     assert abs(cold["total_s"] - cold["import_s"] - cold["draw_s"]) < 1e-9
-    assert data["import_s"] > 0.0
-    assert "figures new" in stdout and "import of the figure modules" in stdout
+    assert "figures new" in stdout and "fresh interpreter, new: import" in stdout
