@@ -31,8 +31,6 @@ SUPPORT_LABEL = "support polygon: min to max"
 """Legend label of the band of the support polygon's extent in the time series."""
 EXIT_LABEL = "ZMP outside the support"
 """Legend label of the markers at the nodes where a ZMP lies outside the support polygon."""
-
-
 EXIT_TOLERANCE = 1e-6
 """Distance outside the support polygon [m] from which a ZMP counts as having left it: far
 above the round-off of a ZMP planned on the boundary (1e-9 m), far below a pixel."""
