@@ -42,6 +42,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/nlp_scaling.py
 	$(BIN)/python benchmarks/patterns.py
 	$(BIN)/python benchmarks/verify.py --out benchmarks/results/verify.json
+	$(BIN)/python benchmarks/figures.py --out benchmarks/results/figures.json
 	$(BIN)/python benchmarks/sweep.py
 	$(BIN)/python benchmarks/compare_planners.py
 	$(BIN)/python benchmarks/end_to_end.py
