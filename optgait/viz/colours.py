@@ -1,20 +1,29 @@
-"""Colours of the views: left and right as in every figure, the rest the figures' palette."""
+"""Colours of the views: those of every figure (:mod:`optgait.plot.style`), by bone side."""
 
 from __future__ import annotations
 
-from optgait.plot.style import LEFT_COLOUR, RIGHT_COLOUR
+from optgait.plot.style import (
+    COM_COLOUR,
+    LEFT_COLOUR,
+    RIGHT_COLOUR,
+    SUPPORT_COLOUR,
+    WHOLEBODY_COLOUR,
+    ZMP_COLOUR,
+)
+from optgait.plot.style import TRUNK_COLOUR as BODY_COLOUR
 from optgait.viz.motion import Side
 
-BODY_COLOUR = "#4d4d4d"
-"""Trunk, pelvis and balance weight (dark grey)."""
-COM_COLOUR = "#2ca02c"
-"""Centre of mass and its ground path (matplotlib's tab:green)."""
-ZMP_COLOUR = "#000000"
-"""ZMP of the point-mass plan (black)."""
-WHOLEBODY_COLOUR = "#9467bd"
-"""ZMP of the whole-body model (tab:purple)."""
-SUPPORT_COLOUR = "#8c8c8c"
-"""Support polygon of the moment (grey)."""
+__all__ = [
+    "BODY_COLOUR",
+    "COM_COLOUR",
+    "LEFT_COLOUR",
+    "LEGEND",
+    "RIGHT_COLOUR",
+    "SIDE_COLOURS",
+    "SUPPORT_COLOUR",
+    "WHOLEBODY_COLOUR",
+    "ZMP_COLOUR",
+]
 SIDE_COLOURS = {Side.LEFT: LEFT_COLOUR, Side.RIGHT: RIGHT_COLOUR, Side.BODY: BODY_COLOUR}
 """Colour of a bone by the side it belongs to."""
 
