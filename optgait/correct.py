@@ -307,13 +307,16 @@ def _acceptance(nlp: Nlp, problem: GaitProblem,
 
 
 def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCache | None,
-            model: WholeBodyModel) -> Corrected:
+            model: WholeBodyModel, time_limit_s: float | None = None) -> Corrected:
     """Verify the solved, uncorrected plan ``solution`` of ``nlp`` and correct it.
 
     The loop of the module docstring, with the problem's ``[wholebody]`` settings; with
     ``correction_iterations = 0`` this is one verification. ``cache`` holds the solver that
-    solved ``nlp`` (default: a new one, built at the first re-solve).
+    solved ``nlp`` (default: a new one, built at the first re-solve). ``time_limit_s``: no
+    re-solve starts that the last iteration's time says would end after this many seconds
+    from the call (a sweep's point timeout); the loop then stops and says so.
     """
+    started = time.perf_counter()
     problem = nlp.problem
     settings = problem.wholebody
     cache = cache or SolverCache()
@@ -327,6 +330,11 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
     converged = iterations[-1].change_m < settings.correction_tol
     stopped = ""
     while not converged and len(iterations) <= settings.correction_iterations:
+        last = iterations[-1].solve_s + iterations[-1].verify_s
+        if time_limit_s is not None and time.perf_counter() - started + last > time_limit_s:
+            stopped = (f"stopped after {len(iterations) - 1} re-solves: another would end "
+                       f"after the time limit of {time_limit_s:.3g} s")
+            break
         failed = [int(np.sum(~plan[4].ik.converged)) for plan in plans[-3:]]
         if len(failed) == 3 and failed[-1] and failed[-1] >= failed[-2] >= failed[-3]:
             # the legs cannot follow the plan, and two corrections did not help

@@ -284,3 +284,18 @@ def test_auto_keeps_the_banded_backend_through_the_loop() -> None:
     assert outcome.correction is not None and outcome.correction.converged
     assert outcome.result.solver == "banded" and outcome.result.fallback is None
     assert {it.solver for it in outcome.correction.iterations} == {"banded"}
+
+
+def test_a_time_limit_stops_the_loop_with_the_last_plan() -> None:
+    """A sweep's point timeout: no re-solve starts that would end after it."""
+    from optgait.correct import correct
+
+    problem = coarse_problem(SEED002, {"solver.name": "banded"})
+    plain = run(problem)
+    model = model_for(problem)
+    done = correct(plain.nlp, plain.result, plain.solution, None, model, time_limit_s=0.0)
+    assert done.correction.resolves == 0 and "time limit" in done.correction.stopped
+    assert done.verification.t.shape == plain.solution.t.shape
+    unlimited = correct(plain.nlp, plain.result, plain.solution, None, model,
+                        time_limit_s=1e3)
+    assert unlimited.correction.resolves >= 1

@@ -204,8 +204,11 @@ def _evaluate(task: Task, options: Options, workspace: Workspace,
             try:
                 from optgait.correct import correct
 
+                # the loop's re-solves share the point's time limit
+                left = (None if options.point_timeout is None
+                        else options.point_timeout - (time.perf_counter() - start))
                 done = correct(outcome.nlp, res, outcome.solution, workspace.cache,
-                               workspace.model(problem))
+                               workspace.model(problem), time_limit_s=left)
                 checked = done.verification
                 row["verdict"] = str(checked.verdict)
                 row["reasons"] = json.dumps(list(checked.reasons)) if checked.reasons else None
