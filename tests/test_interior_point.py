@@ -351,9 +351,8 @@ def test_folded_factor_solves_the_dense_system_and_rejects_indefinite_ones(ldl: 
         ip._FoldedFactor(layout, _upper(bad), np.zeros(st.n_vars), eq)
 
 
-def test_a_large_ldl_residual_sends_the_augmented_form_to_lu(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    """The first solve checks the LDL^T's backward error; above ``LDL_RESIDUAL`` (here any)
+def test_a_large_ldl_residual_sends_the_augmented_form_to_lu() -> None:
+    """The first solve checks the LDL^T's backward error; above ``ldl_residual`` (here any)
     the factor is redone by LU and solves the dense system just the same. A factor whose
     buffer has been refilled since refuses to solve."""
     _needs_kernels(True)
@@ -372,10 +371,12 @@ def test_a_large_ldl_residual_sends_the_augmented_form_to_lu(
     assert reference.ldl is not None
     expected, _ = reference.solve(rhs, np.zeros((0, 1)))
     assert reference.ldl is not None  # its residual passed
-    monkeypatch.setattr(ip, "LDL_RESIDUAL", -1.0)
-    factor = ip._AugmentedFactor(layout, _upper(blocks), np.zeros(st.n_vars), no_eq)
+    strict = ip._AugmentedLayout(st, stiff, weight, ldl=True, ldl_residual=-1.0)
+    factor = ip._AugmentedFactor(strict, _upper(blocks), np.zeros(st.n_vars), no_eq)
     dy, _ = factor.solve(rhs, np.zeros((0, 1)))
     assert factor.ldl is None
     np.testing.assert_allclose(dy, expected, rtol=1e-9, atol=1e-12)
+    reference = ip._AugmentedFactor(layout, _upper(blocks), np.zeros(st.n_vars), no_eq)
+    ip._AugmentedFactor(layout, _upper(blocks), np.zeros(st.n_vars), no_eq)
     with pytest.raises(RuntimeError, match="refilled"):
         reference.solve(rhs, np.zeros((0, 1)))

@@ -16,20 +16,42 @@ equalities that read only the first or only the last window are eliminated by su
 (:class:`_Substitution`), the band unchanged; the others enter through a Schur complement of
 their number.
 
-Every row is one-sided, ``c = sign (r - bound) >= 0``. The method is Mehrotra's
-predictor-corrector on the slack form ``c(y) = s``, ``s >= 0``, with
+Every row is one-sided, ``c = sign (r - bound) >= 0``. The method (:func:`solve`) is
+Mehrotra's predictor-corrector on the slack form ``c(y) = s``, ``s >= 0``, globalised as
+Ipopt is (Waechter and Biegler 2006, "On the implementation of an interior-point filter
+line-search algorithm", Math. Program. 106; equation numbers below are theirs):
 
-- Hessian regularisation grown by factors of 8 from the last successful value, as in
-  Ipopt's inertia correction, until the Cholesky factorisation succeeds or (augmented form)
-  the curvature along the Newton step is positive;
-- the centring target held at the constraint violation while the rows are far from met;
-- the fraction-to-the-boundary rule on slacks and multipliers, separate primal and dual
-  steps, and no line search: a backtracking search on an l1 merit function, tried on the
-  seed 002 walk, cut the steps so much that it needed 300 iterations where full steps needed
-  about 45 (an earlier version; now about 20);
+- the direction (:meth:`_Solver.compute_direction`): the Newton matrix regularised by
+  ``delta I`` grown from the last successful value until the Cholesky factorisation succeeds
+  or (augmented form) the curvature along the Newton step is positive (Ipopt's inertia
+  correction, section 3.1; the inertia-free test of Chiang and Zavala), then Mehrotra's
+  predictor, centring target and corrector;
+- the step (:meth:`_Solver.line_search`): the fraction-to-the-boundary rule (eq. 15) on
+  slacks and multipliers, then a backtracking filter line search on the primal step
+  (section 2.3): a trial point is accepted if it reduces the constraint violation
+  ``theta = |c - s|_1 + |A y - b|_1`` or the barrier objective ``phi = f - mu sum log s``
+  enough (eq. 18), or, near feasibility along a descent direction of ``phi`` (the switching
+  condition, eq. 19), if ``phi`` meets Armijo's condition (eq. 20); a second-order correction
+  (section 2.4) is tried when the full step increases ``theta``. ``mu`` is the centring
+  target of the iteration, which changes every iteration, so the filter is reset every
+  iteration as in Ipopt's free-mu mode; :class:`Options` holds the constants, Ipopt's
+  defaults;
+- the multipliers kept within a factor ``kappa_sigma`` of ``mu / s`` (eq. 16);
 - a convergence test in the spirit of Ipopt's (constraint violation, complementarity, each
   below ``tol``) with stationarity measured as the Newton decrement, which does not depend
-  on the coordinates, plus a bound on the total complementarity (see :func:`solve`).
+  on the coordinates, plus a bound on the total complementarity;
+- a feasibility phase (:meth:`_Solver.feasibility_phase`, the role of Ipopt's restoration
+  phase, section 3.3) where no step size above ``alpha_min`` (eq. 23) is acceptable, and
+  after any other failure: it minimises the squared violation ``|min(c, 0)|^2 / 2`` subject
+  to ``A y = b`` by Gauss-Newton steps on the same banded factorisation (``J^T J`` has the
+  band of the Newton matrix). It returns to the interior point once the violation is down
+  to a fraction of what it was; at a stationary point of the violation that is not feasible
+  (its Gauss-Newton decrement a negligible fraction of the violation itself) the problem is
+  reported ``Infeasible_Problem_Detected``.
+
+Every iterate is checked for non-finite values: the method never returns NaN or inf, and
+every exception inside it becomes a failed status with a one-line reason. On failure (or
+infeasibility) the least infeasible iterate is returned, not the last.
 
 Problems it cannot solve are reported in ``Result.status``; Ipopt remains the general path.
 """
@@ -39,7 +61,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -53,29 +75,10 @@ Array = NDArray[np.float64]
 WINDOW = 4
 """Blocks of ``nb`` variables in one node's window."""
 
-SLACK_FLOOR = 0.1
-"""Initial slacks are at least this: rows violated or nearly active at the initial guess
-start inside (a floor of 0.01 left the first steps cut to a few per cent by the
-fraction-to-the-boundary rule on the seed 002 walk; 1 never met the tolerance)."""
-
-CENTRING_VIOLATION = 0.05
-"""While some row is violated by more than this (m for the distance rows, rad for the hip
-angles), the centring target is held at the violation. On the seed 002 walk at 10 ms
-(iterations, with an earlier stopping test): never 300+ (stalled), always 54, above 0.01: 22,
-above 0.1: 22."""
-
-MU_INIT = 0.01
-"""Initial complementarity ``s lam`` of every row (Ipopt's ``mu_init`` is 0.1). Iterations on
-the seed 002 walk at 10 and 5 ms, seed 000 and seed 001 at 10 ms and seed 002 at 40 ms: 19,
-22, 7, 9, 16 with 0.01; 23, 24, 8, 10, 16 with 0.1; 23, 23, 7, 10, 21 with 1."""
-
-
-LDL_RESIDUAL = 1e-12
-"""Largest backward error ``|M x - b| / (|M| |x| + |b|)`` (max norms) of the augmented
-LDL^T's first solve before the factorisation is redone by banded LU with partial pivoting.
-Without pivoting the multipliers can grow (on the seed 002 walk at 1 ms up to 9e12, at the
-last node's block), but the backward errors stayed at 2e-17 to 1e-16 over whole solves,
-LU's 1e-17 to 8e-17 (2026-12-13)."""
+SUCCEEDED = "Solve_Succeeded"
+INFEASIBLE = "Infeasible_Problem_Detected"
+"""The feasibility phase stopped at a stationary point of the violation that is not
+feasible (Ipopt's status for a converged restoration phase with nonzero violation)."""
 
 
 @dataclass(frozen=True)
@@ -170,21 +173,136 @@ class WindowProblem:
 
 @dataclass(frozen=True)
 class Options:
-    """Stopping rules, the barrier path's start, the augmented form's factorisation."""
+    """Stopping rules, the barrier path's start, the globalisation's constants.
+
+    Row values, slacks and violations are in each row's own unit (m for the distance rows,
+    rad for the hip angles, N for forces); complementarities and ``mu`` in the row's unit
+    times the cost's. The line-search constants are Ipopt's options of the same names, with
+    Ipopt's defaults (Waechter and Biegler 2006, equation numbers in each docstring).
+    """
 
     tol: float = 1e-7
+    """Optimality tolerance: scaled decrement, violation and complementarity (:func:`solve`)."""
     constr_viol_tol: float = 1e-7
+    """Largest violation of a row at a solution (row units); also the violation above which
+    a stationary point of the violation is called infeasible."""
     max_iter: int = 300
+    """Interior-point iterations (the feasibility phase's are counted apart)."""
     max_wall_time: float = 600.0
+    """[s] for the whole solve."""
     print_level: int = 0
-    slack_floor: float = SLACK_FLOOR
-    """Initial slacks are at least this."""
-    mu_init: float = MU_INIT
-    """Initial complementarity of every row."""
+    """1: one line per iteration."""
     compiled: bool = True
     """Assemble and factorise the Newton matrices with the compiled kernels
     (:mod:`optgait.nlp.kernels`, banded LDL^T) where a C compiler can build them; False, or
     without a compiler: NumPy and LAPACK (banded Cholesky, or LU for the augmented form)."""
+
+    slack_floor: float = 0.1
+    """Initial slacks are at least this (row units): rows violated or nearly active at the
+    initial guess start inside. Smaller floors left the first steps cut to a few per cent
+    by the fraction-to-the-boundary rule on the seed 002 walk; larger ones converged slowly
+    (benchmarks/README.md)."""
+    mu_init: float = 0.01
+    """Initial complementarity ``s lam`` of every row (Ipopt's ``mu_init`` is 0.1; this one
+    took fewest iterations over the bundled problems, benchmarks/README.md)."""
+    centring_violation: float = 0.05
+    """While the violation ``|c - s|`` exceeds this (row units), the centring target is held
+    at least at the violation: Mehrotra's rule alone drives ``mu`` to zero while the
+    nonlinear rows are far from met, and the iterates then creep along the boundary."""
+    tau_min: float = 0.99
+    """Fraction-to-the-boundary parameter ``tau = max(tau_min, 1 - mu)`` (eq. 15; Ipopt's
+    ``tau_min``)."""
+    kappa_sigma: float = 1e10
+    """Multipliers are kept in ``[mu / (kappa_sigma s), kappa_sigma mu / s]`` after each step
+    (eq. 16), so that the primal-dual Hessian does not drift from the primal one."""
+
+    regularisation_first: float = 1e-4
+    """The first Hessian regularisation ``delta`` tried (Ipopt's ``first_hessian_perturbation``),
+    in the cost's unit per squared variable unit, before the Newton matrix's Jacobi scaling."""
+    regularisation_growth: float = 8.0
+    """``delta`` grows by this factor until the factorisation succeeds (Ipopt's
+    ``perturb_inc_fact``)."""
+    regularisation_decrease: float = 3.0
+    """The next iteration starts from the last successful ``delta`` divided by this (Ipopt's
+    ``perturb_dec_fact`` is 1/3)."""
+    regularisation_tries: int = 40
+    """Factorisations per iteration before ``Error_In_Step_Computation`` (8^40 1e-4 = 1e32)."""
+    ldl_residual: float = 1e-12
+    """Largest backward error ``|M x - b| / (|M| |x| + |b|)`` (max norms) of the augmented
+    LDL^T's first solve before the factorisation is redone by banded LU with partial
+    pivoting (without pivoting the multipliers of the LDL^T can grow)."""
+
+    line_search: bool = True
+    """The filter line search; False takes the fraction-to-the-boundary step as it is (the
+    method before, kept for comparison)."""
+    theta_max_fact: float = 1e4
+    """A trial point whose violation exceeds ``theta_max_fact max(1, theta_0)`` is rejected
+    (eq. 21)."""
+    theta_min_fact: float = 1e-4
+    """Armijo's condition (f-type steps) is used only where the violation is below
+    ``theta_min_fact max(1, theta_0)`` (paragraph before eq. 19)."""
+    gamma_theta: float = 1e-5
+    """Sufficient decrease of the violation, ``theta+ <= (1 - gamma_theta) theta`` (eq. 18b)."""
+    gamma_phi: float = 1e-8
+    """Sufficient decrease of the barrier objective, ``phi+ <= phi - gamma_phi theta``
+    (eq. 18a)."""
+    eta_phi: float = 1e-8
+    """Armijo's constant, ``phi+ <= phi + eta_phi alpha grad phi^T d`` (eq. 20)."""
+    delta_switch: float = 1.0
+    """The switching condition ``alpha (-grad phi^T d)^s_phi > delta theta^s_theta`` (eq. 19;
+    Ipopt's ``delta``)."""
+    s_phi: float = 2.3
+    """Exponent of the barrier objective's model decrease in eq. 19."""
+    s_theta: float = 1.1
+    """Exponent of the violation in eq. 19."""
+    alpha_min_frac: float = 0.05
+    """Safety factor of the smallest step size before the feasibility phase (eq. 23's
+    ``gamma_alpha``)."""
+    backtrack: float = 0.5
+    """Step size reduction per rejected trial point."""
+    max_soc: int = 4
+    """Second-order corrections tried when the first trial point increases the violation
+    (section 2.4; 0 turns them off)."""
+    kappa_soc: float = 0.99
+    """A further correction is tried only if the last one reduced the violation by this
+    factor."""
+    obj_max_inc: float = 5.0
+    """Trial points that raise the barrier objective by more than this many orders of
+    magnitude are rejected (Ipopt's ``obj_max_inc``)."""
+
+    feasibility_max_iter: int = 100
+    """Iterations of one feasibility phase."""
+    feasibility_return: float = 0.9
+    """The feasibility phase hands back to the interior point once the violation
+    ``|min(c, 0)|_1`` is below this fraction of its value at entry (Ipopt's
+    ``required_infeasibility_reduction``), or within ``constr_viol_tol``."""
+    infeasibility_tol: float = 1e-8
+    """Stationarity of the violation: infeasible when the Gauss-Newton decrement
+    ``g^T (J^T J + zeta I)^-1 g`` of ``v = |min(c, 0)|^2 / 2`` is below this fraction of
+    ``2 v`` (a Gauss-Newton step would remove that fraction of the squared violation)."""
+    feasibility_damping: float = 1e-8
+    """Levenberg-Marquardt damping ``zeta`` of the feasibility phase, relative to the largest
+    diagonal entry of ``J^T J`` (keeps the step finite in directions no violated row sees)."""
+    max_multiplier: float = 1e30
+    """A multiplier or barrier parameter beyond this (diverging iterates) stops the
+    interior point; the feasibility phase then judges the least infeasible iterate."""
+
+    def __post_init__(self) -> None:
+        checks = {"tol": self.tol > 0, "constr_viol_tol": self.constr_viol_tol > 0,
+                  "max_iter": self.max_iter >= 0, "slack_floor": self.slack_floor > 0,
+                  "mu_init": self.mu_init > 0, "tau_min": 0 < self.tau_min < 1,
+                  "kappa_sigma": self.kappa_sigma >= 1,
+                  "regularisation_first": self.regularisation_first > 0,
+                  "regularisation_growth": self.regularisation_growth > 1,
+                  "regularisation_decrease": self.regularisation_decrease >= 1,
+                  "regularisation_tries": self.regularisation_tries >= 1,
+                  "backtrack": 0 < self.backtrack < 1, "max_soc": self.max_soc >= 0,
+                  "feasibility_return": 0 < self.feasibility_return < 1,
+                  "infeasibility_tol": 0 < self.infeasibility_tol < 1,
+                  "feasibility_damping": self.feasibility_damping > 0}
+        bad = [name for name, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"interior_point.Options: invalid {', '.join(bad)}")
 
 
 @dataclass(frozen=True)
@@ -192,16 +310,31 @@ class Result:
     """What the method returned."""
 
     y: Array
+    """The solution; after a failure or infeasibility, the least infeasible iterate (always
+    finite)."""
     lam: Array
     """Multipliers of the one-sided rows (N, M), >= 0 (0 where inactive)."""
     nu: Array
     """Multipliers of ``A y = b``."""
     objective: float
+    """Cost at ``y`` (finite)."""
     status: str
-    """``Solve_Succeeded`` or the reason it stopped."""
+    """``Solve_Succeeded``, ``Infeasible_Problem_Detected`` or the reason it stopped (one
+    line: ``Error_In_Step_Computation: <reason>``, ``Maximum_Iterations_Exceeded``, ...)."""
     iterations: int
     error: float
-    """Optimality error at the last iterate."""
+    """Optimality error at the last iterate (inf if none was computed)."""
+    violation: float = 0.0
+    """Largest violation of a row or equality at ``y`` (row units)."""
+    feasibility_iterations: int = 0
+    """Iterations spent in feasibility phases."""
+    trial_evaluations: int = 0
+    """Evaluations of values at trial points (line search, corrections, feasibility phase)."""
+
+    @property
+    def infeasible(self) -> bool:
+        """The problem was found locally infeasible."""
+        return self.status == INFEASIBLE
 
 
 class _Equalities:
@@ -317,10 +450,13 @@ class _AugmentedLayout(_Buffer):
     BandLdl`, and a copy of the matrix for the check of the factorisation's first solve.
     """
 
-    def __init__(self, st: WindowStructure, stiff: Array, weight: Array, ldl: bool) -> None:
+    def __init__(self, st: WindowStructure, stiff: Array, weight: Array, ldl: bool,
+                 ldl_residual: float = Options.ldl_residual) -> None:
         nb, width = st.nb, st.width
         p = stiff.shape[1]
         self.st, self.nb, self.ldl = st, nb, ldl
+        self.ldl_residual = ldl_residual
+        """See :attr:`Options.ldl_residual`."""
         self.block = block = nb + p
         self.n_blocks = st.n_nodes + WINDOW - 1
         self.size = self.n_blocks * block
@@ -379,7 +515,7 @@ class _AugmentedFactor(_Equalities):
     while the augmented matrix stays as well conditioned as Ipopt's KKT matrix. It is
     quasi-definite where ``K0`` is positive definite, and factorised by the compiled banded
     LDL^T (:mod:`optgait.nlp.kernels`) where the layout says so; else, where that meets a
-    zero pivot, or where its first solve's backward error exceeds :data:`LDL_RESIDUAL`, by
+    zero pivot, or where its first solve's backward error exceeds :attr:`Options.ldl_residual`, by
     LAPACK's banded LU with partial pivoting (``gbtrf``).
     """
 
@@ -452,7 +588,7 @@ class _AugmentedFactor(_Equalities):
                                                    - full[:, c]))) for c in range(k))
                 size = float(np.max(np.abs(lay.matrix))) * float(np.max(np.abs(x))) + float(
                     np.max(np.abs(full)))
-                if not residual <= LDL_RESIDUAL * size:
+                if not residual <= lay.ldl_residual * size:
                     self._lu(lay.matrix)
                     x = None
         if x is None:
@@ -640,7 +776,8 @@ class _System:
 
 
 def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Array,
-                        eq_rhs: Array) -> tuple[Factor | None, float, Array, Array]:
+                        eq_rhs: Array, opts: Options
+                        ) -> tuple[Factor | None, float, Array, Array]:
     """The Newton matrix factorised and regularised until it is positive definite.
 
     ``trial`` I is added to the diagonal (Ipopt's inertia correction) until the Cholesky
@@ -656,7 +793,7 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
     st = system.st
     trial = delta
     dy, dnu = np.zeros(rhs.shape), np.zeros(eq_rhs.shape)
-    for _ in range(40):
+    for _ in range(opts.regularisation_tries):
         factor: Factor | None
         diagonal = system.fixed_diagonal + trial
         try:
@@ -682,7 +819,8 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
             if from_solve > threshold or _curvature(
                     st, ev.newton, diagonal, system.stiff, system.weight, probe) > threshold:
                 return factor, trial, dy, dnu
-        trial = 1e-4 if trial == 0.0 else 8.0 * trial
+        trial = (opts.regularisation_first if trial == 0.0
+                 else opts.regularisation_growth * trial)
     return None, trial, dy, dnu
 
 
@@ -765,112 +903,622 @@ class _Newton:
         return ds, dl
 
 
-def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> Result:
-    """Minimise ``problem`` from ``y0``."""
-    opts = options or Options()
-    start = time.perf_counter()
-    st = problem.structure
-    active = problem.sign != 0.0
-    rows = _Rows(active, problem.sign, problem.bound)
-    m = int(active.sum())
-    sub = _Substitution(st, problem.eq_matrix, problem.eq_rhs)
-    A, b = sub.eq, sub.eq_rhs
-    fixed = np.union1d(problem.fixed, sub.elim).astype(np.int64)
-    evaluator = problem.evaluator
-    fixed_diagonal = np.zeros(st.n_vars)  # unit diagonal of the variables no node reads
-    fixed_diagonal[fixed] = 1.0
-    stiff = sub.stiff(problem.stiff, st.n_nodes)
-    ldl = opts.compiled and kernels.available()
-    system = _System(st, fixed_diagonal, stiff, problem.stiff_weight, A, b,
-                     _AugmentedLayout(st, stiff, problem.stiff_weight, ldl)
-                     if len(problem.stiff) else None,
-                     _FoldedLayout(st, ldl and not len(problem.stiff)))
+class _Stop(Exception):
+    """Ends the interior point with a failed status (a one-line reason)."""
 
-    y = sub.expand(np.array(y0, float))
-    _, r0 = evaluator.values(st.gather(y))
-    s = np.maximum(rows.values(r0), opts.slack_floor)
-    lam = opts.mu_init / s
-    nu = np.zeros(len(b))
-    delta = 0.0
-    status, it, err = "Maximum_Iterations_Exceeded", 0, math.inf
-    objective = math.nan
+    def __init__(self, status: str) -> None:
+        super().__init__(status)
+        self.status = status
 
-    for it in range(opts.max_iter + 1):
-        Y = st.gather(y)
-        ev = evaluator.derivatives(Y, rows.spread(lam), rows.place(lam / s))
+
+def _compare_le(lhs: float, rhs: float, base: float) -> bool:
+    """``lhs <= rhs`` up to rounding relative to ``base`` (Ipopt's ``Compare_le``)."""
+    return lhs - rhs <= 10.0 * np.finfo(float).eps * abs(base)
+
+
+@dataclass
+class _Iterate:
+    """Primal and dual variables: ``y`` (expanded), slacks, row and equality multipliers."""
+
+    y: Array
+    s: Array
+    lam: Array
+    nu: Array
+
+
+@dataclass(frozen=True)
+class _Point:
+    """One iteration's linearisation at an iterate (Nocedal-Wright 19.2's residuals)."""
+
+    iterate: _Iterate
+    objective: float
+    ev: Evaluation
+    rd: Array
+    """Dual residual, the gradient of the Lagrangian."""
+    rp: Array
+    """Primal residual ``c - s``."""
+    re: Array
+    """Equality residual ``A y - b``."""
+    comp: Array
+    """Complementarity ``s lam``."""
+    mu: float
+    """Average complementarity."""
+    theta: float
+    """Violation of the slack form, ``|c - s|_1 + |A y - b|_1`` (the filter's measure)."""
+    viol: float
+    """``max(|c - s|, |A y - b|)``."""
+    bound_viol: float
+    """Largest violation of a row, ``max(-c)``."""
+    newton: _Newton
+
+
+@dataclass(frozen=True)
+class _Direction:
+    """A factorised Newton matrix and a step of every variable."""
+
+    factor: Factor
+    dy: Array
+    ds: Array
+    dl: Array
+    dnu: Array
+    target: float
+    """The barrier parameter the step aims at (0 for the predictor)."""
+    decrement: float
+    """``rd^T K^-1 rd``, the objective decrease a Newton step on the Lagrangian promises."""
+
+
+@dataclass
+class _Filter:
+    """Ipopt's filter: pairs ``(theta, phi)`` that a trial point must improve on in one of
+    the two (eq. 18, the margins included in the stored pairs). Reset when the barrier
+    parameter changes (Ipopt's ``BacktrackingLineSearch::Reset``)."""
+
+    mu: float = math.nan
+    entries: list[tuple[float, float]] = field(default_factory=list)
+
+    def reset_for(self, mu: float) -> None:
+        """Empty the filter if ``mu`` is not the barrier parameter of its entries."""
+        if mu != self.mu:
+            self.mu, self.entries = mu, []
+
+    def acceptable(self, theta: float, phi: float) -> bool:
+        """Whether ``(theta, phi)`` is not dominated by an entry."""
+        return all(theta <= t or phi <= p for t, p in self.entries)
+
+    def augment(self, theta: float, phi: float) -> None:
+        """Add an entry (already with its margins)."""
+        self.entries.append((theta, phi))
+
+
+@dataclass
+class _Best:
+    """The least infeasible iterate seen (among feasible ones, the latest)."""
+
+    tol: float
+    y: Array | None = None
+    lam: Array | None = None
+    nu: Array | None = None
+    violation: float = math.inf
+
+    def offer(self, violation: float, y: Array, lam: Array | None, nu: Array | None) -> None:
+        """Keep ``y`` if it is less infeasible (or feasible, and later)."""
+        if not math.isfinite(violation):
+            return
+        if violation < self.violation or (violation <= self.tol and self.violation <= self.tol):
+            self.y, self.violation = y.copy(), violation
+            self.lam = None if lam is None else lam.copy()
+            self.nu = None if nu is None else nu.copy()
+
+
+def _finite(*arrays: Array) -> bool:
+    return all(bool(np.all(np.isfinite(a))) for a in arrays)
+
+
+class _Solver:
+    """One solve's state: the problem's fixed structures, counters and the best iterate."""
+
+    def __init__(self, problem: WindowProblem, opts: Options) -> None:
+        self.problem, self.opts = problem, opts
+        self.start = time.perf_counter()
+        self.st = st = problem.structure
+        active = problem.sign != 0.0
+        self.rows = _Rows(active, problem.sign, problem.bound)
+        self.m = int(active.sum())
+        self.sub = sub = _Substitution(st, problem.eq_matrix, problem.eq_rhs)
+        self.A, self.b = sub.eq, sub.eq_rhs
+        self.fixed = np.union1d(problem.fixed, sub.elim).astype(np.int64)
+        fixed_diagonal = np.zeros(st.n_vars)  # unit diagonal of the variables no node reads
+        fixed_diagonal[self.fixed] = 1.0
+        stiff = sub.stiff(problem.stiff, st.n_nodes)
+        ldl = opts.compiled and kernels.available()
+        self.system = _System(st, fixed_diagonal, stiff, problem.stiff_weight, self.A, self.b,
+                              _AugmentedLayout(st, stiff, problem.stiff_weight, ldl,
+                                               opts.ldl_residual)
+                              if len(problem.stiff) else None,
+                              _FoldedLayout(st, ldl and not len(problem.stiff)))
+        self.best = _Best(opts.constr_viol_tol)
+        self.delta = 0.0
+        self.filter = _Filter()
+        self.theta_max = self.theta_min = math.nan
+        self.iterations = self.feasibility_iterations = self.trial_evaluations = 0
+        self.skipped = 0
+        self.error = math.inf
+
+    # -- evaluations -----------------------------------------------------------------------
+
+    def values(self, y: Array) -> tuple[float, Array]:
+        """Cost and node rows at ``y`` (counted as a trial evaluation)."""
+        f, r = self.problem.evaluator.values(self.st.gather(y))
+        self.trial_evaluations += 1
+        return float(np.sum(f)), r
+
+    def violation(self, r: Array, y: Array) -> float:
+        """Largest violation of a row or an equality [row units]."""
+        c = self.rows.values(r)
+        return float(max(np.max(-c, initial=0.0),
+                         np.max(np.abs(self.A @ y - self.b), initial=0.0)))
+
+    def elapsed(self) -> bool:
+        """The wall time is used up."""
+        return time.perf_counter() - self.start > self.opts.max_wall_time
+
+    # -- the interior point ----------------------------------------------------------------
+
+    def run(self, y0: Array) -> Result:
+        """Iterate from ``y0``: linearise, factorise, test, step."""
+        opts = self.opts
+        y = self.sub.expand(np.array(y0, float))
+        if not _finite(y):
+            raise _Stop("Invalid_Number_Detected: the initial point is not finite")
+        f, r = self.values(y)
+        if not (math.isfinite(f) and _finite(r)):
+            raise _Stop("Invalid_Number_Detected: the rows at the initial point are not finite")
+        self.best.offer(self.violation(r, y), y, None, None)
+        s = np.maximum(self.rows.values(r), opts.slack_floor)
+        state = _Iterate(y, s, opts.mu_init / s, np.zeros(len(self.b)))
+        status = "Maximum_Iterations_Exceeded"
+        restarts = 0
+        for it in range(opts.max_iter + 1):
+            self.iterations = it
+            point = self.linearise(state)
+            if self.elapsed():
+                status = "Maximum_WallTime_Exceeded"
+                break
+            predictor = self.factorise(point)
+            if self.converged(point, predictor):
+                return self.result(point.iterate, SUCCEEDED, point.objective,
+                                   self.violation(point.ev.r, point.iterate.y))
+            if it == opts.max_iter:
+                break
+            direction = self.compute_direction(point, predictor)
+            step = self.line_search(point, direction)
+            if step is None:  # no acceptable step size: restore feasibility or prove none
+                outcome, y = self.feasibility_phase(point.iterate.y)
+                restarts += 1
+                if outcome != "restored" or restarts > 5:
+                    status = outcome if outcome != "restored" else (
+                        "Restoration_Failed: no acceptable step after 5 feasibility phases")
+                    break
+                step = self.restart(y, point.mu)
+            state = step
+        return self.failed(status)
+
+    def linearise(self, it: _Iterate) -> _Point:
+        """Derivatives and residuals at an iterate."""
+        st, rows, sub = self.st, self.rows, self.sub
+        ev = self.problem.evaluator.derivatives(st.gather(it.y), rows.spread(it.lam),
+                                                rows.place(it.lam / it.s))
+        if not _finite(ev.f, ev.r, ev.jac, ev.grad_lagrangian, ev.newton):
+            raise _Stop(f"Invalid_Number_Detected: a node function is not finite at "
+                        f"iteration {self.iterations}")
+        self.best.offer(self.violation(ev.r, it.y), it.y, it.lam, it.nu)
         sub.transform(ev)
-        objective = float(ev.f.sum())
         c = rows.values(ev.r)
-        rd = st.scatter(ev.grad_lagrangian) + A.T @ nu
-        rd[fixed] = 0.0
-        rp = c - s
-        re = A @ y - b
-        comp = s * lam
-        mu = float(comp.sum() / max(m, 1))
-        scale_d = max(1.0, (lam.sum() + np.abs(nu).sum()) / max(m + len(b), 1) / 100.0)
-        viol = float(max(np.max(np.abs(rp), initial=0.0), np.max(np.abs(re), initial=0.0)))
-        bound_viol = float(np.max(-c, initial=0.0))
-        if time.perf_counter() - start > opts.max_wall_time:
-            status = "Maximum_WallTime_Exceeded"
-            break
+        rd = st.scatter(ev.grad_lagrangian) + self.A.T @ it.nu
+        rd[self.fixed] = 0.0
+        rp = c - it.s
+        re = self.A @ it.y - self.b
+        comp = it.s * it.lam
+        mu = float(comp.sum() / max(self.m, 1))
+        if not mu <= self.opts.max_multiplier or not float(
+                np.max(it.lam, initial=0.0)) <= self.opts.max_multiplier:
+            raise _Stop(f"Diverging_Iterates: multipliers above {self.opts.max_multiplier:.0e}"
+                        f" at iteration {self.iterations}")
+        newton = _Newton(st, rows, np.ascontiguousarray(ev.jac.transpose(0, 2, 1)), rd, rp,
+                         it.s, it.lam, self.fixed)
+        return _Point(
+            iterate=it, objective=float(ev.f.sum()), ev=ev, rd=rd, rp=rp, re=re, comp=comp,
+            mu=mu, theta=float(np.abs(rp).sum() + np.abs(re).sum()),
+            viol=float(max(np.max(np.abs(rp), initial=0.0), np.max(np.abs(re), initial=0.0))),
+            bound_viol=float(np.max(-c, initial=0.0)), newton=newton)
 
-        newton = _Newton(st, rows, np.ascontiguousarray(ev.jac.transpose(0, 2, 1)), rd, rp, s,
-                         lam, fixed)
-        # One solve gives the probe -K^-1 rd (the curvature test, the decrement) and the
-        # predictor (affine scaling) step; Mehrotra's centring and corrector follow.
-        factor, trial, sol, _ = _regularised_factor(
-            system, ev, delta, np.column_stack([-rd, newton.rhs(comp)]),
-            np.column_stack([-re, -re]))
+    def factorise(self, point: _Point) -> _Direction:
+        """The regularised Newton matrix, the probe ``-K^-1 rd`` and the predictor.
+
+        One solve with two right-hand sides gives the probe (the curvature test, the
+        decrement) and the predictor (affine scaling) step.
+        """
+        factor, trial, sol, dnu = _regularised_factor(
+            self.system, point.ev, self.delta,
+            np.column_stack([-point.rd, point.newton.rhs(point.comp)]),
+            np.column_stack([-point.re, -point.re]), self.opts)
         if factor is None:
-            status = "Error_In_Step_Computation"
-            break
-        delta = trial / 3.0 if trial > 1e-20 else 0.0
-        probe = sol[:, 0]
-        ds, dl = newton.steps(sol[:, 1], comp)
+            raise _Stop(f"Error_In_Step_Computation: the Newton matrix is not positive "
+                        f"definite with a regularisation up to {trial:.1e}")
+        if not _finite(sol, dnu):
+            raise _Stop("Error_In_Step_Computation: the Newton step is not finite")
+        opts = self.opts
+        self.delta = trial / opts.regularisation_decrease if trial > 1e-20 else 0.0
+        ds, dl = point.newton.steps(sol[:, 1], point.comp)
         # Stationarity as the Newton decrement rd^T K^-1 rd: the objective decrease a
         # Newton step on the Lagrangian promises. Unlike |rd|, it does not depend on the
         # coordinates: in control points the gradient sums terms of order 1/h^3 whose
         # rounding alone leaves |rd| far above any useful tolerance on fine grids. Its
         # blind spot: the barrier metric weighs a nearly active row's multiplier error by
         # s / lam, so the multipliers of such rows are less certain than the primal point.
-        # Bounding the predictor's multiplier step as well was tried and never converged
-        # below 2 ms: for rows with s near 1e-13 that step is rounding noise.
-        decrement = max(float(-rd @ probe), 0.0)
-        scale_f = max(1.0, abs(objective))
-        err = max(decrement / scale_f, viol, float(np.max(comp, initial=0.0)) / scale_d)
+        decrement = max(float(-point.rd @ sol[:, 0]), 0.0)
+        return _Direction(factor, sol[:, 1], ds, dl, dnu[:, 1] if dnu.ndim == 2 else dnu,
+                          0.0, decrement)
+
+    def converged(self, point: _Point, predictor: _Direction) -> bool:
+        """Ipopt's test on the scaled errors, with the decrement for stationarity.
+
+        The objective's distance to the optimum is about the total complementarity (the
+        duality gap of the convex part) plus half the decrement: both are bounded, as Ipopt's
+        superlinear decrease of mu does implicitly.
+        """
+        opts, it = self.opts, point.iterate
+        scale_d = max(1.0, (it.lam.sum() + np.abs(it.nu).sum())
+                      / max(self.m + len(self.b), 1) / 100.0)
+        scale_f = max(1.0, abs(point.objective))
+        self.error = max(predictor.decrement / scale_f, point.viol,
+                         float(np.max(point.comp, initial=0.0)) / scale_d)
         if opts.print_level:
-            print(f"{it:4d} f={objective:.10e} decrement={decrement:.2e} inf_pr={viol:.2e} "
-                  f"mu={mu:.2e} delta={delta:.1e}")
-        # The objective's distance to the optimum is about the total complementarity (the
-        # duality gap of the convex part) plus half the decrement: bound both, as Ipopt's
-        # superlinear decrease of mu does implicitly.
-        if (err <= opts.tol and bound_viol <= opts.constr_viol_tol
-                and float(comp.sum()) <= 10.0 * opts.tol * scale_f):
-            status = "Solve_Succeeded"
-            break
-        if it == opts.max_iter:
-            break
-        a_p, a_d = _max_step(s, ds, 1.0), _max_step(lam, dl, 1.0)
-        mu_aff = float(((s + a_p * ds) * (lam + a_d * dl)).sum() / max(m, 1))
+            print(f"{self.iterations:4d} f={point.objective:.10e} decrement="
+                  f"{predictor.decrement:.2e} inf_pr={point.viol:.2e} mu={point.mu:.2e} "
+                  f"delta={self.delta:.1e}")
+        return bool(self.error <= opts.tol and point.bound_viol <= opts.constr_viol_tol
+                    and float(point.comp.sum()) <= 10.0 * opts.tol * scale_f)
+
+    def compute_direction(self, point: _Point, predictor: _Direction) -> _Direction:
+        """Mehrotra's centring target and corrector step from the predictor."""
+        opts, it = self.opts, point.iterate
+        mu = point.mu
+        a_p = _max_step(it.s, predictor.ds, 1.0)
+        a_d = _max_step(it.lam, predictor.dl, 1.0)
+        mu_aff = float(((it.s + a_p * predictor.ds) * (it.lam + a_d * predictor.dl)).sum()
+                       / max(self.m, 1))
         target = min(1.0, (mu_aff / mu) ** 3) * mu if mu > 0 else 0.0
         # Mehrotra's rule alone drives mu to zero while the nonlinear rows are still far from
         # feasible, and the iterates then creep along the boundary: keep the target at the
         # constraint violation while it is large.
-        if viol > CENTRING_VIOLATION:
-            target = max(target, min(mu, viol))
+        if point.viol > opts.centring_violation:
+            target = max(target, min(mu, point.viol))
         # No lower than a tenth of the complementarity the stopping test needs (Ipopt's
         # mu_min): per row below tol scale_d, in all below 10 tol max(1, |f|).
-        target = max(target, 0.1 * opts.tol * min(scale_d, scale_f / max(m, 1)))
-        rc = comp + ds * dl - target
-        dy, dnu = factor.solve(newton.rhs(rc), -re)
-        ds, dl = newton.steps(dy, rc)
-        tau = max(0.99, 1.0 - mu)
-        a_p, a_d = _max_step(s, ds, tau), _max_step(lam, dl, tau)
-        y = sub.expand(y + a_p * dy)
-        s = np.maximum(s + a_p * ds, 1e-20)
+        scale_d = max(1.0, (it.lam.sum() + np.abs(it.nu).sum())
+                      / max(self.m + len(self.b), 1) / 100.0)
+        scale_f = max(1.0, abs(point.objective))
+        target = max(target, 0.1 * opts.tol * min(scale_d, scale_f / max(self.m, 1)))
+        rc = point.comp + predictor.ds * predictor.dl - target
+        dy, dnu = predictor.factor.solve(point.newton.rhs(rc), -point.re)
+        if not _finite(dy, dnu):
+            raise _Stop("Error_In_Step_Computation: the corrector step is not finite")
+        ds, dl = point.newton.steps(dy, rc)
+        return _Direction(predictor.factor, dy, ds, dl, dnu, target, predictor.decrement)
 
-        lam = np.maximum(lam + a_d * dl, 1e-20)
-        nu = nu + a_d * dnu
+    # -- the step ----------------------------------------------------------------------------
 
-    return Result(y=y, lam=rows.place(lam), nu=sub.multipliers(nu, len(problem.eq_rhs)),
-                  objective=objective, status=status, iterations=it, error=err)
+    def _trial(self, y: Array, s: Array, dy: Array, ds: Array,
+               alpha: float, mu: float) -> tuple[Array, Array, float, float, float, Array] | None:
+        """The trial point's ``(y, s, theta, phi, f, r)``, None where it is not finite."""
+        y_t = self.sub.expand(y + alpha * dy)
+        s_t = s + alpha * ds
+        f_t, r_t = self.values(y_t)
+        if not (math.isfinite(f_t) and _finite(r_t)) or not np.all(s_t > 0.0):
+            return None
+        theta = float(np.abs(self.rows.values(r_t) - s_t).sum()
+                      + np.abs(self.A @ y_t - self.b).sum())
+        phi = f_t - mu * float(np.log(s_t).sum())
+        if not (math.isfinite(theta) and math.isfinite(phi)):
+            return None
+        return y_t, s_t, theta, phi, f_t, r_t
+
+    def _acceptable(self, theta: float, phi: float, alpha: float, ref: tuple[float, float, float]
+                    ) -> tuple[bool, bool]:
+        """Ipopt's test of a trial point (``FilterLSAcceptor::CheckAcceptabilityOfTrialPoint``).
+
+        ``ref`` is the current iterate's ``(theta, phi, grad phi^T d)``. Returns whether
+        the point is accepted and whether by Armijo's condition (an f-type step, which does
+        not augment the filter).
+        """
+        opts = self.opts
+        theta0, phi0, gphi = ref
+        if theta > self.theta_max:
+            return False, False
+        ftype = (gphi < 0.0 and alpha * (-gphi) ** opts.s_phi
+                 > opts.delta_switch * theta0 ** opts.s_theta and theta0 <= self.theta_min)
+        if ftype:  # eq. 20
+            accept = _compare_le(phi - phi0, opts.eta_phi * alpha * gphi, phi0)
+        else:  # eq. 18, with Ipopt's bound on the increase of phi
+            base = math.log10(abs(phi0)) if abs(phi0) > 10.0 else 1.0
+            if phi > phi0 and math.log10(phi - phi0) > opts.obj_max_inc + base:
+                return False, False
+            accept = (_compare_le(theta, (1.0 - opts.gamma_theta) * theta0, theta0)
+                      or _compare_le(phi - phi0, -opts.gamma_phi * theta0, phi0))
+        return bool(accept and self.filter.acceptable(theta, phi)), ftype
+
+    def _alpha_min(self, theta0: float, gphi: float) -> float:
+        """The smallest step size before the feasibility phase (eq. 23)."""
+        opts = self.opts
+        alpha_min = opts.gamma_theta
+        if gphi < 0.0:
+            alpha_min = min(alpha_min, opts.gamma_phi * theta0 / -gphi)
+            if theta0 <= self.theta_min:
+                alpha_min = min(alpha_min, opts.delta_switch * theta0 ** opts.s_theta
+                                / (-gphi) ** opts.s_phi)
+        return opts.alpha_min_frac * alpha_min
+
+    def line_search(self, point: _Point, d: _Direction) -> _Iterate | None:
+        """The filter line search on the primal step (Waechter-Biegler section 2.3).
+
+        Backtracks from the fraction-to-the-boundary step size until a trial point is
+        acceptable, with second-order corrections after a first trial point that increases
+        the violation; None where the step size falls below ``alpha_min`` (the caller starts
+        the feasibility phase). The multipliers take a step size of their own, the
+        fraction to the boundary of the rows' multipliers (Ipopt's ``alpha_dual``).
+        """
+        opts, it = self.opts, point.iterate
+        tau = max(opts.tau_min, 1.0 - point.mu)
+        alpha_max = _max_step(it.s, d.ds, tau)
+        if not opts.line_search:
+            return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha_max, d.target, tau)
+        mu = d.target
+        phi0 = point.objective - mu * float(np.log(it.s).sum())
+        theta0 = point.theta
+        # grad phi^T d: grad f^T dy from the Lagrangian's gradient (J_c dy = ds - rp, A dy
+        # = -re), less the barrier's mu sum ds / s.
+        gphi = (float(point.rd @ d.dy) + float(it.nu @ point.re)
+                + float(it.lam @ (d.ds - point.rp)) - mu * float(np.sum(d.ds / it.s)))
+        if math.isnan(self.theta_max):
+            self.theta_max = opts.theta_max_fact * max(1.0, theta0)
+            self.theta_min = opts.theta_min_fact * max(1.0, theta0)
+        self.filter.reset_for(mu)
+        ref = (theta0, phi0, gphi)
+        alpha_min = max(self._alpha_min(theta0, gphi), 1e-14 * alpha_max)
+        alpha = alpha_max
+        first = True
+        while first or alpha >= alpha_min:
+            trial = self._trial(it.y, it.s, d.dy, d.ds, alpha, mu)
+            accepted, ftype = (False, False) if trial is None else self._acceptable(
+                trial[2], trial[3], alpha, ref)
+            if accepted:
+                if not ftype:
+                    self.filter.augment((1.0 - opts.gamma_theta) * theta0,
+                                        phi0 - opts.gamma_phi * theta0)
+                self.skipped = 0
+                return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha, mu, tau)
+            if first and trial is not None and trial[2] >= theta0 and opts.max_soc:
+                soc = self.second_order_correction(point, d, alpha, trial, ref, tau)
+                if soc is not None:
+                    self.skipped = 0
+                    return soc
+            first = False
+            alpha *= opts.backtrack
+        # No acceptable step. At a point that meets every row (the violation below the
+        # tolerance) the feasibility phase has nothing to restore: the step is taken as it
+        # is (a rounding-level direction near the optimum), a few times at most.
+        if point.bound_viol <= opts.constr_viol_tol and float(np.max(
+                np.abs(point.re), initial=0.0)) <= opts.constr_viol_tol and self.skipped < 5:
+            self.skipped += 1
+            return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha_max, mu, tau)
+        return None
+
+    def second_order_correction(self, point: _Point, d: _Direction, alpha: float,
+                                trial: tuple[Array, Array, float, float, float, Array],
+                                ref: tuple[float, float, float], tau: float
+                                ) -> _Iterate | None:
+        """Ipopt's second-order correction (section 2.4, ``TrySecondOrderCorrection``).
+
+        The step that meets the accumulated residual ``c_soc = alpha_soc c_soc + (c - s)(x+)``
+        with the same factorisation, accepted against the original step size.
+        """
+        opts, it = self.opts, point.iterate
+        rp_soc, re_soc = point.rp.copy(), point.re.copy()
+        alpha_soc, theta_old, theta_trial = alpha, 0.0, trial[2]
+        rc = point.comp - d.target
+        for count in range(opts.max_soc):
+            if count and theta_trial > opts.kappa_soc * theta_old:
+                break
+            theta_old = theta_trial
+            y_t, s_t = trial[0], trial[1]
+            rp_soc = alpha_soc * rp_soc + (self.rows.values(trial[5]) - s_t)
+            re_soc = alpha_soc * re_soc + (self.A @ y_t - self.b)
+            newton = replace(point.newton, rp=rp_soc)
+            dy, dnu = d.factor.solve(newton.rhs(rc), -re_soc)
+            if not _finite(dy, dnu):
+                return None
+            ds, dl = newton.steps(dy, rc)
+            alpha_soc = _max_step(it.s, ds, tau)
+            nxt = self._trial(it.y, it.s, dy, ds, alpha_soc, d.target)
+            if nxt is None:
+                return None
+            accepted, ftype = self._acceptable(nxt[2], nxt[3], alpha, ref)
+            if accepted:
+                if not ftype:
+                    self.filter.augment((1.0 - opts.gamma_theta) * ref[0],
+                                        ref[1] - opts.gamma_phi * ref[0])
+                return self._accept(point, dy, ds, dl, dnu, alpha_soc, d.target, tau)
+            trial, theta_trial = nxt, nxt[2]
+        return None
+
+    def _accept(self, point: _Point, dy: Array, ds: Array, dl: Array, dnu: Array,
+                alpha: float, mu: float, tau: float) -> _Iterate:
+        """The next iterate: the primal step ``alpha``, the multipliers' own step size
+        (fraction to the boundary), the multipliers kept near ``mu / s`` (eq. 16)."""
+        it, opts = point.iterate, self.opts
+        a_d = _max_step(it.lam, dl, tau)
+        y = self.sub.expand(it.y + alpha * dy)
+        s = np.maximum(it.s + alpha * ds, 1e-20)
+        lam = it.lam + a_d * dl
+        if mu > 0.0:
+            lam = np.clip(lam, mu / (opts.kappa_sigma * s), opts.kappa_sigma * mu / s)
+        return _Iterate(y, s, np.maximum(lam, 1e-20), it.nu + a_d * dnu)
+
+    def restart(self, y: Array, mu: float) -> _Iterate:
+        """The interior point's iterate at the feasibility phase's point: slacks at the rows
+        (at least ``mu``), multipliers ``mu / s``, the equalities' multipliers zero."""
+        _, r = self.values(y)
+        mu = max(mu, self.opts.tol)
+        s = np.maximum(self.rows.values(r), mu)
+        return _Iterate(y, s, mu / s, np.zeros(len(self.b)))
+
+    # -- feasibility -------------------------------------------------------------------------
+
+    def feasibility_phase(self, y: Array) -> tuple[str, Array]:
+        """Gauss-Newton on ``v = |min(c, 0)|^2 / 2`` subject to ``A y = b``, from ``y``.
+
+        Each step solves ``(J_V^T J_V + zeta I) d = -J_V^T c_V`` (the violated rows V) with
+        the equalities' Schur complement, by the banded Cholesky of the folded layout, and
+        is cut back until Armijo's condition on ``v`` holds. Returns ``("restored", y)``
+        once the violation is within ``constr_viol_tol`` or below ``feasibility_return``
+        times its value at entry, ``(INFEASIBLE, y)`` at a stationary point of ``v`` whose
+        violation exceeds ``constr_viol_tol`` (the decrement ``g^T d`` below
+        ``infeasibility_tol`` times ``2 v``: no step of the linearised rows removes more
+        than that fraction of the squared violation), else a failed status.
+        """
+        opts, st, rows = self.opts, self.st, self.rows
+        m_nodes = self.problem.sign.shape
+        zero = np.zeros(m_nodes)
+        tri_rows, tri_cols = np.triu_indices(st.width)
+        entry = math.nan
+        zeta = math.nan
+        for k in range(opts.feasibility_max_iter):
+            if self.elapsed():
+                return "Maximum_WallTime_Exceeded", y
+            ev = self.problem.evaluator.derivatives(st.gather(y), zero, zero)
+            if not _finite(ev.r, ev.jac):
+                return "Restoration_Failed: a node function is not finite", y
+            self.best.offer(self.violation(ev.r, y), y, None, None)
+            self.sub.transform(ev)
+            c = rows.values(ev.r)
+            v = np.minimum(c, 0.0)
+            re = self.A @ y - self.b
+            total = float(np.abs(v).sum())
+            worst = float(max(np.max(-v, initial=0.0), np.max(np.abs(re), initial=0.0)))
+            if k == 0:
+                entry = total
+            if worst <= opts.constr_viol_tol or (k and total <= opts.feasibility_return * entry):
+                return "restored", y
+            jac = ev.jac  # (N, M, L)
+            g = st.scatter(rows.jt(v, np.ascontiguousarray(jac.transpose(0, 2, 1))))
+            g[self.fixed] = 0.0
+            mask = rows.place((v < 0.0).astype(float))
+            full = np.einsum("nm,nma,nmb->nab", mask, jac, jac)
+            upper = np.ascontiguousarray(full[:, tri_rows, tri_cols])
+            if math.isnan(zeta):
+                diag = st.scatter(np.einsum("naa->na", full))
+                zeta = opts.feasibility_damping * max(float(diag.max(initial=0.0)), 1e-300)
+            factor = _FoldedFactor(self.system.folded, upper,
+                                   self.system.fixed_diagonal + zeta, self.A)
+            d, _ = factor.solve(-g, -re)
+            if not _finite(d):
+                return "Restoration_Failed: the Gauss-Newton step is not finite", y
+            decrement = max(float(-g @ d), 0.0)
+            squared = float(v @ v)
+            self.feasibility_iterations += 1
+            if opts.print_level:
+                print(f"   feasibility {k:3d} |v|_1={total:.3e} max={worst:.3e} "
+                      f"decrement/|v|^2={decrement / max(squared, 1e-300):.2e}")
+            if decrement <= opts.infeasibility_tol * squared and worst > opts.constr_viol_tol:
+                return INFEASIBLE, y
+            alpha = 1.0
+            while True:
+                y_t = self.sub.expand(y + alpha * d)
+                _, r_t = self.values(y_t)
+                if _finite(r_t):
+                    v_t = np.minimum(rows.values(r_t), 0.0)
+                    if 0.5 * float(v_t @ v_t) <= 0.5 * squared - 1e-4 * alpha * decrement:
+                        break
+                alpha *= 0.5
+                if alpha < 1e-12:  # no decrease along a descent direction: stationary
+                    return (INFEASIBLE if worst > opts.constr_viol_tol else "restored"), y
+            y = y_t
+        return "Restoration_Failed: the feasibility phase reached its iteration limit", y
+
+    # -- the result --------------------------------------------------------------------------
+
+    def result(self, it: _Iterate, status: str, objective: float, violation: float) -> Result:
+        """The result at an iterate."""
+        return Result(y=it.y, lam=self.rows.place(it.lam),
+                      nu=self.sub.multipliers(it.nu, len(self.problem.eq_rhs)),
+                      objective=objective, status=status, iterations=self.iterations,
+                      error=self.error, violation=violation,
+                      feasibility_iterations=self.feasibility_iterations,
+                      trial_evaluations=self.trial_evaluations)
+
+    def failed(self, status: str) -> Result:
+        """The least infeasible iterate, after the feasibility phase has judged it.
+
+        A failure that leaves every iterate infeasible may be the problem's: the feasibility
+        phase, from the least infeasible iterate, tells a locally infeasible problem apart.
+        """
+        opts = self.opts
+        if status != INFEASIBLE and self.best.y is not None and (
+                self.best.violation > opts.constr_viol_tol) and not self.elapsed():
+            try:
+                outcome, _ = self.feasibility_phase(self.best.y)
+            except Exception:  # noqa: BLE001 - the diagnosis is optional; the status stands
+                outcome = status
+            if outcome == INFEASIBLE:
+                status = INFEASIBLE
+        best = self.best
+        if best.y is None:
+            raise _Stop(status)
+        objective, r = self.values(best.y)
+        if not math.isfinite(objective):
+            objective = 0.0
+        lam = np.zeros(self.m) if best.lam is None else best.lam
+        nu = np.zeros(len(self.b)) if best.nu is None else best.nu
+        return self.result(_Iterate(best.y, np.ones(self.m), lam, nu), status, objective,
+                           self.violation(r, best.y))
+
+
+def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> Result:
+    """Minimise ``problem`` from ``y0`` (see the module's docstring for the method).
+
+    Never raises for a numerical failure and never returns a non-finite value: a failure is
+    a status, with the least infeasible iterate (``y0`` if nothing better).
+    """
+    opts = options or Options()
+    with np.errstate(all="ignore"):  # every value is checked; no warnings leak
+        solver: _Solver | None = None
+        try:
+            solver = _Solver(problem, opts)
+            return solver.run(y0)
+        except _Stop as stop:
+            status = stop.status
+        except Exception as exc:  # noqa: BLE001 - every failure inside becomes a status
+            status = f"Error_In_Step_Computation: {type(exc).__name__}: {_one_line(exc)}"
+        if solver is not None:
+            try:
+                return solver.failed(status)
+            except Exception:  # noqa: BLE001, S110 - fall through to the initial point
+                pass
+        return _initial_result(problem, y0, status, solver)
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line, shortened."""
+    text = " ".join(str(exc).split())
+    return text[:200] if text else "(no message)"
+
+
+def _initial_result(problem: WindowProblem, y0: Array, status: str,
+                    solver: _Solver | None) -> Result:
+    """The failed result at ``y0`` (finite: non-finite entries are zeroed)."""
+    y = np.nan_to_num(np.array(y0, float), nan=0.0, posinf=0.0, neginf=0.0)
+    shape = problem.sign.shape
+    return Result(y=y, lam=np.zeros(shape), nu=np.zeros(len(problem.eq_rhs)), objective=0.0,
+                  status=status, iterations=0 if solver is None else solver.iterations,
+                  error=math.inf, violation=math.inf)
