@@ -595,6 +595,11 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
     on a grid fine enough for ``solver.coarse_dt``, the solve starts from the problem's
     solution on the coarse grid (counted in ``solve_s`` and in ``solver.max_wall_time``),
     else from the closed-form guess.
+
+    Raises :class:`~optgait.errors.SolveError` only for a problem the spline form cannot
+    take (a refusal); any failure after that is a result with ``success`` False and a
+    one-line ``return_status``, ``infeasible`` True where the interior point found the
+    problem locally infeasible, and finite arrays (the least infeasible iterate).
     """
     from optgait.nlp.solve import SolverResult
 
@@ -603,6 +608,27 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
         raise SolveError(f"solver.name = 'banded': {reason[0]} {reason[1]}")
     form, setup_s = cache.get_or_create(form_key(nlp), lambda: _form(nlp))
     start = time.perf_counter()
+    try:
+        return _solve_form(nlp, form, cache, w0, setup_s, start)
+    except SolveError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a failure of the backend is a status
+        # (the interior point itself never raises; this is the set-up around it)
+        reason = " ".join(str(exc).split())[:200]
+        w = np.nan_to_num(np.asarray(nlp.w0 if w0 is None else w0, float), nan=0.0,
+                          posinf=0.0, neginf=0.0)
+        return SolverResult(w=w, objective=0.0, lam_g=np.zeros(len(nlp.lbg)), success=False,
+                            infeasible=False,
+                            return_status=f"Error_In_Step_Computation: {type(exc).__name__}: "
+                                          f"{reason}", iterations=0, setup_s=setup_s,
+                            solve_s=time.perf_counter() - start, solver="banded")
+
+
+def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None,
+                setup_s: float, start: float) -> SolverResult:
+    """:func:`solve` once the form is made."""
+    from optgait.nlp.solve import SolverResult
+
     coarse = (_coarse_start(nlp, form, cache) if w0 is None and not nlp.warm_started
               else None)
     inst = _instance(nlp, form, nlp.w0 if w0 is None else w0,
@@ -623,9 +649,12 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
             lam_g[block.rows()] = -(inst.problem.sign * result.lam)[block.nodes,
                                                                        col:col + m]
     lam_g[inst.boundary_rows] = result.nu
+    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(lam_g))
+            and np.isfinite(result.objective)):  # pragma: no cover - the solver checks
+        raise FloatingPointError("a non-finite solution")
     solve_s = time.perf_counter() - start
-    success = result.status == "Solve_Succeeded"
+    success = result.status == interior_point.SUCCEEDED
     return SolverResult(w=w, objective=result.objective, lam_g=lam_g, success=success,
-                        infeasible=False, return_status=result.status,
+                        infeasible=result.infeasible, return_status=result.status,
                         iterations=result.iterations, setup_s=setup_s, solve_s=solve_s,
                         solver="banded", coarse_iterations=0 if coarse is None else coarse[1])

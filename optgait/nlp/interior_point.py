@@ -276,13 +276,20 @@ class Options:
     """The feasibility phase hands back to the interior point once the violation
     ``|min(c, 0)|_1`` is below this fraction of its value at entry (Ipopt's
     ``required_infeasibility_reduction``), or within ``constr_viol_tol``."""
-    infeasibility_tol: float = 1e-8
-    """Stationarity of the violation: infeasible when the Gauss-Newton decrement
-    ``g^T (J^T J + zeta I)^-1 g`` of ``v = |min(c, 0)|^2 / 2`` is below this fraction of
-    ``2 v`` (a Gauss-Newton step would remove that fraction of the squared violation)."""
-    feasibility_damping: float = 1e-8
-    """Levenberg-Marquardt damping ``zeta`` of the feasibility phase, relative to the largest
-    diagonal entry of ``J^T J`` (keeps the step finite in directions no violated row sees)."""
+    feasibility_penalty: float = 1e4
+    """The penalty weight ``S`` starts at this times ``max(1, |f|)`` over the squared
+    violation: the violation term outweighs the cost by this factor."""
+    penalty_growth: float = 100.0
+    """``S`` grows by this factor at each stationary point of the penalty function."""
+    infeasibility_ratio: float = 0.5
+    """Locally infeasible when a growth of ``S`` leaves more than this fraction of the
+    violation ``|min(c, 0)|_2`` at the penalty's stationary point (a feasible problem's
+    violation falls by ``penalty_growth``)."""
+    dual_follows_primal: bool = True
+    """The multipliers' step is cut back with the primal one (the line search's fraction of
+    the fraction-to-the-boundary step): a full multiplier step beside a cut primal step
+    moves them towards a point the iterate does not reach (Ipopt's ``alpha_for_y``: the
+    rows' multipliers here are also those of ``c(y) = s``)."""
     max_multiplier: float = 1e30
     """A multiplier or barrier parameter beyond this (diverging iterates) stops the
     interior point; the feasibility phase then judges the least infeasible iterate."""
@@ -298,8 +305,9 @@ class Options:
                   "regularisation_tries": self.regularisation_tries >= 1,
                   "backtrack": 0 < self.backtrack < 1, "max_soc": self.max_soc >= 0,
                   "feasibility_return": 0 < self.feasibility_return < 1,
-                  "infeasibility_tol": 0 < self.infeasibility_tol < 1,
-                  "feasibility_damping": self.feasibility_damping > 0}
+                  "feasibility_penalty": self.feasibility_penalty > 0,
+                  "penalty_growth": self.penalty_growth > 1,
+                  "infeasibility_ratio": 0 < self.infeasibility_ratio < 1}
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
             raise ValueError(f"interior_point.Options: invalid {', '.join(bad)}")
@@ -1297,7 +1305,8 @@ class _Solver:
                     self.filter.augment((1.0 - opts.gamma_theta) * theta0,
                                         phi0 - opts.gamma_phi * theta0)
                 self.skipped = 0
-                return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha, mu, tau)
+                return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha, mu, tau,
+                                    alpha / alpha_max)
             if first and trial is not None and trial[2] >= theta0 and opts.max_soc:
                 soc = self.second_order_correction(point, d, alpha, trial, ref, tau)
                 if soc is not None:
@@ -1353,11 +1362,13 @@ class _Solver:
         return None
 
     def _accept(self, point: _Point, dy: Array, ds: Array, dl: Array, dnu: Array,
-                alpha: float, mu: float, tau: float) -> _Iterate:
+                alpha: float, mu: float, tau: float, cut: float = 1.0) -> _Iterate:
         """The next iterate: the primal step ``alpha``, the multipliers' own step size
         (fraction to the boundary), the multipliers kept near ``mu / s`` (eq. 16)."""
         it, opts = point.iterate, self.opts
         a_d = _max_step(it.lam, dl, tau)
+        if opts.dual_follows_primal:
+            a_d *= cut
         y = self.sub.expand(it.y + alpha * dy)
         s = np.maximum(it.s + alpha * ds, 1e-20)
         lam = it.lam + a_d * dl
@@ -1376,74 +1387,92 @@ class _Solver:
     # -- feasibility -------------------------------------------------------------------------
 
     def feasibility_phase(self, y: Array) -> tuple[str, Array]:
-        """Gauss-Newton on ``v = |min(c, 0)|^2 / 2`` subject to ``A y = b``, from ``y``.
+        """The quadratic penalty method on the violation from ``y`` (Nocedal-Wright 17.1).
 
-        Each step solves ``(J_V^T J_V + zeta I) d = -J_V^T c_V`` (the violated rows V) with
-        the equalities' Schur complement, by the banded Cholesky of the folded layout, and
-        is cut back until Armijo's condition on ``v`` holds. Returns ``("restored", y)``
-        once the violation is within ``constr_viol_tol`` or below ``feasibility_return``
-        times its value at entry, ``(INFEASIBLE, y)`` at a stationary point of ``v`` whose
-        violation exceeds ``constr_viol_tol`` (the decrement ``g^T d`` below
-        ``infeasibility_tol`` times ``2 v``: no step of the linearised rows removes more
-        than that fraction of the squared violation), else a failed status.
+        Newton steps, with the interior point's regularised factorisation, on
+        ``P(y) = f(y) + (S / 2) |min(c(y), 0)|^2`` subject to ``A y = b`` (its Hessian,
+        ``H_f + S sum_V (J_i^T J_i + c_i hess c_i)`` over the violated rows V, has the band
+        of the Newton matrix: it is the Newton matrix with multipliers ``-S c`` and weights
+        ``S`` on V), cut back until Armijo's condition on ``P`` holds. ``S`` starts at
+        ``feasibility_penalty`` times the objective over the squared violation and grows by
+        ``penalty_growth`` whenever ``P`` is stationary. A feasible problem's penalty
+        minimisers have violations ``|lam| / S`` (bounded multipliers ``lam``), so each
+        growth divides the violation; limit points of an infeasible one are stationary
+        points of the violation with a nonzero violation (Nocedal-Wright, theorem 17.2): a
+        growth that leaves more than ``infeasibility_ratio`` of the violation ``|min(c,
+        0)|_2`` says the problem is locally infeasible.
+
+        Returns ``("restored", y)`` once the violation is within ``constr_viol_tol`` or below
+        ``feasibility_return`` times its value at entry (after one stationary point),
+        ``(INFEASIBLE, y)``, or a failed status.
         """
         opts, st, rows = self.opts, self.st, self.rows
-        m_nodes = self.problem.sign.shape
-        zero = np.zeros(m_nodes)
-        tri_rows, tri_cols = np.triu_indices(st.width)
-        entry = math.nan
-        zeta = math.nan
+        entry = penalty = math.nan
+        previous = math.inf
+        delta = 0.0
         for k in range(opts.feasibility_max_iter):
             if self.elapsed():
                 return "Maximum_WallTime_Exceeded", y
-            ev = self.problem.evaluator.derivatives(st.gather(y), zero, zero)
-            if not _finite(ev.r, ev.jac):
-                return "Restoration_Failed: a node function is not finite", y
-            self.best.offer(self.violation(ev.r, y), y, None, None)
-            self.sub.transform(ev)
-            c = rows.values(ev.r)
+            f0, r0 = self.values(y)
+            c = rows.values(r0)
             v = np.minimum(c, 0.0)
             re = self.A @ y - self.b
-            total = float(np.abs(v).sum())
+            squared = float(v @ v)
             worst = float(max(np.max(-v, initial=0.0), np.max(np.abs(re), initial=0.0)))
             if k == 0:
-                entry = total
-            if worst <= opts.constr_viol_tol or (k and total <= opts.feasibility_return * entry):
+                entry = math.sqrt(squared)
+                penalty = opts.feasibility_penalty * max(1.0, abs(f0)) / max(squared, 1e-300)
+            if worst <= opts.constr_viol_tol:
                 return "restored", y
-            jac = ev.jac  # (N, M, L)
-            g = st.scatter(rows.jt(v, np.ascontiguousarray(jac.transpose(0, 2, 1))))
-            g[self.fixed] = 0.0
-            mask = rows.place((v < 0.0).astype(float))
-            full = np.einsum("nm,nma,nmb->nab", mask, jac, jac)
-            upper = np.ascontiguousarray(full[:, tri_rows, tri_cols])
-            if math.isnan(zeta):
-                diag = st.scatter(np.einsum("naa->na", full))
-                zeta = opts.feasibility_damping * max(float(diag.max(initial=0.0)), 1e-300)
-            factor = _FoldedFactor(self.system.folded, upper,
-                                   self.system.fixed_diagonal + zeta, self.A)
-            d, _ = factor.solve(-g, -re)
-            if not _finite(d):
-                return "Restoration_Failed: the Gauss-Newton step is not finite", y
-            decrement = max(float(-g @ d), 0.0)
-            squared = float(v @ v)
+            mask = (v < 0.0).astype(float)
+            ev = self.problem.evaluator.derivatives(st.gather(y), rows.spread(-penalty * v),
+                                                    rows.place(penalty * mask))
+            if not _finite(ev.f, ev.r, ev.jac, ev.grad_lagrangian, ev.newton):
+                return "Restoration_Failed: a node function is not finite", y
+            self.sub.transform(ev)
+            grad = st.scatter(ev.grad_lagrangian)
+            grad[self.fixed] = 0.0
+            factor, trial, step, _ = _regularised_factor(
+                self.system, ev, delta, -grad[:, None], -re[:, None], opts)
+            if factor is None or not _finite(step):
+                return "Restoration_Failed: no positive definite penalty Hessian", y
+            delta = trial / opts.regularisation_decrease if trial > 1e-20 else 0.0
+            d = step[:, 0]
+            decrement = max(float(-grad @ d), 0.0)
+            merit = f0 + 0.5 * penalty * squared
             self.feasibility_iterations += 1
             if opts.print_level:
-                print(f"   feasibility {k:3d} |v|_1={total:.3e} max={worst:.3e} "
-                      f"decrement/|v|^2={decrement / max(squared, 1e-300):.2e}")
-            if decrement <= opts.infeasibility_tol * squared and worst > opts.constr_viol_tol:
-                return INFEASIBLE, y
+                print(f"   feasibility {k:3d} |v|={math.sqrt(squared):.3e} max={worst:.3e} "
+                      f"S={penalty:.1e} decrement={decrement:.2e}")
+            if decrement <= opts.tol * max(1.0, abs(merit)):  # P stationary
+                norm = math.sqrt(squared)
+                if norm > opts.infeasibility_ratio * previous:
+                    return INFEASIBLE, y
+                if norm <= opts.feasibility_return * entry:
+                    return "restored", y
+                previous = norm
+                penalty *= opts.penalty_growth
+                continue
             alpha = 1.0
             while True:
                 y_t = self.sub.expand(y + alpha * d)
-                _, r_t = self.values(y_t)
-                if _finite(r_t):
+                f_t, r_t = self.values(y_t)
+                if math.isfinite(f_t) and _finite(r_t):
                     v_t = np.minimum(rows.values(r_t), 0.0)
-                    if 0.5 * float(v_t @ v_t) <= 0.5 * squared - 1e-4 * alpha * decrement:
+                    if f_t + 0.5 * penalty * float(v_t @ v_t) <= merit - 1e-4 * alpha * decrement:
                         break
                 alpha *= 0.5
-                if alpha < 1e-12:  # no decrease along a descent direction: stationary
-                    return (INFEASIBLE if worst > opts.constr_viol_tol else "restored"), y
-            y = y_t
+                if alpha < 1e-12:  # no decrease along a descent direction: P is stationary
+                    break
+            if alpha >= 1e-12:
+                y = y_t
+                self.best.offer(self.violation(r_t, y), y, None, None)
+            else:
+                norm = math.sqrt(squared)
+                if norm > opts.infeasibility_ratio * previous:
+                    return INFEASIBLE, y
+                previous = norm
+                penalty *= opts.penalty_growth
         return "Restoration_Failed: the feasibility phase reached its iteration limit", y
 
     # -- the result --------------------------------------------------------------------------
