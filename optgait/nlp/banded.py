@@ -537,14 +537,10 @@ it costs a build and a solve of its own. From 20 ms, fine iterations and total t
 
 WARM_START = {"slack_floor": 3e-3, "mu_init": 1e-3}
 """The barrier path's start from the coarse solution (:class:`interior_point.Options`): the
-cold start's slack floor of 0.1 (:data:`interior_point.SLACK_FLOOR`) put the nearly active
-rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the coarse
-optimum (on the seed 002 walk at 1 ms the objective rose from 0.25 to 1.4 before it came
-back). Fine iterations on seed 002 at 1 and 2 ms, seed 001 at 1 and 2.5 ms, seed 000 at 1
-and 2.5 ms (2026-12-13), cold start values against these: 29, 18, 10, 10, 9, 8 against 15,
-13, 9, 7, 4, 4, with objectives equal to 1e-6 or lower. Floors of 0.01 and 0.001, mu of 3e-4
-and 3e-3: 52 to 66 iterations in all, these 52; the seed 002 walk at 1 ms took 15 to 21 of
-them, and reached objectives from 0.3071838 to 0.3075639 (a non-convex problem)."""
+cold start's slack floor (:attr:`interior_point.Options.slack_floor`, 0.1) puts the nearly
+active rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the
+coarse optimum; these values took fewest fine iterations over the bundled problems at 1 to
+2.5 ms, with the same objectives (benchmarks/README.md)."""
 
 
 def _coarse_start(nlp: Nlp, form: BandedForm,

@@ -270,7 +270,7 @@ class Options:
     """Trial points that raise the barrier objective by more than this many orders of
     magnitude are rejected (Ipopt's ``obj_max_inc``)."""
 
-    feasibility_max_iter: int = 100
+    feasibility_max_iter: int = 50
     """Iterations of one feasibility phase."""
     feasibility_return: float = 0.9
     """The feasibility phase hands back to the interior point once the violation
@@ -415,8 +415,7 @@ class _FoldedFactor(_Equalities):
     (:mod:`optgait.nlp.kernels`) with every pivot positive, the Cholesky factorisation in
     other terms (without its square roots; for a positive definite matrix it is as stable as
     Cholesky's), else by LAPACK's banded Cholesky of the same band. The compiled path
-    assembles in C as well: on the seed 002 walk at 10 ms it took 0.2 ms per factorisation
-    against 0.4 ms (2026-12-13).
+    assembles in C as well, which halves the factorisation's time (benchmarks/README.md).
     """
 
     def __init__(self, layout: _FoldedLayout, upper: Array, diagonal: Array,
@@ -792,11 +791,12 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
     factorisation succeeds, or, in the augmented form, the curvature along the first
     right-hand side's solution (the step ``-K^-1 rd``) is positive (the inertia-free test of
     Chiang and Zavala: the LU shows no inertia). The LDL^T's pivots do show it, but
-    demanding a positive definite K there (K's inertia) was measured worse: on the seed 002
-    walk at 1 ms 20 fine iterations to an objective of 0.3104881, against 15 to 0.3071838
-    with the curvature test (2026-12-13; the other five cases of ``banded.WARM_START`` alike
-    to 1e-6). Returns the factor, the regularisation and the solutions for the right-hand
-    sides (n, k) and (me, k).
+    demanding a positive definite K there (K's inertia) led the seed 002 walk at 1 ms to a
+    local optimum 1 % worse (benchmarks/README.md). The regularisation starts from
+    ``delta``, grows by :attr:`Options.regularisation_growth` from
+    :attr:`Options.regularisation_first`, for at most :attr:`Options.regularisation_tries`
+    factorisations. Returns the factor, the regularisation and the solutions for the
+    right-hand sides (n, k) and (me, k).
     """
     st = system.st
     trial = delta
@@ -1049,7 +1049,7 @@ class _Solver:
         self.filter = _Filter()
         self.theta_max = self.theta_min = math.nan
         self.iterations = self.feasibility_iterations = self.trial_evaluations = 0
-        self.skipped = 0
+        self.skipped = self.feasibility_runs = 0
         self.error = math.inf
 
     # -- evaluations -----------------------------------------------------------------------
@@ -1407,6 +1407,7 @@ class _Solver:
         ``(INFEASIBLE, y)``, or a failed status.
         """
         opts, st, rows = self.opts, self.st, self.rows
+        self.feasibility_runs += 1
         entry = penalty = math.nan
         previous = math.inf
         delta = 0.0
@@ -1462,9 +1463,9 @@ class _Solver:
                     if f_t + 0.5 * penalty * float(v_t @ v_t) <= merit - 1e-4 * alpha * decrement:
                         break
                 alpha *= 0.5
-                if alpha < 1e-12:  # no decrease along a descent direction: P is stationary
+                if alpha < 1e-6:  # no decrease along a descent direction: P is stationary
                     break
-            if alpha >= 1e-12:
+            if alpha >= 1e-6:
                 y = y_t
                 self.best.offer(self.violation(r_t, y), y, None, None)
             else:
@@ -1490,10 +1491,11 @@ class _Solver:
         """The least infeasible iterate, after the feasibility phase has judged it.
 
         A failure that leaves every iterate infeasible may be the problem's: the feasibility
-        phase, from the least infeasible iterate, tells a locally infeasible problem apart.
+        phase, from the least infeasible iterate, tells a locally infeasible problem apart
+        (unless one has judged already).
         """
         opts = self.opts
-        if status != INFEASIBLE and self.best.y is not None and (
+        if status != INFEASIBLE and self.best.y is not None and not self.feasibility_runs and (
                 self.best.violation > opts.constr_viol_tol) and not self.elapsed():
             try:
                 outcome, _ = self.feasibility_phase(self.best.y)
