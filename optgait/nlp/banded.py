@@ -608,15 +608,15 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
         return _solve_form(nlp, form, cache, w0, setup_s, start)
     except SolveError:
         raise
-    except Exception as exc:  # noqa: BLE001 - a failure of the backend is a status
+    except Exception as exc:  # a failure of the backend is a status
         # (the interior point itself never raises; this is the set-up around it)
-        reason = " ".join(str(exc).split())[:200]
+        message = " ".join(str(exc).split())[:200]
         w = np.nan_to_num(np.asarray(nlp.w0 if w0 is None else w0, float), nan=0.0,
                           posinf=0.0, neginf=0.0)
         return SolverResult(w=w, objective=0.0, lam_g=np.zeros(len(nlp.lbg)), success=False,
                             infeasible=False,
                             return_status=f"Error_In_Step_Computation: {type(exc).__name__}: "
-                                          f"{reason}", iterations=0, setup_s=setup_s,
+                                          f"{message}", iterations=0, setup_s=setup_s,
                             solve_s=time.perf_counter() - start, solver="banded")
 
 
@@ -630,11 +630,14 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
     inst = _instance(nlp, form, nlp.w0 if w0 is None else w0,
                      None if coarse is None else coarse[0])
     options = nlp.problem.solver
-    result = interior_point.solve(inst.problem, inst.y0, interior_point.Options(
+    ip_options = interior_point.Options(
         tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
         max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
-        print_level=options.print_level, compiled=options.compile,
-        **({} if coarse is None else WARM_START)))
+        print_level=options.print_level, compiled=options.compile)
+    if coarse is not None:
+        ip_options = dataclasses.replace(ip_options, slack_floor=WARM_START["slack_floor"],
+                                         mu_init=WARM_START["mu_init"])
+    result = interior_point.solve(inst.problem, inst.y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)
     lam_g = np.zeros(len(nlp.lbg))

@@ -921,7 +921,7 @@ class _Stop(Exception):
 
 def _compare_le(lhs: float, rhs: float, base: float) -> bool:
     """``lhs <= rhs`` up to rounding relative to ``base`` (Ipopt's ``Compare_le``)."""
-    return lhs - rhs <= 10.0 * np.finfo(float).eps * abs(base)
+    return bool(lhs - rhs <= 10.0 * float(np.finfo(float).eps) * abs(base))
 
 
 @dataclass
@@ -977,9 +977,11 @@ class _Direction:
 
 @dataclass
 class _Filter:
-    """Ipopt's filter: pairs ``(theta, phi)`` that a trial point must improve on in one of
-    the two (eq. 18, the margins included in the stored pairs). Reset when the barrier
-    parameter changes (Ipopt's ``BacktrackingLineSearch::Reset``)."""
+    """Ipopt's filter: pairs ``(theta, phi)`` a trial point must improve on in one of the two.
+
+    Eq. 18, the margins included in the stored pairs. Reset when the barrier parameter
+    changes (Ipopt's ``BacktrackingLineSearch::Reset``).
+    """
 
     mu: float = math.nan
     entries: list[tuple[float, float]] = field(default_factory=list)
@@ -1363,8 +1365,12 @@ class _Solver:
 
     def _accept(self, point: _Point, dy: Array, ds: Array, dl: Array, dnu: Array,
                 alpha: float, mu: float, tau: float, cut: float = 1.0) -> _Iterate:
-        """The next iterate: the primal step ``alpha``, the multipliers' own step size
-        (fraction to the boundary), the multipliers kept near ``mu / s`` (eq. 16)."""
+        """The next iterate: the primal step ``alpha`` and the multipliers' own.
+
+        The multipliers' step size is the fraction to their boundary (times ``cut``, the
+        line search's reduction, see :attr:`Options.dual_follows_primal`); they are then
+        kept near ``mu / s`` (eq. 16).
+        """
         it, opts = point.iterate, self.opts
         a_d = _max_step(it.lam, dl, tau)
         if opts.dual_follows_primal:
@@ -1377,8 +1383,11 @@ class _Solver:
         return _Iterate(y, s, np.maximum(lam, 1e-20), it.nu + a_d * dnu)
 
     def restart(self, y: Array, mu: float) -> _Iterate:
-        """The interior point's iterate at the feasibility phase's point: slacks at the rows
-        (at least ``mu``), multipliers ``mu / s``, the equalities' multipliers zero."""
+        """The interior point's iterate at the feasibility phase's point.
+
+        Slacks at the rows (at least ``mu``), multipliers ``mu / s``, the equalities'
+        multipliers zero.
+        """
         _, r = self.values(y)
         mu = max(mu, self.opts.tol)
         s = np.maximum(self.rows.values(r), mu)
@@ -1499,7 +1508,7 @@ class _Solver:
                 self.best.violation > opts.constr_viol_tol) and not self.elapsed():
             try:
                 outcome, _ = self.feasibility_phase(self.best.y)
-            except Exception:  # noqa: BLE001 - the diagnosis is optional; the status stands
+            except Exception:  # the diagnosis is optional; the status stands
                 outcome = status
             if outcome == INFEASIBLE:
                 status = INFEASIBLE
@@ -1529,12 +1538,12 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
             return solver.run(y0)
         except _Stop as stop:
             status = stop.status
-        except Exception as exc:  # noqa: BLE001 - every failure inside becomes a status
+        except Exception as exc:  # every failure inside becomes a status
             status = f"Error_In_Step_Computation: {type(exc).__name__}: {_one_line(exc)}"
         if solver is not None:
             try:
                 return solver.failed(status)
-            except Exception:  # noqa: BLE001, S110 - fall through to the initial point
+            except Exception:  # fall through to the initial point
                 pass
         return _initial_result(problem, y0, status, solver)
 
