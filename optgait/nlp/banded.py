@@ -535,7 +535,7 @@ it costs a build and a solve of its own. From 20 ms, fine iterations and total t
 0.21 s."""
 
 
-WARM_START = {"slack_floor": 3e-3, "mu_init": 1e-3}
+WARM_START: dict[str, Any] = {"slack_floor": 3e-3, "mu_init": 1e-3}
 """The barrier path's start from the coarse solution (:class:`interior_point.Options`): the
 cold start's slack floor (:attr:`interior_point.Options.slack_floor`, 0.1) puts the nearly
 active rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the
@@ -635,8 +635,7 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
         max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
         print_level=options.print_level, compiled=options.compile)
     if coarse is not None:
-        ip_options = dataclasses.replace(ip_options, slack_floor=WARM_START["slack_floor"],
-                                         mu_init=WARM_START["mu_init"])
+        ip_options = dataclasses.replace(ip_options, **WARM_START)
     result = interior_point.solve(inst.problem, inst.y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)
