@@ -1020,8 +1020,16 @@ class _Best:
             self.nu = None if nu is None else nu.copy()
 
 
+def _dot(a: Array, b: Array) -> float:
+    """``a . b`` without BLAS."""
+    # A BLAS dot of long vectors may start threads: on a loaded machine ddot of 18,000
+    # entries took 6-15 ms (the whole iteration 12 ms); the sum of products takes 20 us.
+    return float(np.einsum("i,i->", a, b))
+
+
 def _finite(*arrays: Array) -> bool:
-    return all(bool(np.all(np.isfinite(a))) for a in arrays)
+    """Every entry finite (a sum is NaN or inf where an entry is, and costs no copy)."""
+    return all(math.isfinite(float(np.sum(a))) for a in arrays)
 
 
 class _Solver:
@@ -1052,6 +1060,8 @@ class _Solver:
         self.theta_max = self.theta_min = math.nan
         self.iterations = self.feasibility_iterations = self.trial_evaluations = 0
         self.skipped = self.feasibility_runs = 0
+        self.pending: tuple[_Iterate, Evaluation] | None = None
+        """The derivatives at the full step's trial point, and the iterate it would be."""
         self.error = math.inf
 
     # -- evaluations -----------------------------------------------------------------------
@@ -1116,8 +1126,10 @@ class _Solver:
     def linearise(self, it: _Iterate) -> _Point:
         """Derivatives and residuals at an iterate."""
         st, rows, sub = self.st, self.rows, self.sub
-        ev = self.problem.evaluator.derivatives(st.gather(it.y), rows.spread(it.lam),
-                                                rows.place(it.lam / it.s))
+        pending, self.pending = self.pending, None
+        ev = (pending[1] if pending is not None and pending[0] is it
+              else self.problem.evaluator.derivatives(st.gather(it.y), rows.spread(it.lam),
+                                                      rows.place(it.lam / it.s)))
         if not _finite(ev.f, ev.r, ev.jac, ev.grad_lagrangian, ev.newton):
             raise _Stop(f"Invalid_Number_Detected: a node function is not finite at "
                         f"iteration {self.iterations}")
@@ -1134,7 +1146,9 @@ class _Solver:
                 np.max(it.lam, initial=0.0)) <= self.opts.max_multiplier:
             raise _Stop(f"Diverging_Iterates: multipliers above {self.opts.max_multiplier:.0e}"
                         f" at iteration {self.iterations}")
-        newton = _Newton(st, rows, np.ascontiguousarray(ev.jac.transpose(0, 2, 1)), rd, rp,
+        # A copy: the evaluator's buffers hold the next trial point's derivatives while the
+        # line search still needs these (second-order corrections).
+        newton = _Newton(st, rows, np.array(ev.jac.transpose(0, 2, 1), order="C"), rd, rp,
                          it.s, it.lam, self.fixed)
         return _Point(
             iterate=it, objective=float(ev.f.sum()), ev=ev, rd=rd, rp=rp, re=re, comp=comp,
@@ -1166,7 +1180,7 @@ class _Solver:
         # rounding alone leaves |rd| far above any useful tolerance on fine grids. Its
         # blind spot: the barrier metric weighs a nearly active row's multiplier error by
         # s / lam, so the multipliers of such rows are less certain than the primal point.
-        decrement = max(float(-point.rd @ sol[:, 0]), 0.0)
+        decrement = max(-_dot(point.rd, sol[:, 0]), 0.0)
         return _Direction(factor, sol[:, 1], ds, dl, dnu[:, 1] if dnu.ndim == 2 else dnu,
                           0.0, decrement)
 
@@ -1219,12 +1233,26 @@ class _Solver:
 
     # -- the step ----------------------------------------------------------------------------
 
-    def _trial(self, y: Array, s: Array, dy: Array, ds: Array,
-               alpha: float, mu: float) -> tuple[Array, Array, float, float, float, Array] | None:
-        """The trial point's ``(y, s, theta, phi, f, r)``, None where it is not finite."""
-        y_t = self.sub.expand(y + alpha * dy)
-        s_t = s + alpha * ds
-        f_t, r_t = self.values(y_t)
+    def _trial(self, y: Array, s: Array, dy: Array, ds: Array, alpha: float, mu: float,
+               nxt: _Iterate | None = None
+               ) -> tuple[Array, Array, float, float, float, Array] | None:
+        """The trial point's ``(y, s, theta, phi, f, r)``, None where it is not finite.
+
+        With ``nxt`` (the iterate the trial point would become) the derivatives are
+        evaluated there, not just the values, and kept for :meth:`linearise` (the full step
+        is accepted in most iterations, and then costs no evaluation of its own).
+        """
+        if nxt is None:
+            y_t = self.sub.expand(y + alpha * dy)
+            s_t = s + alpha * ds
+            f_t, r_t = self.values(y_t)
+        else:
+            y_t, s_t = nxt.y, nxt.s
+            ev = self.problem.evaluator.derivatives(
+                self.st.gather(y_t), self.rows.spread(nxt.lam), self.rows.place(nxt.lam / s_t))
+            self.pending = (nxt, ev)
+            f_t, r_t = float(np.sum(ev.f)), ev.r
+            self.trial_evaluations += 1
         if not (math.isfinite(f_t) and _finite(r_t)) or not np.all(s_t > 0.0):
             return None
         theta = float(np.abs(self.rows.values(r_t) - s_t).sum()
@@ -1288,8 +1316,8 @@ class _Solver:
         theta0 = point.theta
         # grad phi^T d: grad f^T dy from the Lagrangian's gradient (J_c dy = ds - rp, A dy
         # = -re), less the barrier's mu sum ds / s.
-        gphi = (float(point.rd @ d.dy) + float(it.nu @ point.re)
-                + float(it.lam @ (d.ds - point.rp)) - mu * float(np.sum(d.ds / it.s)))
+        gphi = (_dot(point.rd, d.dy) + _dot(it.nu, point.re) + _dot(it.lam, d.ds - point.rp)
+                - mu * float(np.sum(d.ds / it.s)))
         if math.isnan(self.theta_max):
             self.theta_max = opts.theta_max_fact * max(1.0, theta0)
             self.theta_min = opts.theta_min_fact * max(1.0, theta0)
@@ -1298,8 +1326,9 @@ class _Solver:
         alpha_min = max(self._alpha_min(theta0, gphi), 1e-14 * alpha_max)
         alpha = alpha_max
         first = True
+        full = self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha, mu, tau)
         while first or alpha >= alpha_min:
-            trial = self._trial(it.y, it.s, d.dy, d.ds, alpha, mu)
+            trial = self._trial(it.y, it.s, d.dy, d.ds, alpha, mu, full if first else None)
             accepted, ftype = (False, False) if trial is None else self._acceptable(
                 trial[2], trial[3], alpha, ref)
             if accepted:
@@ -1307,8 +1336,8 @@ class _Solver:
                     self.filter.augment((1.0 - opts.gamma_theta) * theta0,
                                         phi0 - opts.gamma_phi * theta0)
                 self.skipped = 0
-                return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha, mu, tau,
-                                    alpha / alpha_max)
+                return full if first else self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha,
+                                                       mu, tau, alpha / alpha_max)
             if first and trial is not None and trial[2] >= theta0 and opts.max_soc:
                 soc = self.second_order_correction(point, d, alpha, trial, ref, tau)
                 if soc is not None:
@@ -1417,6 +1446,7 @@ class _Solver:
         """
         opts, st, rows = self.opts, self.st, self.rows
         self.feasibility_runs += 1
+        self.pending = None  # its derivatives overwrite the evaluator's buffers
         entry = penalty = math.nan
         previous = math.inf
         delta = 0.0
@@ -1427,7 +1457,7 @@ class _Solver:
             c = rows.values(r0)
             v = np.minimum(c, 0.0)
             re = self.A @ y - self.b
-            squared = float(v @ v)
+            squared = _dot(v, v)
             worst = float(max(np.max(-v, initial=0.0), np.max(np.abs(re), initial=0.0)))
             if k == 0:
                 entry = math.sqrt(squared)
@@ -1448,7 +1478,7 @@ class _Solver:
                 return "Restoration_Failed: no positive definite penalty Hessian", y
             delta = trial / opts.regularisation_decrease if trial > 1e-20 else 0.0
             d = step[:, 0]
-            decrement = max(float(-grad @ d), 0.0)
+            decrement = max(-_dot(grad, d), 0.0)
             merit = f0 + 0.5 * penalty * squared
             self.feasibility_iterations += 1
             if opts.print_level:
@@ -1469,7 +1499,7 @@ class _Solver:
                 f_t, r_t = self.values(y_t)
                 if math.isfinite(f_t) and _finite(r_t):
                     v_t = np.minimum(rows.values(r_t), 0.0)
-                    if f_t + 0.5 * penalty * float(v_t @ v_t) <= merit - 1e-4 * alpha * decrement:
+                    if f_t + 0.5 * penalty * _dot(v_t, v_t) <= merit - 1e-4 * alpha * decrement:
                         break
                 alpha *= 0.5
                 if alpha < 1e-6:  # no decrease along a descent direction: P is stationary
