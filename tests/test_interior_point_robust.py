@@ -51,6 +51,20 @@ def test_seed000_takes_about_ipopts_iterations() -> None:
     assert result.objective == pytest.approx(8.4452022e-05, rel=1e-6)
 
 
+def test_without_the_line_search_seed000_cycles() -> None:
+    """The same interior point taking the full fraction-to-the-boundary step (the method
+    before) 2-cycles from iteration 12 and needs 49 iterations: the filter is what removes
+    the cycle."""
+    nlp = build_nlp(_problem("seed000_wap2_exo", "banded"))
+    form = banded._form(nlp)
+    inst = banded._instance(nlp, form, nlp.w0)
+    full = ip.solve(inst.problem, inst.y0, ip.Options(line_search=False))
+    filtered = ip.solve(inst.problem, inst.y0, ip.Options())
+    assert full.status == filtered.status == ip.SUCCEEDED
+    assert full.iterations >= 40 and filtered.iterations <= 16
+    assert filtered.objective == pytest.approx(full.objective, rel=1e-6)
+
+
 IMPLIED = set(banded.IMPLIED) | {"boundary"}
 """Families the spline form holds by construction (and the boundary rows, which it holds
 where they read the prescribed heights): Ipopt's least infeasible point may violate them,
