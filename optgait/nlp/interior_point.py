@@ -270,17 +270,18 @@ class Options:
     """Trial points that raise the barrier objective by more than this many orders of
     magnitude are rejected (Ipopt's ``obj_max_inc``)."""
 
-    feasibility_max_iter: int = 50
+    feasibility_max_iter: int = 100
     """Iterations of one feasibility phase."""
-    feasibility_return: float = 0.9
-    """The feasibility phase hands back to the interior point once the violation
-    ``|min(c, 0)|_1`` is below this fraction of its value at entry (Ipopt's
-    ``required_infeasibility_reduction``), or within ``constr_viol_tol``."""
     feasibility_penalty: float = 1e4
     """The penalty weight ``S`` starts at this times ``max(1, |f|)`` over the squared
     violation: the violation term outweighs the cost by this factor."""
     penalty_growth: float = 100.0
-    """``S`` grows by this factor at each stationary point of the penalty function."""
+    """``S`` grows, and the smoothing's square shrinks, by this factor at each stationary
+    point of the penalty function."""
+    feasibility_smoothing: float = 0.1
+    """The penalty's ``min(c, 0)`` is smoothed to ``(c - sqrt(c^2 + 4 eps^2)) / 2`` with
+    ``eps`` this times the largest violation at entry (row units), so that the Newton model
+    sees the rows within about ``eps`` of their bounds, not only the violated ones."""
     infeasibility_ratio: float = 0.5
     """Locally infeasible when a growth of ``S`` leaves more than this fraction of the
     violation ``|min(c, 0)|_2`` at the penalty's stationary point (a feasible problem's
@@ -290,6 +291,10 @@ class Options:
     the fraction-to-the-boundary step): a full multiplier step beside a cut primal step
     moves them towards a point the iterate does not reach (Ipopt's ``alpha_for_y``: the
     rows' multipliers here are also those of ``c(y) = s``)."""
+    mu_max_fact: float = 1e3
+    """An average complementarity above this times the first iterate's means the multipliers
+    left the barrier path (the line search cuts the primal steps while the multipliers grow):
+    the feasibility phase takes over (Ipopt's ``mu_max_fact`` bounds its ``mu`` alike)."""
     max_multiplier: float = 1e30
     """A multiplier or barrier parameter beyond this (diverging iterates) stops the
     interior point; the feasibility phase then judges the least infeasible iterate."""
@@ -298,15 +303,15 @@ class Options:
         checks = {"tol": self.tol > 0, "constr_viol_tol": self.constr_viol_tol > 0,
                   "max_iter": self.max_iter >= 0, "slack_floor": self.slack_floor > 0,
                   "mu_init": self.mu_init > 0, "tau_min": 0 < self.tau_min < 1,
-                  "kappa_sigma": self.kappa_sigma >= 1,
+                  "kappa_sigma": self.kappa_sigma >= 1, "mu_max_fact": self.mu_max_fact > 1,
                   "regularisation_first": self.regularisation_first > 0,
                   "regularisation_growth": self.regularisation_growth > 1,
                   "regularisation_decrease": self.regularisation_decrease >= 1,
                   "regularisation_tries": self.regularisation_tries >= 1,
                   "backtrack": 0 < self.backtrack < 1, "max_soc": self.max_soc >= 0,
-                  "feasibility_return": 0 < self.feasibility_return < 1,
                   "feasibility_penalty": self.feasibility_penalty > 0,
                   "penalty_growth": self.penalty_growth > 1,
+                  "feasibility_smoothing": self.feasibility_smoothing > 0,
                   "infeasibility_ratio": 0 < self.infeasibility_ratio < 1}
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
@@ -1098,6 +1103,7 @@ class _Solver:
         state = _Iterate(y, s, opts.mu_init / s, np.zeros(len(self.b)))
         status = "Maximum_Iterations_Exceeded"
         restarts = 0
+        mu_max = math.inf
         for it in range(opts.max_iter + 1):
             self.iterations = it
             point = self.linearise(state)
@@ -1110,16 +1116,20 @@ class _Solver:
                                    self.violation(point.ev.r, point.iterate.y))
             if it == opts.max_iter:
                 break
+            if it == 0:
+                mu_max = opts.mu_max_fact * point.mu
             direction = self.compute_direction(point, predictor)
-            step = self.line_search(point, direction)
-            if step is None:  # no acceptable step size: restore feasibility or prove none
+            # No acceptable step size, or multipliers running away from the barrier path:
+            # restore feasibility or prove there is none.
+            step = self.line_search(point, direction) if point.mu <= mu_max else None
+            if step is None:
                 outcome, y = self.feasibility_phase(point.iterate.y)
                 restarts += 1
                 if outcome != "restored" or restarts > 5:
                     status = outcome if outcome != "restored" else (
                         "Restoration_Failed: no acceptable step after 5 feasibility phases")
                     break
-                step = self.restart(y, point.mu)
+                step = self.restart(y, min(point.mu, mu_max))
             state = step
         return self.failed(status)
 
@@ -1440,16 +1450,26 @@ class _Solver:
         growth that leaves more than ``infeasibility_ratio`` of the violation ``|min(c,
         0)|_2`` says the problem is locally infeasible.
 
-        Returns ``("restored", y)`` once the violation is within ``constr_viol_tol`` or below
-        ``feasibility_return`` times its value at entry (after one stationary point),
-        ``(INFEASIBLE, y)``, or a failed status.
+        Returns ``("restored", y)`` once the violation is within ``constr_viol_tol`` (a point
+        that is only less infeasible led back to the same failure of the line search, phase
+        after phase), ``(INFEASIBLE, y)``, or a failed status.
         """
         opts, st, rows = self.opts, self.st, self.rows
         self.feasibility_runs += 1
         self.pending = None  # its derivatives overwrite the evaluator's buffers
-        entry = penalty = math.nan
+        penalty = smooth = math.nan
         previous = math.inf
         delta = 0.0
+
+        def soft(c: Array) -> tuple[Array, Array, Array]:
+            """``rho(c) = (c - sqrt(c^2 + 4 smooth)) / 2`` and its two derivatives."""
+            q = np.sqrt(c * c + 4.0 * smooth)
+            return 0.5 * (c - q), 0.5 * (1.0 - c / q), -2.0 * smooth / q**3
+
+        def merit(f: float, c: Array) -> float:
+            rho = soft(c)[0]
+            return f + 0.5 * penalty * _dot(rho, rho)
+
         for k in range(opts.feasibility_max_iter):
             if self.elapsed():
                 return "Maximum_WallTime_Exceeded", y
@@ -1460,13 +1480,14 @@ class _Solver:
             squared = _dot(v, v)
             worst = float(max(np.max(-v, initial=0.0), np.max(np.abs(re), initial=0.0)))
             if k == 0:
-                entry = math.sqrt(squared)
                 penalty = opts.feasibility_penalty * max(1.0, abs(f0)) / max(squared, 1e-300)
+                smooth = (opts.feasibility_smoothing * worst) ** 2
             if worst <= opts.constr_viol_tol:
                 return "restored", y
-            mask = (v < 0.0).astype(float)
-            ev = self.problem.evaluator.derivatives(st.gather(y), rows.spread(-penalty * v),
-                                                    rows.place(penalty * mask))
+            rho, d_rho, dd_rho = soft(c)
+            ev = self.problem.evaluator.derivatives(
+                st.gather(y), rows.spread(-penalty * rho * d_rho),
+                rows.place(penalty * (d_rho * d_rho + rho * dd_rho)))
             if not _finite(ev.f, ev.r, ev.jac, ev.grad_lagrangian, ev.newton):
                 return "Restoration_Failed: a node function is not finite", y
             self.sub.transform(ev)
@@ -1479,40 +1500,34 @@ class _Solver:
             delta = trial / opts.regularisation_decrease if trial > 1e-20 else 0.0
             d = step[:, 0]
             decrement = max(-_dot(grad, d), 0.0)
-            merit = f0 + 0.5 * penalty * squared
+            p0 = merit(f0, c)
             self.feasibility_iterations += 1
             if opts.print_level:
                 print(f"   feasibility {k:3d} |v|={math.sqrt(squared):.3e} max={worst:.3e} "
-                      f"S={penalty:.1e} decrement={decrement:.2e}")
-            if decrement <= opts.tol * max(1.0, abs(merit)):  # P stationary
-                norm = math.sqrt(squared)
-                if norm > opts.infeasibility_ratio * previous:
-                    return INFEASIBLE, y
-                if norm <= opts.feasibility_return * entry:
-                    return "restored", y
-                previous = norm
-                penalty *= opts.penalty_growth
-                continue
+                      f"S={penalty:.1e} smoothing={math.sqrt(smooth):.1e} "
+                      f"decrement={decrement:.2e}")
             alpha = 1.0
-            while True:
-                y_t = self.sub.expand(y + alpha * d)
-                f_t, r_t = self.values(y_t)
-                if math.isfinite(f_t) and _finite(r_t):
-                    v_t = np.minimum(rows.values(r_t), 0.0)
-                    if f_t + 0.5 * penalty * _dot(v_t, v_t) <= merit - 1e-4 * alpha * decrement:
+            if decrement > opts.tol * max(1.0, abs(p0)):
+                while alpha >= 1e-6:
+                    y_t = self.sub.expand(y + alpha * d)
+                    f_t, r_t = self.values(y_t)
+                    if math.isfinite(f_t) and _finite(r_t) and merit(
+                            f_t, rows.values(r_t)) <= p0 - 1e-4 * alpha * decrement:
                         break
-                alpha *= 0.5
-                if alpha < 1e-6:  # no decrease along a descent direction: P is stationary
-                    break
+                    alpha *= 0.5
+            else:
+                alpha = 0.0
             if alpha >= 1e-6:
                 y = y_t
                 self.best.offer(self.violation(r_t, y), y, None, None)
-            else:
-                norm = math.sqrt(squared)
-                if norm > opts.infeasibility_ratio * previous:
-                    return INFEASIBLE, y
-                previous = norm
-                penalty *= opts.penalty_growth
+                continue
+            # P is stationary (or no step decreases it): judge the violation, then tighten.
+            norm = math.sqrt(squared)
+            if norm > opts.infeasibility_ratio * previous:
+                return INFEASIBLE, y
+            previous = norm
+            penalty *= opts.penalty_growth
+            smooth /= opts.penalty_growth
         return "Restoration_Failed: the feasibility phase reached its iteration limit", y
 
     # -- the result --------------------------------------------------------------------------
