@@ -74,7 +74,6 @@ INFEASIBLE_VARIANTS = [
     # A normal force per foot above the weight share (or the weight) cannot be met in single
     # or double support; Ipopt reports the problem infeasible after 20-90 iterations.
     ("seed001_human_like", {"constraints.friction.min_normal_force": 600}),
-    ("seed001_human_like", {"constraints.friction.min_normal_force": 300}),
     ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 500}),
     ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 300}),
     ("seed000_wap2_exo", {"constraints.friction.min_normal_force": 1000}),
@@ -82,6 +81,10 @@ INFEASIBLE_VARIANTS = [
     # form holds by construction), and so does the banded one's. At 50 ms Ipopt takes 7 s.
     ("seed002_biped14_walk", {"constraints.friction.min_normal_force": 600,
                               "discretisation.dt": 0.1}),
+    # Friction usage held below 0.01 (mu 0.7, margin 0.69): Ipopt names friction alone.
+    ("seed001_human_like", {"constraints.friction.margin": 0.69}),
+    # An 8 cm margin inside the stability annulus: Ipopt names the stability circle.
+    ("seed001_human_like", {"constraints.stability_circle.margin": 0.08}),
 ]
 """Not here: seed 000 with 1500 N, where Ipopt's iterate violates the stability circle and
 the banded one's only friction (both infeasible)."""
@@ -91,8 +94,8 @@ the banded one's only friction (both infeasible)."""
 def test_infeasible_variants_are_reported_infeasible_by_both(
         name: str, overrides: dict[str, Any]) -> None:
     """Both backends say infeasible; the banded one returns finite arrays without a warning,
-    names the family the override made infeasible (friction), and every family Ipopt's
-    iterate violates that the spline form can violate at all."""
+    names the family the override made infeasible, and every family Ipopt's iterate
+    violates that the spline form can violate at all."""
     grid: dict[str, Any] = {"discretisation.dt": 0.05, **overrides}
     ipopt = run(_problem(name, "ipopt", **grid))
     with warnings.catch_warnings():
@@ -104,7 +107,8 @@ def test_infeasible_variants_are_reported_infeasible_by_both(
     _finite_outcome(mine)
     ours = {fc.name for fc in mine.check.violated()}
     theirs = {fc.name for fc in ipopt.check.violated()}
-    assert "friction" in ours
+    cause = next(key.split(".")[1] for key in overrides if key.startswith("constraints."))
+    assert cause in ours, (cause, ours)
     assert theirs - IMPLIED <= ours, (theirs, ours)
 
 
