@@ -7,7 +7,9 @@ Used by the command line, the sweeps and the notebooks, so that all of them prod
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,10 +17,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from optgait import __version__
-from optgait.check import CheckReport, check
+from optgait.check import TOLERANCE, CheckReport, check
+from optgait.fmt import number
 from optgait.io import atomic_directory, write_json
 from optgait.nlp.build import Nlp, build_nlp
-from optgait.nlp.solve import SolverCache, SolverResult, solve
+from optgait.nlp.result import SolverCache, SolverResult
+from optgait.nlp.solve import solve
 from optgait.problem import GaitProblem
 from optgait.solution import Solution, from_result
 
@@ -38,12 +42,14 @@ class Outcome:
     check: CheckReport
     verification: Verification | None = None
     """The whole-body verdict (``run(..., verify=True)`` on a solved gait with a model)."""
+    not_verified_because: str = ""
+    """Why no whole-body verification ran (set by :func:`run`; empty when it ran)."""
 
     @property
     def status(self) -> str:
         """``solved``, ``infeasible`` or ``failed``.
 
-        ``solved`` needs both Ipopt's success and the independent check; a solver success
+        ``solved`` needs both the solver's success and the independent check; a solver success
         that the check contradicts is ``failed``.
         """
         if self.result.success and self.check.ok:
@@ -77,12 +83,17 @@ class Outcome:
             "status": self.status,
             "verified": None if self.verification is None else bool(self.verification.ok),
             "message": self.message(),
-            "solver": {"name": res.solver, "iterations": res.iterations,
+            "solver": {"name": res.solver, "requested": res.requested or res.solver,
+                       "fallback": res.fallback, "iterations": res.iterations,
                        "coarse_iterations": res.coarse_iterations,
-                       "return_status": res.return_status},
+                       "return_status": res.return_status,
+                       "attempts": [{"backend": b, "return_status": st, "solve_s": t}
+                                    for b, st, t in res.attempts]},
             "timing": {"build_s": self.nlp.build_s + res.setup_s, "solve_s": res.solve_s,
-                       "nlp_build_s": self.nlp.build_s, "solver_setup_s": res.setup_s},
-            "objective": res.objective,
+                       "nlp_build_s": self.nlp.build_s, "solver_setup_s": res.setup_s,
+                       "verify_s": (sum(self.verification.timing.values())
+                                    if self.verification is not None else 0.0)},
+            "objective": res.objective if math.isfinite(res.objective) else None,
             "violations": _violations(chk),
             "violated": [describe(fc) for fc in chk.violated()],
             "key_figures": {
@@ -98,8 +109,21 @@ class Outcome:
             "problem": problem,
             "version": __version__,
             "glossary": GLOSSARY,
-        } | ({"verification": integral_counts(self.verification.to_dict())}
-             if self.verification else {})
+            "verification": self.verification_section(),
+        }
+
+    def verification_section(self) -> dict[str, Any]:
+        """``report.json``'s ``verification``: whether it ran and, if not, why not."""
+        if self.verification is None:
+            return {"ran": False, "reason": self.unverified_reason()}
+        return {"ran": True, **integral_counts(self.verification.to_dict())}
+
+    def unverified_reason(self) -> str:
+        """Why the gait was not verified ("" when the verification ran)."""
+        if self.verification is not None:
+            return ""
+        return (self.not_verified_because
+                or _why_not_verified(self.problem, self.status, True) or "not run")
 
     def summary(self) -> str:
         """A short human summary for the terminal."""
@@ -107,28 +131,43 @@ class Outcome:
         lines = [
             f"{self.problem.name}: {self.status} ({res.return_status}, {res.iterations} "
             f"iterations)",
+            f"  solver    {backend_line(res)}",
             f"  grid      {len(self.solution.t)} nodes over {self.solution.t[-1]:.2f} s",
             f"  time      build {self.nlp.build_s + res.setup_s:.2f} s, solve "
             f"{res.solve_s:.2f} s",
             f"  objective {res.objective:.6g}",
             f"  margins   (to the physical limits, before safety margins) ZMP "
-            f"{1e3 * chk.zmp_min_margin:.1f} mm, stability circle "
-            f"{1e3 * chk.stability_min_margin:.1f} mm, friction usage "
-            f"{100 * chk.friction_max_usage:.0f} %",
+            f"{number(1e3 * chk.zmp_min_margin, 1, least=0.0, tol=1e3 * TOLERANCE)} mm, "
+            f"stability circle "
+            f"{number(1e3 * chk.stability_min_margin, 1, least=0.0, tol=1e3 * TOLERANCE)} mm,"
+            f" friction usage "
+            f"{number(100 * chk.friction_max_usage, 0, most=100.0, tol=100 * TOLERANCE)} %",
         ]
         lines += [f"  violated  {describe(fc)}" for fc in chk.violated()]
         if self.verification is not None:
             lines.append(self.verification.summary())
+        else:
+            lines.append(f"  whole body not verified, verification not run: "
+                         f"{self.unverified_reason()}")
         return "\n".join(lines)
 
 
 GLOSSARY: dict[str, str] = {
     "verified": "the whole-body verdict: true (verified), false (not verified; exit code 1) "
                 "or null (not run: no robot.model, --no-verify, or the gait was not solved)",
+    "verification.ran": "whether the whole-body verification ran; when false, "
+                        "verification.reason says why (no robot.model, --no-verify, the gait "
+                        "was not solved) and the exit code is that of the solve alone",
     "violations.<family>.slack": "distance inside the constraint as the NLP poses it, "
                                  "safety margins included, in that family's unit; negative "
                                  "means violated by that much ('margin' is the same number, "
                                  "kept for older readers)",
+    "solver.name": "the backend that produced the result (ipopt, banded or fatrop); "
+                   "solver.requested is what the problem asked for (auto: banded, with "
+                   "Ipopt where banded does not apply or its result is in doubt), "
+                   "solver.fallback why auto handed over to Ipopt (null: it did not)",
+    "timing.write_s": "time to write the figures, wholebody.npz and the URDF (the arrays and "
+                      "this report take milliseconds more) [s]",
     "solver.coarse_iterations": "banded backend: iterations of the solve on the coarse grid "
                                 "(solver.coarse_dt) that started this one, not counted in "
                                 "solver.iterations; its time is in timing.solve_s",
@@ -160,6 +199,16 @@ def _violations(chk: CheckReport) -> dict[str, Any]:
     return table
 
 
+def backend_line(res: SolverResult) -> str:
+    """'banded (auto)' or 'ipopt (auto: banded ended with ...)' for the summary."""
+    requested = res.requested or res.solver
+    if requested == res.solver:
+        return res.solver
+    if res.fallback is None:
+        return f"{res.solver} ({requested})"
+    return f"{res.solver} ({requested}: {res.fallback})"
+
+
 def integral_counts(section: dict[str, Any]) -> dict[str, Any]:
     """Sample counts (``*_samples``) as integers, not as floats."""
     checks = section.get("checks")
@@ -186,28 +235,59 @@ def run(problem: GaitProblem, cache: SolverCache | None = None,
     model when the caller has loaded it already (default: loaded from the problem).
     """
     nlp = build_nlp(problem, warm=warm)
-    result = solve(nlp, cache)
-    solution = from_result(nlp, result)
-    outcome = Outcome(problem, nlp, result, solution, check(solution, problem))
+    checked: list[tuple[np.ndarray, Solution, CheckReport]] = []  # each iterate checked once
+
+    def checked_solution(res: SolverResult) -> tuple[Solution, CheckReport]:
+        for w, sol, report in checked:
+            if w is res.w:
+                return sol, report
+        sol = from_result(nlp, res)
+        checked.append((res.w, sol, check(sol, problem)))
+        return checked[-1][1:]
+
+    def accept(res: SolverResult) -> str | None:
+        # auto hands a banded success to Ipopt when the independent check contradicts it
+        violated = checked_solution(res)[1].violated()
+        return None if not violated else "; ".join(describe(fc) for fc in violated)
+
+    result = solve(nlp, cache, accept=accept)
+    solution, report = checked_solution(result)
+    outcome = Outcome(problem, nlp, result, solution, report)
     if verify and outcome.status == "solved" and problem.robot.model.value != "none":
         from optgait.wholebody.verify import verify as verify_gait
 
         outcome = dataclasses.replace(outcome, verification=verify_gait(problem, solution,
                                                                           model))
+    else:
+        outcome = dataclasses.replace(outcome, not_verified_because=_why_not_verified(
+            problem, outcome.status, verify))
     return outcome
 
 
+def _why_not_verified(problem: GaitProblem, status: str, verify: bool) -> str:
+    """Why :func:`run` does not verify the gait, or "" when it does."""
+    if problem.robot.model.value == "none":
+        return "no whole-body model named (robot.model = 'none')"
+    if not verify:
+        return "not requested (run(..., verify=False))"
+    if status != "solved":
+        return f"the gait was not solved ({status})"
+    return ""
+
+
 def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False,
-                  figures: bool = True) -> Path:
+                  figures: bool = True, animate: bool = False) -> Path:
     """Write ``solution.npz``, ``report.json`` and figures atomically into ``out_dir``.
 
     A verified outcome also writes ``wholebody.npz``, the model's URDF and the whole-body
-    figures (``figures/wholebody/``).
+    figures (``figures/wholebody/``), and with ``animate`` its 3-D replay and GIF
+    (``animation.html``, ``animation.gif``: :mod:`optgait.viz`).
     """
     out_dir = Path(out_dir)
     with atomic_directory(out_dir, overwrite) as tmp:
         outcome.solution.save(tmp / "solution.npz")
         report = outcome.report()
+        start = time.perf_counter()
         if figures:
             from optgait.plot import gait_figures
 
@@ -215,7 +295,12 @@ def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False
         if outcome.verification is not None:
             from optgait.wholebody.verify import save_verification
 
-            report["verification"] = integral_counts(save_verification(outcome.verification,
-                                                                       tmp, figures))
+            report["verification"] = {"ran": True, **integral_counts(
+                save_verification(outcome.verification, tmp, figures))}
+        report["timing"]["write_s"] = time.perf_counter() - start
         write_json(tmp / "report.json", report)
+        if animate and outcome.verification is not None:
+            from optgait.viz.animate import write_animations
+
+            write_animations(tmp)  # reads the files above, as optgait animate DIR does
     return out_dir

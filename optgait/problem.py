@@ -77,8 +77,12 @@ class ZmpReference(str, enum.Enum):
 class SolverName(str, enum.Enum):
     """NLP solver backends."""
 
+    AUTO = "auto"
+    """The default: the banded backend where it applies, Ipopt where it does not and wherever
+    the banded result is in doubt (failed, raised, infeasible to confirm; see
+    ``optgait.nlp.solve``)."""
     IPOPT = "ipopt"
-    """Ipopt with MUMPS: every problem (the default)."""
+    """Ipopt with MUMPS: every problem."""
     FATROP = "fatrop"
     """fatrop's Riccati interior point (``optgait.nlp.fatrop``): no ``constraints.com_height``
     and no periodic boundary (see :func:`fatrop_unsupported`)."""
@@ -371,9 +375,9 @@ class Discretisation:
 class Solver:
     """Solver options."""
 
-    name: SolverName = SolverName.IPOPT
-    """NLP solver: 'ipopt', 'fatrop' or 'banded' (the last two take subsets, see
-    ``SolverName``)."""
+    name: SolverName = SolverName.AUTO
+    """NLP solver: 'auto' (banded with Ipopt as fallback), 'ipopt', 'fatrop' or 'banded' (the
+    last two take subsets, see ``SolverName``)."""
     linear_solver: LinearSolver = LinearSolver.MUMPS
     """Ipopt linear solver."""
     max_iter: int = field(default=300, metadata={"ge": 1})
@@ -474,7 +478,10 @@ def sole_polygon(foot: Foot, side: Side) -> list[tuple[float, float]]:
 
 
 def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> GaitProblem:
-    """Load and validate a problem file, applying ``--set`` style dotted overrides."""
+    """Load and validate a problem file, applying ``--set`` style dotted overrides.
+
+    An empty file (no key at all: zero bytes, or only comments and whitespace) is refused.
+    """
     path = Path(path)
     source = str(path)
     try:
@@ -487,6 +494,9 @@ def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> G
         raw = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
         raise ProblemError(source, "", f"not valid TOML ({exc})") from None
+    if not raw:  # a truncated or unsaved file, not a request for the default problem
+        raise ProblemError(source, "", "empty problem file (no key: zero bytes or only "
+                           "comments and whitespace); was it saved? Set at least one field")
     for key, value in (overrides or {}).items():
         _set_path(raw, key, value, "--set")
     _resolve_urdf_path(raw, path.parent)
