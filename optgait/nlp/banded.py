@@ -616,8 +616,6 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
 def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None,
                 setup_s: float, start: float) -> SolverResult:
     """:func:`solve` once the form is made."""
-    from optgait.nlp.solve import SolverResult
-
     coarse = (_coarse_start(nlp, form, cache) if w0 is None and not nlp.warm_started
               else None)
     inst = _instance(nlp, form, nlp.w0 if w0 is None else w0,
