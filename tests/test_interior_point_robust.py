@@ -77,8 +77,7 @@ INFEASIBLE_VARIANTS = [
     ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 500}),
     ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 300}),
     ("seed000_wap2_exo", {"constraints.friction.min_normal_force": 1000}),
-    # Ipopt's iterate violates the stability circle as well (besides the families the spline
-    # form holds by construction), and so does the banded one's. At 50 ms Ipopt takes 7 s.
+    # The seed 002 walk on a 100 ms grid (at 50 ms Ipopt takes 7 s or more).
     ("seed002_biped14_walk", {"constraints.friction.min_normal_force": 600,
                               "discretisation.dt": 0.1}),
     # Friction usage held below 0.01 (mu 0.7, margin 0.69): Ipopt names friction alone.
@@ -86,8 +85,8 @@ INFEASIBLE_VARIANTS = [
     # An 8 cm margin inside the stability annulus: Ipopt names the stability circle.
     ("seed001_human_like", {"constraints.stability_circle.margin": 0.08}),
 ]
-"""Not here: seed 000 with 1500 N, where Ipopt's iterate violates the stability circle and
-the banded one's only friction (both infeasible)."""
+"""Both backends also say infeasible on seed 000 with 1500 N, seed 002 with 500 and 900 N,
+seed 001 with 300 N (benchmarks: the report of branch ip)."""
 
 
 @pytest.mark.parametrize(("name", "overrides"), INFEASIBLE_VARIANTS)

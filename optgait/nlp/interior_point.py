@@ -1016,13 +1016,14 @@ class _Best:
     violation: float = math.inf
 
     def offer(self, violation: float, y: Array, lam: Array | None, nu: Array | None) -> None:
-        """Keep ``y`` if it is less infeasible (or feasible, and later)."""
+        """Keep ``y`` if it is less infeasible (or feasible, and later).
+
+        The arrays are kept, not copied: the solver makes new ones for every iterate.
+        """
         if not math.isfinite(violation):
             return
         if violation < self.violation or (violation <= self.tol and self.violation <= self.tol):
-            self.y, self.violation = y.copy(), violation
-            self.lam = None if lam is None else lam.copy()
-            self.nu = None if nu is None else nu.copy()
+            self.y, self.violation, self.lam, self.nu = y, violation, lam, nu
 
 
 def _dot(a: Array, b: Array) -> float:
@@ -1140,31 +1141,34 @@ class _Solver:
         ev = (pending[1] if pending is not None and pending[0] is it
               else self.problem.evaluator.derivatives(st.gather(it.y), rows.spread(it.lam),
                                                       rows.place(it.lam / it.s)))
-        if not _finite(ev.f, ev.r, ev.jac, ev.grad_lagrangian, ev.newton):
+        # (A non-finite Jacobian entry reaches the Lagrangian's gradient: 0 NaN is NaN.)
+        if not _finite(ev.f, ev.r, ev.grad_lagrangian, ev.newton):
             raise _Stop(f"Invalid_Number_Detected: a node function is not finite at "
                         f"iteration {self.iterations}")
-        self.best.offer(self.violation(ev.r, it.y), it.y, it.lam, it.nu)
-        sub.transform(ev)
         c = rows.values(ev.r)
+        re = self.A @ it.y - self.b
+        bound_viol = float(np.max(-c, initial=0.0))
+        self.best.offer(max(bound_viol, float(np.max(np.abs(re), initial=0.0))), it.y,
+                        it.lam, it.nu)
+        sub.transform(ev)
         rd = st.scatter(ev.grad_lagrangian) + self.A.T @ it.nu
         rd[self.fixed] = 0.0
         rp = c - it.s
-        re = self.A @ it.y - self.b
         comp = it.s * it.lam
         mu = float(comp.sum() / max(self.m, 1))
         if not mu <= self.opts.max_multiplier or not float(
                 np.max(it.lam, initial=0.0)) <= self.opts.max_multiplier:
             raise _Stop(f"Diverging_Iterates: multipliers above {self.opts.max_multiplier:.0e}"
                         f" at iteration {self.iterations}")
-        # A copy: the evaluator's buffers hold the next trial point's derivatives while the
-        # line search still needs these (second-order corrections).
-        newton = _Newton(st, rows, np.array(ev.jac.transpose(0, 2, 1), order="C"), rd, rp,
+        # The evaluator's buffers (a view): the line search's first trial point overwrites
+        # them, and a second-order correction restores them first (:meth:`_relinearise`).
+        newton = _Newton(st, rows, np.ascontiguousarray(ev.jac.transpose(0, 2, 1)), rd, rp,
                          it.s, it.lam, self.fixed)
         return _Point(
             iterate=it, objective=float(ev.f.sum()), ev=ev, rd=rd, rp=rp, re=re, comp=comp,
             mu=mu, theta=float(np.abs(rp).sum() + np.abs(re).sum()),
             viol=float(max(np.max(np.abs(rp), initial=0.0), np.max(np.abs(re), initial=0.0))),
-            bound_viol=float(np.max(-c, initial=0.0)), newton=newton)
+            bound_viol=bound_viol, newton=newton)
 
     def factorise(self, point: _Point) -> _Direction:
         """The regularised Newton matrix, the probe ``-K^-1 rd`` and the predictor.
@@ -1261,7 +1265,7 @@ class _Solver:
             ev = self.problem.evaluator.derivatives(
                 self.st.gather(y_t), self.rows.spread(nxt.lam), self.rows.place(nxt.lam / s_t))
             self.pending = (nxt, ev)
-            f_t, r_t = float(np.sum(ev.f)), ev.r
+            f_t, r_t = float(np.sum(ev.f)), ev.r.copy()  # (the buffers may be refilled)
             self.trial_evaluations += 1
         if not (math.isfinite(f_t) and _finite(r_t)) or not np.all(s_t > 0.0):
             return None
@@ -1349,6 +1353,7 @@ class _Solver:
                 return full if first else self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha,
                                                        mu, tau, alpha / alpha_max)
             if first and trial is not None and trial[2] >= theta0 and opts.max_soc:
+                self._relinearise(point)
                 soc = self.second_order_correction(point, d, alpha, trial, ref, tau)
                 if soc is not None:
                     self.skipped = 0
@@ -1363,6 +1368,17 @@ class _Solver:
             self.skipped += 1
             return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha_max, mu, tau)
         return None
+
+    def _relinearise(self, point: _Point) -> None:
+        """The current point's Jacobians back in the evaluator's buffers (``point.newton``
+        reads them), after the first trial point's derivatives took their place."""
+        it = point.iterate
+        self.pending = None
+        ev = self.problem.evaluator.derivatives(self.st.gather(it.y), self.rows.spread(it.lam),
+                                                self.rows.place(it.lam / it.s))
+        self.sub.transform(ev)
+        if not np.shares_memory(ev.jac, point.newton.jac_t):  # an evaluator with fresh arrays
+            np.copyto(point.newton.jac_t, ev.jac.transpose(0, 2, 1))
 
     def second_order_correction(self, point: _Point, d: _Direction, alpha: float,
                                 trial: tuple[Array, Array, float, float, float, Array],
