@@ -1370,8 +1370,10 @@ class _Solver:
         return None
 
     def _relinearise(self, point: _Point) -> None:
-        """The current point's Jacobians back in the evaluator's buffers (``point.newton``
-        reads them), after the first trial point's derivatives took their place."""
+        """The current point's Jacobians back in the evaluator's buffers.
+
+        ``point.newton`` reads them; the first trial point's derivatives took their place.
+        """
         it = point.iterate
         self.pending = None
         ev = self.problem.evaluator.derivatives(self.st.gather(it.y), self.rows.spread(it.lam),
