@@ -530,16 +530,12 @@ it costs a build and a solve of its own. From 20 ms, fine iterations and total t
 0.21 s."""
 
 
-WARM_START = {"slack_floor": 3e-3, "mu_init": 1e-3}
+WARM_START: dict[str, Any] = {"slack_floor": 3e-3, "mu_init": 1e-3}
 """The barrier path's start from the coarse solution (:class:`interior_point.Options`): the
-cold start's slack floor of 0.1 (:data:`interior_point.SLACK_FLOOR`) put the nearly active
-rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the coarse
-optimum (on the seed 002 walk at 1 ms the objective rose from 0.25 to 1.4 before it came
-back). Fine iterations on seed 002 at 1 and 2 ms, seed 001 at 1 and 2.5 ms, seed 000 at 1
-and 2.5 ms (2026-12-13), cold start values against these: 29, 18, 10, 10, 9, 8 against 15,
-13, 9, 7, 4, 4, with objectives equal to 1e-6 or lower. Floors of 0.01 and 0.001, mu of 3e-4
-and 3e-3: 52 to 66 iterations in all, these 52; the seed 002 walk at 1 ms took 15 to 21 of
-them, and reached objectives from 0.3071838 to 0.3075639 (a non-convex problem)."""
+cold start's slack floor (:attr:`interior_point.Options.slack_floor`, 0.1) puts the nearly
+active rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the
+coarse optimum; these values took fewest fine iterations over the bundled problems at 1 to
+2.5 ms, with the same objectives (benchmarks/README.md)."""
 
 
 def _coarse_start(nlp: Nlp, form: BandedForm,
@@ -590,22 +586,48 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
     on a grid fine enough for ``solver.coarse_dt``, the solve starts from the problem's
     solution on the coarse grid (counted in ``solve_s`` and in ``solver.max_wall_time``),
     else from the closed-form guess.
+
+    Raises :class:`~optgait.errors.SolveError` only for a problem the spline form cannot
+    take (a refusal); any failure after that is a result with ``success`` False and a
+    one-line ``return_status``, ``infeasible`` True where the interior point found the
+    problem locally infeasible, and finite arrays (the least infeasible iterate).
     """
     reason = banded_unsupported(nlp.problem)
     if reason is not None:
         raise SolveError(f"solver.name = 'banded': {reason[0]} {reason[1]}")
     form, setup_s = cache.get_or_create(form_key(nlp), lambda: _form(nlp))
     start = time.perf_counter()
+    try:
+        return _solve_form(nlp, form, cache, w0, setup_s, start)
+    except SolveError:
+        raise
+    except Exception as exc:  # a failure of the backend is a status
+        # (the interior point itself never raises; this is the set-up around it)
+        message = " ".join(str(exc).split())[:200]
+        w = np.nan_to_num(np.asarray(nlp.w0 if w0 is None else w0, float), nan=0.0,
+                          posinf=0.0, neginf=0.0)
+        return SolverResult(w=w, objective=0.0, lam_g=np.zeros(len(nlp.lbg)), success=False,
+                            infeasible=False,
+                            return_status=f"Error_In_Step_Computation: {type(exc).__name__}: "
+                                          f"{message}", iterations=0, setup_s=setup_s,
+                            solve_s=time.perf_counter() - start, solver="banded")
+
+
+def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None,
+                setup_s: float, start: float) -> SolverResult:
+    """:func:`solve` once the form is made."""
     coarse = (_coarse_start(nlp, form, cache) if w0 is None and not nlp.warm_started
               else None)
     inst = _instance(nlp, form, nlp.w0 if w0 is None else w0,
                      None if coarse is None else coarse[0])
     options = nlp.problem.solver
-    result = interior_point.solve(inst.problem, inst.y0, interior_point.Options(
+    ip_options = interior_point.Options(
         tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
         max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
-        print_level=options.print_level, compiled=options.compile,
-        **({} if coarse is None else WARM_START)))
+        print_level=options.print_level, compiled=options.compile)
+    if coarse is not None:
+        ip_options = dataclasses.replace(ip_options, **WARM_START)
+    result = interior_point.solve(inst.problem, inst.y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)
     lam_g = np.zeros(len(nlp.lbg))
@@ -616,9 +638,12 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
             lam_g[block.rows()] = -(inst.problem.sign * result.lam)[block.nodes,
                                                                        col:col + m]
     lam_g[inst.boundary_rows] = result.nu
+    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(lam_g))
+            and np.isfinite(result.objective)):  # pragma: no cover - the solver checks
+        raise FloatingPointError("a non-finite solution")
     solve_s = time.perf_counter() - start
-    success = result.status == "Solve_Succeeded"
+    success = result.status == interior_point.SUCCEEDED
     return SolverResult(w=w, objective=result.objective, lam_g=lam_g, success=success,
-                        infeasible=False, return_status=result.status,
+                        infeasible=result.infeasible, return_status=result.status,
                         iterations=result.iterations, setup_s=setup_s, solve_s=solve_s,
                         solver="banded", coarse_iterations=0 if coarse is None else coarse[1])
