@@ -502,14 +502,16 @@ def assert_same_solution(a: Arrays, b: Arrays) -> None:
 
 
 def test_warm_start_from_previous_solution(bundled: dict[str, Solved]) -> None:
-    cold = bundled["seed001_human_like"]
-    guess = guess_from_solution(cold.problem, cold.outcome.solution)
-    np.testing.assert_array_equal(guess, cold.outcome.result.w)  # same grid: no resampling
-    warm = run(cold.problem, warm=guess)
+    # At tol 1e-9: the default 1e-7 lets two converged banded solves differ by ~1e-6 m.
+    problem = bundled["seed001_human_like"].problem.replace({"solver.tol": 1e-9})
+    cold = run(problem)
+    guess = guess_from_solution(problem, cold.solution)
+    np.testing.assert_array_equal(guess, cold.result.w)  # same grid: no resampling
+    warm = run(problem, warm=guess)
     assert warm.status == "solved", warm.message()
-    assert_same_solution(arrays(warm), arrays(cold.outcome))
-    assert warm.result.objective == pytest.approx(cold.outcome.result.objective, rel=1e-6)
-    assert warm.result.iterations <= cold.outcome.result.iterations
+    assert_same_solution(arrays(warm), arrays(cold))
+    assert warm.result.objective == pytest.approx(cold.result.objective, rel=1e-6)
+    assert warm.result.iterations <= cold.result.iterations
 
 
 def test_cli_warm_start(tmp_path: Path) -> None:

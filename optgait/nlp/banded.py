@@ -531,7 +531,8 @@ it costs a build and a solve of its own. From 20 ms, fine iterations and total t
 
 
 WARM_START: dict[str, Any] = {"slack_floor": 3e-3, "mu_init": 1e-3}
-"""The barrier path's start from the coarse solution (:class:`interior_point.Options`): the
+"""The barrier path's start from the coarse solution or a given guess (a warm start, the
+correction loop's re-solves; :class:`interior_point.Options`): the
 cold start's slack floor (:attr:`interior_point.Options.slack_floor`, 0.1) puts the nearly
 active rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the
 coarse optimum; these values took fewest fine iterations over the bundled problems at 1 to
@@ -625,7 +626,7 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
         tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
         max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
         print_level=options.print_level, compiled=options.compile)
-    if coarse is not None:
+    if coarse is not None or w0 is not None or nlp.warm_started:
         ip_options = dataclasses.replace(ip_options, **WARM_START)
     result = interior_point.solve(inst.problem, inst.y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
