@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
+from scipy.optimize import minimize
 
 from optgait.nlp import bspline
 from tests.oracles import triple_integrator_flow
@@ -39,38 +40,44 @@ def test_periodic_interpolation_is_scipys_periodic_cubic_spline() -> None:
     n = 30
     t = np.arange(n) * H
     values = 0.8 + 0.03 * (1 - np.cos(2 * np.pi * t / t[-1]))
-    c, v, a, _ = bspline.node_states(bspline.interpolate_heights(values, H, True), H)
+    c, v, a, _ = bspline.node_states(bspline.interpolate_min_jerk(values, H, True), H)
     ref = CubicSpline(t, values, bc_type="periodic")
     np.testing.assert_allclose(c, values, atol=1e-12)
     np.testing.assert_allclose(v, ref(t, 1), atol=1e-9)
     np.testing.assert_allclose(a, ref(t, 2), atol=1e-6)
 
 
-def test_rest_to_rest_interpolation_is_scipys_clamped_cubic_spline() -> None:
-    """Another construction of the same spline: scipy's CubicSpline with zero end velocity."""
-    n = 30
-    t = np.arange(n) * H
+def test_min_jerk_interpolation_is_the_least_jerk_spline() -> None:
+    """A general optimiser over the two free end conditions finds no smaller jerk."""
+    n = 12
     rng = np.random.default_rng(4)
-    values = 0.8 + 0.01 * rng.standard_normal(n)
-    c, v, a, j = bspline.node_states(bspline.interpolate_heights(values, H, False), H)
-    ref = CubicSpline(t, values, bc_type="clamped")
-    np.testing.assert_allclose(c, values, atol=1e-12)
-    np.testing.assert_allclose([v[0], v[-1]], 0.0, atol=1e-9)
-    np.testing.assert_allclose(v, ref(t, 1), atol=1e-9)
-    np.testing.assert_allclose(a, ref(t, 2), atol=1e-6)
-    assert j[-1] == pytest.approx(0.0, abs=1e-6)
+    values = rng.standard_normal(n)
+    points = bspline.interpolate_min_jerk(values, H, False)
+    c, _, _, j = bspline.node_states(points, H)
+    np.testing.assert_allclose(c, values, atol=1e-10)
+
+    def jerk_cost(ends: np.ndarray) -> float:
+        trial = bspline.fit(values[:, None], np.array([[ends[0]]] + [[0.0]] * (n - 2)
+                                                      + [[ends[1]]]), H)
+        return float(np.sum(bspline.node_states(trial, H)[3][:-1] ** 2))
+
+    _, v, _, _ = bspline.node_states(points, H)
+    best = minimize(jerk_cost, x0=[0.0, 0.0], method="Nelder-Mead",
+                    options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 4000})
+    assert np.sum(j[:-1] ** 2) == pytest.approx(best.fun, rel=1e-6)
+    np.testing.assert_allclose([v[0], v[-1]], best.x, rtol=1e-4)
 
 
 @pytest.mark.parametrize("periodic", [False, True])
 def test_constant_heights_give_the_constant_spline(periodic: bool) -> None:
     """The shortcut for a constant height (D = 0) is the general construction's answer."""
     values = np.full(20, 0.77)
-    points = bspline.interpolate_heights(values, H, periodic)
+    points = bspline.interpolate_min_jerk(values, H, periodic)
     c, v, a, j = bspline.node_states(points, H)
     np.testing.assert_allclose(c, values, atol=1e-15)
     for derivative in (v, a, j):
         np.testing.assert_allclose(derivative, 0.0, atol=1e-8)  # rounding / h^3
-    general = bspline.interpolate_heights(values + np.linspace(0, 1e-9, 20), H, periodic)
+    general = bspline.interpolate_min_jerk(values + np.linspace(0, 1e-9, 20), H, periodic)
     np.testing.assert_allclose(general, points, atol=1e-8)
 
 

@@ -396,14 +396,13 @@ def boundary_oracle(nlp: Nlp, x0: np.ndarray, xn: np.ndarray) -> dict[str, float
     cons = pr.constraints
     axes = {"x": 0, "y": 1, "z": 2}
     # Rows that other families imply are omitted: heights under com_height, the periodic
-    # ZMP under dynamics. Rest-to-rest keeps the vertical velocity rows (the clamped height
-    # spline) and drops the vertical acceleration rows under com_height.
+    # ZMP under dynamics.
     height_axes = "xy" if cons.com_height.enabled else "xyz"
     out: dict[str, float] = {}
     if cons.boundary.kind is BoundaryKind.REST_TO_REST:
         for end, state in (("start", x0), ("end", xn)):
             for q, block in (("vel", "com_vel"), ("acc", "com_acc")):
-                for ax in ("xyz" if q == "vel" else height_axes):
+                for ax in height_axes:
                     out[f"{end}_{q}_{ax}"] = float(get(nlp, state, block)[axes[ax]])
         return out
     mirror = np.array([1.0, -1.0 if pr.gait.n_steps % 2 else 1.0, 1.0])

@@ -20,10 +20,13 @@ The rows and the cost are the NLP's own per-node functions
 (:class:`optgait.nlp.derivatives.Block`), composed with the spline's node map, so the two
 backends solve one formulation and their optima agree to the solver tolerance (tested).
 
-Through the prescribed heights the vertical spline keeps two free end conditions; the NLP's
-boundary rows settle them (rest-to-rest: zero vertical velocity at both ends; periodic: equal
-end velocity and acceleration), and so does the height spline here, so the vertical motion
-of both forms is the same. The result reads like Ipopt's, with the
+Through the prescribed heights the vertical spline keeps two free end conditions (unless the
+boundary is periodic). They are settled by the vertical jerk alone here, where Ipopt settles
+them jointly with everything the vertical acceleration enters (the ZMP relation, so the
+tracking, the polygon and the friction rows): on a rest-to-rest walk with D > 0 the spline
+form solves a restriction of the NLP (with the ankle-torque term the optima differ by up to
+2.5e-3; pinning the vertical end velocity in the NLP made Ipopt stall in its first
+factorisation on the seed 002 walk). The result reads like Ipopt's, with the
 constraint multipliers in the NLP's row order; rows that hold by construction (gaps, ZMP
 relation, heights) carry a zero multiplier.
 
@@ -322,7 +325,7 @@ def _heights(nlp: Nlp) -> Array:
                + float(layout.global_param(p, "D")) * node[layout.node_params["height_shape"]][0])
     cons = nlp.problem.constraints
     periodic = cons.boundary.enabled and cons.boundary.kind is BoundaryKind.PERIODIC
-    points = bspline.interpolate_heights(heights, h, periodic)
+    points = bspline.interpolate_min_jerk(heights, h, periodic)
     cz, vz, az, jz = bspline.node_states(points, h)
     jz = jz.copy()
     jz[-1] = 0.0

@@ -122,25 +122,27 @@ def fit(position: Array, velocity: Array, h: float) -> Array:
     return np.asarray(sla.solve_banded((lower, upper), band, rhs, check_finite=False))
 
 
-def interpolate_heights(values: Array, h: float, periodic: bool) -> Array:
-    """Control points (n + 3,) of the spline through ``values`` (n,) as the NLP settles it.
+def interpolate_min_jerk(values: Array, h: float, periodic: bool) -> Array:
+    """Control points (n + 3,) of the spline through ``values`` (n,) with the least jerk.
 
     Through n prescribed node values the spline keeps two free end conditions (and the
-    last node's jerk, which enters nothing but the cost: zero). Rest-to-rest: the velocity is
-    zero at the first and the last node (the clamped spline), as the NLP's boundary rows
-    impose. Periodic: the first and last node's velocity and acceleration agree, as the
-    NLP's periodic boundary rows impose.
+    last node's jerk). Rest-to-rest: those minimise the sum of squared interval jerks, which
+    is what the NLP's jerk cost does with the prescribed CoM height. Periodic: the first and
+    last node's velocity and acceleration agree, as the NLP's periodic boundary rows impose.
     """
     values = np.asarray(values, float)
     n = len(values)
     if np.all(values == values[0]):  # a constant height: the constant spline, no jerk
         return np.full(n + 3, values[0])
     pos = _operator(n, h, 0)
-    vel, acc, jerk = _operator(n, h, 1), _operator(n, h, 2), _operator(n, h, 3)
+    jerk = _operator(n, h, 3)
     if periodic:
-        ends = sp.vstack([vel[[n - 1]] - vel[[0]], acc[[n - 1]] - acc[[0]]])
-    else:
-        ends = sp.vstack([vel[[0]], vel[[n - 1]]])
-    rows = sp.vstack([pos, ends, jerk[[n - 1]]], format="csc")
-    rhs = np.concatenate([values, [0.0, 0.0, 0.0]])
-    return np.asarray(spla.spsolve(rows, rhs))
+        vel, acc = _operator(n, h, 1), _operator(n, h, 2)
+        rows = sp.vstack([pos, vel[[n - 1]] - vel[[0]], acc[[n - 1]] - acc[[0]], jerk[[n - 1]]],
+                         format="csc")
+        rhs = np.concatenate([values, [0.0, 0.0, 0.0]])
+        return np.asarray(spla.spsolve(rows, rhs))
+    # min |J P|^2 s.t. pos P = values: the KKT system [J^T J, pos^T; pos, 0].
+    kkt = sp.bmat([[jerk.T @ jerk, pos.T], [pos, None]], format="csc")
+    rhs = np.concatenate([np.zeros(n + 3), values])
+    return np.asarray(spla.spsolve(kkt, rhs))[: n + 3]

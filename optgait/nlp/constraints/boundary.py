@@ -10,13 +10,9 @@ constraints make the KKT matrix singular (Ipopt then regularises every iteration
 multipliers grow without bound):
 
 - with ``com_height`` on, the heights are prescribed at every node: the periodic height row
-  is implied, and the cubic spline through the prescribed heights keeps two free end
-  conditions. Rest-to-rest settles them by the vertical velocity, zero at both ends (the
-  clamped spline), so that Ipopt and the spline form of the banded backend solve one problem;
-  the vertical acceleration rows as well would over-determine the spline. Its end
-  accelerations are then those of the prescribed heights: zero to rounding after a standing
-  phase (the spline's end modes decay by 2 - sqrt(3) per interval), the pattern's own where
-  the walk starts at once;
+  is implied, and the vertical rest rows would over-determine the cubic spline through the
+  prescribed heights (it has two free end conditions, which the periodic vertical velocity
+  and acceleration rows, or the jerk objective, settle);
 - with ``dynamics`` on, the periodic ZMP rows follow from the CoM rows.
 """
 
@@ -58,7 +54,7 @@ def boundary_rows(problem: GaitProblem) -> list[str]:
     axes = "xy" if cons.com_height.enabled else "xyz"
     if cons.boundary.kind is BoundaryKind.REST_TO_REST:
         return [f"{end}_{q}_{a}" for end in ("start", "end") for q in ("vel", "acc")
-                for a in ("xyz" if q == "vel" else axes)]
+                for a in axes]
     rows = [f"pos_{a}" for a in axes] + [f"{q}_{a}" for q in ("vel", "acc") for a in "xyz"]
     if not cons.dynamics.enabled:
         rows += ["zmp_x", "zmp_y"]
