@@ -299,9 +299,12 @@ class StabilityCircleConstraint:
 class SwingReachConstraint:
     """Hip-to-ankle distance of each swing leg in the same annulus, along its ankle path."""
 
-    enabled: bool = True
+    enabled: bool = False
     """Impose the annulus (and the hip flexion range) on every leg off the ground, so that
-    the whole-body model can follow the swing (``optgait.nlp.constraints.swing_reach``)."""
+    the whole-body model can follow the swing (``optgait.nlp.constraints.swing_reach``).
+    Off by default for now: with it, Ipopt no longer proves seed 001 points at 0.3-0.7 m
+    steps with D = 6 cm infeasible (iteration limit) and the banded backend cycles on seed
+    000 at 20 ms."""
     margin: float = _num(0.005, "m", ge=0.0)
     """Distance the hip keeps from both circles of the annulus while the leg swings [m]."""
     hip_angle: bool = True

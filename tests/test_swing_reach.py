@@ -26,6 +26,9 @@ from optgait.nlp.constraints.swing_reach import SwingReach
 from optgait.pipeline import run
 from optgait.problem import GaitProblem, Side
 
+ON = {"constraints.swing_reach.enabled": True}
+"""The family is off by default (optgait.problem.SwingReachConstraint)."""
+
 SEED001 = "seed001_human_like"
 SEED002 = "seed002_biped14_walk"
 
@@ -53,7 +56,7 @@ def _hip(problem: GaitProblem, com: np.ndarray, side: Side) -> np.ndarray:
 @pytest.mark.parametrize("side", list(Side))
 def test_rows_are_the_annulus_and_hip_range_along_the_swing_path(name: str,
                                                                  side: Side) -> None:
-    problem = coarse_problem(name, {"constraints.swing_reach.margin": 0.007})
+    problem = coarse_problem(name, {**ON, "constraints.swing_reach.margin": 0.007})
     nlp = build_nlp(problem)
     fam = _family(nlp, side)
     nodes = fam.nodes(problem, nlp.schedule)
@@ -92,7 +95,7 @@ def test_rows_are_the_annulus_and_hip_range_along_the_swing_path(name: str,
 @pytest.mark.parametrize("solver", ["ipopt", "banded"])
 def test_solved_plans_keep_the_swing_legs_in_reach(solver: str) -> None:
     """Seed 002 (the trailing swing leg at its reach after lift-off), both backends."""
-    problem = coarse_problem(SEED002, {"solver.name": solver})
+    problem = coarse_problem(SEED002, {**ON, "solver.name": solver})
     outcome = run(problem)
     assert outcome.status == "solved", outcome.message()
     sol = outcome.solution
@@ -125,5 +128,5 @@ def test_switched_off_the_check_reports_but_does_not_fail_it() -> None:
     # without the family the trailing leg overreaches (the reason it exists)
     assert fc.margin < -1e-4
     # and the check of the same arrays with the family switched on names it
-    on = check(outcome.solution, coarse_problem(SEED002))
+    on = check(outcome.solution, coarse_problem(SEED002, ON))
     assert "swing_reach" in [f.name for f in on.violated()]
