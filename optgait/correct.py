@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -294,33 +293,48 @@ def _corrected_solution(nlp: Nlp, result: SolverResult, correction: Array) -> So
                                zmp_correction=correction[:, :2].copy())
 
 
-def _acceptance(nlp: Nlp, problem: GaitProblem,
-                correction: Array) -> Callable[[SolverResult], str | None]:
-    """``solve``'s test of a banded success (``auto``): the independent check's violations."""
+class _Checked:
+    """The corrected solution of each iterate and its independent check, computed once.
 
-    def accept(result: SolverResult) -> str | None:
-        violated = check(_corrected_solution(nlp, result, correction), problem).violated()
+    ``accept`` is ``solve``'s test of a banded success (``auto``); the loop reads the same
+    iterate's check back through :meth:`of` instead of checking it again.
+    """
+
+    def __init__(self, nlp: Nlp, problem: GaitProblem, correction: Array) -> None:
+        self.nlp, self.problem, self.correction = nlp, problem, correction
+        self._done: list[tuple[Array, Solution, CheckReport]] = []
+
+    def of(self, result: SolverResult) -> tuple[Solution, CheckReport]:
+        for w, sol, chk in self._done:
+            if w is result.w:
+                return sol, chk
+        sol = _corrected_solution(self.nlp, result, self.correction)
+        self._done.append((result.w, sol, check(sol, self.problem)))
+        return self._done[-1][1:]
+
+    def accept(self, result: SolverResult) -> str | None:
+        violated = self.of(result)[1].violated()
         return "; ".join(f"{fc.name} violated by {fc.violation:.3g} {fc.unit}"
                          for fc in violated) or None
 
-    return accept
-
 
 def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCache | None,
-            model: WholeBodyModel, time_limit_s: float | None = None) -> Corrected:
+            model: WholeBodyModel, time_limit_s: float | None = None,
+            chk: CheckReport | None = None) -> Corrected:
     """Verify the solved, uncorrected plan ``solution`` of ``nlp`` and correct it.
 
     The loop of the module docstring, with the problem's ``[wholebody]`` settings; with
     ``correction_iterations = 0`` this is one verification. ``cache`` holds the solver that
     solved ``nlp`` (default: a new one, built at the first re-solve). ``time_limit_s``: no
     re-solve starts that the last iteration's time says would end after this many seconds
-    from the call (a sweep's point timeout); the loop then stops and says so.
+    from the call (a sweep's point timeout); the loop then stops and says so. ``chk``:
+    the independent check of ``solution`` where the caller has it (default: checked here).
     """
     started = time.perf_counter()
     problem = nlp.problem
     settings = problem.wholebody
     cache = cache or SolverCache()
-    chk = check(solution, problem)
+    chk = check(solution, problem) if chk is None else chk
     ver = verify(problem, solution, model)
     used = np.zeros((len(solution.t), 8))
     wanted = wholebody_correction(problem, ver, solution, settings.correct_hips)
@@ -345,11 +359,10 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
         used = mixer.next(used, wanted)
         fixed = corrected_nlp(nlp, used)
         start = time.perf_counter()
-        result = solve(fixed, cache, w0=plans[-1][1].w,
-                       accept=_acceptance(fixed, problem, used))
+        checked = _Checked(fixed, problem, used)
+        result = solve(fixed, cache, w0=plans[-1][1].w, accept=checked.accept)
         solve_s = time.perf_counter() - start
-        solution = _corrected_solution(fixed, result, used)
-        chk = check(solution, problem)
+        solution, chk = checked.of(result)
         if not (result.success and chk.ok):
             families = [fc.name for fc in chk.violated()]
             stopped = (f"stopped: re-solve {len(iterations)} with the correction was not "

@@ -269,7 +269,7 @@ def run(problem: GaitProblem, cache: SolverCache | None = None,
         from optgait.correct import correct
         from optgait.wholebody.models import model_for
 
-        done = correct(nlp, result, solution, cache, model or model_for(problem))
+        done = correct(nlp, result, solution, cache, model or model_for(problem), chk=report)
         outcome = Outcome(problem, done.nlp, done.result, done.solution, done.check,
                           done.verification, done.correction)
     else:

@@ -208,7 +208,8 @@ def _evaluate(task: Task, options: Options, workspace: Workspace,
                 left = (None if options.point_timeout is None
                         else options.point_timeout - (time.perf_counter() - start))
                 done = correct(outcome.nlp, res, outcome.solution, workspace.cache,
-                               workspace.model(problem), time_limit_s=left)
+                               workspace.model(problem), time_limit_s=left,
+                               chk=outcome.check)
                 checked = done.verification
                 row["verdict"] = str(checked.verdict)
                 row["reasons"] = json.dumps(list(checked.reasons)) if checked.reasons else None
