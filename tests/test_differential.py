@@ -2,17 +2,23 @@
 
 Random but fixed variants of the bundled problems (coarse grids, so that it stays fast) are
 solved by both at a tight tolerance; their optima must agree. The default, ``auto``, must
-reach the same verdicts as Ipopt.
+reach the same verdicts as Ipopt: on infeasible variants, through the real command, exit code
+1, ``infeasible`` confirmed by Ipopt, the cause named, and no NaN or inf in what it writes.
 """
 
 from __future__ import annotations
 
+import json
+import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from conftest import PROBLEM_DIR
+from variants import INFEASIBLE_VARIANTS, cause
 
+from optgait.cli import main
 from optgait.nlp import banded
 from optgait.nlp.build import build_nlp
 from optgait.nlp.solve import solve
@@ -76,6 +82,55 @@ def test_both_backends_reach_the_same_optimum(name: str, change: dict[str, Any])
     com_b = layout.stage_matrix(banded.w)[layout.stage["com"]]
     com_i = layout.stage_matrix(ipopt.w)[layout.stage["com"]]
     np.testing.assert_allclose(com_b, com_i, atol=1e-4)
+
+
+def _finite_json(value: Any, where: str = "report") -> None:
+    """Every number in a parsed JSON value is finite (NaN and inf are refused at parsing)."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _finite_json(item, f"{where}.{key}")
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            _finite_json(item, f"{where}[{i}]")
+    elif isinstance(value, float):
+        assert math.isfinite(value), where
+
+
+def _refuse(token: str) -> float:
+    raise AssertionError(f"report.json holds {token}")
+
+
+@pytest.mark.parametrize(("name", "overrides"), INFEASIBLE_VARIANTS,
+                         ids=[f"{n}-{i}" for i, (n, _) in enumerate(INFEASIBLE_VARIANTS)])
+def test_auto_reports_infeasible_variants_through_the_command(
+        name: str, overrides: dict[str, Any], tmp_path: Path) -> None:
+    """``optgait solve`` with the default solver: exit 1, ``infeasible``, found by the banded
+    backend and confirmed by Ipopt, the family the override targets named, all finite."""
+    out = tmp_path / "res"
+    sets = [arg for key, value in {"discretisation.dt": 0.05, **overrides}.items()
+            for arg in ("--set", f"{key}={value}")]
+    code = main(["solve", str(PROBLEM_DIR / f"{name}.toml"), *sets, "--out", str(out),
+                 "--no-figures", "--quiet"])
+    report = json.loads((out / "report.json").read_text(encoding="utf-8"),
+                        parse_constant=_refuse)
+    assert code == 1, report["message"]
+    assert report["status"] == "infeasible"
+    solver = report["solver"]
+    assert solver["requested"] == "auto" and solver["name"] == "banded"
+    assert [(a["backend"], a["return_status"]) for a in solver["attempts"]] == [
+        ("banded", "Infeasible_Problem_Detected"), ("ipopt", "Infeasible_Problem_Detected")]
+    assert solver["fallback"] == ("banded reported the problem infeasible; Ipopt was asked to "
+                                  "confirm; it did")
+    named = {family for family, row in report["violations"].items() if not row["ok"]}
+    assert cause(overrides) in named, (cause(overrides), report["violated"])
+    assert any(line.startswith(f"{cause(overrides)} violated by ")
+               for line in report["violated"]), report["violated"]
+    _finite_json(report)
+    assert report["objective"] is not None
+    with np.load(out / "solution.npz") as data:
+        for key in data.files:
+            if data[key].dtype.kind in "fc":
+                assert np.all(np.isfinite(data[key])), key
 
 
 IPOPT_OBJECTIVE_2MS = 0.303403204619783

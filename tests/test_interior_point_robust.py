@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from variants import INFEASIBLE_VARIANTS, cause
 
 from optgait.nlp import banded
 from optgait.nlp import interior_point as ip
@@ -70,23 +71,6 @@ IMPLIED = set(banded.IMPLIED) | {"boundary"}
 where they read the prescribed heights): Ipopt's least infeasible point may violate them,
 the banded backend's cannot."""
 
-INFEASIBLE_VARIANTS = [
-    # A normal force per foot above the weight share (or the weight) cannot be met in single
-    # or double support; Ipopt reports the problem infeasible after 20-90 iterations.
-    ("seed001_human_like", {"constraints.friction.min_normal_force": 600}),
-    ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 500}),
-    ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 300}),
-    ("seed000_wap2_exo", {"constraints.friction.min_normal_force": 1000}),
-    # The seed 002 walk on a 100 ms grid (at 50 ms Ipopt takes 7 s or more).
-    ("seed002_biped14_walk", {"constraints.friction.min_normal_force": 600,
-                              "discretisation.dt": 0.1}),
-    # Friction usage held below 0.01 (mu 0.7, margin 0.69): Ipopt names friction alone.
-    ("seed001_human_like", {"constraints.friction.margin": 0.69}),
-    # An 8 cm margin inside the stability annulus: Ipopt names the stability circle.
-    ("seed001_human_like", {"constraints.stability_circle.margin": 0.08}),
-]
-"""Both backends also say infeasible on seed 000 with 1500 N, seed 002 with 500 and 900 N,
-seed 001 with 300 N (benchmarks: the report of branch ip)."""
 
 
 @pytest.mark.parametrize(("name", "overrides"), INFEASIBLE_VARIANTS)
@@ -106,8 +90,7 @@ def test_infeasible_variants_are_reported_infeasible_by_both(
     _finite_outcome(mine)
     ours = {fc.name for fc in mine.check.violated()}
     theirs = {fc.name for fc in ipopt.check.violated()}
-    cause = next(key.split(".")[1] for key in overrides if key.startswith("constraints."))
-    assert cause in ours, (cause, ours)
+    assert cause(overrides) in ours, (cause(overrides), ours)
     assert theirs - IMPLIED <= ours, (theirs, ours)
 
 

@@ -8,8 +8,12 @@ applies, since it is much faster on every bundled problem, and hands the problem
 - the banded solve fails, raises, or returns a non-finite iterate: Ipopt from the problem's
   own guess, so that its verdict is the one Ipopt alone gives (started from a failed banded
   iterate, Ipopt ran into its iteration limit on a walk it proves infeasible from the guess);
-- the banded solve reports ``infeasible``: Ipopt from the problem's own guess confirms it (or
-  finds a solution, which is then the result);
+- the banded solve reports ``infeasible``: Ipopt from the problem's own guess is asked to
+  confirm it. Confirmed, the result is the banded backend's least infeasible iterate: it holds
+  the integrator, dynamics and height rows by construction, so its violations name the
+  families that cannot be met, where Ipopt's least infeasible point breaks the dynamics
+  instead (the integrator's vertical velocity, on the walks with a minimum normal force).
+  Ipopt's solution, or any other verdict of Ipopt's, is the result otherwise;
 - the caller's ``accept`` test rejects a banded success (the pipeline passes the independent
   check of :mod:`optgait.check`): Ipopt, warm-started from it.
 
@@ -95,12 +99,14 @@ def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None,
 
 def _fallback(nlp: Nlp, cache: SolverCache, first: SolverResult, why: str,
               start: Array | None) -> SolverResult:
-    """Ipopt from ``start`` after the banded attempt ``first``; its verdict is the result."""
+    """Ipopt from ``start`` after the banded attempt ``first``; its verdict decides the result."""
     second = ipopt.solve(nlp, cache, start)
     if first.infeasible:
         why += ("; it did" if second.infeasible else
                 f"; Ipopt ended with {second.return_status}")
-    result = _routed(second, why, (first, second))
+    # a confirmed verdict keeps the banded iterate, the one that names the cause (module doc)
+    chosen = first if first.infeasible and second.infeasible else second
+    result = _routed(chosen, why, (first, second))
     return dataclasses.replace(result, setup_s=first.setup_s + second.setup_s,
                                solve_s=first.solve_s + second.solve_s)
 
