@@ -215,10 +215,9 @@ def wholebody_correction(problem: GaitProblem, verification: Verification,
 
 ANDERSON_MEMORY = 2
 """Past steps the Anderson mixing of :class:`AndersonMixer` combines (0: the damped
-fixed-point iteration). Re-solves to 0.5 mm on the four bundled problems at 10 ms (banded):
-memory 2 with damping 0.5: 3, 3, 3, 5 (seed 000, 001, 001 sec. IV, 002); memory 3 undamped:
-3, 2, 3, 6; the plain iteration: 3, 4, 4 and 10 (0.59 mm), its seed 002 residual
-alternating in sign."""
+fixed-point iteration). 2 took the fewest re-solves over the bundled problems, where the
+plain iteration alternated on the seed 002 walk (benchmarks/README.md, "Measurements behind
+the solver constants")."""
 ANDERSON_DAMPING = 0.5
 """beta: the fraction of the residual each step takes (the first step's correction is
 half the one asked for), which damps the alternating mode of the seed 002 walk."""

@@ -33,10 +33,9 @@ relation, heights) carry a zero multiplier.
 On fine grids the solve starts from the same problem solved on a coarse grid
 (``solver.coarse_dt``, :func:`_coarse_start`), not from the closed-form guess. The NLP is not
 convex (the stability circle's reach and hip rows), and which of its nearby local optima a
-solve reaches depends on the start and even on rounding. On the seed 002 walk at 1 ms (every
-row satisfied in each case): the cold start 0.3071847 (0.3071831 to 0.3071962 with earlier
-versions of this code), the coarse start from 20 ms 0.3071958, from 10, 40 and 80 ms
-0.3072109, 0.3072251 and 0.3075954; Ipopt 0.3072464.
+solve reaches depends on the start and even on rounding (on the seed 002 walk at 1 ms the
+objectives from different starts differ by about 1e-3 relative: benchmarks/README.md,
+"Measurements behind the solver constants").
 """
 
 from __future__ import annotations
@@ -67,13 +66,9 @@ IMPLIED = ("integrator", "dynamics", "com_height")
 AUGMENT_RATIO = 1e13
 """The jerk rows are factorised apart (banded LDL^T of the augmented matrix) when their
 stiffness, 2 w_jerk / h^5 |S|^2, exceeds this times the ZMP tracking curvature w_zmp h; else
-the Newton matrix is folded and factorised by banded Cholesky, which is faster (at 10 ms
-the whole run takes 0.105 s against 0.112 s in the augmented form with the compiled LDL^T,
-medians of 15, 2026-12-13; LAPACK's banded LU of the augmented form, without a compiler,
-is several times slower per factorisation). The ratio
-is the reduced matrix's condition number, roughly: on the seed 002 walk 1e11 at 10 ms and
-8e12 at 5 ms, where Cholesky reaches the optimum, and 2e15 at 2 ms, where its objective
-stalls 2.5e-7 above the augmented form's (at 1 ms, 1e-3 above)."""
+the Newton matrix is folded and factorised by banded Cholesky, which is faster. The ratio
+is roughly the folded matrix's condition number, below which Cholesky still reaches the
+optimum (benchmarks/README.md, "Measurements behind the solver constants")."""
 
 
 def _node_state(layout: Any, y: ca.SX, zn: ca.SX, zg: ca.SX, nb: int, slack: bool) -> ca.SX:
@@ -527,10 +522,8 @@ def forget_forms() -> None:
 
 MIN_COARSENING = 8
 """The coarse start (``solver.coarse_dt``) needs a coarse grid at least this much coarser:
-it costs a build and a solve of its own. From 20 ms, fine iterations and total times
-(2026-12-13): seed 002 at 1 ms 33 -> 17 iterations, 4.2 -> 2.2 s; at 2 ms 25 -> 18, 1.38 ->
-1.09 s; at 4 ms (5x) 25 -> 23, no gain; seed 001 at 2 ms (10 iterations cold) 0.17 ->
-0.21 s."""
+it costs a build and a solve of its own, which 5 times coarser no longer repaid in fine
+iterations (benchmarks/README.md, "Measurements behind the solver constants")."""
 
 
 WARM_START: dict[str, Any] = {"slack_floor": 3e-3, "mu_init": 1e-3}

@@ -5,8 +5,8 @@
   node blocks, and scaled (each also in NumPy, without a compiler and as the tests'
   reference).
 
-The products with the row Jacobians stay in NumPy: written in C they were no faster (0.12
-ms at 1,601 nodes, 1.0 to 1.2 ms at 16,001, as NumPy's batched products; 2026-12-13).
+The products with the row Jacobians stay in NumPy: written in C they were no faster
+(benchmarks/README.md, "Measurements behind the solver constants").
 
 The LDL^T is made for the augmented Newton matrices of :mod:`optgait.nlp.interior_point`,
 ``[[K0, S^T], [S, -I]]``. With ``K0`` positive definite such a matrix is quasi-definite and
@@ -14,11 +14,9 @@ has an LDL^T in any symmetric order (Vanderbei 1995), so no pivot search is need
 band keeps its width ``k``; ``K0`` may be only semi-definite (no regularisation), hence the
 check of every pivot. LAPACK has no such routine: its banded LU (``gbtrf``) of the same
 matrix needs a band ``2 kl + ku + 1`` rows wide for its row interchanges and several times
-the flops. On the seed 002 walk at 1 ms (64,016 unknowns, k = 13; 2 vCPU Xeon, 2026-12-13)
-the factorisation took 3.3 ms against 15 to 20 ms for ``gbtrf`` (plus 5 ms for the copy of
-the band to column order), and over a whole solve its residuals ``|M x - b| / (|M| |x|)``
-were 2e-17 to 9e-17 against LU's 1e-17 to 8e-17: backward stable on these matrices,
-although its multipliers grew to 9e12 (at the last node's block). A zero or non-finite pivot
+the flops. On the fine-grid seed 002 walk the LDL^T was several times faster than
+``gbtrf`` and as backward stable on these matrices, although its multipliers grow large
+(benchmarks/README.md, "Measurements behind the solver constants"). A zero or non-finite pivot
 is reported (:class:`BandLdl` raises); the interior point then, or where the first solve's
 backward error is large, refactorises the augmented matrix by LU. The same LDL^T
 factorises the positive definite Newton matrices of coarser grids, where positive pivots
