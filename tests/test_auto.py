@@ -67,8 +67,12 @@ def test_a_banded_failure_is_rescued_by_ipopt(tmp_path: Path) -> None:
     report = json.loads((out / "report.json").read_text())
     solver = report["solver"]
     assert solver["requested"] == "auto"
-    assert [a["backend"] for a in solver["attempts"]][-1] == solver["name"]
-    if solver["name"] == "ipopt":  # banded did not succeed: the reason is recorded
+    backends = [a["backend"] for a in solver["attempts"]]
+    confirmed = [a["return_status"] for a in solver["attempts"]] == [
+        "Infeasible_Problem_Detected"] * 2
+    # the last attempt's result, but a confirmed infeasible verdict keeps the banded iterate
+    assert solver["name"] == ("banded" if confirmed else backends[-1])
+    if len(backends) > 1:  # banded did not succeed: the reason is recorded
         assert solver["fallback"].startswith(("banded ended with", "banded reported"))
     assert code == (0 if report["status"] == "solved" else 1)
     with np.load(out / "solution.npz") as data:

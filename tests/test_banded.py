@@ -52,9 +52,9 @@ def nlp_rows(nlp: Any, w: np.ndarray) -> np.ndarray:
     ("seed002_biped14_walk", 0.04, {}, 1e-6),
     ("seed000_wap2_exo", 0.04, {}, 1e-6),
     ("seed001_human_like", 0.02, {}, 1e-6),
-    # Rest-to-rest with D > 0: the spline form fixes the heights' free end conditions to the
-    # least-jerk spline, Ipopt chooses them (here the same, to 2e-14 m; objective 4e-6).
-    ("seed001_human_like", 0.02, {"constraints.boundary.kind": "rest_to_rest"}, 1e-5),
+    # Rest-to-rest with D > 0 (no standing phase): both forms prescribe the clamped spline
+    # through the heights, and so the same vertical motion.
+    ("seed001_human_like", 0.02, {"constraints.boundary.kind": "rest_to_rest"}, 1e-6),
     # The ZMP margin reward adds a slack per node (a third variable per control point), on a
     # periodic walk and on a rest-to-rest one (whose end rows are eliminated). On the second
     # the banded solve stops 8e-8 above Ipopt's objective, which nets the reward against the
@@ -71,10 +71,8 @@ def test_same_optimum_as_ipopt(name: str, dt: float, extra: dict[str, Any], rel:
     assert banded.objective == pytest.approx(ipopt.objective, rel=rel, abs=1e-12)
     layout = nlp.layout
     a, b = layout.stage_matrix(banded.w), layout.stage_matrix(ipopt.w)
-    # Horizontal velocities only: the vertical one at the ends is the restriction above.
     for name_, atol in (("com", 1e-6), ("com_vel", 1e-5), ("zmp", 1e-5)):
         rows = layout.stage[name_]
-        rows = slice(rows.start, rows.start + 2) if name_ == "com_vel" else rows
         np.testing.assert_allclose(a[rows], b[rows], atol=atol, err_msg=name_)
     # Every row of Ipopt's NLP holds at the banded solution, the gaps, the ZMP relation and
     # the prescribed heights (which the spline form never evaluates) included.

@@ -40,7 +40,7 @@ def test_periodic_interpolation_is_scipys_periodic_cubic_spline() -> None:
     n = 30
     t = np.arange(n) * H
     values = 0.8 + 0.03 * (1 - np.cos(2 * np.pi * t / t[-1]))
-    c, v, a, _ = bspline.node_states(bspline.interpolate_min_jerk(values, H, True), H)
+    c, v, a, _ = bspline.node_states(bspline.interpolate_heights(values, H, "periodic"), H)
     ref = CubicSpline(t, values, bc_type="periodic")
     np.testing.assert_allclose(c, values, atol=1e-12)
     np.testing.assert_allclose(v, ref(t, 1), atol=1e-9)
@@ -52,7 +52,7 @@ def test_min_jerk_interpolation_is_the_least_jerk_spline() -> None:
     n = 12
     rng = np.random.default_rng(4)
     values = rng.standard_normal(n)
-    points = bspline.interpolate_min_jerk(values, H, False)
+    points = bspline.interpolate_heights(values, H, "min_jerk")
     c, _, _, j = bspline.node_states(points, H)
     np.testing.assert_allclose(c, values, atol=1e-10)
 
@@ -68,16 +68,36 @@ def test_min_jerk_interpolation_is_the_least_jerk_spline() -> None:
     np.testing.assert_allclose([v[0], v[-1]], best.x, rtol=1e-4)
 
 
-@pytest.mark.parametrize("periodic", [False, True])
-def test_constant_heights_give_the_constant_spline(periodic: bool) -> None:
+def test_rest_to_rest_interpolation_is_scipys_clamped_cubic_spline() -> None:
+    """Another construction of the same spline: scipy's CubicSpline with zero end velocity."""
+    n = 30
+    t = np.arange(n) * H
+    rng = np.random.default_rng(4)
+    values = 0.8 + 0.01 * rng.standard_normal(n)
+    c, v, a, j = bspline.node_states(bspline.interpolate_heights(values, H, "rest"), H)
+    ref = CubicSpline(t, values, bc_type="clamped")
+    np.testing.assert_allclose(c, values, atol=1e-12)
+    np.testing.assert_allclose([v[0], v[-1]], 0.0, atol=1e-9)
+    np.testing.assert_allclose(v, ref(t, 1), atol=1e-9)
+    np.testing.assert_allclose(a, ref(t, 2), atol=1e-6)
+    assert j[-1] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_unknown_end_conditions_are_refused() -> None:
+    with pytest.raises(ValueError, match="rest, periodic, min_jerk"):
+        bspline.interpolate_heights(np.zeros(5), H, "natural")
+
+
+@pytest.mark.parametrize("ends", bspline.HEIGHT_ENDS)
+def test_constant_heights_give_the_constant_spline(ends: str) -> None:
     """The shortcut for a constant height (D = 0) is the general construction's answer."""
     values = np.full(20, 0.77)
-    points = bspline.interpolate_min_jerk(values, H, periodic)
+    points = bspline.interpolate_heights(values, H, ends)
     c, v, a, j = bspline.node_states(points, H)
     np.testing.assert_allclose(c, values, atol=1e-15)
     for derivative in (v, a, j):
         np.testing.assert_allclose(derivative, 0.0, atol=1e-8)  # rounding / h^3
-    general = bspline.interpolate_min_jerk(values + np.linspace(0, 1e-9, 20), H, periodic)
+    general = bspline.interpolate_heights(values + np.linspace(0, 1e-9, 20), H, ends)
     np.testing.assert_allclose(general, points, atol=1e-8)
 
 

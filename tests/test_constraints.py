@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 import oracles
 import pytest
+from scipy.interpolate import CubicSpline
 
 from optgait.nlp.build import Nlp, build_nlp, families_of
 from optgait.nlp.constraints.base import ConstraintFamily, Symbols
@@ -164,9 +165,12 @@ def test_stage_layout_is_the_documented_order() -> None:
 # Residuals against the oracles
 
 
-@pytest.mark.parametrize("name", [SEED001, SEED002])
-def test_integrator_is_the_exact_triple_integrator_flow(name: str) -> None:
-    nlp = small_nlp(name)
+@pytest.mark.parametrize(("name", "overrides"), [
+    (SEED001, ()), (SEED002, ()),
+    (SEED002, (("constraints.com_height.enabled", False),)),  # the vertical gaps too
+])
+def test_integrator_is_the_exact_triple_integrator_flow(name: str, overrides: Overrides) -> None:
+    nlp = small_nlp(name, overrides)
     fam = family(nlp, "integrator")
     _, rows, fun = node_function(nlp, fam)
     problem = nlp.problem
@@ -181,10 +185,14 @@ def test_integrator_is_the_exact_triple_integrator_flow(name: str) -> None:
         c1, v1, a1 = oracles.triple_integrator_flow(get(nlp, x, "com"), get(nlp, x, "com_vel"),
                                                     get(nlp, x, "com_acc"),
                                                     get(nlp, x, "jerk"), h)
-        # Rows documented as gaps scaled to m/s: position / h, velocity, acceleration * h.
-        expected = np.concatenate([(get(nlp, xp, "com") - c1) / h,
-                                   get(nlp, xp, "com_vel") - v1,
-                                   h * (get(nlp, xp, "com_acc") - a1)])
+        # Rows documented as gaps scaled to m/s: position / h, velocity, acceleration * h;
+        # with com_height on, the vertical position and velocity gaps are that family's.
+        gaps = {"pos": (get(nlp, xp, "com") - c1) / h, "vel": get(nlp, xp, "com_vel") - v1,
+                "acc": h * (get(nlp, xp, "com_acc") - a1)}
+        implied = ({"pos_z", "vel_z"} if problem.constraints.com_height.enabled else set())
+        labels = [f"{q}_{ax}" for q in gaps for ax in "xyz" if f"{q}_{ax}" not in implied]
+        assert list(rows.labels) == labels
+        expected = np.array([gaps[label[:3]]["xyz".index(label[-1])] for label in labels])
         got = np.asarray(fun(x, node_params(nlp, k), z, xp, node_params(nlp, k + 1))).ravel()
         np.testing.assert_allclose(got, expected, rtol=0, atol=ATOL)
         # Landing exactly on the flow closes the gap (expm is exact to rounding here).
@@ -300,10 +308,12 @@ def test_friction_rows_are_the_cone_on_the_ground_force(name: str, overrides: Ov
 
 
 @pytest.mark.parametrize(("name", "overrides"), [
-    (SEED000, ()),  # standing phases and D = 5 mm as a parameter
-    (SEED001, (("constraints.com_height.D_free", True),)),  # D a global variable
+    (SEED000, ()),  # rest to rest, standing phases and D = 5 mm as a parameter
+    (SEED001, (("constraints.com_height.D_free", True),)),  # periodic, D a global variable
 ])
 def test_com_height_follows_the_corrected_sinusoid(name: str, overrides: Overrides) -> None:
+    """The height rows against the sinusoid; the vertical velocity and acceleration rows
+    against scipy's cubic spline through it, clamped (rest to rest) or periodic."""
     nlp = small_nlp(name, overrides)
     _, rows, fun = node_function(nlp, family(nlp, "com_height"))
     pr = nlp.problem
@@ -311,6 +321,11 @@ def test_com_height_follows_the_corrected_sinusoid(name: str, overrides: Overrid
     d_free = "D" in nlp.layout.globals
     rng = np.random.default_rng(105)
     walking = 0
+    times = np.arange(nlp.layout.n) * h
+    shapes = [oracles.com_height_shape(t, pr.gait.standing_start, pr.gait.n_steps,
+                                       pr.gait.step_period) for t in times]
+    rest = pr.constraints.boundary.kind is BoundaryKind.REST_TO_REST
+    spline = CubicSpline(times, shapes, bc_type="clamped" if rest else "periodic")
     for k in range(nlp.layout.n):
         d_value = rng.uniform(pr.constraints.com_height.D_min,
                               pr.constraints.com_height.D_max) if d_free else pr.gait.D
@@ -320,11 +335,19 @@ def test_com_height_follows_the_corrected_sinusoid(name: str, overrides: Overrid
         shape = oracles.com_height_shape(k * h, pr.gait.standing_start, pr.gait.n_steps,
                                          pr.gait.step_period)
         walking += shape > 1e-9
-        expected = get(nlp, x, "com")[2] - pr.robot.com_height - d_value * shape
-        got = float(np.asarray(fun(x, q, z, x, q)).ravel()[0])
-        assert got == pytest.approx(expected, abs=ATOL), k
+        expected = [get(nlp, x, "com")[2] - pr.robot.com_height - d_value * shape,
+                    get(nlp, x, "com_vel")[2] - d_value * spline(times[k], 1),
+                    get(nlp, x, "com_acc")[2] - d_value * spline(times[k], 2)]
+        got = np.asarray(fun(x, q, z, x, q)).ravel()
+        # scipy solves its own (tridiagonal) system: the two agree to 1e-12 per metre of D;
+        # 1e-10 m/s and 1e-9 m/s^2 leave room for rounding and still catch other end
+        # conditions (scipy's natural spline: 1e-8 m/s off on seed 000, 1e-3 on seed 001).
+        for value, want, tol in zip(got, expected, (ATOL, 1e-10, 1e-9), strict=True):
+            assert value == pytest.approx(want, abs=tol), k
     assert 0 < walking < nlp.layout.n
-    assert rows.lb[0] == rows.ub[0] == 0.0
+    assert rows.labels == ("z", "vel_z", "acc_z")
+    np.testing.assert_array_equal(rows.lb, 0.0)
+    np.testing.assert_array_equal(rows.ub, 0.0)
 
 
 @pytest.mark.parametrize("name", [SEED000, SEED001])
@@ -395,8 +418,8 @@ def boundary_oracle(nlp: Nlp, x0: np.ndarray, xn: np.ndarray) -> dict[str, float
     pr = nlp.problem
     cons = pr.constraints
     axes = {"x": 0, "y": 1, "z": 2}
-    # Rows that other families imply are omitted: heights under com_height, the periodic
-    # ZMP under dynamics.
+    # Rows that other families imply are omitted: the vertical state under com_height (which
+    # prescribes it at every node), the periodic ZMP under dynamics.
     height_axes = "xy" if cons.com_height.enabled else "xyz"
     out: dict[str, float] = {}
     if cons.boundary.kind is BoundaryKind.REST_TO_REST:
@@ -407,8 +430,8 @@ def boundary_oracle(nlp: Nlp, x0: np.ndarray, xn: np.ndarray) -> dict[str, float
         return out
     mirror = np.array([1.0, -1.0 if pr.gait.n_steps % 2 else 1.0, 1.0])
     shift = np.array([pr.gait.n_steps * pr.gait.step_length, 0.0, 0.0])
-    wanted = [("pos", "com", height_axes, shift), ("vel", "com_vel", "xyz", 0.0 * shift),
-              ("acc", "com_acc", "xyz", 0.0 * shift)]
+    wanted = [("pos", "com", height_axes, shift), ("vel", "com_vel", height_axes, 0.0 * shift),
+              ("acc", "com_acc", height_axes, 0.0 * shift)]
     if not cons.dynamics.enabled:
         wanted.append(("zmp", "zmp", "xy", shift))
     for q, block, ax_names, offset in wanted:

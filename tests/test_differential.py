@@ -43,9 +43,8 @@ def variants(per_problem: int = 5, seed: int = 2026) -> list[tuple[str, dict[str
                 "constraints.friction.mu": round(rng.uniform(0.5, 0.9), 3),
                 "objective.zmp_tracking": round(rng.uniform(0.5, 2.0), 3),
             }
-            # No ankle-torque term: on rest-to-rest walks the two forms settle the vertical end
-            # states differently there (optgait.nlp.banded's module docstring).
-            rng.uniform()
+            if rng.uniform() < 0.5:  # the term where the vertical end states once differed
+                change["objective.ankle_torque"] = round(10.0 ** rng.uniform(-5, -3), 8)
             out.append((name, change))
     return out
 
@@ -73,11 +72,8 @@ def test_both_backends_reach_the_same_optimum(name: str, change: dict[str, Any])
     assert ipopt.success and banded.success, (ipopt.return_status, banded.return_status)
     assert banded.solver == "banded" and ipopt.solver == "ipopt"
     # Both stop within tol of the optimum; 1e-5 relative leaves room for the two stopping
-    # tests' different measures of stationarity (Newton decrement against |grad L|). Seed 000
-    # walks rest to rest with D > 0, where the spline form settles the vertical end states by
-    # the least jerk and Ipopt by the objective: up to 4e-5 apart (banded higher).
-    rel = 5e-5 if name == "seed000_wap2_exo" else 1e-5
-    assert banded.objective == pytest.approx(ipopt.objective, rel=rel, abs=1e-10)
+    # tests' different measures of stationarity (Newton decrement against |grad L|).
+    assert banded.objective == pytest.approx(ipopt.objective, rel=1e-5, abs=1e-10)
     layout = nlp.layout
     com_b = layout.stage_matrix(banded.w)[layout.stage["com"]]
     com_i = layout.stage_matrix(ipopt.w)[layout.stage["com"]]

@@ -119,9 +119,8 @@ AGREEMENT = [
 @pytest.mark.parametrize(("name", "overrides"), AGREEMENT)
 def test_feasible_variants_reach_ipopts_objective(name: str, overrides: dict[str, Any]) -> None:
     """Perturbed bundled problems at tol 1e-9: both succeed, objectives equal to 1e-5
-    (relative). Measured: seed 000 +6.1e-6 (the same with the method before the line
-    search: the rest-to-rest vertical end states, which Ipopt leaves free), the others
-    within 3e-6."""
+    (relative). Measured: seed 000 -1e-11 (the two forms prescribe one vertical motion),
+    the others within 2.5e-6."""
     grid = {"discretisation.dt": 0.05, "solver.tol": 1e-9, **overrides}
     ipopt = solve(build_nlp(_problem(name, "ipopt", **grid)))
     mine = solve(build_nlp(_problem(name, "banded", **grid)))

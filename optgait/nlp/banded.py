@@ -1,14 +1,14 @@
 """The ``banded`` backend: the gait NLP in B-spline form, solved by a banded interior point.
 
 With the CoM height prescribed (``constraints.com_height`` on, ``D`` a parameter) the gait
-NLP is a problem over the horizontal CoM spline alone (exactly with a periodic boundary or
-D = 0; see below for rest-to-rest walks with D > 0):
+NLP is exactly a problem over the horizontal CoM spline alone:
 
 - the shooting gaps (``integrator``) hold by construction: a uniform cubic B-spline is the
   triple integrator with the jerk held over each interval (:mod:`optgait.nlp.bspline`);
-- the heights (``com_height``) hold by construction: the vertical spline is the one through
-  the prescribed heights with the least jerk (or periodic, with a periodic boundary), the
-  two end conditions the NLP leaves free;
+- the heights (``com_height``) hold by construction: the NLP prescribes the vertical state
+  at every node, that of the spline through the heights whose two free end conditions the
+  boundary settles (:mod:`optgait.nlp.constraints.com_height`), and the spline form takes it
+  as it is;
 - the ZMP relation (``dynamics``) defines the ZMP, ``p = c_xy - c_z c_xy'' / (g + c_z'')``.
 
 What remains are the families' inequality rows at each node, each reading the node's window
@@ -20,13 +20,7 @@ The rows and the cost are the NLP's own per-node functions
 (:class:`optgait.nlp.derivatives.Block`), composed with the spline's node map, so the two
 backends solve one formulation and their optima agree to the solver tolerance (tested).
 
-Through the prescribed heights the vertical spline keeps two free end conditions (unless the
-boundary is periodic). They are settled by the vertical jerk alone here, where Ipopt settles
-them jointly with everything the vertical acceleration enters (the ZMP relation, so the
-tracking, the polygon and the friction rows): on a rest-to-rest walk with D > 0 the spline
-form solves a restriction of the NLP (with the ankle-torque term the optima differ by up to
-2.5e-3; pinning the vertical end velocity in the NLP made Ipopt stall in its first
-factorisation on the seed 002 walk). The result reads like Ipopt's, with the
+The result reads like Ipopt's, with the
 constraint multipliers in the NLP's row order; rows that hold by construction (gaps, ZMP
 relation, heights) carry a zero multiplier.
 
@@ -55,8 +49,9 @@ from optgait.errors import ProblemError, SolveError
 from optgait.nlp import bspline, interior_point, kernels
 from optgait.nlp.build import Nlp, build_nlp, structure_settings
 from optgait.nlp.compiled import compile_functions
+from optgait.nlp.constraints.com_height import SHAPE_PARAMS
 from optgait.nlp.result import SolverCache, SolverResult
-from optgait.problem import BoundaryKind, banded_unsupported, validate
+from optgait.problem import banded_unsupported, validate
 
 Array = NDArray[np.float64]
 
@@ -316,14 +311,12 @@ def _heights(nlp: Nlp) -> Array:
     layout, p = nlp.layout, nlp.p_value
     h = float(layout.global_param(p, "h"))
     node = layout.node_param_matrix(p)
-    heights = (float(layout.global_param(p, "com_height"))
-               + float(layout.global_param(p, "D")) * node[layout.node_params["height_shape"]][0])
-    cons = nlp.problem.constraints
-    periodic = cons.boundary.enabled and cons.boundary.kind is BoundaryKind.PERIODIC
-    points = bspline.interpolate_min_jerk(heights, h, periodic)
-    cz, vz, az, jz = bspline.node_states(points, h)
-    jz = jz.copy()
-    jz[-1] = 0.0
+    d = float(layout.global_param(p, "D"))
+    # the NLP's com_height rows: the state of the height spline, D times the shape's
+    cz, vz, az = (node[layout.node_params[name]][0] * d for name in SHAPE_PARAMS)
+    cz = cz + float(layout.global_param(p, "com_height"))
+    jz = np.zeros_like(az)
+    jz[:-1] = np.diff(az) / h  # the integrator's vertical acceleration row
     return np.column_stack([cz, vz, az, jz])
 
 

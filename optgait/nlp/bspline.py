@@ -122,27 +122,36 @@ def fit(position: Array, velocity: Array, h: float) -> Array:
     return np.asarray(sla.solve_banded((lower, upper), band, rhs, check_finite=False))
 
 
-def interpolate_min_jerk(values: Array, h: float, periodic: bool) -> Array:
-    """Control points (n + 3,) of the spline through ``values`` (n,) with the least jerk.
+HEIGHT_ENDS = ("rest", "periodic", "min_jerk")
+"""How :func:`interpolate_heights` settles the spline's two free end conditions."""
+
+
+def interpolate_heights(values: Array, h: float, ends: str) -> Array:
+    """Control points (n + 3,) of the spline through ``values`` (n,), its ends settled by ``ends``.
 
     Through n prescribed node values the spline keeps two free end conditions (and the
-    last node's jerk). Rest-to-rest: those minimise the sum of squared interval jerks, which
-    is what the NLP's jerk cost does with the prescribed CoM height. Periodic: the first and
-    last node's velocity and acceleration agree, as the NLP's periodic boundary rows impose.
+    last node's jerk, which starts no interval: zero). ``"rest"``: the velocity is zero at the
+    first and the last node (the clamped spline). ``"periodic"``: the first and last node's
+    velocity and acceleration agree. ``"min_jerk"``: the sum of squared interval jerks is
+    least. The map from ``values`` to the points is linear and keeps constants.
     """
+    if ends not in HEIGHT_ENDS:
+        raise ValueError(f"ends must be one of {', '.join(HEIGHT_ENDS)}, got {ends!r}")
     values = np.asarray(values, float)
     n = len(values)
     if np.all(values == values[0]):  # a constant height: the constant spline, no jerk
         return np.full(n + 3, values[0])
-    pos = _operator(n, h, 0)
-    jerk = _operator(n, h, 3)
-    if periodic:
-        vel, acc = _operator(n, h, 1), _operator(n, h, 2)
-        rows = sp.vstack([pos, vel[[n - 1]] - vel[[0]], acc[[n - 1]] - acc[[0]], jerk[[n - 1]]],
-                         format="csc")
-        rhs = np.concatenate([values, [0.0, 0.0, 0.0]])
-        return np.asarray(spla.spsolve(rows, rhs))
-    # min |J P|^2 s.t. pos P = values: the KKT system [J^T J, pos^T; pos, 0].
-    kkt = sp.bmat([[jerk.T @ jerk, pos.T], [pos, None]], format="csc")
-    rhs = np.concatenate([np.zeros(n + 3), values])
-    return np.asarray(spla.spsolve(kkt, rhs))[: n + 3]
+    pos, vel = _operator(n, h, 0), _operator(n, h, 1)
+    acc, jerk = _operator(n, h, 2), _operator(n, h, 3)
+    if ends == "min_jerk":
+        # min |J P|^2 s.t. pos P = values: the KKT system [J^T J, pos^T; pos, 0].
+        kkt = sp.bmat([[jerk.T @ jerk, pos.T], [pos, None]], format="csc")
+        rhs = np.concatenate([np.zeros(n + 3), values])
+        return np.asarray(spla.spsolve(kkt, rhs))[: n + 3]
+    if ends == "periodic":
+        conditions = sp.vstack([vel[[n - 1]] - vel[[0]], acc[[n - 1]] - acc[[0]]])
+    else:
+        conditions = sp.vstack([vel[[0]], vel[[n - 1]]])
+    rows = sp.vstack([pos, conditions, jerk[[n - 1]]], format="csc")
+    rhs = np.concatenate([values, [0.0, 0.0, 0.0]])
+    return np.asarray(spla.spsolve(rows, rhs))

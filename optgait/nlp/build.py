@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from optgait.nlp import objective
 from optgait.nlp.constraints.base import ConstraintFamily, Symbols
 from optgait.nlp.constraints.boundary import Boundary
-from optgait.nlp.constraints.com_height import ComHeight
+from optgait.nlp.constraints.com_height import ComHeight, shape_states, vertical_ends
 from optgait.nlp.constraints.dynamics import Dynamics
 from optgait.nlp.constraints.friction import FrictionCone
 from optgait.nlp.constraints.integrator import Integrator
@@ -269,8 +269,10 @@ def _node_params(problem: GaitProblem, schedule: Schedule, layout: Layout,
     out[np_["ankle_right"]] = schedule.ankle_right.T
     out[np_["zmp_ref"]] = zmp_ref.T
     out[np_["load_left"]] = schedule.load_left
-    out[np_["height_shape"]] = height_shape(schedule.tau, problem.gait.step_period,
-                                            schedule.step_index >= 0)
+    shape = height_shape(schedule.tau, problem.gait.step_period, schedule.step_index >= 0)
+    out[np_["height_shape"]] = shape
+    out[np_["height_shape_vel"]], out[np_["height_shape_acc"]] = shape_states(
+        shape, schedule.h, vertical_ends(problem))
     return out
 
 

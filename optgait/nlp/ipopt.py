@@ -27,9 +27,17 @@ INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
               "Converged_To_Local_Infeasibility"}
 
 
-def ipopt_options(options: Solver) -> dict[str, Any]:
-    """CasADi options for Ipopt from the problem's solver section."""
-    return {
+def ipopt_options(options: Solver, prescribed_height: bool = False) -> dict[str, Any]:
+    """CasADi options for Ipopt from the problem's solver section.
+
+    With the CoM height prescribed (``constraints.com_height``) Ipopt starts from zero
+    constraint multipliers. That is the start it took on every bundled problem while the
+    vertical states were settled by the integrator's rows (its least-squares estimate then
+    exceeded ``constr_mult_init_max`` and was dropped); the estimate the node-by-node vertical
+    rows admit took the seed 002 walk at 10 ms from 51 to 75 iterations.
+    """
+    mult_init = {"ipopt.constr_mult_init_max": 0.0} if prescribed_height else {}
+    return mult_init | {
         "print_time": False,
         "calc_lam_p": False,
         "ipopt.print_level": options.print_level,
@@ -44,7 +52,7 @@ def ipopt_options(options: Solver) -> dict[str, Any]:
 
 def solver_for(nlp: Nlp, cache: SolverCache) -> tuple[ca.Function, float]:
     """An Ipopt solver for ``nlp`` and the time spent creating it (0 when cached) [s]."""
-    opts = ipopt_options(nlp.problem.solver)
+    opts = ipopt_options(nlp.problem.solver, nlp.problem.constraints.com_height.enabled)
     key = ("ipopt", nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())),
            cache.jit, cache.assembled_derivatives)
 

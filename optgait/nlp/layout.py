@@ -59,6 +59,7 @@ class Stack:
 STAGE_ITEMS = [("com", 3), ("com_vel", 3), ("com_acc", 3), ("zmp", 2), ("jerk", 3)]
 NODE_PARAMS = [("polygon_a", 16), ("polygon_b", 8), ("ankle_left", 3), ("ankle_right", 3),
                ("zmp_ref", 2), ("load_left", 1), ("height_shape", 1),
+               ("height_shape_vel", 1), ("height_shape_acc", 1),
                ("hip_correction_left", 3), ("hip_correction_right", 3)]
 GLOBAL_PARAMS = ["h", "gravity", "mass", "com_height", "D", "mu", "min_normal_force", "advance",
                  "r_min", "r_max", "swing_r_min", "swing_r_max", "hip_offset", "hip_half_width",

@@ -9,10 +9,9 @@ Rows that other families already imply are left out, because linearly dependent 
 constraints make the KKT matrix singular (Ipopt then regularises every iteration and its
 multipliers grow without bound):
 
-- with ``com_height`` on, the heights are prescribed at every node: the periodic height row
-  is implied, and the vertical rest rows would over-determine the cubic spline through the
-  prescribed heights (it has two free end conditions, which the periodic vertical velocity
-  and acceleration rows, or the jerk objective, settle);
+- with ``com_height`` on, the whole vertical state is prescribed at every node by the spline
+  through the heights that is at rest at both ends (rest-to-rest) or periodic
+  (:mod:`optgait.nlp.constraints.com_height`): every vertical row here is implied;
 - with ``dynamics`` on, the periodic ZMP rows follow from the CoM rows.
 """
 
@@ -55,7 +54,7 @@ def boundary_rows(problem: GaitProblem) -> list[str]:
     if cons.boundary.kind is BoundaryKind.REST_TO_REST:
         return [f"{end}_{q}_{a}" for end in ("start", "end") for q in ("vel", "acc")
                 for a in axes]
-    rows = [f"pos_{a}" for a in axes] + [f"{q}_{a}" for q in ("vel", "acc") for a in "xyz"]
+    rows = [f"pos_{a}" for a in axes] + [f"{q}_{a}" for q in ("vel", "acc") for a in axes]
     if not cons.dynamics.enabled:
         rows += ["zmp_x", "zmp_y"]
     return rows

@@ -5,6 +5,10 @@ constant over each interval (multiple shooting). The integrator c''' = u is line
 exact flow over one interval is a closed form and the shooting gaps carry no integration
 error: between nodes the CoM is the cubic polynomial the states define. The nonlinear ZMP
 relation is then imposed at the nodes (``dynamics``).
+
+With ``com_height`` on, the vertical position and velocity gaps are left out: that family
+prescribes the whole vertical state at each node (from a spline, which closes them), and the
+vertical acceleration gap alone defines the vertical jerk.
 """
 
 from __future__ import annotations
@@ -40,8 +44,15 @@ class Integrator:
         """Gaps in position [m], velocity [m/s] and acceleration [m/s^2]; scaled by h^-k."""
         h = s.glob("h")
         c1, v1, a1 = flow(s.var("com"), s.var("com_vel"), s.var("com_acc"), s.var("jerk"), h)
-        residual = ca.vertcat((s.partner_var("com") - c1) / h,
-                              s.partner_var("com_vel") - v1,
-                              h * (s.partner_var("com_acc") - a1))
-        labels = tuple(f"{q}_{axis}" for q in ("pos", "vel", "acc") for axis in "xyz")
-        return NodeRows(residual, labels, np.zeros(9), np.zeros(9), "m/s")
+        gaps = {"pos": (s.partner_var("com") - c1) / h, "vel": s.partner_var("com_vel") - v1,
+                "acc": h * (s.partner_var("com_acc") - a1)}
+        labels = integrator_rows(problem)
+        residual = ca.vertcat(*(gaps[label[:3]]["xyz".index(label[-1])] for label in labels))
+        return NodeRows(residual, labels, np.zeros(len(labels)), np.zeros(len(labels)), "m/s")
+
+
+def integrator_rows(problem: GaitProblem) -> tuple[str, ...]:
+    """Labels of the gaps imposed for ``problem`` (module docstring)."""
+    implied = {"pos_z", "vel_z"} if problem.constraints.com_height.enabled else set()
+    return tuple(label for label in (f"{q}_{axis}" for q in ("pos", "vel", "acc")
+                                     for axis in "xyz") if label not in implied)
