@@ -102,11 +102,14 @@ CASES = (
          ("banded", "preview", "fft", "drake"), "seed 002 16 s walk, 1 ms", smoke_dt=0.025),
     Case("seed001", "seed001_human_like.toml", {}, ("banded", "nlp", "preview", "drake"),
          "seed 001 human-like periodic walk, 10 ms"),
-    Case("wap2_high_com", "seed000_wap2_exo.toml", {"robot.com_height": 0.88},
+    # The swing-reach rows are off here: with them the NLP refuses the walk (no plan keeps
+    # the swing leg in reach at this height), and the case compares the stance legs.
+    Case("wap2_high_com", "seed000_wap2_exo.toml",
+         {"robot.com_height": 0.88, "constraints.swing_reach.enabled": False},
          ("banded", "nlp", "preview", "drake"), "WAP-2 exoskeleton walk, CoM raised from 0.8035 to "
-         "0.88 m: at constant height the stance legs leave the stability circle (the "
-         "whole-body model's flat-footed swing leg reaches no sample at this height, for "
-         "any planner: only the point-mass checks tell them apart)",
+         "0.88 m, swing reach off: at constant height the stance legs leave the stability "
+         "circle (the whole-body model's flat-footed swing leg reaches no sample at this "
+         "height, for any planner: only the point-mass checks tell them apart)",
          smoke_dt=0.01),
     Case("wap2_low_mu", "seed000_wap2_exo.toml", {"constraints.friction.mu": 0.08},
          ("banded", "nlp", "preview", "drake"), "WAP-2 exoskeleton walk, mu = 0.08 instead of "

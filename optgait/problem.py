@@ -299,12 +299,9 @@ class StabilityCircleConstraint:
 class SwingReachConstraint:
     """Hip-to-ankle distance of each swing leg in the same annulus, along its ankle path."""
 
-    enabled: bool = False
+    enabled: bool = True
     """Impose the annulus (and the hip flexion range) on every leg off the ground, so that
-    the whole-body model can follow the swing (``optgait.nlp.constraints.swing_reach``).
-    Off by default for now: with it, Ipopt no longer proves seed 001 points at 0.3-0.7 m
-    steps with D = 6 cm infeasible (iteration limit) and the banded backend cycles on seed
-    000 at 20 ms."""
+    the whole-body model can follow the swing (``optgait.nlp.constraints.swing_reach``)."""
     margin: float = _num(0.005, "m", ge=0.0)
     """Distance the hip keeps from both circles of the annulus while the leg swings [m]."""
     hip_angle: bool = True
@@ -429,7 +426,7 @@ class WholeBody:
     Read when ``robot.model`` names a model and the gait is verified.
     """
 
-    correction_iterations: int = field(default=5, metadata={"ge": 0, "le": 50})
+    correction_iterations: int = field(default=8, metadata={"ge": 0, "le": 50})
     """Re-solves of the whole-body correction loop (``optgait.correct``): after each solve
     the whole-body ZMP minus the point-mass ZMP at every node shifts the support polygons
     and the ZMP reference of the next solve (and the model's hips replace ``com - offset``

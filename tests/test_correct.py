@@ -18,6 +18,7 @@ from conftest import PROBLEM_DIR, coarse_problem
 from optgait.cli import main
 from optgait.nlp.solve import SolverCache
 from optgait.pipeline import Outcome, run
+from optgait.sweep import sweep
 from optgait.wholebody.models import model_for
 from optgait.wholebody.verify import verify
 
@@ -299,3 +300,25 @@ def test_a_time_limit_stops_the_loop_with_the_last_plan() -> None:
     unlimited = correct(plain.nlp, plain.result, plain.solution, None, model,
                         time_limit_s=1e3)
     assert unlimited.correction.resolves >= 1
+
+
+def test_the_readme_sweep_verifies_every_point_it_solves(tmp_path: Path) -> None:
+    """The README's sweep example (seed 001, 100 ms, 4 x 4 points): every point is verified
+    by the whole-body model or refused by the NLP itself, and its row records the loop.
+
+    Before the swing-reach rows and the loop, 4 of its 16 points were solved but not
+    verified (IK out of reach in swing, whole-body ZMP outside the polygon).
+    """
+    grid = {"gait.step_length": "0.1:0.4:4", "gait.D": "0:0.03:4"}
+    rows = sweep(PROBLEM_DIR / "seed001_human_like.toml", grid,
+                 overrides={"discretisation.dt": 0.1}, db=tmp_path / "sweep.sqlite",
+                 workers=2)
+    assert len(rows) == 16
+    for _, row in rows.iterrows():
+        point = (row["gait.step_length"], row["gait.D"])
+        assert row["status"] in ("solved", "infeasible"), (point, row["error"])
+        if row["status"] == "solved":
+            assert row["verdict"] == "verified", (point, row["reasons"])
+            assert 0 <= row["correction_resolves"] <= 8
+            assert row["wholebody_zmp_margin_m"] > 0.0, point
+    assert (rows["status"] == "solved").sum() >= 12  # the grid is mostly walkable

@@ -346,8 +346,7 @@ def test_report_content_and_json(bundled: dict[str, Solved]) -> None:
         assert isinstance(value, float) and math.isfinite(value) and value >= 0.0
     assert isinstance(report["objective"], float) and math.isfinite(report["objective"])
     assert set(report["violations"]) == FAMILIES
-    # swing_reach is off by default: checked and reported, not in the NLP.
-    assert set(outcome.nlp.rows.families) == FAMILIES - {"swing_reach"}
+    assert set(outcome.nlp.rows.families) == FAMILIES
     for name, entry in report["violations"].items():
         value = entry["violation"]
         assert isinstance(value, float) and not isinstance(value, bool), name

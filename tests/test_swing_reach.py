@@ -27,7 +27,7 @@ from optgait.pipeline import run
 from optgait.problem import GaitProblem, Side
 
 ON = {"constraints.swing_reach.enabled": True}
-"""The family is off by default (optgait.problem.SwingReachConstraint)."""
+"""The family is on by default (optgait.problem.SwingReachConstraint); said where it matters."""
 
 SEED001 = "seed001_human_like"
 SEED002 = "seed002_biped14_walk"

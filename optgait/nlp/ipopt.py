@@ -27,9 +27,15 @@ INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
               "Converged_To_Local_Infeasibility"}
 
 
-def ipopt_options(options: Solver) -> dict[str, Any]:
-    """CasADi options for Ipopt from the problem's solver section."""
-    return {
+def ipopt_options(options: Solver, expect_infeasible: bool = False) -> dict[str, Any]:
+    """CasADi options for Ipopt from the problem's solver section.
+
+    ``expect_infeasible``: Ipopt's ``expect_infeasible_problem`` heuristics (restoration is
+    entered early), for confirming a verdict of infeasibility; a feasible problem is still
+    solved.
+    """
+    extra = {"ipopt.expect_infeasible_problem": "yes"} if expect_infeasible else {}
+    return {**extra,
         "print_time": False,
         "calc_lam_p": False,
         "ipopt.print_level": options.print_level,
@@ -42,9 +48,10 @@ def ipopt_options(options: Solver) -> dict[str, Any]:
     }
 
 
-def solver_for(nlp: Nlp, cache: SolverCache) -> tuple[ca.Function, float]:
+def solver_for(nlp: Nlp, cache: SolverCache,
+               expect_infeasible: bool = False) -> tuple[ca.Function, float]:
     """An Ipopt solver for ``nlp`` and the time spent creating it (0 when cached) [s]."""
-    opts = ipopt_options(nlp.problem.solver)
+    opts = ipopt_options(nlp.problem.solver, expect_infeasible)
     key = ("ipopt", nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())),
            cache.jit, cache.assembled_derivatives)
 
@@ -82,9 +89,13 @@ def _compiled(fun: ca.Function, jit: dict[str, Any]) -> ca.Function:
                        fun.name_in(), fun.name_out(), jit)
 
 
-def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult:
-    """Solve ``nlp`` with Ipopt from its initial guess (or ``w0``)."""
-    solver, setup_s = solver_for(nlp, cache)
+def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None,
+          expect_infeasible: bool = False) -> SolverResult:
+    """Solve ``nlp`` with Ipopt from its initial guess (or ``w0``).
+
+    ``expect_infeasible``: see :func:`ipopt_options`.
+    """
+    solver, setup_s = solver_for(nlp, cache, expect_infeasible)
     start = time.perf_counter()
     out = solver(x0=nlp.w0 if w0 is None else np.clip(w0, nlp.lbw, nlp.ubw), p=nlp.p_value,
                  lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg)

@@ -9,7 +9,10 @@ applies, since it is much faster on every bundled problem, and hands the problem
   own guess, so that its verdict is the one Ipopt alone gives (started from a failed banded
   iterate, Ipopt ran into its iteration limit on a walk it proves infeasible from the guess);
 - the banded solve reports ``infeasible``: Ipopt from the problem's own guess confirms it (or
-  finds a solution, which is then the result);
+  finds a solution, which is then the result), with its ``expect_infeasible_problem``
+  heuristics on (restoration entered early): without them, on the seed 001 walk bobbing by
+  6 cm with the swing-reach rows, Ipopt ran into its iteration limit instead of proving the
+  problem infeasible;
 - the caller's ``accept`` test rejects a banded success (the pipeline passes the independent
   check of :mod:`optgait.check`): Ipopt, warm-started from it.
 
@@ -89,14 +92,15 @@ def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None,
         return _fallback(nlp, cache, first, f"banded success rejected: {doubt}", first.w)
     if first.infeasible and finite:
         return _fallback(nlp, cache, first, "banded reported the problem infeasible; "
-                                            "Ipopt was asked to confirm", w0)
+                                            "Ipopt was asked to confirm", w0,
+                         expect_infeasible=True)
     return _fallback(nlp, cache, first, f"banded ended with {first.return_status}", w0)
 
 
 def _fallback(nlp: Nlp, cache: SolverCache, first: SolverResult, why: str,
-              start: Array | None) -> SolverResult:
+              start: Array | None, expect_infeasible: bool = False) -> SolverResult:
     """Ipopt from ``start`` after the banded attempt ``first``; its verdict is the result."""
-    second = ipopt.solve(nlp, cache, start)
+    second = ipopt.solve(nlp, cache, start, expect_infeasible)
     if first.infeasible:
         why += ("; it did" if second.infeasible else
                 f"; Ipopt ended with {second.return_status}")
