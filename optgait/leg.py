@@ -632,3 +632,80 @@ def precheck(robot: Robot, hip_x0: float, hip_z: float, hip_vx: float | None = N
         height_change=height_change, position_change=position_change, t=core.t,
         hip_x=core.hip_x, distance=core.distance, margin=core.margin,
         sample_stable=core.sample_stable, theta_hip=core.theta_hip, theta_knee=core.theta_knee)
+
+
+VELOCITY_SCAN_STEP = 1e-2
+"""Scan step [m/s] of :func:`stable_velocities`."""
+
+
+def stable_velocities(robot: Robot, hip_x0: float, hip_z: float, step_time: float = 0.58,
+                      gravity: float = 9.81, dt: float = 0.01, *, rom: bool = True,
+                      v_min: float = -5.0, v_max: float = 5.0,
+                      tolerance: float = 1e-6) -> tuple[tuple[float, float], ...]:
+    """The initial velocities [m/s] with which the step of :func:`precheck` is stable.
+
+    Seed 000 gives no initial velocity for its Fig. 4 cases, and the verdict depends on it:
+    this returns every interval ``(lo, hi)`` of ``hip_vx`` in ``[v_min, v_max]`` whose steps
+    are stable, so a verdict can be stated with the velocities it holds for. The verdict is
+    scanned every :data:`VELOCITY_SCAN_STEP` and each interval's ends are bisected on it to
+    ``tolerance`` (both ends are stable velocities); an interval narrower than the scan step
+    can be missed. Empty when no velocity in the range is stable.
+
+    For the pure annulus (``rom=False``) and a hip at or above the inner circle the answer
+    has a closed form, which the tests compare with: on the LIP ``|x(t)|`` is largest at an
+    end of the step, so the step is stable exactly when ``|x(T)| <= sqrt(r2^2 - z^2)``.
+
+    Args:
+        robot: Link lengths, hip offset and ranges of motion.
+        hip_x0: Initial hip (= CoM) position forward of the stance foot [m].
+        hip_z: Hip height above the stance foot [m].
+        step_time: Duration of the single-support step [s].
+        gravity: Gravitational acceleration [m/s^2].
+        dt: Largest sample spacing of each check [s].
+        rom: As :func:`precheck`.
+        v_min: Smallest velocity considered [m/s].
+        v_max: Largest velocity considered [m/s], > ``v_min``.
+        tolerance: Bisection tolerance on the interval ends [m/s], > 0.
+
+    Raises:
+        ValueError: ``v_max <= v_min``, a non-positive tolerance, or what :func:`precheck`
+            refuses.
+
+    """
+    if not (math.isfinite(v_min) and math.isfinite(v_max) and v_max > v_min):
+        raise ValueError(f"need finite v_min < v_max, got v_min = {v_min}, v_max = {v_max}")
+    if not tolerance > 0.0:
+        raise ValueError(f"tolerance must be > 0, got {tolerance}")
+
+    def stable(v: float) -> bool:
+        return precheck(robot, hip_x0, hip_z, v, step_time, gravity, dt, rom=rom,
+                        search=False).stable
+
+    def edge(bad: float, good: float) -> float:
+        """The stable end of the verdict's change between ``bad`` and ``good``."""
+        while abs(good - bad) > tolerance:
+            mid = 0.5 * (bad + good)
+            if stable(mid):
+                good = mid
+            else:
+                bad = mid
+        return good
+
+    n = max(1, math.ceil((v_max - v_min) / VELOCITY_SCAN_STEP))
+    grid = np.linspace(v_min, v_max, n + 1)
+    ok = [stable(float(v)) for v in grid]
+    intervals = []
+    k = 0
+    while k <= n:
+        if not ok[k]:
+            k += 1
+            continue
+        start = k
+        while k + 1 <= n and ok[k + 1]:
+            k += 1
+        lo = float(grid[start]) if start == 0 else edge(float(grid[start - 1]),
+                                                         float(grid[start]))
+        hi = float(grid[k]) if k == n else edge(float(grid[k + 1]), float(grid[k]))
+        intervals.append((lo, hi))
+        k += 1
+    return tuple(intervals)

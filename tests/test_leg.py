@@ -22,6 +22,7 @@ from optgait.leg import (
     precheck,
     pure_annulus,
     stability_circle,
+    stable_velocities,
     symmetric_velocity,
 )
 from optgait.patterns.lip import free_motion
@@ -31,13 +32,14 @@ ROOT = Path(__file__).resolve().parent.parent
 SEED000 = ROOT / "problems" / "seed000_wap2_exo.toml"
 L1, L2 = 0.38, 0.465  # seed 000 Table 1
 STEP = 0.58  # seed 000 Table 1: tf
-PAPER_LH = {"robot.hip_offset": 0.1}  # seed 000's CoM 0.10 m above the hip (Fig. 4 cases)
+PAPER_LH = {"robot.hip_offset": 0.1}  # CoM 0.10 m above the hip: assumed, the paper has no l_h
 
 
 @pytest.fixture(scope="module")
 def wap2() -> Robot:
-    """The bundled seed 000 robot (knee 5 to 120 deg, hip -20 to 110 deg) with the paper's
-    l_h = 0.10 m; the problem file carries its whole-body model's 0.0535 m."""
+    """The bundled seed 000 robot (knee 5 to 120 deg, hip -20 to 110 deg) with l_h = 0.10 m
+    (our Fig. 4 value: the paper gives none); the problem file carries its whole-body model's
+    0.0535 m."""
     return load_problem(SEED000, PAPER_LH).robot
 
 
@@ -326,6 +328,77 @@ def test_margin_is_exact_between_samples(wap2: Robot) -> None:
     v0 = symmetric_velocity(-0.2, 0.6, STEP, 9.81) * 1.013
     res = precheck(wap2, -0.2, 0.5, v0, step_time=STEP)
     assert res.distance.min() == pytest.approx(0.5, abs=1e-12)
+
+
+def _lip_end(x0: float, v0: float, com_height: float) -> float:
+    """x(T) of seed 000 eq. 5, typed afresh (the oracle of the tests below)."""
+    tc = math.sqrt(com_height / 9.81)
+    return x0 * math.cosh(STEP / tc) + tc * v0 * math.sinh(STEP / tc)
+
+
+@pytest.mark.parametrize("l_h", [0.1, 0.0535])
+def test_fig4_from_rest_is_unstable(wap2: Robot, l_h: float) -> None:
+    """With v0 = 0 the hip falls back, away from the foot: every Fig. 4 case fails.
+
+    Oracle: on the LIP |x(t)| is largest at an end of the step, here x(T) = x0 cosh(T / T_c),
+    so the smallest margin is r_max - |(x(T), z)|.
+    """
+    robot = dataclasses.replace(wap2, hip_offset=l_h)
+    for z in (0.5, L1 + L2, 0.2):
+        res = precheck(robot, -0.2, z, 0.0, step_time=STEP, search=False)
+        assert not res.stable
+        end = _lip_end(-0.2, 0.0, z + l_h)
+        assert res.hip_x[-1] == pytest.approx(end, abs=1e-12)
+        assert res.min_margin == pytest.approx(res.r_max - math.hypot(end, z), abs=1e-12)
+    # Fig. 4(a): -0.32 m with l_h = 0.10 m, -0.42 m with the problem file's 0.0535 m
+    res = precheck(robot, -0.2, 0.5, 0.0, step_time=STEP, search=False)
+    assert res.failure == "outer" and res.failure_time is not None and res.failure_time > 0.0
+    assert res.min_margin == pytest.approx(-0.3216 if l_h == 0.1 else -0.4172, abs=1e-4)
+
+
+@pytest.mark.parametrize(("x0", "z", "l_h"), [(-0.2, 0.5, 0.1), (-0.2, 0.5, 0.0535),
+                                              (-0.2, 0.2, 0.1), (0.1, 0.7, 0.1),
+                                              (-0.3, 0.6, 0.0)])
+def test_stable_velocities_match_the_closed_form(wap2: Robot, x0: float, z: float,
+                                                 l_h: float) -> None:
+    """Pure annulus, hip above the inner circle: stable exactly when |x(T)| <= X.
+
+    X = sqrt(r2^2 - z^2); x(T) is linear in v0, so the stable velocities are one interval
+    whose ends solve x(T) = -X and x(T) = +X. The search bisects to 1e-6 m/s and each
+    end it returns is a stable velocity, so it lies inside the exact interval by at most that.
+    """
+    robot = dataclasses.replace(wap2, hip_offset=l_h)
+    (lo, hi), = stable_velocities(robot, x0, z, STEP, rom=False)
+    reach = math.sqrt((L1 + L2) ** 2 - z * z)
+    tc = math.sqrt((z + l_h) / 9.81)
+    c, s = math.cosh(STEP / tc), math.sinh(STEP / tc)
+    assert lo == pytest.approx((-reach - x0 * c) / (tc * s), abs=2e-6)
+    assert hi == pytest.approx((reach - x0 * c) / (tc * s), abs=2e-6)
+    assert abs(_lip_end(x0, lo, z + l_h)) <= reach + 1e-9
+    assert abs(_lip_end(x0, hi, z + l_h)) <= reach + 1e-9
+
+
+def test_stable_velocities_of_fig4(wap2: Robot) -> None:
+    """(a) holds the symmetric velocity and not 0; (b) and (c) fail at t = 0 for any v0."""
+    (lo, hi), = stable_velocities(wap2, -0.2, 0.5, STEP)
+    assert 0.0 < lo < symmetric_velocity(-0.2, 0.6, STEP, 9.81) < hi
+    # the lower end is the outer circle's (closed form as above with r_max of the knee range)
+    reach = math.sqrt(stability_circle(wap2)[1] ** 2 - 0.25)
+    tc = math.sqrt(0.6 / 9.81)
+    assert lo == pytest.approx((-reach + 0.2 * math.cosh(STEP / tc))
+                               / (tc * math.sinh(STEP / tc)), abs=2e-6)
+    # the upper end is the hip's -20 deg extension, inside the outer circle's bound
+    assert not precheck(wap2, -0.2, 0.5, hi + 1e-4, step_time=STEP, search=False).stable
+    assert precheck(wap2, -0.2, 0.5, hi + 1e-4, step_time=STEP,
+                    search=False).failure == "hip_range"
+    assert stable_velocities(wap2, -0.2, L1 + L2, STEP) == ()
+    assert stable_velocities(wap2, -0.2, 0.2, STEP) == ()
+
+
+def test_stable_velocities_validates(wap2: Robot) -> None:
+    for kwargs in ({"v_min": 1.0, "v_max": 1.0}, {"v_max": math.inf}, {"tolerance": 0.0}):
+        with pytest.raises(ValueError):
+            stable_velocities(wap2, -0.2, 0.5, **kwargs)  # type: ignore[arg-type]
 
 
 # --------------------------------------------------------------------------------------

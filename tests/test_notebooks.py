@@ -41,7 +41,10 @@ def _execute(path: Path, work: Path) -> tuple[Any, Path]:
     client = nbclient.NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
                                      resources={"metadata": {"path": str(work)}},
                                      allow_errors=False)
-    client.execute(env={**os.environ, "MPLBACKEND": "Agg"}, cwd=str(work))
+    # this checkout's optgait, not whichever one the kernel's interpreter has installed
+    path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+    client.execute(env={**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": path},
+                   cwd=str(work))
     return nb, work
 
 
