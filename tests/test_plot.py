@@ -263,6 +263,11 @@ def _all_figures(sol: Solution, data: dict[str, np.ndarray]) -> Iterator[tuple[s
     yield "stability_circle r_min in view", stability_circle_figure(near_r_min)
     for name, build in wb.FIGURES.items():
         yield name, build(data)
+    from optgait.plot import seed002
+
+    yield "seed002 Fig. 10 comparison", seed002.torques_comparison_figure({"a": data, "b": data})
+    yield "seed002 Fig. 11 comparison", seed002.sole_forces_comparison_figure({"a": data,
+                                                                               "b": data})
 
 
 def _legends(fig: Figure) -> list[Legend]:

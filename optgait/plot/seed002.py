@@ -1,9 +1,10 @@
-"""Figures of seed 002's FFT balance-weight planning: Figs. 6, 7, 8, 9 and 11.
+"""Figures of seed 002's FFT balance-weight planning: Figs. 6, 7, 8, 9, 10 and 11.
 
 Each function takes result data only (a :class:`~optgait.patterns.fft_trunk.Seed002Walk`,
-an :class:`~optgait.patterns.fft_trunk.FftTrunkResult` or
-:class:`~optgait.contact.ContactCheck` objects) and returns a
-:class:`matplotlib.figure.Figure` on the Agg canvas, without ``pyplot``.
+an :class:`~optgait.patterns.fft_trunk.FftTrunkResult`,
+:class:`~optgait.contact.ContactCheck` objects, or the arrays of whole-body motions in the
+names of ``wholebody.npz``) and returns a :class:`matplotlib.figure.Figure` on the Agg
+canvas, without ``pyplot``.
 """
 
 from __future__ import annotations
@@ -16,8 +17,10 @@ from matplotlib.figure import Figure
 
 from optgait.contact import ContactCheck
 from optgait.patterns.fft_trunk import FftTrunkResult, Seed002Walk
+from optgait.plot.canvas import bottom_legend, figure_entries, grid, new_figure, title
 from optgait.plot.style import LEFT_COLOUR, REF_COLOUR, RIGHT_COLOUR, ZMP_COLOUR
 from optgait.plot.support import mark_exits, shade_support_bounds, support_track
+from optgait.plot.wholebody import torque_groups
 
 POINT_COLOURS = ("tab:purple", "tab:olive", "tab:cyan")
 """Colours of the sole points A, B, C."""
@@ -132,4 +135,121 @@ def sole_forces_figure(checks: Mapping[str, ContactCheck]) -> Figure:
         ax.legend(loc="upper right", fontsize="small", ncols=3)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("Normal forces at the sole points A, B, C (seed 002 Fig. 11)")
+    return fig
+
+
+JOINT_COLOURS = {"hip_yaw": "tab:gray", "hip_roll": "tab:purple", "hip_pitch": "tab:blue",
+                 "knee": "tab:green", "ankle_pitch": "tab:red", "ankle_roll": "tab:orange",
+                 "balance_pitch": "tab:brown", "balance_roll": "tab:pink"}
+"""One colour per joint (without the side prefix), the same in every column and row."""
+FIG10_ROWS = (("left leg", "(a) left leg"), ("right leg", "(b) right leg"),
+              ("balance weight", "(c) trunk (balance weight)"))
+"""Fig. 10's panels: the groups of :func:`optgait.plot.wholebody.torque_groups`."""
+
+
+def _joint_kind(name: str) -> str:
+    return name.split("_", 1)[1] if name.startswith(("left_", "right_")) else name
+
+
+def torques_comparison_figure(motions: Mapping[str, Mapping[str, np.ndarray]]) -> Figure:
+    """Fig. 10 for each motion, side by side, one column per motion.
+
+    Joint torques of (a) the left leg, (b) the right leg and (c) the balance weight, each row
+    on one scale.
+
+    ``motions`` maps a column title to the arrays of a whole-body motion (``t``, ``tau``,
+    ``joint_names``, ``balance_joints``: ``Verification.arrays()`` or
+    ``PlannedDynamics.arrays()``).
+    """
+    if not motions:
+        raise ValueError("torques_comparison_figure needs at least one motion")
+    ncols = len(motions)
+    fig = new_figure(4.6 * ncols + 0.9, 7.4)
+    spec = grid(fig, len(FIG10_ROWS), ncols, left=0.85, right=0.15, top=0.5, bottom=1.15,
+                wspace=0.35, hspace=0.45)
+    axes = np.empty((len(FIG10_ROWS), ncols), dtype=object)
+    for c in range(ncols):
+        for r in range(len(FIG10_ROWS)):
+            share = axes[r, 0] if c else None
+            axes[r, c] = fig.add_subplot(spec[r, c], sharey=share,
+                                         sharex=axes[0, c] if r else None)
+    for c, (name, data) in enumerate(motions.items()):
+        t = np.asarray(data["t"])
+        tau = np.asarray(data["tau"])[:, 6:]
+        names = [str(x) for x in np.asarray(data["joint_names"]).ravel()]
+        groups = torque_groups(data)
+        for r, (group, label) in enumerate(FIG10_ROWS):
+            ax = axes[r, c]
+            for i in groups.get(group, []):
+                kind = _joint_kind(names[i])
+                ax.plot(t, tau[:, i], lw=0.9, color=JOINT_COLOURS.get(kind, "k"),
+                        label=kind.replace("_", " "))
+            ax.axhline(0.0, color="k", lw=0.5, gid="zero")  # an axis mark, no legend entry
+            ax.grid(alpha=0.3)
+            ax.margins(x=0.0)
+            title(ax, f"{name}: {label}", fontsize=9)
+            if c == 0:
+                ax.set_ylabel("torque [N m]")
+            else:
+                ax.tick_params(labelleft=False)
+            if r < len(FIG10_ROWS) - 1:
+                ax.tick_params(labelbottom=False)
+            else:
+                ax.set_xlabel("t [s]")
+    handles, labels = figure_entries(fig)
+    bottom_legend(fig, handles, labels, ncol=min(len(labels), 8))
+    return fig
+
+
+def sole_forces_comparison_figure(motions: Mapping[str, Mapping[str, np.ndarray]]) -> Figure:
+    """Fig. 11 for each motion, side by side, one column per motion.
+
+    The normal forces at A, B, C of (a) the left and (b) the right foot, with the foot's
+    tangential force and its friction bound mu F_n, each row on one scale.
+
+    ``motions`` maps a column title to the arrays of a whole-body motion (``t``, ``mu``,
+    ``contact_*``, ``sole_forces_*``, ``wrench_*``, ``sole_point_names``). Forces are drawn
+    while the foot is on the ground.
+    """
+    if not motions:
+        raise ValueError("sole_forces_comparison_figure needs at least one motion")
+    ncols = len(motions)
+    fig = new_figure(4.6 * ncols + 0.9, 5.4)
+    spec = grid(fig, 2, ncols, left=0.85, right=0.15, top=0.5, bottom=1.0, wspace=0.35,
+                hspace=0.45)
+    axes = np.empty((2, ncols), dtype=object)
+    for c in range(ncols):
+        for r in range(2):
+            axes[r, c] = fig.add_subplot(spec[r, c], sharey=axes[r, 0] if c else None,
+                                         sharex=axes[0, c] if r else None)
+    for c, (name, data) in enumerate(motions.items()):
+        t = np.asarray(data["t"])
+        mu = float(np.asarray(data["mu"]))
+        points = [str(x) for x in np.asarray(data["sole_point_names"]).ravel()]
+        for r, side in enumerate(("left", "right")):
+            ax = axes[r, c]
+            on = np.asarray(data[f"contact_{side}"], dtype=bool)
+            forces = np.where(on[:, None], np.asarray(data[f"sole_forces_{side}"]), np.nan)
+            for j, point in enumerate(points):
+                ax.plot(t, forces[:, j], lw=0.9, color=POINT_COLOURS[j % len(POINT_COLOURS)],
+                        label=f"normal force at {point}")
+            wrench = np.asarray(data[f"wrench_{side}"])
+            ax.plot(t, np.where(on, np.hypot(wrench[:, 0], wrench[:, 1]), np.nan),
+                    color="0.45", lw=0.9, ls=":", label="$|F_t|$ of the foot")
+            ax.plot(t, np.where(on, mu * wrench[:, 2], np.nan), color="k", lw=0.8, ls="--",
+                    label="$\\mu F_n$ of the foot")
+            ax.axhline(0.0, color="k", lw=0.5, gid="zero")  # an axis mark, no legend entry
+            ax.grid(alpha=0.3)
+            ax.margins(x=0.0)
+            title(ax, f"{name}: ({'ab'[r]}) {side} foot (mu = {mu:g})", fontsize=9)
+            if c == 0:
+                ax.set_ylabel("force [N]")
+            else:
+                ax.tick_params(labelleft=False)
+            if r == 0:
+                ax.tick_params(labelbottom=False)
+            else:
+                ax.set_xlabel("t [s]")
+    handles, labels = figure_entries(fig)
+    bottom_legend(fig, handles, labels, ncol=min(len(labels), 5))
     return fig
