@@ -13,18 +13,17 @@ and the sole-point forces (Fig. 11):
   roll joint ``a`` above it and the weight's centre of mass ``r`` from the roll axis (all
   read from the model), ``x_T = sin(pitch) (a + r cos(roll))`` and ``y_T = -r sin(roll)``
   give the two angles in closed form. The planner reads the weight as a point on a sphere
-  about one pivot, so its largest tilt from the vertical (64 deg on the section 6 walk) is
-  not a joint angle; the model's joints stay within +-45 deg there (notebook 02). Its height
-  then differs from the planner's (``balance_height_error``), and the pendulum base tilts with
-  the pitch joint where the planner keeps it on body 1.
+  about one pivot, so its tilt from the vertical (:func:`tilt_from_vertical`) is not a joint
+  angle, and the joint angles are smaller (``docs/problems.md``). The weight's height then
+  differs from the planner's (``balance_height_error``), and the pendulum base tilts with the
+  pitch joint where the planner keeps it on body 1.
 * **Each leg**: the six joints that put the ankle frame at the planned pose, by Newton steps
   on the frame's SE(3) error (exact for the square 6-DOF legs), warm-started from the
   previous sample.
 * **Joint limits**: the paper gives none and drives every joint as planned. The model's
   limits are optgait's choice, so a motion that leaves them is refused unless the caller says
   ``allow_beyond_limits=True``; then it is driven as planned and ``limit_excess`` states the
-  deviation from the model's ranges (the section 6 walk: the swing ankles' pitch, 51 deg
-  against the model's 45).
+  deviation from the model's ranges (on the section 6 walk, the swing ankles' pitch).
 * **Derivatives**: central differences on the configuration manifold, periodic (the plan is
   one period; the next one starts shifted by the walk's advance).
 * **Contact**: the total contact wrench is the free-flyer rows of ``rnea`` (world axes); the
@@ -109,7 +108,7 @@ class PlannedDynamics:
     """(N,) the model's balance-weight height minus the planner's [m]."""
     limit_excess: dict[str, float]
     """Per joint the motion takes beyond the model's position limits, how far at most [rad]
-    (empty when every joint stays inside; only with ``allow_beyond_limits``)."""
+    (empty when every joint stays inside; non-empty only with ``allow_beyond_limits``)."""
     mu: float
     """Friction coefficient of the contact checks."""
 
