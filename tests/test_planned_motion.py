@@ -7,6 +7,7 @@ balance-weight positions, the Newton-Euler statics of the stance foot, brute-for
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -102,6 +103,24 @@ def test_a_model_without_the_balance_joints_is_refused(plan: FftTrunkResult) -> 
     wb = model_for(load_problem(ROOT / "problems" / "seed001_human_like.toml"))
     with pytest.raises(PlannedMotionError, match="balance_pitch"):
         planned_dynamics(plan, wb, MU, G, allow_beyond_limits=True)
+
+
+def test_bad_input_is_refused(plan: FftTrunkResult, dyn: PlannedDynamics) -> None:
+    for mu in (0.0, math.nan):
+        with pytest.raises(ValueError, match="mu"):
+            planned_dynamics(plan, dyn.model, mu, G, allow_beyond_limits=True)
+    # a plan whose hips are not the model's: 6 cm below body 1 instead of 5 cm
+    problem = load_problem(PROBLEM, {"discretisation.dt": 0.05})
+    walk = seed002_walk(problem, dt=0.05, layout=dataclasses.replace(plan.walk.layout,
+                                                                     hip_drop=0.06))
+    other = plan_trunk(walk, n_harmonics=len(walk.t) // 2, gravity=G)
+    with pytest.raises(PlannedMotionError, match="hip_drop"):
+        planned_dynamics(other, dyn.model, MU, G, allow_beyond_limits=True)
+    data = dict(dyn.arrays())
+    data["joint_names"] = np.array([str(n).replace("left_knee", "left_knee_x")
+                                    for n in data["joint_names"]])
+    with pytest.raises(ValueError, match="left_knee"):
+        torque_peaks(data)
 
 
 def test_feet_carry_the_total_wrench_and_the_base_is_unactuated(

@@ -37,6 +37,7 @@ and the sole-point forces (Fig. 11):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +49,7 @@ from optgait.patterns.fft_trunk import FftTrunkResult, split_wrench
 from optgait.wholebody.base import WholeBodyModel
 from optgait.wholebody.dynamics import generalized_forces, joint_torques, total_contact_wrench
 from optgait.wholebody.ik import rotation_y
+from optgait.wholebody.verify import joint_velocity_names, with_gravity
 from optgait.zmp import zmp_from_wrench
 
 Array = NDArray[np.float64]
@@ -126,8 +128,6 @@ class PlannedDynamics:
         Those that the figures of :mod:`optgait.plot.wholebody` and
         :mod:`optgait.plot.seed002` and :mod:`optgait.wholebody.torque_summary` read.
         """
-        from optgait.wholebody.verify import joint_velocity_names
-
         model = self.model
         return {
             "t": self.t, "q": self.q, "v": self.v, "a": self.a, "tau": self.tau,
@@ -189,6 +189,23 @@ def _balance_geometry(wb: WholeBodyModel) -> _BalanceGeometry:
                                  "body 1 (pitch joint on the root, roll joint above it)")
     return _BalanceGeometry(model.joints[jp].idx_q, model.joints[jr].idx_q,
                             float(pitch_at[2]), float(roll_at[2]), float(lever[2]))
+
+
+def _check_hips(wb: WholeBodyModel, drop: float, width: float) -> None:
+    """Refuse a model whose hips are not where the planner put them (below body 1) [m]."""
+    model = wb.model
+    data = model.createData()
+    q = wb.q_neutral.copy()
+    q[:7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    pin.framesForwardKinematics(model, data, q)
+    left = data.oMf[model.getFrameId(wb.left_hip)].translation
+    right = data.oMf[model.getFrameId(wb.right_hip)].translation
+    want_l, want_r = np.array([0.0, 0.5 * width, -drop]), np.array([0.0, -0.5 * width, -drop])
+    if max(np.abs(left - want_l).max(), np.abs(right - want_r).max()) > 1e-9:
+        raise PlannedMotionError(
+            f"{wb.name}'s hips are at {np.round(left, 4).tolist()} and "
+            f"{np.round(right, 4).tolist()} m from body 1, the plan's at "
+            f"{want_l.tolist()} and {want_r.tolist()} m (layout.hip_drop, layout.hip_width)")
 
 
 def _leg_columns(model: pin.Model, frame: str) -> tuple[list[int], list[int]]:
@@ -293,10 +310,15 @@ def planned_dynamics(plan: FftTrunkResult, wb: WholeBodyModel, mu: float,
         (without ``allow_beyond_limits``) a joint leaves the model's range.
 
     """
+    if not (math.isfinite(mu) and mu > 0.0):
+        raise ValueError(f"mu must be finite and > 0, got {mu!r}")
+    if not (math.isfinite(gravity) and gravity > 0.0):
+        raise ValueError(f"gravity must be finite and > 0, got {gravity!r}")
     walk = plan.walk
     model = wb.model
     n = len(walk.t)
     balance = _balance_geometry(wb)
+    _check_hips(wb, walk.layout.hip_drop, walk.layout.hip_width)
     q = np.tile(wb.q_neutral, (n, 1))
     q[:, :3] = walk.body1
     q[:, 3:7] = (0.0, 0.0, 0.0, 1.0)
@@ -312,9 +334,7 @@ def planned_dynamics(plan: FftTrunkResult, wb: WholeBodyModel, mu: float,
                 f"{name} by {np.degrees(e):.1f} deg" for name, e in excess.items())
             + " (allow_beyond_limits=True drives them as planned)")
     v, a = _periodic_derivatives(model, q, walk.dt, walk.advance)
-    grav = pin.Model(model)
-    grav.gravity.linear = np.array([0.0, 0.0, -gravity])
-    rnea = generalized_forces(grav, q, v, a)
+    rnea = generalized_forces(with_gravity(model, gravity), q, v, a)
     total = total_contact_wrench(q, rnea)
     data = model.createData()
     ankles = np.zeros((2, n, 3))

@@ -98,6 +98,11 @@ def torque_peaks(data: Mapping[str, np.ndarray]) -> TorquePeaks:
         raise ValueError(f"tau has {tau.shape[1]} joint columns but joint_names names "
                          f"{len(names)}")
     col = {name: i for i, name in enumerate(names)}
+    missing = [f"{side}_{p}" for side in SIDES for parts in PAPER_JOINTS.values()
+               for p in parts if f"{side}_{p}" not in col]
+    if missing:
+        raise ValueError(f"joint_names lacks {', '.join(missing)}: the peaks need a biped with "
+                         "hip yaw, roll, pitch, knee, ankle pitch and roll on each side")
     dof = {name: float(np.abs(tau[:, i]).max()) for name, i in col.items()}
     t = np.asarray(data["t"], dtype=float)
     joint, joint_time = {}, {}
@@ -166,6 +171,10 @@ def stance_levers(wb: WholeBodyModel, data: Mapping[str, np.ndarray]) -> dict[st
     model = wb.model
     mdata = model.createData()
     names = _names(data, "joint_names")
+    missing = [f"{side}_{dof}" for side in SIDES for dof in LEVER_DOFS
+               if f"{side}_{dof}" not in names or not model.existJointName(f"{side}_{dof}")]
+    if missing:
+        raise ValueError(f"{wb.name} or joint_names lacks the joints {', '.join(missing)}")
     tau = np.asarray(data["tau"], dtype=float)[:, 6:]
     q = np.asarray(data["q"], dtype=float)
     zmp = np.asarray(data["zmp_wholebody"], dtype=float)
