@@ -10,7 +10,9 @@ happens, and the tightest margin.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +54,22 @@ class FamilyCheck:
         return {"violation": self.violation, "t": self.t, "where": self.where, "unit": self.unit,
                 "margin": self.margin, "enabled": self.enabled, "ok": self.ok}
 
+    @property
+    def worst_unit(self) -> str:
+        """The unit of the worst row: the families whose rows mix units name one."""
+        if self.name in ("stability_circle", "swing_reach"):
+            return "rad" if self.where.endswith(("hip_extension", "hip_flexion")) else "m"
+        if self.name == "boundary":
+            kind = self.where.rsplit("_", 1)[-1]
+            return {"pos": "m", "zmp": "m", "vel": "m/s", "acc": "m/s^2"}.get(kind, "m")
+        return self.unit
+
+    def describe(self) -> str:
+        """'friction violated by 0.03 weight at t = 4.21 s (cone)'."""
+        when = f" at t = {self.t:.3f} s" if self.t is not None else ""
+        return (f"{self.name} violated by {self.violation:.3g} {self.worst_unit}{when} "
+                f"({self.where})")
+
 
 @dataclass(frozen=True)
 class CheckReport:
@@ -78,6 +96,44 @@ class CheckReport:
     def to_dict(self) -> dict[str, object]:
         """JSON-ready form."""
         return {name: fc.to_dict() for name, fc in self.families.items()}
+
+    def doubt(self) -> str | None:
+        """None when every enabled family holds, else the violations in one line."""
+        return "; ".join(fc.describe() for fc in self.violated()) or None
+
+
+class _Iterate(Protocol):
+    """A solver result: its decision vector identifies the iterate."""
+
+    @property
+    def w(self) -> Array: ...
+
+
+class CheckedIterates:
+    """The solution of each solver iterate and its check, computed once per iterate.
+
+    ``solution_of`` turns a solver result into its :class:`Solution`. ``accept`` is the test
+    ``auto`` applies to a banded success (:func:`optgait.nlp.solve.solve`); the caller reads
+    the same iterate's check back through :meth:`of` instead of checking it again.
+    """
+
+    def __init__(self, problem: GaitProblem,
+                 solution_of: Callable[[Any], Solution]) -> None:
+        self.problem, self.solution_of = problem, solution_of
+        self._done: list[tuple[Array, Solution, CheckReport]] = []
+
+    def of(self, result: _Iterate) -> tuple[Solution, CheckReport]:
+        """The solution of ``result`` and its check."""
+        for w, sol, report in self._done:
+            if w is result.w:
+                return sol, report
+        sol = self.solution_of(result)
+        self._done.append((result.w, sol, check(sol, self.problem)))
+        return self._done[-1][1], self._done[-1][2]
+
+    def accept(self, result: _Iterate) -> str | None:
+        """None when the check of ``result`` passes, else why it is doubted."""
+        return self.of(result)[1].doubt()
 
 
 def _worst(slack: Array, t: Array, labels: list[str], unit: str, name: str,

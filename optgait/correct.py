@@ -39,6 +39,7 @@ other) and is called by :func:`optgait.pipeline.run`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -46,7 +47,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optgait.check import CheckReport, check
+from optgait.check import CheckedIterates, CheckReport, check
 from optgait.nlp.build import Nlp
 from optgait.nlp.solve import SolverCache, SolverResult, solve
 from optgait.problem import GaitProblem
@@ -292,31 +293,6 @@ def _corrected_solution(nlp: Nlp, result: SolverResult, correction: Array) -> So
                                zmp_correction=correction[:, :2].copy())
 
 
-class _Checked:
-    """The corrected solution of each iterate and its independent check, computed once.
-
-    ``accept`` is ``solve``'s test of a banded success (``auto``); the loop reads the same
-    iterate's check back through :meth:`of` instead of checking it again.
-    """
-
-    def __init__(self, nlp: Nlp, problem: GaitProblem, correction: Array) -> None:
-        self.nlp, self.problem, self.correction = nlp, problem, correction
-        self._done: list[tuple[Array, Solution, CheckReport]] = []
-
-    def of(self, result: SolverResult) -> tuple[Solution, CheckReport]:
-        for w, sol, chk in self._done:
-            if w is result.w:
-                return sol, chk
-        sol = _corrected_solution(self.nlp, result, self.correction)
-        self._done.append((result.w, sol, check(sol, self.problem)))
-        return self._done[-1][1:]
-
-    def accept(self, result: SolverResult) -> str | None:
-        violated = self.of(result)[1].violated()
-        return "; ".join(f"{fc.name} violated by {fc.violation:.3g} {fc.unit}"
-                         for fc in violated) or None
-
-
 def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCache | None,
             model: WholeBodyModel, time_limit_s: float | None = None,
             chk: CheckReport | None = None) -> Corrected:
@@ -358,7 +334,8 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
         used = mixer.next(used, wanted)
         fixed = corrected_nlp(nlp, used)
         start = time.perf_counter()
-        checked = _Checked(fixed, problem, used)
+        checked = CheckedIterates(problem, functools.partial(_corrected_solution, fixed,
+                                                             correction=used))
         result = solve(fixed, cache, w0=plans[-1][1].w, accept=checked.accept)
         solve_s = time.perf_counter() - start
         solution, chk = checked.of(result)

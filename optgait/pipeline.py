@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from optgait import __version__
-from optgait.check import TOLERANCE, CheckReport, check
+from optgait.check import TOLERANCE, CheckedIterates, CheckReport
 from optgait.fmt import number
 from optgait.io import atomic_directory, write_json
 from optgait.nlp.build import Nlp, build_nlp
@@ -72,7 +72,7 @@ class Outcome:
         parts = [f"{backend}: {self.result.return_status}"]
         if self.result.success and not self.check.ok:
             parts.append("the solver reported success but the independent check disagrees")
-        parts += [describe(fc) for fc in self.check.violated()]
+        parts += [fc.describe() for fc in self.check.violated()]
         return "; ".join(parts)
 
     def report(self) -> dict[str, Any]:
@@ -101,7 +101,7 @@ class Outcome:
                                         if self.correction is not None else 0.0)},
             "objective": res.objective if math.isfinite(res.objective) else None,
             "violations": _violations(chk),
-            "violated": [describe(fc) for fc in chk.violated()],
+            "violated": [fc.describe() for fc in chk.violated()],
             "key_figures": {
                 "zmp_min_margin_m": chk.zmp_min_margin,
                 "friction_max_usage": chk.friction_max_usage,
@@ -149,7 +149,7 @@ class Outcome:
             f" friction usage "
             f"{number(100 * chk.friction_max_usage, 0, most=100.0, tol=100 * TOLERANCE)} %",
         ]
-        lines += [f"  violated  {describe(fc)}" for fc in chk.violated()]
+        lines += [f"  violated  {fc.describe()}" for fc in chk.violated()]
         if self.verification is not None:
             lines.append(self.verification.summary())
         else:
@@ -189,22 +189,12 @@ GLOSSARY: dict[str, str] = {
 """What the easily confused keys of ``report.json`` mean (written into the report)."""
 
 
-def _unit(name: str, where: str, unit: str) -> str:
-    """One unit per check: the families whose rows mix units get the worst row's unit."""
-    if name in ("stability_circle", "swing_reach"):
-        return "rad" if where.endswith(("hip_extension", "hip_flexion")) else "m"
-    if name == "boundary":
-        kind = where.rsplit("_", 1)[-1]
-        return {"pos": "m", "zmp": "m", "vel": "m/s", "acc": "m/s^2"}.get(kind, "m")
-    return unit
-
-
 def _violations(chk: CheckReport) -> dict[str, Any]:
     """``chk.to_dict()`` with a single unit per check and the slack named as such."""
     table: dict[str, Any] = {}
     for name, fc in chk.families.items():
         entry = fc.to_dict()
-        entry["unit"] = _unit(name, fc.where, fc.unit)
+        entry["unit"] = fc.worst_unit
         entry["slack"] = fc.margin
         table[name] = entry
     return table
@@ -229,13 +219,6 @@ def integral_counts(section: dict[str, Any]) -> dict[str, Any]:
     return section
 
 
-def describe(fc: Any) -> str:
-    """'friction violated by 0.03 weight at t = 4.21 s (cone)'."""
-    when = f" at t = {fc.t:.3f} s" if fc.t is not None else ""
-    unit = _unit(fc.name, fc.where, fc.unit)
-    return f"{fc.name} violated by {fc.violation:.3g} {unit}{when} ({fc.where})"
-
-
 def run(problem: GaitProblem, cache: SolverCache | None = None,
         warm: np.ndarray | None = None, verify: bool = False,
         model: WholeBodyModel | None = None) -> Outcome:
@@ -247,23 +230,10 @@ def run(problem: GaitProblem, cache: SolverCache | None = None,
     caller has loaded it already (default: loaded from the problem).
     """
     nlp = build_nlp(problem, warm=warm)
-    checked: list[tuple[np.ndarray, Solution, CheckReport]] = []  # each iterate checked once
-
-    def checked_solution(res: SolverResult) -> tuple[Solution, CheckReport]:
-        for w, sol, report in checked:
-            if w is res.w:
-                return sol, report
-        sol = from_result(nlp, res)
-        checked.append((res.w, sol, check(sol, problem)))
-        return checked[-1][1:]
-
-    def accept(res: SolverResult) -> str | None:
-        # auto hands a banded success to Ipopt when the independent check contradicts it
-        violated = checked_solution(res)[1].violated()
-        return None if not violated else "; ".join(describe(fc) for fc in violated)
-
-    result = solve(nlp, cache, accept=accept)
-    solution, report = checked_solution(result)
+    checked = CheckedIterates(problem, lambda res: from_result(nlp, res))
+    # auto hands a banded success to Ipopt when the independent check contradicts it
+    result = solve(nlp, cache, accept=checked.accept)
+    solution, report = checked.of(result)
     outcome = Outcome(problem, nlp, result, solution, report)
     if verify and outcome.status == "solved" and problem.robot.model.value != "none":
         from optgait.correct import correct

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -74,3 +75,36 @@ def test_a_banded_failure_is_rescued_by_ipopt(tmp_path: Path) -> None:
     with np.load(out / "solution.npz") as data:
         assert all(np.all(np.isfinite(data[k])) for k in data.files
                    if data[k].dtype.kind == "f")
+
+
+def test_each_iterate_is_checked_once_and_doubted_with_the_families() -> None:
+    """``CheckedIterates``: the acceptance test and the caller read one check per iterate;
+    a violated family makes the doubt, named with its unit and time."""
+    from optgait import check as check_module
+    from optgait.check import CheckedIterates
+    from optgait.solution import from_result
+
+    problem = coarse_problem("seed001_human_like", {"solver.name": "banded"})
+    nlp = build_nlp(problem)
+    result = solve(nlp)
+    calls = []
+    real = check_module.check
+
+    def counting(sol, prob):  # type: ignore[no-untyped-def]
+        calls.append(sol)
+        return real(sol, prob)
+
+    check_module.check = counting
+    try:
+        memo = CheckedIterates(problem, lambda res: from_result(nlp, res))
+        assert memo.accept(result) is None
+        sol, report = memo.of(result)
+        assert len(calls) == 1 and report.ok and sol is calls[0]
+        # the guess breaks the dynamics: doubted, each family described
+        guess = dataclasses.replace(result, w=nlp.w0.copy())
+        doubt = memo.accept(guess)
+        assert doubt is not None and len(calls) == 2
+        for fc in memo.of(guess)[1].violated():
+            assert fc.describe() in doubt and f"{fc.violation:.3g} {fc.worst_unit}" in doubt
+    finally:
+        check_module.check = real
