@@ -27,17 +27,24 @@ INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
               "Converged_To_Local_Infeasibility"}
 
 
-def ipopt_options(options: Solver, prescribed_height: bool = False) -> dict[str, Any]:
+def ipopt_options(options: Solver, expect_infeasible: bool = False,
+                  prescribed_height: bool = False) -> dict[str, Any]:
     """CasADi options for Ipopt from the problem's solver section.
 
-    With the CoM height prescribed (``constraints.com_height``) Ipopt starts from zero
-    constraint multipliers. That is the start it took on every bundled problem while the
-    vertical states were settled by the integrator's rows (its least-squares estimate then
-    exceeded ``constr_mult_init_max`` and was dropped); the estimate the node-by-node vertical
-    rows admit took the seed 002 walk at 10 ms from 51 to 75 iterations.
+    ``expect_infeasible``: Ipopt's ``expect_infeasible_problem`` heuristics (restoration is
+    entered early), for confirming a verdict of infeasibility; a feasible problem is still
+    solved.
+
+    ``prescribed_height`` (``constraints.com_height`` on): Ipopt starts from zero constraint
+    multipliers. That is the start it took on every bundled problem while the vertical states
+    were settled by the integrator's rows (its least-squares estimate then exceeded
+    ``constr_mult_init_max`` and was dropped); the estimate the node-by-node vertical rows
+    admit took the seed 002 walk at 10 ms from 51 to 75 iterations.
     """
-    mult_init = {"ipopt.constr_mult_init_max": 0.0} if prescribed_height else {}
-    return mult_init | {
+    extra: dict[str, Any] = {"ipopt.expect_infeasible_problem": "yes"} if expect_infeasible else {}
+    if prescribed_height:
+        extra["ipopt.constr_mult_init_max"] = 0.0
+    return {**extra,
         "print_time": False,
         "calc_lam_p": False,
         "ipopt.print_level": options.print_level,
@@ -50,9 +57,11 @@ def ipopt_options(options: Solver, prescribed_height: bool = False) -> dict[str,
     }
 
 
-def solver_for(nlp: Nlp, cache: SolverCache) -> tuple[ca.Function, float]:
+def solver_for(nlp: Nlp, cache: SolverCache,
+               expect_infeasible: bool = False) -> tuple[ca.Function, float]:
     """An Ipopt solver for ``nlp`` and the time spent creating it (0 when cached) [s]."""
-    opts = ipopt_options(nlp.problem.solver, nlp.problem.constraints.com_height.enabled)
+    opts = ipopt_options(nlp.problem.solver, expect_infeasible,
+                         nlp.problem.constraints.com_height.enabled)
     key = ("ipopt", nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())),
            cache.jit, cache.assembled_derivatives)
 
@@ -90,9 +99,13 @@ def _compiled(fun: ca.Function, jit: dict[str, Any]) -> ca.Function:
                        fun.name_in(), fun.name_out(), jit)
 
 
-def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult:
-    """Solve ``nlp`` with Ipopt from its initial guess (or ``w0``)."""
-    solver, setup_s = solver_for(nlp, cache)
+def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None,
+          expect_infeasible: bool = False) -> SolverResult:
+    """Solve ``nlp`` with Ipopt from its initial guess (or ``w0``).
+
+    ``expect_infeasible``: see :func:`ipopt_options`.
+    """
+    solver, setup_s = solver_for(nlp, cache, expect_infeasible)
     start = time.perf_counter()
     out = solver(x0=nlp.w0 if w0 is None else np.clip(w0, nlp.lbw, nlp.ubw), p=nlp.p_value,
                  lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg)
