@@ -27,23 +27,14 @@ INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
               "Converged_To_Local_Infeasibility"}
 
 
-def ipopt_options(options: Solver, expect_infeasible: bool = False,
-                  prescribed_height: bool = False) -> dict[str, Any]:
+def ipopt_options(options: Solver, expect_infeasible: bool = False) -> dict[str, Any]:
     """CasADi options for Ipopt from the problem's solver section.
 
     ``expect_infeasible``: Ipopt's ``expect_infeasible_problem`` heuristics (restoration is
     entered early), for confirming a verdict of infeasibility; a feasible problem is still
     solved.
-
-    ``prescribed_height`` (``constraints.com_height`` on): Ipopt starts from zero constraint
-    multipliers. That is the start it took on every bundled problem while the vertical states
-    were settled by the integrator's rows (its least-squares estimate then exceeded
-    ``constr_mult_init_max`` and was dropped); the estimate the node-by-node vertical rows
-    admit took the seed 002 walk at 10 ms from 51 to 75 iterations.
     """
-    extra: dict[str, Any] = {"ipopt.expect_infeasible_problem": "yes"} if expect_infeasible else {}
-    if prescribed_height:
-        extra["ipopt.constr_mult_init_max"] = 0.0
+    extra = {"ipopt.expect_infeasible_problem": "yes"} if expect_infeasible else {}
     return {**extra,
         "print_time": False,
         "calc_lam_p": False,
@@ -60,8 +51,7 @@ def ipopt_options(options: Solver, expect_infeasible: bool = False,
 def solver_for(nlp: Nlp, cache: SolverCache,
                expect_infeasible: bool = False) -> tuple[ca.Function, float]:
     """An Ipopt solver for ``nlp`` and the time spent creating it (0 when cached) [s]."""
-    opts = ipopt_options(nlp.problem.solver, expect_infeasible,
-                         nlp.problem.constraints.com_height.enabled)
+    opts = ipopt_options(nlp.problem.solver, expect_infeasible)
     key = ("ipopt", nlp.structure_key(), tuple(sorted((k, str(v)) for k, v in opts.items())),
            cache.jit, cache.assembled_derivatives)
 
