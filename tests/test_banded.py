@@ -6,6 +6,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import pytest
+from scipy.interpolate import CubicSpline
 
 from optgait.errors import ProblemError
 from optgait.nlp import banded, compiled
@@ -79,6 +80,36 @@ def test_same_optimum_as_ipopt(name: str, dt: float, extra: dict[str, Any], rel:
     g = nlp_rows(nlp, banded.w)
     assert np.all(g >= nlp.lbg - 1e-8) and np.all(g <= nlp.ubg + 1e-8)
     assert banded.lam_g.shape == ipopt.lam_g.shape
+
+
+@pytest.mark.parametrize(("name", "extra"), [
+    ("seed000_wap2_exo", {"objective.ankle_torque": 1e-4, "gait.D": 0.01}),  # 1 s standing
+    ("seed001_human_like", {"objective.ankle_torque": 1e-4,  # walks from its first node
+                            "constraints.boundary.kind": "rest_to_rest"}),
+])
+def test_rest_to_rest_walks_are_at_rest_vertically_in_both_forms(
+        name: str, extra: dict[str, Any]) -> None:
+    """The ankle-torque term gains from vertical motion at the ends, which Ipopt once used
+    (-1.36 m/s^2 at t = 0 of a walk at rest, 1e-3 to 2.5e-3 below the banded objective):
+    now both forms keep the vertical velocity zero at both ends and reach one optimum. The
+    end acceleration is the clamped height spline's: zero after a standing phase (its end
+    modes decay by 0.27 per interval), scipy's clamped spline's where the walk starts at once.
+    """
+    nlp, ipopt, mine = pair(name, **{"discretisation.dt": 0.05, **extra})
+    assert ipopt.success and mine.success, (ipopt.return_status, mine.return_status)
+    # both tight (tol 1e-9) on one problem: rounding apart (measured 8e-14 and 4e-15)
+    assert mine.objective == pytest.approx(ipopt.objective, rel=1e-9)
+    layout = nlp.layout
+    t = np.arange(layout.n) * nlp.problem.discretisation.dt
+    heights = layout.stage_matrix(ipopt.w)[layout.stage["com"]][2]
+    spline = CubicSpline(t, heights, bc_type="clamped")
+    for result in (ipopt, mine):
+        stage = layout.stage_matrix(result.w)
+        vz, az = stage[layout.stage["com_vel"]][2], stage[layout.stage["com_acc"]][2]
+        np.testing.assert_allclose(vz[[0, -1]], 0.0, atol=1e-12)
+        np.testing.assert_allclose(az, spline(t, 2), atol=1e-8)
+        if nlp.problem.gait.standing_start > 0:
+            np.testing.assert_allclose(az[[0, -1]], 0.0, atol=1e-9)
 
 
 def test_augmented_and_folded_factorisations_agree(monkeypatch: pytest.MonkeyPatch) -> None:
