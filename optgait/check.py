@@ -10,9 +10,7 @@ happens, and the tightest margin.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,40 +98,6 @@ class CheckReport:
     def doubt(self) -> str | None:
         """None when every enabled family holds, else the violations in one line."""
         return "; ".join(fc.describe() for fc in self.violated()) or None
-
-
-class _Iterate(Protocol):
-    """A solver result: its decision vector identifies the iterate."""
-
-    @property
-    def w(self) -> Array: ...
-
-
-class CheckedIterates:
-    """The solution of each solver iterate and its check, computed once per iterate.
-
-    ``solution_of`` turns a solver result into its :class:`Solution`. ``accept`` is the test
-    ``auto`` applies to a banded success (:func:`optgait.nlp.solve.solve`); the caller reads
-    the same iterate's check back through :meth:`of` instead of checking it again.
-    """
-
-    def __init__(self, problem: GaitProblem,
-                 solution_of: Callable[[Any], Solution]) -> None:
-        self.problem, self.solution_of = problem, solution_of
-        self._done: list[tuple[Array, Solution, CheckReport]] = []
-
-    def of(self, result: _Iterate) -> tuple[Solution, CheckReport]:
-        """The solution of ``result`` and its check."""
-        for w, sol, report in self._done:
-            if w is result.w:
-                return sol, report
-        sol = self.solution_of(result)
-        self._done.append((result.w, sol, check(sol, self.problem)))
-        return self._done[-1][1], self._done[-1][2]
-
-    def accept(self, result: _Iterate) -> str | None:
-        """None when the check of ``result`` passes, else why it is doubted."""
-        return self.of(result)[1].doubt()
 
 
 def _worst(slack: Array, t: Array, labels: list[str], unit: str, name: str,

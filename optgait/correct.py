@@ -47,7 +47,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optgait.check import CheckedIterates, CheckReport, check
+from optgait.check import CheckReport, check
+from optgait.iterates import CheckedIterates
 from optgait.nlp.build import Nlp
 from optgait.nlp.solve import SolverCache, SolverResult, solve
 from optgait.problem import GaitProblem

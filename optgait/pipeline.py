@@ -17,9 +17,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from optgait import __version__
-from optgait.check import TOLERANCE, CheckedIterates, CheckReport
+from optgait.check import TOLERANCE, CheckReport
 from optgait.fmt import number
 from optgait.io import atomic_directory, write_json
+from optgait.iterates import CheckedIterates
 from optgait.nlp.build import Nlp, build_nlp
 from optgait.nlp.result import SolverCache, SolverResult
 from optgait.nlp.solve import solve

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 from pathlib import Path
 
@@ -84,8 +85,8 @@ def test_a_banded_failure_is_rescued_by_ipopt(tmp_path: Path) -> None:
 def test_each_iterate_is_checked_once_and_doubted_with_the_families() -> None:
     """``CheckedIterates``: the acceptance test and the caller read one check per iterate;
     a violated family makes the doubt, named with its unit and time."""
-    from optgait import check as check_module
-    from optgait.check import CheckedIterates
+    from optgait import iterates as check_module
+    from optgait.iterates import CheckedIterates
     from optgait.solution import from_result
 
     problem = coarse_problem("seed001_human_like", {"solver.name": "banded"})
@@ -112,3 +113,41 @@ def test_each_iterate_is_checked_once_and_doubted_with_the_families() -> None:
             assert fc.describe() in doubt and f"{fc.violation:.3g} {fc.worst_unit}" in doubt
     finally:
         check_module.check = real
+
+
+UNDER_600_N = {"discretisation.dt": 0.05, "constraints.friction.min_normal_force": 600}
+"""Seed 001 with 600 N per foot: infeasible; the banded backend proves it in 2 iterations,
+Ipopt with its infeasibility heuristics in 16."""
+
+
+def test_an_infeasible_verdict_ipopt_cannot_confirm_is_failed() -> None:
+    """Ipopt's iteration limit proves nothing: the point is failed, not infeasible; Ipopt's
+    verdict is the result, with the reason."""
+    outcome = run(coarse_problem("seed001_human_like", {**UNDER_600_N, "solver.max_iter": 5}))
+    res = outcome.result
+    assert [a[:2] for a in res.attempts] == [("banded", "Infeasible_Problem_Detected"),
+                                            ("ipopt", "Maximum_Iterations_Exceeded")]
+    assert outcome.status == "failed" and not res.infeasible and not res.success
+    assert res.solver == "ipopt" and res.return_status == "Maximum_Iterations_Exceeded"
+    assert np.all(np.isfinite(res.w))
+    assert res.fallback is not None and res.fallback.endswith("which proves nothing")
+
+
+def test_a_solution_ipopt_finds_overrules_the_banded_infeasible_verdict() -> None:
+    """``_confirm`` on a feasible problem with a banded infeasible verdict (a real one, of the
+    same walk under 600 N per foot, so of the same size): Ipopt's solution is the result."""
+    from optgait.nlp.result import SolverCache
+
+    routing = importlib.import_module("optgait.nlp.solve")  # the module, not its function
+
+    infeasible = build_nlp(coarse_problem("seed001_human_like", UNDER_600_N))
+    first = solve(infeasible)
+    assert first.attempts[0][1] == "Infeasible_Problem_Detected"
+    banded_verdict = dataclasses.replace(first, solver="banded")
+    feasible = build_nlp(coarse_problem("seed001_human_like", {"discretisation.dt": 0.05}))
+    res = routing._confirm(feasible, SolverCache(), banded_verdict, None)
+    assert res.solver == "ipopt" and res.success and not res.infeasible
+    assert res.fallback is not None and res.fallback.endswith("; it found a solution")
+    reference = solve(feasible)  # the banded optimum of the same walk
+    # Ipopt's tol (1e-7) bounds its KKT error, not the objective (3e-4 here): 1.6e-7 apart
+    assert res.objective == pytest.approx(reference.objective, abs=1e-6)

@@ -89,13 +89,14 @@ def test_sweep_notebook_classifies_by_solver_status(
     rows = {(r["gait.step_length"], r["gait.D"]): r for r in probe["rows"]}
     assert {r["status"] for r in rows.values()} <= STATUSES
     assert "solver.max_iter" in probe["coarse"]  # an iteration budget, not a time limit
-    for row in rows.values():  # each status follows from Ipopt's return status
+    for row in rows.values():  # each status follows from the return status
         infeasible = row["return_status"] == "Infeasible_Problem_Detected"
         assert (row["status"] == "infeasible") == infeasible, row
         if row["status"] == "solved":
             assert row["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     # Known points of the 100 ms seed 001 walk: a short flat step is feasible; bobbing by
-    # 6 cm is not, which Ipopt proves in 53 and 57 of its 100 iterations.
+    # 6 cm is not, which Ipopt (asked by auto, with its infeasibility heuristics) proves in
+    # 33-77 of its 150 iterations.
     assert rows[(0.3, 0.0)]["status"] == "solved"
     assert rows[(0.3, 0.06)]["status"] == "infeasible"
     assert rows[(0.5, 0.06)]["status"] == "infeasible"

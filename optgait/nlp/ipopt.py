@@ -31,8 +31,8 @@ def ipopt_options(options: Solver, expect_infeasible: bool = False) -> dict[str,
     """CasADi options for Ipopt from the problem's solver section.
 
     ``expect_infeasible``: Ipopt's ``expect_infeasible_problem`` heuristics (restoration is
-    entered early), for confirming a verdict of infeasibility; a feasible problem is still
-    solved.
+    entered early), for confirming a verdict of infeasibility; Ipopt may still solve a
+    feasible problem with them, or stop in restoration, which proves nothing.
     """
     extra = {"ipopt.expect_infeasible_problem": "yes"} if expect_infeasible else {}
     return {**extra,

@@ -4,19 +4,21 @@
 applies, since it is much faster on every bundled problem, and hands the problem to Ipopt
 (:mod:`optgait.nlp.ipopt`), the trusted general path, whenever the banded result is in doubt:
 
-- the problem is outside the banded form (no prescribed CoM height): Ipopt from the guess;
-- the banded solve fails, raises, or returns a non-finite iterate: Ipopt from the problem's
-  own guess, so that its verdict is the one Ipopt alone gives (started from a failed banded
-  iterate, Ipopt ran into its iteration limit on a walk it proves infeasible from the guess);
-- the banded solve reports ``infeasible``: Ipopt from the problem's own guess is asked to
-  confirm it, with its ``expect_infeasible_problem`` heuristics on (restoration entered
-  early: without them, on the seed 001 walk bobbing by 6 cm with the swing-reach rows, Ipopt
-  ran into its iteration limit instead of proving the problem infeasible). Confirmed, the
-  result is the banded backend's least infeasible iterate: it holds the integrator, dynamics
-  and height rows by construction, so its violations name the families that cannot be met,
-  where Ipopt's least infeasible point breaks the dynamics instead (the integrator's vertical
-  velocity, on the walks with a minimum normal force). Ipopt's solution, or any other verdict
-  of Ipopt's, is the result otherwise;
+- the problem is outside the banded form (no prescribed CoM height): Ipopt;
+- the banded solve fails, raises, or returns a non-finite iterate: Ipopt from the caller's
+  start (``w0``: the problem's own guess in :func:`optgait.pipeline.run`, the last plan in
+  the correction loop), not from the failed iterate (from one, Ipopt ran into its iteration
+  limit on a walk it proves infeasible from the guess);
+- the banded solve finds no feasible point (it reports ``infeasible``, or its feasibility
+  phase fails): Ipopt from the caller's start is asked to confirm, with its
+  ``expect_infeasible_problem`` heuristics on (restoration entered early: without them, on
+  the seed 001 walk bobbing by 6 cm with the swing-reach rows, Ipopt ran into its iteration
+  limit instead of proving the problem infeasible). Only Ipopt's proof confirms
+  (:data:`CONFIRMED`); the result is then the banded backend's least infeasible iterate: it
+  holds the integrator, dynamics and height rows by construction, so its violations name the
+  families that cannot be met, where Ipopt's least infeasible point breaks the dynamics
+  instead (the integrator's vertical velocity, on the walks with a minimum normal force).
+  A solution Ipopt finds is the result; any other verdict leaves the problem ``failed``;
 - the caller's ``accept`` test rejects a banded success (the pipeline passes the independent
   check of :mod:`optgait.check`): Ipopt, warm-started from it.
 
@@ -94,22 +96,54 @@ def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None,
         if doubt is None:
             return _routed(first, None, (first,))
         return _fallback(nlp, cache, first, f"banded success rejected: {doubt}", first.w)
-    if first.infeasible and finite:
-        return _fallback(nlp, cache, first, "banded reported the problem infeasible; "
-                                            "Ipopt was asked to confirm", w0,
-                         expect_infeasible=True)
+    if finite and (first.infeasible or first.return_status.startswith(RESTORATION_FAILED)):
+        return _confirm(nlp, cache, first, w0)
     return _fallback(nlp, cache, first, f"banded ended with {first.return_status}", w0)
 
 
+RESTORATION_FAILED = "Restoration_Failed"
+"""The banded feasibility phase's failures: no feasible point found, nor infeasibility proved."""
+
+CONFIRMED = {"Infeasible_Problem_Detected", "Converged_To_Local_Infeasibility"}
+"""Ipopt's verdicts that confirm infeasibility; its ``Restoration_Failed`` (a restoration
+phase that got stuck) is no proof and leaves the problem ``failed``."""
+
+
+def _confirm(nlp: Nlp, cache: SolverCache, first: SolverResult,
+             start: Array | None) -> SolverResult:
+    """Ipopt's verdict on a problem the banded solve ``first`` found no feasible point of.
+
+    ``first`` reported infeasible, or its feasibility phase failed; Ipopt runs with its
+    infeasibility heuristics.
+    Ipopt's solution is the result where it finds one. Where Ipopt proves infeasibility, the
+    result is ``first``'s least infeasible iterate, marked infeasible (it names the family
+    that cannot be met, module docstring); any other verdict of Ipopt's is the result, and
+    failed (its ``Restoration_Failed`` too).
+    """
+    second = ipopt.solve(nlp, cache, start, expect_infeasible=True)
+    found = ("reported the problem infeasible" if first.infeasible
+             else f"ended with {first.return_status}")
+    why = f"banded {found}; Ipopt was asked to confirm"
+    if second.success:
+        chosen, why = second, why + "; it found a solution"
+    elif second.return_status in CONFIRMED:
+        chosen, why = dataclasses.replace(first, infeasible=True), why + "; it did"
+    else:  # Ipopt's verdict stands, and it is no proof: failed
+        chosen = dataclasses.replace(second, infeasible=False)
+        why += f"; Ipopt ended with {second.return_status}, which proves nothing"
+    return _combined(chosen, why, first, second)
+
+
 def _fallback(nlp: Nlp, cache: SolverCache, first: SolverResult, why: str,
-              start: Array | None, expect_infeasible: bool = False) -> SolverResult:
-    """Ipopt from ``start`` after the banded attempt ``first``; its verdict decides the result."""
-    second = ipopt.solve(nlp, cache, start, expect_infeasible)
-    if first.infeasible:
-        why += ("; it did" if second.infeasible else
-                f"; Ipopt ended with {second.return_status}")
-    # a confirmed verdict keeps the banded iterate, the one that names the cause (module doc)
-    chosen = first if first.infeasible and second.infeasible else second
+              start: Array | None) -> SolverResult:
+    """Ipopt from ``start`` after the banded attempt ``first``; its verdict is the result."""
+    return _combined(ipopt.solve(nlp, cache, start), why, first, None)
+
+
+def _combined(chosen: SolverResult, why: str, first: SolverResult,
+              second: SolverResult | None) -> SolverResult:
+    """``chosen`` (``second`` where None) routed, with both attempts and their times."""
+    second = chosen if second is None else second
     result = _routed(chosen, why, (first, second))
     return dataclasses.replace(result, setup_s=first.setup_s + second.setup_s,
                                solve_s=first.solve_s + second.solve_s)
