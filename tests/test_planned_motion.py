@@ -123,6 +123,37 @@ def test_bad_input_is_refused(plan: FftTrunkResult, dyn: PlannedDynamics) -> Non
         torque_peaks(data)
 
 
+def test_a_balance_weight_out_of_reach_is_refused(plan: FftTrunkResult,
+                                                  dyn: PlannedDynamics) -> None:
+    """Sideways beyond the pendulum's radius, or forwards beyond its arm: a named error with
+    the position and the sample, not a clipped angle (r read from the model)."""
+    model = dyn.model.model
+    radius = float(model.inertias[model.getJointId("balance_roll")].lever[2])
+    k = 123
+    for y in (radius + 1e-6, -radius - 1e-3):
+        balance = plan.balance.copy()
+        balance[k, 1] = y
+        beyond = dataclasses.replace(plan, balance=balance)
+        with pytest.raises(PlannedMotionError, match=rf"y_T = {y:.3f} m at sample {k} "
+                                                     rf"\(\|y_T\| <= r = {radius:.3f} m\)"):
+            planned_dynamics(beyond, dyn.model, MU, G, allow_beyond_limits=True)
+    # at |y_T| = r exactly the weight is level sideways (roll 90 deg): reachable, refused
+    # only for the model's +-45 deg roll range
+    balance = plan.balance.copy()
+    balance[k] = (0.0, radius)
+    level = dataclasses.replace(plan, balance=balance)
+    with pytest.raises(PlannedMotionError, match=r"balance_roll by 45\.0 deg"):
+        planned_dynamics(level, dyn.model, MU, G)
+    # forwards: the arm at roll 0 is the roll joint's offset plus r
+    roll_at = float(model.jointPlacements[model.getJointId("balance_roll")].translation[2])
+    balance = plan.balance.copy()
+    balance[k] = (roll_at + radius + 1e-3, 0.0)
+    with pytest.raises(PlannedMotionError, match=rf"x_T = {roll_at + radius + 1e-3:.3f} m "
+                                                 rf"at sample {k}"):
+        planned_dynamics(dataclasses.replace(plan, balance=balance), dyn.model, MU, G,
+                         allow_beyond_limits=True)
+
+
 def test_feet_carry_the_total_wrench_and_the_base_is_unactuated(
         plan: FftTrunkResult, dyn: PlannedDynamics) -> None:
     model = dyn.model.model

@@ -157,8 +157,17 @@ class _BalanceGeometry:
     radius: float
 
     def angles(self, xy: Array) -> tuple[Array, Array]:
-        """Pitch and roll [rad] that put the weight at ``xy`` (N, 2) relative to body 1."""
-        roll = -np.arcsin(np.clip(xy[:, 1] / self.radius, -1.0, 1.0))
+        """Pitch and roll [rad] that put the weight at ``xy`` (N, 2) relative to body 1.
+
+        Raises :class:`PlannedMotionError` for a position the weight cannot reach sideways
+        (``|y_T| > r``) or forwards (``|x_T|`` beyond its arm at that roll).
+        """
+        over = np.abs(xy[:, 1]) - self.radius
+        if np.any(over > 0.0):
+            k = int(np.argmax(over))
+            raise PlannedMotionError(f"the balance weight cannot reach y_T = {xy[k, 1]:.3f} m "
+                                     f"at sample {k} (|y_T| <= r = {self.radius:.3f} m)")
+        roll = -np.arcsin(xy[:, 1] / self.radius)
         arm = self.roll_offset + self.radius * np.cos(roll)
         if np.any(np.abs(xy[:, 0]) > arm):
             k = int(np.argmax(np.abs(xy[:, 0]) - arm))
