@@ -106,9 +106,12 @@ def test_a_model_without_the_balance_joints_is_refused(plan: FftTrunkResult) -> 
 
 
 def test_bad_input_is_refused(plan: FftTrunkResult, dyn: PlannedDynamics) -> None:
-    for mu in (0.0, math.nan):
-        with pytest.raises(ValueError, match="mu"):
+    for mu in (0.0, math.nan, -0.7, math.inf):
+        with pytest.raises(ValueError, match="mu must be finite and > 0"):
             planned_dynamics(plan, dyn.model, mu, G, allow_beyond_limits=True)
+    for gravity in (0.0, math.nan, -9.81, math.inf):
+        with pytest.raises(ValueError, match="gravity must be finite and > 0"):
+            planned_dynamics(plan, dyn.model, MU, gravity, allow_beyond_limits=True)
     # a plan whose hips are not the model's: 6 cm below body 1 instead of 5 cm
     problem = load_problem(PROBLEM, {"discretisation.dt": 0.05})
     walk = seed002_walk(problem, dt=0.05, layout=dataclasses.replace(plan.walk.layout,
