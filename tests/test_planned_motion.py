@@ -25,6 +25,8 @@ from optgait.wholebody.planned_motion import (
     tilt_from_vertical,
 )
 from optgait.wholebody.torque_summary import (
+    TorquePeaks,
+    TorqueSummaryError,
     single_supports,
     sole_force_peaks,
     stance_levers,
@@ -265,6 +267,29 @@ def test_torque_peaks_against_brute_force(dyn: PlannedDynamics) -> None:
     forces = sole_force_peaks(data)
     on = data["contact_left"]
     assert forces["left", "B"][1] == pytest.approx(data["sole_forces_left"][on, 1].max())
+
+
+def test_one_sided_joints_and_missing_contact(dyn: PlannedDynamics) -> None:
+    """A joint on one side only is ranked by that side; a foot never in contact, an unknown
+    joint or a leg without the joint is a named error, not a numpy or key error."""
+    peaks = TorquePeaks(dof={"left_knee": 3.0, "right_knee": 5.0, "left_toe": 7.0,
+                             "right_hip_pitch": 1.0, "balance_pitch": 9.0},
+                        joint={}, joint_time={},
+                        stance=((0.0, 1.0, "left", {"knee": 3.0, "toe": 7.0}),
+                                (1.0, 2.0, "right", {"knee": 5.0})))
+    assert peaks.dof_ranking() == [("toe", 7.0), ("knee", 5.0), ("hip_pitch", 1.0)]
+    assert peaks.step_spread("knee") == 2.0
+    with pytest.raises(TorqueSummaryError, match="the right leg has no joint 'toe'"):
+        peaks.step_spread("toe")
+    with pytest.raises(TorqueSummaryError, match="no paper joint 'toe'"):
+        peaks.asymmetry("toe")
+    data = dict(dyn.arrays())
+    lo, hi = sole_force_peaks(data)["right", "A"]
+    assert math.isfinite(lo) and math.isfinite(hi) and lo <= hi
+    data["contact_right"] = np.zeros_like(data["contact_right"])
+    with pytest.raises(TorqueSummaryError, match="the right foot is never in contact"):
+        sole_force_peaks(data)
+    assert issubclass(TorqueSummaryError, ValueError)  # what callers catch already
 
 
 def test_stance_levers_explain_the_ankle_torque(dyn: PlannedDynamics) -> None:

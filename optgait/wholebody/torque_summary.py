@@ -20,6 +20,11 @@ from optgait.wholebody.base import WholeBodyModel
 
 Array = NDArray[np.float64]
 
+
+class TorqueSummaryError(ValueError):
+    """The arrays cannot be summarised: a joint or side missing, a foot never in contact."""
+
+
 SIDES = ("left", "right")
 PAPER_JOINTS: dict[str, tuple[str, ...]] = {"hip": ("hip_yaw", "hip_roll", "hip_pitch"),
                                              "knee": ("knee",),
@@ -47,13 +52,23 @@ class TorquePeaks:
         return sorted(peaks.items(), key=lambda kv: -kv[1])
 
     def dof_ranking(self) -> list[tuple[str, float]]:
-        """The model's leg joints (side prefix dropped) by their larger side's peak."""
-        kinds = {name.split("_", 1)[1] for name in self.dof if name.startswith(SIDES)}
-        peaks = {k: max(self.dof[f"{s}_{k}"] for s in SIDES) for k in kinds}
+        """The model's leg joints (side prefix dropped) by their larger side's peak.
+
+        A joint that only one side has (``left_toe`` without ``right_toe``) is ranked by
+        that side's peak.
+        """
+        peaks: dict[str, float] = {}
+        for name, value in self.dof.items():
+            side, _, kind = name.partition("_")
+            if side in SIDES and kind:
+                peaks[kind] = max(peaks.get(kind, 0.0), value)
         return sorted(peaks.items(), key=lambda kv: -kv[1])
 
     def asymmetry(self, joint: str) -> float:
         """``(left - right) / max(left, right)`` of a paper joint's peaks (0: equal)."""
+        if joint not in PAPER_JOINTS:
+            raise TorqueSummaryError(f"no paper joint {joint!r}: one of "
+                                     f"{', '.join(PAPER_JOINTS)}")
         left, right = self.joint["left", joint], self.joint["right", joint]
         top = max(left, right)
         return 0.0 if top == 0.0 else (left - right) / top
@@ -63,6 +78,10 @@ class TorquePeaks:
 
         0 when every step loads the joint alike, whichever leg stands.
         """
+        missing = [side for _, _, side, peaks in self.stance if dof not in peaks]
+        if missing:
+            raise TorqueSummaryError(f"the {missing[0]} leg has no joint {dof!r} (names "
+                                     "without the side prefix: knee, hip_pitch, ...)")
         values = [peaks[dof] for _, _, _, peaks in self.stance]
         return float(max(values) - min(values)) if values else 0.0
 
@@ -95,14 +114,15 @@ def torque_peaks(data: Mapping[str, np.ndarray]) -> TorquePeaks:
     names = _names(data, "joint_names")
     tau = np.asarray(data["tau"], dtype=float)[:, 6:]
     if tau.shape[1] != len(names):
-        raise ValueError(f"tau has {tau.shape[1]} joint columns but joint_names names "
-                         f"{len(names)}")
+        raise TorqueSummaryError(f"tau has {tau.shape[1]} joint columns but joint_names names "
+                                 f"{len(names)}")
     col = {name: i for i, name in enumerate(names)}
     missing = [f"{side}_{p}" for side in SIDES for parts in PAPER_JOINTS.values()
                for p in parts if f"{side}_{p}" not in col]
     if missing:
-        raise ValueError(f"joint_names lacks {', '.join(missing)}: the peaks need a biped with "
-                         "hip yaw, roll, pitch, knee, ankle pitch and roll on each side")
+        raise TorqueSummaryError(f"joint_names lacks {', '.join(missing)}: the peaks need a "
+                                 "biped with hip yaw, roll, pitch, knee, ankle pitch and roll "
+                                 "on each side")
     dof = {name: float(np.abs(tau[:, i]).max()) for name, i in col.items()}
     t = np.asarray(data["t"], dtype=float)
     joint, joint_time = {}, {}
@@ -122,11 +142,17 @@ def torque_peaks(data: Mapping[str, np.ndarray]) -> TorquePeaks:
 
 def sole_force_peaks(data: Mapping[str, np.ndarray]) -> dict[tuple[str, str], tuple[float,
                                                                                      float]]:
-    """Per (side, sole point): the smallest and largest normal force while in contact [N]."""
+    """Per (side, sole point): the smallest and largest normal force while in contact [N].
+
+    Raises :class:`TorqueSummaryError` when a foot is never in contact (no range to give).
+    """
     points = _names(data, "sole_point_names")
     out = {}
     for side in SIDES:
         on = np.asarray(data[f"contact_{side}"], dtype=bool)
+        if not on.any():
+            raise TorqueSummaryError(f"the {side} foot is never in contact (contact_{side} "
+                                     "is all false): it has no normal-force range")
         forces = np.asarray(data[f"sole_forces_{side}"], dtype=float)[on]
         for j, point in enumerate(points):
             out[side, point] = (float(forces[:, j].min()), float(forces[:, j].max()))
@@ -174,7 +200,7 @@ def stance_levers(wb: WholeBodyModel, data: Mapping[str, np.ndarray]) -> dict[st
     missing = [f"{side}_{dof}" for side in SIDES for dof in LEVER_DOFS
                if f"{side}_{dof}" not in names or not model.existJointName(f"{side}_{dof}")]
     if missing:
-        raise ValueError(f"{wb.name} or joint_names lacks the joints {', '.join(missing)}")
+        raise TorqueSummaryError(f"{wb.name} or joint_names lacks the joints {', '.join(missing)}")
     tau = np.asarray(data["tau"], dtype=float)[:, 6:]
     q = np.asarray(data["q"], dtype=float)
     zmp = np.asarray(data["zmp_wholebody"], dtype=float)
@@ -192,6 +218,6 @@ def stance_levers(wb: WholeBodyModel, data: Mapping[str, np.ndarray]) -> dict[st
                 arms[dof].append(abs(float(origin[axis] - zmp[k, axis])))
                 torques[dof].append(abs(float(tau[k, names.index(joint)])))
     if not forces:
-        raise ValueError("the motion has no single support")
+        raise TorqueSummaryError("the motion has no single support")
     return {dof: Lever(float(np.median(arms[dof])), float(np.median(forces)),
                        float(np.median(torques[dof]))) for dof in LEVER_DOFS}
