@@ -651,9 +651,15 @@ def stable_velocities(robot: Robot, hip_x0: float, hip_z: float, step_time: floa
     ``tolerance`` (both ends are stable velocities); an interval narrower than the scan step
     can be missed. Empty when no velocity in the range is stable.
 
+    An end equal to ``v_min`` or ``v_max`` is where the search range cuts the interval, not
+    necessarily where the verdict changes: the returned ends cannot tell the two apart, so
+    widen the range to find such an interval's real end.
+
     For the pure annulus (``rom=False``) and a hip at or above the inner circle the answer
     has a closed form, which the tests compare with: on the LIP ``|x(t)|`` is largest at an
-    end of the step, so the step is stable exactly when ``|x(T)| <= sqrt(r2^2 - z^2)``.
+    end of the step, so with ``X = sqrt(r2^2 - z^2)`` the step is stable exactly when
+    ``|x(0)| <= X`` and ``|x(T)| <= X``. The first does not depend on the velocity: with
+    ``|x(0)| > X`` (a hip out of reach at the start) no velocity is stable.
 
     Args:
         robot: Link lengths, hip offset and ranges of motion.

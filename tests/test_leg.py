@@ -395,6 +395,37 @@ def test_stable_velocities_of_fig4(wap2: Robot) -> None:
     assert stable_velocities(wap2, -0.2, 0.2, STEP) == ()
 
 
+@pytest.mark.parametrize(("x0", "z"), [(-0.2, L1 + L2), (-0.5, 0.7), (0.48, 0.7)])
+def test_no_velocity_is_stable_from_out_of_reach(wap2: Robot, x0: float, z: float) -> None:
+    """Pure annulus: |x(0)| > X = sqrt(r2^2 - z^2) fails at t = 0 whatever the velocity.
+
+    The condition on x(T) alone would hold one interval of velocities (at z = l1 + l2 the
+    one velocity that ends at x(T) = 0); the step from x(0) fails for every one of them.
+    """
+    reach = math.sqrt(max((L1 + L2) ** 2 - z * z, 0.0))
+    assert abs(x0) > reach
+    assert stable_velocities(wap2, x0, z, STEP, rom=False) == ()
+    tc = math.sqrt((z + wap2.hip_offset) / 9.81)
+    v_end = -x0 * math.cosh(STEP / tc) / (tc * math.sinh(STEP / tc))  # x(T) = 0
+    assert _lip_end(x0, v_end, z + wap2.hip_offset) == pytest.approx(0.0, abs=1e-12)
+    res = precheck(wap2, x0, z, v_end, step_time=STEP, rom=False, search=False)
+    assert res.failure == "outer" and res.failure_time == 0.0
+
+
+def test_stable_velocities_cut_by_the_search_range(wap2: Robot) -> None:
+    """Ends at v_min, v_max are the range's, not the verdict's: widening it moves them out.
+
+    Closed form as in test_stable_velocities_match_the_closed_form (pure annulus).
+    """
+    robot = dataclasses.replace(wap2, hip_offset=0.1)
+    (lo, hi), = stable_velocities(robot, -0.2, 0.5, STEP, rom=False)
+    inside = (lo + 0.3 * (hi - lo), lo + 0.6 * (hi - lo))
+    assert stable_velocities(robot, -0.2, 0.5, STEP, rom=False, v_min=inside[0],
+                             v_max=inside[1]) == (inside,)
+    (lo_cut, hi_cut), = stable_velocities(robot, -0.2, 0.5, STEP, rom=False, v_min=inside[0])
+    assert lo_cut == inside[0] and hi_cut == pytest.approx(hi, abs=2e-6)
+
+
 def test_stable_velocities_validates(wap2: Robot) -> None:
     for kwargs in ({"v_min": 1.0, "v_max": 1.0}, {"v_max": math.inf}, {"tolerance": 0.0}):
         with pytest.raises(ValueError):
