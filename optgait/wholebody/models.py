@@ -306,7 +306,9 @@ def seed002_biped14(hip_height: float = 0.35, foot: Foot = SEED002_SOLE,
     hip (three revolute joints in URDF: yaw about z, roll about x, pitch about y, with
     massless links between them), a revolute knee and a universal ankle (pitch, then roll),
     and the balance weight: pendulum base (body 8) on a revolute joint about y on top of
-    body 1, pendulum (body 9) on a revolute joint about x on top of the base.
+    body 1, pendulum (body 9) on a revolute joint about x on top of the base. Table 1 gives
+    the chain and the joint types only (axes named u_i^j); the axes and their order are our
+    reading.
 
     Masses, lengths and inertias are Table 3's rows. The total is their sum, 48.112 kg, not
     the printed 46.124 kg (15.367 + 5.004 + 5.367 + 2 x (5.459 + 3.714 + 2.014)). Inertias

@@ -8,11 +8,13 @@ the whole-body model ``seed002_biped14`` joint by joint, as the paper's driving 
 and the sole-point forces (Fig. 11):
 
 * **Body 1** is the model's free-flyer root, upright, at the planned position.
-* **The balance weight** hangs on the model's two revolute joints, as in the paper's Table 1
-  (body 8 about y on body 1, body 9 about x on body 8): with the pitch joint on body 1, the
-  roll joint ``a`` above it and the weight's centre of mass ``r`` from the roll axis (all
-  read from the model), ``x_T = sin(pitch) (a + r cos(roll))`` and ``y_T = -r sin(roll)``
-  give the two angles in closed form. The planner reads the weight as a point on a sphere
+* **The balance weight** hangs on the model's two revolute joints. The paper's Table 1 gives
+  the chain, body 8 on body 1 and body 9 on body 8, each by a revolute joint (axes named
+  u_8^1, u_9^8 only); which axes these are and in which order is the model's reading: body 8
+  about y on body 1, body 9 about x on body 8. With the pitch joint on body 1, the roll joint
+  ``a`` above it and the weight's centre of mass ``r`` from the roll axis (all read from the
+  model), ``x_T = sin(pitch) (a + r cos(roll))`` and ``y_T = -r sin(roll)`` give the two
+  angles in closed form. The planner reads the weight as a point on a sphere
   about one pivot, so its tilt from the vertical (:func:`tilt_from_vertical`) is not a joint
   angle, and the joint angles are smaller (``docs/problems.md``). The weight's height then
   differs from the planner's (``balance_height_error``), and the pendulum base tilts with the
@@ -56,9 +58,10 @@ Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 PITCH_JOINT = "balance_pitch"
-"""The balance weight's joint about y on body 1 (Table 1, body 8)."""
+"""The balance weight's joint about y on body 1 (body 8 of Table 1; the axis is the model's
+reading, the table names it u_8^1)."""
 ROLL_JOINT = "balance_roll"
-"""Its joint about x on the pendulum base (Table 1, body 9)."""
+"""Its joint about x on the pendulum base (body 9 of Table 1, axis u_9^8: the model's x)."""
 LEG_TOLERANCE = 1e-11
 """Largest SE(3) error [m, rad] of an ankle frame after the leg IK."""
 LEG_MAX_ITER = 30
