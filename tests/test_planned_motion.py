@@ -25,6 +25,8 @@ from optgait.wholebody.planned_motion import (
     tilt_from_vertical,
 )
 from optgait.wholebody.torque_summary import (
+    TorquePeaks,
+    TorqueSummaryError,
     single_supports,
     sole_force_peaks,
     stance_levers,
@@ -106,9 +108,12 @@ def test_a_model_without_the_balance_joints_is_refused(plan: FftTrunkResult) -> 
 
 
 def test_bad_input_is_refused(plan: FftTrunkResult, dyn: PlannedDynamics) -> None:
-    for mu in (0.0, math.nan):
-        with pytest.raises(ValueError, match="mu"):
+    for mu in (0.0, math.nan, -0.7, math.inf):
+        with pytest.raises(ValueError, match="mu must be finite and > 0"):
             planned_dynamics(plan, dyn.model, mu, G, allow_beyond_limits=True)
+    for gravity in (0.0, math.nan, -9.81, math.inf):
+        with pytest.raises(ValueError, match="gravity must be finite and > 0"):
+            planned_dynamics(plan, dyn.model, MU, gravity, allow_beyond_limits=True)
     # a plan whose hips are not the model's: 6 cm below body 1 instead of 5 cm
     problem = load_problem(PROBLEM, {"discretisation.dt": 0.05})
     walk = seed002_walk(problem, dt=0.05, layout=dataclasses.replace(plan.walk.layout,
@@ -121,6 +126,37 @@ def test_bad_input_is_refused(plan: FftTrunkResult, dyn: PlannedDynamics) -> Non
                                     for n in data["joint_names"]])
     with pytest.raises(ValueError, match="left_knee"):
         torque_peaks(data)
+
+
+def test_a_balance_weight_out_of_reach_is_refused(plan: FftTrunkResult,
+                                                  dyn: PlannedDynamics) -> None:
+    """Sideways beyond the pendulum's radius, or forwards beyond its arm: a named error with
+    the position and the sample, not a clipped angle (r read from the model)."""
+    model = dyn.model.model
+    radius = float(model.inertias[model.getJointId("balance_roll")].lever[2])
+    k = 123
+    for y in (radius + 1e-6, -radius - 1e-3):
+        balance = plan.balance.copy()
+        balance[k, 1] = y
+        beyond = dataclasses.replace(plan, balance=balance)
+        with pytest.raises(PlannedMotionError, match=rf"y_T = {y:.3f} m at sample {k} "
+                                                     rf"\(\|y_T\| <= r = {radius:.3f} m\)"):
+            planned_dynamics(beyond, dyn.model, MU, G, allow_beyond_limits=True)
+    # at |y_T| = r exactly the weight is level sideways (roll 90 deg): reachable, refused
+    # only for the model's +-45 deg roll range
+    balance = plan.balance.copy()
+    balance[k] = (0.0, radius)
+    level = dataclasses.replace(plan, balance=balance)
+    with pytest.raises(PlannedMotionError, match=r"balance_roll by 45\.0 deg"):
+        planned_dynamics(level, dyn.model, MU, G)
+    # forwards: the arm at roll 0 is the roll joint's offset plus r
+    roll_at = float(model.jointPlacements[model.getJointId("balance_roll")].translation[2])
+    balance = plan.balance.copy()
+    balance[k] = (roll_at + radius + 1e-3, 0.0)
+    with pytest.raises(PlannedMotionError, match=rf"x_T = {roll_at + radius + 1e-3:.3f} m "
+                                                 rf"at sample {k}"):
+        planned_dynamics(dataclasses.replace(plan, balance=balance), dyn.model, MU, G,
+                         allow_beyond_limits=True)
 
 
 def test_feet_carry_the_total_wrench_and_the_base_is_unactuated(
@@ -231,6 +267,29 @@ def test_torque_peaks_against_brute_force(dyn: PlannedDynamics) -> None:
     forces = sole_force_peaks(data)
     on = data["contact_left"]
     assert forces["left", "B"][1] == pytest.approx(data["sole_forces_left"][on, 1].max())
+
+
+def test_one_sided_joints_and_missing_contact(dyn: PlannedDynamics) -> None:
+    """A joint on one side only is ranked by that side; a foot never in contact, an unknown
+    joint or a leg without the joint is a named error, not a numpy or key error."""
+    peaks = TorquePeaks(dof={"left_knee": 3.0, "right_knee": 5.0, "left_toe": 7.0,
+                             "right_hip_pitch": 1.0, "balance_pitch": 9.0},
+                        joint={}, joint_time={},
+                        stance=((0.0, 1.0, "left", {"knee": 3.0, "toe": 7.0}),
+                                (1.0, 2.0, "right", {"knee": 5.0})))
+    assert peaks.dof_ranking() == [("toe", 7.0), ("knee", 5.0), ("hip_pitch", 1.0)]
+    assert peaks.step_spread("knee") == 2.0
+    with pytest.raises(TorqueSummaryError, match="the right leg has no joint 'toe'"):
+        peaks.step_spread("toe")
+    with pytest.raises(TorqueSummaryError, match="no paper joint 'toe'"):
+        peaks.asymmetry("toe")
+    data = dict(dyn.arrays())
+    lo, hi = sole_force_peaks(data)["right", "A"]
+    assert math.isfinite(lo) and math.isfinite(hi) and lo <= hi
+    data["contact_right"] = np.zeros_like(data["contact_right"])
+    with pytest.raises(TorqueSummaryError, match="the right foot is never in contact"):
+        sole_force_peaks(data)
+    assert issubclass(TorqueSummaryError, ValueError)  # what callers catch already
 
 
 def test_stance_levers_explain_the_ankle_torque(dyn: PlannedDynamics) -> None:
