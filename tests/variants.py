@@ -6,7 +6,8 @@ from typing import Any
 
 INFEASIBLE_VARIANTS: list[tuple[str, dict[str, Any]]] = [
     # A normal force per foot above the weight share (or the weight) cannot be met in single
-    # or double support; Ipopt reports the problem infeasible after 20-90 iterations.
+    # or double support (Ipopt, without the swing-reach rows and its infeasibility
+    # heuristics, proved it in 20-90 iterations on 2026-12-21).
     ("seed001_human_like", {"constraints.friction.min_normal_force": 600}),
     ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 500}),
     ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 300}),
@@ -21,8 +22,8 @@ INFEASIBLE_VARIANTS: list[tuple[str, dict[str, Any]]] = [
 ]
 """Infeasible on a 50 ms grid (unless the variant sets its own): both backends say so.
 
-Both backends also say infeasible on seed 000 with 1500 N, seed 002 with 500 and 900 N,
-seed 001 with 300 N (benchmarks: the report of branch ip).
+Both backends also said infeasible on seed 000 with 1500 N, seed 002 with 500 and 900 N,
+seed 001 with 300 N (2026-12-21, before the swing-reach rows were on by default).
 """
 
 
