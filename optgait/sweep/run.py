@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING, Any
 from optgait.nlp.solve import SolverCache
 from optgait.problem import GaitProblem
 from optgait.solution import Solution
+from optgait.sweep.allocator import plain_allocator
 from optgait.sweep.errors import SweepError
 from optgait.sweep.plan import Value
 
@@ -482,18 +483,24 @@ def run_local(tasks: Sequence[Task], options: Options, workers: int | None = Non
 _local = threading.local()
 
 
+def _evaluate_plain(task: Task, options: Options, workspace: Workspace) -> dict[str, Any]:
+    """:func:`evaluate` with the allocator of a plain process (a Dask nanny fixes its own)."""
+    with plain_allocator():
+        return evaluate(task, options, workspace)
+
+
 def evaluate_on_worker(task: Task, options: Options) -> dict[str, Any]:
     """A Dask task: :func:`evaluate` with this worker thread's workspace and hard limit."""
     workspace: Workspace | None = getattr(_local, "workspace", None)
     if workspace is None:
         workspace = _local.workspace = Workspace()
     if options.point_timeout is None:
-        return evaluate(task, options, workspace)
+        return _evaluate_plain(task, options, workspace)
     executor: ThreadPoolExecutor | None = getattr(_local, "executor", None)
     if executor is None:
         executor = _local.executor = ThreadPoolExecutor(max_workers=1)
     limit = hard_limit(options.point_timeout, options.timeout_grace)
-    future = executor.submit(evaluate, task, options, workspace)
+    future = executor.submit(_evaluate_plain, task, options, workspace)
     try:
         return future.result(timeout=limit)
     except FutureTimeout:
