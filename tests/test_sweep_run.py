@@ -16,6 +16,7 @@ from optgait.pipeline import run
 from optgait.problem import load_problem
 from optgait.solution import Solution
 from optgait.sweep import load_results, sweep
+from optgait.sweep.allocator import fixed_thresholds
 from optgait.sweep.run import StartMethod
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -77,6 +78,8 @@ def test_dask_local_cluster_gives_the_local_rows(local: tuple[pd.DataFrame, Path
         frame = sweep(PROBLEM, GRID, overrides=COARSE, db=tmp_path / "dask.sqlite",
                       scheduler=cluster.scheduler_address, verify=False)
         workers = set(cluster.scheduler_info["workers"])
+        with distributed.Client(cluster) as client:
+            thresholds = client.run(fixed_thresholds)
     expected, _ = local
     assert list(frame["status"]) == list(expected["status"])
     keys = ["gait.step_length", "gait.D", "iterations"]
@@ -84,6 +87,8 @@ def test_dask_local_cluster_gives_the_local_rows(local: tuple[pd.DataFrame, Path
     np.testing.assert_allclose(frame[FIGURES].to_numpy(float), expected[FIGURES].to_numpy(float),
                                rtol=1e-6, atol=1e-9)
     assert len(workers) == 2
+    # Dask's nanny fixes glibc's trim threshold, which optgait.sweep.allocator lifts per point.
+    assert set(thresholds) == workers and all(t is not None for t in thresholds.values())
 
 
 @pytest.mark.parametrize("method", list(StartMethod))

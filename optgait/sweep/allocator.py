@@ -30,6 +30,8 @@ M_MMAP_THRESHOLD = -3
 """``mallopt`` parameter of the mmap threshold (glibc ``malloc.h``)."""
 MMAP_THRESHOLD_DEFAULT = 128 * 1024
 """glibc's initial mmap threshold [bytes], the static one once any threshold is set."""
+TRIM_THRESHOLD_DEFAULT = 128 * 1024
+"""glibc's initial trim threshold [bytes]."""
 MMAP_THRESHOLD_PLAIN = 4 * 1024 * 1024 * ctypes.sizeof(ctypes.c_long)
 """glibc's ``DEFAULT_MMAP_THRESHOLD_MAX`` [bytes] (32 MiB on 64-bit), the ceiling of its
 dynamic mmap threshold: blocks below it come from the heap and are reused."""
@@ -63,7 +65,7 @@ def fixed_thresholds(environ: dict[str, str] | None = None) -> tuple[int, int] |
     if not any(name in env for name in ENVIRONMENT):
         return None
     try:
-        trim = int(env.get("MALLOC_TRIM_THRESHOLD_", 2 * MMAP_THRESHOLD_DEFAULT))
+        trim = int(env.get("MALLOC_TRIM_THRESHOLD_", TRIM_THRESHOLD_DEFAULT))
         mmap = int(env.get("MALLOC_MMAP_THRESHOLD_", MMAP_THRESHOLD_DEFAULT))
     except ValueError:
         return None

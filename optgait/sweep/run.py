@@ -8,7 +8,9 @@ Two executors yield the same rows:
   overruns its hard time limit (the point is recorded as ``timeout`` and a fresh worker takes
   the next point);
 - :func:`run_dask`: the tasks of an existing Dask distributed cluster; each worker thread keeps
-  its own workspace. Rows travel back to the client, which alone writes the database.
+  its own workspace, and points run with a plain process's allocator thresholds
+  (:mod:`optgait.sweep.allocator`: a Dask nanny fixes its own). Rows travel back to the
+  client, which alone writes the database.
 
 A point's time limit is enforced twice: the solver's own ``max_wall_time`` is set to the limit
 (a clean stop, recorded as ``timeout``), and a hard limit of :func:`hard_limit` seconds stops
