@@ -17,13 +17,14 @@ from optgait.problem import load_problem
 from optgait.solution import Solution
 from optgait.sweep import load_results, sweep
 from optgait.sweep.allocator import fixed_thresholds
-from optgait.sweep.run import StartMethod
+from optgait.sweep.run import DASK_BATCH_MAX, StartMethod, batch_size
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed001_human_like.toml"
 COARSE = {"discretisation.dt": 0.1}
 """A 100 ms grid: a point solves in about 0.1 s."""
 GRID = {"gait.step_length": [0.15, 0.3], "gait.D": [0.0, 0.03]}
+BATCHED = {"gait.step_length": "0.15:0.3:8", "gait.D": "0:0.03:4"}
 FIGURES = ["objective", "zmp_min_margin_m", "friction_max_usage", "stability_min_margin_m"]
 
 
@@ -80,6 +81,16 @@ def test_dask_local_cluster_gives_the_local_rows(local: tuple[pd.DataFrame, Path
         workers = set(cluster.scheduler_info["workers"])
         with distributed.Client(cluster) as client:
             thresholds = client.run(fixed_thresholds)
+            # 32 points on 2 worker threads travel in batches of 2: 16 Dask tasks.
+            with distributed.get_task_stream(client) as stream:
+                batched = sweep(PROBLEM, BATCHED, overrides=COARSE, scheduler=client,
+                                db=tmp_path / "batched.sqlite", verify=False)
+    assert batch_size(32, 2) == 2 and len(stream.data) == 16
+    assert sorted(batched["point"]) == list(range(32)) and (batched["status"] == "solved").all()
+    for _, row in batched.iloc[[0, 13, 31]].iterrows():  # rows are their own points' results
+        alone = run(load_problem(PROBLEM, {**COARSE, "gait.step_length": row["gait.step_length"],
+                                           "gait.D": row["gait.D"]}))
+        assert row["objective"] == pytest.approx(alone.result.objective, rel=1e-6)
     expected, _ = local
     assert list(frame["status"]) == list(expected["status"])
     keys = ["gait.step_length", "gait.D", "iterations"]
@@ -89,6 +100,16 @@ def test_dask_local_cluster_gives_the_local_rows(local: tuple[pd.DataFrame, Path
     assert len(workers) == 2
     # Dask's nanny fixes glibc's trim threshold, which optgait.sweep.allocator lifts per point.
     assert set(thresholds) == workers and all(t is not None for t in thresholds.values())
+
+
+def test_dask_batches_cover_every_point_and_balance_the_threads() -> None:
+    for points in range(0, 300):
+        for threads in (0, 1, 2, 7):
+            size = batch_size(points, threads)
+            assert 1 <= size <= DASK_BATCH_MAX
+            # at least 8 tasks per thread before any batching
+            assert size == 1 or points // size >= 8 * max(1, threads)
+    assert batch_size(200, 2) == DASK_BATCH_MAX and batch_size(4, 2) == 1
 
 
 @pytest.mark.parametrize("method", list(StartMethod))

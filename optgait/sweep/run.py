@@ -560,29 +560,55 @@ def close_client(client: Any) -> None:
         logger.setLevel(level)
 
 
+DASK_BATCH_MAX = 4
+"""Most points one Dask task evaluates in a row. Each task costs its worker's event loop
+messages (the task, its state, the result fetched by the client) whatever the point's size;
+a few points per task spread that over them, and the limit keeps load balance and the
+points lost with a task small."""
+DASK_BATCHES_PER_THREAD = 8
+"""Fewest tasks per worker thread before points are batched (the load balance of the tail)."""
+
+
+def batch_size(points: int, threads: int) -> int:
+    """Points per Dask task for ``points`` points on ``threads`` worker threads."""
+    return max(1, min(DASK_BATCH_MAX, points // (DASK_BATCHES_PER_THREAD * max(1, threads))))
+
+
+def evaluate_batch_on_worker(tasks: Sequence[Task], options: Options) -> list[dict[str, Any]]:
+    """A Dask task: :func:`evaluate_on_worker` for each of ``tasks``, in order."""
+    return [evaluate_on_worker(task, options) for task in tasks]
+
+
 def run_dask(tasks: Sequence[Task], options: Options,
              scheduler: Any) -> Generator[dict[str, Any], None, None]:
     """Evaluate ``tasks`` on a Dask cluster: ``scheduler`` is an address or a ``Client``.
 
-    Yields rows as futures complete. Closing the iterator cancels the remaining tasks (and
-    closes a client it made itself).
+    Points travel in batches of :func:`batch_size` (one Dask task each). Yields rows as
+    tasks complete; a task that fails (a fault: see the module) yields a fault row for each
+    of its points. Closing the iterator cancels the remaining tasks (and closes a client it
+    made itself).
     """
     from distributed import Client, as_completed
 
     own = not isinstance(scheduler, Client)
     client = connect(scheduler)
-    futures: dict[Any, Task] = {}
+    futures: dict[Any, list[Task]] = {}
     try:
-        for task in tasks:
-            key = f"optgait-point-{task.index}-{os.getpid()}-{time.time_ns()}"
-            futures[client.submit(evaluate_on_worker, task, options, pure=False, key=key)] = task
+        size = batch_size(len(tasks), sum(client.nthreads().values()))
+        for start in range(0, len(tasks), size):
+            batch = list(tasks[start:start + size])
+            key = f"optgait-points-{batch[0].index}-{os.getpid()}-{time.time_ns()}"
+            future = client.submit(evaluate_batch_on_worker, batch, options, pure=False,
+                                   key=key)
+            futures[future] = batch
         for future in as_completed(list(futures)):
             try:
-                row = future.result()
+                rows = future.result()
             except Exception as exc:  # evaluate() returns the point's own failures as rows
                 text = (str(exc).strip().splitlines() or [""])[0].replace(future.key, "<point>")
-                row = fault_row(futures[future], f"Dask {type(exc).__name__}: {text}")
-            yield row
+                rows = [fault_row(task, f"Dask {type(exc).__name__}: {text}")
+                        for task in futures[future]]
+            yield from rows
     finally:
         pending = [f for f in futures if not f.done()]
         if pending and client.status == "running":
