@@ -8,7 +8,9 @@ Two executors yield the same rows:
   overruns its hard time limit (the point is recorded as ``timeout`` and a fresh worker takes
   the next point);
 - :func:`run_dask`: the tasks of an existing Dask distributed cluster; each worker thread keeps
-  its own workspace. Rows travel back to the client, which alone writes the database.
+  its own workspace, and points run with a plain process's allocator thresholds
+  (:mod:`optgait.sweep.allocator`: a Dask nanny fixes its own). Rows travel back to the
+  client, which alone writes the database.
 
 A point's time limit is enforced twice: the solver's own ``max_wall_time`` is set to the limit
 (a clean stop, recorded as ``timeout``), and a hard limit of :func:`hard_limit` seconds stops
@@ -47,6 +49,7 @@ from typing import TYPE_CHECKING, Any
 from optgait.nlp.solve import SolverCache
 from optgait.problem import GaitProblem
 from optgait.solution import Solution
+from optgait.sweep.allocator import plain_allocator
 from optgait.sweep.errors import SweepError
 from optgait.sweep.plan import Value
 
@@ -482,18 +485,24 @@ def run_local(tasks: Sequence[Task], options: Options, workers: int | None = Non
 _local = threading.local()
 
 
+def _evaluate_plain(task: Task, options: Options, workspace: Workspace) -> dict[str, Any]:
+    """:func:`evaluate` with the allocator of a plain process (a Dask nanny fixes its own)."""
+    with plain_allocator():
+        return evaluate(task, options, workspace)
+
+
 def evaluate_on_worker(task: Task, options: Options) -> dict[str, Any]:
     """A Dask task: :func:`evaluate` with this worker thread's workspace and hard limit."""
     workspace: Workspace | None = getattr(_local, "workspace", None)
     if workspace is None:
         workspace = _local.workspace = Workspace()
     if options.point_timeout is None:
-        return evaluate(task, options, workspace)
+        return _evaluate_plain(task, options, workspace)
     executor: ThreadPoolExecutor | None = getattr(_local, "executor", None)
     if executor is None:
         executor = _local.executor = ThreadPoolExecutor(max_workers=1)
     limit = hard_limit(options.point_timeout, options.timeout_grace)
-    future = executor.submit(evaluate, task, options, workspace)
+    future = executor.submit(_evaluate_plain, task, options, workspace)
     try:
         return future.result(timeout=limit)
     except FutureTimeout:
@@ -551,29 +560,55 @@ def close_client(client: Any) -> None:
         logger.setLevel(level)
 
 
+DASK_BATCH_MAX = 4
+"""Most points one Dask task evaluates in a row. Each task costs its worker's event loop
+messages (the task, its state, the result fetched by the client) whatever the point's size;
+a few points per task spread that over them, and the limit keeps load balance and the
+points lost with a task small."""
+DASK_BATCHES_PER_THREAD = 8
+"""Fewest tasks per worker thread before points are batched (the load balance of the tail)."""
+
+
+def batch_size(points: int, threads: int) -> int:
+    """Points per Dask task for ``points`` points on ``threads`` worker threads."""
+    return max(1, min(DASK_BATCH_MAX, points // (DASK_BATCHES_PER_THREAD * max(1, threads))))
+
+
+def evaluate_batch_on_worker(tasks: Sequence[Task], options: Options) -> list[dict[str, Any]]:
+    """A Dask task: :func:`evaluate_on_worker` for each of ``tasks``, in order."""
+    return [evaluate_on_worker(task, options) for task in tasks]
+
+
 def run_dask(tasks: Sequence[Task], options: Options,
              scheduler: Any) -> Generator[dict[str, Any], None, None]:
     """Evaluate ``tasks`` on a Dask cluster: ``scheduler`` is an address or a ``Client``.
 
-    Yields rows as futures complete. Closing the iterator cancels the remaining tasks (and
-    closes a client it made itself).
+    Points travel in batches of :func:`batch_size` (one Dask task each). Yields rows as
+    tasks complete; a task that fails (a fault: see the module) yields a fault row for each
+    of its points. Closing the iterator cancels the remaining tasks (and closes a client it
+    made itself).
     """
     from distributed import Client, as_completed
 
     own = not isinstance(scheduler, Client)
     client = connect(scheduler)
-    futures: dict[Any, Task] = {}
+    futures: dict[Any, list[Task]] = {}
     try:
-        for task in tasks:
-            key = f"optgait-point-{task.index}-{os.getpid()}-{time.time_ns()}"
-            futures[client.submit(evaluate_on_worker, task, options, pure=False, key=key)] = task
+        size = batch_size(len(tasks), sum(client.nthreads().values()))
+        for start in range(0, len(tasks), size):
+            batch = list(tasks[start:start + size])
+            key = f"optgait-points-{batch[0].index}-{os.getpid()}-{time.time_ns()}"
+            future = client.submit(evaluate_batch_on_worker, batch, options, pure=False,
+                                   key=key)
+            futures[future] = batch
         for future in as_completed(list(futures)):
             try:
-                row = future.result()
+                rows = future.result()
             except Exception as exc:  # evaluate() returns the point's own failures as rows
                 text = (str(exc).strip().splitlines() or [""])[0].replace(future.key, "<point>")
-                row = fault_row(futures[future], f"Dask {type(exc).__name__}: {text}")
-            yield row
+                rows = [fault_row(task, f"Dask {type(exc).__name__}: {text}")
+                        for task in futures[future]]
+            yield from rows
     finally:
         pending = [f for f in futures if not f.done()]
         if pending and client.status == "running":
