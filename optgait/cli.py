@@ -16,6 +16,7 @@ verification did not run (no ``robot.model``, ``--no-verify``) exits 0; the summ
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import importlib
 import math
@@ -30,6 +31,8 @@ from optgait import __version__
 from optgait.errors import OptgaitError, ProblemError
 
 if TYPE_CHECKING:
+    from optgait.pipeline import Outcome
+    from optgait.problem import GaitProblem
     from optgait.solution import Solution
 
 BUNDLED = Path(__file__).resolve().parent.parent / "problems"
@@ -162,7 +165,6 @@ def _precheck(args: argparse.Namespace) -> int:
 
 def _solve(args: argparse.Namespace) -> int:
     from optgait.io import atomic_directory, check_writable
-    from optgait.pipeline import run, write_outcome
     from optgait.problem import load_problem, parse_override
 
     overrides = dict(parse_override(text) for text in args.overrides)
@@ -177,22 +179,17 @@ def _solve(args: argparse.Namespace) -> int:
         raise ProblemError("--animate", "", "replays the whole-body verification: "
                            + ("drop --no-verify" if args.no_verify else
                               "the problem names no robot.model"))
-    model = None
-    if not args.no_verify and problem.robot.model.value != "none":
-        from optgait.wholebody.models import model_for
+    with contextlib.ExitStack() as stack:
+        workers = None
+        if not args.no_figures:  # matplotlib imported and warmed while this process solves
+            from optgait.figure_workers import FigureWorkers
 
-        model = model_for(problem, args.problem)  # a bad URDF or frame: refused before solving
-    warm = None
-    if args.warm_start:
-        from optgait.nlp.build import guess_from_solution
+            workers = stack.enter_context(FigureWorkers())
+        from optgait.pipeline import write_outcome
 
-        warm = guess_from_solution(problem, _warm_solution(args.warm_start))
-    outcome = _interruptible(lambda: run(problem, warm=warm, verify=not args.no_verify,
-                                         model=model))
-    if args.no_verify and problem.robot.model.value != "none":
-        outcome = dataclasses.replace(outcome, not_verified_because="skipped (--no-verify)")
-    write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures,
-                  animate=args.animate)
+        outcome = _solve_outcome(args, problem)
+        write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures,
+                      animate=args.animate, workers=workers)
     verified = outcome.verification is None or outcome.verification.ok
     code = 0 if outcome.status == "solved" and verified else 1
     if not args.quiet or code:
@@ -209,6 +206,27 @@ def _solve(args: argparse.Namespace) -> int:
         except BrokenPipeError:  # piped into e.g. `head`: the results are written already
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return code
+
+
+def _solve_outcome(args: argparse.Namespace, problem: GaitProblem) -> Outcome:
+    """Load the model and the warm start that ``args`` name, then build, solve, verify."""
+    from optgait.pipeline import run
+
+    model = None
+    if not args.no_verify and problem.robot.model.value != "none":
+        from optgait.wholebody.models import model_for
+
+        model = model_for(problem, args.problem)  # a bad URDF or frame: refused before solving
+    warm = None
+    if args.warm_start:
+        from optgait.nlp.build import guess_from_solution
+
+        warm = guess_from_solution(problem, _warm_solution(args.warm_start))
+    outcome = _interruptible(lambda: run(problem, warm=warm, verify=not args.no_verify,
+                                         model=model))
+    if args.no_verify and problem.robot.model.value != "none":
+        outcome = dataclasses.replace(outcome, not_verified_because="skipped (--no-verify)")
+    return outcome
 
 
 def _warm_solution(given: str) -> Solution:

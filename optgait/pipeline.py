@@ -18,6 +18,7 @@ import numpy as np
 
 from optgait import __version__
 from optgait.check import TOLERANCE, CheckReport, check
+from optgait.figure_workers import draw, figure_jobs
 from optgait.fmt import number
 from optgait.io import atomic_directory, write_json
 from optgait.nlp.build import Nlp, build_nlp
@@ -28,6 +29,7 @@ from optgait.solution import Solution, from_result
 
 if TYPE_CHECKING:
     from optgait.correct import Correction
+    from optgait.figure_workers import FigureWorkers
     from optgait.wholebody.base import WholeBodyModel
     from optgait.wholebody.verify import Verification
 
@@ -174,8 +176,9 @@ GLOSSARY: dict[str, str] = {
                    "solver.requested is what the problem asked for (auto: banded, with "
                    "Ipopt where banded does not apply or its result is in doubt), "
                    "solver.fallback why auto handed over to Ipopt (null: it did not)",
-    "timing.write_s": "time to write the figures, wholebody.npz and the URDF (the arrays and "
-                      "this report take milliseconds more) [s]",
+    "timing.write_s": "time to write the figures, solution.npz, wholebody.npz and the URDF "
+                      "(optgait solve has the figures drawn by other processes meanwhile; "
+                      "this report takes milliseconds more) [s]",
     "solver.coarse_iterations": "banded backend: iterations of the solve on the coarse grid "
                                 "(solver.coarse_dt) that started this one, not counted in "
                                 "solver.iterations; its time is in timing.solve_s",
@@ -290,27 +293,40 @@ def _why_not_verified(problem: GaitProblem, status: str, verify: bool) -> str:
 
 
 def write_outcome(outcome: Outcome, out_dir: str | Path, overwrite: bool = False,
-                  figures: bool = True, animate: bool = False) -> Path:
+                  figures: bool = True, animate: bool = False,
+                  workers: FigureWorkers | None = None) -> Path:
     """Write ``solution.npz``, ``report.json`` and figures atomically into ``out_dir``.
 
     A verified outcome also writes ``wholebody.npz``, the model's URDF and the whole-body
     figures (``figures/wholebody/``), and with ``animate`` its 3-D replay and GIF
-    (``animation.html``, ``animation.gif``: :mod:`optgait.viz`).
+    (``animation.html``, ``animation.gif``: :mod:`optgait.viz`). ``workers`` draw the
+    figures while the arrays are written (default: drawn here, one after the other).
     """
     out_dir = Path(out_dir)
     with atomic_directory(out_dir, overwrite) as tmp:
+        start = time.perf_counter()
+        ver = outcome.verification
+        arrays = None if ver is None else ver.arrays()
+        jobs = figure_jobs(outcome.solution, arrays, tmp / "figures") if figures else []
+        if workers is not None and jobs:  # drawn while the arrays are written
+            workers.submit(jobs, outcome.solution, arrays)
         outcome.solution.save(tmp / "solution.npz")
         report = outcome.report()
-        start = time.perf_counter()
-        if figures:
-            from optgait.plot import gait_figures
-
-            report["figures"] = gait_figures(outcome.solution, tmp / "figures")
-        if outcome.verification is not None:
+        if ver is not None:
             from optgait.wholebody.verify import save_verification
 
             report["verification"] = {"ran": True, **integral_counts(
-                save_verification(outcome.verification, tmp, figures))}
+                save_verification(ver, tmp, figures=False))}
+        if jobs:
+            paths = (workers.results() if workers is not None else
+                     [draw(job, outcome.solution, arrays) for job in jobs])
+            drawn = {job.name: path.relative_to(tmp).as_posix()
+                     for job, path in zip(jobs, paths, strict=True)}
+            report["figures"] = {job.name: drawn[job.name] for job in jobs
+                                 if job.family == "gait"}
+            if ver is not None:
+                report["verification"]["figures"] = {job.name: drawn[job.name] for job in jobs
+                                                     if job.family == "wholebody"}
         report["timing"]["write_s"] = time.perf_counter() - start
         write_json(tmp / "report.json", report)
         if animate and outcome.verification is not None:

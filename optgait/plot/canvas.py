@@ -96,3 +96,29 @@ def figure_entries(fig: Figure) -> tuple[list[Artist], list[str]]:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             entries.setdefault(label, handle)
     return list(entries.values()), list(entries)
+
+
+def warm_up() -> None:
+    """Draw a small figure with what optgait's figures use, into memory.
+
+    The first drawing in a process loads fonts, the mathtext parser and the PNG encoder;
+    a process that draws figures later (:mod:`optgait.figure_workers`) pays that here,
+    while the caller is still computing what the figures show.
+    """
+    from io import BytesIO
+
+    fig = new_figure(3.0, 2.0)
+    spec = grid(fig, 2, 1, left=0.5, right=0.1, top=0.3, bottom=0.4, hspace=0.1)
+    first = fig.add_subplot(spec[0])
+    second = fig.add_subplot(spec[1], sharex=first)
+    first.plot([0.0, 1.0], [0.0, 1.0], marker="X", label="$\\mu F_n$ \N{MINUS SIGN}")
+    first.fill_between([0.0, 1.0], [0.0, 0.5], [1.0, 1.5], alpha=0.2, label="band")
+    first.axvspan(0.2, 0.4, color="0.9", linewidth=0)
+    first.legend(fontsize=7, frameon=False)
+    title(first, "\N{SQUARE ROOT}(dy\N{SUPERSCRIPT TWO}) \N{PLUS-MINUS SIGN}", fontsize=9)
+    second.plot([0.0, 1.0], [1.0, 0.0], linestyle="--")
+    second.grid(True, linewidth=0.4, alpha=0.5)
+    second.set_xlabel("t [s]")
+    fig.suptitle("warm-up", fontsize="medium")
+    bottom_legend(fig, *figure_entries(fig), ncol=2)
+    fig.savefig(BytesIO(), dpi=DPI, format="png", pil_kwargs={"compress_level": 3})

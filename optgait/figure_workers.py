@@ -1,0 +1,238 @@
+"""Figures drawn by other processes, made ready while the main process solves.
+
+Importing matplotlib and optgait's figure modules, and the first drawing of a figure in a
+process (fonts, mathtext, the PNG encoder), cost about as much as drawing all the figures
+of a run once more. :class:`FigureWorkers` starts a server process before the solve that
+does both while the main process builds, solves and verifies; the figures are then drawn
+by the server and one forked copy of it in parallel, each taking the next figure until
+none is left, while the main process writes the arrays. The main process never imports
+matplotlib.
+
+The server is started with ``spawn`` (a fresh interpreter: the caller may hold threads,
+which make a ``fork`` of it unsafe); its copy is forked from the server, which has no
+threads, and so inherits its imports and caches. Both ignore Ctrl-C, which is the caller's
+to handle. A server that died is replaced by drawing in the calling process; an error
+inside a figure is raised in the caller, as if it had drawn the figure itself.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+from multiprocessing.sharedctypes import Synchronized
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Literal
+
+import numpy as np
+
+from optgait.solution import Solution
+
+DRAWERS = 2
+"""Processes drawing at once (the server and its copy), at most the machine's CPUs."""
+
+
+@dataclass(frozen=True)
+class FigureJob:
+    """One figure to draw: which module's figure, from what data, into which file."""
+
+    family: Literal["gait", "wholebody"]
+    """``gait``: :data:`optgait.plot.gait.FIGURES`, drawn from a ``Solution``;
+    ``wholebody``: :data:`optgait.plot.wholebody.FIGURES`, from ``wholebody.npz``'s
+    arrays."""
+    name: str
+    """The figure's key in that table; the file is ``<name>.png``."""
+    path: Path
+    """The PNG file to write (parent directories are created)."""
+
+
+def figure_jobs(solution: Solution | None, wholebody: Mapping[str, np.ndarray] | None,
+                figures_dir: Path) -> list[FigureJob]:
+    """Every figure of an output directory's ``figures_dir``, in the order they are listed.
+
+    The names are those of :data:`optgait.plot.gait.FIGURES` and
+    :data:`optgait.plot.wholebody.FIGURES` (the whole-body ones in ``wholebody/``),
+    repeated here so that listing them imports no matplotlib (a test keeps them equal).
+    """
+    jobs = [FigureJob("gait", name, figures_dir / f"{name}.png")
+            for name in GAIT_FIGURES] if solution is not None else []
+    if wholebody is not None:
+        jobs += [FigureJob("wholebody", name, figures_dir / "wholebody" / f"{name}.png")
+                 for name in WHOLEBODY_FIGURES]
+    return jobs
+
+
+GAIT_FIGURES = ("footprints", "time_series", "stability_circle")
+"""The keys of :data:`optgait.plot.gait.FIGURES`, in its order."""
+WHOLEBODY_FIGURES = ("wholebody_torques", "wholebody_sole_forces", "wholebody_stick",
+                     "wholebody_zmp")
+"""The keys of :data:`optgait.plot.wholebody.FIGURES`, in its order."""
+
+
+def draw(job: FigureJob, solution: Solution | None,
+         wholebody: Mapping[str, np.ndarray] | None) -> Path:
+    """Draw ``job``'s figure from the data of its family; return the PNG's path."""
+    if job.family == "gait":
+        from optgait.plot.gait import FIGURES
+
+        assert solution is not None
+        return FIGURES[job.name](solution, job.path)
+    from optgait.plot.canvas import save
+    from optgait.plot.wholebody import FIGURES as WHOLEBODY
+
+    assert wholebody is not None
+    return save(WHOLEBODY[job.name](wholebody), job.path)
+
+
+Batch = tuple[list[FigureJob], Solution | None, Mapping[str, np.ndarray] | None]
+"""What the server draws: the jobs and the data they read."""
+Outcome = tuple[Literal["ok", "error"], Any]
+"""A job's result: ``("ok", path)`` or ``("error", the exception raised)``."""
+
+
+class FigureWorkers:
+    """A server process that imports and warms the figure modules, then draws on request.
+
+    Use as a context manager around the work whose results the figures show; between
+    :meth:`submit` and :meth:`results` the caller is free to do other work.
+    """
+
+    def __init__(self, drawers: int = DRAWERS) -> None:
+        ctx = multiprocessing.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self._process: BaseProcess | None = ctx.Process(
+            target=_serve, args=(child, max(1, min(drawers, os.cpu_count() or 1))),
+            name="optgait-figures")
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited through exec
+        try:
+            self._process.start()
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        child.close()  # the server's end: its death then ends our reads
+        self._pending: Batch | None = None
+
+    def submit(self, jobs: Sequence[FigureJob], solution: Solution | None,
+               wholebody: Mapping[str, np.ndarray] | None) -> None:
+        """Hand ``jobs`` to the server (or keep them for :meth:`results` if it is gone)."""
+        self._pending = (list(jobs), solution, wholebody)
+        try:
+            self._conn.send(self._pending)
+        except (OSError, ValueError):  # the server died (or was closed): drawn here instead
+            self._stop()
+
+    def results(self) -> list[Path]:
+        """The PNG path of every submitted job, in order, once all are drawn.
+
+        Raises what a figure's drawing raised.
+        """
+        assert self._pending is not None, "submit() first"
+        jobs, solution, wholebody = self._pending
+        self._pending = None
+        outcomes: list[Outcome] | None = None
+        if self._process is not None:
+            try:
+                outcomes = self._conn.recv()
+            except (EOFError, OSError):  # the server died while drawing: draw them here
+                self._stop()
+        if outcomes is None:
+            outcomes = [("ok", draw(job, solution, wholebody)) for job in jobs]
+        for kind, value in outcomes:
+            if kind == "error":
+                raise value
+        return [Path(value) for _, value in outcomes]
+
+    def close(self) -> None:
+        """Stop the server (it exits when its connection closes)."""
+        self._conn.close()
+        if self._process is not None:
+            self._process.join(timeout=5.0)
+            if self._process.is_alive():
+                self._process.terminate()
+                self._process.join()
+            self._process = None
+
+    def _stop(self) -> None:
+        if self._process is not None:
+            self._process.terminate()
+            self._process.join()
+            self._process = None
+
+    def __enter__(self) -> FigureWorkers:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if kind is not None:  # no figures will be asked for: do not wait for the warm-up
+            self._stop()
+        self.close()
+
+
+def _serve(conn: Connection, drawers: int) -> None:
+    """The server: import, warm up, then draw each batch received until the pipe closes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from optgait.plot.canvas import warm_up
+
+    warm_up()
+    fork = multiprocessing.get_context("fork")
+    while True:
+        try:
+            jobs, solution, wholebody = conn.recv()
+        except (EOFError, OSError):
+            return
+        counter: Synchronized[int] = fork.Value("i", 0)
+        helpers = []
+        for _ in range(min(drawers, len(jobs)) - 1):
+            receive, send = fork.Pipe(duplex=False)
+            helper = fork.Process(target=_helper, args=(jobs, solution, wholebody, counter,
+                                                        send))
+            helper.start()
+            send.close()
+            helpers.append((helper, receive))
+        outcomes = _take_jobs(jobs, solution, wholebody, counter)
+        for helper, receive in helpers:
+            try:
+                outcomes.update(receive.recv())
+            except EOFError:  # the copy died: whatever it took is drawn again here
+                pass
+            helper.join()
+        missing = [i for i in range(len(jobs)) if i not in outcomes]
+        for i in missing:
+            outcomes[i] = _outcome(jobs[i], solution, wholebody)
+        try:
+            conn.send([outcomes[i] for i in range(len(jobs))])
+        except (OSError, ValueError):
+            return
+
+
+def _helper(jobs: list[FigureJob], solution: Solution | None,
+            wholebody: Mapping[str, np.ndarray] | None, counter: Synchronized[int],
+            send: Connection) -> None:
+    send.send(_take_jobs(jobs, solution, wholebody, counter))
+    send.close()
+
+
+def _take_jobs(jobs: list[FigureJob], solution: Solution | None,
+               wholebody: Mapping[str, np.ndarray] | None,
+               counter: Synchronized[int]) -> dict[int, Outcome]:
+    """Draw the next job not yet taken by another process, until none is left."""
+    outcomes: dict[int, Outcome] = {}
+    while True:
+        with counter.get_lock():
+            i = counter.value
+            counter.value += 1
+        if i >= len(jobs):
+            return outcomes
+        outcomes[i] = _outcome(jobs[i], solution, wholebody)
+
+
+def _outcome(job: FigureJob, solution: Solution | None,
+             wholebody: Mapping[str, np.ndarray] | None) -> Outcome:
+    try:
+        return ("ok", draw(job, solution, wholebody))
+    except Exception as exc:  # raised again in the caller, which would have drawn it
+        return ("error", exc)
