@@ -1,13 +1,19 @@
 """The whole `optgait solve` command, as a user runs it: wall time and where it goes.
 
 Each run is a fresh interpreter running ``optgait solve PROBLEM --out DIR --force`` with the
-default options (``solver.name = 'auto'``: the banded backend, whole-body verification,
-figures), and beside it the same command with ``--set solver.name=ipopt``. The two paths take
-turns, so that the shared machine's drift hits both alike. The breakdown comes from the
-report each run writes (``timing``: build, solve, verification, figures and other files) and
-from a separate interpreter that only imports what the command imports (start-up); what
-remains of the wall time is the interpreter itself, loading the problem and the model,
-the check and writing the arrays.
+default options (``solver.name = 'auto'``: the banded backend, whole-body verification and
+its correction loop, figures), and beside it the same command with
+``--set solver.name=ipopt``, and the default command of an older commit (``--baseline``,
+exported with ``git archive`` and run from its own tree on the same problem file). The
+paths take turns, so that the shared machine's drift hits them alike.
+
+The breakdown comes from the report each run writes: ``build`` (the NLP and the solver's
+set-up), ``solve`` (the first solve), ``verify`` (every whole-body verification of the
+correction loop), ``resolve`` (the loop's re-solves), ``write`` (figures, arrays and the
+URDF; the figures are drawn by other processes from this commit on). ``start`` is a
+separate interpreter importing what the command imports before it solves; ``other`` is the
+rest of the wall time: loading the problem and the model, the checks, the report, the
+interpreter's exit.
 
     python benchmarks/end_to_end.py                 # seed 002 walk, 3 runs per path
     python benchmarks/end_to_end.py --smoke         # 50 ms grid, 1 run per path (tests)
@@ -17,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -29,84 +36,133 @@ from _common import machine
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = Path(__file__).resolve().parent / "results"
-IMPORTS = ("import optgait.cli, optgait.pipeline, optgait.nlp.solve, optgait.wholebody.verify, "
-           "optgait.wholebody.models, optgait.plot")
-PATHS = {"default (auto)": [], "ipopt": ["--set", "solver.name=ipopt"]}
+IMPORTS = ("import optgait.cli, optgait.pipeline, optgait.correct, optgait.nlp.solve, "
+           "optgait.wholebody.verify, optgait.wholebody.models")
+"""What the command imports before it solves (the figure modules come later, if at all)."""
+BASELINE = "1e721b2"
+"""The last commit before the command was made fast (figures drawn after the solve, in the
+command's own process)."""
+STAGES = ("startup_s", "build_s", "solve_s", "verify_s", "resolve_s", "write_s")
 
 
-def startup_s() -> float:
+def startup_s(tree: Path) -> float:
     """Wall time of a fresh interpreter importing what the command imports [s]."""
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", IMPORTS], check=True, cwd=ROOT)
+    subprocess.run([sys.executable, "-c", IMPORTS], check=True, cwd=tree, env=_env(tree))
     return time.perf_counter() - start
 
 
-def one_run(problem: Path, extra: list[str], out: Path) -> dict[str, Any]:
+def _env(tree: Path) -> dict[str, str]:
+    """The environment that makes ``tree``'s optgait the one imported."""
+    return {**os.environ, "PYTHONPATH": str(tree)}
+
+
+def one_run(tree: Path, problem: Path, extra: list[str], out: Path) -> dict[str, Any]:
     """One ``optgait solve`` in a fresh interpreter: wall time and the report's timing."""
     cmd = [sys.executable, "-m", "optgait.cli", "solve", str(problem), "--out", str(out),
            "--force", "--quiet", *extra]
     start = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False)
+    proc = subprocess.run(cmd, cwd=tree, env=_env(tree), capture_output=True, text=True,
+                          check=False)
     wall = time.perf_counter() - start
     if proc.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr.strip()}")
     report = json.loads((out / "report.json").read_text())
     timing = report["timing"]
+    loop = report.get("correction", {}).get("iterations", [])
+    verify = (sum(it["verify_s"] for it in loop) if loop else timing.get("verify_s", 0.0))
     return {"wall_s": wall, "exit_code": proc.returncode, "status": report["status"],
             "verified": report["verified"], "backend": report["solver"]["name"],
             "fallback": report["solver"].get("fallback"),
-            "iterations": report["solver"]["iterations"], "build_s": timing["build_s"],
-            "solve_s": timing["solve_s"], "verify_s": timing.get("verify_s", 0.0),
+            "iterations": report["solver"]["iterations"],
+            "resolves": report.get("correction", {}).get("resolves", 0),
+            "objective": report["objective"], "build_s": timing["build_s"],
+            "solve_s": loop[0]["solve_s"] if loop else timing["solve_s"], "verify_s": verify,
+            "resolve_s": sum(it["solve_s"] for it in loop[1:]),
             "write_s": timing.get("write_s", 0.0)}
+
+
+def export(revision: str, into: Path) -> Path | None:
+    """The tree of ``revision`` (``git archive``) under ``into``; None without git history."""
+    tree = into / f"optgait-{revision}"
+    tree.mkdir()
+    try:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision],
+                                 check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return tree
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", default=str(ROOT / "problems" / "seed002_biped14_walk.toml"))
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--smoke", action="store_true", help="50 ms grid, one run per path")
+    parser.add_argument("--smoke", action="store_true",
+                        help="50 ms grid, one run per path, no baseline")
+    parser.add_argument("--baseline", default=BASELINE,
+                        help="git revision whose default command is timed too ('' for none)")
     parser.add_argument("--out", default=str(RESULTS / "end_to_end.json"))
     args = parser.parse_args()
     extra = ["--set", "discretisation.dt=0.05"] if args.smoke else []
     repeats = 1 if args.smoke else args.repeats
-    problem = Path(args.problem)
-    runs: dict[str, list[dict[str, Any]]] = {name: [] for name in PATHS}
-    starts: list[float] = []
+    problem = Path(args.problem).resolve()
+    revision = "" if args.smoke else args.baseline
+    load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
+        paths: dict[str, tuple[Path, list[str]]] = {
+            "default (auto)": (ROOT, []), "ipopt": (ROOT, ["--set", "solver.name=ipopt"])}
+        baseline = export(revision, Path(tmp)) if revision else None
+        if baseline is not None:
+            paths[f"default at {revision}"] = (baseline, [])
+        runs: dict[str, list[dict[str, Any]]] = {name: [] for name in paths}
+        starts: dict[Path, list[float]] = {tree: [] for tree, _ in paths.values()}
         # One unrecorded run per path first: compiled node functions and .pyc files exist
         # after it, as they do for a user from the second solve on.
-        for flags in PATHS.values():
-            one_run(problem, [*extra, *flags], Path(tmp) / "warm")
+        for tree, flags in paths.values():
+            one_run(tree, problem, [*extra, *flags], Path(tmp) / "warm")
         for i in range(repeats):
-            starts.append(startup_s())
-            for name, flags in PATHS.items():
-                runs[name].append(one_run(problem, [*extra, *flags], Path(tmp) / f"r{i}"))
+            for tree in starts:
+                starts[tree].append(startup_s(tree))
+            for name, (tree, flags) in paths.items():
+                runs[name].append(one_run(tree, problem, [*extra, *flags],
+                                          Path(tmp) / f"r{i}"))
+    load_after = os.getloadavg()
     rows = []
-    start_median = statistics.median(starts)
     for name, items in runs.items():
         med = {key: statistics.median(r[key] for r in items)
-               for key in ("wall_s", "build_s", "solve_s", "verify_s", "write_s")}
-        med["startup_s"] = start_median
-        med["other_s"] = med["wall_s"] - sum(med[k] for k in ("startup_s", "build_s", "solve_s",
-                                                                "verify_s", "write_s"))
+               for key in ("wall_s", *STAGES[1:])}
+        med["startup_s"] = statistics.median(starts[paths[name][0]])
+        med["other_s"] = med["wall_s"] - sum(med[k] for k in STAGES)
         rows.append({"path": name, "runs": items, "median": med,
                      "backend": items[-1]["backend"], "status": items[-1]["status"],
-                     "verified": items[-1]["verified"]})
-    base = next(r for r in rows if r["path"] == "ipopt")["median"]["wall_s"]
+                     "verified": items[-1]["verified"], "resolves": items[-1]["resolves"],
+                     "objective": items[-1]["objective"]})
+    walls = {r["path"]: r["median"]["wall_s"] for r in rows}
     print(f"optgait solve {problem.name}{' (smoke: 50 ms)' if args.smoke else ''}, "
-          f"median of {repeats}")
-    print(f"{'path':16s} {'wall':>7s} {'start':>6s} {'build':>6s} {'solve':>6s} {'verify':>6s} "
-          f"{'write':>6s} {'other':>6s} {'x ipopt':>7s}  backend")
+          f"median of {repeats} [s]")
+    print(f"{'path':20s} {'wall':>6s} {'start':>6s} {'build':>6s} {'solve':>6s} {'verify':>6s} "
+          f"{'resolve':>7s} {'write':>6s} {'other':>6s} {'x ipopt':>7s}"
+          + (" x baseline" if baseline else "") + "  backend")
     for r in rows:
         m = r["median"]
-        print(f"{r['path']:16s} {m['wall_s']:7.2f} {m['startup_s']:6.2f} {m['build_s']:6.2f} "
-              f"{m['solve_s']:6.2f} {m['verify_s']:6.2f} {m['write_s']:6.2f} {m['other_s']:6.2f} "
-              f"{m['wall_s'] / base:7.3f}  {r['backend']} ({r['status']}, verified "
-              f"{r['verified']})")
+        versus = (f" {m['wall_s'] / walls[f'default at {revision}']:10.3f}" if baseline
+                  else "")
+        print(f"{r['path']:20s} {m['wall_s']:6.2f} {m['startup_s']:6.2f} {m['build_s']:6.2f} "
+              f"{m['solve_s']:6.2f} {m['verify_s']:6.2f} {m['resolve_s']:7.2f} "
+              f"{m['write_s']:6.2f} {m['other_s']:6.2f} {m['wall_s'] / walls['ipopt']:7.3f}"
+              f"{versus}  {r['backend']} ({r['status']}, verified {r['verified']}, "
+              f"{r['resolves']} re-solves)")
+    print(f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after "
+          f"({os.cpu_count()} CPUs; the machine may be shared)")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"machine": machine(), "problem": problem.name,
-                               "smoke": args.smoke, "repeats": repeats, "rows": rows},
+                               "smoke": args.smoke, "repeats": repeats,
+                               "baseline": revision if baseline else None,
+                               "load_average_before": load_before,
+                               "load_average_after": load_after, "rows": rows},
                               indent=2) + "\n")
 
 

@@ -8,11 +8,13 @@ by the server and one forked copy of it in parallel, each taking the next figure
 none is left, while the main process writes the arrays. The main process never imports
 matplotlib.
 
-The server is started with ``spawn`` (a fresh interpreter: the caller may hold threads,
-which make a ``fork`` of it unsafe); its copy is forked from the server, which has no
-threads, and so inherits its imports and caches. Both ignore Ctrl-C, which is the caller's
-to handle. A server that died is replaced by drawing in the calling process; an error
-inside a figure is raised in the caller, as if it had drawn the figure itself.
+The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
+it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
+again); its copy is forked from the server, which has no threads, and so inherits its
+imports and caches. Jobs and outcomes travel pickled through two pipes. Both processes
+ignore Ctrl-C, which is the caller's to handle. A server that died is replaced by drawing
+in the calling process; an error inside a figure is raised in the caller, as if it had
+drawn the figure itself.
 """
 
 from __future__ import annotations
@@ -20,10 +22,11 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import subprocess
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
-from multiprocessing.process import BaseProcess
 from multiprocessing.sharedctypes import Synchronized
 from pathlib import Path
 from types import TracebackType
@@ -103,26 +106,37 @@ class FigureWorkers:
     """
 
     def __init__(self, drawers: int = DRAWERS) -> None:
-        ctx = multiprocessing.get_context("spawn")
-        self._conn, child = ctx.Pipe()
-        self._process: BaseProcess | None = ctx.Process(
-            target=_serve, args=(child, max(1, min(drawers, os.cpu_count() or 1))),
-            name="optgait-figures")
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited through exec
+        self._reader, server_writes = _pipe()
+        server_reads, self._writer = _pipe()
+        drawers = max(1, min(drawers, os.cpu_count() or 1))
+        code = (f"import sys; sys.path[:0] = {[p for p in sys.path if p]!r}; "
+                f"from optgait.figure_workers import serve; serve({server_reads.fileno()}, "
+                f"{server_writes.fileno()}, {drawers})")
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # kept through exec
         try:
-            self._process.start()
+            self._process: subprocess.Popen[bytes] | None = subprocess.Popen(
+                [sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                pass_fds=(server_reads.fileno(), server_writes.fileno()))
         finally:
             signal.signal(signal.SIGINT, previous)
-        child.close()  # the server's end: its death then ends our reads
+            server_reads.close()  # the server's ends: its death then ends our reads
+            server_writes.close()
         self._pending: Batch | None = None
+
+    @property
+    def pid(self) -> int | None:
+        """The server's process id (``None`` once it is stopped)."""
+        return None if self._process is None else self._process.pid
 
     def submit(self, jobs: Sequence[FigureJob], solution: Solution | None,
                wholebody: Mapping[str, np.ndarray] | None) -> None:
         """Hand ``jobs`` to the server (or keep them for :meth:`results` if it is gone)."""
         self._pending = (list(jobs), solution, wholebody)
+        if self._process is None:
+            return
         try:
-            self._conn.send(self._pending)
-        except (OSError, ValueError):  # the server died (or was closed): drawn here instead
+            self._writer.send(self._pending)
+        except OSError:  # the server died: the figures are drawn here instead
             self._stop()
 
     def results(self) -> list[Path]:
@@ -136,7 +150,7 @@ class FigureWorkers:
         outcomes: list[Outcome] | None = None
         if self._process is not None:
             try:
-                outcomes = self._conn.recv()
+                outcomes = self._reader.recv()
             except (EOFError, OSError):  # the server died while drawing: draw them here
                 self._stop()
         if outcomes is None:
@@ -147,19 +161,20 @@ class FigureWorkers:
         return [Path(value) for _, value in outcomes]
 
     def close(self) -> None:
-        """Stop the server (it exits when its connection closes)."""
-        self._conn.close()
+        """Stop the server: it exits when its connection closes."""
+        self._writer.close()
+        self._reader.close()
         if self._process is not None:
-            self._process.join(timeout=5.0)
-            if self._process.is_alive():
-                self._process.terminate()
-                self._process.join()
+            try:
+                self._process.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self._stop()
             self._process = None
 
     def _stop(self) -> None:
         if self._process is not None:
-            self._process.terminate()
-            self._process.join()
+            self._process.kill()
+            self._process.wait()
             self._process = None
 
     def __enter__(self) -> FigureWorkers:
@@ -172,31 +187,43 @@ class FigureWorkers:
         self.close()
 
 
-def _serve(conn: Connection, drawers: int) -> None:
-    """The server: import, warm up, then draw each batch received until the pipe closes."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _pipe() -> tuple[Connection, Connection]:
+    """A one-way pipe: (the end that reads, the end that writes)."""
+    read, write = os.pipe()
+    return Connection(read, writable=False), Connection(write, readable=False)
+
+
+def serve(receive: int, send: int, drawers: int) -> None:
+    """The server of :class:`FigureWorkers`: import and warm up, then draw on request.
+
+    Each batch is read from the file descriptor ``receive`` and its outcomes written to
+    ``send``, until the caller closes its end.
+    """
     from optgait.plot.canvas import warm_up
+
+    conn_in = Connection(receive, writable=False)
+    conn_out = Connection(send, readable=False)
 
     warm_up()
     fork = multiprocessing.get_context("fork")
     while True:
         try:
-            jobs, solution, wholebody = conn.recv()
+            jobs, solution, wholebody = conn_in.recv()
         except (EOFError, OSError):
             return
         counter: Synchronized[int] = fork.Value("i", 0)
         helpers = []
         for _ in range(min(drawers, len(jobs)) - 1):
-            receive, send = fork.Pipe(duplex=False)
+            inbox, outbox = fork.Pipe(duplex=False)
             helper = fork.Process(target=_helper, args=(jobs, solution, wholebody, counter,
-                                                        send))
+                                                        outbox))
             helper.start()
-            send.close()
-            helpers.append((helper, receive))
+            outbox.close()
+            helpers.append((helper, inbox))
         outcomes = _take_jobs(jobs, solution, wholebody, counter)
-        for helper, receive in helpers:
+        for helper, inbox in helpers:
             try:
-                outcomes.update(receive.recv())
+                outcomes.update(inbox.recv())
             except EOFError:  # the copy died: whatever it took is drawn again here
                 pass
             helper.join()
@@ -204,7 +231,7 @@ def _serve(conn: Connection, drawers: int) -> None:
         for i in missing:
             outcomes[i] = _outcome(jobs[i], solution, wholebody)
         try:
-            conn.send([outcomes[i] for i in range(len(jobs))])
+            conn_out.send([outcomes[i] for i in range(len(jobs))])
         except (OSError, ValueError):
             return
 

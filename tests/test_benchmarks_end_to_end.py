@@ -16,7 +16,11 @@ def test_end_to_end_benchmark_smoke(tmp_path: Path) -> None:
     for row in rows.values():
         assert row["status"] == "solved" and row["verified"] is True
         m = row["median"]
-        stages = m["startup_s"] + m["build_s"] + m["solve_s"] + m["verify_s"] + m["write_s"]
+        stages = (m["startup_s"] + m["build_s"] + m["solve_s"] + m["verify_s"]
+                  + m["resolve_s"] + m["write_s"])
         assert 0.0 < stages and m["write_s"] > 0.0 and m["verify_s"] > 0.0
         assert m["other_s"] == m["wall_s"] - stages
+        # the correction loop's iterations: one verification each, one re-solve after each
+        (run,) = row["runs"]
+        assert run["resolves"] >= 1 and run["resolve_s"] > 0.0
     assert "x ipopt" in stdout

@@ -1,0 +1,117 @@
+"""Figures drawn by the server process of ``optgait.figure_workers`` (real processes).
+
+The oracle is the same figure drawn in this process: Agg rasterises deterministically, so
+the PNG files must be equal byte for byte.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, coarse_problem
+
+from optgait.figure_workers import (
+    GAIT_FIGURES,
+    WHOLEBODY_FIGURES,
+    FigureJob,
+    FigureWorkers,
+    draw,
+    figure_jobs,
+)
+from optgait.pipeline import Outcome, run
+from optgait.plot.gait import FIGURES
+from optgait.plot.wholebody import FIGURES as WHOLEBODY
+
+
+@pytest.fixture(scope="module")
+def verified() -> Outcome:
+    """The seed 002 walk on the coarse grid, verified (every figure has its data)."""
+    outcome = run(coarse_problem("seed002_biped14_walk"), verify=True)
+    assert outcome.verification is not None
+    return outcome
+
+
+def _reference(outcome: Outcome, jobs: list[FigureJob], into: Path) -> list[bytes]:
+    """Each job's PNG drawn in this process, into ``into`` instead of the job's folder."""
+    assert outcome.verification is not None
+    data = outcome.verification.arrays()
+    return [draw(FigureJob(job.family, job.name, into / job.path.name), outcome.solution,
+                 data).read_bytes() for job in jobs]
+
+
+def test_job_names_are_the_figure_tables() -> None:
+    assert GAIT_FIGURES == tuple(FIGURES)
+    assert WHOLEBODY_FIGURES == tuple(WHOLEBODY)
+
+
+def test_workers_draw_the_same_files(verified: Outcome, tmp_path: Path) -> None:
+    assert verified.verification is not None
+    data = verified.verification.arrays()
+    jobs = figure_jobs(verified.solution, data, tmp_path / "figures")
+    assert len(jobs) == len(FIGURES) + len(WHOLEBODY)
+    with FigureWorkers() as workers:
+        workers.submit(jobs, verified.solution, data)
+        paths = workers.results()
+    assert paths == [job.path for job in jobs]
+    reference = _reference(verified, jobs, tmp_path / "here")
+    assert [path.read_bytes() for path in paths] == reference
+    assert all(path.parent == tmp_path / "figures" / ("wholebody" if job.family ==
+                                                      "wholebody" else "")
+               for path, job in zip(paths, jobs, strict=True))
+
+
+def test_a_dead_server_leaves_the_figures_to_the_caller(verified: Outcome,
+                                                        tmp_path: Path) -> None:
+    jobs = figure_jobs(verified.solution, None, tmp_path)  # the gait figures only
+    with FigureWorkers() as workers:
+        assert workers.pid is not None
+        os.kill(workers.pid, signal.SIGKILL)
+        time.sleep(0.2)  # the kill is asynchronous
+        workers.submit(jobs, verified.solution, None)
+        paths = workers.results()
+        assert workers.pid is None
+    assert [p.read_bytes() for p in paths] == _reference(verified, jobs, tmp_path / "here")
+
+
+def test_the_server_ignores_ctrl_c(verified: Outcome, tmp_path: Path) -> None:
+    jobs = figure_jobs(verified.solution, None, tmp_path)[:1]
+    with FigureWorkers() as workers:
+        pid = workers.pid
+        assert pid is not None
+        os.kill(pid, signal.SIGINT)  # as a terminal's Ctrl-C reaches the process group
+        workers.submit(jobs, verified.solution, None)
+        assert workers.results() == [jobs[0].path]
+        assert workers.pid == pid  # drawn by the server, which is still there
+    assert jobs[0].path.read_bytes() == _reference(verified, jobs, tmp_path / "here")[0]
+
+
+def test_an_error_in_a_figure_reaches_the_caller(verified: Outcome, tmp_path: Path) -> None:
+    jobs = [FigureJob("gait", "no_such_figure", tmp_path / "x.png")]
+    with FigureWorkers() as workers:
+        workers.submit(jobs, verified.solution, None)
+        with pytest.raises(KeyError, match="no_such_figure"):
+            workers.results()
+        assert workers.pid is not None  # the server survives a failed figure
+
+
+def test_solve_draws_figures_without_matplotlib_in_its_process(tmp_path: Path) -> None:
+    code = ("import sys; from optgait.cli import main; "
+            f"code = main(['solve', {str(ROOT / 'problems' / 'seed001_human_like.toml')!r}, "
+            "'--set', 'discretisation.dt=0.05', '--out', 'out', '--quiet']); "
+            "print(code, 'matplotlib' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120, check=False,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.stdout.split() == ["0", "False"], proc.stderr
+    drawn = sorted(p.relative_to(tmp_path / "out").as_posix()
+                   for p in (tmp_path / "out" / "figures").rglob("*.png"))
+    assert drawn == sorted([f"figures/{n}.png" for n in FIGURES]
+                           + [f"figures/wholebody/{n}.png" for n in WHOLEBODY])
+    assert not np.any([p.name.startswith(".") for p in tmp_path.iterdir()])
