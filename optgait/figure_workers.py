@@ -1,9 +1,9 @@
 """Figures drawn by other processes, made ready while the main process solves.
 
-Importing matplotlib and optgait's figure modules, and the first drawing of a figure in a
-process (fonts, mathtext, the PNG encoder), cost about as much as drawing all the figures
-of a run once more. :class:`FigureWorkers` starts a server process before the solve that
-does both while the main process builds, solves and verifies; the figures are then drawn
+Importing matplotlib and optgait's figure modules takes a third of a second or more, and
+the first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder.
+:class:`FigureWorkers` starts a server process before the solve that does both while the
+main process builds, solves and verifies; the figures are then drawn
 by the server and one forked copy of it in parallel, each taking the next figure until
 none is left, while the main process writes the arrays. The main process never imports
 matplotlib.
@@ -209,8 +209,10 @@ def serve(receive: int, send: int, drawers: int) -> None:
     while True:
         try:
             jobs, solution, wholebody = conn_in.recv()
-        except (EOFError, OSError):
-            return
+        except (EOFError, OSError):  # the caller is done: exit without the slow clean-up
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
         counter: Synchronized[int] = fork.Value("i", 0)
         helpers = []
         for _ in range(min(drawers, len(jobs)) - 1):
@@ -233,7 +235,7 @@ def serve(receive: int, send: int, drawers: int) -> None:
         try:
             conn_out.send([outcomes[i] for i in range(len(jobs))])
         except (OSError, ValueError):
-            return
+            os._exit(0)
 
 
 def _helper(jobs: list[FigureJob], solution: Solution | None,
