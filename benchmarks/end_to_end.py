@@ -53,8 +53,13 @@ def startup_s(tree: Path) -> float:
 
 
 def _env(tree: Path) -> dict[str, str]:
-    """The environment that makes ``tree``'s optgait the one imported."""
-    return {**os.environ, "PYTHONPATH": str(tree)}
+    """The environment that makes ``tree``'s optgait the one imported.
+
+    Without ``PYTHONDONTWRITEBYTECODE`` (some sandboxes set it), so that the first run
+    writes the ``.pyc`` files that an installed optgait has and later runs read them.
+    """
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, "PYTHONPATH": str(tree)}
 
 
 def one_run(tree: Path, problem: Path, extra: list[str], out: Path) -> dict[str, Any]:
