@@ -24,6 +24,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
@@ -112,13 +113,18 @@ class FigureWorkers:
         code = (f"import sys; sys.path[:0] = {[p for p in sys.path if p]!r}; "
                 f"from optgait.figure_workers import serve; serve({server_reads.fileno()}, "
                 f"{server_writes.fileno()}, {drawers})")
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # kept through exec
+        main = threading.current_thread() is threading.main_thread()  # signals: main only
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None  # exec keeps
+        self._process: subprocess.Popen[bytes] | None = None
         try:
-            self._process: subprocess.Popen[bytes] | None = subprocess.Popen(
+            self._process = subprocess.Popen(
                 [sys.executable, "-c", code], stdin=subprocess.DEVNULL,
                 pass_fds=(server_reads.fileno(), server_writes.fileno()))
+        except (OSError, ValueError):  # no server here (no pass_fds): drawn by the caller
+            pass
         finally:
-            signal.signal(signal.SIGINT, previous)
+            if main:
+                signal.signal(signal.SIGINT, previous)
             server_reads.close()  # the server's ends: its death then ends our reads
             server_writes.close()
         self._pending: Batch | None = None
