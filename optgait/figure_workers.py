@@ -19,6 +19,7 @@ drawn the figure itself.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import signal
@@ -219,6 +220,7 @@ def serve(receive: int, send: int, drawers: int) -> None:
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(0)
+        gc.disable()  # figures make many cyclic objects: collected once, after the batch
         counter: Synchronized[int] = fork.Value("i", 0)
         helpers = []
         for _ in range(min(drawers, len(jobs)) - 1):
@@ -242,6 +244,8 @@ def serve(receive: int, send: int, drawers: int) -> None:
             conn_out.send([outcomes[i] for i in range(len(jobs))])
         except (OSError, ValueError):
             os._exit(0)
+        gc.enable()
+        gc.collect()
 
 
 def _helper(jobs: list[FigureJob], solution: Solution | None,
