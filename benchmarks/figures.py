@@ -11,8 +11,11 @@ data, each figure drawn by the two in turn), so both are measured under the same
     python benchmarks/figures.py --smoke        # one coarse problem, one round (the tests)
 
 Each problem's figures are also drawn from its saved files by a fresh interpreter, as
-``optgait solve`` draws them once after its solve: the import of the figure modules and the
-first drawing of each figure (fonts, mathtext) are then included.
+``optgait solve`` drew them once after its solve until the figure server: the import of the
+figure modules and the first drawing of each figure (fonts, mathtext) are then included.
+Beside it, the figure server that ``optgait solve`` now starts before its solve
+(:mod:`optgait.figure_workers`), warmed up: the wall time from handing it the figures to
+having them, which is what the command waits for after its solve.
 
 Wall and CPU times are medians over the rounds; the machine may be shared, so the load
 average is recorded before and after.
@@ -38,6 +41,7 @@ import numpy as np
 from _common import machine
 
 import optgait
+from optgait.figure_workers import DRAWERS, FigureWorkers, figure_jobs
 from optgait.pipeline import run
 from optgait.plot import gait as gait_plot
 from optgait.plot import wholebody as wholebody_plot
@@ -153,6 +157,17 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
                     calls[figure](out)
                     wall[path][figure].append(time.perf_counter() - start)
                     cpu[path][figure].append(time.process_time() - start_cpu)
+        # The figure server of optgait solve, warmed up as it is by the end of a solve:
+        # the wall time from handing it the figures to having them all.
+        workers_s = []
+        with FigureWorkers() as workers:
+            workers.wait_ready()
+            for _ in range(rounds):
+                jobs = figure_jobs(sol, data, out / "workers")
+                start = time.perf_counter()
+                workers.submit(jobs, sol, data)
+                workers.results()
+                workers_s.append(time.perf_counter() - start)
         # Fresh interpreters on the saved files: what one command pays, imports included.
         outcome.solution.save(out / "solution.npz")
         outcome.verification.save(out)
@@ -162,7 +177,8 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
             for path in cold_paths:  # the paths take turns here too
                 cold_runs[path].append(cold(out, revision if path == "old" else ""))
     row: dict[str, Any] = {"problem": name, "samples": len(sol.t), "rounds": rounds,
-                           "status": outcome.status}
+                           "status": outcome.status,
+                           "workers_s": statistics.median(workers_s)}
     for path, found in cold_runs.items():
         row[f"{path}_cold"] = {key: statistics.median(r[key] for r in found)
                                for key in found[0]}
@@ -206,6 +222,8 @@ def main() -> None:
                 c = row[f"{path}_cold"]
                 print(f"  fresh interpreter, {path}: import {c['import_s']:.3f} s + draw "
                       f"{c['draw_s']:.3f} s = {c['total_s']:.3f} s")
+        print(f"  figure server of optgait solve (warm, {DRAWERS} drawers): "
+              f"{row['workers_s']:.3f} s")
     print(f"optgait imported from {Path(optgait.__file__).parent}")
     print(f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after "
           f"({os.cpu_count()} CPUs; the machine may be shared)")

@@ -94,6 +94,8 @@ def draw(job: FigureJob, solution: Solution | None,
     return save(WHOLEBODY[job.name](wholebody), job.path)
 
 
+READY = "ready"
+"""The server's first message: imported and warmed up."""
 Batch = tuple[list[FigureJob], Solution | None, Mapping[str, np.ndarray] | None]
 """What the server draws: the jobs and the data they read."""
 Outcome = tuple[Literal["ok", "error"], Any]
@@ -129,6 +131,16 @@ class FigureWorkers:
             server_reads.close()  # the server's ends: its death then ends our reads
             server_writes.close()
         self._pending: Batch | None = None
+        self._ready = False
+
+    def wait_ready(self) -> bool:
+        """Wait until the server has imported and warmed up; ``False`` if it is gone."""
+        if not self._ready and self._process is not None:
+            try:
+                self._ready = self._reader.recv() == READY
+            except (EOFError, OSError):
+                self._stop()
+        return self._ready
 
     @property
     def pid(self) -> int | None:
@@ -155,7 +167,7 @@ class FigureWorkers:
         jobs, solution, wholebody = self._pending
         self._pending = None
         outcomes: list[Outcome] | None = None
-        if self._process is not None:
+        if self.wait_ready():
             try:
                 outcomes = self._reader.recv()
             except (EOFError, OSError):  # the server died while drawing: draw them here
@@ -212,6 +224,7 @@ def serve(receive: int, send: int, drawers: int) -> None:
     conn_out = Connection(send, readable=False)
 
     warm_up()
+    conn_out.send(READY)
     fork = multiprocessing.get_context("fork")
     while True:
         try:

@@ -23,4 +23,6 @@ def test_figures_benchmark_smoke(tmp_path: Path) -> None:
     cold = row["new_cold"]  # a fresh interpreter: import, then every figure once
     assert cold["import_s"] > 0.0 and cold["draw_s"] > 0.0
     assert abs(cold["total_s"] - cold["import_s"] - cold["draw_s"]) < 1e-9
+    assert row["workers_s"] > 0.0  # the figure server of optgait solve, warmed up
     assert "figures new" in stdout and "fresh interpreter, new: import" in stdout
+    assert "figure server of optgait solve" in stdout

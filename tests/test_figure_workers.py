@@ -57,8 +57,10 @@ def test_workers_draw_the_same_files(verified: Outcome, tmp_path: Path) -> None:
     jobs = figure_jobs(verified.solution, data, tmp_path / "figures")
     assert len(jobs) == len(FIGURES) + len(WHOLEBODY)
     with FigureWorkers() as workers:
+        assert workers.wait_ready()  # imported and warmed up, as by the end of a solve
         workers.submit(jobs, verified.solution, data)
         paths = workers.results()
+        assert workers.pid is not None  # drawn by the server, not here
     assert paths == [job.path for job in jobs]
     reference = _reference(verified, jobs, tmp_path / "here")
     assert [path.read_bytes() for path in paths] == reference
@@ -76,7 +78,7 @@ def test_a_dead_server_leaves_the_figures_to_the_caller(verified: Outcome,
         time.sleep(0.2)  # the kill is asynchronous
         workers.submit(jobs, verified.solution, None)
         paths = workers.results()
-        assert workers.pid is None
+        assert workers.pid is None and not workers.wait_ready()
     assert [p.read_bytes() for p in paths] == _reference(verified, jobs, tmp_path / "here")
 
 
