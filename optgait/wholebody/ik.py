@@ -212,6 +212,7 @@ class IkResult:
                        "rad" if j in _ROTATION_TASKS else "m", self.joints_at_limits(k))
 
 
+_POSITION = pin.KinematicLevel.POSITION
 _FLAT = np.eye(3)
 """The flat-foot orientation target (compared by identity to skip a product)."""
 
@@ -260,6 +261,7 @@ class _Kinematics:
             if not model.existFrame(name):
                 raise ValueError(f"model {wb.name}: no frame named {name!r}")
             self.frames.append(model.getFrameId(name))
+        self.left, self.right, self.trunk = self.frames[:3]
         solved = leg_joints(wb)
         for name in wb.balance_joints:
             if not model.existJointName(name):
@@ -330,23 +332,19 @@ class _Kinematics:
         ``concatenate`` of the current values keeps the per-call overhead low.
         """
         model, data = self.model, self.data
-        fl, fr, ft = self.frames[:3]
+        place, log3 = pin.updateFramePlacement, pin.log3  # looked up once per call
         pin.forwardKinematics(model, data, q)  # joints, the CoM and only the task frames
-        pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
-        ml = pin.updateFramePlacement(model, data, fl)
-        mr = pin.updateFramePlacement(model, data, fr)
+        c = pin.centerOfMass(model, data, _POSITION, False)
+        ml = place(model, data, self.left)
+        mr = place(model, data, self.right)
         rl, rr = ml.rotation, mr.rotation
         # current values; the orientation rows are -log3(R_target R^T) = log3(R R_target^T)
-        parts = [data.com[0], ml.translation,
-                 pin.log3(rl if rot_left is _FLAT else rl @ rot_left.T), mr.translation,
-                 pin.log3(rr if rot_right is _FLAT else rr @ rot_right.T),
-                 pin.log3(pin.updateFramePlacement(model, data, ft).rotation)]
+        parts = [c[:2], ml.translation, log3(rl if rot_left is _FLAT else rl @ rot_left.T),
+                 mr.translation, log3(rr if rot_right is _FLAT else rr @ rot_right.T),
+                 log3(place(model, data, self.trunk).rotation)]
         if self.balance:
-            parts.append(0.5 * (pin.updateFramePlacement(model, data, self.frames[3]).translation
-                                + pin.updateFramePlacement(model, data, self.frames[4])
-                                .translation))
-        c = parts[0]
-        parts[0] = c[:2]
+            parts.append(0.5 * (place(model, data, self.frames[3]).translation
+                                + place(model, data, self.frames[4]).translation))
         parts.append(c[2:])
         return goal - np.concatenate(parts)
 
@@ -543,7 +541,10 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
             biggest = float(np.abs(dq).max())
             if biggest > max_step:
                 dq *= max_step / biggest
-            dq_full[kin.cols] = dq
+            if kin.all_cols:
+                dq_full = dq
+            else:
+                dq_full[kin.cols] = dq
             q_new = pin.integrate(model, q, dq_full)
             if limited:  # round-off past a limit the active set stopped at
                 q_new[lim_q] = np.minimum(np.maximum(q_new[lim_q], lower), upper)
