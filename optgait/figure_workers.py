@@ -22,6 +22,7 @@ from __future__ import annotations
 import gc
 import multiprocessing
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -287,4 +288,8 @@ def _outcome(job: FigureJob, solution: Solution | None,
     try:
         return ("ok", draw(job, solution, wholebody))
     except Exception as exc:  # raised again in the caller, which would have drawn it
+        try:
+            pickle.dumps(exc)
+        except Exception:  # an exception that cannot travel: its type and message do
+            return ("error", RuntimeError(f"{job.name}: {type(exc).__name__}: {exc}"))
         return ("error", exc)
