@@ -43,6 +43,13 @@ DRAWERS = 2
 """Processes drawing at once (the server and its copy), at most the machine's CPUs."""
 
 
+GAIT_FIGURES = ("footprints", "time_series", "stability_circle")
+"""The keys of :data:`optgait.plot.gait.FIGURES`, in its order."""
+WHOLEBODY_FIGURES = ("wholebody_torques", "wholebody_sole_forces", "wholebody_stick",
+                     "wholebody_zmp")
+"""The keys of :data:`optgait.plot.wholebody.FIGURES`, in its order."""
+
+
 @dataclass(frozen=True)
 class FigureJob:
     """One figure to draw: which module's figure, from what data, into which file."""
@@ -71,13 +78,6 @@ def figure_jobs(solution: Solution | None, wholebody: Mapping[str, np.ndarray] |
         jobs += [FigureJob("wholebody", name, figures_dir / "wholebody" / f"{name}.png")
                  for name in WHOLEBODY_FIGURES]
     return jobs
-
-
-GAIT_FIGURES = ("footprints", "time_series", "stability_circle")
-"""The keys of :data:`optgait.plot.gait.FIGURES`, in its order."""
-WHOLEBODY_FIGURES = ("wholebody_torques", "wholebody_sole_forces", "wholebody_stick",
-                     "wholebody_zmp")
-"""The keys of :data:`optgait.plot.wholebody.FIGURES`, in its order."""
 
 
 def draw(job: FigureJob, solution: Solution | None,
