@@ -3,16 +3,17 @@
 Importing matplotlib and optgait's figure modules takes a third of a second or more, and
 the first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder.
 :class:`FigureWorkers` starts a server process before the solve that does both while the
-main process builds, solves and verifies; the figures are then drawn
-by the server and one forked copy of it in parallel, each taking the next figure until
-none is left, while the main process writes the arrays. The main process never imports
-matplotlib.
+main process builds, solves and verifies; the figures are then drawn by two forked copies
+of the server in parallel, each taking the next figure until none is left, while the main
+process writes the arrays. The main process never imports matplotlib.
 
 The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
 it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
-again); its copy is forked from the server, which has no threads, and so inherits its
-imports and caches. Jobs and outcomes travel pickled through two pipes. Both processes
-ignore Ctrl-C, which is the caller's to handle. A server that died is replaced by drawing
+again); its copies are forked from the server, which has no threads, and so inherit its
+imports and caches, draw with the cyclic garbage collector off (figures make many cyclic
+objects; it cost about 15 % of the drawing) and exit, leaving the server as it was. Jobs
+and outcomes travel pickled through two pipes. The server and its copies ignore Ctrl-C,
+which is the caller's to handle. A server that died is replaced by drawing
 in the calling process; an error inside a figure is raised in the caller, as if it had
 drawn the figure itself.
 """
@@ -40,7 +41,7 @@ import numpy as np
 from optgait.solution import Solution
 
 DRAWERS = 2
-"""Processes drawing at once (the server and its copy), at most the machine's CPUs."""
+"""Processes drawing at once (forked copies of the server), at most the machine's CPUs."""
 
 
 GAIT_FIGURES = ("footprints", "time_series", "stability_circle")
@@ -216,14 +217,14 @@ def _pipe() -> tuple[Connection, Connection]:
 def serve(receive: int, send: int, drawers: int) -> None:
     """The server of :class:`FigureWorkers`: import and warm up, then draw on request.
 
-    Each batch is read from the file descriptor ``receive`` and its outcomes written to
-    ``send``, until the caller closes its end.
+    Each batch is read from the file descriptor ``receive``, drawn by ``drawers`` forked
+    copies of the server (which inherit its imports and caches and leave its memory as
+    it was) and its outcomes written to ``send``, until the caller closes its end.
     """
     from optgait.plot.canvas import warm_up
 
     conn_in = Connection(receive, writable=False)
     conn_out = Connection(send, readable=False)
-
     warm_up()
     conn_out.send(READY)
     fork = multiprocessing.get_context("fork")
@@ -234,37 +235,37 @@ def serve(receive: int, send: int, drawers: int) -> None:
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(0)
-        gc.disable()  # figures make many cyclic objects: collected once, after the batch
         counter: Synchronized[int] = fork.Value("i", 0)
-        helpers = []
-        for _ in range(min(drawers, len(jobs)) - 1):
+        copies = []
+        for _ in range(min(drawers, len(jobs))):
             inbox, outbox = fork.Pipe(duplex=False)
-            helper = fork.Process(target=_helper, args=(jobs, solution, wholebody, counter,
-                                                        outbox))
-            helper.start()
+            copy = fork.Process(target=_draw_copy, args=(jobs, solution, wholebody, counter,
+                                                         outbox))
+            copy.start()
             outbox.close()
-            helpers.append((helper, inbox))
-        outcomes = _take_jobs(jobs, solution, wholebody, counter)
-        for helper, inbox in helpers:
+            copies.append((copy, inbox))
+        outcomes: dict[int, Outcome] = {}
+        for copy, inbox in copies:
             try:
                 outcomes.update(inbox.recv())
             except EOFError:  # the copy died: whatever it took is drawn again here
                 pass
-            helper.join()
-        missing = [i for i in range(len(jobs)) if i not in outcomes]
-        for i in missing:
-            outcomes[i] = _outcome(jobs[i], solution, wholebody)
+            inbox.close()
+            copy.join()
+        for i in range(len(jobs)):
+            if i not in outcomes:
+                outcomes[i] = _outcome(jobs[i], solution, wholebody)
         try:
             conn_out.send([outcomes[i] for i in range(len(jobs))])
         except (OSError, ValueError):
             os._exit(0)
-        gc.enable()
-        gc.collect()
 
 
-def _helper(jobs: list[FigureJob], solution: Solution | None,
-            wholebody: Mapping[str, np.ndarray] | None, counter: Synchronized[int],
-            send: Connection) -> None:
+def _draw_copy(jobs: list[FigureJob], solution: Solution | None,
+               wholebody: Mapping[str, np.ndarray] | None, counter: Synchronized[int],
+               send: Connection) -> None:
+    """A forked copy of the server: draw jobs until none is left, send their outcomes."""
+    gc.disable()  # figures make many cyclic objects, and this process ends after them
     send.send(_take_jobs(jobs, solution, wholebody, counter))
     send.close()
 
