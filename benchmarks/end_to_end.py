@@ -13,7 +13,9 @@ correction loop), ``resolve`` (the loop's re-solves), ``write`` (figures, arrays
 URDF; the figures are drawn by other processes from this commit on). ``start`` is a
 separate interpreter importing what the command imports before it solves; ``other`` is the
 rest of the wall time: loading the problem and the model, the checks, the report, the
-interpreter's exit.
+interpreter's exit. On a shared machine the wall times follow the other processes' load;
+the CPU times of the command's own process (``cpu``: what its wall time is made of on an
+idle machine with a core to spare) and of all its processes (``cpu+``) follow it less.
 
     python benchmarks/end_to_end.py                 # seed 002 walk, 3 runs per path
     python benchmarks/end_to_end.py --smoke         # 50 ms grid, 1 run per path (tests)
@@ -24,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -62,21 +65,54 @@ def _env(tree: Path) -> dict[str, str]:
     return {**env, "PYTHONPATH": str(tree)}
 
 
+COMMAND = """
+import resource, runpy, sys
+cpu_file = sys.argv.pop(1)
+sys.argv[0] = "optgait"
+try:
+    runpy.run_module("optgait.cli", run_name="__main__", alter_sys=True)
+except SystemExit as exc:
+    code = exc.code
+else:
+    code = 0
+own = resource.getrusage(resource.RUSAGE_SELF)
+with open(cpu_file, "w") as f:
+    f.write(str(own.ru_utime + own.ru_stime))
+sys.exit(code)
+"""
+"""``python -m optgait.cli ARGS`` that also writes the CPU time of its own process [s]."""
+
+
+def _children_cpu() -> float:
+    """CPU time of this process's waited-for children and their descendants [s]."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def one_run(tree: Path, problem: Path, extra: list[str], out: Path) -> dict[str, Any]:
-    """One ``optgait solve`` in a fresh interpreter: wall time and the report's timing."""
-    cmd = [sys.executable, "-m", "optgait.cli", "solve", str(problem), "--out", str(out),
-           "--force", "--quiet", *extra]
+    """One ``optgait solve`` in a fresh interpreter: wall and CPU time, the report's timing.
+
+    ``cpu_main_s`` is the command's own process (on an idle machine, the work its wall time
+    waits for); ``cpu_all_s`` adds the processes it started (the figure server).
+    """
+    cpu_file = out.parent / f"{out.name}.cpu"
+    cmd = [sys.executable, "-c", COMMAND, str(cpu_file), "solve", str(problem), "--out",
+           str(out), "--force", "--quiet", *extra]
+    before = _children_cpu()
     start = time.perf_counter()
     proc = subprocess.run(cmd, cwd=tree, env=_env(tree), capture_output=True, text=True,
                           check=False)
     wall = time.perf_counter() - start
+    cpu_all = _children_cpu() - before
     if proc.returncode not in (0, 1):
-        raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr.strip()}")
+        raise SystemExit(f"optgait solve {problem} {' '.join(extra)} in {tree} exited "
+                         f"{proc.returncode}: {proc.stderr.strip()}")
     report = json.loads((out / "report.json").read_text())
     timing = report["timing"]
     loop = report.get("correction", {}).get("iterations", [])
     verify = (sum(it["verify_s"] for it in loop) if loop else timing.get("verify_s", 0.0))
-    return {"wall_s": wall, "exit_code": proc.returncode, "status": report["status"],
+    return {"wall_s": wall, "cpu_main_s": float(cpu_file.read_text()), "cpu_all_s": cpu_all,
+            "exit_code": proc.returncode, "status": report["status"],
             "verified": report["verified"], "backend": report["solver"]["name"],
             "fallback": report["solver"].get("fallback"),
             "iterations": report["solver"]["iterations"],
@@ -137,7 +173,7 @@ def main() -> None:
     rows = []
     for name, items in runs.items():
         med = {key: statistics.median(r[key] for r in items)
-               for key in ("wall_s", *STAGES[1:])}
+               for key in ("wall_s", "cpu_main_s", "cpu_all_s", *STAGES[1:])}
         med["startup_s"] = statistics.median(starts[paths[name][0]])
         med["other_s"] = med["wall_s"] - sum(med[k] for k in STAGES)
         rows.append({"path": name, "runs": items, "median": med,
@@ -148,7 +184,7 @@ def main() -> None:
     print(f"optgait solve {problem.name}{' (smoke: 50 ms)' if args.smoke else ''}, "
           f"median of {repeats} [s]")
     print(f"{'path':20s} {'wall':>6s} {'start':>6s} {'build':>6s} {'solve':>6s} {'verify':>6s} "
-          f"{'resolve':>7s} {'write':>6s} {'other':>6s} {'x ipopt':>7s}"
+          f"{'resolve':>7s} {'write':>6s} {'other':>6s} {'cpu':>5s} {'cpu+':>5s} {'x ipopt':>7s}"
           + (" x baseline" if baseline else "") + "  backend")
     for r in rows:
         m = r["median"]
@@ -156,9 +192,12 @@ def main() -> None:
                   else "")
         print(f"{r['path']:20s} {m['wall_s']:6.2f} {m['startup_s']:6.2f} {m['build_s']:6.2f} "
               f"{m['solve_s']:6.2f} {m['verify_s']:6.2f} {m['resolve_s']:7.2f} "
-              f"{m['write_s']:6.2f} {m['other_s']:6.2f} {m['wall_s'] / walls['ipopt']:7.3f}"
+              f"{m['write_s']:6.2f} {m['other_s']:6.2f} {m['cpu_main_s']:5.2f} "
+              f"{m['cpu_all_s']:5.2f} {m['wall_s'] / walls['ipopt']:7.3f}"
               f"{versus}  {r['backend']} ({r['status']}, verified {r['verified']}, "
               f"{r['resolves']} re-solves)")
+    print("cpu: CPU time of the command's own process, cpu+: with the processes it started "
+          "(the figure server) [s]")
     print(f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after "
           f"({os.cpu_count()} CPUs; the machine may be shared)")
     out = Path(args.out)

@@ -23,4 +23,6 @@ def test_end_to_end_benchmark_smoke(tmp_path: Path) -> None:
         # the correction loop's iterations: one verification each, one re-solve after each
         (run,) = row["runs"]
         assert run["resolves"] >= 1 and run["resolve_s"] > 0.0
+        # the command's own CPU time, and with the processes it started
+        assert 0.0 < m["cpu_main_s"] <= m["cpu_all_s"]
     assert "x ipopt" in stdout
