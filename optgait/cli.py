@@ -185,7 +185,7 @@ def _solve(args: argparse.Namespace) -> int:
             from optgait.figure_workers import FigureWorkers
 
             workers = stack.enter_context(FigureWorkers())
-        from optgait.pipeline import write_outcome
+        from optgait.pipeline import write_outcome  # after the start: the imports overlap
 
         outcome = _solve_outcome(args, problem)
         write_outcome(outcome, out, overwrite=args.force, figures=not args.no_figures,

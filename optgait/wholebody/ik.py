@@ -213,6 +213,7 @@ class IkResult:
 
 
 _POSITION = pin.KinematicLevel.POSITION
+"""Kinematic level of the CoM in :meth:`_Kinematics.error` (looked up once, not per call)."""
 _FLAT = np.eye(3)
 """The flat-foot orientation target (compared by identity to skip a product)."""
 
