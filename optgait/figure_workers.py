@@ -1,0 +1,296 @@
+"""Figures drawn by other processes, made ready while the main process solves.
+
+Importing matplotlib and optgait's figure modules takes a third of a second or more, and
+the first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder.
+:class:`FigureWorkers` starts a server process before the solve that does both while the
+main process builds, solves and verifies; the figures are then drawn by two forked copies
+of the server in parallel, each taking the next figure until none is left, while the main
+process writes the arrays. The main process never imports matplotlib.
+
+The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
+it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
+again); its copies are forked from the server, which has no threads, and so inherit its
+imports and caches, draw with the cyclic garbage collector off (figures make many cyclic
+objects; it cost about 15 % of the drawing) and exit, leaving the server as it was. Jobs
+and outcomes travel pickled through two pipes. The server and its copies ignore Ctrl-C,
+which is the caller's to handle. A server that died is replaced by drawing
+in the calling process; an error inside a figure is raised in the caller, as if it had
+drawn the figure itself.
+"""
+
+from __future__ import annotations
+
+import gc
+import multiprocessing
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import threading
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from multiprocessing.sharedctypes import Synchronized
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Literal
+
+import numpy as np
+
+from optgait.solution import Solution
+
+DRAWERS = 2
+"""Processes drawing at once (forked copies of the server), at most the machine's CPUs."""
+
+
+GAIT_FIGURES = ("footprints", "time_series", "stability_circle")
+"""The keys of :data:`optgait.plot.gait.FIGURES`, in its order."""
+WHOLEBODY_FIGURES = ("wholebody_torques", "wholebody_sole_forces", "wholebody_stick",
+                     "wholebody_zmp")
+"""The keys of :data:`optgait.plot.wholebody.FIGURES`, in its order."""
+
+
+@dataclass(frozen=True)
+class FigureJob:
+    """One figure to draw: which module's figure, from what data, into which file."""
+
+    family: Literal["gait", "wholebody"]
+    """``gait``: :data:`optgait.plot.gait.FIGURES`, drawn from a ``Solution``;
+    ``wholebody``: :data:`optgait.plot.wholebody.FIGURES`, from ``wholebody.npz``'s
+    arrays."""
+    name: str
+    """The figure's key in that table; the file is ``<name>.png``."""
+    path: Path
+    """The PNG file to write (parent directories are created)."""
+
+
+def figure_jobs(solution: Solution | None, wholebody: Mapping[str, np.ndarray] | None,
+                figures_dir: Path) -> list[FigureJob]:
+    """Every figure of an output directory's ``figures_dir``, in the order they are listed.
+
+    The names are those of :data:`optgait.plot.gait.FIGURES` and
+    :data:`optgait.plot.wholebody.FIGURES` (the whole-body ones in ``wholebody/``),
+    repeated here so that listing them imports no matplotlib (a test keeps them equal).
+    """
+    jobs = [FigureJob("gait", name, figures_dir / f"{name}.png")
+            for name in GAIT_FIGURES] if solution is not None else []
+    if wholebody is not None:
+        jobs += [FigureJob("wholebody", name, figures_dir / "wholebody" / f"{name}.png")
+                 for name in WHOLEBODY_FIGURES]
+    return jobs
+
+
+def draw(job: FigureJob, solution: Solution | None,
+         wholebody: Mapping[str, np.ndarray] | None) -> Path:
+    """Draw ``job``'s figure from the data of its family; return the PNG's path."""
+    if job.family == "gait":
+        from optgait.plot.gait import FIGURES
+
+        assert solution is not None
+        return FIGURES[job.name](solution, job.path)
+    from optgait.plot.canvas import save
+    from optgait.plot.wholebody import FIGURES as WHOLEBODY
+
+    assert wholebody is not None
+    return save(WHOLEBODY[job.name](wholebody), job.path)
+
+
+READY = "ready"
+"""The server's first message: imported and warmed up."""
+Batch = tuple[list[FigureJob], Solution | None, Mapping[str, np.ndarray] | None]
+"""What the server draws: the jobs and the data they read."""
+Outcome = tuple[Literal["ok", "error"], Any]
+"""A job's result: ``("ok", path)`` or ``("error", the exception raised)``."""
+
+
+class FigureWorkers:
+    """A server process that imports and warms the figure modules, then draws on request.
+
+    Use as a context manager around the work whose results the figures show; between
+    :meth:`submit` and :meth:`results` the caller is free to do other work.
+    """
+
+    def __init__(self, drawers: int = DRAWERS) -> None:
+        self._reader, server_writes = _pipe()
+        server_reads, self._writer = _pipe()
+        drawers = max(1, min(drawers, os.cpu_count() or 1))
+        code = (f"import sys; sys.path[:0] = {[p for p in sys.path if p]!r}; "
+                f"from optgait.figure_workers import serve; serve({server_reads.fileno()}, "
+                f"{server_writes.fileno()}, {drawers})")
+        main = threading.current_thread() is threading.main_thread()  # signals: main only
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None  # exec keeps
+        self._process: subprocess.Popen[bytes] | None = None
+        try:
+            self._process = subprocess.Popen(
+                [sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                pass_fds=(server_reads.fileno(), server_writes.fileno()))
+        except (OSError, ValueError):  # no server here (no pass_fds): drawn by the caller
+            pass
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, previous)
+            server_reads.close()  # the server's ends: its death then ends our reads
+            server_writes.close()
+        self._pending: Batch | None = None
+        self._ready = False
+
+    def wait_ready(self) -> bool:
+        """Wait until the server has imported and warmed up; ``False`` if it is gone."""
+        if not self._ready and self._process is not None:
+            try:
+                self._ready = self._reader.recv() == READY
+            except (EOFError, OSError):
+                self._stop()
+        return self._ready
+
+    @property
+    def pid(self) -> int | None:
+        """The server's process id (``None`` once it is stopped)."""
+        return None if self._process is None else self._process.pid
+
+    def submit(self, jobs: Sequence[FigureJob], solution: Solution | None,
+               wholebody: Mapping[str, np.ndarray] | None) -> None:
+        """Hand ``jobs`` to the server (or keep them for :meth:`results` if it is gone)."""
+        self._pending = (list(jobs), solution, wholebody)
+        if self._process is None:
+            return
+        try:
+            self._writer.send(self._pending)
+        except OSError:  # the server died: the figures are drawn here instead
+            self._stop()
+
+    def results(self) -> list[Path]:
+        """The PNG path of every submitted job, in order, once all are drawn.
+
+        Raises what a figure's drawing raised.
+        """
+        assert self._pending is not None, "submit() first"
+        jobs, solution, wholebody = self._pending
+        self._pending = None
+        outcomes: list[Outcome] | None = None
+        if self.wait_ready():
+            try:
+                outcomes = self._reader.recv()
+            except (EOFError, OSError):  # the server died while drawing: draw them here
+                self._stop()
+        if outcomes is None:
+            outcomes = [("ok", draw(job, solution, wholebody)) for job in jobs]
+        for kind, value in outcomes:
+            if kind == "error":
+                raise value
+        return [Path(value) for _, value in outcomes]
+
+    def close(self) -> None:
+        """Stop the server: it exits when its connection closes."""
+        self._writer.close()
+        self._reader.close()
+        if self._process is not None:
+            try:
+                self._process.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self._stop()
+            self._process = None
+
+    def _stop(self) -> None:
+        if self._process is not None:
+            self._process.kill()
+            self._process.wait()
+            self._process = None
+
+    def __enter__(self) -> FigureWorkers:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if kind is not None:  # no figures will be asked for: do not wait for the warm-up
+            self._stop()
+        self.close()
+
+
+def _pipe() -> tuple[Connection, Connection]:
+    """A one-way pipe: (the end that reads, the end that writes)."""
+    read, write = os.pipe()
+    return Connection(read, writable=False), Connection(write, readable=False)
+
+
+def serve(receive: int, send: int, drawers: int) -> None:
+    """The server of :class:`FigureWorkers`: import and warm up, then draw on request.
+
+    Each batch is read from the file descriptor ``receive``, drawn by ``drawers`` forked
+    copies of the server (which inherit its imports and caches and leave its memory as
+    it was) and its outcomes written to ``send``, until the caller closes its end.
+    """
+    from optgait.plot.canvas import warm_up
+
+    conn_in = Connection(receive, writable=False)
+    conn_out = Connection(send, readable=False)
+    warm_up()
+    conn_out.send(READY)
+    fork = multiprocessing.get_context("fork")
+    while True:
+        try:
+            jobs, solution, wholebody = conn_in.recv()
+        except (EOFError, OSError):  # the caller is done: exit without the slow clean-up
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
+        counter: Synchronized[int] = fork.Value("i", 0)
+        copies = []
+        for _ in range(min(drawers, len(jobs))):
+            inbox, outbox = fork.Pipe(duplex=False)
+            copy = fork.Process(target=_draw_copy, args=(jobs, solution, wholebody, counter,
+                                                         outbox))
+            copy.start()
+            outbox.close()
+            copies.append((copy, inbox))
+        outcomes: dict[int, Outcome] = {}
+        for copy, inbox in copies:
+            try:
+                outcomes.update(inbox.recv())
+            except EOFError:  # the copy died: whatever it took is drawn again here
+                pass
+            inbox.close()
+            copy.join()
+        for i in range(len(jobs)):
+            if i not in outcomes:
+                outcomes[i] = _outcome(jobs[i], solution, wholebody)
+        try:
+            conn_out.send([outcomes[i] for i in range(len(jobs))])
+        except (OSError, ValueError):
+            os._exit(0)
+
+
+def _draw_copy(jobs: list[FigureJob], solution: Solution | None,
+               wholebody: Mapping[str, np.ndarray] | None, counter: Synchronized[int],
+               send: Connection) -> None:
+    """A forked copy of the server: draw jobs until none is left, send their outcomes."""
+    gc.disable()  # figures make many cyclic objects, and this process ends after them
+    send.send(_take_jobs(jobs, solution, wholebody, counter))
+    send.close()
+
+
+def _take_jobs(jobs: list[FigureJob], solution: Solution | None,
+               wholebody: Mapping[str, np.ndarray] | None,
+               counter: Synchronized[int]) -> dict[int, Outcome]:
+    """Draw the next job not yet taken by another process, until none is left."""
+    outcomes: dict[int, Outcome] = {}
+    while True:
+        with counter.get_lock():
+            i = counter.value
+            counter.value += 1
+        if i >= len(jobs):
+            return outcomes
+        outcomes[i] = _outcome(jobs[i], solution, wholebody)
+
+
+def _outcome(job: FigureJob, solution: Solution | None,
+             wholebody: Mapping[str, np.ndarray] | None) -> Outcome:
+    try:
+        return ("ok", draw(job, solution, wholebody))
+    except Exception as exc:  # raised again in the caller, which would have drawn it
+        try:
+            pickle.dumps(exc)
+        except Exception:  # an exception that cannot travel: its type and message do
+            return ("error", RuntimeError(f"{job.name}: {type(exc).__name__}: {exc}"))
+        return ("error", exc)
