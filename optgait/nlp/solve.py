@@ -115,6 +115,7 @@ def _confirm(nlp: Nlp, cache: SolverCache, first: SolverResult,
 
     ``first`` reported infeasible, or its feasibility phase failed; Ipopt runs with its
     infeasibility heuristics.
+
     Ipopt's solution is the result where it finds one. Where Ipopt proves infeasibility, the
     result is ``first``'s least infeasible iterate, marked infeasible (it names the family
     that cannot be met, module docstring); any other verdict of Ipopt's is the result, and
