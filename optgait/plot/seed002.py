@@ -12,8 +12,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.gridspec import GridSpec
 
 from optgait.contact import ContactCheck
 from optgait.patterns.fft_trunk import FftTrunkResult, Seed002Walk
@@ -151,6 +153,32 @@ def _joint_kind(name: str) -> str:
     return name.split("_", 1)[1] if name.startswith(("left_", "right_")) else name
 
 
+def _comparison_axes(fig: Figure, spec: GridSpec, rows: int, cols: int) -> np.ndarray:
+    """A (rows, cols) grid of axes: each row on one y scale, each column on one time axis."""
+    axes = np.empty((rows, cols), dtype=object)
+    for c in range(cols):
+        for r in range(rows):
+            axes[r, c] = fig.add_subplot(spec[r, c], sharey=axes[r, 0] if c else None,
+                                         sharex=axes[0, c] if r else None)
+    return axes
+
+
+def _comparison_cell(ax: Axes, r: int, c: int, rows: int, label: str, ylabel: str) -> None:
+    """Zero line, grid and title of one cell; y labels in the first column, t in the last row."""
+    ax.axhline(0.0, color="k", lw=0.5, gid="zero")  # an axis mark, no legend entry
+    ax.grid(alpha=0.3)
+    ax.margins(x=0.0)
+    title(ax, label, fontsize=9)
+    if c == 0:
+        ax.set_ylabel(ylabel)
+    else:
+        ax.tick_params(labelleft=False)
+    if r < rows - 1:
+        ax.tick_params(labelbottom=False)
+    else:
+        ax.set_xlabel("t [s]")
+
+
 def torques_comparison_figure(motions: Mapping[str, Mapping[str, np.ndarray]]) -> Figure:
     """Fig. 10 for each motion, side by side, one column per motion.
 
@@ -167,12 +195,7 @@ def torques_comparison_figure(motions: Mapping[str, Mapping[str, np.ndarray]]) -
     fig = new_figure(4.6 * ncols + 0.9, 7.4)
     spec = grid(fig, len(FIG10_ROWS), ncols, left=0.85, right=0.15, top=0.5, bottom=1.15,
                 wspace=0.35, hspace=0.45)
-    axes = np.empty((len(FIG10_ROWS), ncols), dtype=object)
-    for c in range(ncols):
-        for r in range(len(FIG10_ROWS)):
-            share = axes[r, 0] if c else None
-            axes[r, c] = fig.add_subplot(spec[r, c], sharey=share,
-                                         sharex=axes[0, c] if r else None)
+    axes = _comparison_axes(fig, spec, len(FIG10_ROWS), ncols)
     for c, (name, data) in enumerate(motions.items()):
         t = np.asarray(data["t"])
         tau = np.asarray(data["tau"])[:, 6:]
@@ -184,18 +207,7 @@ def torques_comparison_figure(motions: Mapping[str, Mapping[str, np.ndarray]]) -
                 kind = _joint_kind(names[i])
                 ax.plot(t, tau[:, i], lw=0.9, color=JOINT_COLOURS.get(kind, "k"),
                         label=kind.replace("_", " "))
-            ax.axhline(0.0, color="k", lw=0.5, gid="zero")  # an axis mark, no legend entry
-            ax.grid(alpha=0.3)
-            ax.margins(x=0.0)
-            title(ax, f"{name}: {label}", fontsize=9)
-            if c == 0:
-                ax.set_ylabel("torque [N m]")
-            else:
-                ax.tick_params(labelleft=False)
-            if r < len(FIG10_ROWS) - 1:
-                ax.tick_params(labelbottom=False)
-            else:
-                ax.set_xlabel("t [s]")
+            _comparison_cell(ax, r, c, len(FIG10_ROWS), f"{name}: {label}", "torque [N m]")
     handles, labels = figure_entries(fig)
     bottom_legend(fig, handles, labels, ncol=min(len(labels), 8))
     return fig
@@ -217,11 +229,7 @@ def sole_forces_comparison_figure(motions: Mapping[str, Mapping[str, np.ndarray]
     fig = new_figure(4.6 * ncols + 0.9, 5.4)
     spec = grid(fig, 2, ncols, left=0.85, right=0.15, top=0.5, bottom=1.0, wspace=0.35,
                 hspace=0.45)
-    axes = np.empty((2, ncols), dtype=object)
-    for c in range(ncols):
-        for r in range(2):
-            axes[r, c] = fig.add_subplot(spec[r, c], sharey=axes[r, 0] if c else None,
-                                         sharex=axes[0, c] if r else None)
+    axes = _comparison_axes(fig, spec, 2, ncols)
     for c, (name, data) in enumerate(motions.items()):
         t = np.asarray(data["t"])
         mu = float(np.asarray(data["mu"]))
@@ -238,18 +246,8 @@ def sole_forces_comparison_figure(motions: Mapping[str, Mapping[str, np.ndarray]
                     color="0.45", lw=0.9, ls=":", label="$|F_t|$ of the foot")
             ax.plot(t, np.where(on, mu * wrench[:, 2], np.nan), color="k", lw=0.8, ls="--",
                     label="$\\mu F_n$ of the foot")
-            ax.axhline(0.0, color="k", lw=0.5, gid="zero")  # an axis mark, no legend entry
-            ax.grid(alpha=0.3)
-            ax.margins(x=0.0)
-            title(ax, f"{name}: ({'ab'[r]}) {side} foot (mu = {mu:g})", fontsize=9)
-            if c == 0:
-                ax.set_ylabel("force [N]")
-            else:
-                ax.tick_params(labelleft=False)
-            if r == 0:
-                ax.tick_params(labelbottom=False)
-            else:
-                ax.set_xlabel("t [s]")
+            _comparison_cell(ax, r, c, 2, f"{name}: ({'ab'[r]}) {side} foot (mu = {mu:g})",
+                             "force [N]")
     handles, labels = figure_entries(fig)
     bottom_legend(fig, handles, labels, ncol=min(len(labels), 5))
     return fig
