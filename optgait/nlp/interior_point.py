@@ -79,6 +79,9 @@ SUCCEEDED = "Solve_Succeeded"
 INFEASIBLE = "Infeasible_Problem_Detected"
 """The feasibility phase stopped at a stationary point of the violation that is not
 feasible (Ipopt's status for a converged restoration phase with nonzero violation)."""
+RESTORATION_FAILED = "Restoration_Failed"
+"""The start of every status of a feasibility phase that found no feasible point and proved
+nothing (followed by ``: <why>``)."""
 
 
 @dataclass(frozen=True)
@@ -1128,7 +1131,7 @@ class _Solver:
                 restarts += 1
                 if outcome != "restored" or restarts > 5:
                     status = outcome if outcome != "restored" else (
-                        "Restoration_Failed: no acceptable step after 5 feasibility phases")
+                        f"{RESTORATION_FAILED}: no acceptable step after 5 feasibility phases")
                     break
                 step = self.restart(y, min(point.mu, mu_max))
             state = step
@@ -1507,14 +1510,14 @@ class _Solver:
                 st.gather(y), rows.spread(-penalty * rho * d_rho),
                 rows.place(penalty * (d_rho * d_rho + rho * dd_rho)))
             if not _finite(ev.f, ev.r, ev.jac, ev.grad_lagrangian, ev.newton):
-                return "Restoration_Failed: a node function is not finite", y
+                return f"{RESTORATION_FAILED}: a node function is not finite", y
             self.sub.transform(ev)
             grad = st.scatter(ev.grad_lagrangian)
             grad[self.fixed] = 0.0
             factor, trial, step, _ = _regularised_factor(
                 self.system, ev, delta, -grad[:, None], -re[:, None], opts)
             if factor is None or not _finite(step):
-                return "Restoration_Failed: no positive definite penalty Hessian", y
+                return f"{RESTORATION_FAILED}: no positive definite penalty Hessian", y
             delta = trial / opts.regularisation_decrease if trial > 1e-20 else 0.0
             d = step[:, 0]
             decrement = max(-_dot(grad, d), 0.0)
@@ -1546,7 +1549,7 @@ class _Solver:
             previous = norm
             penalty *= opts.penalty_growth
             smooth /= opts.penalty_growth
-        return "Restoration_Failed: the feasibility phase reached its iteration limit", y
+        return f"{RESTORATION_FAILED}: the feasibility phase reached its iteration limit", y
 
     # -- the result --------------------------------------------------------------------------
 

@@ -34,8 +34,7 @@ def ipopt_options(options: Solver, expect_infeasible: bool = False) -> dict[str,
     entered early), for confirming a verdict of infeasibility; Ipopt may still solve a
     feasible problem with them, or stop in restoration, which proves nothing.
     """
-    extra = {"ipopt.expect_infeasible_problem": "yes"} if expect_infeasible else {}
-    return {**extra,
+    opts: dict[str, Any] = {
         "print_time": False,
         "calc_lam_p": False,
         "ipopt.print_level": options.print_level,
@@ -46,6 +45,9 @@ def ipopt_options(options: Solver, expect_infeasible: bool = False) -> dict[str,
         "ipopt.constr_viol_tol": max(options.tol, 1e-9),
         "ipopt.linear_solver": options.linear_solver.value,
     }
+    if expect_infeasible:
+        opts["ipopt.expect_infeasible_problem"] = "yes"
+    return opts
 
 
 def solver_for(nlp: Nlp, cache: SolverCache,

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgait.errors import SolveError
-from optgait.nlp import banded, fatrop, ipopt
+from optgait.nlp import banded, fatrop, interior_point, ipopt
 from optgait.nlp.build import Nlp
 from optgait.nlp.result import SolverCache, SolverResult
 from optgait.problem import SolverName, banded_unsupported
@@ -96,13 +96,11 @@ def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None,
         if doubt is None:
             return _routed(first, None, (first,))
         return _fallback(nlp, cache, first, f"banded success rejected: {doubt}", first.w)
-    if finite and (first.infeasible or first.return_status.startswith(RESTORATION_FAILED)):
+    no_feasible_point = first.return_status.startswith(interior_point.RESTORATION_FAILED)
+    if finite and (first.infeasible or no_feasible_point):
         return _confirm(nlp, cache, first, w0)
     return _fallback(nlp, cache, first, f"banded ended with {first.return_status}", w0)
 
-
-RESTORATION_FAILED = "Restoration_Failed"
-"""The banded feasibility phase's failures: no feasible point found, nor infeasibility proved."""
 
 CONFIRMED = {"Infeasible_Problem_Detected", "Converged_To_Local_Infeasibility"}
 """Ipopt's verdicts that confirm infeasibility; its ``Restoration_Failed`` (a restoration
