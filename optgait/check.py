@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgait import geometry
+from optgait.footholds import step_slacks
 from optgait.problem import BoundaryKind, GaitProblem
 from optgait.solution import Solution
 
@@ -236,6 +237,9 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
 
     # boundary conditions
     fams["boundary"] = _boundary(sol, problem)
+    if problem.gait.footsteps.optimise:  # the chosen steps within their bounds
+        slack, t_land, step_labels = step_slacks(sol, problem)
+        fams["footsteps"] = _worst(slack, t_land, step_labels, "m", "footsteps", True)
 
     usage = f_t / np.maximum(cons.friction.mu * force[:, 2], 1e-12)
     return CheckReport(families=fams, zmp_min_margin=float(np.min(inside)),

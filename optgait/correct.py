@@ -181,6 +181,8 @@ def corrected_nlp(nlp: Nlp, correction: Array) -> Nlp:
     a = nlp.schedule.polygon_a  # (N, edges, 2): unit outward normals, 0 on padding edges
     node[layout.node_params["polygon_b"]] -= np.einsum("nkj,nj->kn", a, delta)
     node[layout.node_params["zmp_ref"]] -= delta.T
+    if "zmp_correction" in layout.node_params:  # free footholds' polygons read delta itself
+        node[layout.node_params["zmp_correction"]] = delta.T
     node[layout.node_params["hip_correction_left"]] = correction[:, 2:5].T
     node[layout.node_params["hip_correction_right"]] = correction[:, 5:8].T
     p = nlp.p_value.copy()

@@ -20,6 +20,7 @@ from optgait import __version__
 from optgait.check import TOLERANCE, CheckReport
 from optgait.figure_workers import draw, figure_jobs
 from optgait.fmt import number
+from optgait.footholds import report_section as footsteps_section
 from optgait.io import atomic_directory, write_json
 from optgait.iterates import CheckedIterates
 from optgait.nlp.build import Nlp, build_nlp
@@ -119,6 +120,7 @@ class Outcome:
             "version": __version__,
             "glossary": GLOSSARY,
             "verification": self.verification_section(),
+            "footsteps": footsteps_section(sol, self.problem),
         } | ({"correction": self.correction.to_dict()} if self.correction else {})
 
     def verification_section(self) -> dict[str, Any]:

@@ -222,6 +222,34 @@ class Foot:
 
 
 @dataclass(frozen=True)
+class Footsteps:
+    """Footholds as decision variables (``optgait.footholds``, ``[gait.footsteps]``).
+
+    With ``optimise``, the planar position of every foothold after the first stance of each
+    foot is chosen by the NLP (the nominal footholds of ``[gait]`` are its initial guess),
+    each step bounded relative to the foothold of the other foot it is taken from. A
+    periodic walk keeps its last foothold of each foot nominal (they repeat the first ones
+    shifted by the walk).
+    """
+
+    optimise: bool = False
+    """Make the footholds decision variables (Ipopt only: ``auto`` routes the problem to
+    it). Off: the footholds of ``[gait]``, and exactly the fixed-foothold NLP."""
+    step_length_min: float = _num(0.0, "m")
+    """Smallest step length: new foothold minus the other foot's foothold, along x [m]."""
+    step_length_max: float = _num(0.5, "m")
+    """Largest step length [m]."""
+    step_width_min: float = _num(0.1, "m", ge=0.0)
+    """Smallest lateral distance between the new foothold and the other foot's (the left
+    foot to the left) [m]; at least 2 x ``foot.inner``, so the soles never overlap."""
+    step_width_max: float = _num(0.4, "m", ge=0.0)
+    """Largest lateral distance between the new foothold and the other foot's [m]."""
+    nominal_box: float | None = field(default=None, metadata={"unit": "m", "ge": 0.0})
+    """Half-size of a square box around each nominal foothold that the chosen one stays in,
+    along x and y [m]; default (none): no box, the step bounds alone."""
+
+
+@dataclass(frozen=True)
 class Gait:
     """Timing and footholds.
 
@@ -255,6 +283,13 @@ class Gait:
     """How the feet stand before the first step."""
     swing_height: float = _num(0.05, "m", ge=0.0)
     """Peak clearance of the swing ankle above its standing height [m]."""
+    footsteps: Footsteps = field(default_factory=Footsteps)
+    """Footholds chosen by the NLP (off by default)."""
+    speed: float | None = field(default=None, metadata={"unit": "m/s", "gt": 0.0})
+    """Target average walking speed with free footholds [m/s]: the advance of the mean of
+    the last two footholds over the first two, divided by the walking time
+    ``n_steps x step_period``; ``objective.speed`` weighs the squared error. Default (none):
+    no speed term. Needs ``gait.footsteps.optimise`` (fixed footholds fix the speed)."""
 
 
 @dataclass(frozen=True)
@@ -375,6 +410,9 @@ class Objective:
     zmp_margin: float = _num(0.0, "1/(m s)", ge=0.0)
     """Weight of the reward for ZMP distance beyond the required margin (pushes the ZMP
     towards the inside of the support polygon)."""
+    speed: float = _num(100.0, "s^2/m^2", ge=0.0)
+    """Weight of (v - gait.speed)^2, v the average speed of the chosen footholds (read only
+    with ``gait.speed``). Larger: the footholds follow the target speed more closely."""
 
 
 @dataclass(frozen=True)
@@ -829,6 +867,7 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
                            f"{problem.discretisation.dt:g} s gives {nodes:.0f} nodes; at most "
                            f"{MAX_NODES} are allowed")
     _validate_reach(problem, source)
+    _validate_footsteps(problem, source)
     if problem.solver.name is SolverName.FATROP:
         refused = fatrop_unsupported(problem)
         if refused is not None:
@@ -847,6 +886,10 @@ def fatrop_unsupported(problem: GaitProblem) -> tuple[str, str] | None:
     stage-wise form cannot take (details in ``optgait/nlp/fatrop.py``).
     """
     cons = problem.constraints
+    if problem.gait.footsteps.optimise:
+        return ("gait.footsteps.optimise",
+                "must be false with solver.name = 'fatrop' (free footholds are global "
+                "variables that couple many stages); use solver.name = 'ipopt' or 'auto'")
     if cons.com_height.enabled:
         return ("constraints.com_height.enabled",
                 "must be false with solver.name = 'fatrop' (fatrop stalls on a state "
@@ -866,6 +909,11 @@ def banded_unsupported(problem: GaitProblem) -> tuple[str, str] | None:
     ZMP by the ZMP relation, which must therefore be imposed (``optgait/nlp/banded.py``).
     """
     cons = problem.constraints
+    if problem.gait.footsteps.optimise:
+        return ("gait.footsteps.optimise",
+                "must be false with solver.name = 'banded' (free footholds are global "
+                "variables read by every node in contact, a border its banded form does not "
+                "take); use solver.name = 'auto' or 'ipopt'")
     if not cons.com_height.enabled:
         return ("constraints.com_height.enabled",
                 "must be true with solver.name = 'banded' (its spline form needs the CoM "
@@ -930,6 +978,35 @@ def _validate_robot_model(robot: Robot, source: str) -> None:
         if isinstance(name, str) and not name.strip():
             raise ProblemError(source, f"robot.frames.{f.name}", "must name a frame, got an "
                                "empty string")
+
+
+def _validate_footsteps(problem: GaitProblem, source: str) -> None:
+    """``[gait.footsteps]``: ordered bounds, non-overlapping soles, a free foothold at all."""
+    gait, steps = problem.gait, problem.gait.footsteps
+    if gait.speed is not None and not steps.optimise:
+        raise ProblemError(source, "gait.speed", "needs gait.footsteps.optimise = true (with "
+                           "fixed footholds the walk's speed is fixed by gait.step_length)")
+    if not steps.optimise:
+        return
+    if steps.step_length_min > steps.step_length_max:
+        raise ProblemError(source, "gait.footsteps.step_length_max",
+                           f"must be >= gait.footsteps.step_length_min "
+                           f"({steps.step_length_min:g} m), got {steps.step_length_max:g} m")
+    if steps.step_width_min > steps.step_width_max:
+        raise ProblemError(source, "gait.footsteps.step_width_max",
+                           f"must be >= gait.footsteps.step_width_min "
+                           f"({steps.step_width_min:g} m), got {steps.step_width_max:g} m")
+    if steps.step_width_min < 2.0 * problem.foot.inner:
+        raise ProblemError(source, "gait.footsteps.step_width_min",
+                           f"{steps.step_width_min:g} m lets the soles overlap: their inner "
+                           f"edges need >= 2 x foot.inner = {2.0 * problem.foot.inner:g} m")
+    periodic = (problem.constraints.boundary.enabled
+                and problem.constraints.boundary.kind is BoundaryKind.PERIODIC)
+    if periodic and gait.n_steps <= 2:
+        raise ProblemError(source, "gait.footsteps.optimise",
+                           f"a periodic walk of {gait.n_steps} step(s) has no free foothold "
+                           "(its last foothold of each foot repeats the first); use n_steps "
+                           ">= 3 or 'rest_to_rest'")
 
 
 def _validate_reach(problem: GaitProblem, source: str) -> None:

@@ -9,6 +9,7 @@ on the problem, so the NLP, the check and the figures share it.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
 
@@ -82,8 +83,13 @@ class Schedule:
         return self.ankle_left if side is Side.LEFT else self.ankle_right
 
 
-def build_schedule(problem: GaitProblem) -> Schedule:
-    """Sample the problem's contact schedule on a uniform grid."""
+def build_schedule(problem: GaitProblem, positions: Array | None = None) -> Schedule:
+    """Sample the problem's contact schedule on a uniform grid.
+
+    ``positions``: (S, 2) ankle positions on the ground [m] that replace the footholds' own,
+    in the order of ``Schedule.footholds`` (the footholds an NLP chose, ``optgait.footholds``);
+    default: the problem's.
+    """
     gait, foot = problem.gait, problem.foot
     duration = total_duration(problem)
     n = max(round(duration / problem.discretisation.dt) + 1, 4)
@@ -91,6 +97,9 @@ def build_schedule(problem: GaitProblem) -> Schedule:
     h = duration / (n - 1)
 
     footholds = _footholds(problem, duration)
+    if positions is not None:
+        footholds = [dataclasses.replace(fh, position=(float(x), float(y)))
+                     for fh, (x, y) in zip(footholds, np.asarray(positions, float), strict=True)]
     eps = 1e-9 * max(duration, 1.0)
     contact = {side: np.zeros(n, dtype=bool) for side in Side}
     ankle = {side: np.full((n, 3), np.nan) for side in Side}

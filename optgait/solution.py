@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from optgait.footholds import phase_durations
 from optgait.patterns.reference import zmp_reference
 from optgait.problem import GaitProblem, annulus
 from optgait.schedule import Schedule, build_schedule, height_shape
@@ -89,6 +90,18 @@ class Solution:
     (``optgait.correct``): the support polygons and the ZMP reference held for
     ``zmp + zmp_correction``, the planned whole-body ZMP [m]. Zeros without a correction
     (an empty array given is read as zeros)."""
+    footholds: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    """(S, 2) ankle position of every foothold on the ground, in time order [m]: the chosen
+    ones with ``gait.footsteps.optimise``, else the problem's (empty: written before the
+    field existed)."""
+    foothold_side: NDArray[np.str_] = field(default_factory=lambda: np.zeros(0, dtype="<U5"))
+    """(S,) ``left`` or ``right``: the foot of each foothold."""
+    footholds_nominal: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    """(S, 2) the problem's footholds [m] (those of ``[gait]``; equal to ``footholds`` when
+    they are fixed)."""
+    phase_durations: Array = field(default_factory=lambda: np.zeros(0))
+    """(P,) phase durations [s]: standing, (takeoff double support, single support, landing
+    double support) per step, standing (``optgait.footholds.phase_durations``)."""
 
     def __post_init__(self) -> None:
         if np.shape(self.zmp_correction) != np.shape(self.zmp):
@@ -122,19 +135,28 @@ def nominal_hip_shift(problem: GaitProblem) -> Array:
 
 
 def from_result(nlp: Nlp, result: SolverResult) -> Solution:
-    """Solution arrays from the solver's decision vector and the problem's schedule."""
+    """Solution arrays from the solver's decision vector and the problem's schedule.
+
+    With free footholds, the ankles, contacts and support data are those of the schedule
+    on the chosen footholds, and the ZMP reference the one the NLP tracked for them.
+    """
     layout = nlp.layout
+    schedule, zmp_ref = nlp.schedule, nlp.zmp_ref.copy()
+    if nlp.footholds is not None:
+        deviation = np.asarray(layout.global_block(result.w, "footholds"), float)
+        schedule = build_schedule(nlp.problem, nlp.footholds.positions(deviation))
+        zmp_ref = nlp.footholds.reference(nlp.zmp_ref, nlp.schedule.load_left, deviation)
     stage = layout.stage_matrix(result.w)
     D = float(layout.global_var(result.w, "D")) if "D" in layout.globals else nlp.problem.gait.D
     node_par = layout.node_param_matrix(nlp.p_value)
     hips = (node_par[layout.node_params["hip_correction_left"]].T.copy(),
             node_par[layout.node_params["hip_correction_right"]].T.copy())
-    return _assemble(nlp.problem, nlp.schedule, stage[layout.stage["com"]].T.copy(),
+    return _assemble(nlp.problem, schedule, stage[layout.stage["com"]].T.copy(),
                      stage[layout.stage["com_vel"]].T.copy(),
                      stage[layout.stage["com_acc"]].T.copy(),
                      stage[layout.stage["jerk"]].T.copy(), stage[layout.stage["zmp"]].T.copy(),
-                     nlp.zmp_ref.copy(), node_par[layout.node_params["height_shape"]].ravel(),
-                     D, hips)
+                     zmp_ref, node_par[layout.node_params["height_shape"]].ravel(),
+                     D, hips, nominal=nlp.schedule)
 
 
 def from_trajectory(problem: GaitProblem, com: Array, com_vel: Array, com_acc: Array,
@@ -185,8 +207,10 @@ def from_trajectory(problem: GaitProblem, com: Array, com_vel: Array, com_acc: A
 
 def _assemble(problem: GaitProblem, schedule: Schedule, com: Array, com_vel: Array,
               com_acc: Array, com_jerk: Array, zmp: Array, zmp_ref: Array, shape: Array,
-              D: float, hip_correction: tuple[Array, Array] | None = None) -> Solution:
+              D: float, hip_correction: tuple[Array, Array] | None = None,
+              nominal: Schedule | None = None) -> Solution:
     robot = problem.robot
+    nominal = nominal or schedule
     shift_left = nominal_hip_shift(problem)
     corr_left, corr_right = hip_correction or (0.0, 0.0)
     return Solution(
@@ -205,4 +229,8 @@ def _assemble(problem: GaitProblem, schedule: Schedule, com: Array, com_vel: Arr
         touchdown_right=schedule.touchdown_right.copy(),
         height_shape=np.array(shape, dtype=float),
         mass=robot.mass, gravity=problem.environment.gravity,
-        mu=problem.constraints.friction.mu, com_height=robot.com_height, D=D)
+        mu=problem.constraints.friction.mu, com_height=robot.com_height, D=D,
+        footholds=np.array([fh.position for fh in schedule.footholds], dtype=float),
+        foothold_side=np.array([fh.side.value for fh in schedule.footholds], dtype="<U5"),
+        footholds_nominal=np.array([fh.position for fh in nominal.footholds], dtype=float),
+        phase_durations=phase_durations(problem))

@@ -14,23 +14,26 @@ import math
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from optgait.footholds import FootholdPlan, free_count, is_free, plan_for
 from optgait.nlp import objective
 from optgait.nlp.constraints.base import ConstraintFamily, Symbols
 from optgait.nlp.constraints.boundary import Boundary
 from optgait.nlp.constraints.com_height import ComHeight, shape_states, vertical_ends
 from optgait.nlp.constraints.dynamics import Dynamics
+from optgait.nlp.constraints.footsteps import FootstepBounds, nominal_speed, speed_cost
 from optgait.nlp.constraints.friction import FrictionCone
 from optgait.nlp.constraints.integrator import Integrator
 from optgait.nlp.constraints.stability_circle import StabilityCircle
 from optgait.nlp.constraints.swing_reach import SwingReach
 from optgait.nlp.constraints.zmp import ZmpPolygon
 from optgait.nlp.derivatives import Block
+from optgait.nlp.footholds import node_runs, on_footholds, structure
 from optgait.nlp.layout import Layout, columns
 from optgait.patterns import lip
 from optgait.patterns.reference import zmp_reference
@@ -90,6 +93,10 @@ class Nlp:
     warm_started: bool = False
     """``w0`` is a given initial guess (``build_nlp(..., warm=...)``), not the closed-form
     one."""
+    footholds: FootholdPlan | None = None
+    """The free footholds' parametrisation (``gait.footsteps.optimise``); None: fixed."""
+    structure_extra: tuple[object, ...] = ()
+    """What else fixes the expressions (free footholds: the runs and their hull edges)."""
 
     @cached_property
     def _graph(self) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
@@ -102,16 +109,16 @@ class Nlp:
         glob = ca.vertcat(p[layout.node_params.size * layout.n:],
                           w[layout.stage.size * layout.n:])
         g_parts: list[ca.MX] = []
-        f = ca.MX(0)
+        f: ca.MX | None = None
         for block in self.blocks:
             values = block.fun.map(len(block.nodes))(
                 columns(stage, block.nodes), columns(node_par, block.nodes), glob,
                 columns(stage, block.partners), columns(node_par, block.partners))
-            if block.row_offset is None:
-                f = ca.sum2(values)
+            if block.row_offset is None:  # free footholds: one cost block per run
+                f = ca.sum2(values) if f is None else f + ca.sum2(values)
             else:
                 g_parts.append(ca.vec(values))
-        return w, p, f, ca.vertcat(*g_parts)
+        return w, p, ca.MX(0) if f is None else f, ca.vertcat(*g_parts)
 
     @property
     def w(self) -> ca.MX:
@@ -140,11 +147,12 @@ class Nlp:
         contact nodes, and the same switches that change the constraint expressions
         themselves (see :func:`structure_settings`).
         """
-        return (self.layout.n, self.layout.nw, self.layout.np_, len(self.lbg),
-                self.rows.families, self.rows.labels,
-                tuple(np.flatnonzero(self.schedule.contact_left)),
-                tuple(np.flatnonzero(self.schedule.contact_right)),
-                structure_settings(self.problem))
+        key = (self.layout.n, self.layout.nw, self.layout.np_, len(self.lbg),
+               self.rows.families, self.rows.labels,
+               tuple(np.flatnonzero(self.schedule.contact_left)),
+               tuple(np.flatnonzero(self.schedule.contact_right)),
+               structure_settings(self.problem))
+        return (*key, self.structure_extra) if self.structure_extra else key
 
 
 def structure_settings(problem: GaitProblem) -> tuple[object, ...]:
@@ -161,7 +169,8 @@ def layout_for(problem: GaitProblem, n: int) -> Layout:
     """The variable layout of ``problem`` on ``n`` nodes (optional variables as switched on)."""
     with_slack = problem.objective.zmp_margin > 0.0 and problem.constraints.zmp.enabled
     d_free = problem.constraints.com_height.enabled and problem.constraints.com_height.D_free
-    return Layout.create(n, zmp_slack=with_slack, d_free=d_free)
+    return Layout.create(n, zmp_slack=with_slack, d_free=d_free,
+                         footholds=free_count(problem))
 
 
 def families_of(problem: GaitProblem) -> list[ConstraintFamily]:
@@ -200,6 +209,10 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
     with_slack = "zmp_slack" in layout.stage
 
     families = families_of(problem)
+    plan = plan_for(problem, schedule) if is_free(problem) else None
+    if plan is not None:  # the families that read an ankle follow the footholds
+        families = on_footholds(families, problem, schedule, layout, plan)
+        families.append(FootstepBounds(plan))
     lbg: list[Array] = []
     ubg: list[Array] = []
     fam_names: list[str] = []
@@ -234,15 +247,24 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
         row_label.append(np.tile(label_ids, len(nodes)))
         row_node.append(np.repeat(nodes, m))
 
-    sym = Symbols.create(layout)
-    cost = ca.Function("cost", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
-                       [objective.node_cost(sym, with_slack)])
-    all_nodes = np.arange(layout.n)
-    blocks.append(Block("cost", cost, all_nodes, all_nodes, None, 1))
+    runs = [(np.arange(layout.n), None)] if plan is None else node_runs(plan)
+    for nodes, moves in runs:
+        sym = Symbols.create(layout, moves)
+        cost = ca.Function("cost", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
+                           [objective.node_cost(sym, with_slack)])
+        blocks.append(Block("cost", cost, nodes, nodes, None, 1))
+    if plan is not None and problem.gait.speed is not None:
+        sym = Symbols.create(layout)
+        cost = ca.Function("speed", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
+                           [speed_cost(sym, plan)])
+        blocks.append(Block("cost", cost, np.array([0]), np.array([0]), None, 1))
 
     zmp_ref = zmp_reference(problem, schedule)
-    p_value = layout.pack_params(_node_params(problem, schedule, layout, zmp_ref),
-                                 _global_params(problem, schedule))
+    node_values = _node_params(problem, schedule, layout, zmp_ref)
+    glob_values = _global_params(problem, schedule)
+    if plan is not None:
+        _foothold_params(problem, layout, plan, node_values, glob_values)
+    p_value = layout.pack_params(node_values, glob_values)
     lbw, ubw = _variable_bounds(problem, layout)
     warm_started = warm is not None
     if warm is None:
@@ -255,7 +277,8 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                lbg=np.concatenate(lbg),
                ubg=np.concatenate(ubg), p_value=p_value, w0=np.clip(warm, lbw, ubw),
                zmp_ref=zmp_ref, rows=rows_info, blocks=tuple(blocks),
-               build_s=time.perf_counter() - start, warm_started=warm_started)
+               build_s=time.perf_counter() - start, warm_started=warm_started,
+               footholds=plan, structure_extra=structure(families))
 
 
 def _node_params(problem: GaitProblem, schedule: Schedule, layout: Layout,
@@ -274,6 +297,18 @@ def _node_params(problem: GaitProblem, schedule: Schedule, layout: Layout,
     out[np_["height_shape_vel"]], out[np_["height_shape_acc"]] = shape_states(
         shape, schedule.h, vertical_ends(problem))
     return out
+
+
+def _foothold_params(problem: GaitProblem, layout: Layout, plan: FootholdPlan, node: Array,
+                     glob: dict[str, float]) -> None:
+    """The parameters free footholds add (``layout.FOOTHOLD_*_PARAMS``), into ``node``."""
+    np_ = layout.node_params
+    node[np_["foothold_weight_left"]] = plan.weights[:, 0].T
+    node[np_["foothold_weight_right"]] = plan.weights[:, 1].T
+    gait = problem.gait
+    walking = gait.n_steps * gait.step_period
+    glob.update({"speed_target": gait.speed or 0.0, "walking_time": walking,
+                 "speed_nominal": nominal_speed(plan, walking), "w_speed": problem.objective.speed})
 
 
 def _global_params(problem: GaitProblem, schedule: Schedule) -> dict[str, float]:
@@ -305,11 +340,16 @@ def _variable_bounds(problem: GaitProblem, layout: Layout) -> tuple[Array, Array
     hi[layout.stage["jerk"], -1] = 0.0
     if "zmp_slack" in layout.stage:
         lo[layout.stage["zmp_slack"]] = 0.0
-    glob_lo: dict[str, float] = {}
-    glob_hi: dict[str, float] = {}
+    glob_lo: dict[str, Any] = {}
+    glob_hi: dict[str, Any] = {}
     if "D" in layout.globals:
         glob_lo["D"] = problem.constraints.com_height.D_min
         glob_hi["D"] = problem.constraints.com_height.D_max
+    if "footholds" in layout.globals:  # the box around each nominal foothold
+        box = problem.gait.footsteps.nominal_box
+        size = layout.globals.blocks["footholds"].size
+        glob_lo["footholds"] = np.full(size, -np.inf if box is None else -box)
+        glob_hi["footholds"] = np.full(size, np.inf if box is None else box)
     return layout.pack(lo, glob_lo), layout.pack(hi, glob_hi)
 
 
@@ -354,5 +394,9 @@ def guess_from_solution(problem: GaitProblem, solution: Solution) -> Array:
                          ("com_acc", solution.com_acc), ("zmp", solution.zmp),
                          ("jerk", solution.com_jerk)):
         stage[layout.stage[name]] = np.array([np.interp(s_new, s_old, col) for col in values.T])
-    glob = {"D": solution.D} if "D" in layout.globals else {}
+    glob: dict[str, Any] = {"D": solution.D} if "D" in layout.globals else {}
+    if "footholds" in layout.globals and len(solution.footholds) == len(schedule.footholds):
+        plan = plan_for(problem, schedule)  # the saved footholds as deviations
+        chosen = np.asarray(solution.footholds, float) - plan.nominal
+        glob["footholds"] = chosen[plan.free >= 0]  # free indices increase with j
     return layout.pack(stage, glob)

@@ -11,6 +11,7 @@ that keeps the structure (same grid and contact timing) re-solves without rebuil
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,6 +62,13 @@ NODE_PARAMS = [("polygon_a", 16), ("polygon_b", 8), ("ankle_left", 3), ("ankle_r
                ("zmp_ref", 2), ("load_left", 1), ("height_shape", 1),
                ("height_shape_vel", 1), ("height_shape_acc", 1),
                ("hip_correction_left", 3), ("hip_correction_right", 3)]
+FOOTHOLD_NODE_PARAMS = [("foothold_weight_left", 2), ("foothold_weight_right", 2),
+                        ("zmp_correction", 2)]
+"""Node parameters added with free footholds: the weights of the two footholds each ankle
+reads (``optgait.footholds``) and the whole-body ZMP correction (``optgait.correct``)."""
+FOOTHOLD_GLOBAL_PARAMS = ["speed_target", "speed_nominal", "walking_time", "w_speed"]
+"""Global parameters added with free footholds: the target and nominal average speeds
+[m/s], the walking time [s] and the speed weight [s^2/m^2] (``gait.speed``)."""
 GLOBAL_PARAMS = ["h", "gravity", "mass", "com_height", "D", "mu", "min_normal_force", "advance",
                  "r_min", "r_max", "swing_r_min", "swing_r_max", "hip_offset", "hip_half_width",
                  "thigh", "shank",
@@ -81,13 +89,21 @@ class Layout:
     global_params: Stack
 
     @staticmethod
-    def create(n: int, zmp_slack: bool, d_free: bool) -> Layout:
-        """Layout for ``n`` nodes with the optional variables switched on."""
+    def create(n: int, zmp_slack: bool, d_free: bool, footholds: int = 0) -> Layout:
+        """Layout for ``n`` nodes with the optional variables switched on.
+
+        ``footholds``: number of free footholds; their deviations from the nominal ones
+        (x, y each) are the global block ``footholds`` after ``D``.
+        """
         stage = STAGE_ITEMS + ([("zmp_slack", 1)] if zmp_slack else [])
         glob = [("D", 1)] if d_free else []
-        return Layout(n=n, stage=Stack(stage), globals=Stack(glob),
-                      node_params=Stack(NODE_PARAMS),
-                      global_params=Stack([(name, 1) for name in GLOBAL_PARAMS]))
+        node, global_names = NODE_PARAMS, GLOBAL_PARAMS
+        if footholds:
+            glob.append(("footholds", 2 * footholds))
+            node, global_names = NODE_PARAMS + FOOTHOLD_NODE_PARAMS, (GLOBAL_PARAMS
+                                                                      + FOOTHOLD_GLOBAL_PARAMS)
+        return Layout(n=n, stage=Stack(stage), globals=Stack(glob), node_params=Stack(node),
+                      global_params=Stack([(name, 1) for name in global_names]))
 
     @property
     def nw(self) -> int:
@@ -112,12 +128,20 @@ class Layout:
         """A global variable of ``w``."""
         return w[self.stage.size * self.n + self.globals[name].start]
 
-    def pack(self, stage: Array, glob: dict[str, float] | None = None) -> Array:
+    def global_block(self, w: Any, name: str) -> Any:
+        """A block of global variables of ``w`` (e.g. ``footholds``)."""
+        block = self.globals.blocks[name]
+        start = self.stage.size * self.n + block.start
+        return w[start:start + block.size]
+
+    def pack(self, stage: Array, glob: Mapping[str, Any] | None = None) -> Array:
         """Decision vector from a (stage.size, n) matrix and global values."""
         out = np.zeros(self.nw)
         out[: self.stage.size * self.n] = np.asarray(stage, float).T.reshape(-1)
         for name, value in (glob or {}).items():
-            out[self.stage.size * self.n + self.globals[name].start] = value
+            block = self.globals.blocks[name]
+            start = self.stage.size * self.n + block.start
+            out[start:start + block.size] = np.ravel(value)
         return out
 
     def node_param_matrix(self, p: Any) -> Any:

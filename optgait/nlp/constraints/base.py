@@ -10,7 +10,7 @@ t = 4.21 s" instead of "constraint 18421".
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
@@ -37,6 +37,9 @@ class Symbols:
     the last node for the boundary conditions; the node itself otherwise)."""
     q_partner: ca.SX
     """The partner node's parameters."""
+    moves: Any = None
+    """How this node's ankles and ZMP reference follow free footholds
+    (:class:`optgait.nlp.footholds.FootholdTerms`); None: they are parameters."""
 
     def var(self, name: str) -> ca.SX:
         """A block of the node's variables, e.g. ``com``."""
@@ -47,8 +50,13 @@ class Symbols:
         return self.x_partner[self.layout.stage[name]]
 
     def par(self, name: str) -> ca.SX:
-        """A block of the node's parameters, e.g. ``ankle_left``."""
-        return self.q[self.layout.node_params[name]]
+        """A block of the node's parameters, e.g. ``ankle_left``.
+
+        With free footholds (``moves``), the ankles and the ZMP reference are their nominal
+        parameters plus the node's fixed combination of foothold deviations.
+        """
+        value = self.q[self.layout.node_params[name]]
+        return value if self.moves is None else self.moves.moved(self, name, value)
 
     def glob(self, name: str) -> ca.SX:
         """A global parameter, or the global variable ``D`` when it is free."""
@@ -58,13 +66,13 @@ class Symbols:
         return self.z[self.layout.global_params[name].start]
 
     @staticmethod
-    def create(layout: Layout) -> Symbols:
-        """Fresh symbols for one node."""
+    def create(layout: Layout, moves: Any = None) -> Symbols:
+        """Fresh symbols for one node (``moves``: see the field)."""
         return Symbols(layout, ca.SX.sym("x", layout.stage.size),
                        ca.SX.sym("q", layout.node_params.size),
                        ca.SX.sym("z", layout.global_params.size + layout.globals.size),
                        ca.SX.sym("x_partner", layout.stage.size),
-                       ca.SX.sym("q_partner", layout.node_params.size))
+                       ca.SX.sym("q_partner", layout.node_params.size), moves)
 
 
 @dataclass(frozen=True)
