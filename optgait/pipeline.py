@@ -155,6 +155,12 @@ class Outcome:
             f"{number(100 * chk.friction_max_usage, 0, most=100.0, tol=100 * TOLERANCE)} %",
         ]
         lines += [f"  violated  {fc.describe()}" for fc in chk.violated()]
+        if self.problem.gait.footsteps.optimise:
+            steps = footsteps_section(self.solution, self.problem)
+            lines.append("  footsteps chosen lengths "
+                         + ", ".join(f"{x:.3f}" for x in steps["step_lengths_m"])
+                         + " m, widths " + ", ".join(f"{x:.3f}" for x in steps["step_widths_m"])
+                         + " m")
         if self.verification is not None:
             lines.append(self.verification.summary())
         else:

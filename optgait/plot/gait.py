@@ -86,6 +86,7 @@ def footprints_figure(sol: Solution) -> Figure:
 
     draw_ground_support(ax, sol.contact_left, sol.contact_right, sol.ankle_left,
                         sol.ankle_right, sol.sole_left, sol.sole_right)
+    draw_nominal_footholds(ax, sol)
     ax.plot(sol.com[:, 0], sol.com[:, 1], color=COM_COLOUR, linewidth=1.4, zorder=3,
             label="CoM ground path")
     ax.plot(sol.zmp_ref[:, 0], sol.zmp_ref[:, 1], color=REF_COLOUR, linestyle="--",
@@ -105,6 +106,30 @@ def footprints_figure(sol: Solution) -> Figure:
     handles, labels = ax.get_legend_handles_labels()
     bottom_legend(fig, handles, labels, ncol=4)
     return fig
+
+
+NOMINAL_LABEL = "nominal footholds (problem file)"
+"""Legend label of the nominal soles, drawn where the NLP chose other footholds."""
+
+
+def draw_nominal_footholds(ax: Axes, sol: Solution) -> None:
+    """Dotted outlines (``gid`` "sole-nominal") of the soles at the nominal footholds that
+    the NLP moved (free footholds); nothing when every foothold is nominal."""
+    if len(sol.footholds_nominal) != len(sol.footholds):
+        return
+    moved = np.linalg.norm(sol.footholds - sol.footholds_nominal, axis=1) > 1e-6
+    label = NOMINAL_LABEL
+    for j in np.flatnonzero(moved):
+        sole = sol.sole_left if str(sol.foothold_side[j]) == "left" else sol.sole_right
+        outline = sole_outline(sol.footholds_nominal[j], sole)
+        outline = np.vstack([outline, outline[:1]])
+        ax.plot(outline[:, 0], outline[:, 1], color="0.35", linestyle=":", linewidth=1.0,
+                zorder=2, label=label, gid="sole-nominal")
+        ax.plot(*sol.footholds_nominal[j], marker="+", color="0.35", zorder=2)
+        ax.annotate("", xy=sol.footholds[j], xytext=sol.footholds_nominal[j],
+                    arrowprops={"arrowstyle": "->", "color": "0.35", "linewidth": 0.8},
+                    zorder=2)
+        label = "_nolegend_"
 
 
 def plot_footprints(sol: Solution, path: Path) -> Path:
