@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optgait.problem import BoundaryKind, GaitProblem, Side
+from optgait.problem import BoundaryKind, GaitProblem, Side, step_width_min
 from optgait.schedule import Foothold, Schedule, swing_path
 
 if TYPE_CHECKING:
@@ -256,7 +256,7 @@ def step_slacks(sol: Solution, problem: GaitProblem) -> tuple[Array, Array, list
     off = np.abs(np.asarray(sol.footholds, float)[land]
                  - np.asarray(sol.footholds_nominal, float)[land])
     slack = np.column_stack([length - steps.step_length_min, steps.step_length_max - length,
-                             width - steps.step_width_min, steps.step_width_max - width,
+                             width - step_width_min(problem), steps.step_width_max - width,
                              box - off[:, 0], box - off[:, 1]])
     times = []
     count = {"left": 0, "right": 0}
@@ -306,7 +306,7 @@ def report_section(sol: Solution, problem: GaitProblem) -> dict[str, Any]:
     }
     if steps.optimise:
         section["bounds"] = {"step_length_m": [steps.step_length_min, steps.step_length_max],
-                             "step_width_m": [steps.step_width_min, steps.step_width_max],
+                             "step_width_m": [step_width_min(problem), steps.step_width_max],
                              "nominal_box_m": steps.nominal_box}
         section["target_speed_m_s"] = problem.gait.speed
     return section

@@ -239,10 +239,11 @@ class Footsteps:
     """Smallest step length: new foothold minus the other foot's foothold, along x [m]."""
     step_length_max: float = _num(0.5, "m")
     """Largest step length [m]."""
-    step_width_min: float = _num(0.1, "m", ge=0.0)
+    step_width_min: float | None = field(default=None, metadata={"unit": "m", "ge": 0.0})
     """Smallest lateral distance between the new foothold and the other foot's (the left
-    foot to the left) [m]; at least 2 x ``foot.inner``, so the soles never overlap."""
-    step_width_max: float = _num(0.4, "m", ge=0.0)
+    foot to the left) [m]; at least 2 x ``foot.inner``, so the soles never overlap.
+    Default (none): 2 x ``foot.inner``, the soles' inner edges touching."""
+    step_width_max: float = _num(0.5, "m", ge=0.0)
     """Largest lateral distance between the new foothold and the other foot's [m]."""
     nominal_box: float | None = field(default=None, metadata={"unit": "m", "ge": 0.0})
     """Half-size of a square box around each nominal foothold that the chosen one stays in,
@@ -988,18 +989,6 @@ def _validate_footsteps(problem: GaitProblem, source: str) -> None:
                            "fixed footholds the walk's speed is fixed by gait.step_length)")
     if not steps.optimise:
         return
-    if steps.step_length_min > steps.step_length_max:
-        raise ProblemError(source, "gait.footsteps.step_length_max",
-                           f"must be >= gait.footsteps.step_length_min "
-                           f"({steps.step_length_min:g} m), got {steps.step_length_max:g} m")
-    if steps.step_width_min > steps.step_width_max:
-        raise ProblemError(source, "gait.footsteps.step_width_max",
-                           f"must be >= gait.footsteps.step_width_min "
-                           f"({steps.step_width_min:g} m), got {steps.step_width_max:g} m")
-    if steps.step_width_min < 2.0 * problem.foot.inner:
-        raise ProblemError(source, "gait.footsteps.step_width_min",
-                           f"{steps.step_width_min:g} m lets the soles overlap: their inner "
-                           f"edges need >= 2 x foot.inner = {2.0 * problem.foot.inner:g} m")
     periodic = (problem.constraints.boundary.enabled
                 and problem.constraints.boundary.kind is BoundaryKind.PERIODIC)
     if periodic and gait.n_steps <= 2:
@@ -1007,6 +996,25 @@ def _validate_footsteps(problem: GaitProblem, source: str) -> None:
                            f"a periodic walk of {gait.n_steps} step(s) has no free foothold "
                            "(its last foothold of each foot repeats the first); use n_steps "
                            ">= 3 or 'rest_to_rest'")
+    if steps.step_length_min > steps.step_length_max:
+        raise ProblemError(source, "gait.footsteps.step_length_max",
+                           f"must be >= gait.footsteps.step_length_min "
+                           f"({steps.step_length_min:g} m), got {steps.step_length_max:g} m")
+    width_min = step_width_min(problem)
+    if steps.step_width_min is not None and width_min < 2.0 * problem.foot.inner:
+        raise ProblemError(source, "gait.footsteps.step_width_min",
+                           f"{width_min:g} m lets the soles overlap: their inner "
+                           f"edges need >= 2 x foot.inner = {2.0 * problem.foot.inner:g} m")
+    if width_min > steps.step_width_max:
+        raise ProblemError(source, "gait.footsteps.step_width_max",
+                           f"must be >= gait.footsteps.step_width_min "
+                           f"({width_min:g} m), got {steps.step_width_max:g} m")
+
+
+def step_width_min(problem: GaitProblem) -> float:
+    """``gait.footsteps.step_width_min``, or its default 2 x ``foot.inner`` [m]."""
+    given = problem.gait.footsteps.step_width_min
+    return 2.0 * problem.foot.inner if given is None else given
 
 
 def _validate_reach(problem: GaitProblem, source: str) -> None:

@@ -113,8 +113,11 @@ NOMINAL_LABEL = "nominal footholds (problem file)"
 
 
 def draw_nominal_footholds(ax: Axes, sol: Solution) -> None:
-    """Dotted outlines (``gid`` "sole-nominal") of the soles at the nominal footholds that
-    the NLP moved (free footholds); nothing when every foothold is nominal."""
+    """Dotted outlines of the soles at the nominal footholds the NLP moved.
+
+    ``gid`` "sole-nominal", an arrow to each chosen foothold; nothing when every foothold
+    is nominal (fixed footholds).
+    """
     if len(sol.footholds_nominal) != len(sol.footholds):
         return
     moved = np.linalg.norm(sol.footholds - sol.footholds_nominal, axis=1) > 1e-6

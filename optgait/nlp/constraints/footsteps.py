@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from optgait.footholds import FootholdPlan
 from optgait.nlp.constraints.base import NodeRows, Symbols
 from optgait.nlp.footholds import deviation
-from optgait.problem import GaitProblem, Side
+from optgait.problem import GaitProblem, Side, step_width_min
 from optgait.schedule import Schedule
 
 
@@ -61,7 +61,7 @@ class FootstepBounds:
             length, width = plan.nominal[j] - plan.nominal[p]
             rows += [change[0], sign * change[1]]
             labels += [f"step{k + 1}_length", f"step{k + 1}_width"]
-            lb += [steps.step_length_min - length, steps.step_width_min - sign * width]
+            lb += [steps.step_length_min - length, step_width_min(problem) - sign * width]
             ub += [steps.step_length_max - length, steps.step_width_max - sign * width]
         return NodeRows(ca.vertcat(*rows), tuple(labels), np.array(lb), np.array(ub), "m")
 
