@@ -411,6 +411,12 @@ class Objective:
     zmp_margin: float = _num(0.0, "1/(m s)", ge=0.0)
     """Weight of the reward for ZMP distance beyond the required margin (pushes the ZMP
     towards the inside of the support polygon)."""
+    stability_margin: float = _num(0.0, "1/(m s)", ge=0.0)
+    """Weight of the reward for stance-leg reach beyond the stability circle's margin: the
+    hip-to-ankle distance of every leg in contact kept this much further inside the
+    annulus, the smallest over the legs at each node (a slack variable per node, like
+    ``zmp_margin``). Larger: the hips stay nearer the middle of the legs' reach, which
+    free footholds can give. Ipopt only (``auto`` routes the problem to it)."""
     speed: float = _num(100.0, "s^2/m^2", ge=0.0)
     """Weight of (v - gait.speed)^2, v the average speed of the chosen footholds (read only
     with ``gait.speed``). Larger: the footholds follow the target speed more closely."""
@@ -910,6 +916,10 @@ def banded_unsupported(problem: GaitProblem) -> tuple[str, str] | None:
     ZMP by the ZMP relation, which must therefore be imposed (``optgait/nlp/banded.py``).
     """
     cons = problem.constraints
+    if problem.objective.stability_margin > 0.0 and cons.stability_circle.enabled:
+        return ("objective.stability_margin",
+                "must be 0 with solver.name = 'banded' (its reach slack is a variable the "
+                "spline form does not carry); use solver.name = 'auto' or 'ipopt'")
     if problem.gait.footsteps.optimise:
         return ("gait.footsteps.optimise",
                 "must be false with solver.name = 'banded' (free footholds are global "

@@ -305,3 +305,55 @@ def test_a_periodic_walk_of_two_steps_has_no_free_foothold() -> None:
                      {"gait.n_steps": 2, "gait.footsteps.optimise": True})
     assert info.value.field == "gait.footsteps.optimise"
     assert "no free foothold" in info.value.message
+
+
+def _average_speed(sol: Solution, problem: GaitProblem) -> float:
+    """Mean of the last two footholds' x less the first two's, over the walking time."""
+    x = sol.footholds[:, 0]
+    return float((x[-2:].mean() - x[:2].mean())
+                 / (problem.gait.n_steps * problem.gait.step_period))
+
+
+@pytest.mark.parametrize("target", [0.15, 0.25])
+def test_the_target_speed_term_sets_the_walking_speed(target: float) -> None:
+    problem = load_problem(FREE, {**COARSE, "gait.speed": target,
+                                  "gait.footsteps.nominal_box": 0.3})
+    outcome = run(problem)
+    assert outcome.status == "solved", outcome.message()
+    # the quadratic penalty leaves v - target = (gradient of the other terms) / (2 w_speed),
+    # about 1e-6 m/s here; 1e-3 m/s is a tenth of a centimetre per second
+    assert abs(_average_speed(outcome.solution, problem) - target) < 1e-3
+    assert outcome.report()["footsteps"]["average_speed_m_s"] == pytest.approx(
+        _average_speed(outcome.solution, problem), abs=1e-12)
+    assert check(outcome.solution, problem).ok
+
+
+def test_an_unreachable_target_speed_takes_the_longest_steps_allowed() -> None:
+    problem = load_problem(FREE, {**COARSE, "gait.speed": 1.0,
+                                  "gait.footsteps.nominal_box": 0.5})
+    outcome = run(problem)
+    assert outcome.status == "solved", outcome.message()
+    nominal = problem.replace({"gait.speed": 0.25})
+    assert _average_speed(outcome.solution, problem) > _average_speed(run(nominal).solution,
+                                                                      nominal)
+    pairs = _steps_oracle(outcome.solution.footholds, outcome.solution.foothold_side)
+    lengths = [outcome.solution.footholds[j, 0] - outcome.solution.footholds[p, 0]
+               for j, p in pairs]
+    assert max(lengths) > problem.gait.footsteps.step_length_max - 1e-6
+
+
+def test_the_stability_margin_weight_keeps_the_hips_inside_the_reach() -> None:
+    base = load_problem(ROOT / "problems" / "seed000_wap2_exo.toml", COARSE)
+    plain = run(base)
+    rewarded_problem = base.replace({"objective.stability_margin": 1.0})
+    rewarded = run(rewarded_problem)
+    assert rewarded.status == "solved"
+    assert rewarded.result.solver == "ipopt"
+    assert rewarded.result.fallback is not None
+    assert "objective.stability_margin" in rewarded.result.fallback
+    # the stance hips move towards the middle of the annulus: by 2 cm here (39 -> 61 mm)
+    assert rewarded.check.stability_min_margin > plain.check.stability_min_margin + 0.01
+    assert check(rewarded.solution, rewarded_problem).ok
+    with pytest.raises(ProblemError) as info:
+        base.replace({"objective.stability_margin": 1.0, "solver.name": "banded"})
+    assert info.value.field == "objective.stability_margin"

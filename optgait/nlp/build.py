@@ -169,8 +169,10 @@ def layout_for(problem: GaitProblem, n: int) -> Layout:
     """The variable layout of ``problem`` on ``n`` nodes (optional variables as switched on)."""
     with_slack = problem.objective.zmp_margin > 0.0 and problem.constraints.zmp.enabled
     d_free = problem.constraints.com_height.enabled and problem.constraints.com_height.D_free
+    reach_slack = (problem.objective.stability_margin > 0.0
+                   and problem.constraints.stability_circle.enabled)
     return Layout.create(n, zmp_slack=with_slack, d_free=d_free,
-                         footholds=free_count(problem))
+                         footholds=free_count(problem), reach_slack=reach_slack)
 
 
 def families_of(problem: GaitProblem) -> list[ConstraintFamily]:
@@ -262,6 +264,8 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
     zmp_ref = zmp_reference(problem, schedule)
     node_values = _node_params(problem, schedule, layout, zmp_ref)
     glob_values = _global_params(problem, schedule)
+    if "w_reach" in layout.global_params:
+        glob_values["w_reach"] = problem.objective.stability_margin
     if plan is not None:
         _foothold_params(problem, layout, plan, node_values, glob_values)
     p_value = layout.pack_params(node_values, glob_values)
@@ -278,7 +282,8 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                ubg=np.concatenate(ubg), p_value=p_value, w0=np.clip(warm, lbw, ubw),
                zmp_ref=zmp_ref, rows=rows_info, blocks=tuple(blocks),
                build_s=time.perf_counter() - start, warm_started=warm_started,
-               footholds=plan, structure_extra=structure(families))
+               footholds=plan, structure_extra=() if plan is None else (
+                   *structure(families), ("speed", problem.gait.speed is not None)))
 
 
 def _node_params(problem: GaitProblem, schedule: Schedule, layout: Layout,
@@ -340,6 +345,8 @@ def _variable_bounds(problem: GaitProblem, layout: Layout) -> tuple[Array, Array
     hi[layout.stage["jerk"], -1] = 0.0
     if "zmp_slack" in layout.stage:
         lo[layout.stage["zmp_slack"]] = 0.0
+    if "reach_slack" in layout.stage:
+        lo[layout.stage["reach_slack"]] = 0.0
     glob_lo: dict[str, Any] = {}
     glob_hi: dict[str, Any] = {}
     if "D" in layout.globals:

@@ -89,19 +89,24 @@ class Layout:
     global_params: Stack
 
     @staticmethod
-    def create(n: int, zmp_slack: bool, d_free: bool, footholds: int = 0) -> Layout:
+    def create(n: int, zmp_slack: bool, d_free: bool, footholds: int = 0,
+               reach_slack: bool = False) -> Layout:
         """Layout for ``n`` nodes with the optional variables switched on.
 
         ``footholds``: number of free footholds; their deviations from the nominal ones
-        (x, y each) are the global block ``footholds`` after ``D``.
+        (x, y each) are the global block ``footholds`` after ``D``. ``reach_slack``: the
+        stance legs' reach beyond the stability circle's margin, a node variable after
+        ``zmp_slack``, rewarded by the global parameter ``w_reach``.
         """
-        stage = STAGE_ITEMS + ([("zmp_slack", 1)] if zmp_slack else [])
+        stage = (STAGE_ITEMS + ([("zmp_slack", 1)] if zmp_slack else [])
+                 + ([("reach_slack", 1)] if reach_slack else []))
         glob = [("D", 1)] if d_free else []
-        node, global_names = NODE_PARAMS, GLOBAL_PARAMS
+        node = NODE_PARAMS
+        global_names = GLOBAL_PARAMS + (["w_reach"] if reach_slack else [])
         if footholds:
             glob.append(("footholds", 2 * footholds))
-            node, global_names = NODE_PARAMS + FOOTHOLD_NODE_PARAMS, (GLOBAL_PARAMS
-                                                                      + FOOTHOLD_GLOBAL_PARAMS)
+            node = NODE_PARAMS + FOOTHOLD_NODE_PARAMS
+            global_names = global_names + FOOTHOLD_GLOBAL_PARAMS
         return Layout(n=n, stage=Stack(stage), globals=Stack(glob), node_params=Stack(node),
                       global_params=Stack([(name, 1) for name in global_names]))
 

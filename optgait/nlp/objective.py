@@ -5,6 +5,10 @@
 - Ankle-torque proxy: w_ankle (F_n |p - e|)^2 with F_n = m (g + c_z'') and e the ankles
   blended by the load share (the stance ankle in single support).
 - ZMP margin: -w_margin s, s >= 0 the distance the ZMP keeps beyond the required margin.
+- Stability margin (``objective.stability_margin``, [1/(m s)]): -w_reach r, r >= 0 the
+  distance every stance hip keeps inside the annulus beyond the required margin.
+- Target speed (``gait.speed`` with free footholds): ``optgait.nlp.constraints.footsteps``,
+  a term of the global variables (not integrated over time).
 """
 
 from __future__ import annotations
@@ -27,4 +31,6 @@ def node_cost(s: Symbols, with_slack: bool) -> ca.SX:
     cost += s.glob("w_ankle") * normal**2 * ca.sumsqr(p - ankle)
     if with_slack:
         cost -= s.glob("w_margin") * s.var("zmp_slack")
+    if "reach_slack" in s.layout.stage:
+        cost -= s.glob("w_reach") * s.var("reach_slack")
     return s.glob("h") * cost

@@ -47,8 +47,17 @@ class StabilityCircle(NodeFamily):
         return np.flatnonzero(schedule.contact(self.side))
 
     def rows(self, s: Symbols, problem: GaitProblem) -> NodeRows:
-        """Distance slack to both circles [m], then hip-angle slack to both limits [rad]."""
-        return reach_rows(s, self.side, self.hip_angle, s.glob("r_min"), s.glob("r_max"))
+        """Distance slack to both circles [m], then hip-angle slack to both limits [rad].
+
+        With ``objective.stability_margin``, the node's ``reach_slack`` (>= 0, rewarded)
+        is kept beyond both circles as well.
+        """
+        rows = reach_rows(s, self.side, self.hip_angle, s.glob("r_min"), s.glob("r_max"))
+        if "reach_slack" not in s.layout.stage:
+            return rows
+        slack = s.var("reach_slack")
+        extra = ca.vertcat(slack, slack, *([0.0] * (len(rows.labels) - 2)))
+        return NodeRows(rows.residual - extra, rows.labels, rows.lb, rows.ub, rows.unit)
 
 
 def reach_rows(s: Symbols, side: Side, hip_angle: bool, r_min: ca.SX,
