@@ -417,6 +417,10 @@ class Objective:
     annulus, the smallest over the legs at each node (a slack variable per node, like
     ``zmp_margin``). Larger: the hips stay nearer the middle of the legs' reach, which
     free footholds can give. Ipopt only (``auto`` routes the problem to it)."""
+    step_regularity: float = _num(1.0, "1/m^2", ge=0.0)
+    """Weight of the squared change of step length and width from one step to the next
+    (free footholds only; the nominal steps are all equal, so it is 0 there). Larger:
+    steps of one length and width; 0: the NLP may take one short step and one long."""
     speed: float = _num(100.0, "s^2/m^2", ge=0.0)
     """Weight of (v - gait.speed)^2, v the average speed of the chosen footholds (read only
     with ``gait.speed``). Larger: the footholds follow the target speed more closely."""

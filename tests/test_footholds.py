@@ -357,3 +357,36 @@ def test_the_stability_margin_weight_keeps_the_hips_inside_the_reach() -> None:
     with pytest.raises(ProblemError) as info:
         base.replace({"objective.stability_margin": 1.0, "solver.name": "banded"})
     assert info.value.field == "objective.stability_margin"
+
+
+def test_free_steps_verify_whole_body_through_the_correction_loop() -> None:
+    """The chosen footholds go through IK, inverse dynamics and the correction loop."""
+    problem = load_problem(FREE, COARSE)
+    outcome = run(problem, verify=True)
+    assert outcome.status == "solved"
+    assert outcome.verification is not None and outcome.verification.ok, \
+        outcome.verification.reasons if outcome.verification else None
+    assert outcome.correction is not None and outcome.correction.converged
+    sol = outcome.solution
+    # the corrected plan held the polygons for the whole-body ZMP (tens of mm from the
+    # point mass's here), and its ankles are those of its own chosen footholds
+    assert np.max(np.abs(sol.zmp_correction)) > 0.01
+    assert check(sol, problem).ok
+    chosen = build_schedule(problem, sol.footholds)
+    np.testing.assert_allclose(outcome.verification.ankle_left_planned, chosen.ankle_left,
+                               atol=1e-12)
+    assert np.max(np.linalg.norm(sol.footholds - sol.footholds_nominal, axis=1)) > 0.01
+
+
+def test_step_regularity_evens_out_the_steps() -> None:
+    """With a speed to reach, the regularity weight trades uneven steps for even ones."""
+    overrides = {**COARSE, "gait.speed": 0.3, "gait.footsteps.nominal_box": 0.5,
+                 "gait.footsteps.step_length_max": 0.5}
+    spread = {}
+    for weight in (0.0, 10.0):
+        problem = load_problem(FREE, {**overrides, "objective.step_regularity": weight})
+        sol = run(problem).solution
+        pairs = _steps_oracle(sol.footholds, sol.foothold_side)
+        lengths = np.array([sol.footholds[j, 0] - sol.footholds[p, 0] for j, p in pairs])
+        spread[weight] = float(np.ptp(lengths[1:]))  # the first step starts the stagger
+    assert spread[10.0] < 0.5 * spread[0.0]

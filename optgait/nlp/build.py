@@ -26,7 +26,12 @@ from optgait.nlp.constraints.base import ConstraintFamily, Symbols
 from optgait.nlp.constraints.boundary import Boundary
 from optgait.nlp.constraints.com_height import ComHeight, shape_states, vertical_ends
 from optgait.nlp.constraints.dynamics import Dynamics
-from optgait.nlp.constraints.footsteps import FootstepBounds, nominal_speed, speed_cost
+from optgait.nlp.constraints.footsteps import (
+    FootstepBounds,
+    nominal_speed,
+    regularity_cost,
+    speed_cost,
+)
 from optgait.nlp.constraints.friction import FrictionCone
 from optgait.nlp.constraints.integrator import Integrator
 from optgait.nlp.constraints.stability_circle import StabilityCircle
@@ -255,6 +260,11 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
         cost = ca.Function("cost", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
                            [objective.node_cost(sym, with_slack)])
         blocks.append(Block("cost", cost, nodes, nodes, None, 1))
+    if plan is not None:
+        sym = Symbols.create(layout)
+        cost = ca.Function("steps", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
+                           [regularity_cost(sym, plan)])
+        blocks.append(Block("cost", cost, np.array([0]), np.array([0]), None, 1))
     if plan is not None and problem.gait.speed is not None:
         sym = Symbols.create(layout)
         cost = ca.Function("speed", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
@@ -313,7 +323,8 @@ def _foothold_params(problem: GaitProblem, layout: Layout, plan: FootholdPlan, n
     gait = problem.gait
     walking = gait.n_steps * gait.step_period
     glob.update({"speed_target": gait.speed or 0.0, "walking_time": walking,
-                 "speed_nominal": nominal_speed(plan, walking), "w_speed": problem.objective.speed})
+                 "speed_nominal": nominal_speed(plan, walking), "w_speed": problem.objective.speed,
+                 "w_step_change": problem.objective.step_regularity})
 
 
 def _global_params(problem: GaitProblem, schedule: Schedule) -> dict[str, float]:

@@ -66,9 +66,11 @@ FOOTHOLD_NODE_PARAMS = [("foothold_weight_left", 2), ("foothold_weight_right", 2
                         ("zmp_correction", 2)]
 """Node parameters added with free footholds: the weights of the two footholds each ankle
 reads (``optgait.footholds``) and the whole-body ZMP correction (``optgait.correct``)."""
-FOOTHOLD_GLOBAL_PARAMS = ["speed_target", "speed_nominal", "walking_time", "w_speed"]
+FOOTHOLD_GLOBAL_PARAMS = ["speed_target", "speed_nominal", "walking_time", "w_speed",
+                          "w_step_change"]
 """Global parameters added with free footholds: the target and nominal average speeds
-[m/s], the walking time [s] and the speed weight [s^2/m^2] (``gait.speed``)."""
+[m/s], the walking time [s] and the speed weight [s^2/m^2] (``gait.speed``), the weight of
+the step-to-step change [1/m^2] (``objective.step_regularity``)."""
 GLOBAL_PARAMS = ["h", "gravity", "mass", "com_height", "D", "mu", "min_normal_force", "advance",
                  "r_min", "r_max", "swing_r_min", "swing_r_max", "hip_offset", "hip_half_width",
                  "thigh", "shank",

@@ -10,12 +10,15 @@ bounds less the nominal step: linear rows of the global variables alone, imposed
 footholds) are not rows; the box ``nominal_box`` around each nominal foothold is a bound on
 its deviation (:func:`optgait.nlp.build.build_nlp`).
 
-The speed term (``gait.speed``): v = v_nominal + (delta_x of the last two footholds) / 2 /
-walking time, the average speed of the mean of the last two footholds over the first two;
-the cost is ``objective.speed (v - gait.speed)^2``.
+The regularity term (``objective.step_regularity``): the squared change of length and width
+from each step to the next. The speed term (``gait.speed``): v = v_nominal + (the mean
+delta_x of the last two footholds) / walking time, the average speed of the mean of the
+last two footholds over the first two; the cost is ``objective.speed (v - gait.speed)^2``.
 """
 
 from __future__ import annotations
+
+import itertools
 
 import casadi as ca
 import numpy as np
@@ -74,6 +77,29 @@ def speed_cost(s: Symbols, plan: FootholdPlan) -> ca.SX:
             change = change + deviation(s, int(plan.free[j]))[0]
     v = s.glob("speed_nominal") + 0.5 * change / s.glob("walking_time")
     return s.glob("w_speed") * (v - s.glob("speed_target")) ** 2
+
+
+def regularity_cost(s: Symbols, plan: FootholdPlan) -> ca.SX:
+    """``w_step_change`` times the squared change of (length, width) between steps [m^2].
+
+    The nominal steps are all equal (``optgait.schedule``: each lands one step length ahead,
+    at the step width), so the change is that of the deviations alone.
+    """
+    def step(j: int) -> ca.SX:
+        p = int(plan.previous[j])
+        change = ca.SX.zeros(2)
+        if plan.free[j] >= 0:
+            change = change + deviation(s, int(plan.free[j]))
+        if plan.free[p] >= 0:
+            change = change - deviation(s, int(plan.free[p]))
+        sign = 1.0 if plan.sides[j] is Side.LEFT else -1.0
+        return ca.vertcat(change[0], sign * change[1])
+
+    steps = [step(int(j)) for j in plan.steps]
+    total = ca.SX(0)
+    for before, after in itertools.pairwise(steps):
+        total = total + ca.sumsqr(after - before)
+    return s.glob("w_step_change") * total
 
 
 def nominal_speed(plan: FootholdPlan, walking_time: float) -> float:
