@@ -1,0 +1,178 @@
+"""Free footholds against fixed ones: where the WAP-2 walk becomes feasible, and the cost.
+
+1. Sweep of the WAP-2 exoskeleton walk (``problems/seed000_wap2_exo.toml``) over a target
+   step length L x step period T (8 x 8 points). Fixed: the problem with ``step_length = L``
+   and ``step_period = T``. Free: the problem with ``step_period = T``, its nominal 0.2 m
+   steps as the initial guess, the footholds free (steps 0 to 0.7 m long, 0.16 to 0.35 m
+   wide) and the target speed ``gait.speed = L / T``. Each point is solved and verified
+   whole-body through ``pipeline.run(..., verify=True)`` (the correction loop included),
+   the model loaded once. A point is *feasible* when it is solved (solver success and the
+   independent check), *verified* when the whole-body verdict is too; a fixed point whose
+   file is refused at load (the staggered stance out of reach) is infeasible. The free
+   point's reached speed is recorded beside its target.
+2. The seed 002 walk at 10 ms with free footholds (each step within 5 cm of the nominal
+   length and width) against the fixed footholds, both with Ipopt: wall time of
+   ``pipeline.run`` (build, solver set-up, solve; no verification), medians of
+   ``--repeats``; the banded backend's fixed time for reference.
+
+    python benchmarks/free_steps.py --out benchmarks/results/free_steps.json
+    python benchmarks/free_steps.py --smoke --out /tmp/free_steps.json   # the test suite
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from _common import machine
+
+from optgait.errors import ProblemError
+from optgait.nlp.solve import SolverCache
+from optgait.pipeline import run
+from optgait.problem import GaitProblem, load_problem
+from optgait.wholebody.models import model_for
+
+ROOT = Path(__file__).resolve().parent.parent
+WAP2 = ROOT / "problems" / "seed000_wap2_exo.toml"
+SEED002 = ROOT / "problems" / "seed002_biped14_walk.toml"
+FREE_STEPS = {"gait.footsteps.optimise": True, "gait.footsteps.step_length_min": 0.0,
+              "gait.footsteps.step_length_max": 0.7, "gait.footsteps.step_width_min": 0.16,
+              "gait.footsteps.step_width_max": 0.35}
+"""The free variant's footholds: every step 0 to 0.7 m long (the legs reach 0.844 m),
+0.16 m (the soles' inner edges 8 cm apart) to 0.35 m wide."""
+
+
+def _point(problem: GaitProblem | None, model: Any, refused: str = "") -> dict[str, Any]:
+    """Solve and verify one problem; its status, verdict, time and steps."""
+    if problem is None:
+        return {"status": "refused", "verified": False, "time_s": 0.0, "reason": refused}
+    start = time.perf_counter()
+    outcome = run(problem, SolverCache(), verify=True, model=model)
+    elapsed = time.perf_counter() - start
+    steps = outcome.report()["footsteps"]
+    verified = bool(outcome.verification is not None and outcome.verification.ok)
+    return {"status": outcome.status, "verified": verified, "time_s": elapsed,
+            "solver": outcome.result.solver, "speed_m_s": steps["average_speed_m_s"],
+            "step_lengths_m": steps["step_lengths_m"],
+            "reason": "" if verified else (outcome.message() if outcome.status != "solved"
+                                            else "; ".join(outcome.verification.reasons[:1])
+                                            if outcome.verification else "")}
+
+
+def sweep(lengths: list[float], periods: list[float], dt: float) -> list[dict[str, Any]]:
+    """Fixed and free footholds at every (step length, step period) point."""
+    base = load_problem(WAP2, {"discretisation.dt": dt})
+    model = model_for(base)
+    rows = []
+    for period in periods:
+        for length in lengths:
+            fixed_problem: GaitProblem | None = None
+            refused = ""
+            try:
+                fixed_problem = base.replace({"gait.step_length": length,
+                                              "gait.step_period": period})
+            except ProblemError as exc:
+                refused = str(exc)
+            free_problem = base.replace({"gait.step_period": period, **FREE_STEPS,
+                                         "gait.speed": length / period})
+            fixed = _point(fixed_problem, model, refused)
+            free = _point(free_problem, model)
+            rows.append({"step_length_m": length, "step_period_s": period,
+                         "target_speed_m_s": length / period, "fixed": fixed, "free": free})
+            print(f"L = {length:.3f} m, T = {period:.3f} s: fixed {fixed['status']}"
+                  f"{' verified' if fixed['verified'] else ''} ({fixed['time_s']:.1f} s), "
+                  f"free {free['status']}{' verified' if free['verified'] else ''} "
+                  f"({free['time_s']:.1f} s, {free['speed_m_s']:.3f} of "
+                  f"{length / period:.3f} m/s)", flush=True)
+    return rows
+
+
+def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Fractions feasible and verified, median times, speeds reached by the free points."""
+    out: dict[str, Any] = {"points": len(rows)}
+    for kind in ("fixed", "free"):
+        points = [r[kind] for r in rows]
+        out[f"{kind}_feasible"] = sum(p["status"] == "solved" for p in points) / len(rows)
+        out[f"{kind}_verified"] = sum(p["verified"] for p in points) / len(rows)
+        timed = [p["time_s"] for p in points if p["status"] != "refused"]
+        out[f"{kind}_median_s"] = statistics.median(timed) if timed else None
+    rescued = [r for r in rows if r["fixed"]["status"] != "solved"
+               and r["free"]["status"] == "solved"]
+    out["free_feasible_where_fixed_is_not"] = len(rescued) / len(rows)
+    out["free_verified_where_fixed_is_not"] = sum(
+        r["free"]["verified"] and not r["fixed"]["verified"] for r in rows) / len(rows)
+    solved = [r for r in rows if r["free"]["status"] == "solved"]
+    errors = [abs(r["free"]["speed_m_s"] - r["target_speed_m_s"]) / r["target_speed_m_s"]
+              for r in solved]
+    out["free_speed_within_2pct"] = sum(e <= 0.02 for e in errors) / len(rows)
+    return out
+
+
+def seed002_ratio(dt: float, repeats: int) -> dict[str, Any]:
+    """Free against fixed footholds on the seed 002 walk, Ipopt both (medians)."""
+    fixed = load_problem(SEED002, {"discretisation.dt": dt, "solver.name": "ipopt"})
+    gait = fixed.gait
+    free = fixed.replace({"gait.footsteps.optimise": True,
+                          "gait.footsteps.step_length_min": gait.step_length - 0.05,
+                          "gait.footsteps.step_length_max": gait.step_length + 0.05,
+                          "gait.footsteps.step_width_min": gait.step_width - 0.05,
+                          "gait.footsteps.step_width_max": gait.step_width + 0.05})
+    banded = fixed.replace({"solver.name": "banded"})
+    run(banded)  # warm-up: the banded backend's compiled forms
+    times: dict[str, list[float]] = {"fixed": [], "free": [], "banded": []}
+    outcomes: dict[str, Any] = {}
+    for _ in range(max(repeats, 1)):
+        for name, problem in (("fixed", fixed), ("free", free), ("banded", banded)):
+            start = time.perf_counter()
+            outcomes[name] = run(problem, SolverCache())
+            times[name].append(time.perf_counter() - start)
+    med = {name: statistics.median(t) for name, t in times.items()}
+    return {"dt_s": dt, "nodes": len(outcomes["fixed"].solution.t), "repeats": repeats,
+            "fixed_ipopt_s": med["fixed"], "free_ipopt_s": med["free"],
+            "fixed_banded_s": med["banded"], "ratio_free_to_fixed_ipopt": med["free"] / med[
+                "fixed"],
+            "times_s": times,
+            "status": {name: o.status for name, o in outcomes.items()},
+            "objective": {name: o.result.objective for name, o in outcomes.items()},
+            "iterations": {name: o.result.iterations for name, o in outcomes.items()},
+            "free_step_lengths_m": outcomes["free"].report()["footsteps"]["step_lengths_m"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--smoke", action="store_true",
+                        help="2 x 1 points at 50 ms and seed 002 at 50 ms (seconds)")
+    parser.add_argument("--dt", type=float, default=0.02, help="grid of the sweep [s]")
+    parser.add_argument("--repeats", type=int, default=3, help="seed 002 runs (medians)")
+    parser.add_argument("--out", type=Path, help="write the results as JSON here")
+    args = parser.parse_args()
+    if args.smoke:
+        lengths, periods, dt, seed_dt, repeats = [0.25, 0.6], [1.0], 0.05, 0.05, 1
+    else:
+        lengths = [float(x) for x in np.round(np.linspace(0.2, 0.65, 8), 4)]
+        periods = [float(x) for x in np.round(np.linspace(0.6, 1.5, 8), 4)]
+        dt, seed_dt, repeats = args.dt, 0.01, args.repeats
+    started = time.perf_counter()
+    rows = sweep(lengths, periods, dt)
+    result: dict[str, Any] = {"sweep": {"dt_s": dt, "lengths_m": lengths,
+                                        "periods_s": periods, "summary": summary(rows),
+                                        "rows": rows}}
+    print("sweep:", json.dumps(result["sweep"]["summary"]))
+    seed = seed002_ratio(seed_dt, repeats)
+    result["seed002"] = seed
+    print(f"seed 002 at {seed_dt * 1e3:g} ms ({seed['nodes']} nodes): fixed Ipopt "
+          f"{seed['fixed_ipopt_s']:.2f} s, free Ipopt {seed['free_ipopt_s']:.2f} s, ratio "
+          f"{seed['ratio_free_to_fixed_ipopt']:.2f}; fixed banded {seed['fixed_banded_s']:.2f} s")
+    result["wall_s"] = time.perf_counter() - started
+    result["machine"] = machine()
+    if args.out:
+        args.out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
