@@ -390,3 +390,53 @@ def test_step_regularity_evens_out_the_steps() -> None:
         lengths = np.array([sol.footholds[j, 0] - sol.footholds[p, 0] for j, p in pairs])
         spread[weight] = float(np.ptp(lengths[1:]))  # the first step starts the stagger
     assert spread[10.0] < 0.5 * spread[0.0]
+
+
+def test_banded_forced_past_validation_is_a_one_line_solve_error() -> None:
+    """A problem whose solver was switched to banded without validation: a SolveError
+    naming the field (the command line prints it on one line), never a traceback."""
+    import dataclasses
+
+    from optgait.errors import SolveError
+    from optgait.nlp.solve import solve
+
+    problem = load_problem(FREE, COARSE)
+    forced = dataclasses.replace(problem, solver=dataclasses.replace(
+        problem.solver, name=SolverName.BANDED))
+    with pytest.raises(SolveError) as info:
+        solve(build_nlp(forced))
+    assert "gait.footsteps.optimise" in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_refining_a_free_solution_keeps_its_chosen_footholds(free_solved: Any) -> None:
+    from optgait.wholebody.verify import refine
+
+    problem, _, sol = free_solved
+    fine_problem, fine = refine(problem, sol, 0.01)
+    chosen = build_schedule(fine_problem, sol.footholds)
+    np.testing.assert_allclose(fine.ankle_left, chosen.ankle_left, atol=1e-12)
+    assert np.max(np.abs(fine.ankle_left[:, :2] - build_schedule(fine_problem).ankle_left[:, :2])
+                  ) > 0.01
+
+
+def test_the_footprints_figure_shows_nominal_and_chosen_footholds(free_solved: Any) -> None:
+    from optgait.plot.gait import NOMINAL_LABEL, footprints_figure
+
+    problem, _, sol = free_solved
+    fig = footprints_figure(sol)
+    ax = fig.axes[0]
+    nominal = [line for line in ax.lines if line.get_gid() == "sole-nominal"]
+    moved = np.linalg.norm(sol.footholds - sol.footholds_nominal, axis=1) > 1e-6
+    assert len(nominal) == int(moved.sum()) > 0
+    for line, j in zip(nominal, np.flatnonzero(moved), strict=True):  # drawn where nominal
+        xy = np.asarray(line.get_xydata())
+        np.testing.assert_allclose(xy[:-1].mean(axis=0), sol.footholds_nominal[j]
+                                   + sol.sole_left.mean(axis=0) * (sol.foothold_side[j] == "left")
+                                   + sol.sole_right.mean(axis=0) * (sol.foothold_side[j] != "left"),
+                                   atol=1e-12)
+    labels = fig.legends[0].get_texts() if fig.legends else []
+    assert NOMINAL_LABEL in [t.get_text() for t in labels]
+    fixed = load_problem(ROOT / "problems" / "seed000_wap2_exo.toml", COARSE)
+    fixed_fig = footprints_figure(run(fixed).solution)
+    assert not [line for line in fixed_fig.axes[0].lines if line.get_gid() == "sole-nominal"]

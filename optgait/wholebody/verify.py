@@ -427,7 +427,8 @@ def refine(problem: GaitProblem, solution: Solution, dt: float) -> tuple[GaitPro
     if dt <= 0.0 or abs(ratio - round(ratio)) > 1e-6:
         raise ValueError(f"the NLP grid step {coarse_dt:g} s is not a multiple of {dt:g} s")
     fine = problem.replace({"discretisation.dt": dt})
-    schedule = build_schedule(fine)
+    # the solution's own footholds (chosen ones with gait.footsteps.optimise)
+    schedule = build_schedule(fine, solution.footholds if len(solution.footholds) else None)
     t = schedule.t
     k = np.minimum(np.searchsorted(solution.t, t, side="right") - 1, len(solution.t) - 2)
     tau = (t - solution.t[k])[:, None]
