@@ -423,7 +423,7 @@ def test_refining_a_free_solution_keeps_its_chosen_footholds(free_solved: Any) -
 def test_the_footprints_figure_shows_nominal_and_chosen_footholds(free_solved: Any) -> None:
     from optgait.plot.gait import NOMINAL_LABEL, footprints_figure
 
-    problem, _, sol = free_solved
+    _, _, sol = free_solved
     fig = footprints_figure(sol)
     ax = fig.axes[0]
     nominal = [line for line in ax.lines if line.get_gid() == "sole-nominal"]
