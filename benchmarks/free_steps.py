@@ -2,9 +2,11 @@
 
 1. Sweep of the WAP-2 exoskeleton walk (``problems/seed000_wap2_exo.toml``) over a target
    step length L x step period T (8 x 8 points). Fixed: the problem with ``step_length = L``
-   and ``step_period = T``. Free: the problem with ``step_period = T``, its nominal 0.2 m
-   steps as the initial guess, the footholds free (steps 0 to 0.7 m long, 0.16 to 0.35 m
-   wide) and the target speed ``gait.speed = L / T``. Each point is solved and verified
+   and ``step_period = T``. Free: the same problem (its footholds the nominal ones and the
+   initial guess, so it contains the fixed one) with the footholds free (steps 0 to 0.7 m
+   long, 0.16 to 0.35 m wide) and the target speed ``gait.speed = L / T``, the speed of the
+   fixed footholds (where the problem file with ``step_length = L`` is refused at load,
+   the file's own 0.2 m steps are the nominal ones). Each point is solved and verified
    whole-body through ``pipeline.run(..., verify=True)`` (the correction loop included),
    the model loaded once. A point is *feasible* when it is solved (solver success and the
    independent check), *verified* when the whole-body verdict is too; a fixed point whose
@@ -22,6 +24,7 @@
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import statistics
 import time
@@ -64,9 +67,13 @@ def _point(problem: GaitProblem | None, model: Any, refused: str = "") -> dict[s
                                             if outcome.verification else "")}
 
 
-def sweep(lengths: list[float], periods: list[float], dt: float) -> list[dict[str, Any]]:
-    """Fixed and free footholds at every (step length, step period) point."""
-    base = load_problem(WAP2, {"discretisation.dt": dt})
+def sweep(lengths: list[float], periods: list[float], dt: float,
+          extra: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Fixed and free footholds at every (step length, step period) point.
+
+    ``extra``: overrides of every point (the smoke mode's shorter correction loop).
+    """
+    base = load_problem(WAP2, {"discretisation.dt": dt, **(extra or {})})
     model = model_for(base)
     rows = []
     for period in periods:
@@ -78,8 +85,8 @@ def sweep(lengths: list[float], periods: list[float], dt: float) -> list[dict[st
                                               "gait.step_period": period})
             except ProblemError as exc:
                 refused = str(exc)
-            free_problem = base.replace({"gait.step_period": period, **FREE_STEPS,
-                                         "gait.speed": length / period})
+            free_problem = (fixed_problem or base.replace({"gait.step_period": period})
+                            ).replace({**FREE_STEPS, "gait.speed": length / period})
             fixed = _point(fixed_problem, model, refused)
             free = _point(free_problem, model)
             rows.append({"step_length_m": length, "step_period_s": period,
@@ -151,15 +158,17 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="seed 002 runs (medians)")
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
     args = parser.parse_args()
-    if args.smoke:
+    extra: dict[str, Any] = {}
+    if args.smoke:  # two re-solves of the correction loop at most: seconds, not minutes
         lengths, periods, dt, seed_dt, repeats = [0.25, 0.6], [1.0], 0.05, 0.05, 1
+        extra = {"wholebody.correction_iterations": 2}
     else:
         lengths = [float(x) for x in np.round(np.linspace(0.2, 0.65, 8), 4)]
         periods = [float(x) for x in np.round(np.linspace(0.6, 1.5, 8), 4)]
         dt, seed_dt, repeats = args.dt, 0.01, args.repeats
     started = time.perf_counter()
-    rows = sweep(lengths, periods, dt)
-    result: dict[str, Any] = {"sweep": {"dt_s": dt, "lengths_m": lengths,
+    rows = sweep(lengths, periods, dt, extra)
+    result: dict[str, Any] = {"sweep": {"dt_s": dt, "lengths_m": lengths, "overrides": extra,
                                         "periods_s": periods, "summary": summary(rows),
                                         "rows": rows}}
     print("sweep:", json.dumps(result["sweep"]["summary"]))
@@ -170,6 +179,8 @@ def main() -> None:
           f"{seed['ratio_free_to_fixed_ipopt']:.2f}; fixed banded {seed['fixed_banded_s']:.2f} s")
     result["wall_s"] = time.perf_counter() - started
     result["machine"] = machine()
+    result["date"] = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    result["smoke"] = args.smoke
     if args.out:
         args.out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
 
