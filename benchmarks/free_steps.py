@@ -6,9 +6,11 @@
    initial guess, so it contains the fixed one) with the footholds free (steps 0 to 0.7 m
    long, 0.16 to 0.35 m wide) and the target speed ``gait.speed = L / T``, the speed of the
    fixed footholds (where the problem file with ``step_length = L`` is refused at load,
-   the file's own 0.2 m steps are the nominal ones). Each point is solved and verified
-   whole-body through ``pipeline.run(..., verify=True)`` (the correction loop included),
-   the model loaded once. A point is *feasible* when it is solved (solver success and the
+   the file's own 0.2 m steps are the nominal ones). With ``--free-nominal file`` the free
+   variant instead starts from the problem file's standing stance and 0.2 m steps (the
+   first stances are never free): "from this stance, walk at L / T". Each point is solved
+   and verified whole-body through ``pipeline.run(..., verify=True)`` (the correction loop
+   included), the model loaded once. A point is *feasible* when it is solved (solver success and the
    independent check), *verified* when the whole-body verdict is too; a fixed point whose
    file is refused at load (the staggered stance out of reach) is infeasible. The free
    point's reached speed is recorded beside its target.
@@ -18,6 +20,8 @@
    ``--repeats``; the banded backend's fixed time for reference.
 
     python benchmarks/free_steps.py --out benchmarks/results/free_steps.json
+    python benchmarks/free_steps.py --free-nominal file --out \
+        benchmarks/results/free_steps_file_stance.json
     python benchmarks/free_steps.py --smoke --out /tmp/free_steps.json   # the test suite
 """
 
@@ -68,10 +72,12 @@ def _point(problem: GaitProblem | None, model: Any, refused: str = "") -> dict[s
 
 
 def sweep(lengths: list[float], periods: list[float], dt: float,
-          extra: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+          extra: dict[str, Any] | None = None,
+          free_nominal: str = "target") -> list[dict[str, Any]]:
     """Fixed and free footholds at every (step length, step period) point.
 
     ``extra``: overrides of every point (the smoke mode's shorter correction loop).
+    ``free_nominal``: the free variant's nominal steps, ``target`` (L) or ``file`` (0.2 m).
     """
     base = load_problem(WAP2, {"discretisation.dt": dt, **(extra or {})})
     model = model_for(base)
@@ -85,8 +91,9 @@ def sweep(lengths: list[float], periods: list[float], dt: float,
                                               "gait.step_period": period})
             except ProblemError as exc:
                 refused = str(exc)
-            free_problem = (fixed_problem or base.replace({"gait.step_period": period})
-                            ).replace({**FREE_STEPS, "gait.speed": length / period})
+            nominal = (fixed_problem if free_nominal == "target" else None) or base.replace(
+                {"gait.step_period": period})
+            free_problem = nominal.replace({**FREE_STEPS, "gait.speed": length / period})
             fixed = _point(fixed_problem, model, refused)
             free = _point(free_problem, model)
             rows.append({"step_length_m": length, "step_period_s": period,
@@ -156,6 +163,9 @@ def main() -> None:
                         help="2 x 1 points at 50 ms and seed 002 at 50 ms (seconds)")
     parser.add_argument("--dt", type=float, default=0.02, help="grid of the sweep [s]")
     parser.add_argument("--repeats", type=int, default=3, help="seed 002 runs (medians)")
+    parser.add_argument("--free-nominal", choices=["target", "file"], default="target",
+                        help="the free variant's nominal steps: the target L (default) or "
+                             "the problem file's")
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
     args = parser.parse_args()
     extra: dict[str, Any] = {}
@@ -167,8 +177,9 @@ def main() -> None:
         periods = [float(x) for x in np.round(np.linspace(0.6, 1.5, 8), 4)]
         dt, seed_dt, repeats = args.dt, 0.01, args.repeats
     started = time.perf_counter()
-    rows = sweep(lengths, periods, dt, extra)
+    rows = sweep(lengths, periods, dt, extra, args.free_nominal)
     result: dict[str, Any] = {"sweep": {"dt_s": dt, "lengths_m": lengths, "overrides": extra,
+                                        "free_nominal": args.free_nominal,
                                         "periods_s": periods, "summary": summary(rows),
                                         "rows": rows}}
     print("sweep:", json.dumps(result["sweep"]["summary"]))
