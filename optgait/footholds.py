@@ -270,6 +270,41 @@ def step_slacks(sol: Solution, problem: GaitProblem) -> tuple[Array, Array, list
     return slack, np.array(times), labels
 
 
+def hull_order_kept(sol: Solution) -> bool:
+    """Whether every support polygon of ``sol`` has the corner pairs of its nominal one.
+
+    Where it does, the free-foothold support rows are the exact hull (margin included,
+    :mod:`optgait.nlp.constraints.zmp_footholds`); where not, they were conservative. From
+    saved arrays: each ankle in contact is matched to its foot's nearest chosen foothold,
+    whose nominal position gives the nominal polygon.
+    """
+    if len(sol.footholds) == 0 or len(sol.footholds_nominal) != len(sol.footholds):
+        return True
+    sides = np.asarray(sol.foothold_side).astype(str)
+    chosen, nominal = np.asarray(sol.footholds, float), np.asarray(sol.footholds_nominal, float)
+    soles = (np.asarray(sol.sole_left, float), np.asarray(sol.sole_right, float))
+    states = set()
+    for k in range(len(sol.t)):
+        key = []
+        for i, (side, ankle, contact) in enumerate((("left", sol.ankle_left, sol.contact_left),
+                                                    ("right", sol.ankle_right,
+                                                     sol.contact_right))):
+            if contact[k]:
+                own = np.flatnonzero(sides == side)
+                key.append((i, int(own[np.argmin(np.linalg.norm(
+                    chosen[own] - ankle[k, :2], axis=1))])))
+        states.add(tuple(key))
+    for key in states:
+        edges = []
+        for positions in (chosen, nominal):
+            corners = [(i, v, positions[j] + offset) for i, j in key
+                       for v, offset in enumerate(soles[i])]
+            edges.append(hull_edges(corners))
+        if set(edges[0]) != set(edges[1]):
+            return False
+    return True
+
+
 def phase_durations(problem: GaitProblem) -> Array:
     """(P,) durations of the phases [s], P = 3 n_steps + 2.
 
@@ -305,6 +340,7 @@ def report_section(sol: Solution, problem: GaitProblem) -> dict[str, Any]:
         "average_speed_m_s": speed,
     }
     if steps.optimise:
+        section["support_polygon_exact"] = hull_order_kept(sol)
         section["bounds"] = {"step_length_m": [steps.step_length_min, steps.step_length_max],
                              "step_width_m": [step_width_min(problem), steps.step_width_max],
                              "nominal_box_m": steps.nominal_box}

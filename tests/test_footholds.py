@@ -440,3 +440,23 @@ def test_the_footprints_figure_shows_nominal_and_chosen_footholds(free_solved: A
     fixed = load_problem(ROOT / "problems" / "seed000_wap2_exo.toml", COARSE)
     fixed_fig = footprints_figure(run(fixed).solution)
     assert not [line for line in fixed_fig.axes[0].lines if line.get_gid() == "sole-nominal"]
+
+
+def test_the_report_says_whether_the_support_rows_were_the_exact_hull(
+        free_solved: Any) -> None:
+    from optgait.footholds import hull_order_kept
+
+    _, outcome, sol = free_solved
+    assert outcome.report()["footsteps"]["support_polygon_exact"] is True
+    assert hull_order_kept(sol)
+    # the left foot's second foothold moved 1 m back, behind the right one: another
+    # corner pair bridges the soles, so the nominal rows were not that hull
+    j = int(np.flatnonzero(sol.foothold_side == "left")[1])
+    moved = sol.footholds.copy()
+    moved[j, 0] -= 1.0
+    ankle = sol.ankle_left.copy()
+    on = np.linalg.norm(ankle[:, :2] - sol.footholds[j], axis=1) < 1e-9
+    ankle[on, 0] -= 1.0
+    import dataclasses
+
+    assert not hull_order_kept(dataclasses.replace(sol, footholds=moved, ankle_left=ankle))
