@@ -283,9 +283,9 @@ def hull_order_kept(sol: Solution) -> bool:
     sides = np.asarray(sol.foothold_side).astype(str)
     chosen, nominal = np.asarray(sol.footholds, float), np.asarray(sol.footholds_nominal, float)
     soles = (np.asarray(sol.sole_left, float), np.asarray(sol.sole_right, float))
-    states = set()
+    states: set[tuple[tuple[int, int], ...]] = set()
     for k in range(len(sol.t)):
-        key = []
+        key: list[tuple[int, int]] = []
         for i, (side, ankle, contact) in enumerate((("left", sol.ankle_left, sol.contact_left),
                                                     ("right", sol.ankle_right,
                                                      sol.contact_right))):
@@ -294,10 +294,10 @@ def hull_order_kept(sol: Solution) -> bool:
                 key.append((i, int(own[np.argmin(np.linalg.norm(
                     chosen[own] - ankle[k, :2], axis=1))])))
         states.add(tuple(key))
-    for key in states:
+    for state in states:
         edges = []
         for positions in (chosen, nominal):
-            corners = [(i, v, positions[j] + offset) for i, j in key
+            corners = [(i, v, positions[j] + offset) for i, j in state
                        for v, offset in enumerate(soles[i])]
             edges.append(hull_edges(corners))
         if set(edges[0]) != set(edges[1]):
