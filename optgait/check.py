@@ -1,8 +1,9 @@
 """Independent check of a solution: every constraint recomputed in NumPy from saved arrays.
 
 Nothing here reads the CasADi expressions or the solver's constraint values. The ZMP is
-recomputed from the CoM arrays, the support polygon from the ankles, contacts and soles,
-the sinusoid from the problem's timing. The result is what ``report.json`` calls
+recomputed from the CoM arrays, the support polygon from the ankle poses (position and
+pitch put some sole points on the ground), contacts and soles, the sinusoid from the
+problem's timing. The result is what ``report.json`` calls
 ``violations``: for each constraint family its worst violation (0 when satisfied), where it
 happens, and the tightest margin.
 """
@@ -81,15 +82,21 @@ class CheckReport:
     """Largest |F_t| / (mu F_n) (1: on the cone)."""
     stability_min_margin: float
     """Smallest distance of a stance hip from the annulus boundary [m]."""
+    ground_contact: FamilyCheck | None = None
+    """Feet in contact touching the ground with their lowest sole point (from the ankle
+    poses): what the schedule guarantees and the NLP takes as given, so not one of its
+    families (not in :meth:`to_dict`), but judged with them."""
 
     @property
     def ok(self) -> bool:
-        """Every enabled family satisfied."""
-        return all(fc.ok for fc in self.families.values())
+        """Every enabled family satisfied (and the feet in contact on the ground)."""
+        return not self.violated()
 
     def violated(self) -> list[FamilyCheck]:
         """The enabled families that fail."""
-        return [fc for fc in self.families.values() if not fc.ok]
+        checks = [*self.families.values(), *([self.ground_contact] if self.ground_contact
+                                             else [])]
+        return [fc for fc in checks if not fc.ok]
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready form."""
@@ -135,6 +142,14 @@ def hip_flexion(hip: Array, ankle: Array, thigh: float, shank: float) -> Array:
     return np.arctan2(v[:, 0], -v[:, 2]) + np.arccos(cos_beta)
 
 
+def foot_points(sol: Solution) -> list[Array]:
+    """Each foot's sole vertices in the world (N, k, 3) from its saved ankle and pitch."""
+    return [geometry.sole_points(sol.ankle_left, sol.pitch_left, sol.sole_left,
+                                 sol.ankle_height),
+            geometry.sole_points(sol.ankle_right, sol.pitch_right, sol.sole_right,
+                                 sol.ankle_height)]
+
+
 def check(sol: Solution, problem: GaitProblem) -> CheckReport:
     """Recompute every constraint family of ``problem`` on ``sol``."""
     cons = problem.constraints
@@ -161,22 +176,25 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
     # whole-body correction the polygons held for the corrected (whole-body) ZMP
     p_held = p_rec + sol.zmp_correction
     inside = np.empty(len(t))
-    # One support polygon per run of nodes with the same feet on the same footholds.
-    feet_state = np.column_stack([sol.contact_left, sol.contact_right,
-                                  sol.ankle_left[:, :2] * sol.contact_left[:, None],
-                                  sol.ankle_right[:, :2] * sol.contact_right[:, None]])
-    starts = np.flatnonzero(np.r_[True, np.any(feet_state[1:] != feet_state[:-1], axis=1)])
-    for first, last in zip(starts, np.r_[starts[1:], len(t)], strict=True):
-        feet = []
-        if sol.contact_left[first]:
-            feet.append((sol.ankle_left[first], sol.sole_left))
-        if sol.contact_right[first]:
-            feet.append((sol.ankle_right[first], sol.sole_right))
-        vertices = geometry.support_vertices([a for a, _ in feet], [s for _, s in feet])
+    # The polygon of each run of nodes with the same sole points on the ground, found from
+    # the ankle poses (a rolling foot stands on the edge its pitch puts lowest).
+    feet = foot_points(sol)
+    for first, last, vertices in geometry.support_runs(
+            [sol.contact_left, sol.contact_right], feet):
         a_k, b_k = geometry.halfplanes(vertices)
         inside[first:last] = geometry.distance_inside(p_held[first:last], a_k, b_k)
     margin = cons.zmp.margin if cons.zmp.enabled else 0.0
     fams["zmp"] = _worst(inside[:, None] - margin, t, ["polygon"], "m", "zmp", cons.zmp.enabled)
+
+    # ground contact: a foot in contact touches the ground (z = 0) with its lowest sole
+    # point and no point below; the planned ankle poses of rolling feet must keep it (a
+    # file without the ankle height, written before rolling feet, cannot say: not judged)
+    gaps = []
+    for pts, contact in zip(feet, (sol.contact_left, sol.contact_right), strict=True):
+        lowest = pts[..., 2].min(axis=1)
+        gaps.append(np.where(contact, 0.0 - np.abs(lowest), np.inf))
+    ground = _worst(np.column_stack(gaps), t, ["left", "right"], "m", "ground_contact",
+                    not math.isnan(sol.ankle_height))
 
     # stability circle: stance hips inside the annulus and the hip range
     r_min, r_max = (float(x) for x in sol.annulus)
@@ -240,7 +258,8 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
     usage = f_t / np.maximum(cons.friction.mu * force[:, 2], 1e-12)
     return CheckReport(families=fams, zmp_min_margin=float(np.min(inside)),
                        friction_max_usage=float(np.max(usage)),
-                       stability_min_margin=float(np.min(np.minimum(*stance_slack))))
+                       stability_min_margin=float(np.min(np.minimum(*stance_slack))),
+                       ground_contact=ground)
 
 
 def _boundary(sol: Solution, problem: GaitProblem) -> FamilyCheck:

@@ -82,3 +82,66 @@ def distance_inside(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray[np
     """
     p = np.asarray(points, dtype=float)
     return np.min(np.asarray(b) - np.einsum("...kj,...j->...k", np.asarray(a), p), axis=-1)
+
+
+# --------------------------------------------------------------------------------------
+# Feet on the ground, from the ankle pose alone
+
+GROUND_TOLERANCE = 1e-6
+"""Sole points this close to the lowest one [m] are on the ground with it."""
+
+
+def sole_points(ankle: ArrayLike, pitch: ArrayLike, sole: ArrayLike,
+                ankle_height: float) -> NDArray[np.float64]:
+    """World positions (N, k, 3) of a foot's sole vertices for ankle poses (N, 3), (N,).
+
+    The sole lies ``ankle_height`` below the ankle in the foot's frame, which is pitched
+    about the world y axis by ``pitch`` (heel up positive: ``R_y(pitch)``, the IK's
+    convention). A flat foot's points need no ``ankle_height`` (it may be NaN then).
+    """
+    a = np.asarray(ankle, dtype=float)
+    phi = np.asarray(pitch, dtype=float)
+    v = np.asarray(sole, dtype=float)
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    flat = (phi == 0.0)[:, None]
+    l_n = 0.0 if np.isnan(ankle_height) else ankle_height
+    if np.isnan(ankle_height) and not flat.all():
+        raise ValueError("a pitched foot needs the ankle height above its sole (NaN given)")
+    x = np.where(flat, v[None, :, 0], c * v[None, :, 0] - s * l_n)
+    z = np.where(flat, -l_n, -s * v[None, :, 0] - c * l_n)
+    out = np.empty((len(a), len(v), 3))
+    out[..., 0] = a[:, None, 0] + x
+    out[..., 1] = a[:, None, 1] + v[None, :, 1]
+    out[..., 2] = a[:, None, 2] + z
+    return out
+
+
+def ground_contact(points: ArrayLike) -> NDArray[np.bool_]:
+    """(N, k) the sole points (N, k, 3) within :data:`GROUND_TOLERANCE` of the lowest."""
+    z = np.asarray(points, dtype=float)[..., 2]
+    return z <= z.min(axis=1, keepdims=True) + GROUND_TOLERANCE
+
+
+def support_runs(contacts: list[NDArray[np.bool_]], soles: list[NDArray[np.float64]],
+                 ) -> list[tuple[int, int, NDArray[np.float64]]]:
+    """The support polygon of every run of samples with the same sole points down.
+
+    ``contacts``: per foot, (N,) in contact; ``soles``: per foot, its sole points (N, k, 3)
+    from :func:`sole_points`. A foot in contact supports with its points on the ground
+    (:func:`ground_contact`: the whole sole when flat, an edge when it rolls). Returns
+    ``(first, end, vertices)`` with the hull's vertices for samples ``first:end``.
+    """
+    n = len(contacts[0])
+    keys, patches = [], []
+    for on, pts in zip(contacts, soles, strict=True):
+        down = ground_contact(pts) & on[:, None]
+        xy = np.where(down[..., None], pts[..., :2], 0.0)
+        keys.append(np.column_stack([on, down, np.round(xy.reshape(n, -1), 9)]))
+        patches.append((down, pts[..., :2]))
+    key = np.hstack(keys)
+    starts = np.flatnonzero(np.r_[True, np.any(key[1:] != key[:-1], axis=1)])
+    runs = []
+    for first, end in zip(starts.tolist(), np.r_[starts[1:], n].tolist(), strict=True):
+        corners = [xy[first][down[first]] for down, xy in patches]
+        runs.append((first, end, convex_hull(np.vstack(corners))))
+    return runs

@@ -222,6 +222,38 @@ class Foot:
 
 
 @dataclass(frozen=True)
+class HeelToe:
+    """Rolling feet in double support: toe-off and heel strike (seed 001 eqs. 15-19).
+
+    The rear foot rolls about its toe edge from the heel-off, ``heel_off_fraction`` x
+    min(takeoff, landing) after the step starts, until it lifts off at ``takeoff``, reaching
+    ``toe_off_angle``; the swing foot lands on its heel edge, toes up by
+    ``heel_strike_angle``, and is flat again that fraction before the step ends. Its
+    support is then that edge, the double-support polygon the hull of the edge and the other
+    sole; the ankle rises and moves as the roll carries it (what the stability circle and
+    the whole-body IK read), and the swing follows seed 001's consistent path between the
+    two rolls. Single support stays flat.
+    """
+
+    enabled: bool = False
+    """Roll the feet. Off: every foot in contact is flat."""
+    toe_off_angle: float = _num(15.0, "deg", gt=0.0, le=60.0)
+    """Foot pitch at lift-off, heel up (phi_take of seed 001; 15 deg in its section IV)
+    [deg]."""
+    heel_strike_angle: float = _num(15.0, "deg", gt=0.0, le=60.0)
+    """Foot pitch at touch-down, toes up (phi_land of seed 001; 15 deg in section IV)
+    [deg]."""
+    heel_off_fraction: float = _num(0.5, "1", ge=0.0, lt=1.0)
+    """Heel-off time after the step start, and foot-flat time before the step end, as a
+    fraction of min(gait.takeoff, gait.landing) (seed 001's t_p, which the paper leaves
+    open): 0 rolls through the whole double support, values near 1 only briefly."""
+
+    def heel_off(self, gait: Gait) -> float:
+        """t_p [s]: heel-off after the step start, foot-flat before its end."""
+        return self.heel_off_fraction * min(gait.takeoff, gait.landing)
+
+
+@dataclass(frozen=True)
 class Gait:
     """Timing and footholds.
 
@@ -255,6 +287,8 @@ class Gait:
     """How the feet stand before the first step."""
     swing_height: float = _num(0.05, "m", ge=0.0)
     """Peak clearance of the swing ankle above its standing height [m]."""
+    heel_toe: HeelToe = field(default_factory=HeelToe)
+    """Rolling feet: heel strike and toe-off in double support (off: flat feet)."""
 
 
 @dataclass(frozen=True)
@@ -812,6 +846,8 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
         raise ProblemError(source, "gait.step_width",
                            f"{gait.step_width:g} m makes the soles overlap: their inner edges "
                            f"need >= 2 x foot.inner = {2.0 * foot.inner:g} m")
+    if gait.heel_toe.enabled:
+        _validate_heel_toe(problem, source)
     phases = [d for d in (gait.takeoff, gait.landing,
                           gait.step_period - gait.takeoff - gait.landing) if d > 0.0]
     if problem.discretisation.dt > 0.5 * min(phases):
@@ -879,6 +915,39 @@ def banded_unsupported(problem: GaitProblem) -> tuple[str, str] | None:
                 "must be true with solver.name = 'banded' (its spline form defines the ZMP by "
                 "the ZMP relation); use solver.name = 'ipopt'")
     return None
+
+
+def sole_reach(foot: Foot) -> tuple[float, float]:
+    """(l_f, l_b): how far the sole reaches ahead of and behind the ankle [m].
+
+    The toe and heel edges a rolling foot pivots about (``gait.heel_toe``).
+    """
+    xs = [x for x, _ in sole_polygon(foot, Side.LEFT)]
+    return max(xs), -min(xs)
+
+
+def _validate_heel_toe(problem: GaitProblem, source: str) -> None:
+    gait, foot, roll = problem.gait, problem.foot, problem.gait.heel_toe
+    for name in ("takeoff", "landing"):
+        if getattr(gait, name) <= 0.0:
+            raise ProblemError(source, f"gait.{name}",
+                               "must be > 0 s with gait.heel_toe.enabled: the feet roll in "
+                               "double support")
+    toe, heel = sole_reach(foot)
+    if toe <= 0.0 or heel <= 0.0:
+        raise ProblemError(source, "gait.heel_toe.enabled",
+                           f"the sole must reach ahead of and behind the ankle to roll on its "
+                           f"toe and heel edges (it reaches {toe:g} m ahead and {heel:g} m "
+                           "behind)")
+    take, land = math.radians(roll.toe_off_angle), math.radians(roll.heel_strike_angle)
+    z_take = foot.ankle_height * math.cos(take) + toe * math.sin(take)
+    z_land = foot.ankle_height * math.cos(land) + heel * math.sin(land)
+    needed = max(z_take, z_land) - foot.ankle_height
+    if gait.swing_height < needed:
+        raise ProblemError(source, "gait.swing_height",
+                           f"{gait.swing_height:g} m is below the ankle's rise at toe-off or "
+                           f"heel strike with gait.heel_toe ({needed:.4g} m): the swing would "
+                           f"dip; must be >= {needed:.4g} m")
 
 
 def _validate_vertices(foot: Foot, source: str) -> None:

@@ -3,20 +3,32 @@
 Each step k starts at ``t_k = standing_start + k T``. Its swing foot stays on the ground for
 ``takeoff`` seconds (double support), swings, and lands ``landing`` seconds before the step
 ends (double support again), as in seed 001 Fig. 4. The swing foot lands one
-``step_length`` ahead of the stance foot. Everything here is plain NumPy and depends only
-on the problem, so the NLP, the check and the figures share it.
+``step_length`` ahead of the stance foot. With ``gait.heel_toe`` the feet roll in double
+support (toe-off, heel strike: :class:`optgait.problem.HeelToe`): the ankles and pitch follow
+seed 001's consistent ankle path (:func:`optgait.patterns.ankle_swing.foot_path`), and a
+rolling foot's support is its toe or heel edge on its foothold. Everything here is plain
+NumPy and depends only on the problem, so the NLP, the check and the figures share it.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from optgait import geometry
-from optgait.problem import GaitProblem, InitialStance, Side, sole_polygon, total_duration
+from optgait.patterns.ankle_swing import SwingShape, foot_path
+from optgait.problem import (
+    GaitProblem,
+    InitialStance,
+    Side,
+    sole_polygon,
+    sole_reach,
+    total_duration,
+)
 
 Array = NDArray[np.float64]
 
@@ -47,8 +59,13 @@ class Schedule:
     """Left foot on the ground (N,)."""
     contact_right: NDArray[np.bool_]
     ankle_left: Array
-    """Left ankle position (N, 3) [m]; on the ground its z is the ankle height."""
+    """Left ankle position (N, 3) [m]; on a flat foot its z is the ankle height."""
     ankle_right: Array
+    pitch_left: Array
+    """Left foot pitch about the world y axis (N,) [rad], positive heel up (toes down),
+    the convention of ``optgait.wholebody.ik``: > 0 rolling on the toe edge, < 0 on the heel
+    edge while in contact; 0 throughout with flat feet."""
+    pitch_right: Array
     step_index: NDArray[np.int_]
     """Index of the step a node belongs to (N,), -1 while standing."""
     tau: Array
@@ -81,6 +98,10 @@ class Schedule:
         """Ankle positions of one foot."""
         return self.ankle_left if side is Side.LEFT else self.ankle_right
 
+    def pitch(self, side: Side) -> Array:
+        """Pitch of one foot [rad]."""
+        return self.pitch_left if side is Side.LEFT else self.pitch_right
+
 
 def build_schedule(problem: GaitProblem) -> Schedule:
     """Sample the problem's contact schedule on a uniform grid."""
@@ -94,12 +115,17 @@ def build_schedule(problem: GaitProblem) -> Schedule:
     eps = 1e-9 * max(duration, 1.0)
     contact = {side: np.zeros(n, dtype=bool) for side in Side}
     ankle = {side: np.full((n, 3), np.nan) for side in Side}
+    pitch = {side: np.zeros(n) for side in Side}
     for fh in footholds:
         mask = (t >= fh.t_on - eps) & (t <= fh.t_off + eps)
         contact[fh.side] |= mask
         ankle[fh.side][mask] = (fh.position[0], fh.position[1], foot.ankle_height)
     for side in Side:
         holds = [fh for fh in footholds if fh.side is side]
+        if gait.heel_toe.enabled:
+            ankle[side], _, pitch[side], _ = foot_path(holds, t, roll_shape(problem),
+                                                       foot.ankle_height)
+            continue
         for before, after in itertools.pairwise(holds):
             mask = (t > before.t_off + eps) & (t < after.t_on - eps)
             ankle[side][mask] = swing_path(t[mask], before, after, foot.ankle_height,
@@ -123,10 +149,12 @@ def build_schedule(problem: GaitProblem) -> Schedule:
 
     soles = {side: np.array(sole_polygon(foot, side)) for side in Side}
     load_left = _load_share(problem, t)
-    poly_a, poly_b = _support_polygons(contact, ankle, soles)
+    ground = {side: _ground_anchor(footholds, side, t, eps) for side in Side}
+    poly_a, poly_b = _support_polygons(contact, ground, pitch, soles)
     return Schedule(t=t, h=h, footholds=tuple(footholds), contact_left=contact[Side.LEFT],
                     contact_right=contact[Side.RIGHT], ankle_left=ankle[Side.LEFT],
-                    ankle_right=ankle[Side.RIGHT], step_index=step_index, tau=tau,
+                    ankle_right=ankle[Side.RIGHT], pitch_left=pitch[Side.LEFT],
+                    pitch_right=pitch[Side.RIGHT], step_index=step_index, tau=tau,
                     load_left=load_left, touchdown_left=touchdown[Side.LEFT],
                     touchdown_right=touchdown[Side.RIGHT], polygon_a=poly_a,
                     polygon_b=poly_b, sole_left=soles[Side.LEFT], sole_right=soles[Side.RIGHT])
@@ -187,18 +215,50 @@ def _load_share(problem: GaitProblem, t: Array) -> Array:
     return np.interp(t, knots_t, knots_v)
 
 
-def _support_polygons(contact: dict[Side, NDArray[np.bool_]], ankle: dict[Side, Array],
-                      soles: dict[Side, Array]) -> tuple[Array, Array]:
+def roll_shape(problem: GaitProblem) -> SwingShape:
+    """The seed 001 swing of ``gait.heel_toe`` (its stride set per swing by ``foot_path``).
+
+    Toe and heel edges from the sole (:func:`optgait.problem.sole_reach`), peak ankle height
+    ``foot.ankle_height + gait.swing_height``.
+    """
+    gait, foot, roll = problem.gait, problem.foot, problem.gait.heel_toe
+    toe, heel = sole_reach(foot)
+    return SwingShape(period=gait.step_period, t_p=roll.heel_off(gait), t_d=gait.takeoff,
+                      t_c=gait.landing, l_n=foot.ankle_height, l_f=toe, l_b=heel,
+                      h_0=foot.ankle_height + gait.swing_height,
+                      phi_take=math.radians(roll.toe_off_angle),
+                      phi_land=math.radians(roll.heel_strike_angle), stride=0.0)
+
+
+def contact_patch(sole: Array, pitch: float) -> Array:
+    """The part of a sole (vertices relative to the ankle) on the ground at ``pitch``.
+
+    The whole sole when flat; its toe edge (the vertices furthest ahead) when the heel is
+    up, its heel edge when the toes are up: one or two vertices, the edge it pivots about.
+    """
+    if pitch == 0.0:
+        return sole
+    x = sole[:, 0]
+    edge = x >= x.max() - 1e-9 if pitch > 0.0 else x <= x.min() + 1e-9
+    return sole[edge]
+
+
+def _support_polygons(contact: dict[Side, NDArray[np.bool_]], ground: dict[Side, Array],
+                      pitch: dict[Side, Array], soles: dict[Side, Array]
+                      ) -> tuple[Array, Array]:
     """Half-planes of the support polygon at every node.
 
-    Computed once per run of nodes with the same contacts and footholds.
+    Computed once per run of nodes with the same contacts, footholds and rolling edges
+    (a rolling foot's edge stays on its foothold while the ankle moves).
     """
     n = len(contact[Side.LEFT])
     poly_a = np.zeros((n, geometry.MAX_EDGES, 2))
     poly_b = np.ones((n, geometry.MAX_EDGES))
-    # What the polygon depends on: each side's contact and, when in contact, its foothold.
+    # What the polygon depends on: each side's contact and, when in contact, its foothold
+    # and which part of the sole is down (flat 0, toe edge 1, heel edge -1).
     key = np.column_stack([np.column_stack([contact[s], np.where(contact[s][:, None],
-                                                                  ankle[s][:, :2], 0.0)])
+                                                                  ground[s], 0.0),
+                                            np.where(contact[s], np.sign(pitch[s]), 0.0)])
                            for s in Side])
     starts = np.flatnonzero(np.r_[True, np.any(key[1:] != key[:-1], axis=1)])
     ends = np.r_[starts[1:], n]
@@ -208,8 +268,9 @@ def _support_polygons(contact: dict[Side, NDArray[np.bool_]], ankle: dict[Side, 
             poly_a[k:end, 0] = (1.0, 0.0)
             poly_b[k:end, 0] = -np.inf
             continue
-        vertices = geometry.support_vertices([ankle[s][k] for s in sides],
-                                             [soles[s] for s in sides])
+        vertices = geometry.support_vertices(
+            [ground[s][k] for s in sides],
+            [contact_patch(soles[s], float(np.sign(pitch[s][k]))) for s in sides])
         poly_a[k:end], poly_b[k:end] = geometry.padded_halfplanes(vertices)
     return poly_a, poly_b
 
@@ -221,21 +282,20 @@ def height_shape(tau: Array, step_period: float, walking: NDArray[np.bool_]) -> 
 
 def support_centre(schedule: Schedule) -> Array:
     """ZMP reference (N, 2): the stance sole's centre, blended by the load share."""
+    eps = 1e-9 * max(float(schedule.t[-1]), 1.0)
     centre = {}
     for side, sole in ((Side.LEFT, schedule.sole_left), (Side.RIGHT, schedule.sole_right)):
         offset = sole.mean(axis=0)
-        anchor = _ground_anchor(schedule, side)
+        anchor = _ground_anchor(schedule.footholds, side, schedule.t, eps)
         centre[side] = anchor + offset
     w = schedule.load_left[:, None]
     return w * centre[Side.LEFT] + (1.0 - w) * centre[Side.RIGHT]
 
 
-def _ground_anchor(schedule: Schedule, side: Side) -> Array:
-    """Ankle xy of a foot, held at its last (or next) foothold while it swings."""
-    ankle = schedule.ankle(side)[:, :2].copy()
-    on = schedule.contact(side)
-    idx = np.arange(schedule.n)
-    last_on = np.maximum.accumulate(np.where(on, idx, -1))
-    next_on = np.minimum.accumulate(np.where(on, idx, schedule.n)[::-1])[::-1]
-    source = np.where(last_on >= 0, last_on, next_on)
-    return ankle[source]
+def _ground_anchor(footholds: list[Foothold] | tuple[Foothold, ...], side: Side, t: Array,
+                   eps: float) -> Array:
+    """Foothold xy of a foot at times ``t`` (N, 2): held at its last one while it swings."""
+    anchor = np.empty((len(t), 2))
+    for fh in sorted((fh for fh in footholds if fh.side is side), key=lambda fh: fh.t_on):
+        anchor[t >= fh.t_on - eps] = fh.position
+    return anchor

@@ -90,12 +90,34 @@ class Solution:
     ``zmp + zmp_correction``, the planned whole-body ZMP [m]. Zeros without a correction
     (an empty array given is read as zeros)."""
 
+    pitch_left: Array = field(default_factory=lambda: np.zeros(0))
+    """(N,) left foot pitch about the world y axis [rad], positive heel up (toes down):
+    > 0 rolling on its toe edge, < 0 on its heel edge (``gait.heel_toe``). Zeros for flat
+    feet (an empty array given, or a file written before the field, is read as zeros)."""
+    pitch_right: Array = field(default_factory=lambda: np.zeros(0))
+    """(N,) right foot pitch [rad]."""
+    ankle_height: float = float("nan")
+    """l_n: ankle height above the sole plane [m]; where a pitched foot's sole points are
+    (NaN in files written before the field, whose feet are all flat)."""
+
     def __post_init__(self) -> None:
         if np.shape(self.zmp_correction) != np.shape(self.zmp):
             if np.size(self.zmp_correction):
                 raise ValueError(f"zmp_correction must have shape {np.shape(self.zmp)}, got "
                                  f"{np.shape(self.zmp_correction)}")
             object.__setattr__(self, "zmp_correction", np.zeros(np.shape(self.zmp)))
+        for name in ("pitch_left", "pitch_right"):
+            if np.shape(getattr(self, name)) != np.shape(self.t):
+                if np.size(getattr(self, name)):
+                    raise ValueError(f"{name} must have shape {np.shape(self.t)}, got "
+                                     f"{np.shape(getattr(self, name))}")
+                object.__setattr__(self, name, np.zeros(np.shape(self.t)))
+
+    @property
+    def rolling(self) -> bool:
+        """Some foot in contact is pitched (rolls on its toe or heel edge)."""
+        return bool(np.any(self.pitch_left[self.contact_left] != 0.0)
+                    or np.any(self.pitch_right[self.contact_right] != 0.0))
 
     def save(self, path: str | Path) -> None:
         """Write an ``.npz`` readable with ``np.load(path, allow_pickle=False)``."""
@@ -108,7 +130,8 @@ class Solution:
         with np.load(path, allow_pickle=False) as data:
             values: dict[str, Any] = {}
             for f in fields(Solution):
-                if f.name not in data and f.default_factory is not MISSING:
+                if f.name not in data and (f.default_factory is not MISSING
+                                           or f.default is not MISSING):
                     continue  # written before the field existed: its default
                 value = data[f.name]
                 values[f.name] = float(value) if value.ndim == 0 else value
@@ -193,6 +216,8 @@ def _assemble(problem: GaitProblem, schedule: Schedule, com: Array, com_vel: Arr
         t=schedule.t.copy(), com=com, com_vel=com_vel, com_acc=com_acc, com_jerk=com_jerk,
         zmp=zmp, zmp_ref=zmp_ref,
         ankle_left=schedule.ankle_left.copy(), ankle_right=schedule.ankle_right.copy(),
+        pitch_left=schedule.pitch_left.copy(), pitch_right=schedule.pitch_right.copy(),
+        ankle_height=problem.foot.ankle_height,
         contact_left=schedule.contact_left.copy(), contact_right=schedule.contact_right.copy(),
         hip_left=com + shift_left + corr_left,
         hip_right=com + shift_left * np.array([1.0, -1.0, 1.0]) + corr_right,

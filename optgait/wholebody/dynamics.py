@@ -29,8 +29,10 @@ feet, ``tau = rnea(q, v, a) - J_L^T w_L - J_R^T w_R`` (whose base rows then vani
   determined by ``optgait.contact.three_point_forces``; four corners otherwise, the
   minimum-norm non-negative set) carry each foot's normal force and horizontal moments.
 
-Feet in contact are taken flat (the ankle frames' axes parallel to the world's), as the gait
-NLP plans them; wrenches are forces of the ground on the robot.
+Feet in contact are flat (the ankle frames' axes parallel to the world's) unless the plan
+rolls them (``gait.heel_toe``): a foot pitched about y stands on its toe or heel edge, where
+its centre of pressure is held and its lifted sole points carry nothing. Wrenches are forces
+of the ground on the robot.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from optgait.geometry import convex_hull, halfplanes
+from optgait.geometry import GROUND_TOLERANCE, convex_hull, halfplanes
 from optgait.wholebody.base import WholeBodyModel
 from optgait.zmp import zmp_from_wrench
 
@@ -137,29 +139,83 @@ def shift_wrench(wrench: Array, point: Array) -> Array:
 
 
 class _FootGeometry:
-    """Inequality rows on one foot's wrench (at the ankle, world axes): CoP, f_z."""
+    """Inequality rows on one foot's wrench (at the ankle, world axes): CoP, f_z.
+
+    The CoP must lie in the foot's points on the ground (:func:`ground_patch`): the sole's
+    hull when flat; on a rolling foot's edge (one equality row, two end caps) or at a single
+    point (two equalities). Every patch has the same number of rows (padded with free
+    rows), so that one QP takes them all.
+    """
 
     def __init__(self, sole: Array, f_min: float) -> None:
-        sole = np.asarray(sole, dtype=float)
-        self.height = float(-np.mean(sole[:, 2]))
-        h = self.height
-        hull = convex_hull(sole[:, :2])
+        self.sole = np.asarray(sole, dtype=float)
+        self.f_min = f_min
+        self.height = float(-np.mean(self.sole[:, 2]))
+        hull = convex_hull(self.sole[:, :2])
         if len(hull) < 3:
             raise ValueError("the sole points span no area; a foot needs three points not on "
                              "a line")
-        normals, offsets = halfplanes(hull)
-        rows = []
+        self.n_rows = max(len(hull), 3)
+        self.c, self.l, self.u = self.rows(hull, self.height)
+        self.centre = np.array([*np.mean(hull, axis=0), -self.height])
+
+    def at(self, pitch: float) -> tuple[Array, Array, Array]:
+        """The rows of the foot pitched by ``pitch`` [rad] (heel up positive)."""
+        if pitch == 0.0:
+            return self.c, self.l, self.u
+        xy, height = ground_patch(self.sole, pitch)
+        return self.rows(xy, height)
+
+    def rows(self, patch: Array, h: float) -> tuple[Array, Array, Array]:
+        """Rows (c, l, u) keeping the CoP in ``patch`` (xy relative to the ankle, h below)."""
         # CoP (dx, dy) = (-(n_y + h f_x), n_x - h f_y) / f_z; a . d <= b  times f_z > 0
-        for (ax, ay), b in zip(normals, offsets, strict=True):
-            rows.append([-ax * h, -ay * h, -b, ay, -ax, 0.0])
-        self.c = np.array(rows)
-        self.u = np.zeros(len(rows))
-        self.l = np.full(len(rows), -1e20)
-        # f_z >= f_min
-        self.c = np.vstack([self.c, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
-        self.l = np.append(self.l, f_min)
-        self.u = np.append(self.u, 1e20)
-        self.centre = np.array([*np.mean(hull, axis=0), -h])
+        def row(a: Array, b: float) -> list[float]:
+            return [-a[0] * h, -a[1] * h, -b, a[1], -a[0], 0.0]
+
+        hull = convex_hull(patch) if len(patch) > 2 else np.asarray(patch, dtype=float)
+        rows, lo, hi = [], [], []
+        if len(hull) >= 3:
+            normals, offsets = halfplanes(hull)
+            for a, b in zip(normals, offsets, strict=True):
+                rows.append(row(a, b))
+                lo.append(-1e20)
+                hi.append(0.0)
+        elif len(hull) == 2 and np.linalg.norm(hull[1] - hull[0]) > 1e-9:
+            along = (hull[1] - hull[0]) / np.linalg.norm(hull[1] - hull[0])
+            normal = np.array([-along[1], along[0]])
+            rows += [row(normal, float(normal @ hull[0])), row(-along, float(-along @ hull[0])),
+                     row(along, float(along @ hull[1]))]
+            lo += [0.0, -1e20, -1e20]
+            hi += [0.0, 0.0, 0.0]
+        else:  # a single point: the CoP is there
+            point = hull[0]
+            rows += [row(np.array([1.0, 0.0]), float(point[0])),
+                     row(np.array([0.0, 1.0]), float(point[1]))]
+            lo += [0.0, 0.0]
+            hi += [0.0, 0.0]
+        while len(rows) < self.n_rows:
+            rows.append([0.0] * 6)
+            lo.append(-1e20)
+            hi.append(1e20)
+        rows.append([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # f_z >= f_min
+        lo.append(self.f_min)
+        hi.append(1e20)
+        return np.array(rows), np.array(lo), np.array(hi)
+
+
+def ground_patch(sole: Array, pitch: float) -> tuple[Array, float]:
+    """A foot's sole points on the ground when pitched by ``pitch`` [rad] (heel up > 0).
+
+    ``sole`` (k, 3) in the ankle frame; the foot is rotated by ``R_y(pitch)`` and the points
+    within :data:`optgait.geometry.GROUND_TOLERANCE` of the lowest are down. Returns their
+    xy relative to the ankle in world axes and the ankle's height above them [m].
+    """
+    c, s = np.cos(pitch), np.sin(pitch)
+    pts = np.asarray(sole, dtype=float)
+    x = c * pts[:, 0] + s * pts[:, 2]
+    z = -s * pts[:, 0] + c * pts[:, 2]
+    down = z <= z.min() + GROUND_TOLERANCE
+    return np.column_stack([x[down], pts[down, 1]]), float(-np.mean(z[down]))
 
 
 def _criterion(centre: Array, length: float) -> Array:
@@ -173,9 +229,10 @@ def _criterion(centre: Array, length: float) -> Array:
 
 def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
                          sole_left: Array, sole_right: Array,
-                         settings: ContactSettings | None = None
+                         settings: ContactSettings | None = None,
+                         pitch_left: Array | None = None, pitch_right: Array | None = None,
                          ) -> tuple[Array, Array, BoolArray]:
-    """Split total wrenches between two flat feet as described in the module.
+    """Split total wrenches between two feet as described in the module.
 
     Parameters
     ----------
@@ -187,6 +244,9 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
         (k, 3) sole points in the ankle frames [m].
     settings
         Smallest normal force, criterion length, QP tolerances.
+    pitch_left, pitch_right
+        (N,) foot pitch [rad], heel up positive (default flat): a rolling foot's centre of
+        pressure is held on the edge it stands on.
 
     Returns
     -------
@@ -206,11 +266,22 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     hess = np.zeros((12, 12))
     hess[:6, :6] = _criterion(feet[0].centre, settings.moment_length)
     hess[6:, 6:] = _criterion(feet[1].centre, settings.moment_length)
-    c = np.zeros((len(feet[0].c) + len(feet[1].c), 12))
-    c[: len(feet[0].c), :6] = feet[0].c
-    c[len(feet[0].c):, 6:] = feet[1].c
-    lo = np.concatenate([feet[0].l, feet[1].l])
-    hi = np.concatenate([feet[0].u, feet[1].u])
+    pitches = [np.zeros(n) if pitch_left is None else np.asarray(pitch_left, dtype=float),
+               np.zeros(n) if pitch_right is None else np.asarray(pitch_right, dtype=float)]
+    rows_l = len(feet[0].c)
+
+    def rows(k: int) -> tuple[Array, Array, Array]:
+        (cl, ll, ul), (cr, lr, ur) = (foot.at(float(p[k])) for foot, p in zip(feet, pitches,
+                                                                               strict=True))
+        c = np.zeros((rows_l + len(cr), 12))
+        c[:rows_l, :6] = cl
+        c[rows_l:, 6:] = cr
+        return c, np.concatenate([ll, lr]), np.concatenate([ul, ur])
+
+    if n == 0:
+        return np.zeros((0, 6)), np.zeros((0, 6)), np.zeros(0, dtype=bool)
+    c, lo, hi = rows(0)
+    last_pitch = (float(pitches[0][0]), float(pitches[1][0]))
     left = np.zeros((n, 6))
     right = np.zeros((n, 6))
     ok = np.zeros(n, dtype=bool)
@@ -227,16 +298,21 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
     for k in range(n):
         anchor = (*ankle_left[k], *ankle_right[k])
+        pitch = (float(pitches[0][k]), float(pitches[1][k]))
+        if pitch != last_pitch:
+            c, lo, hi = rows(k)
         if anchor != last_anchor:
             eq[3:, :3] = skew(ankle_left[k])
             eq[3:, 6:9] = skew(ankle_right[k])
-            if last_anchor is None:
-                qp.init(hess, g, eq, total[k], c, lo, hi)
-            else:
-                qp.update(A=eq, b=total[k])
-            last_anchor = anchor
+        if last_anchor is None:
+            qp.init(hess, g, eq, total[k], c, lo, hi)
+        elif pitch != last_pitch:
+            qp.update(A=eq, b=total[k], C=c, l=lo, u=hi)
+        elif anchor != last_anchor:
+            qp.update(A=eq, b=total[k])
         else:
             qp.update(b=total[k])
+        last_anchor, last_pitch = anchor, pitch
         x, solved = _solve(qp, done, eq, total[k], c, lo, hi, settings.eps)
         if not solved:  # a warm start from an infeasible sample can stall: start cold
             qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
@@ -346,15 +422,50 @@ def sole_normal_forces(points: Array, wrench: Array) -> Array:
     return forces
 
 
+def rolling_normal_forces(points: Array, pitch: Array, wrench: Array) -> Array:
+    """Normal forces (N, k) at a pitched foot's sole points carrying its wrench at the ankle.
+
+    Only the points on the ground (:func:`ground_patch`: an edge, or one point) carry
+    force; the lifted ones carry none. The same equations as :func:`sole_normal_forces`
+    with each sample's rotated points: the minimum-norm set, the non-negative least-squares
+    one where that has a negative entry (a wrench whose centre of pressure is off the edge
+    shows as its residual pull).
+    """
+    pts = np.asarray(points, dtype=float)
+    out = np.zeros((len(wrench), len(pts)))
+    for i, (phi, w) in enumerate(zip(pitch, wrench, strict=True)):
+        c, s = np.cos(phi), np.sin(phi)
+        x = c * pts[:, 0] + s * pts[:, 2]
+        z = -s * pts[:, 0] + c * pts[:, 2]
+        down = np.flatnonzero(z <= z.min() + GROUND_TOLERANCE)
+        h = float(-np.mean(z[down]))
+        f, m = w[:3], w[3:]
+        g = np.vstack([np.ones(len(down)), pts[down, 1], -x[down]])
+        rhs = np.array([f[2], m[0] - h * f[1], m[1] + h * f[0]])
+        forces = np.linalg.lstsq(g, rhs, rcond=None)[0]
+        if forces.min() < 0.0:
+            from scipy.optimize import nnls
+
+            forces = nnls(g, rhs)[0]
+        out[i, down] = forces
+    return out
+
+
 def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
                    ankle_right: Array, contact_left: BoolArray, contact_right: BoolArray,
-                   settings: ContactSettings | None = None) -> ContactForces:
+                   settings: ContactSettings | None = None, pitch_left: Array | None = None,
+                   pitch_right: Array | None = None) -> ContactForces:
     """The total wrench, its split between the feet and the sole-point forces.
 
     ``ankle_left``/``ankle_right`` are the ankle frame origins of the whole-body motion
-    (N, 3); ``contact_*`` say which feet are on the ground.
+    (N, 3); ``contact_*`` say which feet are on the ground; ``pitch_*`` (N,) how far each
+    foot is pitched about y [rad], heel up positive (default: flat). A rolling foot stands
+    on the edge its pitch puts lowest.
     """
     settings = settings or ContactSettings()
+    n_samples = len(q)
+    pitch_l = np.zeros(n_samples) if pitch_left is None else np.asarray(pitch_left, float)
+    pitch_r = np.zeros(n_samples) if pitch_right is None else np.asarray(pitch_right, float)
     total = total_contact_wrench(q, rnea)
     n = len(q)
     left = np.zeros((n, 6))
@@ -372,14 +483,19 @@ def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
     if both.any():
         wl, wr, ok_ds = split_double_support(total[both], ankle_left[both],
                                              ankle_right[both], wb.sole_left, wb.sole_right,
-                                             settings)
+                                             settings, pitch_l[both], pitch_r[both])
         left[both], right[both], ok[both] = wl, wr, ok_ds
     sole_l = np.zeros((n, len(wb.sole_left)))
     sole_r = np.zeros((n, len(wb.sole_right)))
-    if contact_left.any():
-        sole_l[contact_left] = sole_normal_forces(wb.sole_left, left[contact_left])
-    if contact_right.any():
-        sole_r[contact_right] = sole_normal_forces(wb.sole_right, right[contact_right])
+    for out, contact, pitch, sole, wrench in ((sole_l, contact_left, pitch_l, wb.sole_left, left),
+                                              (sole_r, contact_right, pitch_r, wb.sole_right,
+                                               right)):
+        flat = contact & (pitch == 0.0)
+        rolling = contact & (pitch != 0.0)
+        if flat.any():
+            out[flat] = sole_normal_forces(sole, wrench[flat])
+        if rolling.any():
+            out[rolling] = rolling_normal_forces(sole, pitch[rolling], wrench[rolling])
     zmp = np.full((n, 2), np.nan)
     loaded = total[:, 2] > 1e-9  # an unloaded sample (a failed IK's motion) has no ZMP
     zmp[loaded] = zmp_from_wrench(total[loaded, :3], total[loaded, 3:])

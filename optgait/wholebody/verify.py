@@ -57,7 +57,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from optgait.fmt import number
-from optgait.geometry import distance_inside, halfplanes, support_vertices
+from optgait.geometry import distance_inside, halfplanes, sole_points, support_runs
 from optgait.problem import GaitProblem
 from optgait.solution import Solution, nominal_hip_shift
 from optgait.wholebody.base import WholeBodyModel
@@ -279,19 +279,26 @@ def joint_velocity_names(model: pin.Model) -> list[str]:
 
 def targets_from_solution(problem: GaitProblem,
                           solution: Solution) -> tuple[IkTargets, list[str]]:
-    """IK targets (the planned CoM and ankles, the feet flat) and notes on what was assumed.
+    """IK targets (the planned CoM, ankles and foot pitch) and notes on what was assumed.
 
-    With the seed 001 human-like ZMP reference, the swing-ankle pitch of
-    ``optgait.patterns.ankle.ankle_trajectory`` is used while the foot swings, provided
-    it is flat (below 1e-3 rad) where the swing meets the plan's flat-footed contacts;
-    otherwise (a toe-off or heel-strike angle at lift-off or touch-down, which the plan's
-    flat-foot contacts cannot carry) the feet are kept flat and a note says so.
+    A plan with rolling feet (``gait.heel_toe``) gives the pitch of every sample, in contact
+    and in swing. Otherwise the feet are flat in contact, and with the seed 001 human-like
+    ZMP reference the swing-ankle pitch of ``optgait.patterns.ankle.ankle_trajectory`` is
+    used while the foot swings, provided it is flat (below 1e-3 rad) where the swing meets
+    the plan's flat-footed contacts; otherwise (a toe-off or heel-strike angle at lift-off
+    or touch-down, which flat-foot contacts cannot carry) the feet are kept flat and a note
+    says so.
     """
     n = len(solution.t)
     pitch_left = np.zeros(n)
     pitch_right = np.zeros(n)
     notes: list[str] = []
-    if problem.objective.zmp_reference.value == "human_like":
+    if np.any(solution.pitch_left != 0.0) or np.any(solution.pitch_right != 0.0):
+        pitch_left = np.asarray(solution.pitch_left, dtype=float)
+        pitch_right = np.asarray(solution.pitch_right, dtype=float)
+        notes.append("rolling feet: the plan's foot pitch (toe-off and heel strike on the "
+                     "toe and heel edges)")
+    elif problem.objective.zmp_reference.value == "human_like":
         from optgait.patterns.ankle import ankle_trajectory
 
         ankle = ankle_trajectory(problem, solution.t)
@@ -309,7 +316,7 @@ def targets_from_solution(problem: GaitProblem,
         else:
             notes.append(f"feet kept flat: the human-like swing ankle is pitched "
                          f"{np.degrees(worst):.1f} deg at lift-off or touch-down, which the "
-                         "plan's flat-foot contacts cannot carry")
+                         "plan's flat-foot contacts cannot carry (gait.heel_toe rolls them)")
     targets = IkTargets(t=solution.t, com=solution.com, ankle_left=solution.ankle_left,
                         ankle_right=solution.ankle_right, pitch_left=pitch_left,
                         pitch_right=pitch_right)
@@ -358,7 +365,8 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
     rnea = generalized_forces(with_gravity(model.model, solution.gravity), ik.q, ik.v, ik.a)
     settings = ContactSettings(mu=solution.mu)
     forces = contact_forces(model, ik.q, rnea, solution.ankle_left, solution.ankle_right,
-                            solution.contact_left, solution.contact_right, settings)
+                            solution.contact_left, solution.contact_right, settings,
+                            targets.pitch_left, targets.pitch_right)
     tau = joint_torques(model, ik.q, rnea, forces.left, forces.right)
     timing["dynamics_s"] = time.perf_counter() - start
     start = time.perf_counter()
@@ -414,8 +422,8 @@ def refine(problem: GaitProblem, solution: Solution, dt: float) -> tuple[GaitPro
     """The problem and its planned gait on a finer grid of step ``dt`` [s].
 
     Between the NLP's nodes the CoM is the cubic its states and jerk define (exact: the jerk
-    is held over each interval); the ankles, contacts and load share are the schedule's on
-    the fine grid; the planned ZMP is the point-mass ZMP of that CoM,
+    is held over each interval); the ankles, pitch, contacts and load share are the schedule's
+    on the fine grid; the planned ZMP is the point-mass ZMP of that CoM,
     ``p = c_xy - c_z c''_xy / (g + c''_z)``.  The NLP grid step must be a multiple of ``dt``.
     """
     import dataclasses
@@ -453,6 +461,7 @@ def refine(problem: GaitProblem, solution: Solution, dt: float) -> tuple[GaitPro
     return fine, dataclasses.replace(
         solution, t=t, com=com, com_vel=vel, com_acc=acc, com_jerk=j0.copy(), zmp=zmp,
         zmp_ref=zmp_ref, ankle_left=schedule.ankle_left, ankle_right=schedule.ankle_right,
+        pitch_left=schedule.pitch_left, pitch_right=schedule.pitch_right,
         contact_left=schedule.contact_left, contact_right=schedule.contact_right,
         hip_left=hip_left, hip_right=hip_right, load_left=schedule.load_left,
         zmp_correction=fine_grid(solution.zmp_correction),
@@ -489,21 +498,17 @@ def stick_diagram(wb: WholeBodyModel, q: Array) -> tuple[Array, NDArray[np.int64
 def support_margin(solution: Solution, points: Array) -> Array:
     """Signed distance (N,) of ``points`` (N, 2) inside each sample's support polygon [m].
 
-    One polygon per run of samples with the same feet on the same footholds.
+    The polygon of the sole points on the ground (a rolling foot's edge), one per run of
+    samples with the same points down (``optgait.geometry.support_runs``).
     """
-    n = len(points)
-    out = np.empty(n)
-    left, right = solution.contact_left, solution.contact_right
-    state = np.column_stack([left, right, solution.ankle_left[:, :2] * left[:, None],
-                             solution.ankle_right[:, :2] * right[:, None]])
-    starts = np.flatnonzero(np.r_[True, np.any(state[1:] != state[:-1], axis=1)])
-    for first, last in zip(starts, np.r_[starts[1:], n], strict=True):
-        feet = []
-        if left[first]:
-            feet.append((solution.ankle_left[first, :2], solution.sole_left))
-        if right[first]:
-            feet.append((solution.ankle_right[first, :2], solution.sole_right))
-        a, b = halfplanes(support_vertices([f for f, _ in feet], [s for _, s in feet]))
+    out = np.empty(len(points))
+    feet = [sole_points(solution.ankle_left, solution.pitch_left, solution.sole_left,
+                        solution.ankle_height),
+            sole_points(solution.ankle_right, solution.pitch_right, solution.sole_right,
+                        solution.ankle_height)]
+    for first, last, vertices in support_runs([solution.contact_left, solution.contact_right],
+                                              feet):
+        a, b = halfplanes(vertices)
         out[first:last] = distance_inside(points[first:last], a, b)
     return out
 
