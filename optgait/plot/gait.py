@@ -55,10 +55,29 @@ BAND_LABEL = "allowed band, r_min to r_max"
 """Legend label of the shaded annulus of the stability-circle figure."""
 TOUCHDOWN_OWN = "touchdown of this foot"
 TOUCHDOWN_OTHER = "touchdown of the other foot"
+POINT_MASS_ZMP = "point-mass ZMP"
+"""Legend label of the NLP's own ZMP where a whole-body correction moved the one it held."""
+
+
+def _held_zmp(sol: Solution) -> Array:
+    """The ZMP the support polygons held: the point-mass ZMP plus the correction.
+
+    ``sol.zmp`` itself when there is no whole-body correction.
+    """
+    if not np.any(sol.zmp_correction):
+        return sol.zmp
+    return np.asarray(sol.zmp + sol.zmp_correction, dtype=float)
+
+
+def _zmp_label(sol: Solution) -> str:
+    return "ZMP" if not np.any(sol.zmp_correction) else "planned whole-body ZMP"
+
+
 def solution_support(sol: Solution) -> SupportTrack:
     """The support polygon of every node of ``sol``."""
     return support_track(sol.contact_left, sol.contact_right, sol.ankle_left,
-                         sol.ankle_right, sol.sole_left, sol.sole_right)
+                         sol.ankle_right, sol.sole_left, sol.sole_right, sol.pitch_left,
+                         sol.pitch_right, sol.ankle_height)
 
 
 # --------------------------------------------------------------------------------------
@@ -73,9 +92,11 @@ def footprints_figure(sol: Solution) -> Figure:
     where the ZMP lies outside the support polygon of the moment are marked.
     """
     corners = [sol.zmp, sol.zmp_ref, sol.com[:, :2]]
-    for ankle, contact, sole in ((sol.ankle_left, sol.contact_left, sol.sole_left),
-                                 (sol.ankle_right, sol.contact_right, sol.sole_right)):
-        corners += [sole_outline(ankle[a], sole) for a, _ in footholds(contact, ankle)]
+    for ankle, contact, sole, pitch in ((sol.ankle_left, sol.contact_left, sol.sole_left,
+                                         sol.pitch_left),
+                                        (sol.ankle_right, sol.contact_right, sol.sole_right,
+                                         sol.pitch_right)):
+        corners += [sole_outline(ankle[a], sole) for a, _ in footholds(contact, ankle, pitch)]
     pts = np.vstack(corners)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     span = np.ptp(pts, axis=0) if len(pts) else np.ones(2)
@@ -85,15 +106,21 @@ def footprints_figure(sol: Solution) -> Figure:
     ax = fig.add_subplot(grid(fig, 1, 1, bottom=1.0, top=0.35, left=0.8)[0])
 
     draw_ground_support(ax, sol.contact_left, sol.contact_right, sol.ankle_left,
-                        sol.ankle_right, sol.sole_left, sol.sole_right)
+                        sol.ankle_right, sol.sole_left, sol.sole_right,
+                        pitch_left=sol.pitch_left, pitch_right=sol.pitch_right,
+                        ankle_height=sol.ankle_height)
     ax.plot(sol.com[:, 0], sol.com[:, 1], color=COM_COLOUR, linewidth=1.4, zorder=3,
             label="CoM ground path")
     ax.plot(sol.zmp_ref[:, 0], sol.zmp_ref[:, 1], color=REF_COLOUR, linestyle="--",
             linewidth=1.2, zorder=4, label="ZMP reference")
-    ax.plot(sol.zmp[:, 0], sol.zmp[:, 1], color=ZMP_COLOUR, linewidth=1.0, zorder=5,
-            label="ZMP")
-    outside = solution_support(sol).outside(sol.zmp)
-    count = mark_exits(ax, sol.zmp[:, 0], sol.zmp[:, 1], outside)
+    held = _held_zmp(sol)
+    if held is not sol.zmp:
+        ax.plot(sol.zmp[:, 0], sol.zmp[:, 1], color=ZMP_COLOUR, linewidth=0.8, zorder=5,
+                linestyle=":", label=POINT_MASS_ZMP)
+    ax.plot(held[:, 0], held[:, 1], color=ZMP_COLOUR, linewidth=1.0, zorder=5,
+            label=_zmp_label(sol))
+    outside = solution_support(sol).outside(held)
+    count = mark_exits(ax, held[:, 0], held[:, 1], outside)
 
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
@@ -149,15 +176,19 @@ def time_series_figure(sol: Solution) -> Figure:
     axes = [fig.add_subplot(spec[0])]
     axes += [fig.add_subplot(spec[i], sharex=axes[0]) for i in (1, 2)]
     track = solution_support(sol)
-    outside = track.outside(sol.zmp)
+    held = _held_zmp(sol)
+    outside = track.outside(held)
     for i, (ax, name) in enumerate(zip(axes[:2], ("x", "y"), strict=True)):
         _shade_single_support(ax, sol, label=i == 0)
         shade_support_bounds(ax, sol.t, track, i, label=i == 0)
         ax.plot(sol.t, sol.com[:, i], color=COM_COLOUR, linewidth=1.4, label="CoM")
-        ax.plot(sol.t, sol.zmp[:, i], color=ZMP_COLOUR, linewidth=1.0, label="ZMP")
+        if held is not sol.zmp:
+            ax.plot(sol.t, sol.zmp[:, i], color=ZMP_COLOUR, linewidth=0.8, linestyle=":",
+                    label=POINT_MASS_ZMP)
+        ax.plot(sol.t, held[:, i], color=ZMP_COLOUR, linewidth=1.0, label=_zmp_label(sol))
         ax.plot(sol.t, sol.zmp_ref[:, i], color=REF_COLOUR, linestyle="--", linewidth=1.2,
                 label="ZMP reference")
-        mark_exits(ax, sol.t, sol.zmp[:, i], outside)
+        mark_exits(ax, sol.t, held[:, i], outside)
         ax.set_ylabel(f"{name} [m]")
         ax.tick_params(labelbottom=False)
     _shade_single_support(axes[2], sol, label=False)
@@ -234,7 +265,7 @@ def _sagittal(hip: Array, ankle: Array) -> Array:
 
 def _stance_points(rel: Array, contact: NDArray[np.bool_], ankle: Array) -> Array:
     """Rows of ``rel`` at the nodes where the foot is in contact."""
-    holds = footholds(contact, ankle)
+    holds = runs(np.asarray(contact, dtype=bool))  # a rolling foot's ankle moves: one run
     return np.concatenate([rel[a:b] for a, b in holds]) if holds else np.empty((0, 2))
 
 
@@ -281,7 +312,7 @@ def _stability_panel(ax: Axes, sol: Solution, side: str, colour: str,
                          markersize=7, label="stance ankle", zorder=3)[0]
         drawn.append((marker, "stance ankle"))
 
-    for k, (start, stop) in enumerate(footholds(contact, ankle)):
+    for k, (start, stop) in enumerate(runs(np.asarray(contact, dtype=bool))):
         label = f"{side} hip (foot in contact)"
         line = ax.plot(rel[start:stop, 0], rel[start:stop, 1], color=colour, linewidth=1.5,
                        zorder=4, label=label if k == 0 else f"_{label}")[0]

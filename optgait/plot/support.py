@@ -1,10 +1,11 @@
 """The support polygon of the moment along a gait, for figures: computed and drawn.
 
-Every figure of a ZMP shows where the ZMP may be: the convex hull of the soles in contact
-at each node (:func:`optgait.geometry.support_vertices`, the definition the NLP, the check
-and the verification share), its extent along x and y, and the nodes where a ZMP lies
-outside it. The footholds, their soles and the double-support polygons are drawn here too,
-so the ground reads the same in every figure.
+Every figure of a ZMP shows where the ZMP may be: the convex hull of the sole points on the
+ground at each node (the whole soles of flat feet, the toe or heel edge of a rolling one:
+:func:`optgait.geometry.ground_contact`, as the check and the verification find them),
+its extent along x and y, and the nodes where a ZMP lies outside it. The footholds, their
+soles, the rolling feet's edges and the double-support polygons are drawn here too, so the
+ground reads the same in every figure.
 """
 
 from __future__ import annotations
@@ -76,23 +77,39 @@ class SupportTrack:
 
 def support_track(contact_left: ArrayLike, contact_right: ArrayLike, ankle_left: ArrayLike,
                   ankle_right: ArrayLike, sole_left: ArrayLike,
-                  sole_right: ArrayLike) -> SupportTrack:
-    """The support polygon of every node from the contacts, ankles and soles.
+                  sole_right: ArrayLike, pitch_left: ArrayLike | None = None,
+                  pitch_right: ArrayLike | None = None,
+                  ankle_height: float = float("nan")) -> SupportTrack:
+    """The support polygon of every node from the contacts, ankle poses and soles.
 
-    ``contact_*``: (N,) flags; ``ankle_*``: (N, 2) or (N, 3) ankle positions [m] (only x, y
-    read); ``sole_*``: (k, 2) or (k, 3) sole corners relative to the ankle [m] (x, y read).
-    Nodes with the same feet in contact at the same places share one polygon.
+    ``contact_*``: (N,) flags; ``ankle_*``: (N, 3) ankle positions [m] ((N, 2) for flat
+    feet); ``sole_*``: (k, 2) sole corners relative to the ankle [m], or (k, 3) sole points in
+    the ankle frame (their z then gives the ankle height); ``pitch_*``: (N,) foot pitch
+    [rad], heel up positive (default flat); ``ankle_height``: the ankle above the sole [m]
+    for (k, 2) soles of pitched feet. A foot supports with its sole points on the ground
+    (``optgait.geometry.ground_contact``: an edge while it rolls). Nodes with the same sole
+    points down share one polygon.
     """
     left = np.asarray(contact_left, dtype=bool).ravel()
     right = np.asarray(contact_right, dtype=bool).ravel()
-    xy_left = np.asarray(ankle_left, dtype=float)[:, :2]
-    xy_right = np.asarray(ankle_right, dtype=float)[:, :2]
-    soles = (np.asarray(sole_left, dtype=float)[:, :2], np.asarray(sole_right, dtype=float)[:, :2])
     n = len(left)
-    # One row per node naming its support: which feet, and where (rounded to 1 um).
-    keys = np.column_stack([left, right, np.where(left[:, None], xy_left, 0.0),
-                            np.where(right[:, None], xy_right, 0.0)])
-    keys[:, 2:] = np.round(keys[:, 2:], 6)
+    feet = []
+    for ankle, sole, pitch in ((ankle_left, sole_left, pitch_left),
+                               (ankle_right, sole_right, pitch_right)):
+        a = np.asarray(ankle, dtype=float)
+        a = np.column_stack([a[:, :2], a[:, 2] if a.shape[1] > 2 else np.zeros(n)])
+        v = np.asarray(sole, dtype=float)
+        height = float(-np.mean(v[:, 2])) if v.shape[1] > 2 else ankle_height
+        phi = np.zeros(n) if pitch is None else np.asarray(pitch, dtype=float).ravel()
+        feet.append(geometry.sole_points(a, phi, v[:, :2], height))
+    # One row per node naming its support: which sole points are down, and where (1 um).
+    cols = [left[:, None], right[:, None]]
+    masks = []
+    for on, pts in zip((left, right), feet, strict=True):
+        down = geometry.ground_contact(pts) & on[:, None]
+        masks.append(down)
+        cols.append(np.round(np.where(down[..., None], pts[..., :2], 0.0).reshape(n, -1), 6))
+    keys = np.hstack(cols)
     _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
     order = np.argsort(first)  # polygons numbered in order of appearance
@@ -102,12 +119,11 @@ def support_track(contact_left: ArrayLike, contact_right: ArrayLike, ankle_left:
     upper = np.full((n, 2), np.nan)
     for u in order:
         node = int(first[u])
-        feet = [(xy, sole) for on, xy, sole in ((left, xy_left, soles[0]),
-                                               (right, xy_right, soles[1])) if on[node]]
-        if not feet:
+        corners = [pts[node][down[node], :2] for down, pts in zip(masks, feet, strict=True)
+                   if down[node].any()]
+        if not corners:
             continue
-        polygon = geometry.support_vertices([xy[node] for xy, _ in feet],
-                                            [sole for _, sole in feet])
+        polygon = geometry.convex_hull(np.vstack(corners))
         nodes = np.flatnonzero(inverse == u)
         which[nodes] = len(polygons)
         lower[nodes] = polygon.min(axis=0)
@@ -116,19 +132,24 @@ def support_track(contact_left: ArrayLike, contact_right: ArrayLike, ankle_left:
     return SupportTrack(polygons=polygons, which=which, lower=lower, upper=upper)
 
 
-def footholds(contact: NDArray[np.bool_], ankle: Array) -> list[tuple[int, int]]:
+def footholds(contact: NDArray[np.bool_], ankle: Array,
+              pitch: ArrayLike | None = None) -> list[tuple[int, int]]:
     """Footholds of one foot as half-open node ranges ``(start, stop)``, in time order.
 
-    A foothold is a run of consecutive nodes in contact (``contact``, shape (N,)) with the
-    ankle at one ground position (``ankle``, shape (N, 2) or (N, 3), only x and y are read).
-    Nodes ``start .. stop - 1`` are in contact, so ``contact[start:stop]`` is all True. A
-    contact run is also split where the ankle's xy moves: it does not in schedules built by
-    :mod:`optgait.schedule`, but two footholds of one foot could in principle touch without
-    a swing node between them.
+    A foothold is a run of consecutive nodes in contact (``contact``, shape (N,)), flat
+    (``pitch`` (N,) zero; default all flat: a rolling foot's nodes on its edge are left
+    out, the ankle moving as it rolls), with the ankle at one ground position (``ankle``,
+    shape (N, 2) or (N, 3), only x and y are read). Nodes ``start .. stop - 1`` are in
+    contact, so ``contact[start:stop]`` is all True. A contact run is also split where the
+    ankle's xy moves: it does not in schedules built by :mod:`optgait.schedule`, but two
+    footholds of one foot could in principle touch without a swing node between them.
     """
     xy = np.asarray(ankle, dtype=float)[:, :2]
+    flat = np.asarray(contact, dtype=bool).ravel()
+    if pitch is not None:
+        flat = flat & (np.asarray(pitch, dtype=float).ravel() == 0.0)
     holds: list[tuple[int, int]] = []
-    for start, stop in runs(np.asarray(contact, dtype=bool).ravel()):
+    for start, stop in runs(flat):
         while start < stop:
             moved = np.any(np.abs(xy[start:stop] - xy[start]) > _SAME_POINT, axis=1)
             split = start + int(np.argmax(moved)) if moved.any() else stop
@@ -149,51 +170,70 @@ def sole_outline(ankle: Array, sole: Array) -> Array:
     return np.asarray(ankle, dtype=float)[:2] + np.asarray(sole, dtype=float)[:, :2]
 
 
-def double_support_polygons(contact_left: NDArray[np.bool_], contact_right: NDArray[np.bool_],
-                            ankle_left: Array, ankle_right: Array, sole_left: Array,
-                            sole_right: Array) -> list[Array]:
-    """Support polygon of every distinct double-support phase (both feet in contact)."""
+def double_support_polygons(track: SupportTrack, contact_left: NDArray[np.bool_],
+                            contact_right: NDArray[np.bool_]) -> list[Array]:
+    """The distinct support polygons of the double-support nodes, in order of appearance."""
     both = np.asarray(contact_left, bool) & np.asarray(contact_right, bool)
-    polygons: list[Array] = []
-    seen: set[tuple[float, ...]] = set()
-    for start, _ in runs(both):
-        key = tuple(np.round(np.concatenate([ankle_left[start, :2],
-                                             ankle_right[start, :2]]), 6))
-        if key in seen:
-            continue
-        seen.add(key)
-        polygons.append(geometry.support_vertices(
-            [ankle_left[start], ankle_right[start]],
-            [np.asarray(sole_left)[:, :2], np.asarray(sole_right)[:, :2]]))
-    return polygons
+    return [track.polygons[k] for k in dict.fromkeys(track.which[both].tolist()) if k >= 0]
 
 
 def draw_ground_support(ax: Axes, contact_left: NDArray[np.bool_],
                         contact_right: NDArray[np.bool_], ankle_left: Array,
                         ankle_right: Array, sole_left: Array, sole_right: Array,
-                        double_support: bool = True) -> None:
+                        double_support: bool = True, pitch_left: Array | None = None,
+                        pitch_right: Array | None = None,
+                        ankle_height: float = float("nan")) -> None:
     """Draw the soles of every foothold and (optionally) the double-support polygons.
 
     Sole outlines carry ``gid`` "sole-left" / "sole-right", one patch per foothold, in the
-    feet's colours; double-support polygons are grey. Shared by the footprints figure and
-    the whole-body ZMP and stick figures, so the ground reads the same in all of them.
+    feet's colours; double-support polygons are grey; the edges a rolling foot stands on
+    (``pitch_*`` nonzero in contact) are thick lines with ``gid`` "roll-left" /
+    "roll-right". Shared by the footprints figure and the whole-body ZMP and stick figures,
+    so the ground reads the same in all of them.
     """
-    polygons = double_support_polygons(contact_left, contact_right, ankle_left, ankle_right,
-                                       sole_left, sole_right) if double_support else []
+    track = support_track(contact_left, contact_right, ankle_left, ankle_right, sole_left,
+                          sole_right, pitch_left, pitch_right, ankle_height)
+    polygons = double_support_polygons(track, contact_left, contact_right) \
+        if double_support else []
     for k, poly in enumerate(polygons):
         if len(poly) >= 3:
             ax.add_patch(Polygon(poly, closed=True, facecolor=SUPPORT_COLOUR, alpha=0.15,
                                  edgecolor=SUPPORT_COLOUR, linewidth=0.6, zorder=1,
                                  label="double-support polygon" if k == 0
                                  else "_double-support polygon"))
-    for side, colour, ankle, contact, sole in (
-            ("left", LEFT_COLOUR, ankle_left, contact_left, sole_left),
-            ("right", RIGHT_COLOUR, ankle_right, contact_right, sole_right)):
-        for k, (start, _) in enumerate(footholds(contact, ankle)):
+    for side, colour, ankle, contact, sole, pitch in (
+            ("left", LEFT_COLOUR, ankle_left, contact_left, sole_left, pitch_left),
+            ("right", RIGHT_COLOUR, ankle_right, contact_right, sole_right, pitch_right)):
+        for k, (start, _) in enumerate(footholds(contact, ankle, pitch)):
             ax.add_patch(Polygon(sole_outline(ankle[start], sole), closed=True,
                                  facecolor=colour, alpha=0.25, edgecolor=colour,
                                  linewidth=1.2, zorder=2, gid=f"{SOLE_GID}-{side}",
                                  label=f"{side} sole" if k == 0 else f"_{side} sole"))
+        for k, edge in enumerate(rolling_edges(contact, ankle, sole, pitch, ankle_height)):
+            ax.plot(edge[:, 0], edge[:, 1], color=colour, linewidth=3.0, zorder=3,
+                    solid_capstyle="butt", gid=f"roll-{side}",
+                    label=f"{side} toe / heel edge while rolling" if k == 0 else "_roll")
+
+
+def rolling_edges(contact: NDArray[np.bool_], ankle: Array, sole: Array,
+                  pitch: Array | None, ankle_height: float = float("nan")) -> list[Array]:
+    """The distinct ground edges (m, 2) a rolling foot stands on (none for flat feet)."""
+    if pitch is None:
+        return []
+    phi = np.asarray(pitch, dtype=float).ravel()
+    nodes = np.flatnonzero(np.asarray(contact, dtype=bool).ravel() & (phi != 0.0))
+    if not len(nodes):
+        return []
+    v = np.asarray(sole, dtype=float)
+    height = float(-np.mean(v[:, 2])) if v.shape[1] > 2 else ankle_height
+    a = np.asarray(ankle, dtype=float)[nodes]
+    pts = geometry.sole_points(a, phi[nodes], v[:, :2], height)
+    down = geometry.ground_contact(pts)
+    edges: dict[tuple[float, ...], Array] = {}
+    for k in range(len(nodes)):
+        edge = pts[k][down[k], :2]
+        edges.setdefault(tuple(np.round(edge.ravel(), 6)), edge)
+    return list(edges.values())
 
 
 def mark_exits(ax: Axes, x: Array, y: Array, outside: NDArray[np.bool_],

@@ -287,7 +287,8 @@ def wholebody_support(data: Mapping[str, np.ndarray]) -> SupportTrack | None:
         return None
     return support_track(data["contact_left"], data["contact_right"],
                          data["ankle_left_planned"], data["ankle_right_planned"],
-                         data["sole_points_left"], data["sole_points_right"])
+                         data["sole_points_left"], data["sole_points_right"],
+                         data.get("pitch_left_planned"), data.get("pitch_right_planned"))
 
 
 def _top_view_ground(ax: Axes, data: Mapping[str, np.ndarray], double_support: bool) -> None:
@@ -302,7 +303,9 @@ def _top_view_ground(ax: Axes, data: Mapping[str, np.ndarray], double_support: b
                             np.asarray(data["ankle_right_planned"], dtype=float),
                             np.asarray(data["sole_points_left"], dtype=float),
                             np.asarray(data["sole_points_right"], dtype=float),
-                            double_support=double_support)
+                            double_support=double_support,
+                            pitch_left=data.get("pitch_left_planned"),
+                            pitch_right=data.get("pitch_right_planned"))
         return
     for side, colour in (("left", LEFT_COLOUR), ("right", RIGHT_COLOUR)):
         for k, outline in enumerate(sole_prints(data)[side]):

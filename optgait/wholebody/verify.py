@@ -140,6 +140,10 @@ class Verification:
     """(N, 3) the planned left ankle [m]: with the soles, the support polygon of the figures."""
     ankle_right_planned: Array = field(default_factory=lambda: np.zeros((0, 3)))
     """(N, 3) the planned right ankle [m]."""
+    pitch_left_planned: Array = field(default_factory=lambda: np.zeros(0))
+    """(N,) the left foot pitch the IK tracked [rad], heel up positive (rolling feet)."""
+    pitch_right_planned: Array = field(default_factory=lambda: np.zeros(0))
+    """(N,) the right foot pitch the IK tracked [rad]."""
     stick_index: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
     """(S,) samples of the stick-diagram snapshots."""
     stick_points: Array = field(default_factory=lambda: np.zeros((0, 0, 3)))
@@ -226,7 +230,9 @@ class Verification:
             "split_ok": self.contact.split_ok, "mu": np.array(self.mu),
             "effort_limit": np.asarray(self.model.model.effortLimit, dtype=float),
             "com_planned": self.com_planned, "ankle_left_planned": self.ankle_left_planned,
-            "ankle_right_planned": self.ankle_right_planned, "stick_index": self.stick_index,
+            "ankle_right_planned": self.ankle_right_planned,
+            "pitch_left_planned": self.pitch_left_planned,
+            "pitch_right_planned": self.pitch_right_planned, "stick_index": self.stick_index,
             "stick_points": self.stick_points, "stick_parents": self.stick_parents,
         }
 
@@ -378,6 +384,8 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
         com_planned=np.asarray(solution.com, dtype=float), stick_index=stick_index, notes=notes,
         ankle_left_planned=np.asarray(solution.ankle_left, dtype=float),
         ankle_right_planned=np.asarray(solution.ankle_right, dtype=float),
+        pitch_left_planned=np.asarray(targets.pitch_left, dtype=float),
+        pitch_right_planned=np.asarray(targets.pitch_right, dtype=float),
         stick_points=stick_points, stick_parents=stick_parents,
         verdict="verified" if not reasons else "not verified", reasons=reasons,
         violated=violated,

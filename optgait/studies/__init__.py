@@ -1,0 +1,1 @@
+"""Comparisons that reproduce the seeds' results sections with the whole pipeline."""
