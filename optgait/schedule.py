@@ -125,6 +125,8 @@ def build_schedule(problem: GaitProblem) -> Schedule:
         if gait.heel_toe.enabled:
             ankle[side], _, pitch[side], _ = foot_path(holds, t, roll_shape(problem),
                                                        foot.ankle_height)
+            # a roll's first node can be pitched by round-off (1e-31 rad): that foot is flat
+            pitch[side][np.abs(pitch[side]) < 1e-12] = 0.0
             continue
         for before, after in itertools.pairwise(holds):
             mask = (t > before.t_off + eps) & (t < after.t_on - eps)

@@ -1,4 +1,4 @@
-"""Seed 001 figures: the ZMP pattern (Fig. 4), the CoM pattern (Fig. 7), the swing ankle (Fig. 8).
+"""Seed 001 figures: ZMP (Fig. 4), CoM (Fig. 7), swing ankle (Fig. 8), flat vs rolling (12, 13).
 
 Every function takes arrays (times, trajectories, a few lengths) and returns a
 :class:`matplotlib.figure.Figure` on the Agg canvas without touching ``pyplot``, like
@@ -9,6 +9,7 @@ Every function takes arrays (times, trajectories, a few lengths) and returns a
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Protocol
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -24,6 +25,25 @@ SSP_SHADE = "#ececec"
 """Background of the single-support intervals."""
 
 STYLES = ("-", "--", ":", "-.")
+
+
+class WalkResultLike(Protocol):
+    """What :func:`heel_toe_figure` reads of a row of :mod:`optgait.studies.heel_toe`."""
+
+    @property
+    def step_length(self) -> float:
+        """[m]."""
+        ...
+
+    @property
+    def feet(self) -> str:
+        """``flat`` or ``rolling``."""
+        ...
+
+    @property
+    def walks(self) -> bool:
+        """Verified whole-body."""
+        ...
 
 
 def _figure(width: float, height: float) -> Figure:
@@ -136,4 +156,46 @@ def ankle_figure(tau: ArrayLike, paths: Mapping[str, Mapping[str, ArrayLike]],
         ax.grid(alpha=0.3)
     ax_b.legend(fontsize=8)
     fig.suptitle(title)
+    return fig
+
+
+def heel_toe_figure(results: Sequence[WalkResultLike], t: ArrayLike,
+                    ankle_torque: Mapping[str, ArrayLike], step_length: float) -> Figure:
+    """Seed 001 Figs. 12 and 13 in optgait's terms: flat against rolling feet.
+
+    (a) Which step lengths walk (verified whole-body: filled) and which do not (crosses),
+    per kind of feet (``results``: rows of :mod:`optgait.studies.heel_toe`). (b) The ankle
+    pitch torque of both ankles [N m] against time [s] at ``step_length`` [m], per kind of
+    feet (``ankle_torque``: (N, 2) left and right on the times ``t``).
+    """
+    fig = _figure(9.0, 6.0)
+    top, bottom = fig.subplots(2, 1, height_ratios=(1.0, 2.0))
+    kinds = list(dict.fromkeys(r.feet for r in results))
+    colours = {"flat": REF_COLOUR, "rolling": ZMP_COLOUR}
+    for row, kind in enumerate(kinds):
+        rows = [r for r in results if r.feet == kind]
+        ok = [r.step_length for r in rows if r.walks]
+        bad = [r.step_length for r in rows if not r.walks]
+        colour = colours.get(kind, COM_COLOUR)
+        top.plot(ok, [row] * len(ok), "o", color=colour, markersize=9,
+                 label=f"{kind}: verified")
+        top.plot(bad, [row] * len(bad), "x", color=colour, markersize=9, mew=2,
+                 label=f"{kind}: not verified")
+    top.set_yticks(range(len(kinds)), kinds)
+    top.set_ylim(-0.6, len(kinds) - 0.4)
+    top.set_xlabel("step length [m]")
+    top.set_title("(a) the steps that walk (cf. Fig. 12)")
+    top.grid(alpha=0.3)
+    top.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize="small")
+    times = np.asarray(t, dtype=float)
+    for kind, tau in ankle_torque.items():
+        values = np.asarray(tau, dtype=float)
+        for side, style in ((0, "-"), (1, "--")):
+            bottom.plot(times, values[:, side], style, color=colours.get(kind, COM_COLOUR),
+                        lw=1.2, label=f"{kind}, {('left', 'right')[side]} ankle")
+    bottom.set_xlabel("t [s]")
+    bottom.set_ylabel("ankle pitch torque [N m]")
+    bottom.set_title(f"(b) ankle pitch torque at {step_length:.2f} m steps (cf. Fig. 13)")
+    bottom.grid(alpha=0.3)
+    bottom.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize="small")
     return fig

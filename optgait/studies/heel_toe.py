@@ -38,7 +38,8 @@ class WalkResult:
     verdict: str
     """``verified``, ``not verified``, or ``not run`` (no solved plan)."""
     reason: str
-    """The first reason it is not verified (the NLP's, or the whole body's), else ""."""
+    """Why it is not verified (the NLP's outcome, or the whole body's first reason, the
+    IK's failure to reach first when there is one), else ""."""
     re_solves: int
     """Re-solves of the whole-body correction loop."""
     ankle_pitch_peak_Nm: float
@@ -76,8 +77,10 @@ def walk(problem: GaitProblem, step_length: float, feet: str) -> WalkResult:
                           nan, seconds)
     re_solves = len(outcome.correction.iterations) - 1 if outcome.correction else 0
     if not ver.ok:  # the torques of a motion the model cannot follow mean nothing
-        return WalkResult(step_length, feet, outcome.status, ver.verdict, ver.reasons[0],
-                          re_solves, nan, nan, nan, seconds)
+        # the legs' reach first: a motion the IK cannot follow explains the other reasons
+        reach = [r for r in ver.reasons if "not reached" in r]
+        return WalkResult(step_length, feet, outcome.status, ver.verdict,
+                          (reach or ver.reasons)[0], re_solves, nan, nan, nan, seconds)
     names = ver.torque_names()
     ankle = ver.tau[:, [names.index(f"{side}_ankle_pitch") for side in ("left", "right")]]
     knee = ver.tau[:, [names.index(f"{side}_knee") for side in ("left", "right")]]
@@ -131,5 +134,6 @@ def _pair(rows: tuple[WalkResult | None, WalkResult | None], attr: str) -> str:
 
 
 def to_records(results: Sequence[WalkResult]) -> list[dict[str, Any]]:
-    """JSON-ready rows."""
-    return [asdict(r) | {"walks": r.walks} for r in results]
+    """JSON-ready rows (a torque not computed is null)."""
+    return [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+             for k, v in asdict(r).items()} | {"walks": r.walks} for r in results]
