@@ -91,29 +91,36 @@ GROUND_TOLERANCE = 1e-6
 """Sole points this close to the lowest one [m] are on the ground with it."""
 
 
+def pitched(points: ArrayLike, pitch: ArrayLike) -> NDArray[np.float64]:
+    """Points (k, 3) of a foot's frame rotated by ``R_y(pitch)``: (N, k, 3) for pitch (N,).
+
+    Heel up positive (the IK's convention): x' = cos x + sin z, z' = -sin x + cos z.
+    """
+    v = np.asarray(points, dtype=float)
+    phi = np.atleast_1d(np.asarray(pitch, dtype=float))
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    out = np.empty((len(phi), len(v), 3))
+    out[..., 0] = c * v[None, :, 0] + s * v[None, :, 2]
+    out[..., 1] = v[None, :, 1]
+    out[..., 2] = -s * v[None, :, 0] + c * v[None, :, 2]
+    return out
+
+
 def sole_points(ankle: ArrayLike, pitch: ArrayLike, sole: ArrayLike,
                 ankle_height: float) -> NDArray[np.float64]:
     """World positions (N, k, 3) of a foot's sole vertices for ankle poses (N, 3), (N,).
 
     The sole lies ``ankle_height`` below the ankle in the foot's frame, which is pitched
-    about the world y axis by ``pitch`` (heel up positive: ``R_y(pitch)``, the IK's
-    convention). A flat foot's points need no ``ankle_height`` (it may be NaN then).
+    about the world y axis by ``pitch`` (:func:`pitched`). A flat foot's points need no
+    ``ankle_height`` (it may be NaN then: only their xy and relative heights are read).
     """
     a = np.asarray(ankle, dtype=float)
     phi = np.asarray(pitch, dtype=float)
     v = np.asarray(sole, dtype=float)
-    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
-    flat = (phi == 0.0)[:, None]
-    l_n = 0.0 if np.isnan(ankle_height) else ankle_height
-    if np.isnan(ankle_height) and not flat.all():
+    if np.isnan(ankle_height) and np.any(phi != 0.0):
         raise ValueError("a pitched foot needs the ankle height above its sole (NaN given)")
-    x = np.where(flat, v[None, :, 0], c * v[None, :, 0] - s * l_n)
-    z = np.where(flat, -l_n, -s * v[None, :, 0] - c * l_n)
-    out = np.empty((len(a), len(v), 3))
-    out[..., 0] = a[:, None, 0] + x
-    out[..., 1] = a[:, None, 1] + v[None, :, 1]
-    out[..., 2] = a[:, None, 2] + z
-    return out
+    l_n = 0.0 if np.isnan(ankle_height) else ankle_height
+    return a[:, None, :] + pitched(np.column_stack([v[:, :2], np.full(len(v), -l_n)]), phi)
 
 
 def ground_contact(points: ArrayLike) -> NDArray[np.bool_]:

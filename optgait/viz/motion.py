@@ -26,7 +26,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from optgait.errors import ProblemError
-from optgait.geometry import support_vertices
+from optgait.geometry import sole_points, support_runs
+from optgait.solution import Solution
 from optgait.wholebody.verify import WHOLEBODY_NPZ
 
 Array = NDArray[np.float64]
@@ -219,23 +220,26 @@ def _runs(mask: NDArray[np.bool_]) -> list[int]:
     return [int(k) for k in np.flatnonzero(mask & ~np.concatenate([[False], mask[:-1]]))]
 
 
-def _supports(ankles: tuple[Array, Array], soles: tuple[Array, Array],
-              contacts: tuple[NDArray[np.bool_], NDArray[np.bool_]]
-              ) -> tuple[list[Array], NDArray[np.int64]]:
-    """Distinct support polygons of the plan and each sample's index into them."""
+def _supports(solution: Solution) -> tuple[list[Array], NDArray[np.int64]]:
+    """Distinct support polygons of the plan and each sample's index into them.
+
+    The sole points on the ground at each sample (a rolling foot's edge), from the planned
+    ankle poses (``optgait.geometry.support_runs``).
+    """
+    feet = [sole_points(solution.ankle_left, solution.pitch_left, solution.sole_left,
+                        solution.ankle_height),
+            sole_points(solution.ankle_right, solution.pitch_right, solution.sole_right,
+                        solution.ankle_height)]
     polygons: list[Array] = []
     keys: dict[tuple[float, ...], int] = {}
-    index = np.full(len(contacts[0]), -1, dtype=np.int64)
-    for k in range(len(index)):
-        down = [i for i in (0, 1) if contacts[i][k]]
-        if not down:
-            continue
-        key = tuple(float(x) for i in down for x in (i, *np.round(ankles[i][k, :2], 6)))
+    index = np.full(len(solution.t), -1, dtype=np.int64)
+    for first, end, vertices in support_runs([solution.contact_left, solution.contact_right],
+                                             feet):
+        key = tuple(np.round(vertices.ravel(), 6))
         if key not in keys:
             keys[key] = len(polygons)
-            polygons.append(support_vertices([ankles[i][k] for i in down],
-                                             [soles[i] for i in down]))
-        index[k] = keys[key]
+            polygons.append(vertices)
+        index[first:end] = keys[key]
     return polygons, index
 
 
@@ -312,9 +316,9 @@ def load_motion(directory: str | Path) -> Motion:
     feet = []
     for side, frame, points, outline, ankle, contact in (
             (Side.LEFT, ankle_frames[0], arrays["sole_points_left"], solution.sole_left,
-             solution.ankle_left, solution.contact_left),
+             solution.ankle_left, solution.contact_left & (solution.pitch_left == 0.0)),
             (Side.RIGHT, ankle_frames[1], arrays["sole_points_right"], solution.sole_right,
-             solution.ankle_right, solution.contact_right)):
+             solution.ankle_right, solution.contact_right & (solution.pitch_right == 0.0))):
         link = int(model.frames[frame].parentJoint) - 1
         height = float(np.mean(np.asarray(points, dtype=float)[:, 2]))  # sole plane
         in_ankle = np.column_stack([outline, np.full(len(outline), height)])
@@ -325,9 +329,7 @@ def load_motion(directory: str | Path) -> Motion:
         footholds = [ankle[k, :2] + outline for k in _runs(contact)]
         feet.append(Foot(link, sole, footholds))
 
-    supports, support_index = _supports((solution.ankle_left, solution.ankle_right),
-                                        (solution.sole_left, solution.sole_right),
-                                        (solution.contact_left, solution.contact_right))
+    supports, support_index = _supports(solution)
     verification = report.get("verification")
     verdict = str(verification.get("verdict", "")) if isinstance(verification, dict) else ""
     contact_left = np.asarray(arrays["contact_left"], dtype=bool)

@@ -44,7 +44,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from optgait.geometry import GROUND_TOLERANCE, convex_hull, halfplanes
+from optgait.geometry import convex_hull, ground_contact, halfplanes, pitched
 from optgait.wholebody.base import WholeBodyModel
 from optgait.zmp import zmp_from_wrench
 
@@ -206,16 +206,14 @@ class _FootGeometry:
 def ground_patch(sole: Array, pitch: float) -> tuple[Array, float]:
     """A foot's sole points on the ground when pitched by ``pitch`` [rad] (heel up > 0).
 
-    ``sole`` (k, 3) in the ankle frame; the foot is rotated by ``R_y(pitch)`` and the points
-    within :data:`optgait.geometry.GROUND_TOLERANCE` of the lowest are down. Returns their
+    ``sole`` (k, 3) in the ankle frame, rotated by ``R_y(pitch)``
+    (:func:`optgait.geometry.pitched`); the points
+    :func:`optgait.geometry.ground_contact` finds lowest are down. Returns their
     xy relative to the ankle in world axes and the ankle's height above them [m].
     """
-    c, s = np.cos(pitch), np.sin(pitch)
-    pts = np.asarray(sole, dtype=float)
-    x = c * pts[:, 0] + s * pts[:, 2]
-    z = -s * pts[:, 0] + c * pts[:, 2]
-    down = z <= z.min() + GROUND_TOLERANCE
-    return np.column_stack([x[down], pts[down, 1]]), float(-np.mean(z[down]))
+    pts = pitched(sole, pitch)[0]
+    down = ground_contact(pts[None])[0]
+    return pts[down, :2], float(-np.mean(pts[down, 2]))
 
 
 def _criterion(centre: Array, length: float) -> Array:
@@ -425,22 +423,20 @@ def sole_normal_forces(points: Array, wrench: Array) -> Array:
 def rolling_normal_forces(points: Array, pitch: Array, wrench: Array) -> Array:
     """Normal forces (N, k) at a pitched foot's sole points carrying its wrench at the ankle.
 
-    Only the points on the ground (:func:`ground_patch`: an edge, or one point) carry
-    force; the lifted ones carry none. The same equations as :func:`sole_normal_forces`
-    with each sample's rotated points: the minimum-norm set, the non-negative least-squares
-    one where that has a negative entry (a wrench whose centre of pressure is off the edge
-    shows as its residual pull).
+    Only the points on the ground (those :func:`ground_patch` finds: an edge, or one point)
+    carry force; the lifted ones carry none. The same equations as
+    :func:`sole_normal_forces` with each sample's rotated points: the minimum-norm set, or
+    the non-negative least-squares one where that has a negative entry. The split holds the
+    centre of pressure on the edge, so the equations have an exact solution there; where
+    the split failed (``ContactForces.split_ok``) they may not.
     """
-    pts = np.asarray(points, dtype=float)
-    out = np.zeros((len(wrench), len(pts)))
-    for i, (phi, w) in enumerate(zip(pitch, wrench, strict=True)):
-        c, s = np.cos(phi), np.sin(phi)
-        x = c * pts[:, 0] + s * pts[:, 2]
-        z = -s * pts[:, 0] + c * pts[:, 2]
-        down = np.flatnonzero(z <= z.min() + GROUND_TOLERANCE)
-        h = float(-np.mean(z[down]))
+    out = np.zeros((len(wrench), len(points)))
+    for i, w in enumerate(wrench):
+        pts = pitched(points, float(pitch[i]))[0]
+        down = np.flatnonzero(ground_contact(pts[None])[0])
+        h = float(-np.mean(pts[down, 2]))
         f, m = w[:3], w[3:]
-        g = np.vstack([np.ones(len(down)), pts[down, 1], -x[down]])
+        g = np.vstack([np.ones(len(down)), pts[down, 1], -pts[down, 0]])
         rhs = np.array([f[2], m[0] - h * f[1], m[1] + h * f[0]])
         forces = np.linalg.lstsq(g, rhs, rcond=None)[0]
         if forces.min() < 0.0:
