@@ -48,6 +48,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/end_to_end.py
 	if test -f benchmarks/scaling.py; then $(BIN)/python benchmarks/scaling.py; fi
 	$(BIN)/python benchmarks/correction.py --repeats 3 --fine --out benchmarks/results/correction.json
+	$(BIN)/python benchmarks/heel_toe.py
 	$(BIN)/python benchmarks/report.py
 
 # The README's images (docs/images/*.png) from real solves and a sweep (about a minute).
