@@ -7,7 +7,7 @@ through the NLP, the whole-body correction loop and the whole-body verification
 from 0.3 m to 0.4 m while its heel-to-toe walking walks 0.4 m (Fig. 12), and that rolling
 lowers the ankle torque (Fig. 13); ``docs/seed_errata.md`` compares.
 
-    python benchmarks/heel_toe.py                 # 0.2-0.7 m by 0.05 m at 10 ms
+    python benchmarks/heel_toe.py                 # 0.2-0.8 m by 0.05 m at 10 ms
     python benchmarks/heel_toe.py --dt 0.02       # the notebook's grid
     python benchmarks/heel_toe.py --smoke         # two step lengths at 50 ms (the tests)
 """
@@ -32,7 +32,7 @@ PROBLEM = ROOT / "problems" / "seed001_human_like_sec4.toml"
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dt", type=float, default=0.01, help="grid step [s]")
-    parser.add_argument("--lengths", default="0.2:0.7:0.05",
+    parser.add_argument("--lengths", default="0.2:0.8:0.05",
                         help="step lengths [m], start:stop:step (stop included)")
     parser.add_argument("--smoke", action="store_true", help="0.3 and 0.5 m at 50 ms")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results"

@@ -29,8 +29,11 @@ the NLP:
 ``delta`` depends on the plan only weakly (through the motion's accelerations), so the
 fixed-point iteration contracts. Samples where the IK failed or the feet would have to
 pull carry no whole-body ZMP; their corrections are interpolated from their neighbours'.
-Where the IK fails at no fewer samples after two re-solves, the legs cannot follow the
-plan and the loop stops; the report names each check still violated and when.
+A sample next to one the IK did not reach is left out too (its acceleration, a central
+difference, carries the jump). Where the IK fails at no fewer samples after two re-solves,
+or the corrections settle while it still fails somewhere, the legs cannot follow the plan
+and the loop stops (never "converged": the unreached samples were not compared); the
+report names each check still violated and when.
 
 This module sits above :mod:`optgait.nlp` and :mod:`optgait.wholebody` (neither imports the
 other) and is called by :func:`optgait.pipeline.run`.
@@ -194,12 +197,12 @@ def wholebody_correction(problem: GaitProblem, verification: Verification,
 
     ``delta``: whole-body ZMP minus point-mass ZMP; the hips: the model's hip frames minus
     the NLP's ``com + nominal_hip_shift`` (0 without ``hips``). Where the model gives no
-    ZMP (the sample is unloaded: the feet would pull; or its IK did not converge: the
-    motion's finite differences there carry the IK's jumps), the corrections are
+    ZMP (the sample is unloaded: the feet would pull; or its IK or a neighbour's did not
+    converge: the motion's finite differences there carry the IK's jumps), the ZMP
+    corrections, and where the IK did not converge the hip corrections, are
     interpolated in time from the samples that have one (0 where none has).
     """
     zmp = verification.contact.zmp
-    ok = np.isfinite(zmp).all(axis=1) & verification.ik.converged
     out = np.zeros((len(zmp), 8))
     out[:, :2] = np.nan_to_num(zmp) - solution.zmp
     if hips:
@@ -207,12 +210,41 @@ def wholebody_correction(problem: GaitProblem, verification: Verification,
         shift = nominal_hip_shift(problem)
         out[:, 2:5] = left - (solution.com + shift)
         out[:, 5:8] = right - (solution.com + shift * np.array([1.0, -1.0, 1.0]))
-    if ok.all() or not ok.any():
-        return np.where(ok[:, None], out, 0.0)
-    # across samples without a ZMP, the corrections of their neighbours (linear in time):
+    # the ZMP needs the accelerations of the sample and its neighbours, the hips only q;
+    # across samples without them, the corrections of their neighbours (linear in time):
     # the hips there are where a reach problem is, and the loop may remove it
-    t, good = solution.t, np.flatnonzero(ok)
-    return np.column_stack([np.interp(t, t[good], col[good]) for col in out.T])
+    reached = np.asarray(verification.ik.converged, dtype=bool)
+    masks = ((slice(0, 2), np.isfinite(zmp).all(axis=1) & _untainted(reached)),
+             (slice(2, 8), reached))
+    for cols, ok in masks:
+        if not ok.all():
+            out[:, cols] = _interpolated(solution.t, out[:, cols], ok)
+    return out
+
+
+def _interpolated(t: Array, values: Array, ok: NDArray[np.bool_]) -> Array:
+    """``values`` (N, k) with the rows where ``ok`` is False interpolated in time.
+
+    From the rows where it is True; 0 where none is.
+    """
+    if not ok.any():
+        return np.zeros_like(values)
+    good = np.flatnonzero(ok)
+    return np.column_stack([np.interp(t, t[good], col[good]) for col in values.T])
+
+
+def _untainted(converged: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Samples whose IK and both neighbours' converged.
+
+    The accelerations are central second differences of the joint trajectory
+    (``ik.joint_derivatives``), so a sample next to one the IK did not reach carries that
+    sample's jump: an error e in q costs about 4 e / dt^2 in the acceleration, metres of
+    whole-body ZMP at a 10 ms grid for a millimetre of IK residual.
+    """
+    ok = np.asarray(converged, dtype=bool).copy()
+    ok[1:] &= converged[:-1]
+    ok[:-1] &= converged[1:]
+    return ok
 
 
 ANDERSON_MEMORY = 2
@@ -317,9 +349,16 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
     plans = [(nlp, result, solution, chk, ver)]
     mixer = AndersonMixer(ANDERSON_MEMORY, ANDERSON_DAMPING)
     iterations = [_iteration(0, used, wanted, chk, ver, result, result.solve_s)]
-    converged = iterations[-1].change_m < settings.correction_tol
+    converged = iterations[-1].change_m < settings.correction_tol and ver.ik.ok
     stopped = ""
     while not converged and len(iterations) <= settings.correction_iterations:
+        if iterations[-1].change_m < settings.correction_tol:
+            # a fixed point that leaves samples unreached: the corrections there are
+            # their neighbours', so the whole-body ZMP was not compared where it matters
+            stopped = (f"stopped after {len(iterations) - 1} re-solves: the whole-body IK "
+                       f"cannot follow the plan ({ver.ik.failure()}), and the corrections "
+                       "no longer change")
+            break
         last = iterations[-1].solve_s + iterations[-1].verify_s
         if time_limit_s is not None and time.perf_counter() - started + last > time_limit_s:
             stopped = (f"stopped after {len(iterations) - 1} re-solves: another would end "
@@ -351,7 +390,7 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
         plans.append((fixed, result, solution, chk, ver))
         iterations.append(_iteration(len(iterations), used, wanted, chk, ver, result,
                                      solve_s))
-        converged = iterations[-1].change_m < settings.correction_tol
+        converged = iterations[-1].change_m < settings.correction_tol and ver.ik.ok
     if converged:
         stopped = (f"converged after {len(iterations) - 1} re-solves: whole-body ZMP "
                    f"{1e3 * iterations[-1].zmp_change_m:.2f} mm, hips "

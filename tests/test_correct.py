@@ -322,3 +322,38 @@ def test_the_readme_sweep_verifies_every_point_it_solves(tmp_path: Path) -> None
             assert 0 <= row["correction_resolves"] <= 8
             assert row["wholebody_zmp_margin_m"] > 0.0, point
     assert (rows["status"] == "solved").sum() >= 12  # the grid is mostly walkable
+
+
+def test_samples_next_to_an_unreached_one_do_not_feed_the_correction() -> None:
+    """The accelerations are central differences of the joint trajectory, so the samples
+    beside one the IK did not reach carry its jump: their ZMP correction is interpolated
+    from the samples further out, as at the unreached one itself; the hips need only the
+    configuration, so only the unreached sample's are its neighbours'."""
+    import dataclasses
+
+    from optgait.correct import wholebody_correction
+
+    problem = coarse_problem("seed001_human_like_sec4", {"wholebody.correction_iterations": 0})
+    outcome = run(problem, verify=True)
+    ver = outcome.verification
+    assert ver is not None and ver.ik.ok
+    clean = wholebody_correction(problem, ver, outcome.solution)
+    k = len(ver.t) // 2
+    converged = ver.ik.converged.copy()
+    converged[k] = False
+    zmp = ver.contact.zmp.copy()
+    zmp[k - 1:k + 2] += 3.0  # what a neighbour's second difference makes of the IK's jump
+    tainted = dataclasses.replace(ver, ik=dataclasses.replace(ver.ik, converged=converged),
+                                  contact=dataclasses.replace(ver.contact, zmp=zmp))
+    out = wholebody_correction(problem, tainted, outcome.solution)
+    t = ver.t
+    for j in (k - 1, k, k + 1):  # the ZMP: from the samples two away
+        weight = (t[j] - t[k - 2]) / (t[k + 2] - t[k - 2])
+        expected = (1 - weight) * clean[k - 2, :2] + weight * clean[k + 2, :2]
+        np.testing.assert_allclose(out[j, :2], expected, atol=1e-12)
+    # the hips need no derivative: only the unreached sample's come from its neighbours
+    np.testing.assert_allclose(out[k, 2:], 0.5 * (clean[k - 1, 2:] + clean[k + 1, 2:]),
+                               atol=1e-12)
+    np.testing.assert_array_equal(out[[k - 1, k + 1], 2:], clean[[k - 1, k + 1], 2:])
+    keep = np.r_[0:k - 1, k + 2:len(t)]
+    np.testing.assert_array_equal(out[keep], clean[keep])
