@@ -289,6 +289,8 @@ def test_solution_round_trip_keeps_the_foothold_arrays(free_solved: Any,
     ({"solver.name": "fatrop"}, "gait.footsteps.optimise", "solver.name = 'fatrop'"),
     ({"gait.footsteps.step_lenght_max": 0.3}, "gait.footsteps.step_lenght_max",
      "did you mean 'step_length_max'"),
+    ({"gait.heel_toe.enabled": True, "gait.swing_height": 0.06}, "gait.footsteps.optimise",
+     "gait.heel_toe.enabled"),
 ])
 def test_bad_footstep_input_names_the_field(overrides: dict[str, Any], field: str,
                                             fragment: str) -> None:
