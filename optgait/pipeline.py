@@ -20,6 +20,7 @@ from optgait import __version__
 from optgait.check import TOLERANCE, CheckReport
 from optgait.figure_workers import draw, figure_jobs
 from optgait.fmt import number
+from optgait.footholds import report_section as footsteps_section
 from optgait.io import atomic_directory, write_json
 from optgait.iterates import CheckedIterates
 from optgait.nlp.build import Nlp, build_nlp
@@ -119,6 +120,7 @@ class Outcome:
             "version": __version__,
             "glossary": GLOSSARY,
             "verification": self.verification_section(),
+            "footsteps": footsteps_section(sol, self.problem),
         } | ({"correction": self.correction.to_dict()} if self.correction else {})
 
     def verification_section(self) -> dict[str, Any]:
@@ -153,6 +155,12 @@ class Outcome:
             f"{number(100 * chk.friction_max_usage, 0, most=100.0, tol=100 * TOLERANCE)} %",
         ]
         lines += [f"  violated  {fc.describe()}" for fc in chk.violated()]
+        if self.problem.gait.footsteps.optimise:
+            steps = footsteps_section(self.solution, self.problem)
+            lines.append("  footsteps chosen lengths "
+                         + ", ".join(f"{x:.3f}" for x in steps["step_lengths_m"])
+                         + " m, widths " + ", ".join(f"{x:.3f}" for x in steps["step_widths_m"])
+                         + " m")
         if self.verification is not None:
             lines.append(self.verification.summary())
         else:
