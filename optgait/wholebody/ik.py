@@ -53,6 +53,7 @@ from numpy.typing import NDArray
 
 from optgait.errors import OptgaitError
 from optgait.wholebody.base import WholeBodyModel
+from optgait.wholebody.kinematics import BatchKinematics, Poses, batch_kinematics, integrate, log3
 
 Array = NDArray[np.float64]
 
@@ -417,16 +418,51 @@ def _step(jac: Array, e: Array, damping2: float) -> tuple[Array, _Factor]:
     return factor.step(e), factor
 
 
+BATCH_ITERATIONS = 8
+"""Newton steps the batched pass of :func:`solve_ik` takes at most; a sample not converged
+by then (or whose step was rejected or would cross a joint limit) is solved by the
+per-sample path."""
+COARSE_SPACING = 0.05
+"""Spacing of the samples solved one by one for the batched pass's initial guess [s] (the
+rest start from their cubic interpolation: about 1e-4 rad from the answer on the seed
+walks)."""
+
+
+@dataclass
+class _Solved:
+    """The samples solved so far: joint trajectory, errors and convergence (filled in place)."""
+
+    q: Array
+    errors: Array
+    converged: NDArray[np.bool_]
+    iterations: NDArray[np.int64]
+    done: NDArray[np.bool_]
+    """The sample's ``q`` and ``errors`` are final (converged or given up)."""
+
+    @classmethod
+    def empty(cls, n: int, nq: int, rows: int) -> _Solved:
+        return cls(q=np.empty((n, nq)), errors=np.empty((n, rows)),
+                   converged=np.zeros(n, dtype=bool), iterations=np.zeros(n, dtype=np.int64),
+                   done=np.zeros(n, dtype=bool))
+
+
 def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None = None,
              q0: Array | None = None, q_guess: Array | None = None) -> IkResult:
     """Joint trajectory that puts the CoM, ankles and trunk on their targets.
 
-    Each sample starts from the extrapolation of the last two solutions.  When the last
-    sample converged in one step, it takes chord steps with the factor of the last Jacobian
-    (a previous sample's: at 1 ms the Jacobian hardly changes), else a Newton step.  A chord
-    step that contracts the error by less than a factor 100, or would cross a joint limit,
-    is followed by a Newton step with a fresh Jacobian at the current iterate.  Convergence
-    is always judged on the error evaluated at the final configuration.
+    Two passes.  The batched pass (:class:`_Batch`, for models of a free flyer and revolute
+    joints whose IK has no more unknowns than equations, so that its solution is unique
+    near the guess) takes damped Newton steps for all samples at once, from ``q_guess``
+    or, without one, from the cubic interpolation of the samples every
+    :data:`COARSE_SPACING` solved by the per-sample path; a sample converges there, or is
+    handed on.  The per-sample path then solves the samples left, in time order: each starts
+    from the extrapolation of the last two solutions.  When the last sample converged in
+    one step, it takes chord steps with the factor of the last Jacobian (a previous
+    sample's: at 1 ms the Jacobian hardly changes), else a Newton step.  A chord step that
+    contracts the error by less than a factor 100, or would cross a joint limit, is followed
+    by a Newton step with a fresh Jacobian at the current iterate.  Convergence is always
+    judged on the error evaluated at the final configuration, with the same tolerances in
+    both passes.
 
     Parameters
     ----------
@@ -441,9 +477,10 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
         is above the first target).
     q_guess
         (N, nq) the joint trajectory of a slightly different plan (the last iteration of
-        the correction loop): each sample then starts from the quadratic extrapolation of
-        its three predecessors plus the guess's own departure from its extrapolation there
-        (what the two plans share), and ``q0`` is ignored.
+        the correction loop): the batched pass starts from it, and a sample left to the
+        per-sample path starts from the quadratic extrapolation of its three predecessors
+        plus the guess's own departure from its extrapolation there (what the two plans
+        share); ``q0`` is ignored.
 
     Returns
     -------
@@ -456,20 +493,237 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     kin = _Kinematics(wb)
     model = wb.model
     n = len(targets.t)
-    q_all = np.empty((n, model.nq))
-    errors = np.empty((n, kin.rows))
-    converged = np.zeros(n, dtype=bool)
-    iterations = np.zeros(n, dtype=np.int64)
     if q_guess is not None and np.shape(q_guess) != (n, model.nq):
         raise ValueError(f"q_guess must have shape ({n}, {model.nq}), got {np.shape(q_guess)}")
     if q_guess is not None:
-        q = np.asarray(q_guess[0], dtype=float).copy()
+        q_start = np.asarray(q_guess[0], dtype=float).copy()
     elif q0 is None:
-        q = wb.q_neutral.copy()
-        pin.centerOfMass(model, kin.data, q)
-        q[:3] += targets.com[0] - kin.data.com[0]
+        q_start = wb.q_neutral.copy()
+        pin.centerOfMass(model, kin.data, q_start)
+        q_start[:3] += targets.com[0] - kin.data.com[0]
     else:
-        q = np.asarray(q0, dtype=float).copy()
+        q_start = np.asarray(q0, dtype=float).copy()
+    pitch_left = np.asarray(targets.pitch_left, dtype=float)
+    pitch_right = np.asarray(targets.pitch_right, dtype=float)
+    goals = kin.goals(np.asarray(targets.com, dtype=float),
+                      np.asarray(targets.ankle_left, dtype=float),
+                      np.asarray(targets.ankle_right, dtype=float))
+    t = np.asarray(targets.t, dtype=float)
+    solved = _Solved.empty(n, model.nq, kin.rows)
+    batch = _Batch.of(kin)
+    stride = max(1, round(COARSE_SPACING / float(t[1] - t[0]))) if n > 1 else 1
+    if batch is not None and (q_guess is not None or (stride > 1 and n >= 4 * stride)):
+        if q_guess is not None:
+            start = np.asarray(q_guess, dtype=float)
+        else:
+            start = _coarse_guess(kin, goals, pitch_left, pitch_right, settings, q_start, t,
+                                  stride)
+        batch.newton(start, goals, pitch_left, pitch_right, settings, solved)
+    _sequential(kin, goals, pitch_left, pitch_right, settings, q_start, q_guess, solved)
+    residual = kin.residuals(solved.errors)
+    com_height_error = solved.errors[:, kin.z_row].copy()
+    v, a = joint_derivatives(model, solved.q, targets.t)
+    return IkResult(t=t, q=solved.q, v=v, a=a, converged=solved.converged,
+                    task_residual=residual, iterations=solved.iterations,
+                    limited_joints=kin.limited_names, limited_q=kin.lim_q.astype(np.int64),
+                    lower=kin.lower, upper=kin.upper, com_height_error=com_height_error)
+
+
+def _coarse_guess(kin: _Kinematics, goals: Array, pitch_left: Array, pitch_right: Array,
+                  settings: IkSettings, q_start: Array, t: Array, stride: int) -> Array:
+    """Every ``stride``-th sample (and the last) solved one by one, the rest interpolated.
+
+    Cubic Hermite interpolation with Catmull-Rom slopes, per coordinate (the base
+    quaternion's too, then normalised): the batched pass's initial guess.
+    """
+    n = len(t)
+    knots = np.unique(np.r_[np.arange(0, n, stride), n - 1])
+    coarse = _Solved.empty(len(knots), kin.model.nq, kin.rows)
+    _sequential(kin, goals[knots], pitch_left[knots], pitch_right[knots], settings, q_start,
+                None, coarse)
+    qk, tk = coarse.q, t[knots]
+    flip = np.cumprod(np.r_[1.0, np.sign(np.sum(qk[1:, 3:7] * qk[:-1, 3:7], axis=1) + 1e-300)])
+    qk[:, 3:7] *= flip[:, None]  # one sign for the whole quaternion path
+    slope = np.empty_like(qk)
+    slope[1:-1] = (qk[2:] - qk[:-2]) / (tk[2:] - tk[:-2])[:, None]
+    slope[0] = (qk[1] - qk[0]) / (tk[1] - tk[0])
+    slope[-1] = (qk[-1] - qk[-2]) / (tk[-1] - tk[-2])
+    seg = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2)
+    h = (tk[seg + 1] - tk[seg])[:, None]
+    u = (t - tk[seg])[:, None] / h
+    u2, u3 = u * u, u * u * u
+    q = ((2 * u3 - 3 * u2 + 1) * qk[seg] + (u3 - 2 * u2 + u) * h * slope[seg]
+         + (3 * u2 - 2 * u3) * qk[seg + 1] + (u3 - u2) * h * slope[seg + 1])
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1)[:, None]
+    return q
+
+
+class _Batch:
+    """The IK's damped Newton steps for many samples at once (NumPy over the samples)."""
+
+    def __init__(self, kin: _Kinematics, batch: BatchKinematics) -> None:
+        self.kin = kin
+        self.bk = batch
+        self.cols = [int(c) for c in kin.cols]
+
+    @classmethod
+    def of(cls, kin: _Kinematics) -> _Batch | None:
+        """The batched pass for ``kin``'s model, or None where it does not apply.
+
+        It needs the batched kinematics (a free flyer and revolute joints) and no more
+        unknowns than solved rows: with more, the solution is not unique and depends on the
+        path (the per-sample path's minimum-norm steps).
+        """
+        if len(kin.cols) > kin.n_solved:
+            return None
+        batch = batch_kinematics(kin.model, kin.frames)
+        return None if batch is None else cls(kin, batch)
+
+    def error(self, q: Array, goal: Array, pitch_left: Array, pitch_right: Array
+              ) -> tuple[Poses, Array, Array]:
+        """Poses, stacked errors (M, rows) as :meth:`_Kinematics.error`'s, largest angle."""
+        kin = self.kin
+        poses = self.bk.poses(q)
+        fl, fr, ft = kin.frames[:3]
+        rot_l, ang_l = log3(_relative(poses.frame_rotation[fl], pitch_left))
+        rot_r, ang_r = log3(_relative(poses.frame_rotation[fr], pitch_right))
+        rot_t, ang_t = log3(poses.frame_rotation[ft])
+        c = poses.com
+        parts = [c[:, :2], poses.frame_position[fl], rot_l, poses.frame_position[fr], rot_r,
+                 rot_t]
+        if kin.balance:
+            parts.append(0.5 * (poses.frame_position[kin.frames[3]]
+                                + poses.frame_position[kin.frames[4]]))
+        parts.append(c[:, 2:])
+        return poses, goal - np.hstack(parts), np.maximum(np.maximum(ang_l, ang_r), ang_t)
+
+    def jacobian(self, poses: Poses) -> Array:
+        """(M, n_solved, len(cols)) Jacobian of the solved rows (:meth:`_Kinematics.jacobian`)."""
+        kin, bk, cols = self.kin, self.bk, self.cols
+        m = len(poses.com)
+        jac = np.empty((m, kin.n_solved, len(cols)))
+        j_com = bk.com_jacobian(poses, cols)
+        fl, fr, ft = kin.frames[:3]
+        jac[:, 0:2] = j_com[:, :2]
+        jac[:, 2:8] = bk.frame_jacobian(poses, fl, cols)
+        jac[:, 8:14] = bk.frame_jacobian(poses, fr, cols)
+        jac[:, 14:17] = bk.frame_jacobian(poses, ft, cols)[:, 3:]
+        if kin.balance:
+            hl, hr = kin.frames[3:]
+            jac[:, 17:20] = 0.5 * (bk.frame_jacobian(poses, hl, cols)[:, :3]
+                                   + bk.frame_jacobian(poses, hr, cols)[:, :3])
+        else:
+            jac[:, 17] = j_com[:, 2]
+        return jac
+
+    def newton(self, start: Array, goals: Array, pitch_left: Array, pitch_right: Array,
+               settings: IkSettings, out: _Solved) -> None:
+        """Damped Newton steps from ``start`` (N, nq); converged samples go into ``out``.
+
+        The step is :func:`solve_ik`'s Newton step without its active set: a sample whose
+        step is rejected (the error grows) or would cross a joint limit, or whose
+        orientation error is beyond 3 rad, leaves this pass not done.
+        """
+        kin = self.kin
+        ns = kin.n_solved
+        active = np.arange(len(start))
+        q = start.copy()
+        if kin.lim_q.size:  # as in the per-sample path: the guess clamped to the limits
+            q[:, kin.lim_q] = np.clip(q[:, kin.lim_q], kin.lower, kin.upper)
+        height_tol = settings.com_height_tolerance if kin.balance else math.inf
+        damping_min2, gain2 = settings.damping ** 2, settings.damping_gain ** 2
+        ee_last = np.full(len(q), np.inf)
+        n_cols = len(self.cols)
+        jt = np.zeros((len(q), n_cols, ns))  # J^T of each sample's last Newton step
+        low = np.zeros((len(q), n_cols, n_cols))  # the Cholesky factor of J^T J + lambda^2 I
+        fresh = np.ones(len(q), dtype=bool)  # the next step needs a fresh Jacobian
+        diagonal = np.arange(len(self.cols))
+        for it in range(BATCH_ITERATIONS + 1):
+            poses, e, angle = self.error(q, goals[active], pitch_left[active],
+                                         pitch_right[active])
+            es = e[:, :ns]
+            ee = np.einsum("ij,ij->i", es, es)
+            keep = (ee < ee_last) & (angle < 3.0)
+            met = ((np.abs(es[:, kin.pos_rows]).max(axis=1) <= settings.tol_position)
+                   & (np.abs(es[:, kin.rot_rows]).max(axis=1) <= settings.tol_rotation) & keep)
+            if met.any():
+                k = active[met]
+                out.q[k], out.errors[k], out.iterations[k] = q[met], e[met], it
+                out.converged[k] = np.abs(e[met, kin.z_row]) <= height_tol
+                out.done[k] = True
+            keep &= ~met
+            if it == BATCH_ITERATIONS or not keep.any():
+                return
+            # a chord step that contracted the error by less than 100 is not repeated
+            fresh |= ee > 1e-4 * ee_last
+            need = fresh & keep
+            sub = None if not need.any() else poses if need.all() else poses.take(need)
+            if not keep.all():
+                active, q, e, es, ee = active[keep], q[keep], e[keep], es[keep], ee[keep]
+                jt, low, fresh = jt[keep], low[keep], fresh[keep]
+            if sub is not None:
+                jac = self.jacobian(sub)
+                normal = np.matmul(jac.transpose(0, 2, 1), jac)
+                normal[:, diagonal, diagonal] += (damping_min2 + gain2 * ee[fresh])[:, None]
+                try:
+                    factor = np.linalg.cholesky(normal)
+                except np.linalg.LinAlgError:
+                    return  # not positive definite to working precision: the per-sample path
+                if fresh.all():
+                    low, jt = factor, jac.transpose(0, 2, 1)
+                else:
+                    low[fresh], jt[fresh] = factor, jac.transpose(0, 2, 1)
+                fresh[:] = False
+            dq = _cholesky_solve(low, np.einsum("mij,mj->mi", jt, es))
+            biggest = np.abs(dq).max(axis=1)
+            dq *= np.minimum(1.0, settings.max_step / np.maximum(biggest, 1e-300))[:, None]
+            if kin.lim_q.size:
+                new = q[:, kin.lim_q] + dq[:, kin.lim_col]
+                inside = ~((new > kin.upper) | (new < kin.lower)).any(axis=1)
+                if not inside.all():
+                    active, q, dq, ee = active[inside], q[inside], dq[inside], ee[inside]
+                    jt, low, fresh = jt[inside], low[inside], fresh[inside]
+                    if not len(active):
+                        return
+            dv = np.zeros((len(q), kin.model.nv))
+            dv[:, self.cols] = dq
+            q = integrate(q, dv)
+            ee_last = ee
+
+
+def _relative(rotation: Array, pitch: Array) -> Array:
+    """``R R_target^T`` with ``R_target`` the rotation about y by ``pitch`` (M,) [rad]."""
+    if not pitch.any():
+        return rotation
+    c, s = np.cos(pitch), np.sin(pitch)
+    target_t = np.zeros((len(pitch), 3, 3))  # rotation_y(pitch) transposed
+    target_t[:, 0, 0] = target_t[:, 2, 2] = c
+    target_t[:, 1, 1] = 1.0
+    target_t[:, 0, 2], target_t[:, 2, 0] = -s, s
+    return rotation @ target_t
+
+
+def _cholesky_solve(low: Array, rhs: Array) -> Array:
+    """``x`` (M, n) with ``L L^T x = rhs`` for lower triangular factors ``L`` (M, n, n)."""
+    n = rhs.shape[1]
+    y = np.empty_like(rhs)
+    for i in range(n):
+        y[:, i] = (rhs[:, i] - np.einsum("mj,mj->m", low[:, i, :i], y[:, :i])) / low[:, i, i]
+    x = np.empty_like(rhs)
+    for i in range(n - 1, -1, -1):
+        x[:, i] = (y[:, i] - np.einsum("mj,mj->m", low[:, i + 1:, i], x[:, i + 1:])
+                   ) / low[:, i, i]
+    return x
+
+
+def _sequential(kin: _Kinematics, goals: Array, pitch_left: Array, pitch_right: Array,
+                settings: IkSettings, q_start: Array, q_guess: Array | None,
+                out: _Solved) -> None:
+    """The per-sample path of :func:`solve_ik` for the samples of ``out`` not done."""
+    model = kin.model
+    n = len(goals)
+    q_all, errors, converged, iterations = out.q, out.errors, out.converged, out.iterations
+    q = q_start.copy()
     nv = model.nv
     ns = kin.n_solved
     pos_rows, rot_rows = kin.pos_rows, kin.rot_rows
@@ -477,11 +731,8 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     tol = settings.tol_position
     height_tol = settings.com_height_tolerance if kin.balance else math.inf
     z_row = kin.z_row
-    rot_l = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_left]
-    rot_r = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in targets.pitch_right]
-    goals = kin.goals(np.asarray(targets.com, dtype=float),
-                      np.asarray(targets.ankle_left, dtype=float),
-                      np.asarray(targets.ankle_right, dtype=float))
+    rot_l = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in pitch_left]
+    rot_r = [_FLAT if p == 0.0 else rotation_y(float(p)) for p in pitch_right]
     lim_q, lim_col, lower, upper = kin.lim_q, kin.lim_col, kin.lower, kin.upper
     limited = bool(lim_q.size)
     dq_full = np.zeros(nv)
@@ -491,6 +742,9 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     stall2 = settings.stall_ratio ** 2
     factor: _Factor | None = None  # carried over from sample to sample
     for k in range(n):
+        if out.done[k]:
+            factor = None  # solved by the batched pass: no factor of its own to reuse
+            continue
         if k >= 3:  # quadratic extrapolation of the last three solutions
             d1 = pin.difference(model, q_all[k - 2], q_all[k - 1])
             d0 = pin.difference(model, q_all[k - 3], q_all[k - 2])
@@ -570,13 +824,7 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
         iterations[k] = it
         errors[k] = e_full
         q_all[k] = q
-    residual = kin.residuals(errors)
-    com_height_error = errors[:, z_row].copy()
-    v, a = joint_derivatives(model, q_all, targets.t)
-    return IkResult(t=np.asarray(targets.t, dtype=float), q=q_all, v=v, a=a,
-                    converged=converged, task_residual=residual, iterations=iterations,
-                    limited_joints=kin.limited_names, limited_q=kin.lim_q.astype(np.int64),
-                    lower=kin.lower, upper=kin.upper, com_height_error=com_height_error)
+        out.done[k] = True
 
 
 def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,

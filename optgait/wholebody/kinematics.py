@@ -1,0 +1,269 @@
+"""Forward kinematics, CoM and frame Jacobians of many configurations at once (NumPy).
+
+Pinocchio evaluates one configuration per call; called from Python for each of the 1,601
+samples of a 10 ms walk, the call overhead is most of the whole-body IK's time.  This
+module evaluates a whole trajectory with a few NumPy operations per joint, for the models
+optgait builds and loads: a free-flyer root and revolute joints (Pinocchio's ``RX``,
+``RY``, ``RZ`` and ``RevoluteUnaligned``).  :func:`batch_kinematics` returns ``None`` for
+any other model, whose callers keep the per-configuration path.
+
+Conventions are Pinocchio's: ``q = (base position, base quaternion (x, y, z, w), joint
+angles)``, the free flyer's velocity is its twist in the base frame (linear, angular), and
+Jacobians are ``LOCAL_WORLD_ALIGNED`` (world axes, about the frame's origin).  The tests
+compare every quantity with Pinocchio's to 1e-12.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
+         "JointModelRZ": (0.0, 0.0, 1.0)}
+
+
+def _skew(r: Array) -> Array:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class Poses:
+    """World placements of every joint and of the requested frames at M configurations."""
+
+    rotation: list[Array]
+    """Per joint index (0: the universe), (M, 3, 3) rotations."""
+    position: list[Array]
+    """Per joint index, (M, 3) origins [m]."""
+    frame_rotation: dict[int, Array]
+    """Per requested frame id, (M, 3, 3)."""
+    frame_position: dict[int, Array]
+    """Per requested frame id, (M, 3) [m]."""
+    com: Array
+    """(M, 3) whole-body centre of mass [m]."""
+    body_moment: list[Array]
+    """Per joint index, (M, 3) mass times CoM of the joint's body [kg m]."""
+
+    def take(self, index: NDArray[np.bool_] | NDArray[np.int64]) -> Poses:
+        """The poses of the configurations ``index`` selects."""
+        return Poses(rotation=[r[index] for r in self.rotation],
+                     position=[p[index] for p in self.position],
+                     frame_rotation={f: r[index] for f, r in self.frame_rotation.items()},
+                     frame_position={f: p[index] for f, p in self.frame_position.items()},
+                     com=self.com[index], body_moment=[b[index] for b in self.body_moment])
+
+
+class BatchKinematics:
+    """Kinematics of one model's trajectory; build with :func:`batch_kinematics`."""
+
+    def __init__(self, model: pin.Model, frames: Sequence[int]) -> None:
+        self.model = model
+        self.nq, self.nv = model.nq, model.nv
+        self.njoints = model.njoints
+        self.parents = [int(model.parents[j]) for j in range(model.njoints)]
+        self.idx_q = [int(model.joints[j].idx_q) for j in range(model.njoints)]
+        self.idx_v = [int(model.joints[j].idx_v) for j in range(model.njoints)]
+        self.axis: list[Array] = [np.zeros(3), np.zeros(3)]
+        # per joint, R0, R0 K, R0 K^2 and p0: its rotation R0 (I + s K + (1 - c) K^2) and
+        # origin in its parent's frame (K the cross-product matrix of its axis)
+        self.local: list[tuple[Array, Array, Array, Array]] = []
+        for j in range(model.njoints):
+            placement = model.jointPlacements[j]
+            r0, p0 = np.asarray(placement.rotation), np.asarray(placement.translation)
+            if j >= 2:
+                joint = model.joints[j]
+                axis = np.asarray(_AXES.get(joint.shortname())
+                                  or joint.extract().axis, dtype=float)
+                axis = axis / np.linalg.norm(axis)
+                k = _skew(axis)
+                self.axis.append(axis)
+                self.local.append((r0, r0 @ k, r0 @ k @ k, p0))
+            else:
+                self.local.append((r0, np.zeros((3, 3)), np.zeros((3, 3)), p0))
+        self.mass = np.array([float(model.inertias[j].mass) for j in range(model.njoints)])
+        self.mass[0] = 0.0  # the universe's body does not move
+        self.lever = [np.asarray(model.inertias[j].lever, dtype=float)
+                      for j in range(model.njoints)]
+        self.total_mass = float(self.mass.sum())
+        self.frames = {int(f): (int(model.frames[f].parentJoint),
+                                np.asarray(model.frames[f].placement.rotation),
+                                np.asarray(model.frames[f].placement.translation))
+                       for f in frames}
+        self.supports = [list(int(i) for i in model.supports[j])
+                         for j in range(model.njoints)]
+        # the subtree of each joint (itself and its descendants), for the CoM Jacobian
+        self.subtree: list[list[int]] = [[] for _ in range(model.njoints)]
+        for j in range(model.njoints):
+            for i in self.supports[j]:
+                self.subtree[i].append(j)
+        self.subtree_mass = np.array([self.mass[s].sum() for s in self.subtree])
+
+    def poses(self, q: Array) -> Poses:
+        """Placements of every joint and requested frame, and the CoM, at ``q`` (M, nq)."""
+        m = len(q)
+        rot: list[Array] = [np.broadcast_to(np.eye(3), (m, 3, 3))]
+        pos: list[Array] = [np.zeros((m, 3))]
+        moment: list[Array] = [np.zeros((m, 3))]
+        sin, cos = np.sin(q[:, 7:]), 1.0 - np.cos(q[:, 7:])  # all joint angles at once
+        for j in range(1, self.njoints):
+            parent = self.parents[j]
+            rp = rot[parent].reshape(3 * m, 3)
+            r0, rk, rkk, p0 = self.local[j]
+            pj = pos[parent] + (rp @ p0).reshape(m, 3)
+            if j == 1:  # the free flyer: base position and quaternion
+                rj = (rp @ r0).reshape(m, 3, 3)
+                pj += np.einsum("nij,nj->ni", rj, q[:, :3])
+                rj = rj @ _quaternion_matrix(q[:, 3:7])
+            else:
+                i = self.idx_q[j] - 7
+                rj = ((rp @ r0).reshape(m, 3, 3) + sin[:, i, None, None]
+                      * (rp @ rk).reshape(m, 3, 3) + cos[:, i, None, None]
+                      * (rp @ rkk).reshape(m, 3, 3))
+            rot.append(rj)
+            pos.append(pj)
+            moment.append(self.mass[j] * (pj + (rj.reshape(3 * m, 3) @ self.lever[j]
+                                                ).reshape(m, 3)))
+        frame_rot, frame_pos = {}, {}
+        for f, (joint, r, p) in self.frames.items():
+            prod = (rot[joint].reshape(3 * m, 3) @ np.hstack([r, p[:, None]])).reshape(m, 3, 4)
+            frame_rot[f] = prod[:, :, :3]
+            frame_pos[f] = pos[joint] + prod[:, :, 3]
+        com = np.sum(moment, axis=0) / self.total_mass
+        return Poses(rotation=rot, position=pos, frame_rotation=frame_rot,
+                     frame_position=frame_pos, com=com, body_moment=moment)
+
+    def world_axes(self, poses: Poses, joints: Sequence[int]) -> Array:
+        """(M, len(joints), 3) world axes of revolute joints (index >= 2)."""
+        return np.stack([poses.rotation[j] @ self.axis[j] for j in joints], axis=1)
+
+    def point_jacobian(self, poses: Poses, point: Array, joint: int,
+                       columns: Sequence[int]) -> Array:
+        """(M, 6, len(columns)) LWA Jacobian of a point fixed to ``joint``'s body.
+
+        ``columns`` are velocity indices, the free flyer's six first; those of joints that
+        do not support ``joint`` are 0.
+        """
+        out = np.zeros((len(point), 6, len(columns)))
+        if 1 in self.supports[joint]:
+            r1 = poses.rotation[1]
+            out[:, :3, :3] = r1
+            out[:, :3, 3:6] = self._base_angular(r1, point - poses.position[1])
+            out[:, 3:, 3:6] = r1
+        joints, cols = self._columns(self.supports[joint], columns)
+        if joints:
+            axes = self.world_axes(poses, joints)
+            lever = point[:, None, :] - np.stack([poses.position[j] for j in joints], axis=1)
+            out[:, :3, cols] = np.cross(axes, lever).transpose(0, 2, 1)
+            out[:, 3:, cols] = axes.transpose(0, 2, 1)
+        return out
+
+    def frame_jacobian(self, poses: Poses, frame: int, columns: Sequence[int]) -> Array:
+        """(M, 6, len(columns)) LWA Jacobian of a requested frame."""
+        return self.point_jacobian(poses, poses.frame_position[frame], self.frames[frame][0],
+                                   columns)
+
+    def com_jacobian(self, poses: Poses, columns: Sequence[int]) -> Array:
+        """(M, 3, len(columns)) Jacobian of the CoM (Pinocchio's ``jacobianCenterOfMass``)."""
+        out = np.zeros((len(poses.com), 3, len(columns)))
+        r1 = poses.rotation[1]
+        out[:, :, :3] = r1
+        out[:, :, 3:6] = self._base_angular(r1, poses.com - poses.position[1])
+        joints, cols = self._columns(range(2, self.njoints), columns)
+        if joints:
+            axes = self.world_axes(poses, joints)
+            # mass of each subtree times (its CoM - the joint's origin), over the total mass
+            lever = np.stack([sum(poses.body_moment[i] for i in self.subtree[j])
+                              - self.subtree_mass[j] * poses.position[j]
+                              for j in joints], axis=1) / self.total_mass
+            out[:, :, cols] = np.cross(axes, lever).transpose(0, 2, 1)
+        return out
+
+    def _columns(self, joints: Sequence[int], columns: Sequence[int]
+                 ) -> tuple[list[int], list[int]]:
+        """The revolute ``joints`` whose velocity index is in ``columns``, and its position."""
+        if list(columns[:6]) != list(range(6)):
+            raise ValueError("the free flyer's six velocity columns must come first")
+        where = {c: i for i, c in enumerate(columns)}
+        found = [j for j in joints if j >= 2 and self.idx_v[j] in where]
+        return found, [where[self.idx_v[j]] for j in found]
+
+    @staticmethod
+    def _base_angular(r1: Array, lever: Array) -> Array:
+        """(M, 3, 3) velocity of a point at ``lever`` from the base per base-frame rate."""
+        # column c: (R1 e_c) x lever, i.e. -[lever]x R1
+        return np.cross(r1.transpose(0, 2, 1), lever[:, None, :]).transpose(0, 2, 1)
+
+
+def batch_kinematics(model: pin.Model, frames: Sequence[int]) -> BatchKinematics | None:
+    """The batched kinematics of ``model`` with ``frames`` placed, or None if unsupported.
+
+    Supported: joint 1 a free flyer, every other joint revolute with one coordinate.
+    """
+    if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
+        return None
+    for j in range(2, model.njoints):
+        name = model.joints[j].shortname()
+        if name not in _AXES and name != "JointModelRevoluteUnaligned":
+            return None
+    return BatchKinematics(model, frames)
+
+
+def _quaternion_matrix(quat: Array) -> Array:
+    """Rotation matrices (M, 3, 3) of unit quaternions (M, 4), (x, y, z, w)."""
+    x, y, z, w = (quat[:, i] for i in range(4))
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=1)
+
+
+def log3(rotation: Array) -> tuple[Array, Array]:
+    """Rotation vectors (M, 3) of rotation matrices (M, 3, 3), and their angles (M,) [rad].
+
+    ``theta = atan2(|w|, (tr R - 1) / 2)`` with ``w`` the axial vector of the antisymmetric
+    part (accurate for small angles, unlike ``arccos``); angles near pi are returned too,
+    but their axis is inaccurate (callers reject them).
+    """
+    r = rotation
+    w = 0.5 * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0],
+                        r[:, 1, 0] - r[:, 0, 1]], axis=1)
+    sin = np.linalg.norm(w, axis=1)
+    cos = 0.5 * (r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2] - 1.0)
+    theta = np.arctan2(sin, cos)
+    small = sin < 1e-8
+    factor = np.where(small, 1.0 + theta * theta / 6.0, theta / np.where(small, 1.0, sin))
+    return w * factor[:, None], theta
+
+
+def integrate(q: Array, dv: Array) -> Array:
+    """Configurations ``q`` (M, nq) moved by velocities ``dv`` (M, nv) over unit time.
+
+    The base: position + R dv_lin, quaternion times exp(dv_ang / 2) (a retraction that
+    agrees with Pinocchio's ``integrate`` to first order, which Newton's method needs);
+    the joints: plus ``dv``.  The quaternion is normalised.
+    """
+    out = q.copy()
+    quat = q[:, 3:7]
+    out[:, :3] += np.einsum("nij,nj->ni", _quaternion_matrix(quat), dv[:, :3])
+    w = dv[:, 3:6]
+    angle = np.linalg.norm(w, axis=1)
+    half = 0.5 * angle
+    # sin(theta/2)/theta, with its series near 0
+    scale = np.where(angle < 1e-8, 0.5 - angle * angle / 48.0,
+                     np.sin(half) / np.where(angle < 1e-8, 1.0, angle))
+    dx, dy, dz = (w[:, i] * scale for i in range(3))
+    dw = np.cos(half)
+    x, y, z, qw = (quat[:, i] for i in range(4))
+    new = np.stack([qw * dx + x * dw + y * dz - z * dy,
+                    qw * dy - x * dz + y * dw + z * dx,
+                    qw * dz + x * dy - y * dx + z * dw,
+                    qw * dw - x * dx - y * dy - z * dz], axis=1)
+    out[:, 3:7] = new / np.linalg.norm(new, axis=1)[:, None]
+    out[:, 7:] += dv[:, 6:]
+    return out
