@@ -214,6 +214,23 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     left = np.zeros((n, 6))
     right = np.zeros((n, 6))
     ok = np.zeros(n, dtype=bool)
+    g = np.zeros(12)
+    eq = np.zeros((6, 12))
+    eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
+    # as rows a x <= b: the upper bounds as they are, the lower ones negated
+    upper = hi < 1e19
+    rows = np.where(upper[:, None], c, -c)
+    bounds = np.where(upper, hi, -lo)
+    anchors = np.hstack([ankle_left, ankle_right])
+    starts = np.flatnonzero(np.r_[True, np.any(anchors[1:] != anchors[:-1], axis=1)])
+    for first, last in zip(starts, np.r_[starts[1:], n], strict=True):
+        if last - first < ACTIVE_SET_MIN_SAMPLES:
+            continue  # a few samples: proxsuite below
+        eq[3:, :3] = skew(ankle_left[first])
+        eq[3:, 6:9] = skew(ankle_right[first])
+        x, exact = _active_set(hess, eq, rows, bounds, total[first:last])
+        left[first:last][exact], right[first:last][exact] = x[exact, :6], x[exact, 6:]
+        ok[first:last] = exact
     qp = proxqp.dense.QP(12, 6, len(lo))
     qp.settings.eps_abs = settings.eps
     qp.settings.eps_rel = 0.0
@@ -222,10 +239,7 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
     done = proxqp.QPSolverOutput.PROXQP_SOLVED
     last_anchor: tuple[float, ...] | None = None
-    g = np.zeros(12)
-    eq = np.zeros((6, 12))
-    eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
-    for k in range(n):
+    for k in np.flatnonzero(~ok):
         anchor = (*ankle_left[k], *ankle_right[k])
         if anchor != last_anchor:
             eq[3:, :3] = skew(ankle_left[k])
@@ -247,6 +261,77 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
         left[k], right[k], ok[k] = x[:6], x[6:], solved
     left, right = proportional_share(total, left, right, ankle_left, ankle_right)
     return left, right, ok
+
+
+ACTIVE_SET_MIN_SAMPLES = 8
+"""Runs of double-support samples on the same footholds at least this long are split by
+:func:`_active_set` (a few NumPy operations for the whole run); shorter runs, and the
+samples it leaves, by proxsuite one at a time."""
+ACTIVE_SET_ROUNDS = 12
+"""Changes of the active set :func:`_active_set` tries before it hands a sample on."""
+
+
+def _active_set(hess: Array, eq: Array, rows: Array, bounds: Array, totals: Array
+                ) -> tuple[Array, BoolArray]:
+    """The split QP solved exactly for many totals ``b`` (M, 6) with the same feet.
+
+    ``min x^T H x / 2`` subject to ``E x = b`` and ``A x <= c`` (``rows``, ``bounds``), by
+    a primal-dual active-set iteration run on all samples at once: each round solves the
+    KKT system of every distinct active set in use (one factorisation, the samples' totals
+    as right-hand sides), accepts the samples whose solution is feasible with
+    non-negative multipliers (H is positive definite, so that KKT point is the unique
+    optimum), and for the others drops the most negative multiplier or else adds the most
+    violated constraint. Returns the solutions (M, 12) and which samples were solved;
+    the others (a cycle, a degenerate active set, or no feasible split) are left to the
+    caller.
+    """
+    m, n_rows = len(totals), len(rows)
+    n, n_eq = hess.shape[0], eq.shape[0]
+    x = np.zeros((m, n))
+    solved = np.zeros(m, dtype=bool)
+    active = np.zeros((m, n_rows), dtype=bool)
+    scale = 1.0 + np.abs(totals).max(axis=1)
+    pending = np.arange(m)
+    for _ in range(ACTIVE_SET_ROUNDS):
+        if not len(pending):
+            break
+        patterns, which = np.unique(active[pending], axis=0, return_inverse=True)
+        still: list[NDArray[np.int64]] = []
+        for p, pattern in enumerate(patterns):
+            idx = pending[which.ravel() == p]
+            act = np.flatnonzero(pattern)
+            size = n + n_eq + len(act)
+            kkt = np.zeros((size, size))
+            kkt[:n, :n] = hess
+            kkt[:n, n:n + n_eq] = eq.T
+            kkt[n:n + n_eq, :n] = eq
+            kkt[:n, n + n_eq:] = rows[act].T
+            kkt[n + n_eq:, :n] = rows[act]
+            rhs = np.zeros((size, len(idx)))
+            rhs[n:n + n_eq] = totals[idx].T
+            rhs[n + n_eq:] = bounds[act, None]
+            try:
+                sol = np.linalg.solve(kkt, rhs).T
+            except np.linalg.LinAlgError:
+                continue  # dependent active rows: left to the caller
+            xs, mult = sol[:, :n], sol[:, n + n_eq:]
+            viol = xs @ rows.T - bounds
+            viol[:, act] = -np.inf
+            tol = 1e-9 * scale[idx]
+            primal = viol.max(axis=1) <= tol
+            dual = mult.min(axis=1, initial=0.0) >= -tol
+            good = primal & dual
+            x[idx[good]] = xs[good]
+            solved[idx[good]] = True
+            drop = ~dual
+            if drop.any():
+                active[idx[drop], act[np.argmin(mult[drop], axis=1)]] = False
+            add = dual & ~primal
+            if add.any():
+                active[idx[add], np.argmax(viol[add], axis=1)] = True
+            still.append(idx[~good])
+        pending = np.concatenate(still) if still else pending[:0]
+    return x, solved
 
 
 def proportional_share(total: Array, left: Array, right: Array, ankle_left: Array,
