@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 
 from optgait.geometry import convex_hull, halfplanes
 from optgait.wholebody.base import WholeBodyModel
+from optgait.wholebody.kinematics import batch_kinematics
 from optgait.zmp import zmp_from_wrench
 
 Array = NDArray[np.float64]
@@ -480,10 +481,18 @@ def joint_torques(wb: WholeBodyModel, q: Array, rnea: Array, left: Array,
     up to round-off.
     """
     model = wb.model
-    data = model.createData()
     fl, fr = model.getFrameId(wb.left_ankle), model.getFrameId(wb.right_ankle)
-    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     tau = rnea.copy()
+    batch = batch_kinematics(model, (fl, fr))
+    if batch is not None and len(q):  # the whole trajectory at once
+        poses = batch.poses(np.asarray(q, dtype=float))
+        columns = range(model.nv)
+        for frame, wrench in ((fl, left), (fr, right)):
+            jac = batch.frame_jacobian(poses, frame, columns)
+            tau -= np.einsum("mij,mi->mj", jac, wrench)
+        return tau
+    data = model.createData()
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     for k in range(len(q)):
         pin.computeJointJacobians(model, data, q[k])
         tau[k] -= pin.getFrameJacobian(model, data, fl, lwa).T @ left[k]

@@ -69,6 +69,7 @@ from optgait.wholebody.dynamics import (
     joint_torques,
 )
 from optgait.wholebody.ik import IkResult, IkSettings, IkTargets, solve_ik
+from optgait.wholebody.kinematics import batch_kinematics
 
 Array = NDArray[np.float64]
 
@@ -393,6 +394,9 @@ def with_gravity(model: pin.Model, gravity: float) -> pin.Model:
 
 def com_trajectory(model: pin.Model, q: Array) -> Array:
     """Whole-body CoM (N, 3) of configurations ``q`` (N, nq) [m]."""
+    batch = batch_kinematics(model, ())
+    if batch is not None and len(q):
+        return batch.poses(np.asarray(q, dtype=float)).com
     data = model.createData()
     return np.array([pin.centerOfMass(model, data, qk) for qk in q])
 
@@ -400,8 +404,12 @@ def com_trajectory(model: pin.Model, q: Array) -> Array:
 def hip_trajectories(wb: WholeBodyModel, q: Array) -> tuple[Array, Array]:
     """The model's left and right hip frames (N, 3) at configurations ``q`` (N, nq) [m]."""
     model = wb.model
-    data = model.createData()
     frames = (model.getFrameId(wb.left_hip), model.getFrameId(wb.right_hip))
+    batch = batch_kinematics(model, frames)
+    if batch is not None and len(q):
+        poses = batch.poses(np.asarray(q, dtype=float))
+        return poses.frame_position[frames[0]], poses.frame_position[frames[1]]
+    data = model.createData()
     out = np.empty((2, len(q), 3))
     for k, qk in enumerate(q):
         pin.forwardKinematics(model, data, qk)
