@@ -24,13 +24,21 @@ Each sample is solved by Gauss-Newton steps with Levenberg-Marquardt damping,
 
     dq = (J^T J + lambda^2 I)^-1 J^T e      (or J^T (J J^T + lambda^2 I)^-1 e, the smaller),
 
+in two passes (see :func:`solve_ik`).  The batched pass takes these steps for all samples
+at once, in NumPy (:mod:`optgait.wholebody.kinematics`: the call overhead of Pinocchio per
+sample from Python was most of the IK's time), from the correction loop's last joint
+trajectory or from the cubic interpolation of samples 50 ms apart solved one by one; a sample
+converges there or is handed on.  The per-sample path solves what is left (and everything
+for a model the batched kinematics does not cover, or with more unknowns than equations),
 warm-started from the previous three samples' solutions (quadratic extrapolation on the
 configuration manifold; at 1 ms it often meets the tolerances without a step), with chord
-steps that reuse the last Cholesky factor while it contracts the error by 100 per step
-(see :func:`solve_ik`); the tolerances are always checked on the error evaluated at the
-final configuration.  Joint position
-limits are kept by an active set: a step that would cross a limit stops the joint there, its
-column is removed and the step is solved again for the rest.  A sample has converged when
+steps that reuse the last Cholesky factor while it contracts the error by 100 per step.
+Both passes judge convergence on the error evaluated at the final configuration with the
+same tolerances, so they give the same solution to those tolerances: where the system is
+square or overdetermined, the solution near the guess is unique.  Joint position
+limits are kept by an active set in the per-sample path: a step that would cross a limit
+stops the joint there, its column is removed and the step is solved again for the rest (the
+batched pass hands such a sample on).  A sample has converged when
 every position error is below ``tol_position`` and every orientation error below
 ``tol_rotation``; the residuals of the final iterate are reported per sample and per task.
 
@@ -144,6 +152,10 @@ class IkSettings:
     the whole-body CoM height from the planned one for a converged sample [m].  A height
     error dz changes the ZMP by about x_rel dz'' / g + dz x''/g (x_rel the CoM's horizontal
     distance from the ZMP), which the whole-body ZMP check measures."""
+    batch: bool = True
+    """Solve the samples together first (:func:`solve_ik`'s batched pass), the per-sample
+    path taking only the samples it leaves; False: every sample by the per-sample path (the
+    reference the tests compare with; same tolerances, several times slower)."""
 
 
 @dataclass(frozen=True)
@@ -177,6 +189,9 @@ class IkResult:
     com_height_error: Array = field(default_factory=lambda: np.zeros(0))
     """(N,) planned minus whole-body CoM height [m]: 0 up to the tolerance for a model
     whose IK imposes the CoM height, the relaxed height for one with a balance weight."""
+    batched: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    """(N,) the sample was solved by the batched pass (``iterations`` then counts its
+    Newton and chord steps there), not by the per-sample path."""
 
     def joints_at_limits(self, k: int) -> list[str]:
         """Joints at (within 1e-6 of) a position limit at sample ``k``."""
@@ -510,7 +525,7 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
                       np.asarray(targets.ankle_right, dtype=float))
     t = np.asarray(targets.t, dtype=float)
     solved = _Solved.empty(n, model.nq, kin.rows)
-    batch = _Batch.of(kin)
+    batch = _Batch.of(kin) if settings.batch else None
     stride = max(1, round(COARSE_SPACING / float(t[1] - t[0]))) if n > 1 else 1
     if batch is not None and (q_guess is not None or (stride > 1 and n >= 4 * stride)):
         if q_guess is not None:
@@ -519,6 +534,7 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
             start = _coarse_guess(kin, goals, pitch_left, pitch_right, settings, q_start, t,
                                   stride)
         batch.newton(start, goals, pitch_left, pitch_right, settings, solved)
+    batched = solved.done.copy()
     _sequential(kin, goals, pitch_left, pitch_right, settings, q_start, q_guess, solved)
     residual = kin.residuals(solved.errors)
     com_height_error = solved.errors[:, kin.z_row].copy()
@@ -526,7 +542,8 @@ def solve_ik(wb: WholeBodyModel, targets: IkTargets, settings: IkSettings | None
     return IkResult(t=t, q=solved.q, v=v, a=a, converged=solved.converged,
                     task_residual=residual, iterations=solved.iterations,
                     limited_joints=kin.limited_names, limited_q=kin.lim_q.astype(np.int64),
-                    lower=kin.lower, upper=kin.upper, com_height_error=com_height_error)
+                    lower=kin.lower, upper=kin.upper, com_height_error=com_height_error,
+                    batched=batched)
 
 
 def _coarse_guess(kin: _Kinematics, goals: Array, pitch_left: Array, pitch_right: Array,
@@ -620,9 +637,11 @@ class _Batch:
                settings: IkSettings, out: _Solved) -> None:
         """Damped Newton steps from ``start`` (N, nq); converged samples go into ``out``.
 
-        The step is :func:`solve_ik`'s Newton step without its active set: a sample whose
-        step is rejected (the error grows) or would cross a joint limit, or whose
-        orientation error is beyond 3 rad, leaves this pass not done.
+        The per-sample path's steps without its active set: a Newton step (fresh Jacobian,
+        the damping of the current error), then chord steps with that sample's factor while
+        each contracts the error by at least 100.  A sample whose step is rejected (the
+        error grows) or would cross a joint limit, or whose orientation error is beyond
+        3 rad (where the batched ``log3`` loses its axis), leaves this pass not done.
         """
         kin = self.kin
         ns = kin.n_solved

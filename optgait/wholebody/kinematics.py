@@ -72,6 +72,7 @@ class BatchKinematics:
         # per joint, R0, R0 K, R0 K^2 and p0: its rotation R0 (I + s K + (1 - c) K^2) and
         # origin in its parent's frame (K the cross-product matrix of its axis)
         self.local: list[tuple[Array, Array, Array, Array]] = []
+        self.coordinate: list[tuple[int, int, int, float] | None] = []
         for j in range(model.njoints):
             placement = model.jointPlacements[j]
             r0, p0 = np.asarray(placement.rotation), np.asarray(placement.translation)
@@ -83,8 +84,15 @@ class BatchKinematics:
                 k = _skew(axis)
                 self.axis.append(axis)
                 self.local.append((r0, r0 @ k, r0 @ k @ k, p0))
+                # an axis along +-x, y or z turns two columns only: (k, a, b, sign)
+                along = np.flatnonzero(np.abs(axis) > 1.0 - 1e-15)
+                self.coordinate.append(
+                    None if len(along) != 1 else
+                    (int(along[0]), (int(along[0]) + 1) % 3, (int(along[0]) + 2) % 3,
+                     float(np.sign(axis[along[0]]))))
             else:
                 self.local.append((r0, np.zeros((3, 3)), np.zeros((3, 3)), p0))
+                self.coordinate.append(None)
         self.mass = np.array([float(model.inertias[j].mass) for j in range(model.njoints)])
         self.mass[0] = 0.0  # the universe's body does not move
         self.lever = [np.asarray(model.inertias[j].lever, dtype=float)
@@ -109,20 +117,30 @@ class BatchKinematics:
         rot: list[Array] = [np.broadcast_to(np.eye(3), (m, 3, 3))]
         pos: list[Array] = [np.zeros((m, 3))]
         moment: list[Array] = [np.zeros((m, 3))]
-        sin, cos = np.sin(q[:, 7:]), 1.0 - np.cos(q[:, 7:])  # all joint angles at once
+        angles = np.ascontiguousarray(q[:, 7:].T)
+        sin, cos = np.sin(angles), np.cos(angles)  # all joint angles at once, (joints, M)
         for j in range(1, self.njoints):
             parent = self.parents[j]
             rp = rot[parent].reshape(3 * m, 3)
             r0, rk, rkk, p0 = self.local[j]
             pj = pos[parent] + (rp @ p0).reshape(m, 3)
+            coordinate = self.coordinate[j]
             if j == 1:  # the free flyer: base position and quaternion
                 rj = (rp @ r0).reshape(m, 3, 3)
                 pj += np.einsum("nij,nj->ni", rj, q[:, :3])
                 rj = rj @ _quaternion_matrix(q[:, 3:7])
+            elif coordinate is not None:  # R_p R0 R_k(theta): columns a, b turn
+                i = self.idx_q[j] - 7
+                _, a, b, sign = coordinate
+                rj = (rp @ r0).reshape(m, 3, 3)
+                ca, cb = rj[:, :, a].copy(), rj[:, :, b]
+                c, sn = cos[i][:, None], sign * sin[i][:, None]
+                rj[:, :, a] = c * ca + sn * cb
+                rj[:, :, b] = c * cb - sn * ca
             else:
                 i = self.idx_q[j] - 7
-                rj = ((rp @ r0).reshape(m, 3, 3) + sin[:, i, None, None]
-                      * (rp @ rk).reshape(m, 3, 3) + cos[:, i, None, None]
+                rj = ((rp @ r0).reshape(m, 3, 3) + sin[i][:, None, None]
+                      * (rp @ rk).reshape(m, 3, 3) + (1.0 - cos[i])[:, None, None]
                       * (rp @ rkk).reshape(m, 3, 3))
             rot.append(rj)
             pos.append(pj)
