@@ -165,3 +165,35 @@ def test_a_zmp_outside_both_soles_has_no_split() -> None:
     _, _, ok = split_double_support(total, ANKLE_L[None], ANKLE_R[None], wb.sole_left,
                                     wb.sole_right, ContactSettings(mu=MU))
     assert not ok[0]
+
+
+def test_runs_on_the_same_footholds_match_the_sample_by_sample_split() -> None:
+    """A run of double-support samples on the same footholds is split by the batched
+    active-set iteration (``dynamics.ACTIVE_SET_MIN_SAMPLES``), a lone sample by proxsuite:
+    the same QP, so the same split (proxsuite's 1e-8 N tolerance, 1e-6 N here), and the
+    brute force's least usage; a sample with no split inside the soles in the middle of
+    the run is refused as a lone one is."""
+    from optgait.wholebody.dynamics import ACTIVE_SET_MIN_SAMPLES
+
+    wb = simple_biped()
+    settings = ContactSettings(mu=MU)
+    totals = np.tile(_totals(), (2, 1))
+    outside = np.array([0.0, 0.0, 300.0])
+    totals[4] = np.concatenate([outside, np.cross(np.array([0.5, 0.0, 0.0]), outside)])
+    n = len(totals)
+    assert n >= ACTIVE_SET_MIN_SAMPLES
+    left, right, ok = split_double_support(totals, np.tile(ANKLE_L, (n, 1)),
+                                           np.tile(ANKLE_R, (n, 1)), wb.sole_left,
+                                           wb.sole_right, settings)
+    assert not ok[4] and ok[np.arange(n) != 4].all()
+    for k in range(n):
+        one_l, one_r, one_ok = split_double_support(totals[k:k + 1], ANKLE_L[None],
+                                                    ANKLE_R[None], wb.sole_left,
+                                                    wb.sole_right, settings)
+        assert one_ok[0] == ok[k]
+        if ok[k]:
+            np.testing.assert_allclose(left[k], one_l[0], atol=1e-6)
+            np.testing.assert_allclose(right[k], one_r[0], atol=1e-6)
+            best, step = _brute_force(totals[k], wb.sole_left, wb.sole_right, MU)
+            got = max(_usage(left[k], MU), _usage(right[k], MU))
+            assert best - step / (MU * 0.01 * totals[k, 2]) - 1e-9 <= got <= best + 1e-6

@@ -233,3 +233,72 @@ def test_com_height_beyond_its_tolerance_fails_the_sample() -> None:
     assert loose.ok and not tight.ok
     np.testing.assert_allclose(tight.q, loose.q, atol=1e-9)  # same motion, another verdict
     assert np.array_equal(~tight.converged, np.abs(tight.com_height_error) > 1e-7)
+
+
+def _walking_targets(wb: WholeBodyModel, t: np.ndarray, reach: float) -> IkTargets:
+    """Both ankles moving and pitching (rolling feet), the CoM swaying, over ``t``."""
+    base = standing_targets(wb, t)
+    com = base.com + np.column_stack([0.04 * np.sin(2 * np.pi * t), 0.01 * np.sin(np.pi * t),
+                                      -0.02 * t])
+    left = base.ankle_left + reach * np.column_stack([0.1 * t, 0 * t,
+                                                      0.03 * np.sin(np.pi * t)])
+    right = base.ankle_right + reach * np.column_stack([-0.05 * t, 0 * t,
+                                                        0.02 * np.sin(np.pi * t) ** 2])
+    return IkTargets(t=t, com=com, ankle_left=left, ankle_right=right,
+                     pitch_left=0.2 * np.sin(np.pi * t), pitch_right=-0.1 * t)
+
+
+@pytest.mark.parametrize("balance", [False, True], ids=["biped", "balance weight"])
+def test_batched_pass_agrees_with_the_per_sample_path(balance: bool) -> None:
+    """The batched pass (every sample here) and the per-sample path (``batch=False``) meet
+    the same tolerances, so they find the same configurations: the IK system is square, its
+    solution near the guess unique. 1e-7 rad or m: the task errors are below 1.7e-10 and the
+    Jacobians' smallest singular values above 0.019 here, so each solution is within 1e-8 of
+    the exact one. Both with and without a guess."""
+    from optgait.wholebody.models import seed002_biped14
+
+    wb = seed002_biped14() if balance else simple_biped()
+    t = np.arange(0.0, 1.0, 0.01)
+    targets = _walking_targets(wb, t, 0.3 if balance else 1.0)
+    fast = solve_ik(wb, targets)
+    slow = solve_ik(wb, targets, IkSettings(batch=False))
+    assert fast.ok and slow.ok
+    assert fast.batched.all() and not slow.batched.any()
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-7)
+    assert fast.position_residual.max() <= np.sqrt(3) * 1e-10
+    assert fast.rotation_residual.max() <= np.sqrt(3) * 1e-10
+    # the correction loop's case: a slightly different plan, the last joints as the guess
+    moved = IkTargets(t=t, com=targets.com + 0.002 * np.sin(3 * t)[:, None],
+                      ankle_left=targets.ankle_left, ankle_right=targets.ankle_right,
+                      pitch_left=targets.pitch_left, pitch_right=targets.pitch_right)
+    fast = solve_ik(wb, moved, q_guess=fast.q)
+    slow = solve_ik(wb, moved, IkSettings(batch=False), q_guess=slow.q)
+    assert fast.ok and slow.ok and fast.batched.all()
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-7)
+    # and forward kinematics of the batched result hits the targets, pitch included
+    for k in range(0, len(t), 9):
+        c, data = _fk(wb, fast.q[k])
+        np.testing.assert_allclose(c[:2], moved.com[k, :2], atol=1e-9)
+        for frame, ankle, pitch in ((wb.left_ankle, moved.ankle_left, moved.pitch_left),
+                                    (wb.right_ankle, moved.ankle_right, moved.pitch_right)):
+            placement = data.oMf[wb.model.getFrameId(frame)]
+            np.testing.assert_allclose(placement.translation, ankle[k], atol=1e-9)
+            c_, s_ = math.cos(pitch[k]), math.sin(pitch[k])
+            np.testing.assert_allclose(placement.rotation,
+                                       [[c_, 0, s_], [0, 1, 0], [-s_, 0, c_]], atol=1e-9)
+
+
+def test_samples_at_a_limit_are_left_to_the_per_sample_path() -> None:
+    """The crouch of :func:`test_joint_limits_are_respected`: where the knee limit binds,
+    the batched pass hands the samples on, and the result is the per-sample path's."""
+    wb = simple_biped(knee_max=0.6)
+    t = np.arange(0.0, 0.5, 0.01)
+    base = standing_targets(wb, t)
+    targets = IkTargets(t=t, com=base.com - np.column_stack([0 * t, 0 * t, 0.2 * t]),
+                        ankle_left=base.ankle_left, ankle_right=base.ankle_right,
+                        pitch_left=np.zeros(len(t)), pitch_right=np.zeros(len(t)))
+    fast = solve_ik(wb, targets, IkSettings(max_iter=15))
+    slow = solve_ik(wb, targets, IkSettings(max_iter=15, batch=False))
+    assert fast.batched[:5].all() and not fast.batched[~fast.converged].any()
+    np.testing.assert_array_equal(fast.converged, slow.converged)
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-7)

@@ -1,0 +1,156 @@
+"""Batched kinematics against Pinocchio, configuration by configuration.
+
+The oracle is Pinocchio itself (``forwardKinematics``, ``centerOfMass``,
+``jacobianCenterOfMass``, ``getFrameJacobian`` in ``LOCAL_WORLD_ALIGNED``, ``log3``,
+``integrate``), called once per configuration; the module under test shares no code with
+it. Tolerances: 1e-11 on quantities of order 1 (round-off of a dozen joint products).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from test_ik import biped_urdf, simple_biped
+
+from optgait.wholebody.base import WholeBodyModel
+from optgait.wholebody.dynamics import joint_torques
+from optgait.wholebody.kinematics import batch_kinematics, integrate, log3
+from optgait.wholebody.models import seed000_wap2, seed001_biped12, seed002_biped14
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _models() -> list[WholeBodyModel]:
+    return [simple_biped(), seed000_wap2(), seed001_biped12(), seed002_biped14()]
+
+
+def _configurations(wb: WholeBodyModel, m: int, seed: int) -> np.ndarray:
+    """``m`` configurations around the neutral pose: joints +-0.5 rad, any base pose."""
+    rng = np.random.default_rng(seed)
+    q = np.repeat(wb.q_neutral[None], m, axis=0)
+    q[:, :3] += rng.normal(0.0, 0.3, (m, 3))
+    quat = rng.normal(size=(m, 4))
+    q[:, 3:7] = quat / np.linalg.norm(quat, axis=1)[:, None]
+    q[:, 7:] += rng.uniform(-0.5, 0.5, (m, wb.model.nq - 7))
+    return q
+
+
+@pytest.mark.parametrize("wb", _models(), ids=lambda wb: wb.name)
+def test_poses_com_and_jacobians_match_pinocchio(wb: WholeBodyModel) -> None:
+    model = wb.model
+    data = model.createData()
+    frames = [model.getFrameId(name) for name in (wb.left_ankle, wb.right_ankle, wb.trunk,
+                                                  wb.left_hip, wb.right_hip)]
+    batch = batch_kinematics(model, frames)
+    assert batch is not None
+    q = _configurations(wb, 12, seed=len(wb.name))
+    poses = batch.poses(q)
+    columns = list(range(model.nv))
+    # a column subset (the IK's: base, then some joints) must be the same columns
+    subset = [*range(6), *range(8, model.nv, 2)]
+    com_jac = batch.com_jacobian(poses, columns)
+    com_sub = batch.com_jacobian(poses, subset)
+    for k, qk in enumerate(q):
+        pin.forwardKinematics(model, data, qk)
+        pin.computeJointJacobians(model, data, qk)
+        np.testing.assert_allclose(poses.com[k], pin.centerOfMass(model, data, qk), atol=1e-11)
+        expected = pin.jacobianCenterOfMass(model, data, qk)
+        np.testing.assert_allclose(com_jac[k], expected, atol=1e-11)
+        np.testing.assert_allclose(com_sub[k], expected[:, subset], atol=1e-11)
+        for j in range(1, model.njoints):
+            np.testing.assert_allclose(poses.rotation[j][k], data.oMi[j].rotation, atol=1e-11)
+            np.testing.assert_allclose(poses.position[j][k], data.oMi[j].translation,
+                                       atol=1e-11)
+        for f in frames:
+            placement = pin.updateFramePlacement(model, data, f)
+            np.testing.assert_allclose(poses.frame_rotation[f][k], placement.rotation,
+                                       atol=1e-11)
+            np.testing.assert_allclose(poses.frame_position[f][k], placement.translation,
+                                       atol=1e-11)
+            expected = pin.getFrameJacobian(model, data, f, LWA)
+            np.testing.assert_allclose(batch.frame_jacobian(poses, f, columns)[k], expected,
+                                       atol=1e-11)
+            np.testing.assert_allclose(batch.frame_jacobian(poses, f, subset)[k],
+                                       expected[:, subset], atol=1e-11)
+
+
+def test_log3_and_integrate_match_pinocchio() -> None:
+    wb = seed002_biped14()
+    model = wb.model
+    rng = np.random.default_rng(7)
+    # angles from 1e-12 rad (the series branch) to 3 rad
+    angles = np.r_[1e-12, 1e-9, 1e-6, rng.uniform(1e-3, 3.0, 20)]
+    axes = rng.normal(size=(len(angles), 3))
+    vectors = axes / np.linalg.norm(axes, axis=1)[:, None] * angles[:, None]
+    rotations = np.array([pin.exp3(w) for w in vectors])
+    got, theta = log3(rotations)
+    for k, r in enumerate(rotations):
+        np.testing.assert_allclose(got[k], pin.log3(r), rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(theta, angles, rtol=1e-9)
+    # integrate is a retraction: Pinocchio's exp to first order; exact on the joints
+    q = _configurations(wb, 8, seed=3)
+    for scale in (1e-3, 1e-4):
+        dv = rng.normal(0.0, scale, (len(q), model.nv))
+        moved = integrate(q, dv)
+        for k in range(len(q)):
+            gap = pin.difference(model, pin.integrate(model, q[k], dv[k]), moved[k])
+            assert np.abs(gap).max() <= 10.0 * scale * scale  # second order
+            np.testing.assert_array_equal(moved[k, 7:], q[k, 7:] + dv[k, 6:])
+            assert np.linalg.norm(moved[k, 3:7]) == pytest.approx(1.0, abs=1e-15)
+
+
+def test_joint_torques_match_pinocchio_jacobians() -> None:
+    """``tau = rnea - J_L^T w_L - J_R^T w_R``, batched, against Pinocchio's Jacobians."""
+    wb = seed002_biped14()
+    model = wb.model
+    data = model.createData()
+    rng = np.random.default_rng(11)
+    q = _configurations(wb, 10, seed=5)
+    rnea = rng.normal(0.0, 50.0, (len(q), model.nv))
+    left, right = rng.normal(0.0, 100.0, (2, len(q), 6))
+    tau = joint_torques(wb, q, rnea, left, right)
+    fl, fr = model.getFrameId(wb.left_ankle), model.getFrameId(wb.right_ankle)
+    for k, qk in enumerate(q):
+        pin.computeJointJacobians(model, data, qk)
+        expected = (rnea[k] - pin.getFrameJacobian(model, data, fl, LWA).T @ left[k]
+                    - pin.getFrameJacobian(model, data, fr, LWA).T @ right[k])
+        np.testing.assert_allclose(tau[k], expected, atol=1e-9)  # 1e-11 of ~100 N m
+
+
+def test_a_model_with_other_joints_is_left_to_pinocchio() -> None:
+    """A continuous (unbounded, two-coordinate) hip yaw: no batched kinematics; the IK's
+    per-sample path still solves it."""
+    from test_ik import standing_targets
+
+    from optgait.wholebody.ik import solve_ik
+
+    urdf = biped_urdf().replace('<joint name="left_hip_yaw" type="revolute"',
+                                '<joint name="left_hip_yaw" type="continuous"')
+    model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+    assert model.joints[model.getJointId("left_hip_yaw")].shortname() == "JointModelRUBZ"
+    assert batch_kinematics(model, []) is None
+    base = simple_biped()
+    for side in ("left", "right"):
+        for name, joint in ((f"{side}_ankle", f"{side}_ankle_roll"),
+                            (f"{side}_hip", f"{side}_hip_yaw")):
+            model.addFrame(pin.Frame(name, model.getJointId(joint), pin.SE3.Identity(),
+                                     pin.FrameType.OP_FRAME))
+    q = pin.neutral(model)  # the continuous yaw at (cos, sin) = (1, 0)
+    q[:7] = base.q_neutral[:7]
+    for j in range(2, model.njoints):  # the simple biped's bent knees, joint by joint
+        if model.joints[j].nq == 1:
+            src = base.model.joints[base.model.getJointId(model.names[j])]
+            q[model.joints[j].idx_q] = base.q_neutral[src.idx_q]
+    wb = WholeBodyModel(name="continuous_yaw", model=model, urdf=urdf,
+                        left_ankle="left_ankle", right_ankle="right_ankle",
+                        left_hip="left_hip", right_hip="right_hip", trunk="pelvis",
+                        sole_left=base.sole_left, sole_right=base.sole_right,
+                        sole_point_names=base.sole_point_names, q_neutral=q)
+    t = np.arange(0.0, 0.5, 0.01)
+    targets = standing_targets(wb, t)
+    shifted = type(targets)(t=t, com=targets.com + np.column_stack([0.02 * t, 0 * t, 0 * t]),
+                            ankle_left=targets.ankle_left, ankle_right=targets.ankle_right,
+                            pitch_left=targets.pitch_left, pitch_right=targets.pitch_right)
+    res = solve_ik(wb, shifted)
+    assert res.ok and not res.batched.any()
