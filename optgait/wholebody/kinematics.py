@@ -48,6 +48,11 @@ class Poses:
     """(M, 3) whole-body centre of mass [m]."""
     body_moment: list[Array]
     """Per joint index, (M, 3) mass times CoM of the joint's body [kg m]."""
+    axes: Array
+    """(M, njoints, 3) world axis of each revolute joint (0 for the universe and the free
+    flyer)."""
+    origins: Array
+    """(M, njoints, 3) the joints' origins, ``position`` stacked [m]."""
 
     def take(self, index: NDArray[np.bool_] | NDArray[np.int64]) -> Poses:
         """The poses of the configurations ``index`` selects."""
@@ -55,7 +60,8 @@ class Poses:
                      position=[p[index] for p in self.position],
                      frame_rotation={f: r[index] for f, r in self.frame_rotation.items()},
                      frame_position={f: p[index] for f, p in self.frame_position.items()},
-                     com=self.com[index], body_moment=[b[index] for b in self.body_moment])
+                     com=self.com[index], body_moment=[b[index] for b in self.body_moment],
+                     axes=self.axes[index], origins=self.origins[index])
 
 
 class BatchKinematics:
@@ -152,12 +158,16 @@ class BatchKinematics:
             frame_rot[f] = prod[:, :, :3]
             frame_pos[f] = pos[joint] + prod[:, :, 3]
         com = np.sum(moment, axis=0) / self.total_mass
+        axes = np.zeros((m, self.njoints, 3))
+        for j in range(2, self.njoints):
+            coordinate = self.coordinate[j]
+            if coordinate is None:
+                axes[:, j] = rot[j] @ self.axis[j]
+            else:  # R e_k: a column
+                axes[:, j] = coordinate[3] * rot[j][:, :, coordinate[0]]
         return Poses(rotation=rot, position=pos, frame_rotation=frame_rot,
-                     frame_position=frame_pos, com=com, body_moment=moment)
-
-    def world_axes(self, poses: Poses, joints: Sequence[int]) -> Array:
-        """(M, len(joints), 3) world axes of revolute joints (index >= 2)."""
-        return np.stack([poses.rotation[j] @ self.axis[j] for j in joints], axis=1)
+                     frame_position=frame_pos, com=com, body_moment=moment, axes=axes,
+                     origins=np.stack(pos, axis=1))
 
     def point_jacobian(self, poses: Poses, point: Array, joint: int,
                        columns: Sequence[int]) -> Array:
@@ -174,8 +184,8 @@ class BatchKinematics:
             out[:, 3:, 3:6] = r1
         joints, cols = self._columns(self.supports[joint], columns)
         if joints:
-            axes = self.world_axes(poses, joints)
-            lever = point[:, None, :] - np.stack([poses.position[j] for j in joints], axis=1)
+            axes = poses.axes[:, joints]
+            lever = point[:, None, :] - poses.origins[:, joints]
             out[:, :3, cols] = np.cross(axes, lever).transpose(0, 2, 1)
             out[:, 3:, cols] = axes.transpose(0, 2, 1)
         return out
@@ -193,12 +203,13 @@ class BatchKinematics:
         out[:, :, 3:6] = self._base_angular(r1, poses.com - poses.position[1])
         joints, cols = self._columns(range(2, self.njoints), columns)
         if joints:
-            axes = self.world_axes(poses, joints)
+            moment = np.stack(poses.body_moment, axis=1)  # (M, njoints, 3)
+            for j in range(self.njoints - 1, 1, -1):  # each subtree's, leaves first
+                moment[:, self.parents[j]] += moment[:, j]
             # mass of each subtree times (its CoM - the joint's origin), over the total mass
-            lever = np.stack([sum(poses.body_moment[i] for i in self.subtree[j])
-                              - self.subtree_mass[j] * poses.position[j]
-                              for j in joints], axis=1) / self.total_mass
-            out[:, :, cols] = np.cross(axes, lever).transpose(0, 2, 1)
+            lever = (moment[:, joints] - self.subtree_mass[joints, None]
+                     * poses.origins[:, joints]) / self.total_mass
+            out[:, :, cols] = np.cross(poses.axes[:, joints], lever).transpose(0, 2, 1)
         return out
 
     def _columns(self, joints: Sequence[int], columns: Sequence[int]
