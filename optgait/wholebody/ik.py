@@ -433,6 +433,9 @@ def _step(jac: Array, e: Array, damping2: float) -> tuple[Array, _Factor]:
     return factor.step(e), factor
 
 
+BATCH_SIZE = 2048
+"""Samples the batched pass takes at once, so that its arrays (2048 x 20 x 20 doubles: 6.6
+MB) stay in the cache: a 1 ms walk's 16,001 samples in one block took 2.5 times as long."""
 BATCH_ITERATIONS = 8
 """Newton steps the batched pass of :func:`solve_ik` takes at most; a sample not converged
 by then (or whose step was rejected or would cross a joint limit) is solved by the
@@ -635,13 +638,23 @@ class _Batch:
 
     def newton(self, start: Array, goals: Array, pitch_left: Array, pitch_right: Array,
                settings: IkSettings, out: _Solved) -> None:
-        """Damped Newton steps from ``start`` (N, nq); converged samples go into ``out``.
+        """:meth:`newton_block` on blocks of :data:`BATCH_SIZE` samples."""
+        for first in range(0, len(start), BATCH_SIZE):
+            block = slice(first, first + BATCH_SIZE)
+            self.newton_block(start[block], goals[block], pitch_left[block],
+                              pitch_right[block], settings, first, out)
 
-        The per-sample path's steps without its active set: a Newton step (fresh Jacobian,
-        the damping of the current error), then chord steps with that sample's factor while
-        each contracts the error by at least 100.  A sample whose step is rejected (the
-        error grows) or would cross a joint limit, or whose orientation error is beyond
-        3 rad (where the batched ``log3`` loses its axis), leaves this pass not done.
+    def newton_block(self, start: Array, goals: Array, pitch_left: Array,
+                     pitch_right: Array, settings: IkSettings, offset: int,
+                     out: _Solved) -> None:
+        """Damped Newton steps from ``start`` (M, nq); converged samples go into ``out``.
+
+        Sample ``i`` of the block is sample ``offset + i`` of ``out``.  The per-sample
+        path's steps without its active set: a Newton step (fresh Jacobian, the damping of
+        the current error), then chord steps with that sample's factor while each
+        contracts the error by at least 100.  A sample whose step is rejected (the error
+        grows) or would cross a joint limit, or whose orientation error is beyond 3 rad
+        (where the batched ``log3`` loses its axis), leaves this pass not done.
         """
         kin = self.kin
         ns = kin.n_solved
@@ -666,7 +679,7 @@ class _Batch:
             met = ((np.abs(es[:, kin.pos_rows]).max(axis=1) <= settings.tol_position)
                    & (np.abs(es[:, kin.rot_rows]).max(axis=1) <= settings.tol_rotation) & keep)
             if met.any():
-                k = active[met]
+                k = offset + active[met]
                 out.q[k], out.errors[k], out.iterations[k] = q[met], e[met], it
                 out.converged[k] = np.abs(e[met, kin.z_row]) <= height_tol
                 out.done[k] = True
