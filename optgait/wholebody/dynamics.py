@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 
 from optgait.geometry import convex_hull, halfplanes
 from optgait.wholebody.base import WholeBodyModel
-from optgait.wholebody.kinematics import batch_kinematics
+from optgait.wholebody.kinematics import batch_kinematics, blocks
 from optgait.zmp import zmp_from_wrench
 
 Array = NDArray[np.float64]
@@ -484,12 +484,13 @@ def joint_torques(wb: WholeBodyModel, q: Array, rnea: Array, left: Array,
     fl, fr = model.getFrameId(wb.left_ankle), model.getFrameId(wb.right_ankle)
     tau = rnea.copy()
     batch = batch_kinematics(model, (fl, fr))
-    if batch is not None and len(q):  # the whole trajectory at once
-        poses = batch.poses(np.asarray(q, dtype=float))
+    if batch is not None:  # the whole trajectory in a few blocks
         columns = range(model.nv)
-        for frame, wrench in ((fl, left), (fr, right)):
-            jac = batch.frame_jacobian(poses, frame, columns)
-            tau -= np.einsum("mij,mi->mj", jac, wrench)
+        for block in blocks(len(q)):
+            poses = batch.poses(np.asarray(q[block], dtype=float))
+            for frame, wrench in ((fl, left), (fr, right)):
+                jac = batch.frame_jacobian(poses, frame, columns)
+                tau[block] -= np.einsum("mij,mi->mj", jac, wrench[block])
         return tau
     data = model.createData()
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

@@ -61,7 +61,14 @@ from numpy.typing import NDArray
 
 from optgait.errors import OptgaitError
 from optgait.wholebody.base import WholeBodyModel
-from optgait.wholebody.kinematics import BatchKinematics, Poses, batch_kinematics, integrate, log3
+from optgait.wholebody.kinematics import (
+    BatchKinematics,
+    Poses,
+    batch_kinematics,
+    blocks,
+    integrate,
+    log3,
+)
 
 Array = NDArray[np.float64]
 
@@ -433,9 +440,6 @@ def _step(jac: Array, e: Array, damping2: float) -> tuple[Array, _Factor]:
     return factor.step(e), factor
 
 
-BATCH_SIZE = 2048
-"""Samples the batched pass takes at once, so that its arrays (2048 x 20 x 20 doubles: 6.6
-MB) stay in the cache: a 1 ms walk's 16,001 samples in one block took 2.5 times as long."""
 BATCH_ITERATIONS = 8
 """Newton steps the batched pass of :func:`solve_ik` takes at most; a sample not converged
 by then (or whose step was rejected or would cross a joint limit) is solved by the
@@ -638,11 +642,14 @@ class _Batch:
 
     def newton(self, start: Array, goals: Array, pitch_left: Array, pitch_right: Array,
                settings: IkSettings, out: _Solved) -> None:
-        """:meth:`newton_block` on blocks of :data:`BATCH_SIZE` samples."""
-        for first in range(0, len(start), BATCH_SIZE):
-            block = slice(first, first + BATCH_SIZE)
+        """:meth:`newton_block` on blocks of ``kinematics.BLOCK`` samples.
+
+        Its arrays (up to 2048 x 20 x 20 doubles) then stay in the cache: a 1 ms walk's
+        16,001 samples in one block took 2.5 times as long.
+        """
+        for block in blocks(len(start)):
             self.newton_block(start[block], goals[block], pitch_left[block],
-                              pitch_right[block], settings, first, out)
+                              pitch_right[block], settings, block.start, out)
 
     def newton_block(self, start: Array, goals: Array, pitch_left: Array,
                      pitch_right: Array, settings: IkSettings, offset: int,

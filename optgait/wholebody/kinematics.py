@@ -228,6 +228,16 @@ class BatchKinematics:
         return np.cross(r1.transpose(0, 2, 1), lever[:, None, :]).transpose(0, 2, 1)
 
 
+BLOCK = 2048
+"""Configurations :func:`blocks` hands out at once: the arrays of :meth:`BatchKinematics.poses`
+(2048 x 16 x 9 doubles for a 15-joint model: 2.4 MB) then stay in the cache."""
+
+
+def blocks(n: int) -> list[slice]:
+    """Consecutive slices of at most :data:`BLOCK` of ``range(n)``."""
+    return [slice(first, min(first + BLOCK, n)) for first in range(0, n, BLOCK)]
+
+
 def batch_kinematics(model: pin.Model, frames: Sequence[int]) -> BatchKinematics | None:
     """The batched kinematics of ``model`` with ``frames`` placed, or None if unsupported.
 

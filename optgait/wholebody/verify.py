@@ -69,7 +69,7 @@ from optgait.wholebody.dynamics import (
     joint_torques,
 )
 from optgait.wholebody.ik import IkResult, IkSettings, IkTargets, solve_ik
-from optgait.wholebody.kinematics import batch_kinematics
+from optgait.wholebody.kinematics import batch_kinematics, blocks
 
 Array = NDArray[np.float64]
 
@@ -395,8 +395,11 @@ def with_gravity(model: pin.Model, gravity: float) -> pin.Model:
 def com_trajectory(model: pin.Model, q: Array) -> Array:
     """Whole-body CoM (N, 3) of configurations ``q`` (N, nq) [m]."""
     batch = batch_kinematics(model, ())
-    if batch is not None and len(q):
-        return batch.poses(np.asarray(q, dtype=float)).com
+    if batch is not None:
+        com = np.empty((len(q), 3))
+        for block in blocks(len(q)):
+            com[block] = batch.poses(np.asarray(q[block], dtype=float)).com
+        return com
     data = model.createData()
     return np.array([pin.centerOfMass(model, data, qk) for qk in q])
 
@@ -406,11 +409,13 @@ def hip_trajectories(wb: WholeBodyModel, q: Array) -> tuple[Array, Array]:
     model = wb.model
     frames = (model.getFrameId(wb.left_hip), model.getFrameId(wb.right_hip))
     batch = batch_kinematics(model, frames)
-    if batch is not None and len(q):
-        poses = batch.poses(np.asarray(q, dtype=float))
-        return poses.frame_position[frames[0]], poses.frame_position[frames[1]]
-    data = model.createData()
     out = np.empty((2, len(q), 3))
+    if batch is not None:
+        for block in blocks(len(q)):
+            poses = batch.poses(np.asarray(q[block], dtype=float))
+            out[0, block], out[1, block] = (poses.frame_position[f] for f in frames)
+        return out[0], out[1]
+    data = model.createData()
     for k, qk in enumerate(q):
         pin.forwardKinematics(model, data, qk)
         for i, frame in enumerate(frames):
