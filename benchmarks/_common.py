@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import platform
 import statistics
+import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -43,3 +44,27 @@ def machine() -> dict[str, object]:
     return {"platform": platform.platform(), "python": platform.python_version(),
             "cpus": os.cpu_count(), "processor": cpu or platform.processor()
             or platform.machine(), "numpy": np.__version__, "load_average": os.getloadavg()}
+
+
+def export(revision: str, into: Path, root: Path) -> Path | None:
+    """The tree of ``revision`` of the repository at ``root`` (``git archive``) under
+    ``into``; None without git history."""
+    tree = into / f"optgait-{revision}"
+    tree.mkdir()
+    try:
+        archive = subprocess.run(["git", "-C", str(root), "archive", revision],
+                                 check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return tree
+
+
+def tree_env(tree: Path) -> dict[str, str]:
+    """The environment that makes ``tree``'s optgait the one imported.
+
+    Without ``PYTHONDONTWRITEBYTECODE`` (some sandboxes set it), so that the first run
+    writes the ``.pyc`` files that an installed optgait has and later runs read them.
+    """
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, "PYTHONPATH": str(tree)}

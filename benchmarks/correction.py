@@ -12,6 +12,12 @@ runs, one-shot and loop taking turns.
     python benchmarks/correction.py --repeats 3 --fine   # and the seed 002 walk at 1 ms
     python benchmarks/correction.py --fine-only          # the seed 002 walk at 1 ms alone
     python benchmarks/correction.py --smoke              # seed 002 at 50 ms (the tests)
+    python benchmarks/correction.py --baseline d8738a6 --repeats 5   # against a commit
+
+With ``--baseline REV ...`` each run is a process of its own (the warm-up run included),
+the current tree's and each revision's (exported with ``git archive``) taking turns, so
+that the shared machine's drift hits them alike; the rows give each tree's medians and the
+ratios to the current tree's.
 
 The goal of issue 13: the whole loop at 10 ms under 1 s for the seed 002 walk with the banded
 backend.
@@ -23,11 +29,14 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-from _common import machine
+from _common import export, machine, tree_env
 
 from optgait.nlp.solve import SolverCache
 from optgait.pipeline import Outcome, run
@@ -83,7 +92,55 @@ def measure(name: str, dt: float, solver: str, repeats: int) -> dict[str, object
     }
 
 
+def _one_process(tree: Path, name: str, dt: float, solver: str) -> dict[str, Any]:
+    """:func:`measure` with one repeat in a fresh interpreter importing ``tree``'s optgait."""
+    proc = subprocess.run([sys.executable, __file__, "--child", name, str(dt), solver],
+                          cwd=Path(__file__).parent, env=tree_env(tree), check=True,
+                          capture_output=True, text=True)
+    row: dict[str, Any] = json.loads(proc.stdout.splitlines()[-1])
+    return row
+
+
+def against(revisions: list[str], cases: list[tuple[str, float]], solver: str,
+            repeats: int) -> list[dict[str, Any]]:
+    """Each case in this tree and in each revision's, one process per run, taking turns."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"this tree": ROOT}
+        for revision in revisions:
+            tree = export(revision, Path(tmp), ROOT)
+            if tree is None:
+                raise SystemExit(f"cannot export {revision} (no git history?)")
+            trees[revision] = tree
+        for name, dt in cases:
+            runs: dict[str, list[dict[str, Any]]] = {label: [] for label in trees}
+            for _ in range(max(repeats, 1)):
+                for label, tree in trees.items():
+                    runs[label].append(_one_process(tree, name, dt, solver))
+            mine = statistics.median(r["loop_s"] for r in runs["this tree"])
+            for label, items in runs.items():
+                loop = statistics.median(r["loop_s"] for r in items)
+                row = {"tree": label, "problem": name, "dt_s": dt, "solver": solver,
+                       "once_s": statistics.median(r["once_s"] for r in items),
+                       "loop_s": loop, "loop_vs_this_tree": loop / mine,
+                       "verify_s": statistics.median(sum(r["verify_s"]) for r in items),
+                       "solve_s": statistics.median(sum(r["solve_s"]) for r in items),
+                       "runs": items}
+                rows.append(row)
+                last = items[-1]
+                print(f"{name} at {dt * 1e3:g} ms, {label}: one-shot {row['once_s']:.3f} s, "
+                      f"loop {loop:.3f} s ({loop / mine:.2f} x this tree's; verifications "
+                      f"{row['verify_s']:.3f} s, solves {row['solve_s']:.3f} s), "
+                      f"{last['resolves']} re-solves, {last['loop_verdict']}, margin "
+                      f"{last['loop_zmp_margin_mm']:.2f} mm; load average "
+                      f"{last['load_average_before']:.1f}")
+    return rows
+
+
 def main() -> None:
+    if len(sys.argv) == 5 and sys.argv[1] == "--child":  # one run, for against()
+        print(json.dumps(measure(sys.argv[2], float(sys.argv[3]), sys.argv[4], 1)))
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="seed 002 at 50 ms, seconds")
     parser.add_argument("--fine", action="store_true", help="also seed 002 at 1 ms")
@@ -91,6 +148,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--solver", default="banded", choices=["banded", "ipopt"])
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
+    parser.add_argument("--baseline", nargs="+", default=[],
+                        help="git revisions to time beside this tree, one process per run")
     args = parser.parse_args()
     cases = ([("seed002_biped14_walk", 0.05)] if args.smoke
              else [(name, 0.01) for name in BUNDLED])
@@ -98,6 +157,12 @@ def main() -> None:
         cases = []
     if (args.fine or args.fine_only) and not args.smoke:
         cases.append(("seed002_biped14_walk", 0.001))
+    if args.baseline and not args.smoke:
+        rows = against(args.baseline, cases, args.solver, args.repeats)
+        if args.out:
+            args.out.write_text(json.dumps({"machine": machine(), "baseline": args.baseline,
+                                            "rows": rows}, indent=2) + "\n", encoding="utf-8")
+        return
     rows = []
     for name, dt in cases:
         row = measure(name, dt, args.solver, args.repeats)

@@ -3,8 +3,9 @@
 Each run is a fresh interpreter running ``optgait solve PROBLEM --out DIR --force`` with the
 default options (``solver.name = 'auto'``: the banded backend, whole-body verification and
 its correction loop, figures), and beside it the same command with
-``--set solver.name=ipopt``, and the default command of an older commit (``--baseline``,
-exported with ``git archive`` and run from its own tree on the same problem file). The
+``--set solver.name=ipopt``, and the default command of older commits (``--baseline REV
+...``, each exported with ``git archive`` and run from its own tree on the same problem
+file). The
 paths take turns, so that the shared machine's drift hits them alike.
 
 The breakdown comes from the report each run writes: ``build`` (the NLP and the solver's
@@ -18,6 +19,7 @@ the CPU times of the command's own process (``cpu``: what its wall time is made 
 idle machine with a core to spare) and of all its processes (``cpu+``) follow it less.
 
     python benchmarks/end_to_end.py                 # seed 002 walk, 3 runs per path
+    python benchmarks/end_to_end.py --baseline 1e721b2 d8738a6   # two older commits too
     python benchmarks/end_to_end.py --smoke         # 50 ms grid, 1 run per path (tests)
 """
 
@@ -35,7 +37,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _common import machine
+from _common import export, machine, tree_env
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -56,13 +58,7 @@ def startup_s(tree: Path) -> float:
 
 
 def _env(tree: Path) -> dict[str, str]:
-    """The environment that makes ``tree``'s optgait the one imported.
-
-    Without ``PYTHONDONTWRITEBYTECODE`` (some sandboxes set it), so that the first run
-    writes the ``.pyc`` files that an installed optgait has and later runs read them.
-    """
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    return {**env, "PYTHONPATH": str(tree)}
+    return tree_env(tree)
 
 
 COMMAND = """
@@ -123,40 +119,31 @@ def one_run(tree: Path, problem: Path, extra: list[str], out: Path) -> dict[str,
             "write_s": timing.get("write_s", 0.0)}
 
 
-def export(revision: str, into: Path) -> Path | None:
-    """The tree of ``revision`` (``git archive``) under ``into``; None without git history."""
-    tree = into / f"optgait-{revision}"
-    tree.mkdir()
-    try:
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision],
-                                 check=True, capture_output=True).stdout
-        subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return tree
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", default=str(ROOT / "problems" / "seed002_biped14_walk.toml"))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--smoke", action="store_true",
                         help="50 ms grid, one run per path, no baseline")
-    parser.add_argument("--baseline", default=BASELINE,
-                        help="git revision whose default command is timed too ('' for none)")
+    parser.add_argument("--baseline", nargs="*", default=[BASELINE],
+                        help="git revisions whose default command is timed too (none: only "
+                             "this tree)")
     parser.add_argument("--out", default=str(RESULTS / "end_to_end.json"))
     args = parser.parse_args()
     extra = ["--set", "discretisation.dt=0.05"] if args.smoke else []
     repeats = 1 if args.smoke else args.repeats
     problem = Path(args.problem).resolve()
-    revision = "" if args.smoke else args.baseline
+    revisions = [] if args.smoke else [r for r in args.baseline if r]
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         paths: dict[str, tuple[Path, list[str]]] = {
             "default (auto)": (ROOT, []), "ipopt": (ROOT, ["--set", "solver.name=ipopt"])}
-        baseline = export(revision, Path(tmp)) if revision else None
-        if baseline is not None:
-            paths[f"default at {revision}"] = (baseline, [])
+        baselines = {}
+        for revision in revisions:
+            tree = export(revision, Path(tmp), ROOT)
+            if tree is not None:
+                baselines[revision] = tree
+                paths[f"default at {revision}"] = (tree, [])
         runs: dict[str, list[dict[str, Any]]] = {name: [] for name in paths}
         starts: dict[Path, list[float]] = {tree: [] for tree, _ in paths.values()}
         # One unrecorded run per path first: compiled node functions and .pyc files exist
@@ -185,11 +172,11 @@ def main() -> None:
           f"median of {repeats} [s]")
     print(f"{'path':20s} {'wall':>6s} {'start':>6s} {'build':>6s} {'solve':>6s} {'verify':>6s} "
           f"{'resolve':>7s} {'write':>6s} {'other':>6s} {'cpu':>5s} {'cpu+':>5s} {'x ipopt':>7s}"
-          + (" x baseline" if baseline else "") + "  backend")
+          + "".join(f" {'x ' + rev:>10s}" for rev in baselines) + "  backend")
     for r in rows:
         m = r["median"]
-        versus = (f" {m['wall_s'] / walls[f'default at {revision}']:10.3f}" if baseline
-                  else "")
+        versus = "".join(f" {m['wall_s'] / walls[f'default at {rev}']:10.3f}"
+                         for rev in baselines)
         print(f"{r['path']:20s} {m['wall_s']:6.2f} {m['startup_s']:6.2f} {m['build_s']:6.2f} "
               f"{m['solve_s']:6.2f} {m['verify_s']:6.2f} {m['resolve_s']:7.2f} "
               f"{m['write_s']:6.2f} {m['other_s']:6.2f} {m['cpu_main_s']:5.2f} "
@@ -204,7 +191,7 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"machine": machine(), "problem": problem.name,
                                "smoke": args.smoke, "repeats": repeats,
-                               "baseline": revision if baseline else None,
+                               "baseline": list(baselines) or None,
                                "load_average_before": load_before,
                                "load_average_after": load_after, "rows": rows},
                               indent=2) + "\n")
