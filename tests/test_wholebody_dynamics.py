@@ -201,3 +201,41 @@ def test_sole_point_forces_carry_the_wrench_and_are_non_negative() -> None:
     three = sole_normal_forces(tri, wrench)
     np.testing.assert_allclose(three.sum(axis=1), fz, rtol=1e-9)
     np.testing.assert_allclose((three * tri[:, 0]).sum(axis=1) / fz, cop[:, 0], atol=1e-8)
+
+
+def test_four_sole_points_give_the_least_norm_non_negative_forces() -> None:
+    """Centres of pressure all over the sole, near its edges too (where the minimum-norm
+    set has a negative entry): the forces are the least-norm non-negative exact ones, which
+    a brute force over the points' subsets finds (on each subset, the exact minimum-norm
+    solution; the smallest non-negative one wins); a centre of pressure outside the sole
+    keeps the minimum-norm set and its pull."""
+    import itertools
+
+    wb = simple_biped()
+    pts = wb.sole_left
+    h = 0.06
+    rng = np.random.default_rng(8)
+    n = 60
+    fz = rng.uniform(50, 300, n)
+    cop = np.column_stack([rng.uniform(-0.05, 0.10, n), rng.uniform(-0.04, 0.04, n)])
+    cop[-1] = [0.2, 0.0]  # outside the sole: no non-negative set
+    f = np.column_stack([rng.uniform(-20, 20, (n, 2)), fz])
+    wrench = np.hstack([f, np.cross(np.column_stack([cop, -h * np.ones(n)]), f)])
+    forces = sole_normal_forces(pts, wrench)
+    g = np.vstack([np.ones(4), pts[:, 1], -pts[:, 0]])
+    rhs = np.column_stack([f[:, 2], wrench[:, 3] - h * f[:, 1], wrench[:, 4] + h * f[:, 0]])
+    minimum_norm = rhs @ np.linalg.pinv(g).T
+    assert (minimum_norm[:-1].min(axis=1) < 0).sum() >= 10  # the case under test occurs
+    for k in range(n - 1):
+        best = None
+        for size in (3, 4):
+            for subset in itertools.combinations(range(4), size):
+                x = np.zeros(4)
+                x[list(subset)] = np.linalg.lstsq(g[:, list(subset)], rhs[k], rcond=None)[0]
+                if np.abs(g @ x - rhs[k]).max() < 1e-9 * fz[k] and x.min() >= -1e-9:
+                    if best is None or np.linalg.norm(x) < np.linalg.norm(best):
+                        best = x
+        assert best is not None
+        np.testing.assert_allclose(forces[k], best, atol=1e-9 * fz[k])
+    np.testing.assert_allclose(forces[-1], minimum_norm[-1], atol=1e-9)
+    assert forces[-1].min() < 0.0

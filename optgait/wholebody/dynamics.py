@@ -409,6 +409,8 @@ def sole_normal_forces(points: Array, wrench: Array) -> Array:
     rhs = np.column_stack([f[:, 2], m[:, 0] - h * f[:, 1], m[:, 1] + h * f[:, 0]])
     forces = rhs @ np.linalg.pinv(g).T
     negative = np.flatnonzero(forces.min(axis=1) < 0.0)
+    if negative.size and len(pts) == 4:
+        negative = _four_points(g, forces, negative)
     if negative.size:
         from scipy.optimize import nnls
 
@@ -430,6 +432,36 @@ def sole_normal_forces(points: Array, wrench: Array) -> Array:
             if np.abs(g @ x - rhs[i]).max() <= 1e-6 * max(1.0, float(np.abs(rhs[i]).max())):
                 forces[i] = x
     return forces
+
+
+def _four_points(g: Array, forces: Array, negative: NDArray[np.int64]
+                 ) -> NDArray[np.int64]:
+    """Four sole points: the least-norm non-negative solutions in closed form, in place.
+
+    The solutions of ``G f = b`` (3 equations, rank 3) are ``f_mn + t n`` with ``n`` the
+    null vector of ``G``, and ``|f|^2 = |f_mn|^2 + t^2 |n|^2``; the non-negative ones are an
+    interval of ``t``, and the least-norm one is its end nearest 0 (the solution the nnls
+    loop of :func:`sole_normal_forces` polishes to). Returns the samples of ``negative``
+    with no non-negative solution (an empty interval), left to that loop; all of them
+    when ``G`` has rank < 3.
+    """
+    _, sv, vt = np.linalg.svd(g)
+    if sv[-1] <= 1e-9 * sv[0]:
+        return negative
+    null = vt[-1]
+    base = forces[negative]
+    with np.errstate(divide="ignore"):
+        bound = -base / null  # t at which each force reaches 0
+    up, down = null > 1e-12, null < -1e-12
+    t_lo = np.max(np.where(up, bound, -np.inf), axis=1)
+    t_hi = np.min(np.where(down, bound, np.inf), axis=1)
+    flat = ~(up | down)  # a point the null vector does not move must already carry >= 0
+    ok = (t_lo <= t_hi) & np.all(~flat | (base >= 0.0), axis=1)
+    t = np.clip(0.0, t_lo, t_hi)
+    # the point that bounds the interval carries 0 up to round-off: 0
+    solved = np.maximum(base + t[:, None] * null, 0.0)
+    forces[negative[ok]] = solved[ok]
+    return negative[~ok]
 
 
 def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
