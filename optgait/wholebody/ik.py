@@ -557,15 +557,24 @@ def _coarse_guess(kin: _Kinematics, goals: Array, pitch_left: Array, pitch_right
                   settings: IkSettings, q_start: Array, t: Array, stride: int) -> Array:
     """Every ``stride``-th sample (and the last) solved one by one, the rest interpolated.
 
-    Cubic Hermite interpolation with Catmull-Rom slopes, per coordinate (the base
-    quaternion's too, then normalised): the batched pass's initial guess.
+    (Solving these samples batched in turn, from every 4th of them, saved 0-10 % of the
+    IK's time on the bundled walks: not worth a second level.)
     """
     n = len(t)
     knots = np.unique(np.r_[np.arange(0, n, stride), n - 1])
     coarse = _Solved.empty(len(knots), kin.model.nq, kin.rows)
     _sequential(kin, goals[knots], pitch_left[knots], pitch_right[knots], settings, q_start,
                 None, coarse)
-    qk, tk = coarse.q, t[knots]
+    return _interpolate(t[knots], coarse.q, t)
+
+
+def _interpolate(tk: Array, qk: Array, t: Array) -> Array:
+    """Configurations at ``t`` from those at the knots ``tk``.
+
+    Cubic Hermite interpolation with Catmull-Rom slopes, per coordinate (the base
+    quaternion's too, then normalised).
+    """
+    qk = qk.copy()
     flip = np.cumprod(np.r_[1.0, np.sign(np.sum(qk[1:, 3:7] * qk[:-1, 3:7], axis=1) + 1e-300)])
     qk[:, 3:7] *= flip[:, None]  # one sign for the whole quaternion path
     slope = np.empty_like(qk)
