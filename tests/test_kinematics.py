@@ -51,6 +51,12 @@ def test_poses_com_and_jacobians_match_pinocchio(wb: WholeBodyModel) -> None:
     subset = [*range(6), *range(8, model.nv, 2)]
     com_jac = batch.com_jacobian(poses, columns)
     com_sub = batch.com_jacobian(poses, subset)
+    # some configurations only: by index, and from a taken copy, the same rows
+    some = np.array([1, 4, 5, 11])
+    np.testing.assert_array_equal(batch.com_jacobian(poses, subset, some), com_sub[some])
+    for f in frames:
+        np.testing.assert_array_equal(batch.frame_jacobian(poses, f, subset, some),
+                                      batch.frame_jacobian(poses.take(some), f, subset))
     for k, qk in enumerate(q):
         pin.forwardKinematics(model, data, qk)
         pin.computeJointJacobians(model, data, qk)

@@ -63,6 +63,7 @@ from optgait.errors import OptgaitError
 from optgait.wholebody.base import WholeBodyModel
 from optgait.wholebody.kinematics import (
     BatchKinematics,
+    Index,
     Poses,
     batch_kinematics,
     blocks,
@@ -630,21 +631,24 @@ class _Batch:
         parts.append(c[:, 2:])
         return poses, goal - np.hstack(parts), np.maximum(np.maximum(ang_l, ang_r), ang_t)
 
-    def jacobian(self, poses: Poses) -> Array:
-        """(M, n_solved, len(cols)) Jacobian of the solved rows (:meth:`_Kinematics.jacobian`)."""
+    def jacobian(self, poses: Poses, index: Index | None = None) -> Array:
+        """(M, n_solved, len(cols)) Jacobian of the solved rows.
+
+        The rows of :meth:`_Kinematics.jacobian`, at the configurations ``index`` selects
+        (default: all).
+        """
         kin, bk, cols = self.kin, self.bk, self.cols
-        m = len(poses.com)
-        jac = np.empty((m, kin.n_solved, len(cols)))
-        j_com = bk.com_jacobian(poses, cols)
+        j_com = bk.com_jacobian(poses, cols, index)
+        jac = np.empty((len(j_com), kin.n_solved, len(cols)))
         fl, fr, ft = kin.frames[:3]
         jac[:, 0:2] = j_com[:, :2]
-        jac[:, 2:8] = bk.frame_jacobian(poses, fl, cols)
-        jac[:, 8:14] = bk.frame_jacobian(poses, fr, cols)
-        jac[:, 14:17] = bk.frame_jacobian(poses, ft, cols)[:, 3:]
+        jac[:, 2:8] = bk.frame_jacobian(poses, fl, cols, index)
+        jac[:, 8:14] = bk.frame_jacobian(poses, fr, cols, index)
+        jac[:, 14:17] = bk.frame_jacobian(poses, ft, cols, index)[:, 3:]
         if kin.balance:
             hl, hr = kin.frames[3:]
-            jac[:, 17:20] = 0.5 * (bk.frame_jacobian(poses, hl, cols)[:, :3]
-                                   + bk.frame_jacobian(poses, hr, cols)[:, :3])
+            jac[:, 17:20] = 0.5 * (bk.frame_jacobian(poses, hl, cols, index)[:, :3]
+                                   + bk.frame_jacobian(poses, hr, cols, index)[:, :3])
         else:
             jac[:, 17] = j_com[:, 2]
         return jac
@@ -705,12 +709,11 @@ class _Batch:
             # a chord step that contracted the error by less than 100 is not repeated
             fresh |= ee > 1e-4 * ee_last
             need = fresh & keep
-            sub = None if not need.any() else poses if need.all() else poses.take(need)
             if not keep.all():
                 active, q, e, es, ee = active[keep], q[keep], e[keep], es[keep], ee[keep]
                 jt, low, fresh = jt[keep], low[keep], fresh[keep]
-            if sub is not None:
-                jac = self.jacobian(sub)
+            if need.any():
+                jac = self.jacobian(poses, None if need.all() else np.flatnonzero(need))
                 normal = np.matmul(jac.transpose(0, 2, 1), jac)
                 normal[:, diagonal, diagonal] += (damping_min2 + gain2 * ee[fresh])[:, None]
                 try:

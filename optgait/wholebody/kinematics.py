@@ -23,6 +23,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
+Index = NDArray[np.bool_] | NDArray[np.int64]
+"""Configurations selected from a :class:`Poses`: a mask or indices."""
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
          "JointModelRZ": (0.0, 0.0, 1.0)}
@@ -34,34 +36,36 @@ def _skew(r: Array) -> Array:
 
 @dataclass(frozen=True)
 class Poses:
-    """World placements of every joint and of the requested frames at M configurations."""
+    """World placements of every joint and of the requested frames at M configurations.
 
-    rotation: list[Array]
-    """Per joint index (0: the universe), (M, 3, 3) rotations."""
-    position: list[Array]
-    """Per joint index, (M, 3) origins [m]."""
+    Joint-major arrays: ``rotation[j]`` is joint ``j``'s (M, 3, 3), contiguous, so that a
+    child's product reads its parent's without a copy and :meth:`take` is one indexing per
+    array.
+    """
+
+    rotation: Array
+    """(njoints, M, 3, 3) rotations (0: the universe)."""
+    position: Array
+    """(njoints, M, 3) origins [m]."""
     frame_rotation: dict[int, Array]
     """Per requested frame id, (M, 3, 3)."""
     frame_position: dict[int, Array]
     """Per requested frame id, (M, 3) [m]."""
     com: Array
     """(M, 3) whole-body centre of mass [m]."""
-    body_moment: list[Array]
-    """Per joint index, (M, 3) mass times CoM of the joint's body [kg m]."""
+    body_moment: Array
+    """(njoints, M, 3) mass times CoM of each joint's body [kg m]."""
     axes: Array
-    """(M, njoints, 3) world axis of each revolute joint (0 for the universe and the free
+    """(njoints, M, 3) world axis of each revolute joint (0 for the universe and the free
     flyer)."""
-    origins: Array
-    """(M, njoints, 3) the joints' origins, ``position`` stacked [m]."""
 
-    def take(self, index: NDArray[np.bool_] | NDArray[np.int64]) -> Poses:
+    def take(self, index: Index) -> Poses:
         """The poses of the configurations ``index`` selects."""
-        return Poses(rotation=[r[index] for r in self.rotation],
-                     position=[p[index] for p in self.position],
+        return Poses(rotation=self.rotation[:, index], position=self.position[:, index],
                      frame_rotation={f: r[index] for f, r in self.frame_rotation.items()},
                      frame_position={f: p[index] for f, p in self.frame_position.items()},
-                     com=self.com[index], body_moment=[b[index] for b in self.body_moment],
-                     axes=self.axes[index], origins=self.origins[index])
+                     com=self.com[index], body_moment=self.body_moment[:, index],
+                     axes=self.axes[:, index])
 
 
 class BatchKinematics:
@@ -120,96 +124,103 @@ class BatchKinematics:
     def poses(self, q: Array) -> Poses:
         """Placements of every joint and requested frame, and the CoM, at ``q`` (M, nq)."""
         m = len(q)
-        rot: list[Array] = [np.broadcast_to(np.eye(3), (m, 3, 3))]
-        pos: list[Array] = [np.zeros((m, 3))]
-        moment: list[Array] = [np.zeros((m, 3))]
+        nj = self.njoints
+        rot = np.empty((nj, m, 3, 3))
+        rot[0] = np.eye(3)
+        pos = np.zeros((nj, m, 3))
+        moment = np.zeros((nj, m, 3))
+        axes = np.zeros((nj, m, 3))
         angles = np.ascontiguousarray(q[:, 7:].T)
         sin, cos = np.sin(angles), np.cos(angles)  # all joint angles at once, (joints, M)
-        for j in range(1, self.njoints):
+        for j in range(1, nj):
             parent = self.parents[j]
             rp = rot[parent].reshape(3 * m, 3)
+            rj = rot[j]
+            flat = rj.reshape(3 * m, 3)  # a view: the products are written into rot[j]
             r0, rk, rkk, p0 = self.local[j]
-            pj = pos[parent] + (rp @ p0).reshape(m, 3)
+            pos[j] = pos[parent] + (rp @ p0).reshape(m, 3)
             coordinate = self.coordinate[j]
+            np.matmul(rp, r0, out=flat)
             if j == 1:  # the free flyer: base position and quaternion
-                rj = (rp @ r0).reshape(m, 3, 3)
-                pj += np.einsum("nij,nj->ni", rj, q[:, :3])
-                rj = rj @ _quaternion_matrix(q[:, 3:7])
+                pos[j] += np.einsum("nij,nj->ni", rj, q[:, :3])
+                rj[:] = rj @ _quaternion_matrix(q[:, 3:7])
             elif coordinate is not None:  # R_p R0 R_k(theta): columns a, b turn
                 i = self.idx_q[j] - 7
-                _, a, b, sign = coordinate
-                rj = (rp @ r0).reshape(m, 3, 3)
-                ca, cb = rj[:, :, a].copy(), rj[:, :, b]
+                k, a, b, sign = coordinate
+                ca, cb = rj[:, :, a].copy(), rj[:, :, b].copy()
                 c, sn = cos[i][:, None], sign * sin[i][:, None]
                 rj[:, :, a] = c * ca + sn * cb
                 rj[:, :, b] = c * cb - sn * ca
+                axes[j] = sign * rj[:, :, k]  # R e_k: a column
             else:
                 i = self.idx_q[j] - 7
-                rj = ((rp @ r0).reshape(m, 3, 3) + sin[i][:, None, None]
-                      * (rp @ rk).reshape(m, 3, 3) + (1.0 - cos[i])[:, None, None]
-                      * (rp @ rkk).reshape(m, 3, 3))
-            rot.append(rj)
-            pos.append(pj)
-            moment.append(self.mass[j] * (pj + (rj.reshape(3 * m, 3) @ self.lever[j]
-                                                ).reshape(m, 3)))
+                rj += (sin[i][:, None, None] * (rp @ rk).reshape(m, 3, 3)
+                       + (1.0 - cos[i])[:, None, None] * (rp @ rkk).reshape(m, 3, 3))
+                axes[j] = rj @ self.axis[j]
+            moment[j] = self.mass[j] * (pos[j] + (flat @ self.lever[j]).reshape(m, 3))
         frame_rot, frame_pos = {}, {}
         for f, (joint, r, p) in self.frames.items():
             prod = (rot[joint].reshape(3 * m, 3) @ np.hstack([r, p[:, None]])).reshape(m, 3, 4)
             frame_rot[f] = prod[:, :, :3]
             frame_pos[f] = pos[joint] + prod[:, :, 3]
-        com = np.sum(moment, axis=0) / self.total_mass
-        axes = np.zeros((m, self.njoints, 3))
-        for j in range(2, self.njoints):
-            coordinate = self.coordinate[j]
-            if coordinate is None:
-                axes[:, j] = rot[j] @ self.axis[j]
-            else:  # R e_k: a column
-                axes[:, j] = coordinate[3] * rot[j][:, :, coordinate[0]]
         return Poses(rotation=rot, position=pos, frame_rotation=frame_rot,
-                     frame_position=frame_pos, com=com, body_moment=moment, axes=axes,
-                     origins=np.stack(pos, axis=1))
+                     frame_position=frame_pos, com=moment.sum(axis=0) / self.total_mass,
+                     body_moment=moment, axes=axes)
 
     def point_jacobian(self, poses: Poses, point: Array, joint: int,
-                       columns: Sequence[int]) -> Array:
-        """(M, 6, len(columns)) LWA Jacobian of a point fixed to ``joint``'s body.
+                       columns: Sequence[int], index: Index | None = None) -> Array:
+        """(M, 6, len(columns)) LWA Jacobian of a point (M, 3) fixed to ``joint``'s body.
 
         ``columns`` are velocity indices, the free flyer's six first; those of joints that
-        do not support ``joint`` are 0.
+        do not support ``joint`` are 0.  ``index``: only these of the poses' configurations
+        (``point`` is given for all of them), without :meth:`Poses.take`'s copies.
         """
+        sel = slice(None) if index is None else index
+        point = point[sel]
         out = np.zeros((len(point), 6, len(columns)))
         if 1 in self.supports[joint]:
-            r1 = poses.rotation[1]
+            r1 = poses.rotation[1][sel]
             out[:, :3, :3] = r1
-            out[:, :3, 3:6] = self._base_angular(r1, point - poses.position[1])
+            out[:, :3, 3:6] = self._base_angular(r1, point - poses.position[1][sel])
             out[:, 3:, 3:6] = r1
         joints, cols = self._columns(self.supports[joint], columns)
         if joints:
-            axes = poses.axes[:, joints]
-            lever = point[:, None, :] - poses.origins[:, joints]
-            out[:, :3, cols] = np.cross(axes, lever).transpose(0, 2, 1)
-            out[:, 3:, cols] = axes.transpose(0, 2, 1)
+            axes = poses.axes[joints][:, sel]  # (k, M, 3)
+            lever = point[None] - poses.position[joints][:, sel]
+            out[:, :3, cols] = np.cross(axes, lever).transpose(1, 2, 0)
+            out[:, 3:, cols] = axes.transpose(1, 2, 0)
         return out
 
-    def frame_jacobian(self, poses: Poses, frame: int, columns: Sequence[int]) -> Array:
-        """(M, 6, len(columns)) LWA Jacobian of a requested frame."""
-        return self.point_jacobian(poses, poses.frame_position[frame], self.frames[frame][0],
-                                   columns)
+    def frame_jacobian(self, poses: Poses, frame: int, columns: Sequence[int],
+                       index: Index | None = None) -> Array:
+        """(M, 6, len(columns)) LWA Jacobian of a requested frame.
 
-    def com_jacobian(self, poses: Poses, columns: Sequence[int]) -> Array:
-        """(M, 3, len(columns)) Jacobian of the CoM (Pinocchio's ``jacobianCenterOfMass``)."""
-        out = np.zeros((len(poses.com), 3, len(columns)))
-        r1 = poses.rotation[1]
+        ``index``: as :meth:`point_jacobian`'s.
+        """
+        return self.point_jacobian(poses, poses.frame_position[frame], self.frames[frame][0],
+                                   columns, index)
+
+    def com_jacobian(self, poses: Poses, columns: Sequence[int],
+                     index: Index | None = None) -> Array:
+        """(M, 3, len(columns)) Jacobian of the CoM (Pinocchio's ``jacobianCenterOfMass``).
+
+        ``index``: as :meth:`point_jacobian`'s.
+        """
+        sel = slice(None) if index is None else index
+        com = poses.com[sel]
+        out = np.zeros((len(com), 3, len(columns)))
+        r1 = poses.rotation[1][sel]
         out[:, :, :3] = r1
-        out[:, :, 3:6] = self._base_angular(r1, poses.com - poses.position[1])
+        out[:, :, 3:6] = self._base_angular(r1, com - poses.position[1][sel])
         joints, cols = self._columns(range(2, self.njoints), columns)
         if joints:
-            moment = np.stack(poses.body_moment, axis=1)  # (M, njoints, 3)
+            moment = poses.body_moment[:, sel].copy()
             for j in range(self.njoints - 1, 1, -1):  # each subtree's, leaves first
-                moment[:, self.parents[j]] += moment[:, j]
+                moment[self.parents[j]] += moment[j]
             # mass of each subtree times (its CoM - the joint's origin), over the total mass
-            lever = (moment[:, joints] - self.subtree_mass[joints, None]
-                     * poses.origins[:, joints]) / self.total_mass
-            out[:, :, cols] = np.cross(poses.axes[:, joints], lever).transpose(0, 2, 1)
+            lever = (moment[joints] - self.subtree_mass[joints, None, None]
+                     * poses.position[joints][:, sel]) / self.total_mass
+            out[:, :, cols] = np.cross(poses.axes[joints][:, sel], lever).transpose(1, 2, 0)
         return out
 
     def _columns(self, joints: Sequence[int], columns: Sequence[int]
