@@ -290,17 +290,20 @@ def _active_set(hess: Array, eq: Array, rows: Array, bounds: Array, totals: Arra
     n, n_eq = hess.shape[0], eq.shape[0]
     x = np.zeros((m, n))
     solved = np.zeros(m, dtype=bool)
+    if n_rows > 62:  # the active sets are coded as int64 bits: soles of 30 edges and more
+        return x, solved
     active = np.zeros((m, n_rows), dtype=bool)
+    bits = 2 ** np.arange(n_rows, dtype=np.int64)
     scale = 1.0 + np.abs(totals).max(axis=1)
     pending = np.arange(m)
     for _ in range(ACTIVE_SET_ROUNDS):
         if not len(pending):
             break
-        patterns, which = np.unique(active[pending], axis=0, return_inverse=True)
+        codes = active[pending] @ bits  # each active set as one integer
         still: list[NDArray[np.int64]] = []
-        for p, pattern in enumerate(patterns):
-            idx = pending[which.ravel() == p]
-            act = np.flatnonzero(pattern)
+        for code in np.unique(codes):
+            idx = pending[codes == code]
+            act = np.flatnonzero(active[idx[0]])
             size = n + n_eq + len(act)
             kkt = np.zeros((size, size))
             kkt[:n, :n] = hess
