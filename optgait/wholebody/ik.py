@@ -441,6 +441,9 @@ def _step(jac: Array, e: Array, damping2: float) -> tuple[Array, _Factor]:
     return factor.step(e), factor
 
 
+CHORD_RATIO = 1e-4
+"""The batched pass refreshes a sample's Jacobian after a chord step that left more than
+this fraction of the squared error (the per-sample path's: a contraction by 100)."""
 BATCH_ITERATIONS = 8
 """Newton steps the batched pass of :func:`solve_ik` takes at most; a sample not converged
 by then (or whose step was rejected or would cross a joint limit) is solved by the
@@ -706,8 +709,7 @@ class _Batch:
             keep &= ~met
             if it == BATCH_ITERATIONS or not keep.any():
                 return
-            # a chord step that contracted the error by less than 100 is not repeated
-            fresh |= ee > 1e-4 * ee_last
+            fresh |= ee > CHORD_RATIO * ee_last
             need = fresh & keep
             if not keep.all():
                 active, q, e, es, ee = active[keep], q[keep], e[keep], es[keep], ee[keep]
