@@ -21,8 +21,33 @@ from optgait.wholebody.models import seed000_wap2, seed001_biped12, seed002_bipe
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
+def _tilted_biped() -> WholeBodyModel:
+    """The test biped with a knee about a skew axis and a hip-pitch frame turned by rpy:
+    the general branches (Rodrigues, a joint frame not aligned with its parent's)."""
+    base = simple_biped()
+    urdf = biped_urdf().replace(
+        '<joint name="left_knee" type="revolute"><parent link="left_hip_pitch_link"/>'
+        '<child link="left_knee_link"/><origin xyz="0 0 -0.3"/><axis xyz="0 1 0"/>',
+        '<joint name="left_knee" type="revolute"><parent link="left_hip_pitch_link"/>'
+        '<child link="left_knee_link"/><origin xyz="0 0 -0.3" rpy="0.1 0.2 0.3"/>'
+        '<axis xyz="0.1 0.6 0.8"/>')
+    assert urdf != biped_urdf()
+    model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+    for side in ("left", "right"):
+        for name, joint in ((f"{side}_ankle", f"{side}_ankle_roll"),
+                            (f"{side}_hip", f"{side}_hip_yaw")):
+            model.addFrame(pin.Frame(name, model.getJointId(joint), pin.SE3.Identity(),
+                                     pin.FrameType.OP_FRAME))
+    return WholeBodyModel(name="tilted_biped", model=model, urdf=urdf,
+                          left_ankle="left_ankle", right_ankle="right_ankle",
+                          left_hip="left_hip", right_hip="right_hip", trunk="pelvis",
+                          sole_left=base.sole_left, sole_right=base.sole_right,
+                          sole_point_names=base.sole_point_names, q_neutral=base.q_neutral)
+
+
 def _models() -> list[WholeBodyModel]:
-    return [simple_biped(), seed000_wap2(), seed001_biped12(), seed002_biped14()]
+    return [simple_biped(), _tilted_biped(), seed000_wap2(), seed001_biped12(),
+            seed002_biped14()]
 
 
 def _configurations(wb: WholeBodyModel, m: int, seed: int) -> np.ndarray:
@@ -44,6 +69,9 @@ def test_poses_com_and_jacobians_match_pinocchio(wb: WholeBodyModel) -> None:
                                                   wb.left_hip, wb.right_hip)]
     batch = batch_kinematics(model, frames)
     assert batch is not None
+    if wb.name == "tilted_biped":  # the general branches are the ones under test here
+        knee = model.getJointId("left_knee")
+        assert batch.coordinate[knee] is None and not batch.aligned[knee]
     q = _configurations(wb, 12, seed=len(wb.name))
     poses = batch.poses(q)
     columns = list(range(model.nv))

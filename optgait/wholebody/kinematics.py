@@ -103,6 +103,7 @@ class BatchKinematics:
             else:
                 self.local.append((r0, np.zeros((3, 3)), np.zeros((3, 3)), p0))
                 self.coordinate.append(None)
+        self.aligned = [bool(np.array_equal(r0, np.eye(3))) for r0, *_ in self.local]
         self.mass = np.array([float(model.inertias[j].mass) for j in range(model.njoints)])
         self.mass[0] = 0.0  # the universe's body does not move
         self.lever = [np.asarray(model.inertias[j].lever, dtype=float)
@@ -140,7 +141,10 @@ class BatchKinematics:
             r0, rk, rkk, p0 = self.local[j]
             pos[j] = pos[parent] + (rp @ p0).reshape(m, 3)
             coordinate = self.coordinate[j]
-            np.matmul(rp, r0, out=flat)
+            if self.aligned[j]:  # the joint frame's axes are its parent's
+                np.copyto(flat, rp)
+            else:
+                np.matmul(rp, r0, out=flat)
             if j == 1:  # the free flyer: base position and quaternion
                 pos[j] += np.einsum("nij,nj->ni", rj, q[:, :3])
                 rj[:] = rj @ _quaternion_matrix(q[:, 3:7])
