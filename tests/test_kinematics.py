@@ -188,3 +188,55 @@ def test_a_model_with_other_joints_is_left_to_pinocchio() -> None:
                             pitch_left=targets.pitch_left, pitch_right=targets.pitch_right)
     res = solve_ik(wb, shifted)
     assert res.ok and not res.batched.any()
+
+
+def test_trajectory_helpers_across_blocks_match_pinocchio() -> None:
+    """The CoM, hips and torques of 2,100 configurations, computed in blocks of
+    ``kinematics.BLOCK`` (2,048): samples on both sides of the boundary against Pinocchio."""
+    from optgait.wholebody.kinematics import BLOCK
+    from optgait.wholebody.verify import com_trajectory, hip_trajectories
+
+    wb = seed002_biped14()
+    model = wb.model
+    data = model.createData()
+    q = _configurations(wb, BLOCK + 52, seed=13)
+    rng = np.random.default_rng(17)
+    rnea = rng.normal(0.0, 50.0, (len(q), model.nv))
+    left, right = rng.normal(0.0, 100.0, (2, len(q), 6))
+    com = com_trajectory(model, q)
+    hip_l, hip_r = hip_trajectories(wb, q)
+    tau = joint_torques(wb, q, rnea, left, right)
+    frames = [model.getFrameId(n) for n in (wb.left_hip, wb.right_hip, wb.left_ankle,
+                                            wb.right_ankle)]
+    for k in (0, 1000, BLOCK - 1, BLOCK, BLOCK + 51):
+        pin.forwardKinematics(model, data, q[k])
+        pin.computeJointJacobians(model, data, q[k])
+        np.testing.assert_allclose(com[k], pin.centerOfMass(model, data, q[k]), atol=1e-11)
+        for got, f in ((hip_l, frames[0]), (hip_r, frames[1])):
+            np.testing.assert_allclose(got[k], pin.updateFramePlacement(model, data, f)
+                                       .translation, atol=1e-11)
+        expected = (rnea[k] - pin.getFrameJacobian(model, data, frames[2], LWA).T @ left[k]
+                    - pin.getFrameJacobian(model, data, frames[3], LWA).T @ right[k])
+        np.testing.assert_allclose(tau[k], expected, atol=1e-9)
+
+
+def test_the_batched_ik_across_blocks_agrees_with_the_per_sample_path() -> None:
+    """2,100 samples (two blocks of the batched pass): the same configurations as the
+    per-sample path, at the boundary too (1e-7: see test_ik's agreement test)."""
+    from test_ik import standing_targets
+
+    from optgait.wholebody.ik import IkSettings, IkTargets, solve_ik
+
+    wb = simple_biped()
+    t = np.arange(2100) * 0.01
+    base = standing_targets(wb, t)
+    sway = np.sin(2 * np.pi * t / 1.3)
+    lift = np.column_stack([0.05 * np.sin(np.pi * t), 0 * t, 0.03 * (1 - np.cos(np.pi * t))])
+    targets = IkTargets(t=t, com=base.com + np.column_stack([0.02 * sway, 0.01 * sway,
+                                                             -0.01 * sway ** 2]),
+                        ankle_left=base.ankle_left + lift, ankle_right=base.ankle_right,
+                        pitch_left=0.1 * sway, pitch_right=np.zeros(len(t)))
+    fast = solve_ik(wb, targets)
+    slow = solve_ik(wb, targets, IkSettings(batch=False))
+    assert fast.ok and slow.ok and fast.batched.all()
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-7)

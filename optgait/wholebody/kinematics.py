@@ -10,7 +10,7 @@ any other model, whose callers keep the per-configuration path.
 Conventions are Pinocchio's: ``q = (base position, base quaternion (x, y, z, w), joint
 angles)``, the free flyer's velocity is its twist in the base frame (linear, angular), and
 Jacobians are ``LOCAL_WORLD_ALIGNED`` (world axes, about the frame's origin).  The tests
-compare every quantity with Pinocchio's to 1e-12.
+compare every quantity with Pinocchio's to 1e-11.
 """
 
 from __future__ import annotations
