@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 
 from optgait.geometry import convex_hull, ground_contact, halfplanes, pitched
 from optgait.wholebody.base import WholeBodyModel
+from optgait.wholebody.kinematics import batch_kinematics, blocks
 from optgait.zmp import zmp_from_wrench
 
 Array = NDArray[np.float64]
@@ -283,6 +284,28 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     left = np.zeros((n, 6))
     right = np.zeros((n, 6))
     ok = np.zeros(n, dtype=bool)
+    g = np.zeros(12)
+    eq = np.zeros((6, 12))
+    eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
+    # flat feet as rows a x <= b: the upper bounds as they are, the lower ones negated (a
+    # rolling foot's edge is an equality, and its ankle moves: proxsuite below)
+    flat_c = np.zeros_like(c)
+    flat_c[:rows_l, :6], flat_c[rows_l:, 6:] = feet[0].c, feet[1].c
+    flat_lo, flat_hi = np.concatenate([feet[0].l, feet[1].l]), np.concatenate([feet[0].u,
+                                                                                feet[1].u])
+    upper = flat_hi < 1e19
+    a_rows = np.where(upper[:, None], flat_c, -flat_c)
+    b_rows = np.where(upper, flat_hi, -flat_lo)
+    anchors = np.hstack([ankle_left, ankle_right, pitches[0][:, None], pitches[1][:, None]])
+    starts = np.flatnonzero(np.r_[True, np.any(anchors[1:] != anchors[:-1], axis=1)])
+    for first, last in zip(starts, np.r_[starts[1:], n], strict=True):
+        if last - first < ACTIVE_SET_MIN_SAMPLES or np.any(anchors[first, 6:] != 0.0):
+            continue  # a few samples, or a rolling foot: proxsuite below
+        eq[3:, :3] = skew(ankle_left[first])
+        eq[3:, 6:9] = skew(ankle_right[first])
+        x, exact = _active_set(hess, eq, a_rows, b_rows, total[first:last])
+        left[first:last][exact], right[first:last][exact] = x[exact, :6], x[exact, 6:]
+        ok[first:last] = exact
     qp = proxqp.dense.QP(12, 6, len(lo))
     qp.settings.eps_abs = settings.eps
     qp.settings.eps_rel = 0.0
@@ -291,14 +314,11 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
     done = proxqp.QPSolverOutput.PROXQP_SOLVED
     last_anchor: tuple[float, ...] | None = None
-    g = np.zeros(12)
-    eq = np.zeros((6, 12))
-    eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
-    for k in range(n):
+    for k in np.flatnonzero(~ok):
         anchor = (*ankle_left[k], *ankle_right[k])
         pitch = (float(pitches[0][k]), float(pitches[1][k]))
         if pitch != last_pitch:
-            c, lo, hi = rows(k)
+            c, lo, hi = rows(int(k))
         if anchor != last_anchor:
             eq[3:, :3] = skew(ankle_left[k])
             eq[3:, 6:9] = skew(ankle_right[k])
@@ -321,6 +341,80 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
         left[k], right[k], ok[k] = x[:6], x[6:], solved
     left, right = proportional_share(total, left, right, ankle_left, ankle_right)
     return left, right, ok
+
+
+ACTIVE_SET_MIN_SAMPLES = 8
+"""Runs of double-support samples on the same footholds at least this long are split by
+:func:`_active_set` (a few NumPy operations for the whole run); shorter runs, and the
+samples it leaves, by proxsuite one at a time."""
+ACTIVE_SET_ROUNDS = 12
+"""Changes of the active set :func:`_active_set` tries before it hands a sample on."""
+
+
+def _active_set(hess: Array, eq: Array, rows: Array, bounds: Array, totals: Array
+                ) -> tuple[Array, BoolArray]:
+    """The split QP solved exactly for many totals ``b`` (M, 6) with the same feet.
+
+    ``min x^T H x / 2`` subject to ``E x = b`` and ``A x <= c`` (``rows``, ``bounds``), by
+    a primal-dual active-set iteration run on all samples at once: each round solves the
+    KKT system of every distinct active set in use (one factorisation, the samples' totals
+    as right-hand sides), accepts the samples whose solution is feasible with
+    non-negative multipliers (H is positive definite, so that KKT point is the unique
+    optimum), and for the others drops the most negative multiplier or else adds the most
+    violated constraint. Returns the solutions (M, 12) and which samples were solved;
+    the others (a cycle, a degenerate active set, or no feasible split) are left to the
+    caller.
+    """
+    m, n_rows = len(totals), len(rows)
+    n, n_eq = hess.shape[0], eq.shape[0]
+    x = np.zeros((m, n))
+    solved = np.zeros(m, dtype=bool)
+    if n_rows > 62:  # the active sets are coded as int64 bits: soles of 30 edges and more
+        return x, solved
+    active = np.zeros((m, n_rows), dtype=bool)
+    bits = 2 ** np.arange(n_rows, dtype=np.int64)
+    scale = 1.0 + np.abs(totals).max(axis=1)
+    pending = np.arange(m)
+    for _ in range(ACTIVE_SET_ROUNDS):
+        if not len(pending):
+            break
+        codes = active[pending] @ bits  # each active set as one integer
+        still: list[NDArray[np.int64]] = []
+        for code in np.unique(codes):
+            idx = pending[codes == code]
+            act = np.flatnonzero(active[idx[0]])
+            size = n + n_eq + len(act)
+            kkt = np.zeros((size, size))
+            kkt[:n, :n] = hess
+            kkt[:n, n:n + n_eq] = eq.T
+            kkt[n:n + n_eq, :n] = eq
+            kkt[:n, n + n_eq:] = rows[act].T
+            kkt[n + n_eq:, :n] = rows[act]
+            rhs = np.zeros((size, len(idx)))
+            rhs[n:n + n_eq] = totals[idx].T
+            rhs[n + n_eq:] = bounds[act, None]
+            try:
+                sol = np.linalg.solve(kkt, rhs).T
+            except np.linalg.LinAlgError:
+                continue  # dependent active rows: left to the caller
+            xs, mult = sol[:, :n], sol[:, n + n_eq:]
+            viol = xs @ rows.T - bounds
+            viol[:, act] = -np.inf
+            tol = 1e-9 * scale[idx]
+            primal = viol.max(axis=1) <= tol
+            dual = mult.min(axis=1, initial=0.0) >= -tol
+            good = primal & dual
+            x[idx[good]] = xs[good]
+            solved[idx[good]] = True
+            drop = ~dual
+            if drop.any():
+                active[idx[drop], act[np.argmin(mult[drop], axis=1)]] = False
+            add = dual & ~primal
+            if add.any():
+                active[idx[add], np.argmax(viol[add], axis=1)] = True
+            still.append(idx[~good])
+        pending = np.concatenate(still) if still else pending[:0]
+    return x, solved
 
 
 def proportional_share(total: Array, left: Array, right: Array, ankle_left: Array,
@@ -397,6 +491,8 @@ def sole_normal_forces(points: Array, wrench: Array) -> Array:
     rhs = np.column_stack([f[:, 2], m[:, 0] - h * f[:, 1], m[:, 1] + h * f[:, 0]])
     forces = rhs @ np.linalg.pinv(g).T
     negative = np.flatnonzero(forces.min(axis=1) < 0.0)
+    if negative.size and len(pts) == 4:
+        negative = _four_points(g, forces, negative)
     if negative.size:
         from scipy.optimize import nnls
 
@@ -445,6 +541,36 @@ def rolling_normal_forces(points: Array, pitch: Array, wrench: Array) -> Array:
             forces = nnls(g, rhs)[0]
         out[i, down] = forces
     return out
+
+
+def _four_points(g: Array, forces: Array, negative: NDArray[np.int64]
+                 ) -> NDArray[np.int64]:
+    """Four sole points: the least-norm non-negative solutions in closed form, in place.
+
+    The solutions of ``G f = b`` (3 equations, rank 3) are ``f_mn + t n`` with ``n`` the
+    null vector of ``G``, and ``|f|^2 = |f_mn|^2 + t^2 |n|^2``; the non-negative ones are an
+    interval of ``t``, and the least-norm one is its end nearest 0 (the solution the nnls
+    loop of :func:`sole_normal_forces` polishes to). Returns the samples of ``negative``
+    with no non-negative solution (an empty interval), left to that loop; all of them
+    when ``G`` has rank < 3.
+    """
+    _, sv, vt = np.linalg.svd(g)
+    if sv[-1] <= 1e-9 * sv[0]:
+        return negative
+    null = vt[-1]
+    base = forces[negative]
+    with np.errstate(divide="ignore"):
+        bound = -base / null  # t at which each force reaches 0
+    up, down = null > 1e-12, null < -1e-12
+    t_lo = np.max(np.where(up, bound, -np.inf), axis=1)
+    t_hi = np.min(np.where(down, bound, np.inf), axis=1)
+    flat = ~(up | down)  # a point the null vector does not move must already carry >= 0
+    ok = (t_lo <= t_hi) & np.all(~flat | (base >= 0.0), axis=1)
+    t = np.clip(0.0, t_lo, t_hi)
+    # the point that bounds the interval carries 0 up to round-off: 0
+    solved = np.maximum(base + t[:, None] * null, 0.0)
+    forces[negative[ok]] = solved[ok]
+    return negative[~ok]
 
 
 def contact_forces(wb: WholeBodyModel, q: Array, rnea: Array, ankle_left: Array,
@@ -507,10 +633,19 @@ def joint_torques(wb: WholeBodyModel, q: Array, rnea: Array, left: Array,
     up to round-off.
     """
     model = wb.model
-    data = model.createData()
     fl, fr = model.getFrameId(wb.left_ankle), model.getFrameId(wb.right_ankle)
-    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     tau = rnea.copy()
+    batch = batch_kinematics(model, (fl, fr))
+    if batch is not None:  # the whole trajectory in a few blocks
+        columns = range(model.nv)
+        for block in blocks(len(q)):
+            poses = batch.poses(np.asarray(q[block], dtype=float))
+            for frame, wrench in ((fl, left), (fr, right)):
+                jac = batch.frame_jacobian(poses, frame, columns)
+                tau[block] -= np.einsum("mij,mi->mj", jac, wrench[block])
+        return tau
+    data = model.createData()
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     for k in range(len(q)):
         pin.computeJointJacobians(model, data, q[k])
         tau[k] -= pin.getFrameJacobian(model, data, fl, lwa).T @ left[k]
