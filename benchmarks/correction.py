@@ -54,9 +54,10 @@ def _timed(problem: Any, model: Any) -> tuple[float, Outcome]:
     return time.perf_counter() - start, outcome
 
 
-def measure(name: str, dt: float, solver: str, repeats: int) -> dict[str, object]:
+def measure(name: str, dt: float, solver: str, repeats: int,
+            problems: Path = ROOT / "problems") -> dict[str, object]:
     """One-shot and loop of ``name`` at ``dt`` with ``solver`` (medians of ``repeats``)."""
-    path = ROOT / "problems" / f"{name}.toml"
+    path = problems / f"{name}.toml"
     loop_problem = load_problem(path, {"discretisation.dt": dt, "solver.name": solver})
     once_problem = loop_problem.replace({"wholebody.correction_iterations": 0})
     model = model_for(loop_problem)
@@ -94,7 +95,9 @@ def measure(name: str, dt: float, solver: str, repeats: int) -> dict[str, object
 
 def _one_process(tree: Path, name: str, dt: float, solver: str) -> dict[str, Any]:
     """:func:`measure` with one repeat in a fresh interpreter importing ``tree``'s optgait."""
-    proc = subprocess.run([sys.executable, __file__, "--child", name, str(dt), solver],
+    # the tree's own problem files: an older loader refuses tables added since
+    proc = subprocess.run([sys.executable, __file__, "--child", name, str(dt), solver,
+                           str(tree / "problems")],
                           cwd=Path(__file__).parent, env=tree_env(tree), check=True,
                           capture_output=True, text=True)
     row: dict[str, Any] = json.loads(proc.stdout.splitlines()[-1])
@@ -138,8 +141,9 @@ def against(revisions: list[str], cases: list[tuple[str, float]], solver: str,
 
 
 def main() -> None:
-    if len(sys.argv) == 5 and sys.argv[1] == "--child":  # one run, for against()
-        print(json.dumps(measure(sys.argv[2], float(sys.argv[3]), sys.argv[4], 1)))
+    if len(sys.argv) == 6 and sys.argv[1] == "--child":  # one run, for against()
+        print(json.dumps(measure(sys.argv[2], float(sys.argv[3]), sys.argv[4], 1,
+                                 Path(sys.argv[5]))))
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="seed 002 at 50 ms, seconds")
