@@ -35,9 +35,12 @@ def main() -> None:
     parser.add_argument("--lengths", default="0.2:0.8:0.05",
                         help="step lengths [m], start:stop:step (stop included)")
     parser.add_argument("--smoke", action="store_true", help="0.3 and 0.5 m at 50 ms")
-    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results"
-                        / "heel_toe.json")
+    parser.add_argument("--out", type=Path, help="write the results as JSON here, and the "
+                        "table beside it (default: benchmarks/results/heel_toe.json; with "
+                        "--smoke, nothing unless given)")
     args = parser.parse_args()
+    if args.out is None and not args.smoke:
+        args.out = ROOT / "benchmarks" / "results" / "heel_toe.json"
     if args.smoke:
         dt, lengths = 0.05, [0.3, 0.5]
     else:
@@ -54,6 +57,8 @@ def main() -> None:
         shown = "none" if value is None else f"{value:.2f} m"
         print(f"longest step that walks (verified), {feet} feet: {shown}")
     print(f"{len(results)} walks in {seconds:.1f} s")
+    if args.out is None:
+        return
     args.out.parent.mkdir(parents=True, exist_ok=True)
     data = {"problem": PROBLEM.name, "dt_s": dt, "step_lengths_m": lengths,
             "longest_walked_m": longest, "rows": heel_toe.to_records(results),

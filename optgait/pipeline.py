@@ -155,12 +155,20 @@ class Outcome:
             f"{number(100 * chk.friction_max_usage, 0, most=100.0, tol=100 * TOLERANCE)} %",
         ]
         lines += [f"  violated  {fc.describe()}" for fc in chk.violated()]
+        roll = self.problem.gait.heel_toe
+        if roll.enabled:
+            lines.append(f"  feet      rolling: toe-off {roll.toe_off_angle:g} deg on the toe "
+                         f"edge, heel strike {roll.heel_strike_angle:g} deg on the heel edge, "
+                         f"heel-off {roll.heel_off(self.problem.gait):.3g} s into each step")
         if self.problem.gait.footsteps.optimise:
             steps = footsteps_section(self.solution, self.problem)
+            speed = (f"; average speed {steps['average_speed_m_s']:.3f} m/s (target "
+                     f"{self.problem.gait.speed:g})" if self.problem.gait.speed is not None
+                     and "average_speed_m_s" in steps else "")
             lines.append("  footsteps chosen lengths "
                          + ", ".join(f"{x:.3f}" for x in steps["step_lengths_m"])
                          + " m, widths " + ", ".join(f"{x:.3f}" for x in steps["step_widths_m"])
-                         + " m")
+                         + " m" + speed)
         if self.verification is not None:
             lines.append(self.verification.summary())
         else:

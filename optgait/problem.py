@@ -895,6 +895,11 @@ def validate(problem: GaitProblem, source: str = "<problem>") -> None:
         raise ProblemError(source, "gait.step_width",
                            f"{gait.step_width:g} m makes the soles overlap: their inner edges "
                            f"need >= 2 x foot.inner = {2.0 * foot.inner:g} m")
+    if gait.heel_toe.enabled and gait.footsteps.optimise:  # before either's own details
+        raise ProblemError(source, "gait.footsteps.optimise",
+                           "cannot be combined with gait.heel_toe.enabled yet: the support "
+                           "polygon of free footholds is built from flat soles (a rolling "
+                           "foot's edge is not); set one of them to false")
     if gait.heel_toe.enabled:
         _validate_heel_toe(problem, source)
     phases = [d for d in (gait.takeoff, gait.landing,
@@ -1002,6 +1007,15 @@ def _validate_heel_toe(problem: GaitProblem, source: str) -> None:
                            f"the sole must reach ahead of and behind the ankle to roll on its "
                            f"toe and heel edges (it reaches {toe:g} m ahead and {heel:g} m "
                            "behind)")
+    dt = problem.discretisation.dt
+    t_p = roll.heel_off(gait)
+    shortest = min(gait.takeoff, gait.landing) - t_p
+    if shortest < 2.0 * dt:
+        most = max(0.0, 1.0 - 2.0 * dt / min(gait.takeoff, gait.landing))
+        raise ProblemError(source, "gait.heel_toe.heel_off_fraction",
+                           f"{roll.heel_off_fraction:g} leaves a roll of {shortest:.3g} s, "
+                           f"shorter than two grid intervals (discretisation.dt = {dt:g} s): "
+                           f"the pitch would jump between nodes; must be <= {most:.3g}")
     take, land = math.radians(roll.toe_off_angle), math.radians(roll.heel_strike_angle)
     z_take = foot.ankle_height * math.cos(take) + toe * math.sin(take)
     z_land = foot.ankle_height * math.cos(land) + heel * math.sin(land)
@@ -1072,11 +1086,6 @@ def _validate_footsteps(problem: GaitProblem, source: str) -> None:
                            "fixed footholds the walk's speed is fixed by gait.step_length)")
     if not steps.optimise:
         return
-    if gait.heel_toe.enabled:
-        raise ProblemError(source, "gait.footsteps.optimise",
-                           "cannot be combined with gait.heel_toe.enabled yet: the support "
-                           "polygon of free footholds is built from flat soles (a rolling "
-                           "foot's edge is not); set one of them to false")
     periodic = (problem.constraints.boundary.enabled
                 and problem.constraints.boundary.kind is BoundaryKind.PERIODIC)
     if periodic and gait.n_steps <= 2:
@@ -1084,6 +1093,13 @@ def _validate_footsteps(problem: GaitProblem, source: str) -> None:
                            f"a periodic walk of {gait.n_steps} step(s) has no free foothold "
                            "(its last foothold of each foot repeats the first); use n_steps "
                            ">= 3 or 'rest_to_rest'")
+    if periodic and gait.speed is not None:
+        raise ProblemError(source, "gait.speed",
+                           "a periodic walk ends on its first footholds shifted by n_steps x "
+                           "gait.step_length, so its average speed is fixed at "
+                           f"{gait.step_length / gait.step_period:g} m/s whatever the footholds "
+                           "between; drop gait.speed or use constraints.boundary.kind = "
+                           "'rest_to_rest'")
     if steps.step_length_min > steps.step_length_max:
         raise ProblemError(source, "gait.footsteps.step_length_max",
                            f"must be >= gait.footsteps.step_length_min "

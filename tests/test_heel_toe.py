@@ -265,5 +265,20 @@ def test_study_compares_flat_and_rolling(coarse: Callable[..., GaitProblem]) -> 
     assert [r.feet for r in results] == ["flat", "rolling"]
     assert all(r.walks for r in results)
     assert heel_toe.longest_walked(results, "rolling") == 0.3
-    assert all(np.isfinite(r.ankle_pitch_peak_Nm) for r in results)
     assert "| 0.30 | verified | verified |" in heel_toe.table(results)
+    # the torques by the model's own velocity names, free flyer included: an independent
+    # reading of the columns the study takes
+    from optgait.wholebody.verify import joint_velocity_names
+
+    for r in results:
+        outcome = run(problem.replace({"gait.step_length": 0.3,
+                                       "gait.heel_toe.enabled": r.feet == "rolling"}),
+                      verify=True)
+        ver = outcome.verification
+        assert ver is not None
+        names = joint_velocity_names(ver.model.model)
+        ankle = ver.tau[:, [names.index("left_ankle_pitch"), names.index("right_ankle_pitch")]]
+        assert np.abs(ankle[:, 0]).max() > 10.0 and np.abs(ankle[:, 1]).max() > 10.0
+        assert r.ankle_pitch_peak_Nm == pytest.approx(float(np.abs(ankle).max()), rel=1e-9)
+        assert r.ankle_pitch_rms_Nm == pytest.approx(float(np.sqrt(np.mean(ankle**2))),
+                                                     rel=1e-9)

@@ -82,8 +82,10 @@ def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None,
     reason = banded_unsupported(nlp.problem)
     if reason is not None:
         result = ipopt.solve(nlp, cache, w0)
+        # the refusal's advice ("use solver.name = 'auto' or 'ipopt'") is for banded users
+        why = reason[1].split("; use solver.name")[0]
         return _routed(result, f"the banded backend does not take this problem: {reason[0]} "
-                               f"{reason[1]}", (result,))
+                               f"{why}", (result,))
     try:
         first = _banded(nlp, cache, w0)
     except SolveError as exc:  # a structure the spline form refuses (after validation)

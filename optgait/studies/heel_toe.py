@@ -81,9 +81,8 @@ def walk(problem: GaitProblem, step_length: float, feet: str) -> WalkResult:
         reach = [r for r in ver.reasons if "not reached" in r]
         return WalkResult(step_length, feet, outcome.status, ver.verdict,
                           (reach or ver.reasons)[0], re_solves, nan, nan, nan, seconds)
-    names = ver.torque_names()
-    ankle = ver.tau[:, [names.index(f"{side}_ankle_pitch") for side in ("left", "right")]]
-    knee = ver.tau[:, [names.index(f"{side}_knee") for side in ("left", "right")]]
+    ankle = ver.torques("left_ankle_pitch", "right_ankle_pitch")
+    knee = ver.torques("left_knee", "right_knee")
     return WalkResult(step_length, feet, outcome.status, ver.verdict, "", re_solves,
                       float(np.abs(ankle).max()), float(np.sqrt(np.mean(ankle**2))),
                       float(np.abs(knee).max()), seconds)
@@ -125,6 +124,8 @@ def table(results: Sequence[WalkResult]) -> str:
 def _cell(r: WalkResult | None) -> str:
     if r is None:
         return "-"
+    if r.verdict == "not run":  # the NLP's own outcome: infeasible or failed
+        return f"NLP {r.status}: {r.reason}"
     return r.verdict if r.walks or not r.reason else f"{r.verdict}: {r.reason}"
 
 

@@ -174,6 +174,18 @@ class Verification:
         """Names of the actuated velocity coordinates, in ``tau[:, 6:]`` order."""
         return joint_velocity_names(self.model.model)[6:]
 
+    def torques(self, *names: str) -> Array:
+        """(N, k) the torques of the named joints [N m], e.g. ``torques("left_knee")``.
+
+        ``tau``'s first six columns are the free flyer's (zero up to round-off); this
+        reads past them, by name.
+        """
+        order = self.torque_names()
+        missing = [name for name in names if name not in order]
+        if missing:
+            raise KeyError(f"no joint {missing[0]!r}; the model's: {', '.join(order)}")
+        return self.tau[:, [6 + order.index(name) for name in names]]
+
     def summary(self) -> str:
         """A few lines for the terminal."""
         c, tol = self.checks, self.tolerances
