@@ -291,6 +291,9 @@ def test_solution_round_trip_keeps_the_foothold_arrays(free_solved: Any,
      "did you mean 'step_length_max'"),
     ({"gait.heel_toe.enabled": True, "gait.swing_height": 0.06}, "gait.footsteps.optimise",
      "gait.heel_toe.enabled"),
+    # the combination is named even where rolling feet alone would be refused for another
+    # reason (the bundled walk's 4 cm swing is below the rolls' rise)
+    ({"gait.heel_toe.enabled": True}, "gait.footsteps.optimise", "gait.heel_toe.enabled"),
 ])
 def test_bad_footstep_input_names_the_field(overrides: dict[str, Any], field: str,
                                             fragment: str) -> None:
@@ -307,6 +310,15 @@ def test_a_periodic_walk_of_two_steps_has_no_free_foothold() -> None:
                      {"gait.n_steps": 2, "gait.footsteps.optimise": True})
     assert info.value.field == "gait.footsteps.optimise"
     assert "no free foothold" in info.value.message
+
+
+def test_a_periodic_walk_refuses_a_target_speed() -> None:
+    """Its last footholds repeat the first shifted by the walk: the speed is fixed."""
+    with pytest.raises(ProblemError) as info:
+        load_problem(ROOT / "problems" / "seed001_human_like.toml",
+                     {"gait.footsteps.optimise": True, "gait.speed": 0.15})
+    assert info.value.field == "gait.speed"
+    assert "fixed at 0.1 m/s" in info.value.message
 
 
 def _average_speed(sol: Solution, problem: GaitProblem) -> float:

@@ -149,6 +149,9 @@ def test_bad_heel_toe_settings_name_the_field() -> None:
         _problem(**{"gait.heel_toe.toe_off_angle": 75.0})
     with pytest.raises(ProblemError, match=r"gait\.heel_toe\.heel_off_fraction"):
         _problem(**{"gait.heel_toe.heel_off_fraction": 1.0})
+    # a roll of 4 ms on a 10 ms grid: the pitch would jump between two nodes
+    with pytest.raises(ProblemError, match=r"heel_off_fraction.*two grid intervals.*<= 0\.95"):
+        _problem(**{"gait.heel_toe.heel_off_fraction": 0.99, "discretisation.dt": 0.01})
 
 
 # --------------------------------------------------------------------------------------
