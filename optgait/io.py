@@ -194,9 +194,11 @@ def _json_default(value: Any) -> Any:
 
 
 def _finite(value: Any) -> Any:
-    """Replace non-finite floats (not valid JSON) by None, recursively."""
+    """Replace non-finite floats (not valid JSON) by None, and -0.0 by 0.0, recursively."""
     if isinstance(value, float) and not np.isfinite(value):
         return None
+    if isinstance(value, float) and value == 0.0:
+        return 0.0  # a zero slack or violation reads 0.0, not -0.0
     if isinstance(value, dict):
         return {k: _finite(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -205,7 +207,7 @@ def _finite(value: Any) -> Any:
 
 
 def write_json(path: str | Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as indented JSON (NaN and infinities written as null)."""
+    """Write ``data`` as indented JSON (NaN and infinities written as null, -0.0 as 0.0)."""
     text = json.dumps(_finite(json.loads(json.dumps(data, default=_json_default))), indent=2,
                       allow_nan=False)
     Path(path).write_text(text + "\n", encoding="utf-8")

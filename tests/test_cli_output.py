@@ -353,3 +353,15 @@ def test_warm_start_reads_the_file_it_is_given(tmp_path: Path,
     line = _one_line(capfd, main(["solve", str(SEED001), "--warm-start", str(bogus),
                                   "--out", str(tmp_path / "o")]))
     assert f"--warm-start: {bogus}: cannot read a solution" in line
+
+
+def test_report_json_writes_no_negative_zero(tmp_path: Path) -> None:
+    """A zero slack computed as -0.0 (``0.0 - abs(0.0)``) reads 0.0 in report.json."""
+    from optgait.io import write_json
+
+    write_json(tmp_path / "r.json", {"margin": -0.0, "rows": [-0.0, 1.5, float("nan")],
+                                     "nested": {"slack": np.float64(-0.0)}})
+    text = (tmp_path / "r.json").read_text(encoding="utf-8")
+    assert "-0.0" not in text
+    assert json.loads(text) == {"margin": 0.0, "rows": [0.0, 1.5, None],
+                                "nested": {"slack": 0.0}}
