@@ -226,6 +226,8 @@ def _solve_outcome(args: argparse.Namespace, problem: GaitProblem) -> Outcome:
                                          model=model))
     if args.no_verify and problem.robot.model.value != "none":
         outcome = dataclasses.replace(outcome, not_verified_because="skipped (--no-verify)")
+    if args.warm_start:
+        outcome = dataclasses.replace(outcome, warm_start_from=str(args.warm_start))
     return outcome
 
 

@@ -51,6 +51,9 @@ class Outcome:
     """The whole-body correction loop's record (:mod:`optgait.correct`), with the verdict."""
     not_verified_because: str = ""
     """Why no whole-body verification ran (set by :func:`run`; empty when it ran)."""
+    warm_start_from: str = ""
+    """The solution the solve started from (``optgait solve --warm-start``), or "" for the
+    problem's own guess (``solver.warm_start``)."""
 
     @property
     def status(self) -> str:
@@ -94,6 +97,7 @@ class Outcome:
                        "fallback": res.fallback, "iterations": res.iterations,
                        "coarse_iterations": res.coarse_iterations,
                        "return_status": res.return_status,
+                       "warm_start_from": self.warm_start_from or None,
                        "attempts": [{"backend": b, "return_status": st, "solve_s": t}
                                     for b, st, t in res.attempts]},
             "timing": {"build_s": self.nlp.build_s + res.setup_s, "solve_s": res.solve_s,
@@ -143,7 +147,8 @@ class Outcome:
             f"{self.problem.name}: {self.status} ({res.return_status}, {res.iterations} "
             f"iterations)",
             f"  solver    {backend_line(res)}",
-            f"  grid      {len(self.solution.t)} nodes over {self.solution.t[-1]:.2f} s",
+            f"  grid      {len(self.solution.t)} nodes over {self.solution.t[-1]:.2f} s"
+            + (f", started from {self.warm_start_from}" if self.warm_start_from else ""),
             f"  time      build {self.nlp.build_s + res.setup_s:.2f} s, solve "
             f"{res.solve_s:.2f} s",
             f"  objective {res.objective:.6g}",

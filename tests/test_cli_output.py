@@ -324,9 +324,14 @@ def test_warm_start_from_file_or_directory(urdf_run: tuple[Path, Path],
         assert main(["solve", problem, *COARSE, "--warm-start", str(given), "--out", str(out),
                      "--no-figures", "--no-verify", "--quiet"]) == 0
         results[name] = json.loads((out / "report.json").read_text(encoding="utf-8"))
-    solvers = [{k: v for k, v in results[name]["solver"].items() if k != "attempts"}
-               for name in ("dir", "file")]
+    solvers = [{k: v for k, v in results[name]["solver"].items()
+                if k not in ("attempts", "warm_start_from")} for name in ("dir", "file")]
     assert solvers[0] == solvers[1]
+    # the report says where each started from, as given
+    assert results["dir"]["solver"]["warm_start_from"] == str(res)
+    assert results["file"]["solver"]["warm_start_from"] == str(res / "solution.npz")
+    assert json.loads((res / "report.json").read_text(encoding="utf-8"))["solver"][
+        "warm_start_from"] is None
     cold = json.loads((res / "report.json").read_text(encoding="utf-8"))
     # the cold run was corrected by the whole-body loop; its first solve is uncorrected
     uncorrected = cold["correction"]["iterations"][0]["objective"]
