@@ -99,11 +99,18 @@ def sweep(lengths: list[float], periods: list[float], dt: float,
             rows.append({"step_length_m": length, "step_period_s": period,
                          "target_speed_m_s": length / period, "fixed": fixed, "free": free})
             print(f"L = {length:.3f} m, T = {period:.3f} s: fixed {fixed['status']}"
-                  f"{' verified' if fixed['verified'] else ''} ({fixed['time_s']:.1f} s), "
-                  f"free {free['status']}{' verified' if free['verified'] else ''} "
+                  f"{_verdict(fixed)} ({fixed['time_s']:.1f} s), "
+                  f"free {free['status']}{_verdict(free)} "
                   f"({free['time_s']:.1f} s, {free['speed_m_s']:.3f} of "
                   f"{length / period:.3f} m/s)", flush=True)
     return rows
+
+
+def _verdict(point: dict[str, Any]) -> str:
+    """' verified' or ' not verified' for a solved point; nothing for one that is not."""
+    if point["status"] != "solved":
+        return ""
+    return " verified" if point["verified"] else " not verified"
 
 
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
