@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 
 from optgait.geometry import convex_hull, ground_contact, halfplanes, pitched
 from optgait.wholebody.base import WholeBodyModel
-from optgait.wholebody.kinematics import batch_kinematics, blocks
+from optgait.wholebody.kinematics import batch_kinematics, blocks, quaternion_matrix
 from optgait.zmp import zmp_from_wrench
 
 Array = NDArray[np.float64]
@@ -101,16 +101,6 @@ def skew(r: Array) -> Array:
     out[..., 1, 0], out[..., 1, 2] = r[..., 2], -r[..., 0]
     out[..., 2, 0], out[..., 2, 1] = -r[..., 1], r[..., 0]
     return out
-
-
-def quaternion_matrix(quat: Array) -> Array:
-    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in Pinocchio's (x, y, z, w)."""
-    x, y, z, w = (quat[:, i] for i in range(4))
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=1)
 
 
 def generalized_forces(model: pin.Model, q: Array, v: Array, a: Array) -> Array:

@@ -147,7 +147,7 @@ class BatchKinematics:
                 np.matmul(rp, r0, out=flat)
             if j == 1:  # the free flyer: base position and quaternion
                 pos[j] += np.einsum("nij,nj->ni", rj, q[:, :3])
-                rj[:] = rj @ _quaternion_matrix(q[:, 3:7])
+                rj[:] = rj @ quaternion_matrix(q[:, 3:7])
             elif coordinate is not None:  # R_p R0 R_k(theta): columns a, b turn
                 i = self.idx_q[j] - 7
                 k, a, b, sign = coordinate
@@ -267,8 +267,8 @@ def batch_kinematics(model: pin.Model, frames: Sequence[int]) -> BatchKinematics
     return BatchKinematics(model, frames)
 
 
-def _quaternion_matrix(quat: Array) -> Array:
-    """Rotation matrices (M, 3, 3) of unit quaternions (M, 4), (x, y, z, w)."""
+def quaternion_matrix(quat: Array) -> Array:
+    """Rotation matrices (M, 3, 3) of unit quaternions (M, 4) in Pinocchio's (x, y, z, w)."""
     x, y, z, w = (quat[:, i] for i in range(4))
     return np.stack([
         np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
@@ -304,7 +304,7 @@ def integrate(q: Array, dv: Array) -> Array:
     """
     out = q.copy()
     quat = q[:, 3:7]
-    out[:, :3] += np.einsum("nij,nj->ni", _quaternion_matrix(quat), dv[:, :3])
+    out[:, :3] += np.einsum("nij,nj->ni", quaternion_matrix(quat), dv[:, :3])
     w = dv[:, 3:6]
     angle = np.linalg.norm(w, axis=1)
     half = 0.5 * angle

@@ -55,18 +55,28 @@ class FootstepBounds:
             p = int(plan.previous[j])
             if plan.free[j] < 0 and plan.free[p] < 0:
                 continue
-            change = ca.SX.zeros(2)
-            if plan.free[j] >= 0:
-                change = change + deviation(s, int(plan.free[j]))
-            if plan.free[p] >= 0:
-                change = change - deviation(s, int(plan.free[p]))
             sign = 1.0 if plan.sides[j] is Side.LEFT else -1.0
             length, width = plan.nominal[j] - plan.nominal[p]
-            rows += [change[0], sign * change[1]]
+            rows += list(ca.vertsplit(step_change(s, plan, j)))
             labels += [f"step{k + 1}_length", f"step{k + 1}_width"]
             lb += [steps.step_length_min - length, step_width_min(problem) - sign * width]
             ub += [steps.step_length_max - length, steps.step_width_max - sign * width]
         return NodeRows(ca.vertcat(*rows), tuple(labels), np.array(lb), np.array(ub), "m")
+
+
+def step_change(s: Symbols, plan: FootholdPlan, j: int) -> ca.SX:
+    """(2,) step ``j``'s length and width change from its nominal one [m].
+
+    The width is measured outward: + to the left for a left foot.
+    """
+    p = int(plan.previous[j])
+    change = ca.SX.zeros(2)
+    if plan.free[j] >= 0:
+        change = change + deviation(s, int(plan.free[j]))
+    if plan.free[p] >= 0:
+        change = change - deviation(s, int(plan.free[p]))
+    sign = 1.0 if plan.sides[j] is Side.LEFT else -1.0
+    return ca.vertcat(change[0], sign * change[1])
 
 
 def speed_cost(s: Symbols, plan: FootholdPlan) -> ca.SX:
@@ -85,17 +95,7 @@ def regularity_cost(s: Symbols, plan: FootholdPlan) -> ca.SX:
     The nominal steps are all equal (``optgait.schedule``: each lands one step length ahead,
     at the step width), so the change is that of the deviations alone.
     """
-    def step(j: int) -> ca.SX:
-        p = int(plan.previous[j])
-        change = ca.SX.zeros(2)
-        if plan.free[j] >= 0:
-            change = change + deviation(s, int(plan.free[j]))
-        if plan.free[p] >= 0:
-            change = change - deviation(s, int(plan.free[p]))
-        sign = 1.0 if plan.sides[j] is Side.LEFT else -1.0
-        return ca.vertcat(change[0], sign * change[1])
-
-    steps = [step(int(j)) for j in plan.steps]
+    steps = [step_change(s, plan, int(j)) for j in plan.steps]
     total = ca.SX(0)
     for before, after in itertools.pairwise(steps):
         total = total + ca.sumsqr(after - before)
