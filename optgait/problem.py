@@ -729,6 +729,10 @@ def _type_name(value: Any) -> str:
     return names.get(type(value), type(value).__name__)
 
 
+_NON_FINITE = ("nan", "inf", "infinity")
+"""Spellings of a non-finite number, whatever their case and sign."""
+
+
 def _convert(hint: Any, value: Any, meta: Any, source: str, path: str) -> Any:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
@@ -755,6 +759,9 @@ def _convert(hint: Any, value: Any, meta: Any, source: str, path: str) -> Any:
         _check_range(float(value), meta, source, path)
         return value
     if hint is float:
+        if isinstance(value, str) and value.strip().lstrip("+-").lower() in _NON_FINITE:
+            # "NaN" or "Inf" is no TOML number (TOML spells them nan, inf), but meant as one
+            raise ProblemError(source, path, f"must be finite, got {value.strip()}")
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ProblemError(source, path, f"must be a number, got {_type_name(value)}")
         try:

@@ -262,6 +262,16 @@ def test_non_finite_in_a_file(tmp_path: Path, section: str, key: str, token: str
     _expect(lambda: load_problem(path), f"{section}.{key}", "must be finite")
 
 
+@pytest.mark.parametrize("token", ["NaN", "Inf", "-Infinity", "+INF"])
+def test_non_finite_spelled_otherwise_on_the_command_line(token: str) -> None:
+    """Not TOML numbers (TOML spells them nan, inf), so read as strings: still non-finite."""
+    key, value = parse_override(f"constraints.friction.mu={token}")
+    with pytest.raises(ProblemError) as info:
+        load_problem(ROOT / "problems" / "seed001_human_like.toml", {key: value})
+    assert info.value.field == "constraints.friction.mu"
+    assert f"must be finite, got {token}" in info.value.message
+
+
 @pytest.mark.parametrize(("key", "value", "fragments"), [
     ("robot.mass", -1.0, ("must be > 0 kg", "got -1")),
     ("robot.mass", 0, ("must be > 0 kg",)),
