@@ -143,14 +143,6 @@ def hip_flexion(hip: Array, ankle: Array, thigh: float, shank: float) -> Array:
     return np.arctan2(v[:, 0], -v[:, 2]) + np.arccos(cos_beta)
 
 
-def foot_points(sol: Solution) -> list[Array]:
-    """Each foot's sole vertices in the world (N, k, 3) from its saved ankle and pitch."""
-    return [geometry.sole_points(sol.ankle_left, sol.pitch_left, sol.sole_left,
-                                 sol.ankle_height),
-            geometry.sole_points(sol.ankle_right, sol.pitch_right, sol.sole_right,
-                                 sol.ankle_height)]
-
-
 def check(sol: Solution, problem: GaitProblem) -> CheckReport:
     """Recompute every constraint family of ``problem`` on ``sol``."""
     cons = problem.constraints
@@ -179,7 +171,7 @@ def check(sol: Solution, problem: GaitProblem) -> CheckReport:
     inside = np.empty(len(t))
     # The polygon of each run of nodes with the same sole points on the ground, found from
     # the ankle poses (a rolling foot stands on the edge its pitch puts lowest).
-    feet = foot_points(sol)
+    feet = sol.foot_points()
     for first, last, vertices in geometry.support_runs(
             [sol.contact_left, sol.contact_right], feet):
         a_k, b_k = geometry.halfplanes(vertices)

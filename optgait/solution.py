@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from optgait import geometry
 from optgait.footholds import phase_durations
 from optgait.patterns.reference import zmp_reference
 from optgait.problem import GaitProblem, annulus
@@ -125,6 +126,16 @@ class Solution:
                     raise ValueError(f"{name} must have shape {np.shape(self.t)}, got "
                                      f"{np.shape(getattr(self, name))}")
                 object.__setattr__(self, name, np.zeros(np.shape(self.t)))
+
+    def foot_points(self) -> list[Array]:
+        """Each foot's sole vertices in the world, (N, k, 3), left then right.
+
+        From the saved ankles and pitch (``optgait.geometry.sole_points``).
+        """
+        return [geometry.sole_points(self.ankle_left, self.pitch_left, self.sole_left,
+                                     self.ankle_height),
+                geometry.sole_points(self.ankle_right, self.pitch_right, self.sole_right,
+                                     self.ankle_height)]
 
     @property
     def rolling(self) -> bool:

@@ -163,7 +163,7 @@ def test_check_finds_the_rolling_polygon_from_the_ankle_poses(rolling: Outcome) 
     assert sol.rolling and rolling.check.ok
     # the check's polygon (from ankle and pitch) against the schedule's (from the footholds)
     sched = build_schedule(problem)
-    feet = check_mod.foot_points(sol)
+    feet = sol.foot_points()
     rng = np.random.default_rng(5)
     for first, end, vertices in geometry.support_runs([sol.contact_left, sol.contact_right],
                                                       feet):

@@ -178,6 +178,15 @@ def test_impossible_split_is_flagged() -> None:
     np.testing.assert_allclose(back, total, atol=1e-8)  # the fallback still adds up
 
 
+def _force_at_cop(cop: np.ndarray, ft: np.ndarray, fz: np.ndarray,
+                  h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Forces (N, 3) at centres of pressure ``cop`` (N, 2) on the sole plane ``h`` below the
+    ankle, and their wrenches (N, 6) about the ankle."""
+    f = np.column_stack([ft, fz])
+    r = np.column_stack([cop, -h * np.ones(len(cop))])
+    return f, np.hstack([f, np.cross(r, f)])
+
+
 def test_sole_point_forces_carry_the_wrench_and_are_non_negative() -> None:
     wb = simple_biped()
     pts = wb.sole_left
@@ -186,11 +195,7 @@ def test_sole_point_forces_carry_the_wrench_and_are_non_negative() -> None:
     n = 40
     fz = rng.uniform(50, 300, n)
     cop = np.column_stack([rng.uniform(-0.05, 0.10, n), rng.uniform(-0.04, 0.04, n)])
-    ft = rng.uniform(-20, 20, (n, 2))
-    f = np.column_stack([ft, fz])
-    # moment about the ankle of a force at the CoP (cop, -h)
-    r = np.column_stack([cop, -h * np.ones(n)])
-    wrench = np.hstack([f, np.cross(r, f)])
+    _, wrench = _force_at_cop(cop, rng.uniform(-20, 20, (n, 2)), fz, h)
     forces = sole_normal_forces(pts, wrench)
     assert forces.min() >= -1e-9
     np.testing.assert_allclose(forces.sum(axis=1), fz, rtol=1e-9)
@@ -219,8 +224,7 @@ def test_four_sole_points_give_the_least_norm_non_negative_forces() -> None:
     fz = rng.uniform(50, 300, n)
     cop = np.column_stack([rng.uniform(-0.05, 0.10, n), rng.uniform(-0.04, 0.04, n)])
     cop[-1] = [0.2, 0.0]  # outside the sole: no non-negative set
-    f = np.column_stack([rng.uniform(-20, 20, (n, 2)), fz])
-    wrench = np.hstack([f, np.cross(np.column_stack([cop, -h * np.ones(n)]), f)])
+    f, wrench = _force_at_cop(cop, rng.uniform(-20, 20, (n, 2)), fz, h)
     forces = sole_normal_forces(pts, wrench)
     g = np.vstack([np.ones(4), pts[:, 1], -pts[:, 0]])
     rhs = np.column_stack([f[:, 2], wrench[:, 3] - h * f[:, 1], wrench[:, 4] + h * f[:, 0]])

@@ -26,7 +26,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from optgait.errors import ProblemError
-from optgait.geometry import sole_points, support_runs
+from optgait.geometry import support_runs
 from optgait.solution import Solution
 from optgait.wholebody.verify import WHOLEBODY_NPZ
 
@@ -226,15 +226,11 @@ def _supports(solution: Solution) -> tuple[list[Array], NDArray[np.int64]]:
     The sole points on the ground at each sample (a rolling foot's edge), from the planned
     ankle poses (``optgait.geometry.support_runs``).
     """
-    feet = [sole_points(solution.ankle_left, solution.pitch_left, solution.sole_left,
-                        solution.ankle_height),
-            sole_points(solution.ankle_right, solution.pitch_right, solution.sole_right,
-                        solution.ankle_height)]
     polygons: list[Array] = []
     keys: dict[tuple[float, ...], int] = {}
     index = np.full(len(solution.t), -1, dtype=np.int64)
     for first, end, vertices in support_runs([solution.contact_left, solution.contact_right],
-                                             feet):
+                                             solution.foot_points()):
         key = tuple(np.round(vertices.ravel(), 6))
         if key not in keys:
             keys[key] = len(polygons)

@@ -202,9 +202,14 @@ def ground_patch(sole: Array, pitch: float) -> tuple[Array, float]:
     :func:`optgait.geometry.ground_contact` finds lowest are down. Returns their
     xy relative to the ankle in world axes and the ankle's height above them [m].
     """
-    pts = pitched(sole, pitch)[0]
-    down = ground_contact(pts[None])[0]
+    pts, down = _pitched_sole(sole, pitch)
     return pts[down, :2], float(-np.mean(pts[down, 2]))
+
+
+def _pitched_sole(sole: Array, pitch: float) -> tuple[Array, NDArray[np.bool_]]:
+    """Sole points (k, 3) rotated by ``R_y(pitch)`` and which of them are on the ground."""
+    pts = pitched(sole, pitch)[0]
+    return pts, ground_contact(pts[None])[0]
 
 
 def _criterion(centre: Array, length: float) -> Array:
@@ -259,9 +264,9 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
                np.zeros(n) if pitch_right is None else np.asarray(pitch_right, dtype=float)]
     rows_l = len(feet[0].c)
 
-    def rows(k: int) -> tuple[Array, Array, Array]:
-        (cl, ll, ul), (cr, lr, ur) = (foot.at(float(p[k])) for foot, p in zip(feet, pitches,
-                                                                               strict=True))
+    def rows(pitch: tuple[float, float]) -> tuple[Array, Array, Array]:
+        """Both feet's rows (c, l, u) at their pitches (left, right) [rad]."""
+        (cl, ll, ul), (cr, lr, ur) = (foot.at(p) for foot, p in zip(feet, pitch, strict=True))
         c = np.zeros((rows_l + len(cr), 12))
         c[:rows_l, :6] = cl
         c[rows_l:, 6:] = cr
@@ -269,8 +274,8 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
 
     if n == 0:
         return np.zeros((0, 6)), np.zeros((0, 6)), np.zeros(0, dtype=bool)
-    c, lo, hi = rows(0)
-    last_pitch = (float(pitches[0][0]), float(pitches[1][0]))
+    last_pitch = (0.0, 0.0)
+    c, lo, hi = rows(last_pitch)  # flat feet
     left = np.zeros((n, 6))
     right = np.zeros((n, 6))
     ok = np.zeros(n, dtype=bool)
@@ -279,13 +284,9 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
     eq[:3, :3] = eq[:3, 6:9] = eq[3:, 3:6] = eq[3:, 9:12] = np.eye(3)
     # flat feet as rows a x <= b: the upper bounds as they are, the lower ones negated (a
     # rolling foot's edge is an equality, and its ankle moves: proxsuite below)
-    flat_c = np.zeros_like(c)
-    flat_c[:rows_l, :6], flat_c[rows_l:, 6:] = feet[0].c, feet[1].c
-    flat_lo, flat_hi = np.concatenate([feet[0].l, feet[1].l]), np.concatenate([feet[0].u,
-                                                                                feet[1].u])
-    upper = flat_hi < 1e19
-    a_rows = np.where(upper[:, None], flat_c, -flat_c)
-    b_rows = np.where(upper, flat_hi, -flat_lo)
+    upper = hi < 1e19
+    a_rows = np.where(upper[:, None], c, -c)
+    b_rows = np.where(upper, hi, -lo)
     anchors = np.hstack([ankle_left, ankle_right, pitches[0][:, None], pitches[1][:, None]])
     starts = np.flatnonzero(np.r_[True, np.any(anchors[1:] != anchors[:-1], axis=1)])
     for first, last in zip(starts, np.r_[starts[1:], n], strict=True):
@@ -308,7 +309,7 @@ def split_double_support(total: Array, ankle_left: Array, ankle_right: Array,
         anchor = (*ankle_left[k], *ankle_right[k])
         pitch = (float(pitches[0][k]), float(pitches[1][k]))
         if pitch != last_pitch:
-            c, lo, hi = rows(int(k))
+            c, lo, hi = rows(pitch)
         if anchor != last_anchor:
             eq[3:, :3] = skew(ankle_left[k])
             eq[3:, 6:9] = skew(ankle_right[k])
@@ -518,8 +519,8 @@ def rolling_normal_forces(points: Array, pitch: Array, wrench: Array) -> Array:
     """
     out = np.zeros((len(wrench), len(points)))
     for i, w in enumerate(wrench):
-        pts = pitched(points, float(pitch[i]))[0]
-        down = np.flatnonzero(ground_contact(pts[None])[0])
+        pts, on_ground = _pitched_sole(points, float(pitch[i]))
+        down = np.flatnonzero(on_ground)
         h = float(-np.mean(pts[down, 2]))
         f, m = w[:3], w[3:]
         g = np.vstack([np.ones(len(down)), pts[down, 1], -pts[down, 0]])

@@ -57,7 +57,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from optgait.fmt import number
-from optgait.geometry import distance_inside, halfplanes, sole_points, support_runs
+from optgait.geometry import distance_inside, halfplanes, support_runs
 from optgait.problem import GaitProblem
 from optgait.solution import Solution, nominal_hip_shift
 from optgait.wholebody.base import WholeBodyModel
@@ -536,12 +536,8 @@ def support_margin(solution: Solution, points: Array) -> Array:
     samples with the same points down (``optgait.geometry.support_runs``).
     """
     out = np.empty(len(points))
-    feet = [sole_points(solution.ankle_left, solution.pitch_left, solution.sole_left,
-                        solution.ankle_height),
-            sole_points(solution.ankle_right, solution.pitch_right, solution.sole_right,
-                        solution.ankle_height)]
     for first, last, vertices in support_runs([solution.contact_left, solution.contact_right],
-                                              feet):
+                                              solution.foot_points()):
         a, b = halfplanes(vertices)
         out[first:last] = distance_inside(points[first:last], a, b)
     return out
