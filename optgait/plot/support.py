@@ -93,15 +93,8 @@ def support_track(contact_left: ArrayLike, contact_right: ArrayLike, ankle_left:
     left = np.asarray(contact_left, dtype=bool).ravel()
     right = np.asarray(contact_right, dtype=bool).ravel()
     n = len(left)
-    feet = []
-    for ankle, sole, pitch in ((ankle_left, sole_left, pitch_left),
-                               (ankle_right, sole_right, pitch_right)):
-        a = np.asarray(ankle, dtype=float)
-        a = np.column_stack([a[:, :2], a[:, 2] if a.shape[1] > 2 else np.zeros(n)])
-        v = np.asarray(sole, dtype=float)
-        height = float(-np.mean(v[:, 2])) if v.shape[1] > 2 else ankle_height
-        phi = np.zeros(n) if pitch is None else np.asarray(pitch, dtype=float).ravel()
-        feet.append(geometry.sole_points(a, phi, v[:, :2], height))
+    feet = [_world_soles(ankle_left, pitch_left, sole_left, ankle_height),
+            _world_soles(ankle_right, pitch_right, sole_right, ankle_height)]
     # One row per node naming its support: which sole points are down, and where (1 um).
     cols = [left[:, None], right[:, None]]
     masks = []
@@ -224,16 +217,29 @@ def rolling_edges(contact: NDArray[np.bool_], ankle: Array, sole: Array,
     nodes = np.flatnonzero(np.asarray(contact, dtype=bool).ravel() & (phi != 0.0))
     if not len(nodes):
         return []
-    v = np.asarray(sole, dtype=float)
-    height = float(-np.mean(v[:, 2])) if v.shape[1] > 2 else ankle_height
-    a = np.asarray(ankle, dtype=float)[nodes]
-    pts = geometry.sole_points(a, phi[nodes], v[:, :2], height)
+    pts = _world_soles(np.asarray(ankle, dtype=float)[nodes], phi[nodes], sole, ankle_height)
     down = geometry.ground_contact(pts)
     edges: dict[tuple[float, ...], Array] = {}
     for k in range(len(nodes)):
         edge = pts[k][down[k], :2]
         edges.setdefault(tuple(np.round(edge.ravel(), 6)), edge)
     return list(edges.values())
+
+
+def _world_soles(ankle: ArrayLike, pitch: ArrayLike | None, sole: ArrayLike,
+                 ankle_height: float) -> Array:
+    """Sole points in the world (N, k, 3) for the inputs :func:`support_track` takes.
+
+    Ankles (N, 2) are flat feet's (z read as 0); soles (k, 3) carry their own height below
+    the ankle, (k, 2) ones use ``ankle_height``; no ``pitch``: flat.
+    """
+    a = np.asarray(ankle, dtype=float)
+    n = len(a)
+    a = np.column_stack([a[:, :2], a[:, 2] if a.shape[1] > 2 else np.zeros(n)])
+    v = np.asarray(sole, dtype=float)
+    height = float(-np.mean(v[:, 2])) if v.shape[1] > 2 else ankle_height
+    phi = np.zeros(n) if pitch is None else np.asarray(pitch, dtype=float).ravel()
+    return geometry.sole_points(a, phi, v[:, :2], height)
 
 
 def mark_exits(ax: Axes, x: Array, y: Array, outside: NDArray[np.bool_],
