@@ -35,9 +35,14 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-FLAGS = ("-O2", "-fPIC", "-shared", "-w")
-"""Compiler flags: -O2 compiles a node function in about a second and runs it several times
-faster than CasADi's virtual machine (``benchmarks/nlp_scaling.py``)."""
+FLAGS = ("-O3", "-ffp-contract=off", "-fPIC", "-shared", "-w")
+"""Compiler flags: -O3 compiles a node function in about a second and runs it several times
+faster than CasADi's virtual machine (``benchmarks/nlp_scaling.py``); against -O2 it
+vectorises the kernels' loops over independent entries (``J y`` 2-3 times faster), with
+the same results to the bit (no reassociation without -ffast-math). -ffp-contract=off keeps
+``a * b + c`` two roundings where the target has fused multiply-adds (aarch64), as NumPy's
+separate passes round it; no -march=native, whose FMA changed the node functions' values
+and whose library another machine sharing the cache could not run."""
 
 
 CODEGEN = {"with_header": False}

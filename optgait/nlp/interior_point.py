@@ -892,7 +892,7 @@ class _Newton:
     lam: Array
     fixed: NDArray[np.int_]
     compiled: bool
-    """``J dy`` by the compiled kernel (:func:`optgait.nlp.kernels.window_jy`)."""
+    """The steps by the compiled kernel (:func:`optgait.nlp.kernels.row_steps`)."""
 
     def rhs(self, rc: Array) -> Array:
         """The Newton system's right-hand side for the complementarity residual ``rc``.
@@ -910,15 +910,9 @@ class _Newton:
 
     def steps(self, dy: Array, rc: Array) -> tuple[Array, Array]:
         """Steps of s and lam that go with the step ``dy`` for the residual ``rc``."""
-        dc = kernels.window_jy(self.jac_t, dy, self.st.nb, self.compiled)
-        ds = np.take(dc, self.rows.index)
-        ds *= self.rows.sign
-        ds += self.rp
-        dl = self.lam * ds
-        dl += rc
-        dl /= self.s
-        np.negative(dl, out=dl)
-        return ds, dl
+        rows = self.rows
+        return kernels.row_steps(self.jac_t, dy, self.st.nb, rows.index, rows.sign, self.rp,
+                                 self.lam, self.s, rc, self.compiled)
 
 
 class _Stop(Exception):

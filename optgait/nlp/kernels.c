@@ -142,3 +142,37 @@ void optgait_window_jy(int64_t n, int64_t nb, int64_t width, int64_t m, const do
         }
     }
 }
+
+/* The steps of the active rows' slacks and multipliers along dy (the interior point's
+ * _Newton.steps): row e, at flat index index[e] = j m + i (ascending), changes by
+ * dc = sum_a y[j nb + a] jac_t[j, a, i] (a ascending from 0, as optgait_window_jy);
+ * ds[e] = dc sign[e] + rp[e], dl[e] = -((lam[e] ds[e] + rc[e]) / s[e]). scratch holds m
+ * entries (one node's dc). The caller checks that every index is below n m. */
+void optgait_row_steps(int64_t n, int64_t nb, int64_t width, int64_t m, const double *jac_t,
+                       const double *y, int64_t n_active, const int64_t *index,
+                       const double *sign, const double *rp, const double *lam,
+                       const double *s, const double *rc, double *scratch, double *ds,
+                       double *dl) {
+    int64_t node = -1;
+    for (int64_t e = 0; e < n_active; ++e) {
+        int64_t j = index[e] / m;
+        if (j != node) { /* the node's J y, all its rows at once (vectorised over i) */
+            node = j;
+            const double *block = jac_t + j * width * m;
+            const double *yj = y + j * nb;
+            for (int64_t i = 0; i < m; ++i) {
+                scratch[i] = 0.0;
+            }
+            for (int64_t a = 0; a < width; ++a) {
+                const double *row = block + a * m;
+                double ya = yj[a];
+                for (int64_t i = 0; i < m; ++i) {
+                    scratch[i] += ya * row[i];
+                }
+            }
+        }
+        double d = scratch[index[e] - j * m] * sign[e] + rp[e];
+        ds[e] = d;
+        dl[e] = -((lam[e] * d + rc[e]) / s[e]);
+    }
+}

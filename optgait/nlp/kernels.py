@@ -61,6 +61,8 @@ _SIGNATURES = {
     "optgait_band_add": (None, [_I, _I, _I, _I, _P, _I, _P, _P]),
     "optgait_band_scale": (None, [_I, _I, _P, _P]),
     "optgait_window_jy": (None, [_I, _I, _I, _I, _P, _P, _P]),
+    "optgait_row_steps": (None, [_I, _I, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P, _P, _P,
+                                 _P]),
 }
 
 
@@ -223,3 +225,45 @@ def window_jy(jac_t: Array, y: Array, nb: int, compiled: bool = True) -> Array:
         return out
     windows = np.lib.stride_tricks.sliding_window_view(y, width)[::nb][:n]
     return (windows[:, None, :] @ jac_t)[:, 0, :]
+
+
+def row_steps(jac_t: Array, dy: Array, nb: int, index: NDArray[np.int64], sign: Array,
+              rp: Array, lam: Array, s: Array, rc: Array,
+              compiled: bool = True) -> tuple[Array, Array]:
+    """The active rows' slack and multiplier steps along ``dy``, ``(ds, dl)``.
+
+    Row ``e`` is entry ``index[e]`` of the flattened (n, m) node rows; it changes by ``dc``,
+    its entry of :func:`window_jy`, and ``ds = sign dc + rp``, ``dl = -(lam ds + rc) / s``
+    (the linearised slack form and complementarity). Compiled: one pass that reads only the
+    Jacobians of nodes with active rows, with the same roundings as the NumPy passes.
+    """
+    if jac_t.dtype != np.float64 or jac_t.ndim != 3 or not jac_t.flags.c_contiguous:
+        raise ValueError(f"row_steps: C-contiguous float64 Jacobians (n, width, m) are "
+                         f"needed, not {jac_t.dtype} {jac_t.shape}")
+    n, width, m = jac_t.shape
+    index = np.ascontiguousarray(index, dtype=np.int64)
+    k = len(index)
+    if index.ndim != 1 or (k and (index.min() < 0 or index.max() >= n * m)):
+        raise ValueError(f"row_steps: row indices below {n * m} are needed")
+    sign, rp, lam, s, rc = (_vector_arg(v, k, f"row_steps: {name}") for v, name in
+                            ((sign, "sign"), (rp, "rp"), (lam, "lam"), (s, "s"), (rc, "rc")))
+    lib = _load() if compiled else None
+    if lib is None:
+        ds = np.take(window_jy(jac_t, dy, nb, False), index)
+        ds *= sign
+        ds += rp
+        dl = lam * ds
+        dl += rc
+        dl /= s
+        np.negative(dl, out=dl)
+        return ds, dl
+    dy = np.ascontiguousarray(dy, dtype=np.float64)
+    if dy.ndim != 1 or nb < 1 or (n and (n - 1) * nb + width > len(dy)):
+        raise ValueError(f"row_steps: {n} windows of {width} every {nb} do not fit in a "
+                         f"vector of shape {dy.shape}")
+    ds, dl, scratch = np.empty(k), np.empty(k), np.empty(max(m, 1))
+    lib.optgait_row_steps(n, nb, width, m, jac_t.ctypes.data, dy.ctypes.data, k,
+                          index.ctypes.data, sign.ctypes.data, rp.ctypes.data, lam.ctypes.data,
+                          s.ctypes.data, rc.ctypes.data, scratch.ctypes.data, ds.ctypes.data,
+                          dl.ctypes.data)
+    return ds, dl
