@@ -540,8 +540,7 @@ class _AugmentedFactor(_Equalities):
         self.generation = lay.refill()
         self.ldl: kernels.BandLdl | None = None
         self._assemble(upper, diagonal)
-        if lay.ldl:
-            np.copyto(lay.matrix, lay.band)
+        if lay.ldl:  # (the compiled assembly has copied the matrix for the check)
             try:
                 self.ldl = kernels.BandLdl(lay.band)
             except np.linalg.LinAlgError:
@@ -560,14 +559,23 @@ class _AugmentedFactor(_Equalities):
             raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
 
     def _assemble(self, upper: Array, diagonal: Array) -> None:
-        """The scaled augmented matrix into the layout's band."""
+        """The scaled augmented matrix into the layout's band (and, compiled, its copy).
+
+        Compiled, in one call (:func:`optgait.nlp.kernels.augmented_assemble`), equal to the
+        bit to the NumPy passes below, which serve without a compiler.
+        """
         lay = self.layout
         st, nb, n_blocks, block = lay.st, lay.nb, lay.n_blocks, lay.block
-        compiled = lay.ldl
         band = lay.band
+        if lay.ldl:
+            self.scale = kernels.augmented_assemble(
+                band, lay.matrix, st.n_nodes, nb, block, upper, lay.upper_pairs,
+                lay.stiff_scaled, lay.stiff_pairs, lay.diagonal_entries, lay.stiff_diagonal,
+                diagonal)
+            return
         band[:] = 0.0
-        kernels.add_windows(band, lay.upper_pairs, np.ascontiguousarray(upper), block, compiled)
-        kernels.add_windows(band, lay.stiff_pairs, lay.stiff_scaled, block, compiled)
+        kernels.add_windows(band, lay.upper_pairs, np.ascontiguousarray(upper), block, False)
+        kernels.add_windows(band, lay.stiff_pairs, lay.stiff_scaled, block, False)
         diag = band[:, 0].reshape(n_blocks, block)
         diag[:st.n_nodes, nb:] = -1.0
         diag[st.n_nodes:, nb:] = 1.0  # auxiliaries of blocks that start no node
@@ -579,7 +587,7 @@ class _AugmentedFactor(_Equalities):
         self.scale = np.ones(lay.size)
         self._variables(self.scale)[:] = (1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
                                           ).reshape(n_blocks, nb, 1)
-        kernels.scale_symmetric(band, self.scale, compiled)
+        kernels.scale_symmetric(band, self.scale, False)
 
     def _variables(self, full: Array) -> Array:
         """The original variables' entries of augmented vectors (size, k), as a view."""

@@ -143,36 +143,123 @@ void optgait_window_jy(int64_t n, int64_t nb, int64_t width, int64_t m, const do
     }
 }
 
+/* The active rows of node rows (n, m): row e is the flat index index[e] = j m + i. The
+ * kernels below walk them node by node, without an integer division per row. */
+
 /* The steps of the active rows' slacks and multipliers along dy (the interior point's
- * _Newton.steps): row e, at flat index index[e] = j m + i (ascending), changes by
- * dc = sum_a y[j nb + a] jac_t[j, a, i] (a ascending from 0, as optgait_window_jy);
- * ds[e] = dc sign[e] + rp[e], dl[e] = -((lam[e] ds[e] + rc[e]) / s[e]). scratch holds m
- * entries (one node's dc). The caller checks that every index is below n m. */
-void optgait_row_steps(int64_t n, int64_t nb, int64_t width, int64_t m, const double *jac_t,
-                       const double *y, int64_t n_active, const int64_t *index,
-                       const double *sign, const double *rp, const double *lam,
-                       const double *s, const double *rc, double *scratch, double *ds,
-                       double *dl) {
-    int64_t node = -1;
+ * _Newton.steps): row e changes by dc = sum_a y[j nb + a] jac_t[j, a, i] (a ascending from
+ * 0, as optgait_window_jy); ds[e] = dc sign[e] + rp[e], dl[e] = -((lam[e] ds[e] + rc[e]) /
+ * s[e]). Nodes without active rows are not read. scratch holds m entries (one node's dc).
+ * Returns 0, or 1 (nothing written past the row found) where the indices are not strictly
+ * ascending or not in 0 .. n m - 1. */
+int64_t optgait_row_steps(int64_t n, int64_t nb, int64_t width, int64_t m,
+                          const double *jac_t, const double *y, int64_t n_active,
+                          const int64_t *index, const double *sign, const double *rp,
+                          const double *lam, const double *s, const double *rc,
+                          double *scratch, double *ds, double *dl) {
+    int64_t node = -1, previous = -1;
     for (int64_t e = 0; e < n_active; ++e) {
-        int64_t j = index[e] / m;
-        if (j != node) { /* the node's J y, all its rows at once (vectorised over i) */
-            node = j;
-            const double *block = jac_t + j * width * m;
-            const double *yj = y + j * nb;
+        int64_t flat = index[e];
+        if (flat <= previous || flat >= n * m) {
+            return 1;
+        }
+        previous = flat;
+        if (flat >= (node + 1) * m) { /* a new node: its J y, all its rows at once */
+            node = flat / m;
+            const double *block = jac_t + node * width * m;
+            const double *yj = y + node * nb;
             for (int64_t i = 0; i < m; ++i) {
                 scratch[i] = 0.0;
             }
             for (int64_t a = 0; a < width; ++a) {
                 const double *row = block + a * m;
                 double ya = yj[a];
-                for (int64_t i = 0; i < m; ++i) {
+                for (int64_t i = 0; i < m; ++i) { /* (vectorised over i) */
                     scratch[i] += ya * row[i];
                 }
             }
         }
-        double d = scratch[index[e] - j * m] * sign[e] + rp[e];
+        double d = scratch[flat - node * m] * sign[e] + rp[e];
         ds[e] = d;
         dl[e] = -((lam[e] * d + rc[e]) / s[e]);
+    }
+    return 0;
+}
+
+/* The augmented Newton matrix of the interior point (_AugmentedFactor._assemble), scaled,
+ * into the lower band a (size = n_blocks block, k + 1), the same operations in the same
+ * order as the NumPy passes: a zeroed; for every node j, upper[j, e] added at the pairs
+ * upper_pairs (column, distance, entry) and stiff[j, e] at stiff_pairs, columns moving by
+ * block per node (the two touch distinct entries: variable-variable and
+ * variable-auxiliary); the auxiliaries' diagonal -1 (1 for blocks past the last node); the
+ * variables' diagonal plus diagonal (n_blocks nb); scale = 1 / sqrt(max(|k_diag|, 1e-300))
+ * at the variables (1 at the auxiliaries) with k_diag the scatter of upper[j, diag_entry[c]]
+ * + stiff_diagonal[j, c] over the windows (c = 0 .. width - 1, then j) plus diagonal; then
+ * a <- diag(scale) a diag(scale), copied into copy unless it is NULL. The caller checks
+ * that every pair stays inside the band and the values. */
+void optgait_augmented_assemble(int64_t n_nodes, int64_t nb, int64_t width, int64_t block,
+                                int64_t n_blocks, int64_t k, int64_t n_upper, const int64_t *upper_pairs,
+                                int64_t upper_stride, const double *upper, int64_t n_stiff,
+                                const int64_t *stiff_pairs, int64_t stiff_stride,
+                                const double *stiff, const int64_t *diag_entry,
+                                const double *stiff_diagonal, const double *diagonal,
+                                double *k_diag, double *scale, double *a, double *copy) {
+    int64_t size = n_blocks * block, n_vars = n_blocks * nb;
+    for (int64_t t = 0; t < size * (k + 1); ++t) {
+        a[t] = 0.0;
+    }
+    for (int64_t j = 0; j < n_nodes; ++j) {
+        double *node = a + j * block * (k + 1);
+        const double *u = upper + j * upper_stride;
+        for (int64_t e = 0; e < n_upper; ++e) {
+            const int64_t *p = upper_pairs + 3 * e;
+            node[p[0] * (k + 1) + p[1]] += u[p[2]];
+        }
+        const double *v = stiff + j * stiff_stride;
+        for (int64_t e = 0; e < n_stiff; ++e) {
+            const int64_t *p = stiff_pairs + 3 * e;
+            node[p[0] * (k + 1) + p[1]] += v[p[2]];
+        }
+    }
+    for (int64_t b = 0; b < n_blocks; ++b) {
+        double *diag = a + b * block * (k + 1);
+        for (int64_t q = nb; q < block; ++q) {
+            diag[q * (k + 1)] = b < n_nodes ? -1.0 : 1.0;
+        }
+        for (int64_t q = 0; q < nb; ++q) {
+            diag[q * (k + 1)] += diagonal[b * nb + q];
+        }
+    }
+    for (int64_t t = 0; t < n_vars; ++t) {
+        k_diag[t] = 0.0;
+    }
+    for (int64_t c = 0; c < width; ++c) {
+        for (int64_t j = 0; j < n_nodes; ++j) {
+            k_diag[c + j * nb] += upper[j * upper_stride + diag_entry[c]]
+                                  + stiff_diagonal[j * width + c];
+        }
+    }
+    for (int64_t b = 0; b < n_blocks; ++b) {
+        for (int64_t q = 0; q < block; ++q) {
+            double value = 1.0;
+            if (q < nb) {
+                double t = fabs(k_diag[b * nb + q] + diagonal[b * nb + q]);
+                value = 1.0 / sqrt(t > 1e-300 || isnan(t) ? t : 1e-300); /* np.maximum */
+            }
+            scale[b * block + q] = value;
+        }
+    }
+    for (int64_t j = 0; j < size; ++j) {
+        double *col = a + j * (k + 1);
+        int64_t m = size - 1 - j < k ? size - 1 - j : k;
+        for (int64_t d = 0; d <= m; ++d) {
+            col[d] *= scale[j] * scale[j + d];
+        }
+        if (copy) {
+            double *target = copy + j * (k + 1);
+            for (int64_t d = 0; d <= k; ++d) {
+                target[d] = col[d];
+            }
+        }
     }
 }

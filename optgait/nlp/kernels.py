@@ -61,7 +61,9 @@ _SIGNATURES = {
     "optgait_band_add": (None, [_I, _I, _I, _I, _P, _I, _P, _P]),
     "optgait_band_scale": (None, [_I, _I, _P, _P]),
     "optgait_window_jy": (None, [_I, _I, _I, _I, _P, _P, _P]),
-    "optgait_row_steps": (None, [_I, _I, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P, _P, _P,
+    "optgait_augmented_assemble": (None, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
+                                          _P, _P, _P, _P, _P, _P, _P, _P]),
+    "optgait_row_steps": (_I, [_I, _I, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P, _P, _P,
                                  _P]),
 }
 
@@ -232,10 +234,11 @@ def row_steps(jac_t: Array, dy: Array, nb: int, index: NDArray[np.int64], sign: 
               compiled: bool = True) -> tuple[Array, Array]:
     """The active rows' slack and multiplier steps along ``dy``, ``(ds, dl)``.
 
-    Row ``e`` is entry ``index[e]`` of the flattened (n, m) node rows; it changes by ``dc``,
-    its entry of :func:`window_jy`, and ``ds = sign dc + rp``, ``dl = -(lam ds + rc) / s``
-    (the linearised slack form and complementarity). Compiled: one pass that reads only the
-    Jacobians of nodes with active rows, with the same roundings as the NumPy passes.
+    Row ``e`` is entry ``index[e]`` of the flattened (n, m) node rows (strictly ascending);
+    it changes by ``dc``, its entry of :func:`window_jy`, and ``ds = sign dc + rp``,
+    ``dl = -(lam ds + rc) / s`` (the linearised slack form and complementarity). Compiled:
+    one pass that reads only the Jacobians of nodes with active rows, with the same
+    roundings as the NumPy passes.
     """
     if jac_t.dtype != np.float64 or jac_t.ndim != 3 or not jac_t.flags.c_contiguous:
         raise ValueError(f"row_steps: C-contiguous float64 Jacobians (n, width, m) are "
@@ -243,12 +246,14 @@ def row_steps(jac_t: Array, dy: Array, nb: int, index: NDArray[np.int64], sign: 
     n, width, m = jac_t.shape
     index = np.ascontiguousarray(index, dtype=np.int64)
     k = len(index)
-    if index.ndim != 1 or (k and (index.min() < 0 or index.max() >= n * m)):
-        raise ValueError(f"row_steps: row indices below {n * m} are needed")
+    if index.ndim != 1:
+        raise ValueError(f"row_steps: a vector of row indices is needed, not {index.shape}")
     sign, rp, lam, s, rc = (_vector_arg(v, k, f"row_steps: {name}") for v, name in
                             ((sign, "sign"), (rp, "rp"), (lam, "lam"), (s, "s"), (rc, "rc")))
     lib = _load() if compiled else None
     if lib is None:
+        if k and (index.min() < 0 or index.max() >= n * m or np.any(np.diff(index) <= 0)):
+            raise ValueError(f"row_steps: ascending row indices below {n * m} are needed")
         ds = np.take(window_jy(jac_t, dy, nb, False), index)
         ds *= sign
         ds += rp
@@ -262,8 +267,66 @@ def row_steps(jac_t: Array, dy: Array, nb: int, index: NDArray[np.int64], sign: 
         raise ValueError(f"row_steps: {n} windows of {width} every {nb} do not fit in a "
                          f"vector of shape {dy.shape}")
     ds, dl, scratch = np.empty(k), np.empty(k), np.empty(max(m, 1))
-    lib.optgait_row_steps(n, nb, width, m, jac_t.ctypes.data, dy.ctypes.data, k,
-                          index.ctypes.data, sign.ctypes.data, rp.ctypes.data, lam.ctypes.data,
-                          s.ctypes.data, rc.ctypes.data, scratch.ctypes.data, ds.ctypes.data,
-                          dl.ctypes.data)
+    if lib.optgait_row_steps(n, nb, width, m, jac_t.ctypes.data, dy.ctypes.data, k,
+                             index.ctypes.data, sign.ctypes.data, rp.ctypes.data,
+                             lam.ctypes.data, s.ctypes.data, rc.ctypes.data,
+                             scratch.ctypes.data, ds.ctypes.data, dl.ctypes.data):
+        raise ValueError(f"row_steps: ascending row indices below {n * m} are needed")
     return ds, dl
+
+
+def augmented_assemble(band: Array, copy: Array | None, n_nodes: int, nb: int, block: int,
+                       upper: Array, upper_pairs: NDArray[np.int64], stiff: Array,
+                       stiff_pairs: NDArray[np.int64], diag_entries: NDArray[np.int64],
+                       stiff_diagonal: Array, diagonal: Array) -> Array:
+    """The interior point's scaled augmented Newton matrix into ``band``, compiled; its scale.
+
+    The steps of ``_AugmentedFactor._assemble`` (its NumPy form, which this must equal to the
+    bit) in one call: ``band`` (size, k + 1) zeroed, node j's ``upper[j]`` and ``stiff[j]``
+    added at their pairs (:func:`add_windows`, ``block`` apart), the auxiliaries' diagonal
+    -1 (1 past the last node), ``diagonal`` (n_blocks nb) added at the variables; the scale
+    ``1 / sqrt(max(|k_diag|, 1e-300))`` at the variables (1 at the auxiliaries), ``k_diag``
+    the windows' sum of ``upper[:, diag_entries] + stiff_diagonal`` plus ``diagonal``; then
+    ``band`` scaled on both sides (:func:`scale_symmetric`) and, with ``copy``, copied there.
+
+    Raises:
+        ValueError: An argument's shape or a pair does not fit (nothing written).
+        RuntimeError: The kernels are not compiled.
+
+    """
+    lib = _load()
+    if lib is None:
+        raise RuntimeError("augmented_assemble: the kernels are not compiled")
+    size, k = _band_arg(band, "augmented_assemble: band")
+    n_blocks = size // block if block > 0 else 0
+    width = len(diag_entries)
+    upper = np.ascontiguousarray(upper, dtype=np.float64)
+    stiff = np.ascontiguousarray(stiff, dtype=np.float64)
+    stiff_diagonal = np.ascontiguousarray(stiff_diagonal, dtype=np.float64)
+    upper_pairs, stiff_pairs, diag_entries = (np.ascontiguousarray(v, dtype=np.int64) for v in
+                                              (upper_pairs, stiff_pairs, diag_entries))
+    diagonal = _vector_arg(diagonal, n_blocks * nb, "augmented_assemble: diagonal")
+    fits = (block > nb >= 1 and n_blocks * block == size and n_nodes <= n_blocks
+            and upper.ndim == stiff.ndim == 2 and len(upper) >= n_nodes
+            and len(stiff) >= n_nodes and stiff_diagonal.shape == (n_nodes, width)
+            and width and (n_nodes - 1) * nb + width <= n_blocks * nb
+            and diag_entries.min() >= 0 and diag_entries.max() < upper.shape[1])
+    for pairs, values in ((upper_pairs, upper), (stiff_pairs, stiff)):
+        fits = fits and pairs.ndim == 2 and pairs.shape[1] == 3 and (
+            not len(pairs) or not n_nodes or (
+                pairs.min() >= 0 and pairs[:, 1].max() <= k
+                and pairs[:, 2].max() < values.shape[1]
+                and (pairs[:, 0] + pairs[:, 1]).max() + (n_nodes - 1) * block < size))
+    if copy is not None and (copy.shape != band.shape or copy.dtype != np.float64
+                             or not copy.flags.c_contiguous or not copy.flags.writeable):
+        fits = False
+    if not fits:
+        raise ValueError("augmented_assemble: the band, the pairs or the values do not fit")
+    k_diag, scale = np.empty(n_blocks * nb), np.empty(size)
+    lib.optgait_augmented_assemble(
+        n_nodes, nb, width, block, n_blocks, k, len(upper_pairs), upper_pairs.ctypes.data,
+        upper.shape[1], upper.ctypes.data, len(stiff_pairs), stiff_pairs.ctypes.data,
+        stiff.shape[1], stiff.ctypes.data, diag_entries.ctypes.data,
+        stiff_diagonal.ctypes.data, diagonal.ctypes.data, k_diag.ctypes.data,
+        scale.ctypes.data, band.ctypes.data, None if copy is None else copy.ctypes.data)
+    return scale
