@@ -190,3 +190,126 @@ def test_band_product_and_bad_arguments() -> None:
         kernels.BandLdl(np.zeros((3, 0)))
     with pytest.raises(ValueError, match="C-contiguous"):
         kernels.symv(np.asfortranarray(band), x)
+
+
+def _active_rows(n: int, m: int, rng: np.random.Generator) -> np.ndarray:
+    """Ascending flat indices of about half the (n, m) rows, some nodes with none."""
+    active = rng.random((n, m)) < 0.5
+    active[2] = False
+    active[-1] = True
+    return np.flatnonzero(active.ravel())
+
+
+def test_row_steps_equal_the_passes_they_replace() -> None:
+    """The compiled slack and multiplier steps equal, to the bit, the compiled ``J y`` taken
+    at the active rows followed by NumPy's elementwise passes (the same roundings), and to
+    rounding the NumPy form (whose ``J y`` is a BLAS product)."""
+    assert kernels.available()
+    rng = np.random.default_rng(8)
+    n, nb, width, m = 40, 2, 8, 26
+    jac_t = rng.standard_normal((n, width, m))
+    dy = rng.standard_normal((n - 1) * nb + width)
+    index = _active_rows(n, m, rng)
+    sign = rng.choice([-1.0, 1.0], len(index))
+    rp, lam, rc = (rng.standard_normal(len(index)) for _ in range(3))
+    s = rng.uniform(0.1, 2.0, len(index))
+    ds, dl = kernels.row_steps(jac_t, dy, nb, index, sign, rp, lam, s, rc)
+    ds_ref = kernels.window_jy(jac_t, dy, nb).ravel()[index] * sign + rp
+    np.testing.assert_array_equal(ds, ds_ref)
+    np.testing.assert_array_equal(dl, -((lam * ds_ref + rc) / s))
+    ds_np, dl_np = kernels.row_steps(jac_t, dy, nb, index, sign, rp, lam, s, rc, False)
+    np.testing.assert_allclose(ds, ds_np, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(dl, dl_np, rtol=1e-12, atol=1e-12)
+    for compiled in (True, False):
+        with pytest.raises(ValueError, match="ascending"):
+            kernels.row_steps(jac_t, dy, nb, index[::-1].copy(), sign, rp, lam, s, rc, compiled)
+        with pytest.raises(ValueError, match="ascending"):
+            bad = index.copy()
+            bad[-1] = n * m
+            kernels.row_steps(jac_t, dy, nb, bad, sign, rp, lam, s, rc, compiled)
+    with pytest.raises(ValueError, match="rc of shape"):
+        kernels.row_steps(jac_t, dy, nb, index, sign, rp, lam, s, rc[1:])
+
+
+def _former_compiled_assembly(lay: ip._AugmentedLayout, upper: np.ndarray,
+                              diagonal: np.ndarray) -> np.ndarray:
+    """The augmented assembly as the separate compiled kernels and NumPy passes did it."""
+    st, nb, n_blocks, block = lay.st, lay.nb, lay.n_blocks, lay.block
+    band = lay.band
+    band[:] = 0.0
+    kernels.add_windows(band, lay.upper_pairs, upper, block)
+    kernels.add_windows(band, lay.stiff_pairs, lay.stiff_scaled, block)
+    diag = band[:, 0].reshape(n_blocks, block)
+    diag[:st.n_nodes, nb:] = -1.0
+    diag[st.n_nodes:, nb:] = 1.0
+    diag[:, :nb] += diagonal.reshape(n_blocks, nb)
+    k_diag = st.scatter(upper[:, lay.diagonal_entries] + lay.stiff_diagonal) + diagonal
+    scale = np.ones(lay.size)
+    scale.reshape(n_blocks, block)[:, :nb] = (
+        1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))).reshape(n_blocks, nb)
+    kernels.scale_symmetric(band, scale)
+    return scale
+
+
+def test_the_augmented_assembly_equals_its_separate_passes() -> None:
+    """One compiled call builds the scaled augmented band, its scale and its copy exactly as
+    the separate kernels and NumPy passes did (to the bit, a NaN included), and the band is
+    the dense ``[[K0, S^T], [S, -I]]`` of the node blocks, scaled."""
+    assert kernels.available()
+    rng = np.random.default_rng(9)
+    n, nb = 7, 2
+    st = ip.WindowStructure(n, nb)
+    width = st.width
+    stiff = rng.standard_normal((n, 2, width))
+    weight = rng.uniform(0.5, 2.0, (n, 2))
+    layout = ip._AugmentedLayout(st, stiff, weight, ldl=True)
+    reference = ip._AugmentedLayout(st, stiff, weight, ldl=True)
+    upper = rng.standard_normal((n, width * (width + 1) // 2))
+    diagonal = rng.uniform(0.0, 1.0, st.n_vars)
+    diagonal[3] = 0.0
+    for values in (upper, np.where(np.arange(upper.size).reshape(upper.shape) == 5, np.nan,
+                                   upper)):
+        scale = kernels.augmented_assemble(
+            layout.band, layout.matrix, n, nb, layout.block, values, layout.upper_pairs,
+            layout.stiff_scaled, layout.stiff_pairs, layout.diagonal_entries,
+            layout.stiff_diagonal, diagonal)
+        np.testing.assert_array_equal(scale, _former_compiled_assembly(reference, values,
+                                                                       diagonal))
+        np.testing.assert_array_equal(layout.band, reference.band)
+        np.testing.assert_array_equal(layout.matrix, reference.band)
+    # The dense matrix from its definition: variables then each block's auxiliaries.
+    order = [b * layout.block + q for b in range(layout.n_blocks) for q in range(nb)]
+    aux = [b * layout.block + nb + q for b in range(n) for q in range(2)]
+    dense = np.zeros((layout.size, layout.size))
+    rows, cols = np.triu_indices(width)
+    for j in range(n):
+        block = np.zeros((width, width))
+        block[rows, cols] = upper[j]
+        block[cols, rows] = upper[j]
+        idx = order[j * nb:j * nb + width]
+        dense[np.ix_(idx, idx)] += block
+        scaled = np.sqrt(weight[j])[:, None] * stiff[j]
+        dense[np.ix_(aux[2 * j:2 * j + 2], idx)] = scaled
+        dense[np.ix_(idx, aux[2 * j:2 * j + 2])] = scaled.T
+    dense[order, order] += diagonal
+    for b in range(layout.n_blocks):
+        for q in range(nb, layout.block):
+            dense[b * layout.block + q, b * layout.block + q] = -1.0 if b < n else 1.0
+    k_full = np.zeros((st.n_vars, st.n_vars))
+    for j in range(n):
+        block = np.zeros((width, width))
+        block[rows, cols] = upper[j]
+        k_full[j * nb:j * nb + width, j * nb:j * nb + width] += np.diag(np.diag(block))
+    k_diag = np.diag(k_full) + diagonal + st.scatter(np.einsum("nq,nqa->na", weight, stiff**2))
+    expected_scale = np.ones(layout.size)
+    expected_scale[order] = 1.0 / np.sqrt(np.maximum(np.abs(k_diag), 1e-300))
+    kernels.augmented_assemble(layout.band, None, n, nb, layout.block, upper,
+                               layout.upper_pairs, layout.stiff_scaled, layout.stiff_pairs,
+                               layout.diagonal_entries, layout.stiff_diagonal, diagonal)
+    np.testing.assert_allclose(layout.band, _lower_band(
+        expected_scale[:, None] * dense * expected_scale[None, :], layout.k),
+        rtol=1e-13, atol=1e-15)
+    with pytest.raises(ValueError, match="do not fit"):
+        kernels.augmented_assemble(layout.band, None, n, nb, layout.block, upper[:, :3],
+                                   layout.upper_pairs, layout.stiff_scaled, layout.stiff_pairs,
+                                   layout.diagonal_entries, layout.stiff_diagonal, diagonal)

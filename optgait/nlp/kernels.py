@@ -4,13 +4,20 @@
 - :func:`add_windows`, :func:`scale_symmetric`: the Newton matrix's band assembled from the
   node blocks, and scaled (each also in NumPy, without a compiler and as the tests'
   reference);
+- :func:`augmented_assemble`: the same for the augmented matrix of fine grids, assembly,
+  scaling and the copy for the backward-error check in one call;
 - :func:`window_jy`: ``J y``, the rows' change along a step, from the nodes' window
-  Jacobians (twice as fast as NumPy's batched product at 16,001 nodes).
+  Jacobians (twice as fast as NumPy's batched product at 16,001 nodes), and
+  :func:`row_steps`, the slack and multiplier steps that follow from it, in one pass.
 
-``J^T w`` stays in NumPy (benchmarks/README.md, "Measurements behind the solver
-constants": in C it was no faster with one chain of additions per dot product, and with
-four, about twice as fast, it changed the rounding of the end game's ill-conditioned steps
-enough to move a differential test's CoM by 1e-4 m).
+The compiled kernels round as the NumPy passes they replace (the same operations in the
+same order; ``-ffp-contract=off``), except the sums of :func:`add_windows` and
+:func:`window_jy`, whose order differs from NumPy's, and equal those to the bit: the
+interior point's iterates on the fine grids move visibly with rounding. ``J^T w`` stays
+in NumPy for that reason (benchmarks/README.md, "Measurements behind the solver
+constants": in C with one chain of additions per dot product it moved the 1 ms seed 002
+walk from 19 to 24 iterations; with four chains, it moved a differential test's CoM by
+1e-4 m).
 
 The LDL^T is made for the augmented Newton matrices of :mod:`optgait.nlp.interior_point`,
 ``[[K0, S^T], [S, -I]]``. With ``K0`` positive definite such a matrix is quasi-definite and
