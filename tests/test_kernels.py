@@ -269,7 +269,7 @@ def test_the_augmented_assembly_equals_its_separate_passes() -> None:
     diagonal[3] = 0.0
     for values in (upper, np.where(np.arange(upper.size).reshape(upper.shape) == 5, np.nan,
                                    upper)):
-        scale = kernels.augmented_assemble(
+        scale, largest = kernels.augmented_assemble(
             layout.band, layout.matrix, n, nb, layout.block, values, layout.upper_pairs,
             layout.stiff_scaled, layout.stiff_pairs, layout.diagonal_entries,
             layout.stiff_diagonal, diagonal)
@@ -277,6 +277,7 @@ def test_the_augmented_assembly_equals_its_separate_passes() -> None:
                                                                        diagonal))
         np.testing.assert_array_equal(layout.band, reference.band)
         np.testing.assert_array_equal(layout.matrix, reference.band)
+        np.testing.assert_array_equal(largest, np.max(np.abs(reference.band)))
     # The dense matrix from its definition: variables then each block's auxiliaries.
     order = [b * layout.block + q for b in range(layout.n_blocks) for q in range(nb)]
     aux = [b * layout.block + nb + q for b in range(n) for q in range(2)]
@@ -313,3 +314,21 @@ def test_the_augmented_assembly_equals_its_separate_passes() -> None:
         kernels.augmented_assemble(layout.band, None, n, nb, layout.block, upper[:, :3],
                                    layout.upper_pairs, layout.stiff_scaled, layout.stiff_pairs,
                                    layout.diagonal_entries, layout.stiff_diagonal, diagonal)
+
+
+def test_backward_error_parts_equal_numpy() -> None:
+    """``max |M x - b|``, ``max |x|``, ``max |b|`` as NumPy computes them from ``symv``, to the
+    bit, and NaN where an entry is NaN."""
+    assert kernels.available()
+    M = _quasi_definite(30, 20, 6, seed=4)
+    band = _lower_band(M, 6)
+    rng = np.random.default_rng(3)
+    x, b = rng.standard_normal(len(M)), rng.standard_normal(len(M))
+    expected = (float(np.max(np.abs(kernels.symv(band, x) - b))), float(np.max(np.abs(x))),
+                float(np.max(np.abs(b))))
+    assert kernels.backward_error_parts(band, x, b) == expected
+    x[7] = np.nan
+    parts = kernels.backward_error_parts(band, x, b)
+    assert np.isnan(parts[0]) and np.isnan(parts[1]) and parts[2] == expected[2]
+    with pytest.raises(ValueError, match="x of shape"):
+        kernels.backward_error_parts(band, x[1:], b)

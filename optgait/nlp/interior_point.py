@@ -534,6 +534,9 @@ class _AugmentedFactor(_Equalities):
     LAPACK's banded LU with partial pivoting (``gbtrf``).
     """
 
+    largest = math.nan
+    """The largest ``|entry|`` of the scaled matrix (compiled assembly), for the check."""
+
     def __init__(self, layout: _AugmentedLayout, upper: Array, diagonal: Array,
                  eq: Array) -> None:
         self.layout = lay = layout
@@ -568,7 +571,7 @@ class _AugmentedFactor(_Equalities):
         st, nb, n_blocks, block = lay.st, lay.nb, lay.n_blocks, lay.block
         band = lay.band
         if lay.ldl:
-            self.scale = kernels.augmented_assemble(
+            self.scale, self.largest = kernels.augmented_assemble(
                 band, lay.matrix, st.n_nodes, nb, block, upper, lay.upper_pairs,
                 lay.stiff_scaled, lay.stiff_pairs, lay.diagonal_entries, lay.stiff_diagonal,
                 diagonal)
@@ -607,10 +610,12 @@ class _AugmentedFactor(_Equalities):
             x = self.ldl.solve(full)
             if self._unchecked:  # the first solve checks the factorisation's backward error
                 self._unchecked = False
-                residual = max(float(np.max(np.abs(kernels.symv(lay.matrix, x[:, c])
-                                                   - full[:, c]))) for c in range(k))
-                size = float(np.max(np.abs(lay.matrix))) * float(np.max(np.abs(x))) + float(
-                    np.max(np.abs(full)))
+                # max |M x - b| over the columns, max |M| max |x| + max |b| (NaN propagates)
+                parts = [kernels.backward_error_parts(lay.matrix, x[:, c], full[:, c])
+                         for c in range(k)]
+                residual = max(part[0] for part in parts)
+                size = self.largest * float(np.max([part[1] for part in parts])) + float(
+                    np.max([part[2] for part in parts]))
                 if not residual <= lay.ldl_residual * size:
                     self._lu(lay.matrix)
                     x = None

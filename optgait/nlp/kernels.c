@@ -76,6 +76,18 @@ void optgait_band_ldlt_solve(int64_t n, int64_t k, const double *a, int64_t r, d
     }
 }
 
+/* The largest |v[i]| (NaN where an entry is NaN, as NumPy's max). */
+static double abs_max(int64_t n, const double *v) {
+    double best = 0.0;
+    int nan = 0;
+    for (int64_t i = 0; i < n; ++i) {
+        double t = fabs(v[i]);
+        nan |= isnan(t);
+        best = t > best ? t : best;
+    }
+    return nan ? NAN : best;
+}
+
 /* y = M x for the (unfactorised) band. */
 void optgait_band_symv(int64_t n, int64_t k, const double *a, const double *x, double *y) {
     for (int64_t j = 0; j < n; ++j) {
@@ -91,6 +103,24 @@ void optgait_band_symv(int64_t n, int64_t k, const double *a, const double *x, d
         }
         y[j] += sum;
     }
+}
+
+/* The backward error's parts of a solution x of M x = b: out[0] = max |M x - b| (M x as
+ * optgait_band_symv sums it, into y), out[1] = max |x|, out[2] = max |b|; NaN where NumPy's
+ * max would be. */
+void optgait_band_residual(int64_t n, int64_t k, const double *a, const double *x,
+                           const double *b, double *y, double *out) {
+    optgait_band_symv(n, k, a, x, y);
+    double best = 0.0;
+    int nan = 0;
+    for (int64_t i = 0; i < n; ++i) {
+        double t = fabs(y[i] - b[i]);
+        nan |= isnan(t);
+        best = t > best ? t : best;
+    }
+    out[0] = nan ? NAN : best;
+    out[1] = abs_max(n, x);
+    out[2] = abs_max(n, b);
 }
 
 /* Adds per-node values into the band: for node j = 0 .. n_nodes - 1 and pair e,
@@ -195,15 +225,17 @@ int64_t optgait_row_steps(int64_t n, int64_t nb, int64_t width, int64_t m,
  * variables' diagonal plus diagonal (n_blocks nb); scale = 1 / sqrt(max(|k_diag|, 1e-300))
  * at the variables (1 at the auxiliaries) with k_diag the scatter of upper[j, diag_entry[c]]
  * + stiff_diagonal[j, c] over the windows (c = 0 .. width - 1, then j) plus diagonal; then
- * a <- diag(scale) a diag(scale), copied into copy unless it is NULL. The caller checks
- * that every pair stays inside the band and the values. */
-void optgait_augmented_assemble(int64_t n_nodes, int64_t nb, int64_t width, int64_t block,
-                                int64_t n_blocks, int64_t k, int64_t n_upper, const int64_t *upper_pairs,
-                                int64_t upper_stride, const double *upper, int64_t n_stiff,
-                                const int64_t *stiff_pairs, int64_t stiff_stride,
-                                const double *stiff, const int64_t *diag_entry,
-                                const double *stiff_diagonal, const double *diagonal,
-                                double *k_diag, double *scale, double *a, double *copy) {
+ * a <- diag(scale) a diag(scale), copied into copy unless it is NULL. Returns the largest
+ * |entry| of the band (NaN where one is NaN). The caller checks that every pair stays
+ * inside the band and the values. */
+double optgait_augmented_assemble(int64_t n_nodes, int64_t nb, int64_t width, int64_t block,
+                                  int64_t n_blocks, int64_t k, int64_t n_upper,
+                                  const int64_t *upper_pairs, int64_t upper_stride,
+                                  const double *upper, int64_t n_stiff,
+                                  const int64_t *stiff_pairs, int64_t stiff_stride,
+                                  const double *stiff, const int64_t *diag_entry,
+                                  const double *stiff_diagonal, const double *diagonal,
+                                  double *k_diag, double *scale, double *a, double *copy) {
     int64_t size = n_blocks * block, n_vars = n_blocks * nb;
     for (int64_t t = 0; t < size * (k + 1); ++t) {
         a[t] = 0.0;
@@ -249,11 +281,16 @@ void optgait_augmented_assemble(int64_t n_nodes, int64_t nb, int64_t width, int6
             scale[b * block + q] = value;
         }
     }
+    double best = 0.0; /* the largest |entry|, the rest of the band being zero */
+    int nan = 0;
     for (int64_t j = 0; j < size; ++j) {
         double *col = a + j * (k + 1);
         int64_t m = size - 1 - j < k ? size - 1 - j : k;
         for (int64_t d = 0; d <= m; ++d) {
             col[d] *= scale[j] * scale[j + d];
+            double t = fabs(col[d]);
+            nan |= isnan(t);
+            best = t > best ? t : best;
         }
         if (copy) {
             double *target = copy + j * (k + 1);
@@ -262,4 +299,5 @@ void optgait_augmented_assemble(int64_t n_nodes, int64_t nb, int64_t width, int6
             }
         }
     }
+    return nan ? NAN : best;
 }

@@ -68,7 +68,8 @@ _SIGNATURES = {
     "optgait_band_add": (None, [_I, _I, _I, _I, _P, _I, _P, _P]),
     "optgait_band_scale": (None, [_I, _I, _P, _P]),
     "optgait_window_jy": (None, [_I, _I, _I, _I, _P, _P, _P]),
-    "optgait_augmented_assemble": (None, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
+    "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
+    "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
                                           _P, _P, _P, _P, _P, _P, _P, _P]),
     "optgait_row_steps": (_I, [_I, _I, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P, _P, _P,
                                  _P]),
@@ -169,6 +170,24 @@ def symv(band: Array, x: Array, compiled: bool = True) -> Array:
         y[d:] += band[:n - d, d] * x[:n - d]
         y[:n - d] += band[:n - d, d] * x[d:]
     return y
+
+
+def backward_error_parts(band: Array, x: Array, b: Array) -> tuple[float, float, float]:
+    """``max |M x - b|``, ``max |x|`` and ``max |b|`` for the lower band of ``M``, compiled.
+
+    ``M x`` summed as :func:`symv` sums it; each a NaN where NumPy's ``max`` would give
+    one, so the results equal ``np.max(np.abs(symv(band, x) - b))`` and the others.
+    """
+    lib = _load()
+    if lib is None:
+        raise RuntimeError("backward_error_parts: the kernels are not compiled")
+    n, k = _band_arg(band, "band")
+    x = _vector_arg(x, n, "backward_error_parts: x")
+    b = _vector_arg(b, n, "backward_error_parts: b")
+    y, out = np.empty(n), np.empty(3)
+    lib.optgait_band_residual(n, k, band.ctypes.data, x.ctypes.data, b.ctypes.data,
+                              y.ctypes.data, out.ctypes.data)
+    return float(out[0]), float(out[1]), float(out[2])
 
 
 def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
@@ -285,16 +304,17 @@ def row_steps(jac_t: Array, dy: Array, nb: int, index: NDArray[np.int64], sign: 
 def augmented_assemble(band: Array, copy: Array | None, n_nodes: int, nb: int, block: int,
                        upper: Array, upper_pairs: NDArray[np.int64], stiff: Array,
                        stiff_pairs: NDArray[np.int64], diag_entries: NDArray[np.int64],
-                       stiff_diagonal: Array, diagonal: Array) -> Array:
-    """The interior point's scaled augmented Newton matrix into ``band``, compiled; its scale.
+                       stiff_diagonal: Array, diagonal: Array) -> tuple[Array, float]:
+    """The interior point's scaled augmented Newton matrix into ``band``, compiled.
 
-    The steps of ``_AugmentedFactor._assemble`` (its NumPy form, which this must equal to the
-    bit) in one call: ``band`` (size, k + 1) zeroed, node j's ``upper[j]`` and ``stiff[j]``
-    added at their pairs (:func:`add_windows`, ``block`` apart), the auxiliaries' diagonal
-    -1 (1 past the last node), ``diagonal`` (n_blocks nb) added at the variables; the scale
-    ``1 / sqrt(max(|k_diag|, 1e-300))`` at the variables (1 at the auxiliaries), ``k_diag``
-    the windows' sum of ``upper[:, diag_entries] + stiff_diagonal`` plus ``diagonal``; then
-    ``band`` scaled on both sides (:func:`scale_symmetric`) and, with ``copy``, copied there.
+    In one call, and equal to the bit to these passes (the compiled :func:`add_windows` and
+    :func:`scale_symmetric`, NumPy for the rest): ``band`` (size, k + 1) zeroed; node j's
+    ``upper[j]`` and ``stiff[j]`` added at their pairs (``block`` apart); the auxiliaries'
+    diagonal -1 (1 past the last node) and ``diagonal`` (n_blocks nb) added at the
+    variables; the scale ``1 / sqrt(max(|k_diag|, 1e-300))`` at the variables (1 at the
+    auxiliaries), ``k_diag`` the windows' sum of ``upper[:, diag_entries] + stiff_diagonal``
+    plus ``diagonal``; ``band`` scaled on both sides and, with ``copy``, copied there.
+    Returns the scale and the largest ``|entry|`` of the scaled band (NaN where one is).
 
     Raises:
         ValueError: An argument's shape or a pair does not fit (nothing written).
@@ -330,10 +350,10 @@ def augmented_assemble(band: Array, copy: Array | None, n_nodes: int, nb: int, b
     if not fits:
         raise ValueError("augmented_assemble: the band, the pairs or the values do not fit")
     k_diag, scale = np.empty(n_blocks * nb), np.empty(size)
-    lib.optgait_augmented_assemble(
+    largest = lib.optgait_augmented_assemble(
         n_nodes, nb, width, block, n_blocks, k, len(upper_pairs), upper_pairs.ctypes.data,
         upper.shape[1], upper.ctypes.data, len(stiff_pairs), stiff_pairs.ctypes.data,
         stiff.shape[1], stiff.ctypes.data, diag_entries.ctypes.data,
         stiff_diagonal.ctypes.data, diagonal.ctypes.data, k_diag.ctypes.data,
         scale.ctypes.data, band.ctypes.data, None if copy is None else copy.ctypes.data)
-    return scale
+    return scale, float(largest)
