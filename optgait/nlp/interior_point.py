@@ -144,7 +144,10 @@ class Evaluator(Protocol):
         ...
 
     def derivatives(self, windows: Array, lam: Array, sigma: Array) -> Evaluation:
-        """Everything :class:`Evaluation` holds at the windows."""
+        """Everything :class:`Evaluation` holds at the windows.
+
+        The solver reuses the arrays it passes: an evaluator must not keep them.
+        """
         ...
 
 
@@ -869,24 +872,27 @@ class _Rows:
         self.sign = sign[active]
         """Sign of each active row."""
         self.bound = bound[active]
+        self._spread = np.zeros(self.shape)
+        """The (N, M) buffer of :meth:`jt` (zero at the inactive rows)."""
 
     def values(self, r: Array) -> Array:
         """``c = sign (r - bound)`` of the active rows."""
         return self.sign * (np.take(r, self.index) - self.bound)
 
-    def place(self, values: Array) -> Array:
-        """Active-row values to the (N, M) layout, zero elsewhere."""
-        out = np.zeros(self.shape)
+    def place(self, values: Array, out: Array | None = None) -> Array:
+        """Active-row values to the (N, M) layout, zero elsewhere.
+
+        Into ``out`` (its inactive entries left as they are, zero) where given.
+        """
+        if out is None:
+            out = np.zeros(self.shape)
         out.ravel()[self.index] = values
         return out
 
-    def spread(self, values: Array) -> Array:
-        """Active-row values to the (N, M) layout, signed (the rows' derivative factor)."""
-        return self.place(self.sign * values)
-
     def jt(self, weights: Array, jac_t: Array) -> Array:
         """``sum_i w_i grad c_i`` per node (N, L), from the transposed Jacobians (N, L, M)."""
-        return (jac_t @ self.spread(weights)[:, :, None])[:, :, 0]
+        spread = self.place(self.sign * weights, self._spread)
+        return (jac_t @ spread[:, :, None])[:, :, 0]
 
 @dataclass(frozen=True)
 class _Newton:
@@ -1081,8 +1087,20 @@ class _Solver:
         self.pending: tuple[_Iterate, Evaluation] | None = None
         """The derivatives at the full step's trial point, and the iterate it would be."""
         self.error = math.inf
+        self._lam_rows, self._sigma_rows = np.zeros(active.shape), np.zeros(active.shape)
 
     # -- evaluations -----------------------------------------------------------------------
+
+    def derivatives(self, y: Array, lam: Array, sigma: Array) -> Evaluation:
+        """The evaluator's derivatives at ``y`` for the active rows' ``lam`` and ``sigma``.
+
+        ``lam`` signed (the rows' derivative factor); both placed into the (N, M) layout in
+        two buffers of this solve (zero at the inactive rows), which the evaluator copies.
+        """
+        rows = self.rows
+        return self.problem.evaluator.derivatives(
+            self.st.gather(y), rows.place(rows.sign * lam, self._lam_rows),
+            rows.place(sigma, self._sigma_rows))
 
     def values(self, y: Array) -> tuple[float, Array]:
         """Cost and node rows at ``y`` (counted as a trial evaluation)."""
@@ -1151,8 +1169,7 @@ class _Solver:
         st, rows, sub = self.st, self.rows, self.sub
         pending, self.pending = self.pending, None
         ev = (pending[1] if pending is not None and pending[0] is it
-              else self.problem.evaluator.derivatives(st.gather(it.y), rows.spread(it.lam),
-                                                      rows.place(it.lam / it.s)))
+              else self.derivatives(it.y, it.lam, it.lam / it.s))
         # (A non-finite Jacobian entry reaches the Lagrangian's gradient: 0 NaN is NaN.)
         if not _finite(ev.f, ev.r, ev.grad_lagrangian, ev.newton):
             raise _Stop(f"Invalid_Number_Detected: a node function is not finite at "
@@ -1274,8 +1291,7 @@ class _Solver:
             f_t, r_t = self.values(y_t)
         else:
             y_t, s_t = nxt.y, nxt.s
-            ev = self.problem.evaluator.derivatives(
-                self.st.gather(y_t), self.rows.spread(nxt.lam), self.rows.place(nxt.lam / s_t))
+            ev = self.derivatives(y_t, nxt.lam, nxt.lam / s_t)
             self.pending = (nxt, ev)
             f_t, r_t = float(np.sum(ev.f)), ev.r.copy()  # (the buffers may be refilled)
             self.trial_evaluations += 1
@@ -1388,8 +1404,7 @@ class _Solver:
         """
         it = point.iterate
         self.pending = None
-        ev = self.problem.evaluator.derivatives(self.st.gather(it.y), self.rows.spread(it.lam),
-                                                self.rows.place(it.lam / it.s))
+        ev = self.derivatives(it.y, it.lam, it.lam / it.s)
         self.sub.transform(ev)
         if not np.shares_memory(ev.jac, point.newton.jac_t):  # an evaluator with fresh arrays
             np.copyto(point.newton.jac_t, ev.jac.transpose(0, 2, 1))
@@ -1515,9 +1530,8 @@ class _Solver:
             if worst <= opts.constr_viol_tol:
                 return "restored", y
             rho, d_rho, dd_rho = soft(c)
-            ev = self.problem.evaluator.derivatives(
-                st.gather(y), rows.spread(-penalty * rho * d_rho),
-                rows.place(penalty * (d_rho * d_rho + rho * dd_rho)))
+            ev = self.derivatives(y, -penalty * rho * d_rho,
+                                  penalty * (d_rho * d_rho + rho * dd_rho))
             if not _finite(ev.f, ev.r, ev.jac, ev.grad_lagrangian, ev.newton):
                 return f"{RESTORATION_FAILED}: a node function is not finite", y
             self.sub.transform(ev)
