@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-FLAGS = ("-O3", "-ffp-contract=off", "-fPIC", "-shared", "-w")
+FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-shared", "-w")
 """Compiler flags: -O3 compiles a node function in about a second and runs it several times
 faster than CasADi's virtual machine (``benchmarks/nlp_scaling.py``); against -O2 it
 vectorises the kernels' loops over independent entries (``J y`` 2-3 times faster), with
