@@ -66,6 +66,10 @@ is roughly the folded matrix's condition number, below which Cholesky still reac
 optimum (benchmarks/README.md, "Measurements behind the solver constants")."""
 
 
+CSE = {"cse": True}
+"""Options of the node functions (:meth:`BandedForm.create`)."""
+
+
 def _spline_basis(nb: int, slack: bool) -> tuple[Array, int]:
     """``B`` (U, L) with ``u = D(h) B y``: a node's spline states from its window ``y``.
 
@@ -223,9 +227,12 @@ class BandedForm:
                            [ca.densify(cost), ca.densify(r), ca.vec(jac), grad_l, newton,
                             ca.densify(cost_smooth)])
         cost_y, r_y, jac_y, grad_y, newton_y, smooth_y = in_u(states(y), q, zn, zg, lam, sigma)
-        values = ca.Function("optgait_node_values", [y, q, zn, zg], [cost_y, r_y])
+        # Common subexpressions computed once (CasADi's cse: structurally equal nodes merged,
+        # the same operations on the same operands, so the same values to the bit): 29 %
+        # fewer instructions in the derivatives of the seed 002 walk.
+        values = ca.Function("optgait_node_values", [y, q, zn, zg], [cost_y, r_y], CSE)
         derivatives = ca.Function("optgait_node_derivatives", [y, q, zn, zg, lam, sigma],
-                                  [cost_y, r_y, jac_y, grad_y, newton_y])
+                                  [cost_y, r_y, jac_y, grad_y, newton_y], CSE)
         _check_jerk_term(layout, cost_y, smooth_y, [y, q, zn, zg], nb)
         compiled = False
         loops = None
