@@ -332,3 +332,31 @@ def test_backward_error_parts_equal_numpy() -> None:
     assert np.isnan(parts[0]) and np.isnan(parts[1]) and parts[2] == expected[2]
     with pytest.raises(ValueError, match="x of shape"):
         kernels.backward_error_parts(band, x[1:], b)
+
+
+def test_the_folded_assembly_equals_its_separate_passes() -> None:
+    """One compiled call equals, to the bit, the compiled additions, NumPy's diagonal and
+    square root and the compiled scaling it replaces; a diagonal that is not positive
+    (or NaN) is reported, not scaled."""
+    assert kernels.available()
+    rng = np.random.default_rng(10)
+    n_nodes, step, k = 12, 2, 5
+    n = n_nodes * step + k
+    pairs = np.array([(0, 0, 0), (0, 2, 1), (1, 4, 2), (2, 1, 3), (1, 0, 4)], dtype=np.int64)
+    values = rng.standard_normal((n_nodes, 5))
+    diagonal = rng.uniform(5.0, 6.0, n)
+    band = np.zeros((n, k + 1))
+    d = kernels.folded_assemble(band, pairs, values, step, diagonal)
+    reference = np.zeros((n, k + 1))
+    kernels.add_windows(reference, pairs, values, step)
+    reference[:, 0] += diagonal
+    d_ref = 1.0 / np.sqrt(reference[:, 0])
+    kernels.scale_symmetric(reference, d_ref)
+    assert d is not None
+    np.testing.assert_array_equal(d, d_ref)
+    np.testing.assert_array_equal(band, reference)
+    for bad in (-1e3, np.nan):
+        diagonal[4] = bad
+        assert kernels.folded_assemble(band, pairs, values, step, diagonal) is None
+    with pytest.raises(ValueError, match="outside"):
+        kernels.folded_assemble(band, pairs, values[:, :2], step, diagonal)

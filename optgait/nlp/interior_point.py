@@ -434,15 +434,14 @@ class _FoldedFactor(_Equalities):
         st = layout.st
         self.layout, self.generation = layout, layout.refill()
         band = layout.band
-        band[:] = 0.0
-        kernels.add_windows(band, layout.pairs, upper, st.nb, layout.ldl)
-        band[:, 0] += diagonal
-        if not np.all(band[:, 0] > 0.0):
-            raise np.linalg.LinAlgError("K is not positive definite (its diagonal)")
         # Scaled to a unit diagonal first: the diagonal spans many decades (barrier terms of
         # nearly active rows against the rest), which the factorisation tolerates badly.
-        self.d = 1.0 / np.sqrt(band[:, 0])
-        kernels.scale_symmetric(band, self.d, layout.ldl)
+        # Compiled in one call (kernels.folded_assemble, the same passes to the bit).
+        d = kernels.folded_assemble(band, layout.pairs, upper, st.nb, diagonal) if (
+            layout.ldl) else self._assemble(band, upper, diagonal)
+        if d is None:
+            raise np.linalg.LinAlgError("K is not positive definite (its diagonal)")
+        self.d = d
         self.ldl: kernels.BandLdl | None = None
         if layout.ldl:
             self.ldl = kernels.BandLdl(band)
@@ -451,6 +450,18 @@ class _FoldedFactor(_Equalities):
         else:  # LAPACK's lower band storage, ab[d, j] = M[j + d, j], is ours transposed
             self.chol = sla.cholesky_banded(band.T, lower=True, check_finite=False)
         self._factor_equalities(eq, sla.cho_factor, sla.cho_solve)
+
+    def _assemble(self, band: Array, upper: Array, diagonal: Array) -> Array | None:
+        """The scaled matrix into ``band`` by NumPy (no compiler); None if not positive."""
+        st = self.layout.st
+        band[:] = 0.0
+        kernels.add_windows(band, self.layout.pairs, upper, st.nb, False)
+        band[:, 0] += diagonal
+        if not np.all(band[:, 0] > 0.0):
+            return None
+        d = 1.0 / np.sqrt(band[:, 0])
+        kernels.scale_symmetric(band, d, False)
+        return d
 
     def _solve_k(self, rhs: Array) -> Array:
         d = self.d.reshape((-1,) + (1,) * (rhs.ndim - 1))

@@ -301,3 +301,33 @@ double optgait_augmented_assemble(int64_t n_nodes, int64_t nb, int64_t width, in
     }
     return nan ? NAN : best;
 }
+
+/* The Newton matrix K of the folded form (the interior point's _FoldedFactor), scaled to a
+ * unit diagonal, into the lower band a (n, k + 1), as these passes do it: a zeroed; the
+ * node values added as optgait_band_add adds them; diagonal (n) added to the diagonal;
+ * d = 1 / sqrt(diagonal of a) and a <- diag(d) a diag(d) (optgait_band_scale). Returns 0,
+ * or 1 where an entry of the diagonal is not positive (or NaN; d and the scaling are then
+ * not computed). The caller checks the pairs as for optgait_band_add. */
+int64_t optgait_folded_assemble(int64_t n, int64_t n_nodes, int64_t step, int64_t k,
+                                int64_t n_pairs, const int64_t *pairs, int64_t stride,
+                                const double *values, const double *diagonal, double *d,
+                                double *a) {
+    for (int64_t t = 0; t < n * (k + 1); ++t) {
+        a[t] = 0.0;
+    }
+    optgait_band_add(n_nodes, step, k, n_pairs, pairs, stride, values, a);
+    int64_t positive = 1;
+    for (int64_t j = 0; j < n; ++j) {
+        double value = a[j * (k + 1)] + diagonal[j];
+        a[j * (k + 1)] = value;
+        positive &= value > 0.0;
+    }
+    if (!positive) {
+        return 1;
+    }
+    for (int64_t j = 0; j < n; ++j) {
+        d[j] = 1.0 / sqrt(a[j * (k + 1)]);
+    }
+    optgait_band_scale(n, k, a, d);
+    return 0;
+}

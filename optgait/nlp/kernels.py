@@ -68,6 +68,7 @@ _SIGNATURES = {
     "optgait_band_add": (None, [_I, _I, _I, _I, _P, _I, _P, _P]),
     "optgait_band_scale": (None, [_I, _I, _P, _P]),
     "optgait_window_jy": (None, [_I, _I, _I, _I, _P, _P, _P]),
+    "optgait_folded_assemble": (_I, [_I, _I, _I, _I, _I, _P, _I, _P, _P, _P, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
                                           _P, _P, _P, _P, _P, _P, _P, _P]),
@@ -190,6 +191,24 @@ def backward_error_parts(band: Array, x: Array, b: Array) -> tuple[float, float,
     return float(out[0]), float(out[1]), float(out[2])
 
 
+def _pairs_arg(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
+               what: str) -> tuple[int, int, NDArray[np.int64], Array]:
+    """(n, k) of ``band``, ``pairs`` and ``values`` as the C code reads them, checked to stay
+    inside the band and the values (see :func:`add_windows`)."""
+    n, k = _band_arg(band, "band")
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    pairs = np.ascontiguousarray(pairs, dtype=np.int64)
+    n_nodes = values.shape[0]
+    if pairs.ndim != 2 or pairs.shape[1] != 3 or values.ndim != 2:
+        raise ValueError(f"{what}: pairs (P, 3) and values (N, E) are needed, not "
+                         f"{pairs.shape} and {values.shape}")
+    if len(pairs) and n_nodes and (
+            pairs.min() < 0 or pairs[:, 1].max() > k or pairs[:, 2].max() >= values.shape[1]
+            or (pairs[:, 0] + pairs[:, 1]).max() + (n_nodes - 1) * step >= n):
+        raise ValueError(f"{what}: a pair reaches outside the band or the values")
+    return n, k, pairs, values
+
+
 def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
                 compiled: bool = True) -> None:
     """Per-node values added into a lower band (n, k + 1), in place.
@@ -199,16 +218,8 @@ def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
     ``c + j step``. Compiled where available (a loop that NumPy can only do as one strided
     addition per pair); every pair is checked to stay inside ``band`` and ``values`` first.
     """
-    n, k = _band_arg(band, "band")
-    values = np.ascontiguousarray(values, dtype=np.float64)
-    pairs = np.ascontiguousarray(pairs, dtype=np.int64)
+    n, k, pairs, values = _pairs_arg(band, pairs, values, step, "add_windows")
     n_nodes = values.shape[0]
-    if pairs.ndim != 2 or pairs.shape[1] != 3:
-        raise ValueError(f"add_windows: pairs (P, 3) are needed, not {pairs.shape}")
-    if len(pairs) and n_nodes and (
-            pairs.min() < 0 or pairs[:, 1].max() > k or pairs[:, 2].max() >= values.shape[1]
-            or (pairs[:, 0] + pairs[:, 1]).max() + (n_nodes - 1) * step >= n):
-        raise ValueError("add_windows: a pair reaches outside the band or the values")
     lib = _load() if compiled else None
     if lib is not None:
         lib.optgait_band_add(n_nodes, step, k, len(pairs), pairs.ctypes.data,
@@ -217,6 +228,34 @@ def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
     span = step * n_nodes
     for col, d, entry in pairs.tolist():
         band[col:col + span:step, d] += values[:, entry]
+
+
+def folded_assemble(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
+                    diagonal: Array) -> Array | None:
+    """The Newton matrix of node blocks plus ``diagonal``, scaled to a unit diagonal, compiled.
+
+    ``band`` zeroed, the values added as :func:`add_windows` adds them, ``diagonal`` (n)
+    added to its diagonal; where that diagonal is positive everywhere, ``d = 1 /
+    sqrt(diagonal)`` and ``band`` scaled by it on both sides (:func:`scale_symmetric`), the
+    same passes in one call, equal to the bit. Returns ``d``, or None where an entry of the
+    diagonal is not positive (or NaN; the band is then left unscaled).
+
+    Raises:
+        ValueError: A pair or an argument does not fit (nothing written).
+        RuntimeError: The kernels are not compiled.
+
+    """
+    lib = _load()
+    if lib is None:
+        raise RuntimeError("folded_assemble: the kernels are not compiled")
+    n, k, pairs, values = _pairs_arg(band, pairs, values, step, "folded_assemble")
+    diagonal = _vector_arg(diagonal, n, "folded_assemble: diagonal")
+    d = np.empty(n)
+    if lib.optgait_folded_assemble(n, values.shape[0], step, k, len(pairs), pairs.ctypes.data,
+                                   values.shape[1], values.ctypes.data, diagonal.ctypes.data,
+                                   d.ctypes.data, band.ctypes.data):
+        return None
+    return d
 
 
 def scale_symmetric(band: Array, scale: Array, compiled: bool = True) -> None:
