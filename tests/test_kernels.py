@@ -360,3 +360,28 @@ def test_the_folded_assembly_equals_its_separate_passes() -> None:
         assert kernels.folded_assemble(band, pairs, values, step, diagonal) is None
     with pytest.raises(ValueError, match="outside"):
         kernels.folded_assemble(band, pairs, values[:, :2], step, diagonal)
+
+
+def test_block_spread_and_gather_move_the_variables_and_scale_them() -> None:
+    """The variables' vectors into scaled augmented columns (zero auxiliaries) and back,
+    as the NumPy reshapes and products do it, to the bit."""
+    assert kernels.available()
+    rng = np.random.default_rng(11)
+    n_blocks, nb, block = 6, 2, 4
+    scale = rng.uniform(0.5, 2.0, n_blocks * block)
+    for rhs in (rng.standard_normal(n_blocks * nb), rng.standard_normal((n_blocks * nb, 3))):
+        columns = rhs.reshape(len(rhs), -1)
+        full = np.zeros((n_blocks * block, columns.shape[1]))
+        full.reshape(n_blocks, block, -1)[:, :nb] = columns.reshape(n_blocks, nb, -1)
+        full *= scale[:, None]
+        work, keep = kernels.block_spread(rhs, scale, nb, block, keep=True)
+        np.testing.assert_array_equal(work, full.T)
+        assert keep is not None
+        np.testing.assert_array_equal(keep, full.T)
+        back = kernels.block_gather(work, scale, nb, block)
+        expected = (full * scale[:, None]).reshape(n_blocks, block, -1)[:, :nb]
+        np.testing.assert_array_equal(back, expected.reshape(n_blocks * nb, -1))
+    with pytest.raises(ValueError, match="right-hand sides"):
+        kernels.block_spread(np.ones(7), scale, nb, block)
+    with pytest.raises(ValueError, match="columns"):
+        kernels.block_gather(np.ones((2, 7)), scale, nb, block)

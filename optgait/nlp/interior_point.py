@@ -612,6 +612,8 @@ class _AugmentedFactor(_Equalities):
         return full.reshape(lay.n_blocks, lay.block, -1)[:, :lay.nb]
 
     def _solve_k(self, rhs: Array) -> Array:
+        if self.ldl is not None:
+            return self._solve_ldl(rhs)
         lay = self.layout
         columns = rhs.reshape(len(rhs), -1)
         k = columns.shape[1]
@@ -619,24 +621,35 @@ class _AugmentedFactor(_Equalities):
         self._variables(full)[:] = columns.reshape(lay.n_blocks, lay.nb, k)
         full *= self.scale[:, None]
         lay.check(self.generation)
-        x = None
-        if self.ldl is not None:
-            x = self.ldl.solve(full)
-            if self._unchecked:  # the first solve checks the factorisation's backward error
-                self._unchecked = False
-                # max |M x - b| over the columns, max |M| max |x| + max |b| (NaN propagates)
-                parts = [kernels.backward_error_parts(lay.matrix, x[:, c], full[:, c])
-                         for c in range(k)]
-                residual = max(part[0] for part in parts)
-                size = self.largest * float(np.max([part[1] for part in parts])) + float(
-                    np.max([part[2] for part in parts]))
-                if not residual <= lay.ldl_residual * size:
-                    self._lu(lay.matrix)
-                    x = None
-        if x is None:
-            x, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full, self.piv, overwrite_b=True)
+        x, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full, self.piv, overwrite_b=True)
         x *= self.scale[:, None]
         return self._variables(x).reshape(rhs.shape)
+
+    def _solve_ldl(self, rhs: Array) -> Array:
+        """:meth:`_solve_k` by the LDL^T, its vectors moved and scaled by compiled kernels.
+
+        The same values to the bit as the passes of :meth:`_solve_k`; the first solve
+        checks the backward error and, where it is too large, solves by LU instead.
+        """
+        lay = self.layout
+        assert self.ldl is not None
+        lay.check(self.generation)
+        check, self._unchecked = self._unchecked, False
+        x, full = kernels.block_spread(rhs, self.scale, lay.nb, lay.block, keep=check)
+        self.ldl.solve_columns(x)
+        if full is not None:  # the first solve checks the factorisation's backward error
+            # max |M x - b| over the columns, max |M| max |x| + max |b| (NaN propagates)
+            parts = [kernels.backward_error_parts(lay.matrix, x[c], full[c])
+                     for c in range(len(x))]
+            residual = max(part[0] for part in parts)
+            size = self.largest * float(np.max([part[1] for part in parts])) + float(
+                np.max([part[2] for part in parts]))
+            if not residual <= lay.ldl_residual * size:
+                self._lu(lay.matrix)
+                lu, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full.T, self.piv,
+                                          overwrite_b=True)
+                x = np.ascontiguousarray(lu.T)
+        return kernels.block_gather(x, self.scale, lay.nb, lay.block).reshape(rhs.shape)
 
 
 @dataclass(frozen=True)

@@ -331,3 +331,39 @@ int64_t optgait_folded_assemble(int64_t n, int64_t n_nodes, int64_t step, int64_
     optgait_band_scale(n, k, a, d);
     return 0;
 }
+
+/* Vectors of the augmented layout (n_blocks blocks of nb variables and block - nb
+ * auxiliaries) from and to vectors of the variables alone, scaled: right-hand sides
+ * rhs (n_blocks nb, r) to work (r, n_blocks block), work[c, b block + q] = rhs[b nb + q, c]
+ * scale[b block + q] (0 scale at the auxiliaries), also into keep unless it is NULL. */
+void optgait_block_spread(int64_t n_blocks, int64_t nb, int64_t block, int64_t r,
+                          const double *rhs, const double *scale, double *work,
+                          double *keep) {
+    int64_t size = n_blocks * block;
+    for (int64_t c = 0; c < r; ++c) {
+        for (int64_t b = 0; b < n_blocks; ++b) {
+            for (int64_t q = 0; q < block; ++q) {
+                double v = q < nb ? rhs[(b * nb + q) * r + c] : 0.0;
+                int64_t t = b * block + q;
+                work[c * size + t] = v * scale[t];
+                if (keep) {
+                    keep[c * size + t] = work[c * size + t];
+                }
+            }
+        }
+    }
+}
+
+/* And back: out[b nb + q, c] = x[c, b block + q] scale[b block + q] (the variables). */
+void optgait_block_gather(int64_t n_blocks, int64_t nb, int64_t block, int64_t r,
+                          const double *x, const double *scale, double *out) {
+    int64_t size = n_blocks * block;
+    for (int64_t b = 0; b < n_blocks; ++b) {
+        for (int64_t q = 0; q < nb; ++q) {
+            int64_t t = b * block + q;
+            for (int64_t c = 0; c < r; ++c) {
+                out[(b * nb + q) * r + c] = x[c * size + t] * scale[t];
+            }
+        }
+    }
+}

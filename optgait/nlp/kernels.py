@@ -4,8 +4,10 @@
 - :func:`add_windows`, :func:`scale_symmetric`: the Newton matrix's band assembled from the
   node blocks, and scaled (each also in NumPy, without a compiler and as the tests'
   reference);
-- :func:`augmented_assemble`: the same for the augmented matrix of fine grids, assembly,
-  scaling and the copy for the backward-error check in one call;
+- :func:`folded_assemble`, :func:`augmented_assemble`: the interior point's Newton
+  matrices (folded; augmented on fine grids) assembled and scaled in one call each, with
+  the augmented matrix's copy for the backward-error check (:func:`backward_error_parts`)
+  and :func:`block_spread`, :func:`block_gather` for its right-hand sides and solutions;
 - :func:`window_jy`: ``J y``, the rows' change along a step, from the nodes' window
   Jacobians (twice as fast as NumPy's batched product at 16,001 nodes), and
   :func:`row_steps`, the slack and multiplier steps that follow from it, in one pass.
@@ -69,6 +71,8 @@ _SIGNATURES = {
     "optgait_band_scale": (None, [_I, _I, _P, _P]),
     "optgait_window_jy": (None, [_I, _I, _I, _I, _P, _P, _P]),
     "optgait_folded_assemble": (_I, [_I, _I, _I, _I, _I, _P, _I, _P, _P, _P, _P]),
+    "optgait_block_spread": (None, [_I, _I, _I, _I, _P, _P, _P, _P]),
+    "optgait_block_gather": (None, [_I, _I, _I, _I, _P, _P, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
                                           _P, _P, _P, _P, _P, _P, _P, _P]),
@@ -144,9 +148,17 @@ class BandLdl:
     def solve(self, rhs: Array) -> Array:
         """``M^-1 rhs`` for ``rhs`` (n,) or (n, r); a new array."""
         columns = np.array(rhs.reshape(self.n, -1).T, dtype=np.float64, order="C")
+        return self.solve_columns(columns).T.reshape(rhs.shape)
+
+    def solve_columns(self, columns: Array) -> Array:
+        """``M^-1`` applied to each row of ``columns`` (r, n), in place; ``columns``."""
+        if (columns.dtype != np.float64 or columns.ndim != 2 or columns.shape[1] != self.n
+                or not columns.flags.c_contiguous or not columns.flags.writeable):
+            raise ValueError(f"solve_columns: a writeable C-contiguous float64 array (r, "
+                             f"{self.n}) is needed, not {columns.dtype} {columns.shape}")
         self._lib.optgait_band_ldlt_solve(self.n, self.k, self.band.ctypes.data,
                                           columns.shape[0], columns.ctypes.data)
-        return columns.T.reshape(rhs.shape)
+        return columns
 
 
 def _vector_arg(vector: Array, n: int, name: str) -> Array:
@@ -396,3 +408,48 @@ def augmented_assemble(band: Array, copy: Array | None, n_nodes: int, nb: int, b
         stiff_diagonal.ctypes.data, diagonal.ctypes.data, k_diag.ctypes.data,
         scale.ctypes.data, band.ctypes.data, None if copy is None else copy.ctypes.data)
     return scale, float(largest)
+
+
+def block_spread(rhs: Array, scale: Array, nb: int, block: int,
+                 keep: bool = False) -> tuple[Array, Array | None]:
+    """Right-hand sides of the variables (n_blocks nb, r) as scaled augmented columns.
+
+    Returns ``work`` (r, n_blocks block) with ``work[c, b block + q] = rhs[b nb + q, c]
+    scale[b block + q]`` (zero at the ``block - nb`` auxiliaries of every block), and with
+    ``keep`` a copy of it. Compiled; the same products as the NumPy passes.
+    """
+    lib = _load()
+    if lib is None:
+        raise RuntimeError("block_spread: the kernels are not compiled")
+    rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+    r = 1 if rhs.ndim == 1 else rhs.shape[1]
+    n_blocks = len(rhs) // nb if nb > 0 else 0
+    if rhs.ndim > 2 or not 0 < nb <= block or n_blocks * nb != len(rhs):
+        raise ValueError(f"block_spread: right-hand sides ({n_blocks} {nb}, r) are needed, "
+                         f"not {rhs.shape}")
+    scale = _vector_arg(scale, n_blocks * block, "block_spread: scale")
+    work = np.empty((r, n_blocks * block))
+    copy = np.empty_like(work) if keep else None
+    lib.optgait_block_spread(n_blocks, nb, block, r, rhs.ctypes.data, scale.ctypes.data,
+                             work.ctypes.data, None if copy is None else copy.ctypes.data)
+    return work, copy
+
+
+def block_gather(x: Array, scale: Array, nb: int, block: int) -> Array:
+    """The variables' entries of scaled augmented columns ``x`` (r, n_blocks block), unscaled.
+
+    ``out[b nb + q, c] = x[c, b block + q] scale[b block + q]`` (n_blocks nb, r); compiled.
+    """
+    lib = _load()
+    if lib is None:
+        raise RuntimeError("block_gather: the kernels are not compiled")
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if x.ndim != 2 or not 0 < nb <= block or x.shape[1] % block:
+        raise ValueError(f"block_gather: columns (r, n_blocks {block}) are needed, not "
+                         f"{x.shape}")
+    n_blocks = x.shape[1] // block
+    scale = _vector_arg(scale, n_blocks * block, "block_gather: scale")
+    out = np.empty((n_blocks * nb, x.shape[0]))
+    lib.optgait_block_gather(n_blocks, nb, block, x.shape[0], x.ctypes.data,
+                             scale.ctypes.data, out.ctypes.data)
+    return out
