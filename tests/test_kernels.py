@@ -385,3 +385,35 @@ def test_block_spread_and_gather_move_the_variables_and_scale_them() -> None:
         kernels.block_spread(np.ones(7), scale, nb, block)
     with pytest.raises(ValueError, match="columns"):
         kernels.block_gather(np.ones((2, 7)), scale, nb, block)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_row_residuals_and_steps_accepted_equal_numpy_to_the_bit(seed: int) -> None:
+    """The fused residuals (NumPy's pairwise sums and maxima from 0) and the accepted slacks
+    and multipliers (maximum, clip) equal the NumPy passes to the bit, NaN included, on
+    lengths from a few rows (a plain sum) to several pairwise blocks."""
+    assert kernels.available()
+    rng = np.random.default_rng(seed)
+    n, m = (3, 2) if seed == 0 else (int(rng.integers(20, 400)), int(rng.integers(5, 30)))
+    r = rng.standard_normal((n, m)) * 10.0 ** rng.uniform(-3, 3, (n, m))
+    index = np.flatnonzero(rng.random(n * m) < 0.6)
+    k = len(index)
+    sign, bound = rng.choice([-1.0, 1.0], k), rng.standard_normal(k)
+    s, lam = rng.uniform(1e-9, 3.0, k), rng.uniform(1e-9, 3.0, k) * 10.0 ** rng.uniform(-5, 5, k)
+    ds, dl = rng.standard_normal(k), rng.standard_normal(k)
+    if seed >= 4 and k > 3:  # NaN: in a row, a multiplier and the steps
+        r.ravel()[index[k // 2]] = np.nan
+        lam[1], ds[2], dl[3] = np.nan, np.nan, np.nan
+    got = kernels.row_residuals(r, index, sign, bound, s, lam)
+    ref = kernels.row_residuals(r, index, sign, bound, s, lam, compiled=False)
+    for name in ("c", "rp", "comp", "bound_viol", "comp_sum", "lam_max", "rp_abs_sum",
+                 "rp_abs_max"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+    assert ref.comp_sum == float(np.sum(s * lam))  # the reference is np.sum itself
+    for mu, alpha in ((0.0, 1.0), (1e-3, 0.37), (1e-9, 1.0)):
+        got_s, got_lam = kernels.accept_rows(s, ds, lam, dl, alpha, 0.81, mu, 1e10)
+        ref_s, ref_lam = kernels.accept_rows(s, ds, lam, dl, alpha, 0.81, mu, 1e10, False)
+        np.testing.assert_array_equal(got_s, ref_s)
+        np.testing.assert_array_equal(got_lam, ref_lam)
+    with pytest.raises(ValueError, match="row indices"):
+        kernels.row_residuals(r, np.array([n * m]), sign[:1], bound[:1], s[:1], lam[:1])

@@ -1198,19 +1198,18 @@ class _Solver:
         if not _finite(ev.f, ev.r, ev.grad_lagrangian, ev.newton):
             raise _Stop(f"Invalid_Number_Detected: a node function is not finite at "
                         f"iteration {self.iterations}")
-        c = rows.values(ev.r)
+        res = kernels.row_residuals(ev.r, rows.index, rows.sign, rows.bound, it.s, it.lam,
+                                    self.compiled)
         re = self.A @ it.y - self.b
-        bound_viol = float(np.max(-c, initial=0.0))
+        bound_viol = res.bound_viol
         self.best.offer(max(bound_viol, float(np.max(np.abs(re), initial=0.0))), it.y,
                         it.lam, it.nu)
         sub.transform(ev)
         rd = st.scatter(ev.grad_lagrangian) + self.A.T @ it.nu
         rd[self.fixed] = 0.0
-        rp = c - it.s
-        comp = it.s * it.lam
-        mu = float(comp.sum() / max(self.m, 1))
-        if not mu <= self.opts.max_multiplier or not float(
-                np.max(it.lam, initial=0.0)) <= self.opts.max_multiplier:
+        rp, comp = res.rp, res.comp
+        mu = float(res.comp_sum / max(self.m, 1))
+        if not mu <= self.opts.max_multiplier or not res.lam_max <= self.opts.max_multiplier:
             raise _Stop(f"Diverging_Iterates: multipliers above {self.opts.max_multiplier:.0e}"
                         f" at iteration {self.iterations}")
         # The evaluator's buffers (a view): the line search's first trial point overwrites
@@ -1219,8 +1218,8 @@ class _Solver:
                          it.s, it.lam, self.fixed, self.compiled)
         return _Point(
             iterate=it, objective=float(ev.f.sum()), ev=ev, rd=rd, rp=rp, re=re, comp=comp,
-            mu=mu, theta=float(np.abs(rp).sum() + np.abs(re).sum()),
-            viol=float(max(np.max(np.abs(rp), initial=0.0), np.max(np.abs(re), initial=0.0))),
+            mu=mu, theta=float(np.float64(res.rp_abs_sum) + np.abs(re).sum()),
+            viol=float(max(np.float64(res.rp_abs_max), np.max(np.abs(re), initial=0.0))),
             bound_viol=bound_viol, newton=newton)
 
     def factorise(self, point: _Point) -> _Direction:
@@ -1484,11 +1483,9 @@ class _Solver:
         if opts.dual_follows_primal:
             a_d *= cut
         y = self.sub.expand(it.y + alpha * dy)
-        s = np.maximum(it.s + alpha * ds, 1e-20)
-        lam = it.lam + a_d * dl
-        if mu > 0.0:
-            lam = np.clip(lam, mu / (opts.kappa_sigma * s), opts.kappa_sigma * mu / s)
-        return _Iterate(y, s, np.maximum(lam, 1e-20), it.nu + a_d * dnu)
+        s, lam = kernels.accept_rows(it.s, ds, it.lam, dl, alpha, a_d, mu, opts.kappa_sigma,
+                                     self.compiled)
+        return _Iterate(y, s, lam, it.nu + a_d * dnu)
 
     def restart(self, y: Array, mu: float) -> _Iterate:
         """The interior point's iterate at the feasibility phase's point.

@@ -367,3 +367,93 @@ void optgait_block_gather(int64_t n_blocks, int64_t nb, int64_t block, int64_t r
         }
     }
 }
+
+/* The sum of a[0 .. n - 1] as NumPy's add.reduce sums a contiguous float64 array (pairwise,
+ * numpy/_core/src/umath/loops_utils.h.src): blocks of at most 128 summed by eight running
+ * sums, halves (multiples of 8) summed recursively. The same roundings as np.sum. */
+static double pairwise_sum(const double *a, int64_t n) {
+    if (n < 8) {
+        double res = 0.0;
+        for (int64_t i = 0; i < n; ++i) {
+            res += a[i];
+        }
+        return res;
+    }
+    if (n <= 128) {
+        double r[8];
+        for (int j = 0; j < 8; ++j) {
+            r[j] = a[j];
+        }
+        int64_t i = 8;
+        for (; i < n - (n % 8); i += 8) {
+            for (int j = 0; j < 8; ++j) {
+                r[j] += a[i + j];
+            }
+        }
+        double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for (; i < n; ++i) {
+            res += a[i];
+        }
+        return res;
+    }
+    int64_t half = n / 2;
+    half -= half % 8;
+    return pairwise_sum(a, half) + pairwise_sum(a + half, n - half);
+}
+
+/* The largest v[i] and 0 (NaN where an entry is NaN), as np.max(v, initial=0.0). */
+static double max_from_zero(int64_t n, const double *v, double sign) {
+    double best = 0.0;
+    int nan = 0;
+    for (int64_t i = 0; i < n; ++i) {
+        double t = sign * v[i];
+        nan |= isnan(t);
+        best = t > best ? t : best;
+    }
+    return nan ? NAN : best;
+}
+
+/* The interior point's residuals of the active rows at an iterate (_Solver.linearise):
+ * c = sign (r[index] - bound), rp = c - s, comp = s lam, and
+ * out = [max(-c, 0), sum comp, max(lam, 0), sum |rp|, max(|rp|, 0)] (sums as np.sum, maxima
+ * as np.max with initial 0, NaN propagating); scratch holds n_active entries (|rp|). The
+ * caller checks that every index is inside r. */
+void optgait_row_residuals(int64_t n_active, const int64_t *index, const double *r,
+                           const double *sign, const double *bound, const double *s,
+                           const double *lam, double *c, double *rp, double *comp,
+                           double *scratch, double *out) {
+    for (int64_t e = 0; e < n_active; ++e) {
+        double ce = sign[e] * (r[index[e]] - bound[e]);
+        c[e] = ce;
+        rp[e] = ce - s[e];
+        comp[e] = s[e] * lam[e];
+        scratch[e] = fabs(rp[e]);
+    }
+    out[0] = max_from_zero(n_active, c, -1.0);
+    out[1] = pairwise_sum(comp, n_active);
+    out[2] = max_from_zero(n_active, lam, 1.0);
+    out[3] = pairwise_sum(scratch, n_active);
+    out[4] = max_from_zero(n_active, scratch, 1.0);
+}
+
+/* The next slacks and multipliers (_Solver._accept): s+ = max(s + alpha ds, 1e-20),
+ * lam+ = lam + a_d dl, then (mu > 0) clipped to [mu / (kappa s+), (kappa mu) / s+] and
+ * lam+ = max(lam+, 1e-20), with NumPy's NaN rules for maximum and clip (a NaN operand gives
+ * NaN). */
+void optgait_accept_rows(int64_t n, const double *s, const double *ds, const double *lam,
+                         const double *dl, double alpha, double a_d, double mu, double kappa,
+                         double *s_next, double *lam_next) {
+    double kappa_mu = kappa * mu;
+    for (int64_t e = 0; e < n; ++e) {
+        double se = s[e] + alpha * ds[e];
+        se = (isnan(se) || se >= 1e-20) ? se : 1e-20;
+        s_next[e] = se;
+        double le = lam[e] + a_d * dl[e];
+        if (mu > 0.0) {
+            double lo = mu / (kappa * se), hi = kappa_mu / se;
+            le = isnan(le) ? le : (le > lo ? le : lo);
+            le = isnan(le) ? le : (le < hi ? le : hi);
+        }
+        lam_next[e] = (isnan(le) || le >= 1e-20) ? le : 1e-20;
+    }
+}

@@ -47,6 +47,7 @@ from __future__ import annotations
 import ctypes
 import threading
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -73,6 +74,9 @@ _SIGNATURES = {
     "optgait_folded_assemble": (_I, [_I, _I, _I, _I, _I, _P, _I, _P, _P, _P, _P]),
     "optgait_block_spread": (None, [_I, _I, _I, _I, _P, _P, _P, _P]),
     "optgait_block_gather": (None, [_I, _I, _I, _I, _P, _P, _P]),
+    "optgait_row_residuals": (None, [_I, _P, _P, _P, _P, _P, _P, _P, _P, _P, _P, _P]),
+    "optgait_accept_rows": (None, [_I, _P, _P, _P, _P, ctypes.c_double, ctypes.c_double,
+                                   ctypes.c_double, ctypes.c_double, _P, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
                                           _P, _P, _P, _P, _P, _P, _P, _P]),
@@ -453,3 +457,80 @@ def block_gather(x: Array, scale: Array, nb: int, block: int) -> Array:
     lib.optgait_block_gather(n_blocks, nb, block, x.shape[0], x.ctypes.data,
                              scale.ctypes.data, out.ctypes.data)
     return out
+
+
+@dataclass(frozen=True)
+class RowResiduals:
+    """The active rows' residuals at an iterate (:func:`row_residuals`)."""
+
+    c: Array
+    """``sign (r - bound)``."""
+    rp: Array
+    """``c - s``."""
+    comp: Array
+    """``s lam``."""
+    bound_viol: float
+    """``max(-c)``, at least 0."""
+    comp_sum: float
+    lam_max: float
+    """``max(lam)``, at least 0."""
+    rp_abs_sum: float
+    rp_abs_max: float
+    """``max |rp|``, at least 0."""
+
+
+def row_residuals(r: Array, index: NDArray[np.int64], sign: Array, bound: Array, s: Array,
+                  lam: Array, compiled: bool = True) -> RowResiduals:
+    """The residuals of the active rows ``index`` of the node rows ``r`` (flattened).
+
+    Compiled in one pass, equal to the bit to the NumPy passes that serve without a compiler
+    (sums as ``np.sum`` adds, pairwise; maxima as ``np.max(..., initial=0.0)``, NaN where an
+    entry is NaN).
+    """
+    k = len(index)
+    sign, bound, s, lam = (_vector_arg(v, k, f"row_residuals: {name}") for v, name in
+                           ((sign, "sign"), (bound, "bound"), (s, "s"), (lam, "lam")))
+    r = np.ascontiguousarray(r, dtype=np.float64)
+    index = np.ascontiguousarray(index, dtype=np.int64)
+    lib = _load() if compiled else None
+    if lib is None:
+        c = sign * (np.take(r, index) - bound)
+        rp = c - s
+        comp = s * lam
+        abs_rp = np.abs(rp)
+        return RowResiduals(c, rp, comp, float(np.max(-c, initial=0.0)), float(comp.sum()),
+                            float(np.max(lam, initial=0.0)), float(abs_rp.sum()),
+                            float(np.max(abs_rp, initial=0.0)))
+    if index.ndim != 1 or (k and (index.min() < 0 or index.max() >= r.size)):
+        raise ValueError(f"row_residuals: row indices below {r.size} are needed")
+    c, rp, comp, scratch, out = (np.empty(k), np.empty(k), np.empty(k), np.empty(k),
+                                 np.empty(5))
+    lib.optgait_row_residuals(k, index.ctypes.data, r.ctypes.data, sign.ctypes.data,
+                              bound.ctypes.data, s.ctypes.data, lam.ctypes.data, c.ctypes.data,
+                              rp.ctypes.data, comp.ctypes.data, scratch.ctypes.data,
+                              out.ctypes.data)
+    return RowResiduals(c, rp, comp, *(float(v) for v in out))
+
+
+def accept_rows(s: Array, ds: Array, lam: Array, dl: Array, alpha: float, a_d: float,
+                mu: float, kappa: float, compiled: bool = True) -> tuple[Array, Array]:
+    """The next slacks and row multipliers after a step (the interior point's ``_accept``).
+
+    ``s+ = max(s + alpha ds, 1e-20)``; ``lam+ = lam + a_d dl``, for ``mu > 0`` clipped to
+    ``[mu / (kappa s+), kappa mu / s+]`` (eq. 16), then at least 1e-20. Compiled in one
+    pass, equal to the bit to the NumPy passes (NaN where NumPy's maximum and clip give it).
+    """
+    k = len(s)
+    s, ds, lam, dl = (_vector_arg(v, k, f"accept_rows: {name}") for v, name in
+                      ((s, "s"), (ds, "ds"), (lam, "lam"), (dl, "dl")))
+    lib = _load() if compiled else None
+    if lib is None:
+        s_next = np.maximum(s + alpha * ds, 1e-20)
+        lam_next = lam + a_d * dl
+        if mu > 0.0:
+            lam_next = np.clip(lam_next, mu / (kappa * s_next), kappa * mu / s_next)
+        return s_next, np.maximum(lam_next, 1e-20)
+    s_next, lam_next = np.empty(k), np.empty(k)
+    lib.optgait_accept_rows(k, s.ctypes.data, ds.ctypes.data, lam.ctypes.data, dl.ctypes.data,
+                            alpha, a_d, mu, kappa, s_next.ctypes.data, lam_next.ctypes.data)
+    return s_next, lam_next
