@@ -409,7 +409,7 @@ def test_row_residuals_and_steps_accepted_equal_numpy_to_the_bit(seed: int) -> N
     for name in ("c", "rp", "comp", "bound_viol", "comp_sum", "lam_max", "rp_abs_sum",
                  "rp_abs_max"):
         np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
-    assert ref.comp_sum == float(np.sum(s * lam))  # the reference is np.sum itself
+    np.testing.assert_array_equal(ref.comp_sum, np.sum(s * lam))  # the reference: np.sum
     for mu, alpha in ((0.0, 1.0), (1e-3, 0.37), (1e-9, 1.0)):
         got_s, got_lam = kernels.accept_rows(s, ds, lam, dl, alpha, 0.81, mu, 1e10)
         ref_s, ref_lam = kernels.accept_rows(s, ds, lam, dl, alpha, 0.81, mu, 1e10, False)
