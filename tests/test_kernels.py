@@ -389,9 +389,10 @@ def test_block_spread_and_gather_move_the_variables_and_scale_them() -> None:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_row_residuals_and_steps_accepted_equal_numpy_to_the_bit(seed: int) -> None:
-    """The fused residuals (NumPy's pairwise sums and maxima from 0) and the accepted slacks
-    and multipliers (maximum, clip) equal the NumPy passes to the bit, NaN included, on
-    lengths from a few rows (a plain sum) to several pairwise blocks."""
+    """The fused residuals (NumPy's pairwise sums and maxima from 0), the accepted slacks
+    and multipliers (maximum, clip), the affine complementarity and the step ratio equal
+    the NumPy passes to the bit, NaN included, on lengths from a few rows (a plain sum) to
+    several pairwise blocks."""
     assert kernels.available()
     rng = np.random.default_rng(seed)
     n, m = (3, 2) if seed == 0 else (int(rng.integers(20, 400)), int(rng.integers(5, 30)))
@@ -415,5 +416,12 @@ def test_row_residuals_and_steps_accepted_equal_numpy_to_the_bit(seed: int) -> N
         ref_s, ref_lam = kernels.accept_rows(s, ds, lam, dl, alpha, 0.81, mu, 1e10, False)
         np.testing.assert_array_equal(got_s, ref_s)
         np.testing.assert_array_equal(got_lam, ref_lam)
+        for a_p in (1.0, 0.37):
+            np.testing.assert_array_equal(
+                kernels.affine_complementarity(s, ds, lam, dl, a_p, alpha),
+                kernels.affine_complementarity(s, ds, lam, dl, a_p, alpha, compiled=False))
+    for step, value in ((ds, s), (dl, lam), (np.abs(ds), s)):
+        np.testing.assert_array_equal(kernels.min_ratio(step, value),
+                                      np.min(step / value, initial=0.0))
     with pytest.raises(ValueError, match="row indices"):
         kernels.row_residuals(r, np.array([n * m]), sign[:1], bound[:1], s[:1], lam[:1])

@@ -880,10 +880,10 @@ def _regularised_factor(system: _System, ev: Evaluation, delta: float, rhs: Arra
     return None, trial, dy, dnu
 
 
-def _max_step(value: Array, step: Array, tau: float) -> float:
+def _max_step(value: Array, step: Array, tau: float, compiled: bool) -> float:
     """Largest alpha <= 1 with value + alpha step >= (1 - tau) value (value > 0)."""
     # (One quotient over all entries is ten times faster than masking the negative steps.)
-    ratio = float(np.min(step / value, initial=0.0))
+    ratio = kernels.min_ratio(step, value, compiled)
     return 1.0 if ratio >= 0.0 else min(1.0, -tau / ratio)
 
 
@@ -1274,10 +1274,10 @@ class _Solver:
         """Mehrotra's centring target and corrector step from the predictor."""
         opts, it = self.opts, point.iterate
         mu = point.mu
-        a_p = _max_step(it.s, predictor.ds, 1.0)
-        a_d = _max_step(it.lam, predictor.dl, 1.0)
-        mu_aff = float(((it.s + a_p * predictor.ds) * (it.lam + a_d * predictor.dl)).sum()
-                       / max(self.m, 1))
+        a_p = _max_step(it.s, predictor.ds, 1.0, self.compiled)
+        a_d = _max_step(it.lam, predictor.dl, 1.0, self.compiled)
+        mu_aff = kernels.affine_complementarity(it.s, predictor.ds, it.lam, predictor.dl, a_p,
+                                                a_d, self.compiled) / max(self.m, 1)
         target = min(1.0, (mu_aff / mu) ** 3) * mu if mu > 0 else 0.0
         # Mehrotra's rule alone drives mu to zero while the nonlinear rows are still far from
         # feasible, and the iterates then creep along the boundary: keep the target at the
@@ -1320,8 +1320,10 @@ class _Solver:
             self.trial_evaluations += 1
         if not (math.isfinite(f_t) and _finite(r_t)) or not np.all(s_t > 0.0):
             return None
-        theta = float(np.abs(self.rows.values(r_t) - s_t).sum()
-                      + np.abs(self.A @ y_t - self.b).sum())
+        rows = self.rows  # |c - s|_1 by the residuals' pass (the multipliers' parts unused)
+        violation = kernels.row_residuals(r_t, rows.index, rows.sign, rows.bound, s_t, s_t,
+                                          self.compiled).rp_abs_sum
+        theta = float(np.float64(violation) + np.abs(self.A @ y_t - self.b).sum())
         phi = f_t - mu * float(np.log(s_t).sum())
         if not (math.isfinite(theta) and math.isfinite(phi)):
             return None
@@ -1373,7 +1375,7 @@ class _Solver:
         """
         opts, it = self.opts, point.iterate
         tau = max(opts.tau_min, 1.0 - point.mu)
-        alpha_max = _max_step(it.s, d.ds, tau)
+        alpha_max = _max_step(it.s, d.ds, tau, self.compiled)
         if not opts.line_search:
             return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha_max, d.target, tau)
         mu = d.target
@@ -1457,7 +1459,7 @@ class _Solver:
             if not _finite(dy, dnu):
                 return None
             ds, dl = newton.steps(dy, rc)
-            alpha_soc = _max_step(it.s, ds, tau)
+            alpha_soc = _max_step(it.s, ds, tau, self.compiled)
             nxt = self._trial(it.y, it.s, dy, ds, alpha_soc, d.target)
             if nxt is None:
                 return None
@@ -1479,7 +1481,7 @@ class _Solver:
         kept near ``mu / s`` (eq. 16).
         """
         it, opts = point.iterate, self.opts
-        a_d = _max_step(it.lam, dl, tau)
+        a_d = _max_step(it.lam, dl, tau, self.compiled)
         if opts.dual_follows_primal:
             a_d *= cut
         y = self.sub.expand(it.y + alpha * dy)

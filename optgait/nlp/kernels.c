@@ -457,3 +457,27 @@ void optgait_accept_rows(int64_t n, const double *s, const double *ds, const dou
         lam_next[e] = (isnan(le) || le >= 1e-20) ? le : 1e-20;
     }
 }
+
+/* min(0, min_i step[i] / value[i]) (NaN where a quotient is NaN), as
+ * np.min(step / value, initial=0.0): the fraction-to-the-boundary rule's ratio. */
+double optgait_min_ratio(int64_t n, const double *step, const double *value) {
+    double best = 0.0;
+    int nan = 0;
+    for (int64_t i = 0; i < n; ++i) {
+        double t = step[i] / value[i];
+        nan |= isnan(t);
+        best = t < best ? t : best;
+    }
+    return nan ? NAN : best;
+}
+
+/* sum_i (s[i] + a_p ds[i]) (lam[i] + a_d dl[i]) summed as np.sum (pairwise; the products
+ * into scratch, n entries): the affine step's complementarity. */
+double optgait_affine_complementarity(int64_t n, const double *s, const double *ds,
+                                      const double *lam, const double *dl, double a_p,
+                                      double a_d, double *scratch) {
+    for (int64_t i = 0; i < n; ++i) {
+        scratch[i] = (s[i] + a_p * ds[i]) * (lam[i] + a_d * dl[i]);
+    }
+    return pairwise_sum(scratch, n);
+}

@@ -77,6 +77,9 @@ _SIGNATURES = {
     "optgait_row_residuals": (None, [_I, _P, _P, _P, _P, _P, _P, _P, _P, _P, _P, _P]),
     "optgait_accept_rows": (None, [_I, _P, _P, _P, _P, ctypes.c_double, ctypes.c_double,
                                    ctypes.c_double, ctypes.c_double, _P, _P]),
+    "optgait_min_ratio": (ctypes.c_double, [_I, _P, _P]),
+    "optgait_affine_complementarity": (ctypes.c_double, [_I, _P, _P, _P, _P, ctypes.c_double,
+                                                         ctypes.c_double, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
                                           _P, _P, _P, _P, _P, _P, _P, _P]),
@@ -534,3 +537,28 @@ def accept_rows(s: Array, ds: Array, lam: Array, dl: Array, alpha: float, a_d: f
     lib.optgait_accept_rows(k, s.ctypes.data, ds.ctypes.data, lam.ctypes.data, dl.ctypes.data,
                             alpha, a_d, mu, kappa, s_next.ctypes.data, lam_next.ctypes.data)
     return s_next, lam_next
+
+
+def min_ratio(step: Array, value: Array, compiled: bool = True) -> float:
+    """``np.min(step / value, initial=0.0)`` (NaN where a quotient is), compiled in one pass."""
+    k = len(value)
+    step, value = _vector_arg(step, k, "min_ratio: step"), _vector_arg(value, k, "min_ratio")
+    lib = _load() if compiled else None
+    if lib is None:
+        return float(np.min(step / value, initial=0.0))
+    return float(lib.optgait_min_ratio(k, step.ctypes.data, value.ctypes.data))
+
+
+def affine_complementarity(s: Array, ds: Array, lam: Array, dl: Array, a_p: float,
+                           a_d: float, compiled: bool = True) -> float:
+    """``np.sum((s + a_p ds) (lam + a_d dl))``, compiled in one pass (the same roundings)."""
+    k = len(s)
+    s, ds, lam, dl = (_vector_arg(v, k, f"affine_complementarity: {name}") for v, name in
+                      ((s, "s"), (ds, "ds"), (lam, "lam"), (dl, "dl")))
+    lib = _load() if compiled else None
+    if lib is None:
+        return float(((s + a_p * ds) * (lam + a_d * dl)).sum())
+    scratch = np.empty(k)
+    return float(lib.optgait_affine_complementarity(k, s.ctypes.data, ds.ctypes.data,
+                                                    lam.ctypes.data, dl.ctypes.data, a_p, a_d,
+                                                    scratch.ctypes.data))
