@@ -408,7 +408,7 @@ def test_row_residuals_and_steps_accepted_equal_numpy_to_the_bit(seed: int) -> N
     got = kernels.row_residuals(r, index, sign, bound, s, lam)
     ref = kernels.row_residuals(r, index, sign, bound, s, lam, compiled=False)
     for name in ("c", "rp", "comp", "bound_viol", "comp_sum", "lam_max", "rp_abs_sum",
-                 "rp_abs_max"):
+                 "rp_abs_max", "lam_sum", "comp_max"):
         np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
     np.testing.assert_array_equal(ref.comp_sum, np.sum(s * lam))  # the reference: np.sum
     for mu, alpha in ((0.0, 1.0), (1e-3, 0.37), (1e-9, 1.0)):
@@ -423,5 +423,7 @@ def test_row_residuals_and_steps_accepted_equal_numpy_to_the_bit(seed: int) -> N
     for step, value in ((ds, s), (dl, lam), (np.abs(ds), s)):
         np.testing.assert_array_equal(kernels.min_ratio(step, value),
                                       np.min(step / value, initial=0.0))
+        np.testing.assert_array_equal(kernels.quotient_sum(step, value),
+                                      np.sum(step / value))
     with pytest.raises(ValueError, match="row indices"):
         kernels.row_residuals(r, np.array([n * m]), sign[:1], bound[:1], s[:1], lam[:1])

@@ -996,6 +996,11 @@ class _Point:
     """Equality residual ``A y - b``."""
     comp: Array
     """Complementarity ``s lam``."""
+    comp_sum: float
+    comp_max: float
+    """``max(comp)``, at least 0."""
+    lam_sum: float
+    """The sum of the rows' multipliers."""
     mu: float
     """Average complementarity."""
     theta: float
@@ -1218,7 +1223,7 @@ class _Solver:
                          it.s, it.lam, self.fixed, self.compiled)
         return _Point(
             iterate=it, objective=float(ev.f.sum()), ev=ev, rd=rd, rp=rp, re=re, comp=comp,
-            mu=mu, theta=float(np.float64(res.rp_abs_sum) + np.abs(re).sum()),
+            comp_sum=res.comp_sum, comp_max=res.comp_max, lam_sum=res.lam_sum, mu=mu, theta=float(np.float64(res.rp_abs_sum) + np.abs(re).sum()),
             viol=float(max(np.float64(res.rp_abs_max), np.max(np.abs(re), initial=0.0))),
             bound_viol=bound_viol, newton=newton)
 
@@ -1258,17 +1263,16 @@ class _Solver:
         superlinear decrease of mu does implicitly.
         """
         opts, it = self.opts, point.iterate
-        scale_d = max(1.0, (it.lam.sum() + np.abs(it.nu).sum())
+        scale_d = max(1.0, (np.float64(point.lam_sum) + np.abs(it.nu).sum())
                       / max(self.m + len(self.b), 1) / 100.0)
         scale_f = max(1.0, abs(point.objective))
-        self.error = max(predictor.decrement / scale_f, point.viol,
-                         float(np.max(point.comp, initial=0.0)) / scale_d)
+        self.error = max(predictor.decrement / scale_f, point.viol, point.comp_max / scale_d)
         if opts.print_level:
             print(f"{self.iterations:4d} f={point.objective:.10e} decrement="
                   f"{predictor.decrement:.2e} inf_pr={point.viol:.2e} mu={point.mu:.2e} "
                   f"delta={self.delta:.1e}")
         return bool(self.error <= opts.tol and point.bound_viol <= opts.constr_viol_tol
-                    and float(point.comp.sum()) <= 10.0 * opts.tol * scale_f)
+                    and point.comp_sum <= 10.0 * opts.tol * scale_f)
 
     def compute_direction(self, point: _Point, predictor: _Direction) -> _Direction:
         """Mehrotra's centring target and corrector step from the predictor."""
@@ -1286,7 +1290,7 @@ class _Solver:
             target = max(target, min(mu, point.viol))
         # No lower than a tenth of the complementarity the stopping test needs (Ipopt's
         # mu_min): per row below tol scale_d, in all below 10 tol max(1, |f|).
-        scale_d = max(1.0, (it.lam.sum() + np.abs(it.nu).sum())
+        scale_d = max(1.0, (np.float64(point.lam_sum) + np.abs(it.nu).sum())
                       / max(self.m + len(self.b), 1) / 100.0)
         scale_f = max(1.0, abs(point.objective))
         target = max(target, 0.1 * opts.tol * min(scale_d, scale_f / max(self.m, 1)))
@@ -1384,7 +1388,7 @@ class _Solver:
         # grad phi^T d: grad f^T dy from the Lagrangian's gradient (J_c dy = ds - rp, A dy
         # = -re), less the barrier's mu sum ds / s.
         gphi = (_dot(point.rd, d.dy) + _dot(it.nu, point.re) + _dot(it.lam, d.ds - point.rp)
-                - mu * float(np.sum(d.ds / it.s)))
+                - mu * kernels.quotient_sum(d.ds, it.s, self.compiled))
         if math.isnan(self.theta_max):
             self.theta_max = opts.theta_max_fact * max(1.0, theta0)
             self.theta_min = opts.theta_min_fact * max(1.0, theta0)

@@ -8,10 +8,19 @@
 #include <math.h>
 #include <stdint.h>
 
+/* The loops over independent entries also in an AVX2 version, chosen when the library is
+ * loaded (GCC's function multiversioning, Linux on x86-64): wider vectors, the same
+ * operations on each entry (no fused multiply-add), so the same results to the bit. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define WIDE __attribute__((target_clones("avx2", "default")))
+#else
+#define WIDE
+#endif
+
 /* Factorises M = L D L^T. Returns 0, or j + 1 when the pivot D[j] is zero or not finite (the
  * factorisation stops there). *negative: the number of negative pivots, which is the number
  * of negative eigenvalues of M (Sylvester's law of inertia). */
-int64_t optgait_band_ldlt(int64_t n, int64_t k, double *a, int64_t *negative) {
+WIDE int64_t optgait_band_ldlt(int64_t n, int64_t k, double *a, int64_t *negative) {
     int64_t neg = 0;
     for (int64_t j = 0; j < n; ++j) {
         double *col = a + j * (k + 1);
@@ -44,7 +53,7 @@ int64_t optgait_band_ldlt(int64_t n, int64_t k, double *a, int64_t *negative) {
 /* Solves M x = b for r right-hand sides in place; b holds them one after the other
  * (b[c n + i] = entry i of right-hand side c). All right-hand sides advance together, so
  * the factors, larger than the caches on fine grids, are read once per sweep. */
-void optgait_band_ldlt_solve(int64_t n, int64_t k, const double *a, int64_t r, double *b) {
+WIDE void optgait_band_ldlt_solve(int64_t n, int64_t k, const double *a, int64_t r, double *b) {
     for (int64_t j = 0; j < n; ++j) { /* L z = b, by columns of L */
         const double *col = a + j * (k + 1);
         int64_t m = n - 1 - j < k ? n - 1 - j : k;
@@ -154,7 +163,7 @@ void optgait_band_scale(int64_t n, int64_t k, double *a, const double *scale) {
  * node's (width, m) block after the other's). */
 
 /* out[j m + i] = sum_a y[j nb + a] jac_t[j, a, i] for every node j: J y per node. */
-void optgait_window_jy(int64_t n, int64_t nb, int64_t width, int64_t m, const double *jac_t,
+WIDE void optgait_window_jy(int64_t n, int64_t nb, int64_t width, int64_t m, const double *jac_t,
                        const double *y, double *out) {
     for (int64_t j = 0; j < n; ++j) {
         const double *block = jac_t + j * width * m;
@@ -182,7 +191,7 @@ void optgait_window_jy(int64_t n, int64_t nb, int64_t width, int64_t m, const do
  * s[e]). Nodes without active rows are not read. scratch holds m entries (one node's dc).
  * Returns 0, or 1 (nothing written past the row found) where the indices are not strictly
  * ascending or not in 0 .. n m - 1. */
-int64_t optgait_row_steps(int64_t n, int64_t nb, int64_t width, int64_t m,
+WIDE int64_t optgait_row_steps(int64_t n, int64_t nb, int64_t width, int64_t m,
                           const double *jac_t, const double *y, int64_t n_active,
                           const int64_t *index, const double *sign, const double *rp,
                           const double *lam, const double *s, const double *rc,
@@ -415,9 +424,9 @@ static double max_from_zero(int64_t n, const double *v, double sign) {
 
 /* The interior point's residuals of the active rows at an iterate (_Solver.linearise):
  * c = sign (r[index] - bound), rp = c - s, comp = s lam, and
- * out = [max(-c, 0), sum comp, max(lam, 0), sum |rp|, max(|rp|, 0)] (sums as np.sum, maxima
- * as np.max with initial 0, NaN propagating); scratch holds n_active entries (|rp|). The
- * caller checks that every index is inside r. */
+ * out = [max(-c, 0), sum comp, max(lam, 0), sum |rp|, max(|rp|, 0), sum lam, max(comp, 0)]
+ * (sums as np.sum, maxima as np.max with initial 0, NaN propagating); scratch holds
+ * n_active entries (|rp|). The caller checks that every index is inside r. */
 void optgait_row_residuals(int64_t n_active, const int64_t *index, const double *r,
                            const double *sign, const double *bound, const double *s,
                            const double *lam, double *c, double *rp, double *comp,
@@ -434,6 +443,8 @@ void optgait_row_residuals(int64_t n_active, const int64_t *index, const double 
     out[2] = max_from_zero(n_active, lam, 1.0);
     out[3] = pairwise_sum(scratch, n_active);
     out[4] = max_from_zero(n_active, scratch, 1.0);
+    out[5] = pairwise_sum(lam, n_active);
+    out[6] = max_from_zero(n_active, comp, 1.0);
 }
 
 /* The next slacks and multipliers (_Solver._accept): s+ = max(s + alpha ds, 1e-20),
@@ -478,6 +489,15 @@ double optgait_affine_complementarity(int64_t n, const double *s, const double *
                                       double a_d, double *scratch) {
     for (int64_t i = 0; i < n; ++i) {
         scratch[i] = (s[i] + a_p * ds[i]) * (lam[i] + a_d * dl[i]);
+    }
+    return pairwise_sum(scratch, n);
+}
+
+/* sum_i step[i] / value[i], summed as np.sum (pairwise; the quotients into scratch). */
+double optgait_quotient_sum(int64_t n, const double *step, const double *value,
+                            double *scratch) {
+    for (int64_t i = 0; i < n; ++i) {
+        scratch[i] = step[i] / value[i];
     }
     return pairwise_sum(scratch, n);
 }

@@ -80,6 +80,7 @@ _SIGNATURES = {
     "optgait_min_ratio": (ctypes.c_double, [_I, _P, _P]),
     "optgait_affine_complementarity": (ctypes.c_double, [_I, _P, _P, _P, _P, ctypes.c_double,
                                                          ctypes.c_double, _P]),
+    "optgait_quotient_sum": (ctypes.c_double, [_I, _P, _P, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
                                           _P, _P, _P, _P, _P, _P, _P, _P]),
@@ -480,6 +481,9 @@ class RowResiduals:
     rp_abs_sum: float
     rp_abs_max: float
     """``max |rp|``, at least 0."""
+    lam_sum: float
+    comp_max: float
+    """``max(comp)``, at least 0."""
 
 
 def row_residuals(r: Array, index: NDArray[np.int64], sign: Array, bound: Array, s: Array,
@@ -503,11 +507,12 @@ def row_residuals(r: Array, index: NDArray[np.int64], sign: Array, bound: Array,
         abs_rp = np.abs(rp)
         return RowResiduals(c, rp, comp, float(np.max(-c, initial=0.0)), float(comp.sum()),
                             float(np.max(lam, initial=0.0)), float(abs_rp.sum()),
-                            float(np.max(abs_rp, initial=0.0)))
+                            float(np.max(abs_rp, initial=0.0)), float(lam.sum()),
+                            float(np.max(comp, initial=0.0)))
     if index.ndim != 1 or (k and (index.min() < 0 or index.max() >= r.size)):
         raise ValueError(f"row_residuals: row indices below {r.size} are needed")
     c, rp, comp, scratch, out = (np.empty(k), np.empty(k), np.empty(k), np.empty(k),
-                                 np.empty(5))
+                                 np.empty(7))
     lib.optgait_row_residuals(k, index.ctypes.data, r.ctypes.data, sign.ctypes.data,
                               bound.ctypes.data, s.ctypes.data, lam.ctypes.data, c.ctypes.data,
                               rp.ctypes.data, comp.ctypes.data, scratch.ctypes.data,
@@ -562,3 +567,16 @@ def affine_complementarity(s: Array, ds: Array, lam: Array, dl: Array, a_p: floa
     return float(lib.optgait_affine_complementarity(k, s.ctypes.data, ds.ctypes.data,
                                                     lam.ctypes.data, dl.ctypes.data, a_p, a_d,
                                                     scratch.ctypes.data))
+
+
+def quotient_sum(step: Array, value: Array, compiled: bool = True) -> float:
+    """``np.sum(step / value)``, compiled in one pass (the same roundings)."""
+    k = len(value)
+    step = _vector_arg(step, k, "quotient_sum: step")
+    value = _vector_arg(value, k, "quotient_sum: value")
+    lib = _load() if compiled else None
+    if lib is None:
+        return float(np.sum(step / value))
+    scratch = np.empty(k)
+    return float(lib.optgait_quotient_sum(k, step.ctypes.data, value.ctypes.data,
+                                          scratch.ctypes.data))
