@@ -1223,7 +1223,8 @@ class _Solver:
                          it.s, it.lam, self.fixed, self.compiled)
         return _Point(
             iterate=it, objective=float(ev.f.sum()), ev=ev, rd=rd, rp=rp, re=re, comp=comp,
-            comp_sum=res.comp_sum, comp_max=res.comp_max, lam_sum=res.lam_sum, mu=mu, theta=float(np.float64(res.rp_abs_sum) + np.abs(re).sum()),
+            comp_sum=res.comp_sum, comp_max=res.comp_max, lam_sum=res.lam_sum, mu=mu,
+            theta=float(np.float64(res.rp_abs_sum) + np.abs(re).sum()),
             viol=float(max(np.float64(res.rp_abs_max), np.max(np.abs(re), initial=0.0))),
             bound_viol=bound_viol, newton=newton)
 

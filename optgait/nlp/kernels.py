@@ -82,8 +82,9 @@ _SIGNATURES = {
                                                          ctypes.c_double, _P]),
     "optgait_quotient_sum": (ctypes.c_double, [_I, _P, _P, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
-    "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P, _I, _P, _I,
-                                          _P, _P, _P, _P, _P, _P, _P, _P]),
+    "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P,
+                                                     _I, _P, _I, _P, _P, _P, _P, _P, _P, _P,
+                                                     _P]),
     "optgait_row_steps": (_I, [_I, _I, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P, _P, _P,
                                  _P]),
 }
@@ -213,8 +214,10 @@ def backward_error_parts(band: Array, x: Array, b: Array) -> tuple[float, float,
 
 def _pairs_arg(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
                what: str) -> tuple[int, int, NDArray[np.int64], Array]:
-    """(n, k) of ``band``, ``pairs`` and ``values`` as the C code reads them, checked to stay
-    inside the band and the values (see :func:`add_windows`)."""
+    """(n, k) of ``band``, and ``pairs`` and ``values`` as the C code reads them.
+
+    Checked to stay inside the band and the values (see :func:`add_windows`).
+    """
     n, k = _band_arg(band, "band")
     values = np.ascontiguousarray(values, dtype=np.float64)
     pairs = np.ascontiguousarray(pairs, dtype=np.int64)
@@ -238,7 +241,7 @@ def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
     ``c + j step``. Compiled where available (a loop that NumPy can only do as one strided
     addition per pair); every pair is checked to stay inside ``band`` and ``values`` first.
     """
-    n, k, pairs, values = _pairs_arg(band, pairs, values, step, "add_windows")
+    _, k, pairs, values = _pairs_arg(band, pairs, values, step, "add_windows")
     n_nodes = values.shape[0]
     lib = _load() if compiled else None
     if lib is not None:
