@@ -436,7 +436,8 @@ class _FoldedFactor(_Equalities):
         band = layout.band
         # Scaled to a unit diagonal first: the diagonal spans many decades (barrier terms of
         # nearly active rows against the rest), which the factorisation tolerates badly.
-        # Compiled in one call (kernels.folded_assemble, the same passes to the bit).
+        # Compiled in one call (kernels.folded_assemble: the compiled passes it replaced, to
+        # the bit); without a compiler by NumPy.
         d = kernels.folded_assemble(band, layout.pairs, upper, st.nb, diagonal) if (
             layout.ldl) else self._assemble(band, upper, diagonal)
         if d is None:
@@ -578,8 +579,9 @@ class _AugmentedFactor(_Equalities):
     def _assemble(self, upper: Array, diagonal: Array) -> None:
         """The scaled augmented matrix into the layout's band (and, compiled, its copy).
 
-        Compiled, in one call (:func:`optgait.nlp.kernels.augmented_assemble`), equal to the
-        bit to the NumPy passes below, which serve without a compiler.
+        Compiled, in one call (:func:`optgait.nlp.kernels.augmented_assemble`, equal to the
+        bit to the separate compiled kernels it replaced); without a compiler by the NumPy
+        passes below (whose additions, pair by pair, round in another order).
         """
         lay = self.layout
         st, nb, n_blocks, block = lay.st, lay.nb, lay.n_blocks, lay.block
@@ -997,6 +999,7 @@ class _Point:
     comp: Array
     """Complementarity ``s lam``."""
     comp_sum: float
+    """``sum(comp)``."""
     comp_max: float
     """``max(comp)``, at least 0."""
     lam_sum: float

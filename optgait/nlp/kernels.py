@@ -479,12 +479,15 @@ class RowResiduals:
     bound_viol: float
     """``max(-c)``, at least 0."""
     comp_sum: float
+    """``sum(comp)``."""
     lam_max: float
     """``max(lam)``, at least 0."""
     rp_abs_sum: float
+    """``sum |rp|``."""
     rp_abs_max: float
     """``max |rp|``, at least 0."""
     lam_sum: float
+    """``sum(lam)``."""
     comp_max: float
     """``max(comp)``, at least 0."""
 
