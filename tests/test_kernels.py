@@ -427,3 +427,20 @@ def test_row_residuals_and_steps_accepted_equal_numpy_to_the_bit(seed: int) -> N
                                       np.sum(step / value))
     with pytest.raises(ValueError, match="row indices"):
         kernels.row_residuals(r, np.array([n * m]), sign[:1], bound[:1], s[:1], lam[:1])
+
+
+def test_place_equals_numpy_assignment() -> None:
+    """Active-row values (signed or not) placed into the (n, m) layout as NumPy's fancy
+    assignment places them; the other entries untouched; an index outside is refused."""
+    assert kernels.available()
+    rng = np.random.default_rng(12)
+    index = np.flatnonzero(rng.random(40 * 7) < 0.5)
+    values, sign = rng.standard_normal(len(index)), rng.choice([-1.0, 1.0], len(index))
+    for signed in (None, sign):
+        out = np.full((40, 7), 3.0)
+        expected = out.copy()
+        expected.ravel()[index] = values if signed is None else signed * values
+        np.testing.assert_array_equal(kernels.place(values, index, out, signed), expected)
+        np.testing.assert_array_equal(out, expected)
+    with pytest.raises(ValueError, match="row indices"):
+        kernels.place(values[:1], np.array([40 * 7]), out)

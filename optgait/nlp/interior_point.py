@@ -905,19 +905,20 @@ class _Rows:
         """``c = sign (r - bound)`` of the active rows."""
         return self.sign * (np.take(r, self.index) - self.bound)
 
-    def place(self, values: Array, out: Array | None = None) -> Array:
-        """Active-row values to the (N, M) layout, zero elsewhere.
+    def place(self, values: Array, out: Array | None = None, signed: bool = False,
+              compiled: bool = False) -> Array:
+        """Active-row values (times their signs if ``signed``) to the (N, M) layout.
 
-        Into ``out`` (its inactive entries left as they are, zero) where given.
+        Zero elsewhere; into ``out`` (its inactive entries left as they are, zero) where
+        given, by the compiled loop if ``compiled`` (:func:`optgait.nlp.kernels.place`).
         """
         if out is None:
             out = np.zeros(self.shape)
-        out.ravel()[self.index] = values
-        return out
+        return kernels.place(values, self.index, out, self.sign if signed else None, compiled)
 
-    def jt(self, weights: Array, jac_t: Array) -> Array:
+    def jt(self, weights: Array, jac_t: Array, compiled: bool = False) -> Array:
         """``sum_i w_i grad c_i`` per node (N, L), from the transposed Jacobians (N, L, M)."""
-        spread = self.place(self.sign * weights, self._spread)
+        spread = self.place(weights, self._spread, signed=True, compiled=compiled)
         return (jac_t @ spread[:, :, None])[:, :, 0]
 
 @dataclass(frozen=True)
@@ -947,7 +948,7 @@ class _Newton:
         weights = self.lam * self.rp
         weights += rc
         weights /= self.s
-        rhs = self.st.scatter(self.rows.jt(weights, self.jac_t))
+        rhs = self.st.scatter(self.rows.jt(weights, self.jac_t, self.compiled))
         rhs += self.rd
         np.negative(rhs, out=rhs)
         rhs[self.fixed] = 0.0
@@ -1131,8 +1132,8 @@ class _Solver:
         """
         rows = self.rows
         return self.problem.evaluator.derivatives(
-            self.st.gather(y), rows.place(rows.sign * lam, self._lam_rows),
-            rows.place(sigma, self._sigma_rows))
+            self.st.gather(y), rows.place(lam, self._lam_rows, True, self.compiled),
+            rows.place(sigma, self._sigma_rows, compiled=self.compiled))
 
     def values(self, y: Array) -> tuple[float, Array]:
         """Cost and node rows at ``y`` (counted as a trial evaluation)."""

@@ -501,3 +501,18 @@ double optgait_quotient_sum(int64_t n, const double *step, const double *value,
     }
     return pairwise_sum(scratch, n);
 }
+
+/* out[index[e]] = values[e] (times sign[e] unless sign is NULL): active-row values into the
+ * (n, m) layout. Returns 0, or 1 (nothing written past the row found) where an index is not
+ * in 0 .. size - 1. */
+int64_t optgait_place(int64_t n_active, const int64_t *index, const double *values,
+                      const double *sign, int64_t size, double *out) {
+    for (int64_t e = 0; e < n_active; ++e) {
+        int64_t flat = index[e];
+        if (flat < 0 || flat >= size) {
+            return 1;
+        }
+        out[flat] = sign ? sign[e] * values[e] : values[e];
+    }
+    return 0;
+}

@@ -81,6 +81,7 @@ _SIGNATURES = {
     "optgait_affine_complementarity": (ctypes.c_double, [_I, _P, _P, _P, _P, ctypes.c_double,
                                                          ctypes.c_double, _P]),
     "optgait_quotient_sum": (ctypes.c_double, [_I, _P, _P, _P]),
+    "optgait_place": (_I, [_I, _P, _P, _P, _I, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P,
                                                      _I, _P, _I, _P, _P, _P, _P, _P, _P, _P,
@@ -586,3 +587,27 @@ def quotient_sum(step: Array, value: Array, compiled: bool = True) -> float:
     scratch = np.empty(k)
     return float(lib.optgait_quotient_sum(k, step.ctypes.data, value.ctypes.data,
                                           scratch.ctypes.data))
+
+
+def place(values: Array, index: NDArray[np.int64], out: Array, sign: Array | None = None,
+          compiled: bool = True) -> Array:
+    """``out.flat[index] = values`` (times ``sign`` where given), in place; ``out``.
+
+    Compiled: one loop instead of NumPy's fancy-index assignment (which took 46 us for the
+    20,822 rows of the seed 002 walk at 10 ms); the same values.
+    """
+    k = len(index)
+    values = _vector_arg(values, k, "place: values")
+    if sign is not None:
+        sign = _vector_arg(sign, k, "place: sign")
+    if out.dtype != np.float64 or not out.flags.c_contiguous or not out.flags.writeable:
+        raise ValueError("place: a writeable C-contiguous float64 array is needed")
+    lib = _load() if compiled else None
+    if lib is None:
+        out.ravel()[index] = values if sign is None else sign * values
+        return out
+    index = np.ascontiguousarray(index, dtype=np.int64)
+    if lib.optgait_place(k, index.ctypes.data, values.ctypes.data,
+                         None if sign is None else sign.ctypes.data, out.size, out.ctypes.data):
+        raise ValueError(f"place: row indices below {out.size} are needed")
+    return out
