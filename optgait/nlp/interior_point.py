@@ -104,8 +104,15 @@ class WindowStructure:
 
     def gather(self, y: Array) -> Array:
         """The (N, L) windows of ``y`` (a copy)."""
-        view = np.lib.stride_tricks.sliding_window_view(y, self.width)
-        return np.ascontiguousarray(view[:: self.nb][: self.n_nodes])
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        if y.ndim != 1 or (self.n_nodes and len(y) < (self.n_nodes - 1) * self.nb + self.width):
+            raise ValueError(f"gather: a vector of at least {self.n_vars} entries is needed, "
+                             f"not {y.shape}")
+        # (as_strided directly: sliding_window_view's checks cost more than the copy here)
+        view = np.lib.stride_tricks.as_strided(
+            y, shape=(self.n_nodes, self.width), strides=(self.nb * y.itemsize, y.itemsize),
+            writeable=False)
+        return view.copy()
 
     def scatter(self, local: Array) -> Array:
         """The sum of per-window vectors (N, L) placed in the variable vector."""
@@ -731,6 +738,8 @@ class _Substitution:
             self.maps[row, a] = 0.0
             self.maps[row, a, keep - j * nb] = coefs
         self.rd_elim = np.zeros(len(self.elim))
+        self._upper = np.triu_indices(width)
+        """The window's upper triangle (rows, columns), the layout of the Newton blocks."""
 
     def _group(self, rows: NDArray[np.int_], A: Array, b: Array) -> _Group | None:
         st = self.st
@@ -774,7 +783,7 @@ class _Substitution:
         M = self.maps
         grad[self.nodes] = np.einsum("nab,na->nb", M, grad[self.nodes])
         ev.jac[self.nodes] = ev.jac[self.nodes] @ M
-        rows, cols = np.triu_indices(width)
+        rows, cols = self._upper
         full = np.zeros((len(self.nodes), width, width))
         full[:, rows, cols] = ev.newton[self.nodes]
         full[:, cols, rows] = ev.newton[self.nodes]
