@@ -444,3 +444,13 @@ def test_place_equals_numpy_assignment() -> None:
         np.testing.assert_array_equal(out, expected)
     with pytest.raises(ValueError, match="row indices"):
         kernels.place(values[:1], np.array([40 * 7]), out)
+
+
+def test_pointer_of_an_array_is_numpys() -> None:
+    """The kernels' fast data address equals NumPy's, for writable, read-only and empty
+    arrays (the last two by NumPy's own attribute)."""
+    frozen = np.zeros(5)
+    frozen.flags.writeable = False
+    for array in (np.zeros(5), np.zeros((3, 4)), np.zeros(4, dtype=np.int64), np.zeros(0),
+                  frozen):
+        assert kernels._ptr(array) == array.ctypes.data

@@ -111,6 +111,19 @@ def _load() -> ctypes.CDLL | None:
         return _library
 
 
+def _ptr(array: Array | NDArray[np.int64]) -> int:
+    """The address of a C-contiguous array's data (``array.ctypes.data``, faster).
+
+    By ctypes' buffer interface where the array is writable (a third of the time of
+    NumPy's ``ctypes`` attribute, which the kernels' calls read about 90 times an
+    iteration), else by that attribute.
+    """
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(array))
+    except (TypeError, ValueError, BufferError):
+        return int(array.ctypes.data)
+
+
 def available() -> bool:
     """Whether the compiled kernels can be used (compiling them now if needed)."""
     return _load() is not None
@@ -148,7 +161,7 @@ class BandLdl:
         self.n, self.k = _band_arg(band, "band")
         self._lib, self.band = lib, band
         negative = _I(0)
-        failed = lib.optgait_band_ldlt(self.n, self.k, band.ctypes.data, ctypes.byref(negative))
+        failed = lib.optgait_band_ldlt(self.n, self.k, _ptr(band), ctypes.byref(negative))
         if failed:
             raise np.linalg.LinAlgError(f"zero or non-finite pivot {failed - 1} in the banded "
                                         "LDL^T")
@@ -166,8 +179,8 @@ class BandLdl:
                 or not columns.flags.c_contiguous or not columns.flags.writeable):
             raise ValueError(f"solve_columns: a writeable C-contiguous float64 array (r, "
                              f"{self.n}) is needed, not {columns.dtype} {columns.shape}")
-        self._lib.optgait_band_ldlt_solve(self.n, self.k, self.band.ctypes.data,
-                                          columns.shape[0], columns.ctypes.data)
+        self._lib.optgait_band_ldlt_solve(self.n, self.k, _ptr(self.band),
+                                          columns.shape[0], _ptr(columns))
         return columns
 
 
@@ -186,7 +199,7 @@ def symv(band: Array, x: Array, compiled: bool = True) -> Array:
     lib = _load() if compiled else None
     if lib is not None:
         y = np.empty(n)
-        lib.optgait_band_symv(n, k, band.ctypes.data, x.ctypes.data, y.ctypes.data)
+        lib.optgait_band_symv(n, k, _ptr(band), _ptr(x), _ptr(y))
         return y
     y = band[:, 0] * x
     for d in range(1, k + 1):
@@ -208,8 +221,8 @@ def backward_error_parts(band: Array, x: Array, b: Array) -> tuple[float, float,
     x = _vector_arg(x, n, "backward_error_parts: x")
     b = _vector_arg(b, n, "backward_error_parts: b")
     y, out = np.empty(n), np.empty(3)
-    lib.optgait_band_residual(n, k, band.ctypes.data, x.ctypes.data, b.ctypes.data,
-                              y.ctypes.data, out.ctypes.data)
+    lib.optgait_band_residual(n, k, _ptr(band), _ptr(x), _ptr(b),
+                              _ptr(y), _ptr(out))
     return float(out[0]), float(out[1]), float(out[2])
 
 
@@ -246,8 +259,8 @@ def add_windows(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
     n_nodes = values.shape[0]
     lib = _load() if compiled else None
     if lib is not None:
-        lib.optgait_band_add(n_nodes, step, k, len(pairs), pairs.ctypes.data,
-                             values.shape[1], values.ctypes.data, band.ctypes.data)
+        lib.optgait_band_add(n_nodes, step, k, len(pairs), _ptr(pairs),
+                             values.shape[1], _ptr(values), _ptr(band))
         return
     span = step * n_nodes
     for col, d, entry in pairs.tolist():
@@ -275,9 +288,9 @@ def folded_assemble(band: Array, pairs: NDArray[np.int64], values: Array, step: 
     n, k, pairs, values = _pairs_arg(band, pairs, values, step, "folded_assemble")
     diagonal = _vector_arg(diagonal, n, "folded_assemble: diagonal")
     d = np.empty(n)
-    if lib.optgait_folded_assemble(n, values.shape[0], step, k, len(pairs), pairs.ctypes.data,
-                                   values.shape[1], values.ctypes.data, diagonal.ctypes.data,
-                                   d.ctypes.data, band.ctypes.data):
+    if lib.optgait_folded_assemble(n, values.shape[0], step, k, len(pairs), _ptr(pairs),
+                                   values.shape[1], _ptr(values), _ptr(diagonal),
+                                   _ptr(d), _ptr(band)):
         return None
     return d
 
@@ -288,7 +301,7 @@ def scale_symmetric(band: Array, scale: Array, compiled: bool = True) -> None:
     scale = _vector_arg(scale, n, "scale_symmetric: scale")
     lib = _load() if compiled else None
     if lib is not None:
-        lib.optgait_band_scale(n, k, band.ctypes.data, scale.ctypes.data)
+        lib.optgait_band_scale(n, k, _ptr(band), _ptr(scale))
         return
     for d in range(k + 1):
         band[:n - d, d] *= scale[:n - d] * scale[d:]
@@ -311,8 +324,8 @@ def window_jy(jac_t: Array, y: Array, nb: int, compiled: bool = True) -> Array:
     lib = _load() if compiled else None
     if lib is not None:
         out = np.empty((n, m))
-        lib.optgait_window_jy(n, nb, width, m, jac_t.ctypes.data, y.ctypes.data,
-                              out.ctypes.data)
+        lib.optgait_window_jy(n, nb, width, m, _ptr(jac_t), _ptr(y),
+                              _ptr(out))
         return out
     windows = np.lib.stride_tricks.sliding_window_view(y, width)[::nb][:n]
     return (windows[:, None, :] @ jac_t)[:, 0, :]
@@ -356,10 +369,10 @@ def row_steps(jac_t: Array, dy: Array, nb: int, index: NDArray[np.int64], sign: 
         raise ValueError(f"row_steps: {n} windows of {width} every {nb} do not fit in a "
                          f"vector of shape {dy.shape}")
     ds, dl, scratch = np.empty(k), np.empty(k), np.empty(max(m, 1))
-    if lib.optgait_row_steps(n, nb, width, m, jac_t.ctypes.data, dy.ctypes.data, k,
-                             index.ctypes.data, sign.ctypes.data, rp.ctypes.data,
-                             lam.ctypes.data, s.ctypes.data, rc.ctypes.data,
-                             scratch.ctypes.data, ds.ctypes.data, dl.ctypes.data):
+    if lib.optgait_row_steps(n, nb, width, m, _ptr(jac_t), _ptr(dy), k,
+                             _ptr(index), _ptr(sign), _ptr(rp),
+                             _ptr(lam), _ptr(s), _ptr(rc),
+                             _ptr(scratch), _ptr(ds), _ptr(dl)):
         raise ValueError(f"row_steps: ascending row indices below {n * m} are needed")
     return ds, dl
 
@@ -414,11 +427,11 @@ def augmented_assemble(band: Array, copy: Array | None, n_nodes: int, nb: int, b
         raise ValueError("augmented_assemble: the band, the pairs or the values do not fit")
     k_diag, scale = np.empty(n_blocks * nb), np.empty(size)
     largest = lib.optgait_augmented_assemble(
-        n_nodes, nb, width, block, n_blocks, k, len(upper_pairs), upper_pairs.ctypes.data,
-        upper.shape[1], upper.ctypes.data, len(stiff_pairs), stiff_pairs.ctypes.data,
-        stiff.shape[1], stiff.ctypes.data, diag_entries.ctypes.data,
-        stiff_diagonal.ctypes.data, diagonal.ctypes.data, k_diag.ctypes.data,
-        scale.ctypes.data, band.ctypes.data, None if copy is None else copy.ctypes.data)
+        n_nodes, nb, width, block, n_blocks, k, len(upper_pairs), _ptr(upper_pairs),
+        upper.shape[1], _ptr(upper), len(stiff_pairs), _ptr(stiff_pairs),
+        stiff.shape[1], _ptr(stiff), _ptr(diag_entries),
+        _ptr(stiff_diagonal), _ptr(diagonal), _ptr(k_diag),
+        _ptr(scale), _ptr(band), None if copy is None else _ptr(copy))
     return scale, float(largest)
 
 
@@ -442,8 +455,8 @@ def block_spread(rhs: Array, scale: Array, nb: int, block: int,
     scale = _vector_arg(scale, n_blocks * block, "block_spread: scale")
     work = np.empty((r, n_blocks * block))
     copy = np.empty_like(work) if keep else None
-    lib.optgait_block_spread(n_blocks, nb, block, r, rhs.ctypes.data, scale.ctypes.data,
-                             work.ctypes.data, None if copy is None else copy.ctypes.data)
+    lib.optgait_block_spread(n_blocks, nb, block, r, _ptr(rhs), _ptr(scale),
+                             _ptr(work), None if copy is None else _ptr(copy))
     return work, copy
 
 
@@ -462,8 +475,8 @@ def block_gather(x: Array, scale: Array, nb: int, block: int) -> Array:
     n_blocks = x.shape[1] // block
     scale = _vector_arg(scale, n_blocks * block, "block_gather: scale")
     out = np.empty((n_blocks * nb, x.shape[0]))
-    lib.optgait_block_gather(n_blocks, nb, block, x.shape[0], x.ctypes.data,
-                             scale.ctypes.data, out.ctypes.data)
+    lib.optgait_block_gather(n_blocks, nb, block, x.shape[0], _ptr(x),
+                             _ptr(scale), _ptr(out))
     return out
 
 
@@ -520,10 +533,10 @@ def row_residuals(r: Array, index: NDArray[np.int64], sign: Array, bound: Array,
         raise ValueError(f"row_residuals: row indices below {r.size} are needed")
     c, rp, comp, scratch, out = (np.empty(k), np.empty(k), np.empty(k), np.empty(k),
                                  np.empty(7))
-    lib.optgait_row_residuals(k, index.ctypes.data, r.ctypes.data, sign.ctypes.data,
-                              bound.ctypes.data, s.ctypes.data, lam.ctypes.data, c.ctypes.data,
-                              rp.ctypes.data, comp.ctypes.data, scratch.ctypes.data,
-                              out.ctypes.data)
+    lib.optgait_row_residuals(k, _ptr(index), _ptr(r), _ptr(sign),
+                              _ptr(bound), _ptr(s), _ptr(lam), _ptr(c),
+                              _ptr(rp), _ptr(comp), _ptr(scratch),
+                              _ptr(out))
     return RowResiduals(c, rp, comp, *(float(v) for v in out))
 
 
@@ -546,8 +559,8 @@ def accept_rows(s: Array, ds: Array, lam: Array, dl: Array, alpha: float, a_d: f
             lam_next = np.clip(lam_next, mu / (kappa * s_next), kappa * mu / s_next)
         return s_next, np.maximum(lam_next, 1e-20)
     s_next, lam_next = np.empty(k), np.empty(k)
-    lib.optgait_accept_rows(k, s.ctypes.data, ds.ctypes.data, lam.ctypes.data, dl.ctypes.data,
-                            alpha, a_d, mu, kappa, s_next.ctypes.data, lam_next.ctypes.data)
+    lib.optgait_accept_rows(k, _ptr(s), _ptr(ds), _ptr(lam), _ptr(dl),
+                            alpha, a_d, mu, kappa, _ptr(s_next), _ptr(lam_next))
     return s_next, lam_next
 
 
@@ -558,7 +571,7 @@ def min_ratio(step: Array, value: Array, compiled: bool = True) -> float:
     lib = _load() if compiled else None
     if lib is None:
         return float(np.min(step / value, initial=0.0))
-    return float(lib.optgait_min_ratio(k, step.ctypes.data, value.ctypes.data))
+    return float(lib.optgait_min_ratio(k, _ptr(step), _ptr(value)))
 
 
 def affine_complementarity(s: Array, ds: Array, lam: Array, dl: Array, a_p: float,
@@ -571,9 +584,9 @@ def affine_complementarity(s: Array, ds: Array, lam: Array, dl: Array, a_p: floa
     if lib is None:
         return float(((s + a_p * ds) * (lam + a_d * dl)).sum())
     scratch = np.empty(k)
-    return float(lib.optgait_affine_complementarity(k, s.ctypes.data, ds.ctypes.data,
-                                                    lam.ctypes.data, dl.ctypes.data, a_p, a_d,
-                                                    scratch.ctypes.data))
+    return float(lib.optgait_affine_complementarity(k, _ptr(s), _ptr(ds),
+                                                    _ptr(lam), _ptr(dl), a_p, a_d,
+                                                    _ptr(scratch)))
 
 
 def quotient_sum(step: Array, value: Array, compiled: bool = True) -> float:
@@ -585,8 +598,8 @@ def quotient_sum(step: Array, value: Array, compiled: bool = True) -> float:
     if lib is None:
         return float(np.sum(step / value))
     scratch = np.empty(k)
-    return float(lib.optgait_quotient_sum(k, step.ctypes.data, value.ctypes.data,
-                                          scratch.ctypes.data))
+    return float(lib.optgait_quotient_sum(k, _ptr(step), _ptr(value),
+                                          _ptr(scratch)))
 
 
 def place(values: Array, index: NDArray[np.int64], out: Array, sign: Array | None = None,
@@ -607,7 +620,7 @@ def place(values: Array, index: NDArray[np.int64], out: Array, sign: Array | Non
         out.ravel()[index] = values if sign is None else sign * values
         return out
     index = np.ascontiguousarray(index, dtype=np.int64)
-    if lib.optgait_place(k, index.ctypes.data, values.ctypes.data,
-                         None if sign is None else sign.ctypes.data, out.size, out.ctypes.data):
+    if lib.optgait_place(k, _ptr(index), _ptr(values),
+                         None if sign is None else _ptr(sign), out.size, _ptr(out)):
         raise ValueError(f"place: row indices below {out.size} are needed")
     return out
