@@ -49,6 +49,7 @@ import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -111,8 +112,8 @@ def _load() -> ctypes.CDLL | None:
         return _library
 
 
-def _ptr(array: Array | NDArray[np.int64]) -> int:
-    """The address of a C-contiguous array's data (``array.ctypes.data``, faster).
+def _ptr(array: Any) -> int:
+    """The address of a C-contiguous NumPy array's data (``array.ctypes.data``, faster).
 
     By ctypes' buffer interface where the array is writable (a third of the time of
     NumPy's ``ctypes`` attribute, which the kernels' calls read about 90 times an
