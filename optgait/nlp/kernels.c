@@ -9,9 +9,9 @@
 #include <stdint.h>
 
 /* The loops over independent entries also in an AVX2 version, chosen when the library is
- * loaded (GCC's function multiversioning, Linux on x86-64): wider vectors, the same
+ * loaded (GCC's function multiversioning, glibc on x86-64): wider vectors, the same
  * operations on each entry (no fused multiply-add), so the same results to the bit. */
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__GLIBC__)
 #define WIDE __attribute__((target_clones("avx2", "default")))
 #else
 #define WIDE
