@@ -454,3 +454,33 @@ def test_pointer_of_an_array_is_numpys() -> None:
     for array in (np.zeros(5), np.zeros((3, 4)), np.zeros(4, dtype=np.int64), np.zeros(0),
                   frozen):
         assert kernels._ptr(array) == array.ctypes.data
+
+
+def test_rhs_weights_and_scatter_equal_numpy() -> None:
+    """The right-hand side's weights placed into the (n, m) layout, and the windows'
+    vectors summed into the variable vector with ``rd`` and the held variables, as the
+    NumPy passes (and WindowStructure.scatter) compute them, to the bit."""
+    assert kernels.available()
+    rng = np.random.default_rng(13)
+    n, m, nb = 30, 6, 2
+    st = ip.WindowStructure(n, nb)
+    index = np.flatnonzero(rng.random(n * m) < 0.5)
+    k = len(index)
+    sign = rng.choice([-1.0, 1.0], k)
+    lam, rp, rc = (rng.standard_normal(k) for _ in range(3))
+    s = rng.uniform(0.1, 2.0, k)
+    got = kernels.rhs_weights(index, sign, lam, rp, rc, s, np.zeros((n, m)))
+    ref = kernels.rhs_weights(index, sign, lam, rp, rc, s, np.zeros((n, m)), compiled=False)
+    np.testing.assert_array_equal(got, ref)
+    local, rd = rng.standard_normal((n, st.width)), rng.standard_normal(st.n_vars)
+    fixed = np.array([0, 5, st.n_vars - 1])
+    expected = -(st.scatter(local) + rd)
+    expected[fixed] = 0.0
+    for compiled in (True, False):
+        np.testing.assert_array_equal(kernels.scatter_rhs(local, nb, rd, fixed, compiled),
+                                      expected)
+    with pytest.raises(ValueError, match="do not fit"):
+        kernels.scatter_rhs(local, nb, rd[:-3], fixed)
+    with pytest.raises(ValueError, match="row indices"):
+        kernels.rhs_weights(np.array([n * m]), sign[:1], lam[:1], rp[:1], rc[:1], s[:1],
+                            np.zeros((n, m)))

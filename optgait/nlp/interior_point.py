@@ -925,9 +925,16 @@ class _Rows:
             out = np.zeros(self.shape)
         return kernels.place(values, self.index, out, self.sign if signed else None, compiled)
 
-    def jt(self, weights: Array, jac_t: Array, compiled: bool = False) -> Array:
-        """``sum_i w_i grad c_i`` per node (N, L), from the transposed Jacobians (N, L, M)."""
-        spread = self.place(weights, self._spread, signed=True, compiled=compiled)
+    def jt(self, lam: Array, rp: Array, rc: Array, s: Array, jac_t: Array,
+           compiled: bool = False) -> Array:
+        """``sum_i w_i grad c_i`` per node (N, L) for ``w = (lam rp + rc) / s``.
+
+        From the transposed Jacobians (N, L, M), by NumPy's batched product (BLAS); the
+        weights placed by the compiled pass if ``compiled``
+        (:func:`optgait.nlp.kernels.rhs_weights`).
+        """
+        spread = kernels.rhs_weights(self.index, self.sign, lam, rp, rc, s, self._spread,
+                                     compiled)
         return (jac_t @ spread[:, :, None])[:, :, 0]
 
 @dataclass(frozen=True)
@@ -954,14 +961,8 @@ class _Newton:
 
         The predictor's residual is ``s lam``.
         """
-        weights = self.lam * self.rp
-        weights += rc
-        weights /= self.s
-        rhs = self.st.scatter(self.rows.jt(weights, self.jac_t, self.compiled))
-        rhs += self.rd
-        np.negative(rhs, out=rhs)
-        rhs[self.fixed] = 0.0
-        return rhs
+        local = self.rows.jt(self.lam, self.rp, rc, self.s, self.jac_t, self.compiled)
+        return kernels.scatter_rhs(local, self.st.nb, self.rd, self.fixed, self.compiled)
 
     def steps(self, dy: Array, rc: Array) -> tuple[Array, Array]:
         """Steps of s and lam that go with the step ``dy`` for the residual ``rc``."""

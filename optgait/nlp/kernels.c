@@ -516,3 +516,42 @@ int64_t optgait_place(int64_t n_active, const int64_t *index, const double *valu
     }
     return 0;
 }
+
+/* The Newton right-hand side's row weights into the (n, m) layout (the interior point's
+ * _Newton.rhs): out[index[e]] = sign[e] (((lam[e] rp[e]) + rc[e]) / s[e]). Returns 0, or 1
+ * where an index is not in 0 .. size - 1. */
+int64_t optgait_rhs_weights(int64_t n_active, const int64_t *index, const double *sign,
+                            const double *lam, const double *rp, const double *rc,
+                            const double *s, int64_t size, double *out) {
+    for (int64_t e = 0; e < n_active; ++e) {
+        int64_t flat = index[e];
+        if (flat < 0 || flat >= size) {
+            return 1;
+        }
+        out[flat] = sign[e] * ((lam[e] * rp[e] + rc[e]) / s[e]);
+    }
+    return 0;
+}
+
+/* out = -(scatter(local) + rd), 0 at the held variables: the windows' sums local (n, width)
+ * added into a zeroed vector as WindowStructure.scatter adds them (c = 0 .. width - 1, then
+ * the nodes), then rd (n_vars) added and the sign changed. The caller checks the sizes and
+ * the held indices. */
+void optgait_scatter_rhs(int64_t n, int64_t nb, int64_t width, const double *local,
+                         int64_t n_vars, const double *rd, int64_t n_fixed,
+                         const int64_t *fixed, double *out) {
+    for (int64_t v = 0; v < n_vars; ++v) {
+        out[v] = 0.0;
+    }
+    for (int64_t c = 0; c < width; ++c) {
+        for (int64_t j = 0; j < n; ++j) {
+            out[c + j * nb] += local[j * width + c];
+        }
+    }
+    for (int64_t v = 0; v < n_vars; ++v) {
+        out[v] = -(out[v] + rd[v]);
+    }
+    for (int64_t f = 0; f < n_fixed; ++f) {
+        out[fixed[f]] = 0.0;
+    }
+}

@@ -83,6 +83,8 @@ _SIGNATURES = {
                                                          ctypes.c_double, _P]),
     "optgait_quotient_sum": (ctypes.c_double, [_I, _P, _P, _P]),
     "optgait_place": (_I, [_I, _P, _P, _P, _I, _P]),
+    "optgait_rhs_weights": (_I, [_I, _P, _P, _P, _P, _P, _P, _I, _P]),
+    "optgait_scatter_rhs": (None, [_I, _I, _I, _P, _I, _P, _I, _P, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P,
                                                      _I, _P, _I, _P, _P, _P, _P, _P, _P, _P,
@@ -624,4 +626,66 @@ def place(values: Array, index: NDArray[np.int64], out: Array, sign: Array | Non
     if lib.optgait_place(k, _ptr(index), _ptr(values),
                          None if sign is None else _ptr(sign), out.size, _ptr(out)):
         raise ValueError(f"place: row indices below {out.size} are needed")
+    return out
+
+
+def rhs_weights(index: NDArray[np.int64], sign: Array, lam: Array, rp: Array, rc: Array,
+                s: Array, out: Array, compiled: bool = True) -> Array:
+    """``out.flat[index] = sign (lam rp + rc) / s``, in place; ``out``.
+
+    The Newton right-hand side's row weights in the (n, m) layout, in one compiled pass;
+    the same values as the NumPy passes.
+    """
+    k = len(index)
+    sign, lam, rp, rc, s = (_vector_arg(v, k, f"rhs_weights: {name}") for v, name in
+                            ((sign, "sign"), (lam, "lam"), (rp, "rp"), (rc, "rc"), (s, "s")))
+    if out.dtype != np.float64 or not out.flags.c_contiguous or not out.flags.writeable:
+        raise ValueError("rhs_weights: a writeable C-contiguous float64 array is needed")
+    lib = _load() if compiled else None
+    if lib is None:
+        weights = lam * rp
+        weights += rc
+        weights /= s
+        out.ravel()[index] = sign * weights
+        return out
+    index = np.ascontiguousarray(index, dtype=np.int64)
+    if lib.optgait_rhs_weights(k, _ptr(index), _ptr(sign), _ptr(lam), _ptr(rp), _ptr(rc),
+                               _ptr(s), out.size, _ptr(out)):
+        raise ValueError(f"rhs_weights: row indices below {out.size} are needed")
+    return out
+
+
+def scatter_rhs(local: Array, nb: int, rd: Array, fixed: NDArray[np.int64],
+                compiled: bool = True) -> Array:
+    """``-(scatter(local) + rd)``, 0 at ``fixed``: the Newton right-hand side from the windows.
+
+    ``local`` (n, width) are the windows' vectors, summed into the variable vector (the
+    length of ``rd``) as :meth:`optgait.nlp.interior_point.WindowStructure.scatter` sums
+    them; compiled in one call, the same values.
+    """
+    local = np.ascontiguousarray(local, dtype=np.float64)
+    rd = np.ascontiguousarray(rd, dtype=np.float64)
+    fixed = np.ascontiguousarray(fixed, dtype=np.int64)
+    if local.ndim != 2 or rd.ndim != 1 or nb < 1:
+        raise ValueError(f"scatter_rhs: windows (n, width) and a vector are needed, not "
+                         f"{local.shape} and {rd.shape}")
+    n, width = local.shape
+    n_vars = len(rd)
+    if (n and (n - 1) * nb + width > n_vars) or (
+            len(fixed) and (fixed.min() < 0 or fixed.max() >= n_vars)):
+        raise ValueError(f"scatter_rhs: {n} windows of {width} every {nb} or the held "
+                         f"variables do not fit in {n_vars}")
+    lib = _load() if compiled else None
+    out = np.empty(n_vars)
+    if lib is None:
+        out[:] = 0.0
+        span = nb * n
+        for a in range(width):
+            out[a:a + span:nb] += local[:, a]
+        out += rd
+        np.negative(out, out=out)
+        out[fixed] = 0.0
+        return out
+    lib.optgait_scatter_rhs(n, nb, width, _ptr(local), n_vars, _ptr(rd), len(fixed),
+                            _ptr(fixed), _ptr(out))
     return out
