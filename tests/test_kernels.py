@@ -484,3 +484,15 @@ def test_rhs_weights_and_scatter_equal_numpy() -> None:
     with pytest.raises(ValueError, match="row indices"):
         kernels.rhs_weights(np.array([n * m]), sign[:1], lam[:1], rp[:1], rc[:1], s[:1],
                             np.zeros((n, m)))
+
+
+def test_window_scatter_equals_the_structure_scatter() -> None:
+    """The compiled sum of the windows' vectors equals WindowStructure.scatter to the bit."""
+    assert kernels.available()
+    st = ip.WindowStructure(25, 3)
+    local = np.random.default_rng(14).standard_normal((25, st.width))
+    for compiled in (True, False):
+        np.testing.assert_array_equal(kernels.window_scatter(local, 3, st.n_vars, compiled),
+                                      st.scatter(local))
+    with pytest.raises(ValueError, match="fit"):
+        kernels.window_scatter(local, 3, st.n_vars - 1)

@@ -1224,7 +1224,8 @@ class _Solver:
         self.best.offer(max(bound_viol, float(np.max(np.abs(re), initial=0.0))), it.y,
                         it.lam, it.nu)
         sub.transform(ev)
-        rd = st.scatter(ev.grad_lagrangian) + self.A.T @ it.nu
+        rd = kernels.window_scatter(ev.grad_lagrangian, st.nb, st.n_vars, self.compiled) + (
+            self.A.T @ it.nu)
         rd[self.fixed] = 0.0
         rp, comp = res.rp, res.comp
         mu = float(res.comp_sum / max(self.m, 1))

@@ -555,3 +555,17 @@ void optgait_scatter_rhs(int64_t n, int64_t nb, int64_t width, const double *loc
         out[fixed[f]] = 0.0;
     }
 }
+
+/* out = the windows' vectors local (n, width) summed into a zeroed vector of n_vars entries,
+ * as WindowStructure.scatter sums them (c = 0 .. width - 1, then the nodes). */
+void optgait_window_scatter(int64_t n, int64_t nb, int64_t width, const double *local,
+                            int64_t n_vars, double *out) {
+    for (int64_t v = 0; v < n_vars; ++v) {
+        out[v] = 0.0;
+    }
+    for (int64_t c = 0; c < width; ++c) {
+        for (int64_t j = 0; j < n; ++j) {
+            out[c + j * nb] += local[j * width + c];
+        }
+    }
+}

@@ -85,6 +85,7 @@ _SIGNATURES = {
     "optgait_place": (_I, [_I, _P, _P, _P, _I, _P]),
     "optgait_rhs_weights": (_I, [_I, _P, _P, _P, _P, _P, _P, _I, _P]),
     "optgait_scatter_rhs": (None, [_I, _I, _I, _P, _I, _P, _I, _P, _P]),
+    "optgait_window_scatter": (None, [_I, _I, _I, _P, _I, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P,
                                                      _I, _P, _I, _P, _P, _P, _P, _P, _P, _P,
@@ -688,4 +689,27 @@ def scatter_rhs(local: Array, nb: int, rd: Array, fixed: NDArray[np.int64],
         return out
     lib.optgait_scatter_rhs(n, nb, width, _ptr(local), n_vars, _ptr(rd), len(fixed),
                             _ptr(fixed), _ptr(out))
+    return out
+
+
+def window_scatter(local: Array, nb: int, n_vars: int, compiled: bool = True) -> Array:
+    """The windows' vectors ``local`` (n, width) summed into a vector of ``n_vars`` entries.
+
+    As :meth:`optgait.nlp.interior_point.WindowStructure.scatter` sums them (the NumPy form
+    here), compiled in one call; the same values.
+    """
+    local = np.ascontiguousarray(local, dtype=np.float64)
+    if local.ndim != 2 or nb < 1 or (len(local) and (len(local) - 1) * nb
+                                     + local.shape[1] > n_vars):
+        raise ValueError(f"window_scatter: windows (n, width) every {nb} that fit in "
+                         f"{n_vars} are needed, not {local.shape}")
+    n, width = local.shape
+    lib = _load() if compiled else None
+    out = np.zeros(n_vars)
+    if lib is None:
+        span = nb * n
+        for a in range(width):
+            out[a:a + span:nb] += local[:, a]
+        return out
+    lib.optgait_window_scatter(n, nb, width, _ptr(local), n_vars, _ptr(out))
     return out
