@@ -397,8 +397,10 @@ def report_section(sol: Solution, problem: GaitProblem) -> dict[str, Any]:
         "foothold_side": [str(s) for s in np.asarray(sol.foothold_side)],
         "step_lengths_m": length.tolist(), "step_widths_m": width.tolist(),
         "step_periods_s": [float(p) for p in periods],
-        "nominal_step_lengths_m": nominal_length.tolist(),
-        "nominal_step_widths_m": nominal_width.tolist(),
+        # The problem's own numbers, differences of its footholds: rounded to a nanometre so
+        # that 0.2 m reads 0.2, not 0.20000000000000007.
+        "nominal_step_lengths_m": np.round(nominal_length, 9).tolist(),
+        "nominal_step_widths_m": np.round(nominal_width, 9).tolist(),
         "average_speed_m_s": speed,
     }
     if steps.optimise:

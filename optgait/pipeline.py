@@ -223,6 +223,8 @@ GLOSSARY: dict[str, str] = {
     "solver.coarse_iterations": "banded backend: iterations of the solve on the coarse grid "
                                 "(solver.coarse_dt) that started this one, not counted in "
                                 "solver.iterations; its time is in timing.solve_s",
+    "key_figures.distance_m": "how far the CoM moves forward (x) from the first node to the "
+                              "last [m]",
     "key_figures.*_margin_m": "distance to the physical limit (the sole's support polygon, "
                               "the stability annulus), before the safety margins are taken "
                               "off [m]",

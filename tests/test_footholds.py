@@ -144,6 +144,8 @@ def test_independent_check_passes_with_the_footsteps_family(free_solved: Any) ->
     assert section["optimised"] is True
     assert len(section["step_lengths_m"]) == problem.gait.n_steps
     assert section["step_periods_s"] == [1.0] * 4
+    # the problem's own numbers as written, not the rounding residue of foothold differences
+    assert section["nominal_step_lengths_m"] == [problem.gait.step_length] * 4
 
 
 def test_the_nlp_ankles_are_the_schedule_of_any_footholds() -> None:
