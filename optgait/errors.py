@@ -18,15 +18,19 @@ class ProblemError(OptgaitError):
         source: The file (or ``--set``) the bad value came from.
         field: Dotted key path of the offending field, e.g. ``gait.step_period``.
         message: What is wrong and what is allowed.
+        inputs: The other fields the verdict depends on (a check of several fields together),
+            so that an override of any of them is named as the source.
 
     """
 
-    def __init__(self, source: str, field: str, message: str) -> None:
+    def __init__(self, source: str, field: str, message: str,
+                 inputs: tuple[str, ...] = ()) -> None:
         if "\n" in field or "\r" in field:
             field = repr(field)
         self.source = source
         self.field = field
         self.message = message
+        self.inputs = inputs
         where = f"{source}: {field}" if field else source
         super().__init__(f"{where}: {message}")
 

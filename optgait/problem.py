@@ -669,9 +669,13 @@ def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> G
     try:
         return problem_from_dict(raw, source)
     except ProblemError as exc:
-        if overrides and exc.field in overrides:
-            raise ProblemError(f"--set {exc.field}={overrides[exc.field]!r}", exc.field,
-                               exc.message) from None
+        # the override that made the value bad, or one of those a joint check read
+        given = overrides or {}
+        named = [key for key in dict.fromkeys((exc.field, *exc.inputs)) if key in given]
+        if named:
+            raise ProblemError("--set " + ", --set ".join(f"{key}={given[key]!r}"
+                                                          for key in named),
+                               exc.field, exc.message, exc.inputs) from None
         raise
 
 
@@ -1264,15 +1268,18 @@ def _validate_reach(problem: GaitProblem, source: str) -> None:
     if vertical <= 0.0:
         raise ProblemError(source, "robot.com_height",
                            f"{robot.com_height:g} m puts the hips {vertical:g} m above the "
-                           "ankles: they must be above them")
-    inputs = ("from robot.com_height, robot.hip_offset, robot.hip_width, foot.ankle_height, "
-              "gait.step_length, gait.step_width and the knee range")
+                           "ankles: they must be above them",
+                           ("robot.hip_offset", "foot.ankle_height"))
+    fields = ("robot.com_height", "robot.hip_offset", "robot.hip_width", "foot.ankle_height",
+              "gait.step_length", "gait.step_width", "robot.thigh_length",
+              "robot.shank_length", "robot.knee_flexion_min", "robot.knee_flexion_max")
+    inputs = (f"from {', '.join(fields[:5])}, {fields[5]} and the knee range")
     distance = math.hypot(vertical, lateral, sagittal)
     if not r_min <= distance <= r_max:
         raise ProblemError(source, "robot.com_height",
                            f"{robot.com_height:g} m puts the hips {distance:.3f} m from the "
                            f"ankles while standing, outside the legs' reach [{r_min:.3f}, "
-                           f"{r_max:.3f}] m ({inputs})")
+                           f"{r_max:.3f}] m ({inputs})", fields[1:])
     height = problem.constraints.com_height
     if height.enabled:
         # A free D may reach D_max (>= gait.D, checked above).
@@ -1283,4 +1290,5 @@ def _validate_reach(problem: GaitProblem, source: str) -> None:
             raise ProblemError(source, field_name,
                                f"the CoM peak c_z0 + 2 D = {robot.com_height + 2 * amplitude:g} m "
                                f"puts the hips {peak:.3f} m from the stance ankle even directly "
-                               f"above it, beyond the legs' reach {r_max:.3f} m")
+                               f"above it, beyond the legs' reach {r_max:.3f} m",
+                               ("gait.D", *fields[:4], *fields[5:]))

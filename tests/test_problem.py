@@ -389,6 +389,21 @@ def test_overlapping_soles_and_coarse_grid_and_takeoff() -> None:
     assert info.value.source.startswith("--set gait.takeoff")
 
 
+def test_a_joint_check_names_the_override_that_failed_it() -> None:
+    """A reach verdict read from several fields names the ``--set`` of any of them."""
+    with pytest.raises(ProblemError) as info:
+        load_problem(SEED002, {"gait.step_width": 0.6})  # fine alone, too wide for the legs
+    assert info.value.field == "robot.com_height"  # the value reported
+    assert info.value.source == "--set gait.step_width=0.6"
+    assert "outside the legs' reach" in info.value.message
+    with pytest.raises(ProblemError) as info:
+        load_problem(SEED002, {"gait.step_width": 0.6, "robot.com_height": 0.5})
+    assert info.value.source == "--set robot.com_height=0.5, --set gait.step_width=0.6"
+    with pytest.raises(ProblemError) as info:  # an unrelated override is not blamed
+        load_problem(SEED002, {"gait.step_width": 0.6, "objective.jerk": 0.1})
+    assert info.value.source == "--set gait.step_width=0.6"
+
+
 def test_amplitude_bounds_order() -> None:
     _expect(_seed({"constraints.com_height.D_min": 0.1, "constraints.com_height.D_max": 0.05}),
             "constraints.com_height.D_max", "D_min")
