@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgait.errors import ProblemError, SolveError
-from optgait.nlp import bspline, interior_point, kernels
+from optgait.nlp import bspline, interior_point, kernels, start_projection
 from optgait.nlp.build import Nlp, build_nlp, structure_settings
 from optgait.nlp.compiled import NodeLoop, compile_functions, node_loops
 from optgait.nlp.constraints.com_height import SHAPE_PARAMS
@@ -681,9 +681,13 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
         tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
         max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
         print_level=options.print_level, compiled=options.compile)
+    y0 = inst.y0
     if coarse is not None or w0 is not None or nlp.warm_started:
         ip_options = dataclasses.replace(ip_options, **WARM_START)
-    result = interior_point.solve(inst.problem, inst.y0, ip_options)
+    else:  # the closed-form guess, moved into its rows' reach
+        y0 = start_projection.project(inst.problem, y0, float(
+            nlp.layout.global_param(nlp.p_value, "h")))
+    result = interior_point.solve(inst.problem, y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)
     lam_g = np.zeros(len(nlp.lbg))

@@ -1,0 +1,130 @@
+"""The banded backend's cold start: the closed-form guess moved, node by node, into its rows.
+
+The closed-form guess (the bounded LIP solution over the ZMP reference,
+:func:`optgait.nlp.build.initial_guess`) knows nothing of the legs' reach: on the seed 002
+walk it leaves the stance and swing legs' annulus and hip-extension rows up to 0.1 (m, rad)
+violated at a fifth of the nodes, and the interior point then spends its first ten
+iterations, the steps cut to 0.1-0.6 by the fraction to the boundary, getting back inside.
+
+:func:`project` moves the horizontal CoM of the guess before the solve. A uniform cubic
+B-spline's weights sum to one, so shifting every control point by ``d`` shifts every node's
+position by ``d`` and leaves its velocity and acceleration alone: the derivative of each
+node's rows along such a shift is the sum of the window's x (or y) columns of the row
+Jacobian. Per node, a few sweeps of projections onto the linearised violated rows (Kaczmarz's
+method on the node's 2-D shift) give the shift that would put them :attr:`Projection.margin`
+inside; the shifts are smoothed over :attr:`Projection.smoothing` seconds (a shift that
+changes quickly accelerates the CoM and moves the ZMP, ``(c_z / g) d''``) and added to the
+control points. A pass is kept only if it reduces the largest violation over all rows, so
+the start is never worse by that measure than the guess; a guess that violates no row is
+left as it is. It costs a few evaluations of the node functions, no factorisation.
+
+Only the start moves: the problem, and so its solution, are unchanged (on the bundled
+problems and the differential test's variants the objectives agree with the unprojected
+solves to 1e-7 relative, benchmarks/README.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import gaussian_filter1d
+
+from optgait.nlp.interior_point import WindowProblem
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Projection:
+    """How far and how smoothly the guess is moved (:func:`project`)."""
+
+    margin: float = 0.01
+    """How far inside its bound each violated row is aimed at (row units: m, rad). 0.003
+    and 0.02 took 10 % more iterations than 0.01 over the bundled problems and the
+    differential test's variants (benchmarks/README.md)."""
+    smoothing: float = 0.2
+    """[s] Standard deviation of the Gaussian that smooths the per-node shifts over time.
+    Shorter (0.1 s) moved the ZMP out of the support polygons by the acceleration of the
+    shift; longer (0.5 s) spread the shift too thin to reach the rows."""
+    passes: int = 4
+    """Linearise, project, smooth and shift at most this many times."""
+    sweeps: int = 5
+    """Sweeps over a node's rows per pass (each row's projection disturbs the others)."""
+
+    def __post_init__(self) -> None:
+        checks = {"margin": self.margin >= 0.0, "smoothing": self.smoothing >= 0.0,
+                  "passes": self.passes >= 0, "sweeps": self.sweeps >= 1}
+        bad = [name for name, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"start_projection.Projection: invalid {', '.join(bad)}")
+
+
+def _rows(problem: WindowProblem, y: Array) -> tuple[Array, Array]:
+    """``c = sign (r - bound)`` at ``y`` (N, M) and the largest violation of an active row."""
+    _, r = problem.evaluator.values(problem.structure.gather(y))
+    c = problem.sign * (r - problem.bound)
+    active = problem.sign != 0.0
+    return c, float(np.max(-c[active], initial=0.0))
+
+
+def _shift_gradients(problem: WindowProblem, y: Array) -> tuple[Array, Array]:
+    """Derivatives of ``c`` (N, M) along a uniform shift of the control points in x and y."""
+    st = problem.structure
+    zero = np.zeros(problem.sign.shape)
+    ev = problem.evaluator.derivatives(st.gather(y), zero, zero)
+    jac = problem.sign[:, :, None] * ev.jac  # (N, M, L); a fresh array, not the buffer
+    return jac[:, :, 0::st.nb].sum(axis=2), jac[:, :, 1::st.nb].sum(axis=2)
+
+
+def _node_shifts(c: Array, gx: Array, gy: Array, active: NDArray[np.bool_], margin: float,
+                 sweeps: int) -> Array:
+    """Per node, the 2-D shift that puts the linearised rows ``margin`` inside (N, 2)."""
+    norm2 = gx * gx + gy * gy
+    reads = active & (norm2 > 1e-12)  # rows that a shift of the position moves
+    d = np.zeros((c.shape[0], 2))
+    for _ in range(sweeps):
+        for j in range(c.shape[1]):
+            short = margin - (c[:, j] + gx[:, j] * d[:, 0] + gy[:, j] * d[:, 1])
+            take = reads[:, j] & (short > 0.0)
+            if take.any():
+                step = short[take] / norm2[take, j]
+                d[take, 0] += step * gx[take, j]
+                d[take, 1] += step * gy[take, j]
+    return d
+
+
+def project(problem: WindowProblem, y0: Array, h: float,
+            settings: Projection | None = None) -> Array:
+    """The control points ``y0`` (flat, (N + 3) nb) moved into the rows' reach (a copy).
+
+    ``h`` is the grid step [s]. Returns ``y0`` itself where it violates no row or no pass
+    reduces the largest violation.
+    """
+    opts = settings or Projection()
+    st = problem.structure
+    n, nb = st.n_nodes, st.nb
+    active = problem.sign != 0.0
+    # Control point b is node b - 1's own (its weight 4/6); the end points take the ends'.
+    owner = np.clip(np.arange(n + 3) - 1, 0, n - 1)
+    sigma = opts.smoothing / h
+    best = np.asarray(y0, float)
+    c, worst = _rows(problem, best)
+    if not worst > 0.0 or not np.isfinite(worst):
+        return best
+    for _ in range(opts.passes):
+        gx, gy = _shift_gradients(problem, best)
+        d = _node_shifts(c, gx, gy, active, opts.margin, opts.sweeps)
+        if sigma > 0.0:
+            d = gaussian_filter1d(d, sigma, axis=0, mode="nearest")
+        trial = best.reshape(n + 3, nb).copy()
+        trial[:, :2] += d[owner]
+        y = trial.ravel()
+        if not np.all(np.isfinite(y)):
+            break
+        c_new, worst_new = _rows(problem, y)
+        if not worst_new < worst:  # (also where a row is not finite there)
+            break
+        best, c, worst = y, c_new, worst_new
+    return best
