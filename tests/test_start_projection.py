@@ -1,0 +1,113 @@
+"""The banded backend's cold start moved into the rows' reach (optgait.nlp.start_projection)."""
+
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from optgait.nlp import banded, start_projection
+from optgait.nlp.build import build_nlp
+from optgait.nlp.solve import SolverCache
+from optgait.problem import load_problem
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Compiled node functions go to a session directory, not the user's cache."""
+    monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
+def _start(name: str, dt: float) -> tuple[Any, Any, Any, float]:
+    """The NLP, its spline form's numbers (closed-form guess) and the grid step [s]."""
+    problem = load_problem(ROOT / "problems" / f"{name}.toml",
+                           {"discretisation.dt": dt, "solver.name": "banded"})
+    nlp = build_nlp(problem)
+    form = banded._form(nlp)
+    return nlp, form, banded._instance(nlp, form, nlp.w0), float(
+        nlp.layout.global_param(nlp.p_value, "h"))
+
+
+def _family_violations(nlp: Any, form: Any, inst: Any, y: np.ndarray) -> dict[str, float]:
+    """Largest violation per family of the Ipopt path's rows at the spline ``y`` [row units].
+
+    An evaluation independent of the node functions the projection reads: the NLP's own
+    CasADi rows at the stage matrix of the spline.
+    """
+    w = nlp.layout.pack(banded._stage_matrix(nlp, form, y, inst.heights))
+    g = np.asarray(ca.Function("g", [nlp.w, nlp.p], [nlp.g])(w, nlp.p_value)).ravel()
+    excess = np.maximum(nlp.lbg - g, g - nlp.ubg)
+    out: dict[str, float] = {}
+    for block in nlp.blocks:
+        # (the ends' rows are eliminated; the implied families hold by construction)
+        if block.row_offset is not None and block.name not in ("boundary", *banded.IMPLIED):
+            out[block.name] = max(out.get(block.name, 0.0),
+                                  float(np.max(excess[block.rows()], initial=0.0)))
+    return out
+
+
+def test_the_seed002_guess_is_moved_into_the_legs_reach() -> None:
+    """The LIP guess leaves the legs' rows ~0.1 out of reach; the projected start is inside.
+
+    Measured: stability circle 0.094 -> 0.006, swing reach 0.097 -> 0 (m, rad); the ZMP rows,
+    which the guess meets, are left 0.03 m out by the shift's acceleration.
+    """
+    nlp, form, inst, h = _start("seed002_biped14_walk", 0.04)
+    before = _family_violations(nlp, form, inst, inst.y0)
+    y = start_projection.project(inst.problem, inst.y0, h)
+    after = _family_violations(nlp, form, inst, y)
+    assert before["stability_circle"] > 0.05 and before["swing_reach"] > 0.05
+    assert after["stability_circle"] < 0.2 * before["stability_circle"]
+    assert after["swing_reach"] < 0.2 * before["swing_reach"]
+    assert max(after.values()) < max(before.values())  # the pass's acceptance test
+    assert np.all(np.isfinite(y)) and y is not inst.y0
+
+
+def test_a_guess_that_violates_no_row_is_left_as_it_is() -> None:
+    """Seed 000's guess meets every row (14 mm inside at least): nothing to move."""
+    nlp, form, inst, h = _start("seed000_wap2_exo", 0.05)
+    assert max(_family_violations(nlp, form, inst, inst.y0).values()) == 0.0
+    y = start_projection.project(inst.problem, inst.y0, h)
+    np.testing.assert_array_equal(y, inst.y0)
+
+
+def test_the_shift_derivatives_are_the_rows_finite_differences() -> None:
+    """d c / d(uniform shift) from the row Jacobian against central differences of values."""
+    _, _, inst, _ = _start("seed002_biped14_walk", 0.05)
+    problem, y = inst.problem, inst.y0
+    gx, gy = start_projection._shift_gradients(problem, y)
+    eps = 1e-6  # [m]; the rows' third derivatives are O(1/m^2): errors ~1e-12
+    active = problem.sign != 0.0
+    for axis, grad in ((0, gx), (1, gy)):
+        step = np.zeros_like(y)
+        step[axis::problem.structure.nb] = eps
+        plus, _ = start_projection._rows(problem, y + step)
+        minus, _ = start_projection._rows(problem, y - step)
+        np.testing.assert_allclose(grad[active], ((plus - minus) / (2 * eps))[active],
+                                   rtol=1e-5, atol=1e-6)
+
+
+def test_the_solve_reaches_the_same_optimum_in_fewer_iterations(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Only the start moves: the optimum is the unprojected solve's (measured 2e-8 relative).
+
+    On this walk the projection saves iterations (17 -> 15 at 50 ms, 28 -> 18 at 10 ms).
+    """
+    problem = load_problem(ROOT / "problems" / "seed002_biped14_walk.toml",
+                           {"discretisation.dt": 0.05, "solver.name": "banded"})
+    projected = banded.solve(build_nlp(problem), SolverCache())
+    monkeypatch.setattr(start_projection, "project", lambda problem, y0, h, settings=None: y0)
+    plain = banded.solve(build_nlp(problem), SolverCache())
+    assert projected.success and plain.success
+    assert projected.objective == pytest.approx(plain.objective, rel=1e-6)
+    assert projected.iterations < plain.iterations
+
+
+@pytest.mark.parametrize(("field", "value"), [("margin", -0.01), ("smoothing", -1.0),
+                                              ("passes", -1), ("sweeps", 0)])
+def test_bad_settings_are_refused_by_name(field: str, value: float) -> None:
+    with pytest.raises(ValueError, match=field):
+        start_projection.Projection(**{field: value})
