@@ -61,7 +61,7 @@ class Projection:
             raise ValueError(f"start_projection.Projection: invalid {', '.join(bad)}")
 
 
-def _rows(problem: WindowProblem, y: Array) -> tuple[Array, Array]:
+def _rows(problem: WindowProblem, y: Array) -> tuple[Array, float]:
     """``c = sign (r - bound)`` at ``y`` (N, M) and the largest violation of an active row."""
     _, r = problem.evaluator.values(problem.structure.gather(y))
     c = problem.sign * (r - problem.bound)
