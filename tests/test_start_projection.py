@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from optgait.nlp import banded, start_projection
+from optgait.nlp import banded, bspline, start_projection
 from optgait.nlp.build import build_nlp
 from optgait.nlp.solve import SolverCache
 from optgait.problem import load_problem
@@ -111,3 +111,18 @@ def test_the_solve_reaches_the_same_optimum_in_fewer_iterations(
 def test_bad_settings_are_refused_by_name(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=field):
         start_projection.Projection(**{field: value})
+
+
+def test_a_linear_shift_moves_the_positions_and_leaves_the_accelerations() -> None:
+    """The control points' shifts of a shift linear in time (the ends extended, not repeated)
+    move every node's position by it and no node's acceleration (``bspline.node_states``)."""
+    rng = np.random.default_rng(3)
+    n, h = 40, 0.01
+    points = rng.normal(size=(n + 3, 2))
+    t = np.arange(n)[:, None] * h
+    shift = 0.02 + 0.5 * t * np.array([1.0, -2.0])  # [m]
+    moved = points + start_projection._control_point_shifts(shift)
+    c0, _, a0, _ = bspline.node_states(points, h)
+    c1, _, a1, _ = bspline.node_states(moved, h)
+    np.testing.assert_allclose(c1 - c0, shift, atol=1e-12)
+    np.testing.assert_allclose(a1, a0, atol=1e-9)  # (differences of order 1 over h^2)

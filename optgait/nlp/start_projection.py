@@ -95,6 +95,24 @@ def _node_shifts(c: Array, gx: Array, gy: Array, active: NDArray[np.bool_], marg
     return d
 
 
+def _control_point_shifts(d: Array) -> Array:
+    """Shifts of the control points (N + 3, 2) from the nodes' (N, 2), N >= 2.
+
+    Control point b is node b - 1's own (its weight 4/6): the nodes' shifts, extended
+    linearly by one point before the first node and two after the last. A shift linear in
+    time moves the spline's positions alike and leaves its accelerations alone; the ends'
+    shifts repeated instead would put a kink into the control polygon there, an acceleration
+    of ``d' / h`` (200 m/s^2 on the seed 002 walk at 1 ms).
+    """
+    n = len(d)
+    out = np.empty((n + 3, 2))
+    out[1:n + 1] = d
+    out[0] = 2.0 * d[0] - d[1]
+    out[n + 1] = 2.0 * d[n - 1] - d[n - 2]
+    out[n + 2] = 3.0 * d[n - 1] - 2.0 * d[n - 2]
+    return out
+
+
 def project(problem: WindowProblem, y0: Array, h: float,
             settings: Projection | None = None) -> Array:
     """The control points ``y0`` (flat, (N + 3) nb) moved into the rows' reach (a copy).
@@ -106,12 +124,10 @@ def project(problem: WindowProblem, y0: Array, h: float,
     st = problem.structure
     n, nb = st.n_nodes, st.nb
     active = problem.sign != 0.0
-    # Control point b is node b - 1's own (its weight 4/6); the end points take the ends'.
-    owner = np.clip(np.arange(n + 3) - 1, 0, n - 1)
     sigma = opts.smoothing / h
     best = np.asarray(y0, float)
     c, worst = _rows(problem, best)
-    if not worst > 0.0 or not np.isfinite(worst):
+    if n < 2 or not worst > 0.0 or not np.isfinite(worst):
         return best
     for _ in range(opts.passes):
         gx, gy = _shift_gradients(problem, best)
@@ -119,7 +135,7 @@ def project(problem: WindowProblem, y0: Array, h: float,
         if sigma > 0.0:
             d = gaussian_filter1d(d, sigma, axis=0, mode="nearest")
         trial = best.reshape(n + 3, nb).copy()
-        trial[:, :2] += d[owner]
+        trial[:, :2] += _control_point_shifts(d)
         y = trial.ravel()
         if not np.all(np.isfinite(y)):
             break
