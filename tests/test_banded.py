@@ -244,13 +244,13 @@ def test_a_fine_grid_starts_from_the_coarse_solution() -> None:
 
 def test_the_fine_solve_starts_its_barrier_path_near_the_coarse_optimum(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """From the coarse solution the slacks start at least 3e-3 and mu at 1e-4
-    (``banded.COARSE_START``) instead of the cold start's 0.1 and 1e-2: the same optimum in
+    """From the coarse solution the slacks start at least 3e-3 and mu at 1e-3
+    (``banded.WARM_START``) instead of the cold start's 0.1 and 1e-2: the same optimum in
     fewer fine iterations (seed 000 at 2.5 ms and tol 1e-10: 4 against 9, 2026-12-13)."""
     path = ROOT / "problems" / "seed000_wap2_exo.toml"
     base = {**TIGHT, "discretisation.dt": 0.0025, "solver.name": "banded", **NO_SWING}
     near = solve(build_nlp(load_problem(path, base)))
-    monkeypatch.setattr(banded, "COARSE_START", {})
+    monkeypatch.setattr(banded, "WARM_START", {})
     far = solve(build_nlp(load_problem(path, base)))
     assert near.success and far.success
     assert near.coarse_iterations == far.coarse_iterations > 0

@@ -591,15 +591,7 @@ correction loop's re-solves; :class:`interior_point.Options`): the
 cold start's slack floor (:attr:`interior_point.Options.slack_floor`, 0.1) puts the nearly
 active rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the
 coarse optimum; these values took fewest fine iterations over the bundled problems at 1 to
-2.5 ms, with the same objectives (benchmarks/README.md). The coarse start's own values are
-:data:`COARSE_START`."""
-
-COARSE_START: dict[str, Any] = {**WARM_START, "mu_init": 1e-4}
-"""The barrier path's start from the coarse solution (:func:`_coarse_start`): its initial
-complementarity a tenth of :data:`WARM_START`'s. Measured over starts perturbed by 1e-6 m
-(the fine iteration count moves by up to 10 with such a perturbation): seed 002 at 1, 2
-and 2.5 ms 15, 12-13 and 12 fine iterations against 18-23, 16-18 and 16-19, the same
-optima; the correction loop's re-solves took one more each with it (benchmarks/README.md)."""
+2.5 ms, with the same objectives (benchmarks/README.md)."""
 
 
 def _coarse_start(nlp: Nlp, form: BandedForm,
@@ -690,9 +682,7 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
         max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
         print_level=options.print_level, compiled=options.compile)
     y0 = inst.y0
-    if coarse is not None:
-        ip_options = dataclasses.replace(ip_options, **COARSE_START)
-    elif w0 is not None or nlp.warm_started:
+    if coarse is not None or w0 is not None or nlp.warm_started:
         ip_options = dataclasses.replace(ip_options, **WARM_START)
     else:  # the closed-form guess, moved into its rows' reach
         y0 = start_projection.project(inst.problem, y0, float(
