@@ -9,7 +9,7 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 from optgait.errors import ProblemError
-from optgait.nlp import banded, compiled
+from optgait.nlp import banded, compiled, start_projection
 from optgait.nlp.build import build_nlp
 from optgait.nlp.solve import SolverCache, SolverResult, solve
 from optgait.pipeline import run
@@ -146,8 +146,11 @@ def test_interpreted_functions_give_the_compiled_result(tmp_path: Path,
     """``solver.compile = false`` (CasADi's virtual machine, LAPACK's banded Cholesky) and
     the compiled library (with the compiled LDL^T) agree, and the library is built once: a
     second solver loads it from the cache. The two factorisations round differently: at
-    50 ms the CoM agrees to 2e-10 m and the jerk, a third difference over h^3, to 1.3e-8."""
+    50 ms the CoM agrees to 2e-10 m and the jerk, a third difference over h^3, to 1.3e-8,
+    from the closed-form guess as it is (from the projected one, the default, the path ends
+    where the optimum is flat and they agree to 3e-8 m: test_start_projection)."""
     monkeypatch.setenv("OPTGAIT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(start_projection, "project", lambda problem, y0, h, settings=None: y0)
     monkeypatch.setattr(banded, "_forms", type(banded._forms)())  # none kept in the process
     path = ROOT / "problems" / "seed002_biped14_walk.toml"
     base = {"discretisation.dt": 0.05, "solver.name": "banded", **NO_SWING}

@@ -52,8 +52,8 @@ def _family_violations(nlp: Any, form: Any, inst: Any, y: np.ndarray) -> dict[st
 def test_the_seed002_guess_is_moved_into_the_legs_reach() -> None:
     """The LIP guess leaves the legs' rows ~0.1 out of reach; the projected start is inside.
 
-    Measured: stability circle 0.094 -> 0.006, swing reach 0.097 -> 0 (m, rad); the ZMP rows,
-    which the guess meets, are left 0.03 m out by the shift's acceleration.
+    Measured: stability circle 0.094 -> 0.006, swing reach 0.097 -> 0.0001 (m, rad); the ZMP
+    rows, which the guess meets, are left 0.025 m out by the shift's acceleration.
     """
     nlp, form, inst, h = _start("seed002_biped14_walk", 0.04)
     before = _family_violations(nlp, form, inst, inst.y0)
@@ -94,7 +94,7 @@ def test_the_solve_reaches_the_same_optimum_in_fewer_iterations(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """Only the start moves: the optimum is the unprojected solve's (measured 2e-8 relative).
 
-    On this walk the projection saves iterations (17 -> 15 at 50 ms, 28 -> 18 at 10 ms).
+    On this walk the projection saves iterations (17 -> 15 at 50 ms, 28 -> 15 at 10 ms).
     """
     problem = load_problem(ROOT / "problems" / "seed002_biped14_walk.toml",
                            {"discretisation.dt": 0.05, "solver.name": "banded"})
@@ -126,3 +126,29 @@ def test_a_linear_shift_moves_the_positions_and_leaves_the_accelerations() -> No
     c1, _, a1, _ = bspline.node_states(moved, h)
     np.testing.assert_allclose(c1 - c0, shift, atol=1e-12)
     np.testing.assert_allclose(a1, a0, atol=1e-9)  # (differences of order 1 over h^2)
+
+
+def test_compiled_and_interpreted_functions_agree_from_the_projected_start() -> None:
+    """The projected start is the same bit for bit with CasADi's virtual machine and the
+    compiled library; the solves from it, whose factorisations round differently (LAPACK's
+    banded Cholesky, the compiled LDL^T), end 2.6e-8 m apart in the CoM with objectives
+    equal to 2e-13 (from the unprojected guess: 2.6e-10 m, test_banded): the optimum is flat
+    along the direction they part in, to the solver's tolerance."""
+    path = ROOT / "problems" / "seed002_biped14_walk.toml"
+    base = {"discretisation.dt": 0.05, "solver.name": "banded",
+            "constraints.swing_reach.enabled": False}
+    starts, results = [], []
+    for compile_ in (True, False):
+        nlp = build_nlp(load_problem(path, {**base, "solver.compile": compile_}))
+        form = banded._form(nlp)
+        inst = banded._instance(nlp, form, nlp.w0)
+        h = float(nlp.layout.global_param(nlp.p_value, "h"))
+        starts.append(start_projection.project(inst.problem, inst.y0, h))
+        results.append(banded.solve(nlp, SolverCache()))
+    np.testing.assert_array_equal(starts[0], starts[1])
+    fast, slow = results
+    assert fast.success and slow.success
+    assert fast.objective == pytest.approx(slow.objective, rel=1e-12)
+    com = nlp.layout.stage["com"]
+    np.testing.assert_allclose(nlp.layout.stage_matrix(fast.w)[com],
+                               nlp.layout.stage_matrix(slow.w)[com], atol=1e-7)

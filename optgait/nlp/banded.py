@@ -618,7 +618,10 @@ def _coarse_start(nlp: Nlp, form: BandedForm,
         return None
     coarse_nlp = build_nlp(coarse)
     try:
-        result = solve(coarse_nlp, cache)
+        # (Not projected: the fine solve's iterations, and which of the nearby optima it
+        # reaches, move with 1e-6 m changes of this solution: the path of the coarse start
+        # is kept as it was, benchmarks/README.md.)
+        result = solve(coarse_nlp, cache, project_start=False)
     except SolveError:
         return None
     if not result.success:
@@ -635,13 +638,15 @@ def _coarse_start(nlp: Nlp, form: BandedForm,
     return start, result.iterations
 
 
-def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult:
+def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None, *,
+          project_start: bool = True) -> SolverResult:
     """Solve ``nlp`` in spline form; the result reads like the Ipopt path's.
 
     Without an initial guess (``w0``, or one given to :func:`optgait.nlp.build.build_nlp`),
     on a grid fine enough for ``solver.coarse_dt``, the solve starts from the problem's
     solution on the coarse grid (counted in ``solve_s`` and in ``solver.max_wall_time``),
-    else from the closed-form guess.
+    else from the closed-form guess, moved into its rows' reach unless ``project_start`` is
+    False (:mod:`optgait.nlp.start_projection`).
 
     Raises :class:`~optgait.errors.SolveError` only for a problem the spline form cannot
     take (a refusal); any failure after that is a result with ``success`` False and a
@@ -654,7 +659,7 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
     form, setup_s = cache.get_or_create(form_key(nlp), lambda: _form(nlp))
     start = time.perf_counter()
     try:
-        return _solve_form(nlp, form, cache, w0, setup_s, start)
+        return _solve_form(nlp, form, cache, w0, setup_s, start, project_start)
     except SolveError:
         raise
     except Exception as exc:  # a failure of the backend is a status
@@ -670,7 +675,7 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None) -> SolverResult
 
 
 def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None,
-                setup_s: float, start: float) -> SolverResult:
+                setup_s: float, start: float, project_start: bool = True) -> SolverResult:
     """:func:`solve` once the form is made."""
     coarse = (_coarse_start(nlp, form, cache) if w0 is None and not nlp.warm_started
               else None)
@@ -684,7 +689,7 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
     y0 = inst.y0
     if coarse is not None or w0 is not None or nlp.warm_started:
         ip_options = dataclasses.replace(ip_options, **WARM_START)
-    else:  # the closed-form guess, moved into its rows' reach
+    elif project_start:  # the closed-form guess, moved into its rows' reach
         y0 = start_projection.project(inst.problem, y0, float(
             nlp.layout.global_param(nlp.p_value, "h")))
     result = interior_point.solve(inst.problem, y0, ip_options)

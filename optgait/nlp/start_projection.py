@@ -25,11 +25,12 @@ solves to 1e-7 relative, benchmarks/README.md).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import uniform_filter1d
 
 from optgait.nlp.interior_point import WindowProblem
 
@@ -44,14 +45,18 @@ class Projection:
     """How far inside its bound each violated row is aimed at (row units: m, rad). 0.003
     and 0.02 took 10 % more iterations than 0.01 over the bundled problems and the
     differential test's variants (benchmarks/README.md)."""
-    smoothing: float = 0.2
+    smoothing: float = 0.25
     """[s] Standard deviation of the Gaussian that smooths the per-node shifts over time.
     Shorter (0.1 s) moved the ZMP out of the support polygons by the acceleration of the
-    shift; longer (0.5 s) spread the shift too thin to reach the rows."""
-    passes: int = 4
-    """Linearise, project, smooth and shift at most this many times."""
-    sweeps: int = 5
-    """Sweeps over a node's rows per pass (each row's projection disturbs the others)."""
+    shift; longer (0.5 s) spread the shift too thin to reach the rows; 0.15-0.3 s took
+    about as many iterations over the bundled problems (benchmarks/README.md)."""
+    passes: int = 1
+    """Linearise, project, smooth and shift at most this many times. On the bundled problems
+    and the differential test's variants a second pass never lowered the largest violation
+    (the first one's shift moved the ZMP rows out), and so was never kept."""
+    sweeps: int = 3
+    """Sweeps over a node's rows per pass (each row's projection disturbs the others); 5 took
+    as many iterations, 2 and 10 took 2 % more over those problems."""
 
     def __post_init__(self) -> None:
         checks = {"margin": self.margin >= 0.0, "smoothing": self.smoothing >= 0.0,
@@ -73,9 +78,9 @@ def _shift_gradients(problem: WindowProblem, y: Array) -> tuple[Array, Array]:
     """Derivatives of ``c`` (N, M) along a uniform shift of the control points in x and y."""
     st = problem.structure
     zero = np.zeros(problem.sign.shape)
-    ev = problem.evaluator.derivatives(st.gather(y), zero, zero)
-    jac = problem.sign[:, :, None] * ev.jac  # (N, M, L); a fresh array, not the buffer
-    return jac[:, :, 0::st.nb].sum(axis=2), jac[:, :, 1::st.nb].sum(axis=2)
+    jac = problem.evaluator.derivatives(st.gather(y), zero, zero).jac  # (N, M, L), a buffer
+    return (problem.sign * jac[:, :, 0::st.nb].sum(axis=2),
+            problem.sign * jac[:, :, 1::st.nb].sum(axis=2))
 
 
 def _node_shifts(c: Array, gx: Array, gy: Array, active: NDArray[np.bool_], margin: float,
@@ -84,14 +89,35 @@ def _node_shifts(c: Array, gx: Array, gy: Array, active: NDArray[np.bool_], marg
     norm2 = gx * gx + gy * gy
     reads = active & (norm2 > 1e-12)  # rows that a shift of the position moves
     d = np.zeros((c.shape[0], 2))
+    # Only nodes with a row short of the margin move (the others' shifts stay zero).
+    nodes = np.flatnonzero(np.any(reads & (c < margin), axis=1))
+    if not len(nodes):
+        return d
+    c, gx, gy, reads = c[nodes], gx[nodes], gy[nodes], reads[nodes]
+    inverse = np.where(reads, 1.0 / np.where(reads, norm2[nodes], 1.0), 0.0)
+    dx, dy = np.zeros(len(nodes)), np.zeros(len(nodes))
     for _ in range(sweeps):
         for j in range(c.shape[1]):
-            short = margin - (c[:, j] + gx[:, j] * d[:, 0] + gy[:, j] * d[:, 1])
-            take = reads[:, j] & (short > 0.0)
-            if take.any():
-                step = short[take] / norm2[take, j]
-                d[take, 0] += step * gx[take, j]
-                d[take, 1] += step * gy[take, j]
+            step = margin - (c[:, j] + gx[:, j] * dx + gy[:, j] * dy)
+            np.maximum(step, 0.0, out=step)
+            step *= inverse[:, j]
+            dx += step * gx[:, j]
+            dy += step * gy[:, j]
+    d[nodes, 0], d[nodes, 1] = dx, dy
+    return d
+
+
+def _smooth(d: Array, sigma: float) -> Array:
+    """``d`` (N, 2) smoothed along the nodes by a Gaussian of ``sigma`` nodes.
+
+    As three box filters (their variance adds up to sigma^2): O(N) for any width, where the
+    direct Gaussian took 34 ms at 16,001 nodes and sigma 200.
+    """
+    if sigma <= 0.0:
+        return d
+    width = max(1, round(math.sqrt(4.0 * sigma * sigma + 1.0)))  # 3 (w^2 - 1) / 12 = s^2
+    for _ in range(3):
+        d = uniform_filter1d(d, width, axis=0, mode="nearest")
     return d
 
 
@@ -132,8 +158,7 @@ def project(problem: WindowProblem, y0: Array, h: float,
     for _ in range(opts.passes):
         gx, gy = _shift_gradients(problem, best)
         d = _node_shifts(c, gx, gy, active, opts.margin, opts.sweeps)
-        if sigma > 0.0:
-            d = gaussian_filter1d(d, sigma, axis=0, mode="nearest")
+        d = _smooth(d, sigma)
         trial = best.reshape(n + 3, nb).copy()
         trial[:, :2] += _control_point_shifts(d)
         y = trial.ravel()
