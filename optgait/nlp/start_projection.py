@@ -3,7 +3,7 @@
 The closed-form guess (the bounded LIP solution over the ZMP reference,
 :func:`optgait.nlp.build.initial_guess`) knows nothing of the legs' reach: on the seed 002
 walk it leaves the stance and swing legs' annulus and hip-extension rows up to 0.1 (m, rad)
-violated at a fifth of the nodes, and the interior point then spends its first ten
+violated at nearly half of the nodes, and the interior point then spends its first ten
 iterations, the steps cut to 0.1-0.6 by the fraction to the boundary, getting back inside.
 
 :func:`project` moves the horizontal CoM of the guess before the solve. A uniform cubic
@@ -19,8 +19,9 @@ the start is never worse by that measure than the guess; a guess that violates n
 left as it is. It costs a few evaluations of the node functions, no factorisation.
 
 Only the start moves: the problem, and so its solution, are unchanged (on the bundled
-problems and the differential test's variants the objectives agree with the unprojected
-solves to 1e-7 relative, benchmarks/README.md).
+problems at 10 and 5 ms and the differential test's variants the objectives agree with the
+unprojected solves to 1e-7 relative, 1.4e-6 on seed 001's section 4 walk at 5 ms, whose
+objective 5.6e-4 the tolerance bounds in absolute terms; benchmarks/README.md).
 """
 
 from __future__ import annotations
