@@ -44,20 +44,21 @@ class Projection:
 
     margin: float = 0.01
     """How far inside its bound each violated row is aimed at (row units: m, rad). 0.003
-    and 0.02 took 10 % more iterations than 0.01 over the bundled problems and the
+    and 0.02 took 9 % and 4 % more iterations than 0.01 over the bundled problems and the
     differential test's variants (benchmarks/README.md)."""
     smoothing: float = 0.25
     """[s] Standard deviation of the Gaussian that smooths the per-node shifts over time.
-    Shorter (0.1 s) moved the ZMP out of the support polygons by the acceleration of the
-    shift; longer (0.5 s) spread the shift too thin to reach the rows; 0.15-0.3 s took
-    about as many iterations over the bundled problems (benchmarks/README.md)."""
+    Shorter moves the ZMP out of the support polygons by the shift's acceleration, longer
+    spreads the shift too thin to reach the rows: over the bundled problems and the
+    differential test's variants 0.1 s took 6 % more iterations, 0.5 s 12 % more, 0.15-0.3 s
+    about as many (benchmarks/README.md)."""
     passes: int = 1
     """Linearise, project, smooth and shift at most this many times. On the bundled problems
     and the differential test's variants a second pass never lowered the largest violation
     (the first one's shift moved the ZMP rows out), and so was never kept."""
     sweeps: int = 3
     """Sweeps over a node's rows per pass (each row's projection disturbs the others); 5 took
-    as many iterations, 2 and 10 took 2 % more over those problems."""
+    about as many iterations, 2 and 10 took 2 % more over those problems."""
 
     def __post_init__(self) -> None:
         checks = {"margin": self.margin >= 0.0, "smoothing": self.smoothing >= 0.0,
