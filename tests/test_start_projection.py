@@ -152,3 +152,19 @@ def test_compiled_and_interpreted_functions_agree_from_the_projected_start() -> 
     com = nlp.layout.stage["com"]
     np.testing.assert_allclose(nlp.layout.stage_matrix(fast.w)[com],
                                nlp.layout.stage_matrix(slow.w)[com], atol=1e-7)
+
+
+def test_a_failing_projection_leaves_the_guess(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The projection only improves the start: if it raises, the solve runs from the guess."""
+    problem = load_problem(ROOT / "problems" / "seed002_biped14_walk.toml",
+                           {"discretisation.dt": 0.05, "solver.name": "banded"})
+    monkeypatch.setattr(start_projection, "project", lambda problem, y0, h, settings=None: y0)
+    plain = banded.solve(build_nlp(problem), SolverCache())
+
+    def broken(*args: Any, **kwargs: Any) -> np.ndarray:
+        raise FloatingPointError("a broken projection")
+
+    monkeypatch.setattr(start_projection, "project", broken)
+    result = banded.solve(build_nlp(problem), SolverCache())
+    assert result.success and result.iterations == plain.iterations
+    np.testing.assert_array_equal(result.w, plain.w)

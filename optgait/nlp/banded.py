@@ -690,8 +690,11 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
     if coarse is not None or w0 is not None or nlp.warm_started:
         ip_options = dataclasses.replace(ip_options, **WARM_START)
     elif project_start:  # the closed-form guess, moved into its rows' reach
-        y0 = start_projection.project(inst.problem, y0, float(
-            nlp.layout.global_param(nlp.p_value, "h")))
+        try:
+            y0 = start_projection.project(inst.problem, y0, float(
+                nlp.layout.global_param(nlp.p_value, "h")))
+        except Exception:  # only a better start: any failure of it keeps the guess
+            y0 = inst.y0
     result = interior_point.solve(inst.problem, y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)
