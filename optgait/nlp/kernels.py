@@ -10,16 +10,21 @@
   and :func:`block_spread`, :func:`block_gather` for its right-hand sides and solutions;
 - :func:`window_jy`: ``J y``, the rows' change along a step, from the nodes' window
   Jacobians (twice as fast as NumPy's batched product at 16,001 nodes), and
-  :func:`row_steps`, the slack and multiplier steps that follow from it, in one pass.
+  :func:`row_steps`, the slack and multiplier steps that follow from it, in one pass;
+- :func:`row_residuals`, :func:`accept_rows`, :func:`min_ratio`,
+  :func:`affine_complementarity`, :func:`quotient_sum`, :func:`place`,
+  :func:`rhs_weights`, :func:`scatter_rhs`, :func:`window_scatter`: the iteration's other
+  passes over the rows and windows (residuals and their sums, the accepted step, the step
+  ratio, the Newton right-hand side), one call each instead of several NumPy calls.
 
-The compiled kernels round as the NumPy passes they replace (the same operations in the
-same order; ``-ffp-contract=off``), except the sums of :func:`add_windows` and
-:func:`window_jy`, whose order differs from NumPy's, and equal those to the bit: the
-interior point's iterates on the fine grids move visibly with rounding. ``J^T w`` stays
-in NumPy for that reason (benchmarks/README.md, "Measurements behind the solver
-constants": in C with one chain of additions per dot product it moved the 1 ms seed 002
-walk from 19 to 24 iterations; with four chains, it moved a differential test's CoM by
-1e-4 m).
+The compiled kernels round as the passes they replace, to the bit (the same operations in
+the same order, ``-ffp-contract=off``, NumPy's pairwise summation reproduced where they
+sum): the interior point's iterates move visibly with rounding, on fine grids most. Two
+kernels older than that rule, :func:`add_windows` and :func:`window_jy`, sum in their own
+order (not NumPy's), which the kernels built on them keep. ``J^T w`` stays in NumPy for
+that reason (benchmarks/README.md, "Measurements behind the solver constants": in C with
+one chain of additions per dot product it moved the 1 ms seed 002 walk from 19 to 24
+iterations; with four chains, it moved a differential test's CoM by 1e-4 m).
 
 The LDL^T is made for the augmented Newton matrices of :mod:`optgait.nlp.interior_point`,
 ``[[K0, S^T], [S, -I]]``. With ``K0`` positive definite such a matrix is quasi-definite and
