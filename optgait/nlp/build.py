@@ -11,7 +11,10 @@ is solved here; see :func:`optgait.nlp.solve.solve`.
 from __future__ import annotations
 
 import math
+import threading
 import time
+from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
@@ -22,7 +25,7 @@ from numpy.typing import NDArray
 
 from optgait.footholds import FootholdPlan, free_count, is_free, plan_for
 from optgait.nlp import objective
-from optgait.nlp.constraints.base import ConstraintFamily, Symbols
+from optgait.nlp.constraints.base import ConstraintFamily, NodeRows, Symbols
 from optgait.nlp.constraints.boundary import Boundary
 from optgait.nlp.constraints.com_height import ComHeight, shape_states, vertical_ends
 from optgait.nlp.constraints.dynamics import Dynamics
@@ -247,15 +250,14 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
     row_node: list[Array] = []
     blocks: list[Block] = []
     n_rows = 0
+    # free footholds and timing give families with numbers of their own (runs, bounds)
+    keep = plan is None and grid is None
     for fam in families:
         nodes = fam.nodes(problem, schedule)
         if len(nodes) == 0:
             continue
         partners = fam.partners(problem, schedule)
-        sym = Symbols.create(layout)
-        rows = fam.rows(sym, problem)
-        fun = ca.Function(fam.name, [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
-                          [rows.residual])
+        fun, rows = _family_function(fam, problem, layout, keep)
         m = len(rows.labels)
         blocks.append(Block(fam.name, fun, nodes, partners, n_rows, m))
         n_rows += m * len(nodes)
@@ -277,9 +279,8 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                   for part, terms in ([(nodes, None)] if grid is None
                                       else split_nodes(nodes, grid))]
     for nodes, moves, terms in timed_runs:
-        sym = Symbols.create(layout, moves, terms)
-        cost = ca.Function("cost", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
-                           [objective.node_cost(sym, with_slack)])
+        cost = _cost_function(layout, with_slack, keep) if moves is None and terms is None \
+            else _new_cost_function(Symbols.create(layout, moves, terms), with_slack)
         blocks.append(Block("cost", cost, nodes, nodes, None, 1))
     if plan is not None:
         sym = Symbols.create(layout)
@@ -327,6 +328,79 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                build_s=time.perf_counter() - start, warm_started=warm_started,
                footholds=plan, timing=grid, structure_extra=_structure_extra(
                    problem, families, plan, grid))
+
+
+_KEPT = threading.local()
+"""This thread's node functions by what fixes their expressions (:func:`_family_function`).
+
+Per thread: CasADi promises thread-safe evaluation, not thread-safe symbolics, and a kept
+function is used symbolically by every NLP built from it."""
+KEPT_FUNCTIONS = 64
+"""Node functions kept per thread (the oldest dropped first)."""
+
+
+def _kept() -> OrderedDict[tuple[object, ...], Any]:
+    if not hasattr(_KEPT, "functions"):
+        _KEPT.functions = OrderedDict()
+    functions: OrderedDict[tuple[object, ...], Any] = _KEPT.functions
+    return functions
+
+
+def _remember(key: tuple[object, ...], make: Callable[[], Any]) -> Any:
+    functions = _kept()
+    if key in functions:
+        functions.move_to_end(key)
+        return functions[key]
+    value = functions[key] = make()
+    while len(functions) > KEPT_FUNCTIONS:
+        functions.popitem(last=False)
+    return value
+
+
+def _layout_key(layout: Layout) -> tuple[object, ...]:
+    """The layout's blocks and sizes, not its node count (a node function reads one node)."""
+    return tuple(tuple((name, stack.blocks[name].size) for name in stack.names())
+                 for stack in (layout.stage, layout.globals, layout.node_params,
+                               layout.global_params))
+
+
+def _family_function(fam: ConstraintFamily, problem: GaitProblem, layout: Layout,
+                     keep: bool) -> tuple[ca.Function, NodeRows]:
+    """A family's node function and its rows, built, or kept from an NLP of the same form.
+
+    Building the expressions is most of a small NLP's build (8 ms of the seed 002 walk's
+    22 at 10 ms), and a sweep or the correction loop builds one structure many times. The
+    rows read the problem's numbers only through the parameters (as the banded backend's
+    kept forms assume, ``banded.form_key``), so the family's own settings, the layout and
+    :func:`structure_settings` fix them; ``keep`` False (a family with numbers of its own)
+    builds afresh.
+    """
+    def make() -> tuple[ca.Function, NodeRows]:
+        sym = Symbols.create(layout)
+        rows = fam.rows(sym, problem)
+        return ca.Function(fam.name, [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
+                           [rows.residual]), rows
+    if not keep:
+        return make()
+    key = ("family", type(fam), tuple(sorted(vars(fam).items())), _layout_key(layout),
+           structure_settings(problem))
+    fun, rows = _remember(key, make)
+    return fun, rows
+
+
+def _new_cost_function(sym: Symbols, with_slack: bool) -> ca.Function:
+    return ca.Function("cost", [sym.x, sym.q, sym.z, sym.x_partner, sym.q_partner],
+                       [objective.node_cost(sym, with_slack)])
+
+
+def _cost_function(layout: Layout, with_slack: bool, keep: bool) -> ca.Function:
+    """The node cost, kept as :func:`_family_function` keeps the families'."""
+    if not keep:
+        return _new_cost_function(Symbols.create(layout), with_slack)
+    function: ca.Function = _remember(
+        ("cost", with_slack, _layout_key(layout)),
+        lambda: _new_cost_function(Symbols.create(layout), with_slack))
+    return function
 
 
 def _structure_extra(problem: GaitProblem, families: list[ConstraintFamily],
