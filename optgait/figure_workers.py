@@ -1,11 +1,13 @@
 """Figures drawn by other processes, made ready while the main process solves.
 
-Importing matplotlib and optgait's figure modules takes a third of a second or more, and
-the first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder.
-:class:`FigureWorkers` starts a server process before the solve that does both while the
-main process builds, solves and verifies; the figures are then drawn by forked copies
-of the server in parallel, each taking the next figure until none is left, while the main
-process writes the arrays. The main process never imports matplotlib.
+Importing matplotlib and optgait's figure modules takes a third of a second or more, the
+first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder, and
+making a figure's panels and their ticks is a large part of drawing it.
+:class:`FigureWorkers` starts a server process before the solve that does all three (one
+:class:`~optgait.plot.canvas.Blank` per figure) while the main process builds, solves and
+verifies; the figures are then drawn by forked copies of the server in parallel, each
+taking the next figure until none is left, while the main process writes the arrays. The
+main process never imports matplotlib.
 
 The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
 it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
@@ -43,6 +45,7 @@ if TYPE_CHECKING:  # the caller starts the server before it imports NumPy: this 
 
     import numpy as np
 
+    from optgait.plot.canvas import Blank
     from optgait.solution import Solution
 
 DRAWERS = 4
@@ -55,6 +58,10 @@ GAIT_FIGURES = ("footprints", "time_series", "stability_circle")
 WHOLEBODY_FIGURES = ("wholebody_torques", "wholebody_sole_forces", "wholebody_stick",
                      "wholebody_zmp")
 """The keys of :data:`optgait.plot.wholebody.FIGURES`, in its order."""
+PANELS = {"footprints": 1, "time_series": 3, "stability_circle": 2, "wholebody_torques": 3,
+          "wholebody_sole_forces": 4, "wholebody_stick": 3, "wholebody_zmp": 3}
+"""Panels of each figure of a verified seed 002 walk (the torques have one per group of
+joints): the server's blanks hold as many (one a figure needs beyond them is made then)."""
 
 
 @dataclass(frozen=True)
@@ -88,22 +95,25 @@ def figure_jobs(solution: Solution | None, wholebody: Mapping[str, np.ndarray] |
 
 
 def draw(job: FigureJob, solution: Solution | None,
-         wholebody: Mapping[str, np.ndarray] | None) -> Path:
-    """Draw ``job``'s figure from the data of its family; return the PNG's path."""
+         wholebody: Mapping[str, np.ndarray] | None, blank: Blank | None = None) -> Path:
+    """Draw ``job``'s figure from the data of its family; return the PNG's path.
+
+    ``blank``: the figure and panels made ahead for it (the same figure).
+    """
     if job.family == "gait":
         from optgait.plot.gait import FIGURES
 
         assert solution is not None
-        return FIGURES[job.name](solution, job.path)
+        return FIGURES[job.name](solution, job.path, blank)
     from optgait.plot.canvas import save
     from optgait.plot.wholebody import FIGURES as WHOLEBODY
 
     assert wholebody is not None
-    return save(WHOLEBODY[job.name](wholebody), job.path)
+    return save(WHOLEBODY[job.name](wholebody, blank), job.path)
 
 
 READY = "ready"
-"""The server's first message: imported and warmed up."""
+"""The server's first message: imported, warmed up and its blanks made."""
 Batch: TypeAlias = "tuple[list[FigureJob], Solution | None, Mapping[str, np.ndarray] | None]"
 """What the server draws: the jobs and the data they read."""
 Outcome = tuple[Literal["ok", "error"], Any]
@@ -143,7 +153,10 @@ class FigureWorkers:
         self._ready = False
 
     def wait_ready(self) -> bool:
-        """Wait until the server has imported and warmed up; ``False`` if it is gone."""
+        """Wait until the server has warmed up and made its blanks; ``False`` if it is gone.
+
+        (A batch sent before then has the blanks made by the time it came.)
+        """
         if not self._ready and self._process is not None:
             try:
                 self._ready = self._reader.recv() == READY
@@ -232,20 +245,21 @@ def serve(receive: int, send: int, drawers: int) -> None:
     """The server of :class:`FigureWorkers`: import and warm up, then draw on request.
 
     Each batch is read from the file descriptor ``receive``, drawn by ``drawers`` forked
-    copies of the server (which inherit its imports and caches and leave its memory as
-    it was) and its outcomes written to ``send``, until the caller closes its end.
+    copies of the server (which inherit its imports, caches and blanks, and leave its
+    memory as it was: each copy uses up its own copy of a blank) and its outcomes written to
+    ``send``, until the caller closes its end.
     """
     from optgait.plot.canvas import warm_up
 
     conn_in = Connection(receive, writable=False)
     conn_out = Connection(send, readable=False)
     warm_up()
-    # what the imports made lives as long as the server: no collection need scan it again
-    gc.freeze()
-    gc.enable()
+    blanks: dict[str, Blank] = {}
+    _make_blanks(blanks, conn_in)  # and turns the collector on
     conn_out.send(READY)
     fork = multiprocessing.get_context("fork")
     while True:
+        _make_blanks(blanks, conn_in)  # those a batch that came early left unmade
         try:
             jobs, solution, wholebody = conn_in.recv()
         except (EOFError, OSError):  # the caller is done: exit without the slow clean-up
@@ -256,8 +270,8 @@ def serve(receive: int, send: int, drawers: int) -> None:
         copies = []
         for _ in range(min(drawers, len(jobs))):
             inbox, outbox = fork.Pipe(duplex=False)
-            copy = fork.Process(target=_draw_copy, args=(jobs, solution, wholebody, counter,
-                                                         outbox))
+            copy = fork.Process(target=_draw_copy, args=(jobs, solution, wholebody, blanks,
+                                                         counter, outbox))
             copy.start()
             outbox.close()
             copies.append((copy, inbox))
@@ -270,7 +284,7 @@ def serve(receive: int, send: int, drawers: int) -> None:
             inbox.close()
             copy.join()
         for i in range(len(jobs)):
-            if i not in outcomes:
+            if i not in outcomes:  # without a blank: the server's stay unused
                 outcomes[i] = _outcome(jobs[i], solution, wholebody)
         try:
             conn_out.send([outcomes[i] for i in range(len(jobs))])
@@ -278,17 +292,38 @@ def serve(receive: int, send: int, drawers: int) -> None:
             os._exit(0)
 
 
+def _make_blanks(blanks: dict[str, Blank], conn: Connection) -> None:
+    """Add a blank of each figure of :data:`PANELS` missing from ``blanks``.
+
+    Until a batch is waiting on ``conn``: its figures are drawn with the blanks made by then.
+    """
+    from optgait.plot.canvas import Blank
+
+    missing = [name for name in PANELS if name not in blanks]
+    if not missing:
+        return
+    gc.disable()
+    for name in missing:
+        if conn.poll():
+            break
+        blanks[name] = Blank(PANELS[name])
+    # the blanks (and the first time, the imports) live as long as the server: no
+    # collection need scan them again
+    gc.freeze()
+    gc.enable()
+
+
 def _draw_copy(jobs: list[FigureJob], solution: Solution | None,
-               wholebody: Mapping[str, np.ndarray] | None, counter: Synchronized[int],
-               send: Connection) -> None:
+               wholebody: Mapping[str, np.ndarray] | None, blanks: Mapping[str, Blank],
+               counter: Synchronized[int], send: Connection) -> None:
     """A forked copy of the server: draw jobs until none is left, send their outcomes."""
     gc.disable()  # figures make many cyclic objects, and this process ends after them
-    send.send(_take_jobs(jobs, solution, wholebody, counter))
+    send.send(_take_jobs(jobs, solution, wholebody, blanks, counter))
     send.close()
 
 
 def _take_jobs(jobs: list[FigureJob], solution: Solution | None,
-               wholebody: Mapping[str, np.ndarray] | None,
+               wholebody: Mapping[str, np.ndarray] | None, blanks: Mapping[str, Blank],
                counter: Synchronized[int]) -> dict[int, Outcome]:
     """Draw the next job not yet taken by another process, until none is left."""
     outcomes: dict[int, Outcome] = {}
@@ -298,13 +333,14 @@ def _take_jobs(jobs: list[FigureJob], solution: Solution | None,
             counter.value += 1
         if i >= len(jobs):
             return outcomes
-        outcomes[i] = _outcome(jobs[i], solution, wholebody)
+        outcomes[i] = _outcome(jobs[i], solution, wholebody, blanks.get(jobs[i].name))
 
 
 def _outcome(job: FigureJob, solution: Solution | None,
-             wholebody: Mapping[str, np.ndarray] | None) -> Outcome:
+             wholebody: Mapping[str, np.ndarray] | None,
+             blank: Blank | None = None) -> Outcome:
     try:
-        return ("ok", draw(job, solution, wholebody))
+        return ("ok", draw(job, solution, wholebody, blank))
     except Exception as exc:  # raised again in the caller, which would have drawn it
         # the traceback stays in this process: the note carries it, and names the figure
         note = (f"while drawing the figure {job.name!r} in the figure process (pid "

@@ -21,6 +21,7 @@ from conftest import ROOT, coarse_problem
 
 from optgait.figure_workers import (
     GAIT_FIGURES,
+    PANELS,
     WHOLEBODY_FIGURES,
     FigureJob,
     FigureWorkers,
@@ -28,6 +29,7 @@ from optgait.figure_workers import (
     figure_jobs,
 )
 from optgait.pipeline import Outcome, run, write_outcome
+from optgait.plot.canvas import Blank
 from optgait.plot.gait import FIGURES
 from optgait.plot.wholebody import FIGURES as WHOLEBODY
 
@@ -53,19 +55,53 @@ def test_job_names_are_the_figure_tables() -> None:
     assert WHOLEBODY_FIGURES == tuple(WHOLEBODY)
 
 
+def test_a_figure_drawn_into_a_blank_is_the_same_figure(verified: Outcome,
+                                                        tmp_path: Path) -> None:
+    """Every figure drawn into a :class:`Blank` made before its data, with as many panels
+    as :data:`PANELS` says, one too few (the figure makes the rest) and one too many (the
+    spare is no part of it): the PNG is the plain one, byte for byte."""
+    assert verified.verification is not None
+    data = verified.verification.arrays()
+    jobs = figure_jobs(verified.solution, data, tmp_path / "plain")
+    assert [job.name for job in jobs] == list(PANELS)
+    plain = [draw(job, verified.solution, data).read_bytes() for job in jobs]
+    for extra in (0, -1, 1):
+        blanks = [Blank(max(PANELS[job.name] + extra, 0)) for job in jobs]
+        drawn = [draw(FigureJob(job.family, job.name, tmp_path / f"blank{extra}" /
+                                job.path.name), verified.solution, data, blank)
+                 for job, blank in zip(jobs, blanks, strict=True)]
+        assert [path.read_bytes() for path in drawn] == plain, extra
+        for job, blank in zip(jobs, blanks, strict=True):  # each panel a blank had is used
+            assert blank.used and len(blank.panels) == max(extra, 0), job.name
+            assert len(blank.figure.axes) == PANELS[job.name], job.name
+
+
+def test_a_blank_serves_one_figure(verified: Outcome) -> None:
+    from optgait.plot.gait import time_series_figure
+
+    blank = Blank(PANELS["time_series"])
+    first = time_series_figure(verified.solution, blank)
+    second = time_series_figure(verified.solution, blank)  # a fresh figure, not the blank's
+    assert first is blank.figure and second is not first
+    assert len(first.axes) == len(second.axes) == PANELS["time_series"]
+
+
 def test_workers_draw_the_same_files(verified: Outcome, tmp_path: Path) -> None:
     assert verified.verification is not None
     data = verified.verification.arrays()
     jobs = figure_jobs(verified.solution, data, tmp_path / "figures")
     assert len(jobs) == len(FIGURES) + len(WHOLEBODY)
     with FigureWorkers() as workers:
-        assert workers.wait_ready()  # imported and warmed up, as by the end of a solve
+        assert workers.wait_ready()  # warmed up, its blanks made, as by the end of a solve
         workers.submit(jobs, verified.solution, data)
         paths = workers.results()
+        first = [path.read_bytes() for path in paths]
+        workers.submit(jobs, verified.solution, data)  # the server's blanks serve again
+        assert workers.results() == paths
         assert workers.pid is not None  # drawn by the server, not here
     assert paths == [job.path for job in jobs]
     reference = _reference(verified, jobs, tmp_path / "here")
-    assert [path.read_bytes() for path in paths] == reference
+    assert first == [path.read_bytes() for path in paths] == reference
     assert all(path.parent == tmp_path / "figures" / ("wholebody" if job.family ==
                                                       "wholebody" else "")
                for path, job in zip(paths, jobs, strict=True))

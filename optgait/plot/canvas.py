@@ -3,6 +3,10 @@
 A layout engine (constrained or tight) re-draws the whole figure to measure its texts
 before the real draw, which doubled the cost of every figure; the figures of optgait have
 known contents, so their margins are given here in inches and converted once.
+
+A figure's panels and their ticks can also be made before its data exist (:class:`Blank`),
+by a process that waits for them (:mod:`optgait.figure_workers`): the figure drawn into a
+blank is the same figure, byte for byte.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.gridspec import GridSpec
+from matplotlib.gridspec import GridSpec, SubplotSpec
 from matplotlib.text import Text
 
 DPI = 100
@@ -25,11 +29,66 @@ LEGEND_FONT = 8.5
 """Font size of the figure legends [pt]."""
 
 
-def new_figure(width: float, height: float) -> Figure:
-    """A figure of ``width`` x ``height`` [in] with an Agg canvas attached and no layout."""
+TICKS = 10
+"""Ticks made ahead on each axis of a :class:`Blank`'s panels: the figures' axes show up to
+nine (an axis that needs more makes them when drawn)."""
+
+
+class Blank:
+    """A figure and its panels, with their ticks, made before the data they will show.
+
+    Making the axes and their ticks is a large part of drawing optgait's figures
+    (benchmarks/README.md); a process that waits for the data makes them meanwhile. A
+    figure function given a blank takes its figure (:func:`new_figure`) and its panels in
+    order (:func:`panel`); a panel it does not take is never part of the figure, and one it
+    needs beyond them is made then. A blank serves one figure.
+    """
+
+    def __init__(self, panels: int) -> None:
+        self.figure = _agg_figure(1.0, 1.0)  # sized by new_figure
+        self.panels: list[Axes] = []
+        """Axes of ``figure``, not yet added to it (a figure draws only those it holds)."""
+        self.used = False
+        for _ in range(panels):
+            ax = Axes(self.figure, (0.0, 0.0, 1.0, 1.0))  # placed by panel
+            ax.xaxis.get_major_ticks(TICKS)
+            ax.yaxis.get_major_ticks(TICKS)
+            self.panels.append(ax)
+
+
+def _agg_figure(width: float, height: float) -> Figure:
     fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
+
+
+def new_figure(width: float, height: float, blank: Blank | None = None) -> Figure:
+    """A figure of ``width`` x ``height`` [in] with an Agg canvas attached and no layout.
+
+    With an unused ``blank``, its figure resized (and the blank is used up).
+    """
+    if blank is None or blank.used:
+        return _agg_figure(width, height)
+    blank.used = True
+    blank.figure.set_size_inches(width, height)
+    return blank.figure
+
+
+def panel(fig: Figure, spec: SubplotSpec, blank: Blank | None = None, *,
+          sharex: Axes | None = None, sharey: Axes | None = None) -> Axes:
+    """``fig.add_subplot(spec, sharex=sharex, sharey=sharey)``: a panel at ``spec``.
+
+    The next panel of ``blank`` where it is ``fig``'s blank and has one left.
+    """
+    if blank is None or blank.figure is not fig or not blank.panels:
+        return fig.add_subplot(spec, sharex=sharex, sharey=sharey)
+    ax = fig.add_axes(blank.panels.pop(0))
+    ax.set_subplotspec(spec)
+    if sharex is not None:
+        ax.sharex(sharex)
+    if sharey is not None:
+        ax.sharey(sharey)
+    return ax
 
 
 def grid(fig: Figure, nrows: int, ncols: int, *, left: float = 0.75, right: float = 0.2,

@@ -19,11 +19,13 @@ from matplotlib.patches import Annulus, Circle
 from numpy.typing import NDArray
 
 from optgait.plot.canvas import (
+    Blank,
     bottom_legend,
     figure_entries,
     grid,
     inches,
     new_figure,
+    panel,
     save,
     title,
 )
@@ -85,11 +87,12 @@ def solution_support(sol: Solution) -> SupportTrack:
 # --------------------------------------------------------------------------------------
 
 
-def footprints_figure(sol: Solution) -> Figure:
+def footprints_figure(sol: Solution, blank: Blank | None = None) -> Figure:
     """Top view of the walk: soles, double-support polygons, ZMP and CoM ground paths.
 
     Sole outlines carry ``gid`` "sole-left" / "sole-right", one patch per foothold. Nodes
-    where the ZMP lies outside the support polygon of the moment are marked.
+    where the ZMP lies outside the support polygon of the moment are marked. ``blank``: the
+    figure and panels made ahead (:class:`~optgait.plot.canvas.Blank`; the same figure).
     """
     corners = [sol.zmp, sol.zmp_ref, sol.com[:, :2]]
     for ankle, contact, sole, pitch in ((sol.ankle_left, sol.contact_left, sol.sole_left,
@@ -102,8 +105,8 @@ def footprints_figure(sol: Solution) -> Figure:
     span = np.ptp(pts, axis=0) if len(pts) else np.ones(2)
     width = 10.0
     height = float(np.clip((width - 1.0) * (span[1] + 0.1) / (span[0] + 0.1) + 1.6, 3.6, 8.0))
-    fig = new_figure(width, height)
-    ax = fig.add_subplot(grid(fig, 1, 1, bottom=1.0, top=0.35, left=0.8)[0])
+    fig = new_figure(width, height, blank)
+    ax = panel(fig, grid(fig, 1, 1, bottom=1.0, top=0.35, left=0.8)[0], blank)
 
     draw_ground_support(ax, sol.contact_left, sol.contact_right, sol.ankle_left,
                         sol.ankle_right, sol.sole_left, sol.sole_right,
@@ -162,9 +165,9 @@ def draw_nominal_footholds(ax: Axes, sol: Solution) -> None:
         label = "_nolegend_"
 
 
-def plot_footprints(sol: Solution, path: Path) -> Path:
+def plot_footprints(sol: Solution, path: Path, blank: Blank | None = None) -> Path:
     """Write the footprints figure (:func:`footprints_figure`) to ``path``; return ``path``."""
-    return save(footprints_figure(sol), path)
+    return save(footprints_figure(sol, blank), path)
 
 
 # --------------------------------------------------------------------------------------
@@ -192,17 +195,18 @@ def _shade_single_support(ax: Axes, sol: Solution, label: bool) -> None:
                        linewidth=0, label=name if label and k == 0 else f"_{name}")
 
 
-def time_series_figure(sol: Solution) -> Figure:
+def time_series_figure(sol: Solution, blank: Blank | None = None) -> Figure:
     """CoM, ZMP and ZMP reference against time: x, y and CoM z on three shared axes.
 
     The x and y panels shade the support polygon's extent along that axis at each node
     (its smallest to largest vertex coordinate), so a ZMP leaving the band has left the
-    support; nodes where the ZMP lies outside the polygon itself are marked.
+    support; nodes where the ZMP lies outside the polygon itself are marked. ``blank`` as
+    for :func:`footprints_figure`.
     """
-    fig = new_figure(10.0, 7.5)
+    fig = new_figure(10.0, 7.5, blank)
     spec = grid(fig, 3, 1, left=0.85, top=0.4, bottom=1.05, hspace=0.12)
-    axes = [fig.add_subplot(spec[0])]
-    axes += [fig.add_subplot(spec[i], sharex=axes[0]) for i in (1, 2)]
+    axes = [panel(fig, spec[0], blank)]
+    axes += [panel(fig, spec[i], blank, sharex=axes[0]) for i in (1, 2)]
     track = solution_support(sol)
     held = _held_zmp(sol)
     outside = track.outside(held)
@@ -234,9 +238,9 @@ def time_series_figure(sol: Solution) -> Figure:
     return fig
 
 
-def plot_time_series(sol: Solution, path: Path) -> Path:
+def plot_time_series(sol: Solution, path: Path, blank: Blank | None = None) -> Path:
     """Write the time-series figure (:func:`time_series_figure`) to ``path``; return ``path``."""
-    return save(time_series_figure(sol), path)
+    return save(time_series_figure(sol, blank), path)
 
 
 # --------------------------------------------------------------------------------------
@@ -369,14 +373,15 @@ def _stability_panel(ax: Axes, sol: Solution, side: str, colour: str,
     return drawn
 
 
-def stability_circle_figure(sol: Solution) -> Figure:
+def stability_circle_figure(sol: Solution, blank: Blank | None = None) -> Figure:
     """Hip relative to the stance ankle (leg plane) inside the stability annulus.
 
     One panel per leg, only at nodes where that foot is in contact; both panels share one
     view, zoomed on the paths and the nearest circle (see :func:`_window`). The vertical
     axis is sqrt(dy^2 + dz^2) of the hip-minus-ankle vector (see :func:`_sagittal`), so the
     distance from the origin is the 3-D leg length the annulus bounds. Labels are short and
-    the legend sits below the panels, outside the data.
+    the legend sits below the panels, outside the data. ``blank`` as for
+    :func:`footprints_figure`.
     """
     r_min, r_max = (float(r) for r in sol.annulus)
     legs = (("left", LEFT_COLOUR, sol.contact_left, sol.ankle_left, sol.hip_left),
@@ -394,10 +399,10 @@ def stability_circle_figure(sol: Solution) -> Figure:
     if panel_h > 6.0:
         panel_h = 6.0
         panel_w = panel_h / ratio
-    fig = new_figure(2 * panel_w + left + right + gap, panel_h + top + bottom)
+    fig = new_figure(2 * panel_w + left + right + gap, panel_h + top + bottom, blank)
     spec = grid(fig, 1, 2, left=left, right=right, top=top, bottom=bottom, wspace=gap)
-    first = fig.add_subplot(spec[0])
-    axes = [first, fig.add_subplot(spec[1], sharey=first)]
+    first = panel(fig, spec[0], blank)
+    axes = [first, panel(fig, spec[1], blank, sharey=first)]
     entries: dict[str, Artist] = {}
     for ax, (side, colour, contact, ankle, hip) in zip(axes, legs, strict=True):
         for handle, label in _stability_panel(ax, sol, side, colour, contact, ankle, hip,
@@ -418,9 +423,9 @@ def stability_circle_figure(sol: Solution) -> Figure:
     return fig
 
 
-def plot_stability_circle(sol: Solution, path: Path) -> Path:
+def plot_stability_circle(sol: Solution, path: Path, blank: Blank | None = None) -> Path:
     """Write the stability-circle figure (:func:`stability_circle_figure`); return ``path``."""
-    return save(stability_circle_figure(sol), path)
+    return save(stability_circle_figure(sol, blank), path)
 
 
 # --------------------------------------------------------------------------------------

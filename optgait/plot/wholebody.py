@@ -26,7 +26,17 @@ from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
 from optgait import geometry
-from optgait.plot.canvas import DPI, bottom_legend, figure_entries, grid, new_figure, save, title
+from optgait.plot.canvas import (
+    DPI,
+    Blank,
+    bottom_legend,
+    figure_entries,
+    grid,
+    new_figure,
+    panel,
+    save,
+    title,
+)
 from optgait.plot.style import (
     COM_COLOUR,
     LEFT_COLOUR,
@@ -96,22 +106,23 @@ def torque_groups(data: Mapping[str, np.ndarray]) -> dict[str, list[int]]:
     return {k: v for k, v in groups.items() if v}
 
 
-def torques_figure(data: Mapping[str, np.ndarray]) -> Figure:
+def torques_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -> Figure:
     """Joint torques over time, one panel per leg and one for the balance weight.
 
     A joint's effort limit (dotted, in the joint's colour, at plus and minus the limit) is
     drawn when its torque exceeds half of it. Each panel's legend sits to the right of the
-    data, so no curve is hidden.
+    data, so no curve is hidden. ``blank``: the figure and panels made ahead
+    (:class:`~optgait.plot.canvas.Blank`; the same figure).
     """
     t = np.asarray(data["t"])
     tau = np.asarray(data["tau"])[:, 6:]
     names = _names(data, "joint_names")
     limit = np.asarray(data["effort_limit"])[6:] if "effort_limit" in data else None
     groups = torque_groups(data)
-    fig = new_figure(10.0, 2.0 * len(groups) + 0.75)
+    fig = new_figure(10.0, 2.0 * len(groups) + 0.75, blank)
     spec = grid(fig, len(groups), 1, left=0.85, right=2.3, top=0.3, bottom=0.5, hspace=0.4)
-    axes = [fig.add_subplot(spec[0])]
-    axes += [fig.add_subplot(spec[i], sharex=axes[0]) for i in range(1, len(groups))]
+    axes = [panel(fig, spec[0], blank)]
+    axes += [panel(fig, spec[i], blank, sharex=axes[0]) for i in range(1, len(groups))]
     for ax, (group, cols) in zip(axes, groups.items(), strict=True):
         bounds: list[float] = []
         colours: list[str] = []
@@ -139,18 +150,20 @@ def torques_figure(data: Mapping[str, np.ndarray]) -> Figure:
     return fig
 
 
-def sole_forces_figure(data: Mapping[str, np.ndarray]) -> Figure:
+def sole_forces_figure(data: Mapping[str, np.ndarray],
+                       blank: Blank | None = None) -> Figure:
     """Normal forces at the sole points (top) and friction against its bound (bottom).
 
     The black horizontal line (``gid`` "zero") marks 0 N, the unilateral bound of a normal
-    force; it is an axis mark and has no legend entry.
+    force; it is an axis mark and has no legend entry. ``blank`` as for
+    :func:`torques_figure`.
     """
     t = np.asarray(data["t"])
     mu = float(np.asarray(data["mu"]))
     points = _names(data, "sole_point_names")
-    fig = new_figure(9.0, 5.6)
+    fig = new_figure(9.0, 5.6, blank)
     spec = grid(fig, 2, 2, left=0.8, right=0.2, top=0.3, bottom=1.0, wspace=0.75, hspace=0.4)
-    axes = np.array([[fig.add_subplot(spec[i, j]) for j in range(2)] for i in range(2)])
+    axes = np.array([[panel(fig, spec[i, j], blank) for j in range(2)] for i in range(2)])
     for j in range(2):
         axes[1, j].sharex(axes[0, j])
         axes[0, j].tick_params(labelbottom=False)
@@ -314,7 +327,7 @@ def _top_view_ground(ax: Axes, data: Mapping[str, np.ndarray], double_support: b
                                  label=f"{side} sole" if k == 0 else f"_{side} sole"))
 
 
-def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
+def stick_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -> Figure:
     """Stick diagram from the side (x-z) and the front (y-z), and the walk seen from above.
 
     At most :data:`STICK_SNAPSHOTS` snapshots, the left leg, the right leg and the trunk in
@@ -323,6 +336,7 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
     with its time, each slot's dotted line the mean lateral position of the base (the
     walking line). The top view (x-y) shows no sticks: the sole outlines of the footholds,
     the planned CoM path and the planned and whole-body ZMP paths. One legend below all.
+    ``blank`` as for :func:`torques_figure`.
     """
     stored = np.asarray(data["stick_points"], dtype=float)  # (S, P, 3)
     parents = np.asarray(data["stick_parents"], dtype=int)  # (P,)
@@ -333,12 +347,12 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
     weights = np.linspace(0.35, 1.0, len(points)) if len(points) > 1 else np.ones(1)
     com = np.asarray(data["com_planned"], dtype=float) if "com_planned" in data else None
 
-    fig = new_figure(12.0, 7.1)
+    fig = new_figure(12.0, 7.1, blank)
     spec = grid(fig, 2, 2, left=0.75, right=0.2, top=0.35, bottom=1.05, wspace=0.75,
                 hspace=0.75, width_ratios=[1.6, 1.0], height_ratios=[1.45, 1.0])
-    side_ax = fig.add_subplot(spec[0, 0])
-    above = fig.add_subplot(spec[0, 1])
-    front = fig.add_subplot(spec[1, :])
+    side_ax = panel(fig, spec[0, 0], blank)
+    above = panel(fig, spec[0, 1], blank)
+    front = panel(fig, spec[1, :], blank)
 
     _draw_sticks(side_ax, points, parents, sides, 0, 2, weights)
     if com is not None and len(com):
@@ -397,12 +411,13 @@ def stick_figure(data: Mapping[str, np.ndarray]) -> Figure:
     return fig
 
 
-def zmp_figure(data: Mapping[str, np.ndarray]) -> Figure:
+def zmp_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -> Figure:
     """Planned and whole-body ZMP: x(t), y(t) and the path on the ground, with the support.
 
     The time panels shade the support polygon's extent along x and y at each sample; the
     ground panel draws the soles of every foothold and the double-support polygons. Samples
     where a ZMP lies outside the support polygon of the moment are marked in every panel.
+    ``blank`` as for :func:`torques_figure`.
     """
     t = np.asarray(data["t"])
     planned = np.asarray(data["zmp_planned"])[:, :2]
@@ -413,11 +428,11 @@ def zmp_figure(data: Mapping[str, np.ndarray]) -> Figure:
     marks = (("planned ZMP outside the support", planned, out_planned, "o"),
              ("whole-body ZMP outside the support", whole, out_whole, "X"))
 
-    fig = new_figure(10.5, 5.0)
+    fig = new_figure(10.5, 5.0, blank)
     spec = grid(fig, 2, 2, left=0.8, right=0.2, top=0.4, bottom=0.95, wspace=0.8,
                 hspace=0.15)
-    first = fig.add_subplot(spec[0, 0])
-    panels = [first, fig.add_subplot(spec[1, 0], sharex=first)]
+    first = panel(fig, spec[0, 0], blank)
+    panels = [first, panel(fig, spec[1, 0], blank, sharex=first)]
     for row, (ax, axis) in enumerate(zip(panels, "xy", strict=True)):
         if track is not None:
             shade_support_bounds(ax, t, track, row, label=row == 0)
@@ -430,7 +445,7 @@ def zmp_figure(data: Mapping[str, np.ndarray]) -> Figure:
         ax.margins(x=0.0)
     panels[0].tick_params(labelbottom=False)
     panels[1].set_xlabel("t [s]")
-    ax = fig.add_subplot(spec[:, 1])
+    ax = panel(fig, spec[:, 1], blank)
     _top_view_ground(ax, data, double_support=True)
     ax.plot(planned[:, 0], planned[:, 1], color=ZMP_COLOUR, lw=1.0, label=PLANNED_LABEL)
     ax.plot(whole[:, 0], whole[:, 1], color=WHOLEBODY_COLOUR, lw=1.0, label=WHOLEBODY_LABEL)
