@@ -276,13 +276,12 @@ def serve(receive: int, send: int, drawers: int) -> None:
             outbox.close()
             copies.append((copy, inbox))
         outcomes: dict[int, Outcome] = {}
-        for copy, inbox in copies:
+        for _, inbox in copies:
             try:
                 outcomes.update(inbox.recv())
             except EOFError:  # the copy died: whatever it took is drawn again here
                 pass
             inbox.close()
-            copy.join()
         for i in range(len(jobs)):
             if i not in outcomes:  # without a blank: the server's stay unused
                 outcomes[i] = _outcome(jobs[i], solution, wholebody)
@@ -290,6 +289,8 @@ def serve(receive: int, send: int, drawers: int) -> None:
             conn_out.send([outcomes[i] for i in range(len(jobs))])
         except (OSError, ValueError):
             os._exit(0)
+        for copy, _ in copies:  # after the answer: the caller need not wait for their exit
+            copy.join()
 
 
 def _make_blanks(blanks: dict[str, Blank], conn: Connection) -> None:
