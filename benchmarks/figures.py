@@ -6,6 +6,9 @@ point-mass figures of ``optgait.plot.gait_figures`` and the four whole-body figu
 ``optgait.plot.wholebody.wholebody_figures``. The older path is the same two modules as
 they were at ``--baseline`` (read with ``git show`` and run in this process on the same
 data, each figure drawn by the two in turn), so both are measured under the same load.
+Beside them, today's figures drawn into blanks (``optgait.plot.canvas.Blank``: the panels
+and their ticks made before the data, as the figure server makes them while the command
+solves), and the time that making the blanks took.
 
     python benchmarks/figures.py                # full grids, median of 3 rounds
     python benchmarks/figures.py --smoke        # one coarse problem, one round (the tests)
@@ -41,10 +44,11 @@ import numpy as np
 from _common import machine
 
 import optgait
-from optgait.figure_workers import DRAWERS, FigureWorkers, figure_jobs
+from optgait.figure_workers import DRAWERS, PANELS, FigureWorkers, figure_jobs
 from optgait.pipeline import run
 from optgait.plot import gait as gait_plot
 from optgait.plot import wholebody as wholebody_plot
+from optgait.plot.canvas import Blank
 from optgait.problem import load_problem
 from optgait.solution import Solution
 
@@ -54,7 +58,8 @@ PROBLEMS = ("seed000_wap2_exo", "seed001_human_like", "seed001_human_like_sec4",
 BASELINE = "3956c16"
 """The last commit before the figures were made fast (constrained layout, 150 dpi)."""
 
-Draw = Callable[[Path], None]
+Draw = Callable[[Path, Blank | None], None]
+"""Draws one figure into a directory (into the blank given, where the modules take one)."""
 
 
 def old_modules(revision: str) -> tuple[ModuleType, ModuleType] | None:
@@ -83,10 +88,15 @@ def figure_calls(gait: ModuleType, wholebody: ModuleType, sol: Solution,
     """Figure name -> a call drawing it (built and saved as a PNG) into a directory."""
     calls: dict[str, Draw] = {}
     for name, plot in gait.FIGURES.items():
-        calls[name] = lambda out, plot=plot, name=name: plot(sol, out / f"{name}.png")
+        def draw_gait(out: Path, blank: Blank | None, plot: Any = plot, name: str = name
+                      ) -> None:
+            path = out / f"{name}.png"
+            plot(sol, path) if blank is None else plot(sol, path, blank)
+        calls[name] = draw_gait
     for name, build in wholebody.FIGURES.items():
-        def draw(out: Path, build: Any = build, name: str = name) -> None:
-            build(data).savefig(out / f"{name}.png", dpi=wholebody.DPI, format="png")
+        def draw(out: Path, blank: Blank | None, build: Any = build, name: str = name) -> None:
+            fig = build(data) if blank is None else build(data, blank)
+            fig.savefig(out / f"{name}.png", dpi=wholebody.DPI, format="png")
         calls[f"wholebody/{name}"] = draw
     return calls
 
@@ -140,8 +150,10 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
         raise SystemExit(f"{name}: {outcome.status}, no whole-body verification to draw")
     sol, data = outcome.solution, outcome.verification.arrays()
     paths = {"new": figure_calls(gait_plot, wholebody_plot, sol, data)}
+    paths["blank"] = paths["new"]  # the same calls, each given a blank made before it
     if baseline is not None:
         paths["old"] = figure_calls(*baseline, sol, data)
+    make_cpu: list[float] = []  # making each round's blanks [s]
     wall: dict[str, dict[str, list[float]]] = {p: {f: [] for f in c} for p, c in paths.items()}
     cpu: dict[str, dict[str, list[float]]] = {p: {f: [] for f in c} for p, c in paths.items()}
     with tempfile.TemporaryDirectory() as scratch:
@@ -149,12 +161,17 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
         (out / "wholebody").mkdir()
         if rounds > 1:  # warm-up of the full run: fonts, caches, mathtext
             for call in paths["new"].values():
-                call(out)
+                call(out, None)
         for _ in range(rounds):
+            start_cpu = time.process_time()
+            blanks = {figure: Blank(PANELS[figure.rsplit("/", 1)[-1]])
+                      for figure in paths["new"]}
+            make_cpu.append(time.process_time() - start_cpu)
             for figure in paths["new"]:
                 for path, calls in paths.items():  # each figure's paths take turns
+                    blank = blanks[figure] if path == "blank" else None
                     start, start_cpu = time.perf_counter(), time.process_time()
-                    calls[figure](out)
+                    calls[figure](out, blank)
                     wall[path][figure].append(time.perf_counter() - start)
                     cpu[path][figure].append(time.process_time() - start_cpu)
         # The figure server of optgait solve, warmed up as it is by the end of a solve:
@@ -171,14 +188,16 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
         # Fresh interpreters on the saved files: what one command pays, imports included.
         outcome.solution.save(out / "solution.npz")
         outcome.verification.save(out)
-        cold_paths = list(paths) if rounds > 1 else ["new"]  # smoke: today's only
+        # (no blanks there: the figure server's; the smoke run: today's only)
+        cold_paths = [p for p in paths if p != "blank"] if rounds > 1 else ["new"]
         cold_runs: dict[str, list[dict[str, float]]] = {path: [] for path in cold_paths}
         for _ in range(rounds):
             for path in cold_paths:  # the paths take turns here too
                 cold_runs[path].append(cold(out, revision if path == "old" else ""))
     row: dict[str, Any] = {"problem": name, "samples": len(sol.t), "rounds": rounds,
                            "status": outcome.status,
-                           "workers_s": statistics.median(workers_s)}
+                           "workers_s": statistics.median(workers_s),
+                           "blank_make_cpu_s": statistics.median(make_cpu)}
     for path, found in cold_runs.items():
         row[f"{path}_cold"] = {key: statistics.median(r[key] for r in found)
                                for key in found[0]}
@@ -214,9 +233,13 @@ def main() -> None:
             if "old" in row else ""
         print(f"{row['problem']} ({row['samples']} nodes): figures new "
               f"{row['new_total_s']:.3f} s (cpu {row['new_cpu_total_s']:.3f} s){old}")
+        print(f"  into blanks made ahead: {row['blank_total_s']:.3f} s (cpu "
+              f"{row['blank_cpu_total_s']:.3f} s); making them: cpu "
+              f"{row['blank_make_cpu_s']:.3f} s")
         for figure, seconds in row["new"].items():
             before = f"  old {row['old'][figure]:.3f} s" if "old" in row else ""
-            print(f"  {figure:34s} new {seconds:.3f} s{before}")
+            print(f"  {figure:34s} new {seconds:.3f} s  into a blank "
+                  f"{row['blank'][figure]:.3f} s{before}")
         for path in ("new", "old"):
             if f"{path}_cold" in row:
                 c = row[f"{path}_cold"]

@@ -18,6 +18,8 @@ def test_figures_benchmark_smoke(tmp_path: Path) -> None:
     assert all(seconds > 0.0 for seconds in row["new"].values())
     # the round's total is the sum of its figures (one round: the medians are the values)
     assert abs(row["new_total_s"] - sum(row["new"].values())) < 1e-9
+    assert set(row["blank"]) == names and row["blank_make_cpu_s"] > 0.0  # into blanks
+    assert abs(row["blank_total_s"] - sum(row["blank"].values())) < 1e-9
     if data["baseline"] is not None:  # a checkout with its git history: the older path too
         assert set(row["old"]) == names and row["old_total_s"] > 0.0
     cold = row["new_cold"]  # a fresh interpreter: import, then every figure once
