@@ -12,9 +12,7 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
-from multiprocessing.connection import Connection
 from pathlib import Path
 
 import numpy as np
@@ -23,12 +21,10 @@ from conftest import ROOT, coarse_problem
 
 from optgait.figure_workers import (
     GAIT_FIGURES,
-    LOW_PRIORITY,
     PANELS,
     WHOLEBODY_FIGURES,
     FigureJob,
     FigureWorkers,
-    _blanks_at_low_priority,
     draw,
     figure_jobs,
 )
@@ -88,36 +84,6 @@ def test_a_blank_serves_one_figure(verified: Outcome) -> None:
     second = time_series_figure(verified.solution, blank)  # a fresh figure, not the blank's
     assert first is blank.figure and second is not first
     assert len(first.axes) == len(second.axes) == PANELS["time_series"]
-
-
-def test_the_blanks_are_made_at_low_priority_until_a_batch_waits() -> None:
-    """The server's blanks come from a thread at nice 19 (Linux sets it per thread: the
-    caller's stays), and none is begun once a batch is waiting on the connection."""
-    read, write = os.pipe()
-    conn = Connection(read, writable=False)
-    made: dict[str, Blank] = {}
-    nice: list[int] = []
-
-    def maker() -> None:
-        _blanks_at_low_priority(made, conn)
-        nice.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id()))
-
-    before = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-    thread = threading.Thread(target=maker)
-    thread.start()
-    thread.join()
-    assert sorted(made) == sorted(PANELS)
-    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == before
-    if sys.platform == "linux":
-        assert nice == [max(LOW_PRIORITY, before)]
-    os.write(write, b"x")  # something to read: a batch has come
-    waiting: dict[str, Blank] = {}
-    thread = threading.Thread(target=_blanks_at_low_priority, args=(waiting, conn))
-    thread.start()  # a thread of its own: this one's priority stays
-    thread.join()
-    assert waiting == {}
-    conn.close()
-    os.close(write)
 
 
 def test_workers_draw_the_same_files(verified: Outcome, tmp_path: Path) -> None:
