@@ -24,7 +24,6 @@ process that drew it. This module imports neither NumPy nor matplotlib, so that
 
 from __future__ import annotations
 
-import contextlib
 import gc
 import multiprocessing
 import os
@@ -298,39 +297,21 @@ def _make_blanks(blanks: dict[str, Blank], conn: Connection) -> None:
     """Add a blank of each figure of :data:`PANELS` missing from ``blanks``.
 
     Until a batch is waiting on ``conn``: its figures are drawn with the blanks made by then.
-    A thread at the lowest priority makes them (where the system sets one per thread), so
-    that on a busy machine they do not take the time of the solve they wait for; it has
-    ended when this returns (the server's copies are forked).
     """
-    if all(name in blanks for name in PANELS):
+    from optgait.plot.canvas import Blank
+
+    missing = [name for name in PANELS if name not in blanks]
+    if not missing:
         return
     gc.disable()
-    maker = threading.Thread(target=_blanks_at_low_priority, args=(blanks, conn),
-                             name="blanks")
-    maker.start()
-    maker.join()
+    for name in missing:
+        if conn.poll():
+            break
+        blanks[name] = Blank(PANELS[name])
     # the blanks (and the first time, the imports) live as long as the server: no
     # collection need scan them again
     gc.freeze()
     gc.enable()
-
-
-LOW_PRIORITY = 19
-"""The nice value of the thread that makes the blanks (the lowest priority)."""
-
-
-def _blanks_at_low_priority(blanks: dict[str, Blank], conn: Connection) -> None:
-    from optgait.plot.canvas import Blank
-
-    if sys.platform == "linux":  # Linux's nice value is per thread (elsewhere: per process)
-        with contextlib.suppress(OSError):
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), LOW_PRIORITY)
-    for name, panels in PANELS.items():
-        if name in blanks:
-            continue
-        if conn.poll():
-            return
-        blanks[name] = Blank(panels)
 
 
 def _draw_copy(jobs: list[FigureJob], solution: Solution | None,
