@@ -43,7 +43,24 @@ def machine() -> dict[str, object]:
         pass
     return {"platform": platform.platform(), "python": platform.python_version(),
             "cpus": os.cpu_count(), "processor": cpu or platform.processor()
-            or platform.machine(), "numpy": np.__version__, "load_average": os.getloadavg()}
+            or platform.machine(), "numpy": np.__version__, "load_average": os.getloadavg(),
+            "speed_probe_s": speed_probe()}
+
+
+def speed_probe() -> float:
+    """Seconds for a fixed pure-Python loop (best of 3): this machine's speed at the time.
+
+    The same virtual machine ran the same code twice as slowly at one hour as at another; a
+    run's times compare with another run's only in proportion to their probes.
+    """
+    best = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        total = 0
+        for i in range(1_000_000):
+            total += i
+        best = min(best, time.perf_counter() - start)
+    return best
 
 
 def export(revision: str, into: Path, root: Path) -> Path | None:
