@@ -20,14 +20,17 @@ from optgait.sweep.api import plan_from
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed001_human_like.toml"
-GRID = ["gait.step_length=0.1:0.4:4", "gait.D=0:0.03:4"]
-"""16 points on a 100 ms grid: about 0.1 s each (0.3 s on a busy machine)."""
-TOTAL = 16
+GRID = ["gait.step_length=0.1:0.4:8", "gait.D=0:0.03:8"]
+"""64 points, so that a signal sent once a few rows are stored lands before the sweep ends:
+16 points on a 100 ms grid took 0.3 s, and the sweep could end first."""
+TOTAL = 64
+DT = 0.05
+"""The grid [s]: about 1.2 s for the 64 points on two workers."""
 
 
 def command(db: Path, *extra: str, grid: list[str] = GRID) -> list[str]:
     args = [sys.executable, "-m", "optgait.cli", "sweep", str(PROBLEM), "--set",
-            "discretisation.dt=0.1", "--db", str(db), "--no-verify", "--workers", "2"]
+            f"discretisation.dt={DT}", "--db", str(db), "--no-verify", "--workers", "2"]
     for spec in grid:
         args += ["--grid", spec]
     return args + list(extra)
@@ -96,7 +99,7 @@ def test_killed_and_interrupted_sweeps_resume_to_the_same_rows(tmp_path: Path) -
             for pair in zip(resumed["gait.step_length"], resumed["gait.D"], strict=True)] \
         == list(plan.points)
     for rec in resumed.itertuples(index=False):
-        outcome = run(load_problem(PROBLEM, {"discretisation.dt": 0.1, "gait.step_length": rec[1],
+        outcome = run(load_problem(PROBLEM, {"discretisation.dt": DT, "gait.step_length": rec[1],
                                              "gait.D": rec[2]}))
         assert rec.status == outcome.status
         assert rec.objective == pytest.approx(outcome.result.objective, rel=1e-6)

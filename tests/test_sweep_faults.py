@@ -28,15 +28,18 @@ from optgait.sweep import load_results
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed001_human_like.toml"
-GRID = ["gait.step_length=0.1:0.4:4", "gait.D=0:0.03:4"]
-"""16 points on a 100 ms grid: about 0.1 s each (0.3 s on a busy machine)."""
-TOTAL = 16
+GRID = ["gait.step_length=0.1:0.4:8", "gait.D=0:0.03:8"]
+"""64 points, so that a fault made once a few rows are stored lands before the sweep ends
+(16 points on a 100 ms grid took 0.3 s on two local workers)."""
+TOTAL = 64
+DT = 0.05
+"""The grid [s]."""
 LOST = re.compile(r"(\d+) points? lost to faults")
 
 
 def command(db: Path, *extra: str) -> list[str]:
     args = [sys.executable, "-m", "optgait.cli", "sweep", str(PROBLEM), "--set",
-            "discretisation.dt=0.1", "--db", str(db), "--no-verify", "--quiet"]
+            f"discretisation.dt={DT}", "--db", str(db), "--no-verify", "--quiet"]
     for spec in GRID:
         args += ["--grid", spec]
     return args + list(extra)
@@ -147,7 +150,7 @@ def test_killed_dask_scheduler_and_workers_lose_points_that_a_rerun_computes(
     assert {p for p, _ in faults} == set(range(TOTAL)) - before
     assert all(error.startswith("Dask ") for _, error in faults)
     first = frame.iloc[0]
-    outcome = run(load_problem(PROBLEM, {"discretisation.dt": 0.1,
+    outcome = run(load_problem(PROBLEM, {"discretisation.dt": DT,
                                          "gait.step_length": first["gait.step_length"],
                                          "gait.D": first["gait.D"]}))
     assert first["objective"] == pytest.approx(outcome.result.objective, rel=1e-6)
