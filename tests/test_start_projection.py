@@ -168,3 +168,37 @@ def test_a_failing_projection_leaves_the_guess(monkeypatch: pytest.MonkeyPatch) 
     result = banded.solve(build_nlp(problem), SolverCache())
     assert result.success and result.iterations == plain.iterations
     np.testing.assert_array_equal(result.w, plain.w)
+
+
+@pytest.mark.parametrize(("name", "dt", "overrides"), [
+    ("seed002_biped14_walk", 0.01, {}),
+    ("seed002_biped14_walk", 0.02, {"gait.standing_end": 0.5}),
+    ("seed000_wap2_exo", 0.01, {}),
+])
+def test_the_start_the_solver_takes_is_no_worse_than_the_guess(
+        name: str, dt: float, overrides: dict[str, object]) -> None:
+    """Judged where the solver starts: the rest-to-rest rows reset the end control points.
+
+    The closed-form guess does not meet them (``|A y - b|`` 0.06 on seed 002), so a move
+    kept by the rows at the moved control points alone could start the solver worse off.
+    """
+    from optgait.nlp.interior_point import start_point
+
+    problem = load_problem(ROOT / "problems" / f"{name}.toml",
+                           {"discretisation.dt": dt, "solver.name": "banded", **overrides})
+    nlp = build_nlp(problem)
+    form = banded._form(nlp)
+    inst = banded._instance(nlp, form, nlp.w0)
+    h = float(nlp.layout.global_param(nlp.p_value, "h"))
+    y = start_projection.project(inst.problem, inst.y0, h)
+
+    def worst(point: np.ndarray) -> float:
+        _, r = inst.problem.evaluator.values(inst.problem.structure.gather(start_point(
+            inst.problem, point)))
+        c = inst.problem.sign * (r - inst.problem.bound)
+        return float(np.max(-c[inst.problem.sign != 0.0], initial=0.0))
+
+    assert worst(y) <= worst(inst.y0)
+    eq = inst.problem.eq_matrix
+    assert np.max(np.abs(eq @ start_point(inst.problem, y) - inst.problem.eq_rhs),
+                  initial=0.0) < 1e-9

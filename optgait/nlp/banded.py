@@ -702,6 +702,8 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
                 nlp.layout.global_param(nlp.p_value, "h")))
         except Exception:  # only a better start: any failure of it keeps the guess
             y0 = inst.y0
+        ip_options = dataclasses.replace(ip_options, max_wall_time=max(
+            options.max_wall_time - (time.perf_counter() - start), 0.0))  # what is left
     result = interior_point.solve(inst.problem, y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)

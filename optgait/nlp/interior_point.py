@@ -650,7 +650,7 @@ class _AugmentedFactor(_Equalities):
             # max |M x - b| over the columns, max |M| max |x| + max |b| (NaN propagates)
             parts = [kernels.backward_error_parts(lay.matrix, x[c], full[c])
                      for c in range(len(x))]
-            residual = max(part[0] for part in parts)
+            residual = float(np.max([part[0] for part in parts]))  # (NaN propagates)
             size = self.largest * float(np.max([part[1] for part in parts])) + float(
                 np.max([part[2] for part in parts]))
             if not residual <= lay.ldl_residual * size:
@@ -1654,6 +1654,16 @@ class _Solver:
         nu = np.zeros(len(self.b)) if best.nu is None else best.nu
         return self.result(_Iterate(best.y, np.ones(self.m), lam, nu), status, objective,
                            self.violation(r, best.y))
+
+
+def start_point(problem: WindowProblem, y: Array) -> Array:
+    """``y`` as :func:`solve` starts from it (a copy).
+
+    The variables that the linear equalities it eliminates (:class:`_Substitution`) tie are
+    computed from the others.
+    """
+    return _Substitution(problem.structure, problem.eq_matrix, problem.eq_rhs).expand(
+        np.asarray(y, float))
 
 
 def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> Result:

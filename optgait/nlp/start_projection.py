@@ -14,9 +14,11 @@ Jacobian. Per node, a few sweeps of projections onto the linearised violated row
 method on the node's 2-D shift) give the shift that would put them :attr:`Projection.margin`
 inside; the shifts are smoothed over :attr:`Projection.smoothing` seconds (a shift that
 changes quickly accelerates the CoM and moves the ZMP, ``(c_z / g) d''``) and added to the
-control points. A pass is kept only if it reduces the largest violation over all rows, so
-the start is never worse by that measure than the guess; a guess that violates no row is
-left as it is. It costs a few evaluations of the node functions, no factorisation.
+control points. A pass is kept only if it reduces the largest violation over all rows, both
+at the control points it moves and at the point the solver starts from (where the linear
+equalities it eliminates reset the end control points: a rest-to-rest guess's ends move
+there), so the start is never worse by that measure than the guess; a guess that violates
+no row is left as it is. It costs a few evaluations of the node functions, no factorisation.
 
 Only the start moves: the problem, and so its solution, are unchanged (on the bundled
 problems at 10 and 5 ms and the differential test's variants the objectives agree with the
@@ -33,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import uniform_filter1d
 
-from optgait.nlp.interior_point import WindowProblem
+from optgait.nlp.interior_point import WindowProblem, start_point
 
 Array = NDArray[np.float64]
 
@@ -47,7 +49,8 @@ class Projection:
     and 0.02 took 9 % and 4 % more iterations than 0.01 over the bundled problems and the
     differential test's variants (benchmarks/README.md)."""
     smoothing: float = 0.25
-    """[s] Standard deviation of the Gaussian that smooths the per-node shifts over time.
+    """[s] Standard deviation of the smoothing of the per-node shifts over time (three box
+    filters, about a Gaussian of this deviation).
     Shorter moves the ZMP out of the support polygons by the shift's acceleration, longer
     spreads the shift too thin to reach the rows: over the bundled problems and the
     differential test's variants 0.1 s took 6 % more iterations, 0.5 s 12 % more, 0.15-0.3 s
@@ -89,7 +92,9 @@ def _node_shifts(c: Array, gx: Array, gy: Array, active: NDArray[np.bool_], marg
                  sweeps: int) -> Array:
     """Per node, the 2-D shift that puts the linearised rows ``margin`` inside (N, 2)."""
     norm2 = gx * gx + gy * gy
-    reads = active & (norm2 > 1e-12)  # rows that a shift of the position moves
+    # rows that a shift of the position moves ((row unit / m)^2; the friction rows read
+    # only accelerations, and rounding leaves them about 1e-30)
+    reads = active & (norm2 > 1e-12)
     d = np.zeros((c.shape[0], 2))
     # Only nodes with a row short of the margin move (the others' shifts stay zero).
     nodes = np.flatnonzero(np.any(reads & (c < margin), axis=1))
@@ -110,7 +115,7 @@ def _node_shifts(c: Array, gx: Array, gy: Array, active: NDArray[np.bool_], marg
 
 
 def _smooth(d: Array, sigma: float) -> Array:
-    """``d`` (N, 2) smoothed along the nodes by a Gaussian of ``sigma`` nodes.
+    """``d`` (N, 2) smoothed along the nodes by about a Gaussian of ``sigma`` nodes.
 
     As three box filters (their variance adds up to sigma^2): O(N) for any width, where the
     direct Gaussian took 34 ms at 16,001 nodes and sigma 200.
@@ -118,6 +123,8 @@ def _smooth(d: Array, sigma: float) -> Array:
     if sigma <= 0.0:
         return d
     width = max(1, round(math.sqrt(4.0 * sigma * sigma + 1.0)))  # 3 (w^2 - 1) / 12 = s^2
+    # (an even width centres each box half a node late, 1.5 nodes for the three: small
+    # beside sigma, and the constants were chosen with it)
     for _ in range(3):
         d = uniform_filter1d(d, width, axis=0, mode="nearest")
     return d
@@ -157,6 +164,7 @@ def project(problem: WindowProblem, y0: Array, h: float,
     c, worst = _rows(problem, best)
     if n < 2 or not worst > 0.0 or not np.isfinite(worst):
         return best
+    _, start_worst = _rows(problem, start_point(problem, best))
     for _ in range(opts.passes):
         gx, gy = _shift_gradients(problem, best)
         d = _node_shifts(c, gx, gy, active, opts.margin, opts.sweeps)
@@ -167,7 +175,8 @@ def project(problem: WindowProblem, y0: Array, h: float,
         if not np.all(np.isfinite(y)):
             break
         c_new, worst_new = _rows(problem, y)
-        if not worst_new < worst:  # (also where a row is not finite there)
+        _, start_new = _rows(problem, start_point(problem, y))
+        if not (worst_new < worst and start_new <= start_worst):  # (or not finite there)
             break
-        best, c, worst = y, c_new, worst_new
+        best, c, worst, start_worst = y, c_new, worst_new, start_new
     return best
