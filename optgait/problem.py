@@ -1291,4 +1291,4 @@ def _validate_reach(problem: GaitProblem, source: str) -> None:
                                f"the CoM peak c_z0 + 2 D = {robot.com_height + 2 * amplitude:g} m "
                                f"puts the hips {peak:.3f} m from the stance ankle even directly "
                                f"above it, beyond the legs' reach {r_max:.3f} m",
-                               ("gait.D", *fields[:4], *fields[5:]))
+                               (*fields[:4], *fields[5:]))

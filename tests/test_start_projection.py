@@ -182,7 +182,7 @@ def test_the_start_the_solver_takes_is_no_worse_than_the_guess(
     The closed-form guess does not meet them (``|A y - b|`` 0.06 on seed 002), so a move
     kept by the rows at the moved control points alone could start the solver worse off.
     """
-    from optgait.nlp.interior_point import start_point
+    from optgait.nlp.interior_point import start_points
 
     problem = load_problem(ROOT / "problems" / f"{name}.toml",
                            {"discretisation.dt": dt, "solver.name": "banded", **overrides})
@@ -191,14 +191,14 @@ def test_the_start_the_solver_takes_is_no_worse_than_the_guess(
     inst = banded._instance(nlp, form, nlp.w0)
     h = float(nlp.layout.global_param(nlp.p_value, "h"))
     y = start_projection.project(inst.problem, inst.y0, h)
+    start_point = start_points(inst.problem)
 
     def worst(point: np.ndarray) -> float:
-        _, r = inst.problem.evaluator.values(inst.problem.structure.gather(start_point(
-            inst.problem, point)))
+        _, r = inst.problem.evaluator.values(inst.problem.structure.gather(start_point(point)))
         c = inst.problem.sign * (r - inst.problem.bound)
         return float(np.max(-c[inst.problem.sign != 0.0], initial=0.0))
 
     assert worst(y) <= worst(inst.y0)
     eq = inst.problem.eq_matrix
-    assert np.max(np.abs(eq @ start_point(inst.problem, y) - inst.problem.eq_rhs),
+    assert np.max(np.abs(eq @ start_point(y) - inst.problem.eq_rhs),
                   initial=0.0) < 1e-9

@@ -688,22 +688,21 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
               else None)
     inst = _instance(nlp, form, nlp.w0 if w0 is None else w0,
                      None if coarse is None else coarse[0])
-    options = nlp.problem.solver
-    ip_options = interior_point.Options(
-        tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
-        max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
-        print_level=options.print_level, compiled=options.compile)
+    warm = coarse is not None or w0 is not None or nlp.warm_started
     y0 = inst.y0
-    if coarse is not None or w0 is not None or nlp.warm_started:
-        ip_options = dataclasses.replace(ip_options, **WARM_START)
-    elif project_start:  # the closed-form guess, moved into its rows' reach
+    if not warm and project_start:  # the closed-form guess, moved into its rows' reach
         try:
             y0 = start_projection.project(inst.problem, y0, float(
                 nlp.layout.global_param(nlp.p_value, "h")))
         except Exception:  # only a better start: any failure of it keeps the guess
             y0 = inst.y0
-        ip_options = dataclasses.replace(ip_options, max_wall_time=max(
-            options.max_wall_time - (time.perf_counter() - start), 0.0))  # what is left
+    options = nlp.problem.solver
+    ip_options = interior_point.Options(  # the wall time left after the start's making
+        tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
+        max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
+        print_level=options.print_level, compiled=options.compile)
+    if warm:
+        ip_options = dataclasses.replace(ip_options, **WARM_START)
     result = interior_point.solve(inst.problem, y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)

@@ -279,7 +279,7 @@ def build_nlp(problem: GaitProblem, warm: Array | None = None) -> Nlp:
                   for part, terms in ([(nodes, None)] if grid is None
                                       else split_nodes(nodes, grid))]
     for nodes, moves, terms in timed_runs:
-        cost = _cost_function(layout, with_slack, keep) if moves is None and terms is None \
+        cost = _cost_function(layout, with_slack) if keep \
             else _new_cost_function(Symbols.create(layout, moves, terms), with_slack)
         blocks.append(Block("cost", cost, nodes, nodes, None, 1))
     if plan is not None:
@@ -393,10 +393,8 @@ def _new_cost_function(sym: Symbols, with_slack: bool) -> ca.Function:
                        [objective.node_cost(sym, with_slack)])
 
 
-def _cost_function(layout: Layout, with_slack: bool, keep: bool) -> ca.Function:
+def _cost_function(layout: Layout, with_slack: bool) -> ca.Function:
     """The node cost, kept as :func:`_family_function` keeps the families'."""
-    if not keep:
-        return _new_cost_function(Symbols.create(layout), with_slack)
     function: ca.Function = _remember(
         ("cost", with_slack, _layout_key(layout)),
         lambda: _new_cost_function(Symbols.create(layout), with_slack))

@@ -116,11 +116,7 @@ class WindowStructure:
 
     def scatter(self, local: Array) -> Array:
         """The sum of per-window vectors (N, L) placed in the variable vector."""
-        out = np.zeros(self.n_vars)
-        span = self.nb * self.n_nodes
-        for a in range(self.width):
-            out[a:a + span:self.nb] += local[:, a]
-        return out
+        return kernels.window_scatter(local, self.nb, self.n_vars, compiled=False)
 
 
 @dataclass(frozen=True)
@@ -1278,9 +1274,8 @@ class _Solver:
         duality gap of the convex part) plus half the decrement: both are bounded, as Ipopt's
         superlinear decrease of mu does implicitly.
         """
-        opts, it = self.opts, point.iterate
-        scale_d = max(1.0, (np.float64(point.lam_sum) + np.abs(it.nu).sum())
-                      / max(self.m + len(self.b), 1) / 100.0)
+        opts = self.opts
+        scale_d = self._scale_d(point)
         scale_f = max(1.0, abs(point.objective))
         self.error = max(predictor.decrement / scale_f, point.viol, point.comp_max / scale_d)
         if opts.print_level:
@@ -1289,6 +1284,11 @@ class _Solver:
                   f"delta={self.delta:.1e}")
         return bool(self.error <= opts.tol and point.bound_viol <= opts.constr_viol_tol
                     and point.comp_sum <= 10.0 * opts.tol * scale_f)
+
+    def _scale_d(self, point: _Point) -> float:
+        """Ipopt's ``s_d``: the multipliers' average over 100, at least 1."""
+        return float(max(1.0, (np.float64(point.lam_sum) + np.abs(point.iterate.nu).sum())
+                         / max(self.m + len(self.b), 1) / 100.0))
 
     def compute_direction(self, point: _Point, predictor: _Direction) -> _Direction:
         """Mehrotra's centring target and corrector step from the predictor."""
@@ -1306,8 +1306,7 @@ class _Solver:
             target = max(target, min(mu, point.viol))
         # No lower than a tenth of the complementarity the stopping test needs (Ipopt's
         # mu_min): per row below tol scale_d, in all below 10 tol max(1, |f|).
-        scale_d = max(1.0, (np.float64(point.lam_sum) + np.abs(it.nu).sum())
-                      / max(self.m + len(self.b), 1) / 100.0)
+        scale_d = self._scale_d(point)
         scale_f = max(1.0, abs(point.objective))
         target = max(target, 0.1 * opts.tol * min(scale_d, scale_f / max(self.m, 1)))
         rc = point.comp + predictor.ds * predictor.dl - target
@@ -1656,14 +1655,14 @@ class _Solver:
                            self.violation(r, best.y))
 
 
-def start_point(problem: WindowProblem, y: Array) -> Array:
-    """``y`` as :func:`solve` starts from it (a copy).
+def start_points(problem: WindowProblem) -> Callable[[Array], Array]:
+    """The map from a point to the one :func:`solve` starts from there (a copy).
 
     The variables that the linear equalities it eliminates (:class:`_Substitution`) tie are
     computed from the others.
     """
-    return _Substitution(problem.structure, problem.eq_matrix, problem.eq_rhs).expand(
-        np.asarray(y, float))
+    sub = _Substitution(problem.structure, problem.eq_matrix, problem.eq_rhs)
+    return lambda y: sub.expand(np.asarray(y, float))
 
 
 def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> Result:

@@ -682,16 +682,13 @@ def scatter_rhs(local: Array, nb: int, rd: Array, fixed: NDArray[np.int64],
         raise ValueError(f"scatter_rhs: {n} windows of {width} every {nb} or the held "
                          f"variables do not fit in {n_vars}")
     lib = _load() if compiled else None
-    out = np.empty(n_vars)
     if lib is None:
-        out[:] = 0.0
-        span = nb * n
-        for a in range(width):
-            out[a:a + span:nb] += local[:, a]
+        out = window_scatter(local, nb, n_vars, compiled=False)
         out += rd
         np.negative(out, out=out)
         out[fixed] = 0.0
         return out
+    out = np.empty(n_vars)
     lib.optgait_scatter_rhs(n, nb, width, _ptr(local), n_vars, _ptr(rd), len(fixed),
                             _ptr(fixed), _ptr(out))
     return out

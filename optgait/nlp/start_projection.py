@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import uniform_filter1d
 
-from optgait.nlp.interior_point import WindowProblem, start_point
+from optgait.nlp.interior_point import WindowProblem, start_points
 
 Array = NDArray[np.float64]
 
@@ -164,7 +164,8 @@ def project(problem: WindowProblem, y0: Array, h: float,
     c, worst = _rows(problem, best)
     if n < 2 or not worst > 0.0 or not np.isfinite(worst):
         return best
-    _, start_worst = _rows(problem, start_point(problem, best))
+    start_point = start_points(problem)
+    _, start_worst = _rows(problem, start_point(best))
     for _ in range(opts.passes):
         gx, gy = _shift_gradients(problem, best)
         d = _node_shifts(c, gx, gy, active, opts.margin, opts.sweeps)
@@ -175,7 +176,7 @@ def project(problem: WindowProblem, y0: Array, h: float,
         if not np.all(np.isfinite(y)):
             break
         c_new, worst_new = _rows(problem, y)
-        _, start_new = _rows(problem, start_point(problem, y))
+        _, start_new = _rows(problem, start_point(y))
         if not (worst_new < worst and start_new <= start_worst):  # (or not finite there)
             break
         best, c, worst, start_worst = y, c_new, worst_new, start_new
