@@ -202,3 +202,14 @@ def test_the_start_the_solver_takes_is_no_worse_than_the_guess(
     eq = inst.problem.eq_matrix
     assert np.max(np.abs(eq @ start_point(y) - inst.problem.eq_rhs),
                   initial=0.0) < 1e-9
+
+
+@pytest.mark.parametrize(("n", "width"), [(1601, 50), (401, 13), (5, 4), (3, 7), (100, 1)])
+def test_the_box_filter_is_scipys_nearest_mode(n: int, width: int) -> None:
+    """Oracle: SciPy's ``uniform_filter1d`` (which the projection no longer imports)."""
+    from scipy.ndimage import uniform_filter1d
+
+    d = np.random.default_rng(n).standard_normal((n, 2))
+    np.testing.assert_allclose(start_projection._box(d, width),
+                               uniform_filter1d(d, width, axis=0, mode="nearest"),
+                               rtol=0, atol=1e-14)

@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import uniform_filter1d
 
 from optgait.nlp.interior_point import WindowProblem, start_points
 
@@ -126,8 +125,20 @@ def _smooth(d: Array, sigma: float) -> Array:
     # (an even width centres each box half a node late, 1.5 nodes for the three: small
     # beside sigma, and the constants were chosen with it)
     for _ in range(3):
-        d = uniform_filter1d(d, width, axis=0, mode="nearest")
+        d = _box(d, width)
     return d
+
+
+def _box(d: Array, width: int) -> Array:
+    """The mean of ``width`` nodes around each node, the ends repeated (``d`` (N, 2)).
+
+    Node i averages nodes i - width // 2 .. i - width // 2 + width - 1 (SciPy's
+    ``uniform_filter1d`` with ``mode="nearest"``, whose import would add to the command's
+    start-up what this sum of differences does in NumPy).
+    """
+    padded = np.pad(d, ((width // 2, width - 1 - width // 2), (0, 0)), mode="edge")
+    sums = np.concatenate([np.zeros((1, d.shape[1])), np.cumsum(padded, axis=0)])
+    return (sums[width:] - sums[:-width]) / width
 
 
 def _control_point_shifts(d: Array) -> Array:
