@@ -382,7 +382,8 @@ def correct(nlp: Nlp, result: SolverResult, solution: Solution, cache: SolverCac
         start = time.perf_counter()
         checked = CheckedIterates(problem, functools.partial(_corrected_solution, fixed,
                                                              correction=used))
-        result = solve(fixed, cache, w0=plans[-1][1].w, accept=checked.accept)
+        result = solve(fixed, cache, w0=plans[-1][1].w, accept=checked.accept,
+                       warm=plans[-1][1].warm)
         solve_s = time.perf_counter() - start
         solution, chk = checked.of(result)
         if not (result.success and chk.ok):

@@ -601,6 +601,20 @@ coarse optimum; these values took fewest fine iterations over the bundled proble
 2.5 ms, with the same objectives (benchmarks/README.md)."""
 
 
+DUAL_WARM_TOL = 0.1
+"""A solve started from the last solve's slacks and multipliers (the correction loop's
+re-solves, :class:`interior_point.WarmStart`) stops at this fraction of ``solver.tol``: it
+approaches the optimum from the other side of the barrier path than the primal start it
+replaces, and at ``solver.tol`` (absolute on an objective below 1) the two stopped up to
+2e-5 apart relative on the seed 001 walks; at a tenth both lie within the primal start's
+distance of the optimum, for one more iteration (benchmarks/README.md)."""
+
+DUAL_WARM_MAX_ITER = 25
+"""A start from the last solve's slacks and multipliers that has not converged after this
+many iterations is abandoned for the start from its primal point alone (:data:`WARM_START`;
+the correction loop's re-solves took 2 to 15 iterations from either)."""
+
+
 def _coarse_start(nlp: Nlp, form: BandedForm,
                   cache: SolverCache) -> tuple[Array, int] | None:
     """Control points (n + 3, nb) from the problem solved on a coarser grid.
@@ -646,7 +660,8 @@ def _coarse_start(nlp: Nlp, form: BandedForm,
 
 
 def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None, *,
-          project_start: bool = True) -> SolverResult:
+          project_start: bool = True,
+          warm: interior_point.WarmStart | None = None) -> SolverResult:
     """Solve ``nlp`` in spline form; the result reads like the Ipopt path's.
 
     Without an initial guess (``w0``, or one given to :func:`optgait.nlp.build.build_nlp`),
@@ -666,7 +681,7 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None, *,
     form, setup_s = cache.get_or_create(form_key(nlp), lambda: _form(nlp))
     start = time.perf_counter()
     try:
-        return _solve_form(nlp, form, cache, w0, setup_s, start, project_start)
+        return _solve_form(nlp, form, cache, w0, setup_s, start, project_start, warm)
     except SolveError:
         raise
     except Exception as exc:  # a failure of the backend is a status
@@ -682,15 +697,16 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None, *,
 
 
 def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None,
-                setup_s: float, start: float, project_start: bool = True) -> SolverResult:
+                setup_s: float, start: float, project_start: bool = True,
+                warm: interior_point.WarmStart | None = None) -> SolverResult:
     """:func:`solve` once the form is made."""
     coarse = (_coarse_start(nlp, form, cache) if w0 is None and not nlp.warm_started
               else None)
     inst = _instance(nlp, form, nlp.w0 if w0 is None else w0,
                      None if coarse is None else coarse[0])
-    warm = coarse is not None or w0 is not None or nlp.warm_started
+    warm_primal = coarse is not None or w0 is not None or nlp.warm_started
     y0 = inst.y0
-    if not warm and project_start:  # the closed-form guess, moved into its rows' reach
+    if not warm_primal and project_start:  # the closed-form guess, moved into its rows' reach
         try:
             y0 = start_projection.project(inst.problem, y0, float(
                 nlp.layout.global_param(nlp.p_value, "h")))
@@ -701,9 +717,24 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
         tol=options.tol, constr_viol_tol=max(options.tol, 1e-9), max_iter=options.max_iter,
         max_wall_time=max(options.max_wall_time - (time.perf_counter() - start), 0.0),
         print_level=options.print_level, compiled=options.compile)
-    if warm:
+    if warm_primal:
         ip_options = dataclasses.replace(ip_options, **WARM_START)
-    result = interior_point.solve(inst.problem, y0, ip_options)
+    result = None
+    dual_iterations = 0
+    if warm is not None and w0 is not None and interior_point.warm_fits(inst.problem, warm):
+        # From the last solve's slacks and multipliers; where that fails, or takes more
+        # than DUAL_WARM_MAX_ITER iterations, from its primal point alone (below).
+        first = interior_point.solve(inst.problem, y0, dataclasses.replace(
+            ip_options, max_iter=min(ip_options.max_iter, DUAL_WARM_MAX_ITER),
+            tol=DUAL_WARM_TOL * ip_options.tol), warm)
+        if first.status == interior_point.SUCCEEDED and first.warm_started:
+            result = first
+        else:
+            dual_iterations = first.iterations
+            ip_options = dataclasses.replace(ip_options, max_wall_time=max(
+                options.max_wall_time - (time.perf_counter() - start), 0.0))
+    if result is None:
+        result = interior_point.solve(inst.problem, y0, ip_options)
     stage = _stage_matrix(nlp, form, result.y, inst.heights)
     w = nlp.layout.pack(stage)
     lam_g = np.zeros(len(nlp.lbg))
@@ -721,5 +752,9 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
     success = result.status == interior_point.SUCCEEDED
     return SolverResult(w=w, objective=result.objective, lam_g=lam_g, success=success,
                         infeasible=result.infeasible, return_status=result.status,
-                        iterations=result.iterations, setup_s=setup_s, solve_s=solve_s,
-                        solver="banded", coarse_iterations=0 if coarse is None else coarse[1])
+                        iterations=result.iterations + dual_iterations, setup_s=setup_s,
+                        solve_s=solve_s, solver="banded",
+                        coarse_iterations=0 if coarse is None else coarse[1],
+                        warm=result.warm, dual_warm_start=(
+                            None if warm is None else ("kept" if result.warm_started else
+                                                       f"dropped after {dual_iterations}")))

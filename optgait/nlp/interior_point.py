@@ -214,6 +214,16 @@ class Options:
     mu_init: float = 0.01
     """Initial complementarity ``s lam`` of every row (Ipopt's ``mu_init`` is 0.1; this one
     took fewest iterations over the bundled problems, benchmarks/README.md)."""
+    warm_slack_push: float = 1e-4
+    """A start from a previous solve's slacks and multipliers (:class:`WarmStart`) takes
+    its slacks at least this (row units; Ipopt's ``warm_start_slack_bound_push``): a row
+    that was active keeps a slack the first steps can move, instead of the last iterate's
+    1e-9, which the fraction-to-the-boundary rule would hold still."""
+    warm_mu: float = 1e-6
+    """A warm start's multipliers are at least this over their slacks, so that every row's
+    complementarity ``s lam`` starts at least here (the cost's unit; Ipopt's
+    ``warm_start_mult_bound_push``, here relative to the slack): near the end of the
+    previous barrier path, not at its start (:attr:`mu_init`)."""
     centring_violation: float = 0.05
     """While the violation ``|c - s|`` exceeds this (row units), the centring target is held
     at least at the violation: Mehrotra's rule alone drives ``mu`` to zero while the
@@ -312,6 +322,7 @@ class Options:
         checks = {"tol": self.tol > 0, "constr_viol_tol": self.constr_viol_tol > 0,
                   "max_iter": self.max_iter >= 0, "slack_floor": self.slack_floor > 0,
                   "mu_init": self.mu_init > 0, "tau_min": 0 < self.tau_min < 1,
+                  "warm_slack_push": self.warm_slack_push > 0, "warm_mu": self.warm_mu > 0,
                   "kappa_sigma": self.kappa_sigma >= 1, "mu_max_fact": self.mu_max_fact > 1,
                   "regularisation_first": self.regularisation_first > 0,
                   "regularisation_growth": self.regularisation_growth > 1,
@@ -325,6 +336,31 @@ class Options:
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
             raise ValueError(f"interior_point.Options: invalid {', '.join(bad)}")
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """A solve's final slacks and multipliers: the start of a solve of a nearby problem.
+
+    :func:`solve` returns one with every success (``Result.warm``) and takes one for a
+    problem with the same rows (the same active rows and equalities; else it is ignored):
+    its slacks and multipliers then start there, pushed from zero by
+    :attr:`Options.warm_slack_push` and :attr:`Options.warm_mu`, instead of at
+    :attr:`Options.slack_floor` and :attr:`Options.mu_init`. Only parameters may differ:
+    the iterate was central for the old rows, and the new rows' residual ``c - s`` is
+    their change.
+    """
+
+    index: NDArray[np.int_]
+    """The active rows (flat indices into the (N, M) rows)."""
+    s: Array
+    """The active rows' slacks (row units)."""
+    lam: Array
+    """The active rows' multipliers (>= 0)."""
+    nu: Array
+    """The multipliers of the equalities the solver keeps (those it does not eliminate)."""
+    n_eq: int
+    """Rows of ``A y = b`` (all of them)."""
 
 
 @dataclass(frozen=True)
@@ -352,6 +388,11 @@ class Result:
     """Iterations spent in feasibility phases."""
     trial_evaluations: int = 0
     """Evaluations of values at trial points (line search, corrections, feasibility phase)."""
+    warm: WarmStart | None = None
+    """The final iterate's slacks and multipliers (a success only): the start of a solve of
+    the same rows with changed parameters."""
+    warm_started: bool = False
+    """The solve started from a :class:`WarmStart` it was given."""
 
     @property
     def infeasible(self) -> bool:
@@ -1126,6 +1167,7 @@ class _Solver:
         self.pending: tuple[_Iterate, Evaluation] | None = None
         """The derivatives at the full step's trial point, and the iterate it would be."""
         self.error = math.inf
+        self.warm_started = False
         self._lam_rows, self._sigma_rows = np.zeros(active.shape), np.zeros(active.shape)
 
     # -- evaluations -----------------------------------------------------------------------
@@ -1159,8 +1201,12 @@ class _Solver:
 
     # -- the interior point ----------------------------------------------------------------
 
-    def run(self, y0: Array) -> Result:
-        """Iterate from ``y0``: linearise, factorise, test, step."""
+    def run(self, y0: Array, warm: WarmStart | None = None) -> Result:
+        """Iterate from ``y0``: linearise, factorise, test, step.
+
+        With ``warm`` (for these rows: :meth:`fits`) the slacks and multipliers start from
+        it, else from the rows at ``y0``.
+        """
         opts = self.opts
         y = self.sub.expand(np.array(y0, float))
         if not _finite(y):
@@ -1169,8 +1215,13 @@ class _Solver:
         if not (math.isfinite(f) and _finite(r)):
             raise _Stop("Invalid_Number_Detected: the rows at the initial point are not finite")
         self.best.offer(self.violation(r, y), y, None, None)
-        s = np.maximum(self.rows.values(r), opts.slack_floor)
-        state = _Iterate(y, s, opts.mu_init / s, np.zeros(len(self.b)))
+        if warm is not None and self.fits(warm):
+            self.warm_started = True
+            s = np.maximum(warm.s, opts.warm_slack_push)
+            state = _Iterate(y, s, np.maximum(warm.lam, opts.warm_mu / s), warm.nu.copy())
+        else:
+            s = np.maximum(self.rows.values(r), opts.slack_floor)
+            state = _Iterate(y, s, opts.mu_init / s, np.zeros(len(self.b)))
         status = "Maximum_Iterations_Exceeded"
         restarts = 0
         mu_max = math.inf
@@ -1202,6 +1253,12 @@ class _Solver:
                 step = self.restart(y, min(point.mu, mu_max))
             state = step
         return self.failed(status)
+
+    def fits(self, warm: WarmStart) -> bool:
+        """``warm`` is of these rows: the same active rows and equalities, finite values."""
+        return bool(np.array_equal(warm.index, self.rows.index) and len(warm.nu) == len(self.b)
+                    and warm.n_eq == len(self.problem.eq_rhs) and _finite(warm.s, warm.lam,
+                                                                          warm.nu))
 
     def linearise(self, it: _Iterate) -> _Point:
         """Derivatives and residuals at an iterate."""
@@ -1619,13 +1676,16 @@ class _Solver:
     # -- the result --------------------------------------------------------------------------
 
     def result(self, it: _Iterate, status: str, objective: float, violation: float) -> Result:
-        """The result at an iterate."""
+        """The result at an iterate (with its :class:`WarmStart` on success)."""
+        warm = (WarmStart(index=self.rows.index, s=it.s, lam=it.lam, nu=it.nu,
+                          n_eq=len(self.problem.eq_rhs)) if status == SUCCEEDED else None)
         return Result(y=it.y, lam=self.rows.place(it.lam),
                       nu=self.sub.multipliers(it.nu, len(self.problem.eq_rhs)),
                       objective=objective, status=status, iterations=self.iterations,
                       error=self.error, violation=violation,
                       feasibility_iterations=self.feasibility_iterations,
-                      trial_evaluations=self.trial_evaluations)
+                      trial_evaluations=self.trial_evaluations, warm=warm,
+                      warm_started=self.warm_started)
 
     def failed(self, status: str) -> Result:
         """The least infeasible iterate, after the feasibility phase has judged it.
@@ -1665,8 +1725,19 @@ def start_points(problem: WindowProblem) -> Callable[[Array], Array]:
     return lambda y: sub.expand(np.asarray(y, float))
 
 
-def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> Result:
+def warm_fits(problem: WindowProblem, warm: WarmStart) -> bool:
+    """``warm`` is of ``problem``'s rows (its active rows and equalities): :func:`solve`
+    starts from it."""
+    return bool(np.array_equal(warm.index, np.flatnonzero((problem.sign != 0.0).ravel()))
+                and warm.n_eq == len(problem.eq_rhs))
+
+
+def solve(problem: WindowProblem, y0: Array, options: Options | None = None,
+          warm: WarmStart | None = None) -> Result:
     """Minimise ``problem`` from ``y0`` (see the module's docstring for the method).
+
+    ``warm``: slacks and multipliers to start from (a previous solve's ``Result.warm``;
+    ignored unless it is of this problem's rows, ``Result.warm_started`` says).
 
     Never raises for a numerical failure and never returns a non-finite value: a failure is
     a status, with the least infeasible iterate (``y0`` if nothing better).
@@ -1676,7 +1747,7 @@ def solve(problem: WindowProblem, y0: Array, options: Options | None = None) -> 
         solver: _Solver | None = None
         try:
             solver = _Solver(problem, opts)
-            return solver.run(y0)
+            return solver.run(y0, warm)
         except _Stop as stop:
             status = stop.status
         except Exception as exc:  # every failure inside becomes a status

@@ -10,10 +10,13 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:  # (the interior point's type only: this module imports no backend)
+    from optgait.nlp.interior_point import WarmStart
 
 Array = NDArray[np.float64]
 T = TypeVar("T")
@@ -55,6 +58,13 @@ class SolverResult:
     lam_x: Array | None = None
     """Bound multipliers (Ipopt; None from the other backends): a free-timing re-solve
     starts from them."""
+    warm: WarmStart | None = None
+    """The banded interior point's final slacks and multipliers (a banded success; None
+    otherwise): a re-solve of the same NLP with changed parameters starts from them."""
+    dual_warm_start: str | None = None
+    """Whether a banded solve handed a :class:`~optgait.nlp.interior_point.WarmStart` kept
+    it (``kept``) or fell back to the primal start (``dropped after <k>`` iterations);
+    None: none was handed over."""
 
 
 class SolverCache:

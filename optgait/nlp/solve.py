@@ -50,7 +50,8 @@ __all__ = ["SolverCache", "SolverResult", "solve"]
 
 
 def solve(nlp: Nlp, cache: SolverCache | None = None, w0: Array | None = None,
-          accept: Acceptance | None = None) -> SolverResult:
+          accept: Acceptance | None = None,
+          warm: interior_point.WarmStart | None = None) -> SolverResult:
     """Solve ``nlp`` from its initial guess (or ``w0``) with the problem's ``solver.name``.
 
     Args:
@@ -59,6 +60,10 @@ def solve(nlp: Nlp, cache: SolverCache | None = None, w0: Array | None = None,
         w0: Initial guess of the decision vector (default: ``nlp.w0``).
         accept: With ``auto``, a test of a banded success (None: accepted); a rejected one is
             handed to Ipopt.
+        warm: The banded backend's slacks and multipliers of a solve of this NLP with other
+            parameters (its ``SolverResult.warm``), with ``w0`` its solution: the banded
+            interior point starts from them (falling back to ``w0`` alone where that fails,
+            :func:`optgait.nlp.banded.solve`). Ipopt does not read them.
 
     Raises:
         SolveError: ``solver.name`` names a backend that does not take this problem
@@ -70,14 +75,14 @@ def solve(nlp: Nlp, cache: SolverCache | None = None, w0: Array | None = None,
     if name is SolverName.FATROP:
         return fatrop.solve(nlp, cache, w0)
     if name is SolverName.BANDED:
-        return _banded(nlp, cache, w0)
+        return _banded(nlp, cache, w0, warm)
     if name is SolverName.IPOPT:
         return _ipopt(nlp, cache, w0)
-    return _auto(nlp, cache, w0, accept)
+    return _auto(nlp, cache, w0, accept, warm)
 
 
-def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None,
-          accept: Acceptance | None) -> SolverResult:
+def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None, accept: Acceptance | None,
+          warm: interior_point.WarmStart | None = None) -> SolverResult:
     """The banded backend, with Ipopt wherever its result is in doubt (module docstring)."""
     reason = banded_unsupported(nlp.problem)
     if reason is not None:
@@ -87,7 +92,7 @@ def _auto(nlp: Nlp, cache: SolverCache, w0: Array | None,
         return _routed(result, f"the banded backend does not take this problem: {reason[0]} "
                                f"{why}", (result,))
     try:
-        first = _banded(nlp, cache, w0)
+        first = _banded(nlp, cache, w0, warm)
     except SolveError as exc:  # a structure the spline form refuses (after validation)
         result = _ipopt(nlp, cache, w0)
         return _routed(result, f"the banded backend does not take this problem: {exc}",
@@ -165,13 +170,14 @@ def _ipopt(nlp: Nlp, cache: SolverCache, w0: Array | None,
     return timing.solve(nlp, cache, w0, ipopt.solve, expect_infeasible=expect_infeasible)
 
 
-def _banded(nlp: Nlp, cache: SolverCache, w0: Array | None) -> SolverResult:
+def _banded(nlp: Nlp, cache: SolverCache, w0: Array | None,
+            warm: interior_point.WarmStart | None = None) -> SolverResult:
     """The banded backend, anything it raises (but refusing the problem) a failed result.
 
     The failed result carries a one-line reason and the initial guess.
     """
     try:
-        return banded.solve(nlp, cache, w0)
+        return banded.solve(nlp, cache, w0, warm=warm)
     except SolveError:
         raise
     except Exception as exc:  # a backend error is a failed solve, never a traceback
