@@ -14,8 +14,9 @@ the NLP:
    whole-body ZMP ``p + delta``;
 4. re-solve on the same built solver (the corrections change ``Nlp.p_value`` only, so the
    Ipopt solver of :class:`~optgait.nlp.solve.SolverCache` and the banded backend's
-   compiled node functions are reused), from the last solution; verify again, the IK
-   starting from the last joint trajectory;
+   compiled node functions are reused), from the last solution (the banded interior point
+   from its slacks and multipliers too, :class:`~optgait.nlp.interior_point.WarmStart`);
+   verify again, the IK starting from the last joint trajectory;
 5. the same for the hips the stability circle and the swing reach read
    (``wholebody.correct_hips``): the NLP puts them at ``com + (0, +-w/2, -l_h)``, the model
    where its kinematics put them (on the seed 001 biped up to 10 cm away: its CoM is ahead
@@ -97,6 +98,9 @@ class Iteration:
     """The backend that solved it (``auto`` may hand a banded result to Ipopt)."""
     solver_status: str
     solver_iterations: int
+    dual_warm_start: str | None
+    """What the banded re-solve did with the last solve's slacks and multipliers
+    (``SolverResult.dual_warm_start``; None: none were handed over)."""
     solve_s: float
     """Wall time of the solve [s] (0 for the first, timed by the caller)."""
     verify_s: float
@@ -319,7 +323,8 @@ def _iteration(index: int, used: Array, wanted: Array, chk: CheckReport,
         planned_zmp_margin_min_m=float(chk.zmp_min_margin), verdict=ver.verdict,
         reasons=tuple(ver.reasons), violated=tuple(ver.violated), objective=result.objective,
         solver=result.solver, solver_status=result.return_status,
-        solver_iterations=result.iterations, solve_s=solve_s,
+        solver_iterations=result.iterations, dual_warm_start=result.dual_warm_start,
+        solve_s=solve_s,
         verify_s=float(sum(ver.timing.values())))
 
 

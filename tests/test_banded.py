@@ -314,3 +314,83 @@ def test_a_sweep_with_the_banded_backend_matches_ipopt(tmp_path: Path) -> None:
     assert list(rows["banded"]["status"]) == ["solved", "solved"]
     np.testing.assert_allclose(rows["banded"]["objective"], rows["ipopt"]["objective"],
                                rtol=1e-6)
+
+
+def _shifted(name: str) -> tuple[Any, Any, SolverResult, SolverCache]:
+    """A coarse bundled walk solved, and its NLP with ZMP corrections as the loop makes.
+
+    The corrections (``correct.corrected_nlp``: polygons and reference shifted by up to
+    1 cm, smooth in time) change parameters only, as the correction loop's re-solves do.
+    """
+    from optgait.correct import corrected_nlp
+
+    nlp = build_nlp(load_problem(ROOT / "problems" / f"{name}.toml",
+                                 {"discretisation.dt": 0.05, "solver.name": "banded"}))
+    cache = SolverCache()
+    first = banded.solve(nlp, cache)
+    t = np.arange(nlp.layout.n) * float(nlp.layout.global_param(nlp.p_value, "h"))
+    correction = np.zeros((nlp.layout.n, 8))
+    correction[:, 0] = 0.01 * np.sin(2.0 * np.pi * t)
+    correction[:, 1] = 0.005 * np.cos(np.pi * t)
+    return nlp, corrected_nlp(nlp, correction), first, cache
+
+
+@pytest.mark.parametrize("name", ["seed001_human_like", "seed000_wap2_exo"])
+def test_a_re_solve_from_the_last_slacks_and_multipliers_reaches_the_optimum_sooner(
+        name: str) -> None:
+    """The correction loop's re-solve started from the last solve's slacks and multipliers
+    (``interior_point.WarmStart``) against today's start from its primal point alone: the
+    optimum of the changed problem (Ipopt's at tol 1e-12, an independent solver; at 1e-10
+    it stopped 8e-7 above it on seed 001), in fewer iterations (seed 001: 3 against 6,
+    seed 000: 2 against 4 when written)."""
+    import dataclasses
+
+    from optgait.problem import SolverName
+
+    _, shifted, first, cache = _shifted(name)
+    assert first.success and first.warm is not None
+    primal = banded.solve(shifted, cache, w0=first.w)
+    dual = banded.solve(shifted, cache, w0=first.w, warm=first.warm)
+    assert primal.success and dual.success
+    assert primal.dual_warm_start is None and dual.dual_warm_start == "kept"
+    assert dual.iterations < primal.iterations
+    problem = shifted.problem
+    trusted = solve(dataclasses.replace(shifted, problem=dataclasses.replace(
+        problem, solver=dataclasses.replace(problem.solver, name=SolverName.IPOPT,
+                                            tol=1e-12))), SolverCache(), w0=first.w)
+    assert trusted.success
+    # Both starts reach Ipopt's optimum to the banded solver's tolerance (the primal start
+    # 8e-7 relative on seed 001's objective of 3e-4, tol 1e-7 being absolute below 1); the
+    # dual start stops at a tenth of it (banded.DUAL_WARM_TOL), no further from the
+    # optimum than the primal start (2e-8 on seed 001).
+    gap_dual = abs(dual.objective - trusted.objective) / trusted.objective
+    gap_primal = abs(primal.objective - trusted.objective) / trusted.objective
+    assert gap_dual <= 1e-7 and gap_primal <= 1e-5
+    assert gap_dual <= gap_primal + 1e-9
+    com = shifted.layout.stage["com"]
+    np.testing.assert_allclose(shifted.layout.stage_matrix(dual.w)[com],
+                               shifted.layout.stage_matrix(trusted.w)[com], atol=1e-5)
+
+
+def test_a_dual_warm_start_that_fails_falls_back_to_the_primal_start(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A warm start that has not converged within ``DUAL_WARM_MAX_ITER`` iterations is
+    dropped within the same call: the result is the primal start's to the bit, its
+    iterations counted too; a warm start of other rows (another grid's) is not taken."""
+    _, shifted, first, cache = _shifted("seed001_human_like")
+    primal = banded.solve(shifted, cache, w0=first.w)
+    monkeypatch.setattr(banded, "DUAL_WARM_MAX_ITER", 1)
+    dropped = banded.solve(shifted, cache, w0=first.w, warm=first.warm)
+    assert dropped.success
+    assert dropped.dual_warm_start == "dropped after 1 iterations (Maximum_Iterations_Exceeded)"
+    np.testing.assert_array_equal(dropped.w, primal.w)
+    assert dropped.iterations == primal.iterations + 1
+    monkeypatch.undo()
+    other = banded.solve(build_nlp(load_problem(
+        ROOT / "problems" / "seed001_human_like.toml",
+        {"discretisation.dt": 0.04, "solver.name": "banded"})), SolverCache())
+    assert other.warm is not None
+    foreign = banded.solve(shifted, cache, w0=first.w, warm=other.warm)
+    assert foreign.dual_warm_start == "not of these rows"
+    np.testing.assert_array_equal(foreign.w, primal.w)
+    assert foreign.iterations == primal.iterations

@@ -721,6 +721,7 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
         ip_options = dataclasses.replace(ip_options, **WARM_START)
     result = None
     dual_iterations = 0
+    dual = None if warm is None else "not of these rows"
     if warm is not None and w0 is not None and interior_point.warm_fits(inst.problem, warm):
         # From the last solve's slacks and multipliers; where that fails, or takes more
         # than DUAL_WARM_MAX_ITER iterations, from its primal point alone (below).
@@ -728,9 +729,10 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
             ip_options, max_iter=min(ip_options.max_iter, DUAL_WARM_MAX_ITER),
             tol=DUAL_WARM_TOL * ip_options.tol), warm)
         if first.status == interior_point.SUCCEEDED and first.warm_started:
-            result = first
+            result, dual = first, "kept"
         else:
             dual_iterations = first.iterations
+            dual = f"dropped after {first.iterations} iterations ({first.status})"
             ip_options = dataclasses.replace(ip_options, max_wall_time=max(
                 options.max_wall_time - (time.perf_counter() - start), 0.0))
     if result is None:
@@ -755,6 +757,4 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
                         iterations=result.iterations + dual_iterations, setup_s=setup_s,
                         solve_s=solve_s, solver="banded",
                         coarse_iterations=0 if coarse is None else coarse[1],
-                        warm=result.warm, dual_warm_start=(
-                            None if warm is None else ("kept" if result.warm_started else
-                                                       f"dropped after {dual_iterations}")))
+                        warm=result.warm, dual_warm_start=dual)

@@ -62,9 +62,10 @@ class SolverResult:
     """The banded interior point's final slacks and multipliers (a banded success; None
     otherwise): a re-solve of the same NLP with changed parameters starts from them."""
     dual_warm_start: str | None = None
-    """Whether a banded solve handed a :class:`~optgait.nlp.interior_point.WarmStart` kept
-    it (``kept``) or fell back to the primal start (``dropped after <k>`` iterations);
-    None: none was handed over."""
+    """What a banded solve handed a :class:`~optgait.nlp.interior_point.WarmStart` did with
+    it: ``kept`` (it converged from there), ``dropped after <k> iterations (<status>)`` (it
+    then solved from the primal start, ``iterations`` counting both) or ``not of these
+    rows`` (another structure's: the primal start); None: none was handed over."""
 
 
 class SolverCache:
