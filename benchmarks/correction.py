@@ -14,6 +14,16 @@ runs, one-shot and loop taking turns.
     python benchmarks/correction.py --smoke              # seed 002 at 50 ms (the tests)
     python benchmarks/correction.py --baseline d8738a6 --repeats 5   # against a commit
 
+With ``--resolves`` each re-solve of the loop (the problems' default backend, ``auto``) is
+solved again twice from the last plan: from its primal point alone (the start before the
+banded interior point took the last solve's slacks and multipliers,
+``interior_point.WarmStart``) and from the dual start the loop takes, each the median of
+``--repeats`` solves, with both objectives' distance from the optimum (the banded backend at
+``solver.tol`` 1e-11). Re-solve k is the last one of the loop stopped after k re-solves
+(``wholebody.correction_iterations = k``), from the plan of the loop stopped after k - 1.
+
+    python benchmarks/correction.py --resolves --repeats 5   # the four problems at 10 ms
+
 With ``--baseline REV ...`` each run is a process of its own (the warm-up run included),
 the current tree's and each revision's (exported with ``git archive``) taking turns, so
 that the shared machine's drift hits them alike; the rows give each tree's medians and the
@@ -26,6 +36,7 @@ backend.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import statistics
@@ -36,9 +47,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _common import export, machine, tree_env
+import numpy as np
+from _common import export, machine, run_times, tree_env
 
-from optgait.nlp.solve import SolverCache
+from optgait.nlp.build import Nlp
+from optgait.nlp.solve import SolverCache, solve
 from optgait.pipeline import Outcome, run
 from optgait.problem import load_problem
 from optgait.wholebody.models import model_for
@@ -91,6 +104,52 @@ def measure(name: str, dt: float, solver: str, repeats: int,
         "loop_zmp_distance_mm": 1e3 * loop.verification.checks["zmp_distance_max_m"],
         "load_average_before": load_before, "load_average_after": os.getloadavg()[0],
     }
+
+
+def _tightened(nlp: Nlp, tol: float) -> Nlp:
+    """``nlp`` with ``solver.tol`` set to ``tol`` (the same NLP)."""
+    problem = nlp.problem
+    return dataclasses.replace(nlp, problem=dataclasses.replace(
+        problem, solver=dataclasses.replace(problem.solver, tol=tol)))
+
+
+def resolves(name: str, dt: float, repeats: int,
+             problems: Path = ROOT / "problems") -> list[dict[str, object]]:
+    """Each re-solve of ``name``'s loop at ``dt`` from the primal and from the dual start."""
+    problem = load_problem(problems / f"{name}.toml", {"discretisation.dt": dt})
+    model = model_for(problem)
+    loop = run(problem, SolverCache(), verify=True, model=model)
+    assert loop.correction is not None
+    count = loop.correction.resolves
+    # the loop stopped after k re-solves, for every k: re-solve k is the last one of loop k
+    loops = [run(problem.replace({"wholebody.correction_iterations": k}), SolverCache(),
+                 verify=True, model=model) for k in range(count + 1)]
+    rows: list[dict[str, object]] = []
+    for k in range(1, count + 1):
+        before, this = loops[k - 1], loops[k]
+        assert this.correction is not None and this.correction.chosen == k
+        fixed, last = this.nlp, before.result
+        cache = SolverCache()
+        solve(fixed, cache, w0=last.w)  # (the form made once, untimed)
+        primal_times, primal = run_times(lambda: solve(fixed, cache, w0=last.w), repeats)
+        dual_times, dual = run_times(lambda: solve(fixed, cache, w0=last.w, warm=last.warm),
+                                     repeats)
+        optimum = solve(_tightened(fixed, 1e-11), cache, w0=last.w)
+        com = fixed.layout.stage["com"]
+        rows.append({
+            "problem": name, "dt_s": dt, "resolve": k, "solver": dual.solver,
+            "loop_objective": this.result.objective, "loop_iterations": this.result.iterations,
+            "primal_iterations": primal.iterations, "dual_iterations": dual.iterations,
+            "primal_s": statistics.median(primal_times), "dual_s": statistics.median(dual_times),
+            "dual_warm_start": dual.dual_warm_start, "optimum": optimum.objective,
+            "optimum_status": optimum.return_status,
+            "primal_gap": (primal.objective - optimum.objective) / abs(optimum.objective),
+            "dual_gap": (dual.objective - optimum.objective) / abs(optimum.objective),
+            "com_dual_vs_primal_m": float(np.abs(fixed.layout.stage_matrix(dual.w)[com]
+                                                 - fixed.layout.stage_matrix(primal.w)[com]
+                                                 ).max()),
+            "load_average": os.getloadavg()[0]})
+    return rows
 
 
 def _one_process(tree: Path, name: str, dt: float, solver: str) -> dict[str, Any]:
@@ -152,6 +211,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--solver", default="banded", choices=["banded", "ipopt"])
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
+    parser.add_argument("--resolves", action="store_true",
+                        help="each re-solve from the primal and from the dual start")
     parser.add_argument("--baseline", nargs="+", default=[],
                         help="git revisions to time beside this tree, one process per run")
     args = parser.parse_args()
@@ -167,6 +228,20 @@ def main() -> None:
             args.out.write_text(json.dumps({"machine": machine(), "baseline": args.baseline,
                                             "rows": rows}, indent=2) + "\n", encoding="utf-8")
         return
+    replayed: list[dict[str, object]] = []
+    if args.resolves or args.smoke:
+        replayed = [row for name, dt in cases for row in resolves(name, dt, args.repeats)]
+        for r in replayed:
+            print(f"{r['problem']} at {float(r['dt_s']) * 1e3:g} ms, re-solve {r['resolve']}: "
+                  f"primal start {r['primal_iterations']} iterations {r['primal_s']:.3f} s, "
+                  f"dual start {r['dual_iterations']} iterations {r['dual_s']:.3f} s "
+                  f"({r['dual_warm_start']}); from the optimum {r['primal_gap']:.1e} and "
+                  f"{r['dual_gap']:.1e} relative, CoM {r['com_dual_vs_primal_m']:.1e} m apart")
+        if not args.smoke:
+            if args.out:
+                args.out.write_text(json.dumps({"machine": machine(), "resolves": replayed},
+                                               indent=2) + "\n", encoding="utf-8")
+            return
     rows = []
     for name, dt in cases:
         row = measure(name, dt, args.solver, args.repeats)
@@ -180,8 +255,9 @@ def main() -> None:
               f"{changes} mm; load average {row['load_average_before']:.1f} -> "
               f"{row['load_average_after']:.1f}")
     if args.out:
-        args.out.write_text(json.dumps({"machine": machine(), "rows": rows}, indent=2) + "\n",
-                            encoding="utf-8")
+        extra = {"resolves": replayed} if args.smoke else {}
+        args.out.write_text(json.dumps({"machine": machine(), "rows": rows, **extra}, indent=2)
+                            + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":

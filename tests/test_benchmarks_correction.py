@@ -16,3 +16,12 @@ def test_correction_benchmark_smoke(tmp_path: Path) -> None:
     assert row["loop_zmp_distance_mm"] <= row["once_zmp_distance_mm"]
     assert row["changes_mm"][0] == row["once_zmp_distance_mm"]
     assert "re-solves" in stdout
+    # each re-solve again from the primal and from the dual start: both at the optimum
+    # (banded tol 1e-7, absolute on an objective of 0.2), the dual one kept
+    replayed = data["resolves"]
+    assert [r["resolve"] for r in replayed] == list(range(1, row["resolves"] + 1))
+    for r in replayed:
+        assert r["dual_warm_start"] == "kept" and r["optimum_status"] == "Solve_Succeeded"
+        assert abs(r["primal_gap"]) < 1e-6 and abs(r["dual_gap"]) < 1e-6
+        assert r["dual_iterations"] > 0 and r["primal_iterations"] > 0
+    assert "dual start" in stdout
