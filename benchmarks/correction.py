@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import os
 import statistics
@@ -131,9 +132,10 @@ def resolves(name: str, dt: float, repeats: int,
         fixed, last = this.nlp, before.result
         cache = SolverCache()
         solve(fixed, cache, w0=last.w)  # (the form made once, untimed)
-        primal_times, primal = run_times(lambda: solve(fixed, cache, w0=last.w), repeats)
-        dual_times, dual = run_times(lambda: solve(fixed, cache, w0=last.w, warm=last.warm),
-                                     repeats)
+        primal_times, primal = run_times(functools.partial(solve, fixed, cache, w0=last.w),
+                                         repeats)
+        dual_times, dual = run_times(functools.partial(solve, fixed, cache, w0=last.w,
+                                                       warm=last.warm), repeats)
         optimum = solve(_tightened(fixed, 1e-11), cache, w0=last.w)
         com = fixed.layout.stage["com"]
         rows.append({

@@ -1726,8 +1726,10 @@ def start_points(problem: WindowProblem) -> Callable[[Array], Array]:
 
 
 def warm_fits(problem: WindowProblem, warm: WarmStart) -> bool:
-    """``warm`` is of ``problem``'s rows (its active rows and equalities): :func:`solve`
-    starts from it."""
+    """Whether :func:`solve` starts from ``warm`` on ``problem``.
+
+    It does where ``warm`` is of the problem's rows: the same active rows and equalities.
+    """
     return bool(np.array_equal(warm.index, np.flatnonzero((problem.sign != 0.0).ravel()))
                 and warm.n_eq == len(problem.eq_rhs))
 
