@@ -48,6 +48,10 @@ line-search algorithm", Math. Program. 106; equation numbers below are theirs):
   to a fraction of what it was; at a stationary point of the violation that is not feasible
   (its Gauss-Newton decrement a negligible fraction of the violation itself) the problem is
   reported ``Infeasible_Problem_Detected``.
+- a warm start for a problem whose parameters changed (:class:`WarmStart`, the last
+  solve's slacks and multipliers, each pushed from zero as Ipopt's
+  ``warm_start_slack_bound_push`` and ``warm_start_mult_bound_push`` do): the iterate was
+  central for the old rows, and the new rows' residual ``c - s`` is their change.
 
 Every iterate is checked for non-finite values: the method never returns NaN or inf, and
 every exception inside it becomes a failed status with a one-line reason. On failure (or
