@@ -19,8 +19,9 @@ solved again twice from the last plan: from its primal point alone (the start be
 banded interior point took the last solve's slacks and multipliers,
 ``interior_point.WarmStart``) and from the dual start the loop takes, each the median of
 ``--repeats`` solves, with both objectives' distance from the optimum (the banded backend at
-``solver.tol`` 1e-11). Re-solve k is the last one of the loop stopped after k re-solves
-(``wholebody.correction_iterations = k``), from the plan of the loop stopped after k - 1.
+``solver.tol`` 1e-11), the two starts taking turns. Re-solve k is the last one of the loop
+stopped after k re-solves (``wholebody.correction_iterations = k``), from the plan of the
+loop stopped after k - 1.
 
     python benchmarks/correction.py --resolves --repeats 5   # the four problems at 10 ms
 
@@ -132,10 +133,13 @@ def resolves(name: str, dt: float, repeats: int,
         fixed, last = this.nlp, before.result
         cache = SolverCache()
         solve(fixed, cache, w0=last.w)  # (the form made once, untimed)
-        primal_times, primal = run_times(functools.partial(solve, fixed, cache, w0=last.w),
-                                         repeats)
-        dual_times, dual = run_times(functools.partial(solve, fixed, cache, w0=last.w,
-                                                       warm=last.warm), repeats)
+        primal_times, dual_times = [], []
+        for _ in range(max(repeats, 1)):  # taking turns, so that the machine's drift hits both
+            (took,), primal = run_times(functools.partial(solve, fixed, cache, w0=last.w), 1)
+            primal_times.append(took)
+            (took,), dual = run_times(functools.partial(solve, fixed, cache, w0=last.w,
+                                                        warm=last.warm), 1)
+            dual_times.append(took)
         optimum = solve(_tightened(fixed, 1e-11), cache, w0=last.w)
         com = fixed.layout.stage["com"]
         rows.append({
