@@ -394,3 +394,18 @@ def test_a_dual_warm_start_that_fails_falls_back_to_the_primal_start(
     assert foreign.dual_warm_start == "not of these rows"
     np.testing.assert_array_equal(foreign.w, primal.w)
     assert foreign.iterations == primal.iterations
+
+
+def test_the_augmented_form_keeps_the_primal_start(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On the fine grids' augmented form (here forced on the coarse grid by
+    ``AUGMENT_RATIO = 0``) a re-solve ignores the last slacks and multipliers
+    (``DUAL_WARM_FOLDED_ONLY``: at 1 ms they led the seed 002 walk to other local optima):
+    the primal start's result to the bit."""
+    monkeypatch.setattr(banded, "AUGMENT_RATIO", 0.0)
+    _, shifted, first, cache = _shifted("seed001_human_like")
+    assert first.success and first.warm is not None
+    primal = banded.solve(shifted, cache, w0=first.w)
+    kept = banded.solve(shifted, cache, w0=first.w, warm=first.warm)
+    assert kept.dual_warm_start == "not on the augmented form (a fine grid)"
+    np.testing.assert_array_equal(kept.w, primal.w)
+    assert kept.iterations == primal.iterations

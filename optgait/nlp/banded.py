@@ -610,6 +610,13 @@ replaces, and at ``solver.tol`` (absolute on an objective below 1) the two stopp
 2e-5 apart relative on the seed 001 walks; at a tenth both lie within the primal start's
 distance of the optimum, for one more iteration (benchmarks/README.md)."""
 
+DUAL_WARM_FOLDED_ONLY = True
+"""The start from the last slacks and multipliers is taken only where the Newton matrix is
+factorised folded (:data:`AUGMENT_RATIO`; 10 and 5 ms on the seed 002 walk): on the finer
+grids of the augmented form, whose NLP has nearby local optima that the start decides, it
+reached others (the seed 002 walk at 1 ms: objectives 1e-3 apart, the CoM 2.7 mm) and took
+more iterations than the primal start at 2.5 ms (benchmarks/README.md)."""
+
 DUAL_WARM_MAX_ITER = 25
 """A start from the last solve's slacks and multipliers that has not converged after this
 many iterations is abandoned for the start from its primal point alone (:data:`WARM_START`;
@@ -723,7 +730,9 @@ def _solve_form(nlp: Nlp, form: BandedForm, cache: SolverCache, w0: Array | None
     result = None
     dual_iterations = 0
     dual = None if warm is None else "not of these rows"
-    if warm is not None and w0 is not None and interior_point.warm_fits(inst.problem, warm):
+    if warm is not None and DUAL_WARM_FOLDED_ONLY and len(inst.problem.stiff):
+        dual = "not on the augmented form (a fine grid)"
+    elif warm is not None and w0 is not None and interior_point.warm_fits(inst.problem, warm):
         # From the last solve's slacks and multipliers; where that fails, or takes more
         # than DUAL_WARM_MAX_ITER iterations, from its primal point alone (below).
         first = interior_point.solve(inst.problem, y0, dataclasses.replace(

@@ -64,8 +64,10 @@ class SolverResult:
     dual_warm_start: str | None = None
     """What a banded solve handed a :class:`~optgait.nlp.interior_point.WarmStart` did with
     it: ``kept`` (it converged from there), ``dropped after <k> iterations (<status>)`` (it
-    then solved from the primal start, ``iterations`` counting both) or ``not of these
-    rows`` (another structure's: the primal start); None: none was handed over."""
+    then solved from the primal start, ``iterations`` counting both), ``not of these
+    rows`` (another structure's) or ``not on the augmented form (a fine grid)``
+    (:data:`optgait.nlp.banded.DUAL_WARM_FOLDED_ONLY`), both then the primal start; None:
+    none was handed over."""
 
 
 class SolverCache:
