@@ -15,7 +15,8 @@ the NLP:
 4. re-solve on the same built solver (the corrections change ``Nlp.p_value`` only, so the
    Ipopt solver of :class:`~optgait.nlp.solve.SolverCache` and the banded backend's
    compiled node functions are reused), from the last solution (the banded interior point
-   from its slacks and multipliers too, :class:`~optgait.nlp.interior_point.WarmStart`);
+   from its slacks and multipliers too, :class:`~optgait.nlp.interior_point.WarmStart`,
+   where its Newton matrix is folded: :data:`optgait.nlp.banded.DUAL_WARM_FOLDED_ONLY`);
    verify again, the IK starting from the last joint trajectory;
 5. the same for the hips the stability circle and the swing reach read
    (``wholebody.correct_hips``): the NLP puts them at ``com + (0, +-w/2, -l_h)``, the model

@@ -605,22 +605,22 @@ coarse optimum; these values took fewest fine iterations over the bundled proble
 DUAL_WARM_TOL = 0.1
 """A solve started from the last solve's slacks and multipliers (the correction loop's
 re-solves, :class:`interior_point.WarmStart`) stops at this fraction of ``solver.tol``: it
-approaches the optimum from the other side of the barrier path than the primal start it
-replaces, and at ``solver.tol`` (absolute on an objective below 1) the two stopped up to
-2e-5 apart relative on the seed 001 walks; at a tenth both lie within the primal start's
-distance of the optimum, for one more iteration (benchmarks/README.md)."""
+comes to the optimum by another path than the primal start it replaces, and at
+``solver.tol`` (absolute on objectives below 1) the two stopped measurably apart; at a tenth
+it stops nearer the optimum than the primal start, for one iteration more or none
+(benchmarks/README.md, "Re-solves from the last slacks and multipliers")."""
 
 DUAL_WARM_FOLDED_ONLY = True
 """The start from the last slacks and multipliers is taken only where the Newton matrix is
-factorised folded (:data:`AUGMENT_RATIO`; 10 and 5 ms on the seed 002 walk): on the finer
-grids of the augmented form, whose NLP has nearby local optima that the start decides, it
-reached others (the seed 002 walk at 1 ms: objectives 1e-3 apart, the CoM 2.7 mm) and took
-more iterations than the primal start at 2.5 ms (benchmarks/README.md)."""
+factorised folded (:data:`AUGMENT_RATIO`): on the fine grids of the augmented form, whose NLP
+has nearby local optima that the start decides, it reached other optima than the primal
+start (benchmarks/README.md)."""
 
 DUAL_WARM_MAX_ITER = 25
-"""A start from the last solve's slacks and multipliers that has not converged after this
-many iterations is abandoned for the start from its primal point alone (:data:`WARM_START`;
-the correction loop's re-solves took 2 to 15 iterations from either)."""
+"""A start from the last slacks and multipliers that has not converged after this many
+iterations is abandoned for the start from the primal point alone (:data:`WARM_START`): more
+than the primal start takes on the bundled re-solves at 10 ms, so a slow warm start costs
+at most this."""
 
 
 def _coarse_start(nlp: Nlp, form: BandedForm,

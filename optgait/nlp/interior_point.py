@@ -221,13 +221,15 @@ class Options:
     warm_slack_push: float = 1e-4
     """A start from a previous solve's slacks and multipliers (:class:`WarmStart`) takes
     its slacks at least this (row units; Ipopt's ``warm_start_slack_bound_push``): a row
-    that was active keeps a slack the first steps can move, instead of the last iterate's
-    1e-9, which the fraction-to-the-boundary rule would hold still."""
+    that was active keeps a slack the first steps can move, where the last iterate's,
+    near zero, would hold them still by the fraction-to-the-boundary rule (the value took
+    fewest iterations over the bundled re-solves, benchmarks/README.md)."""
     warm_mu: float = 1e-6
     """A warm start's multipliers are at least this over their slacks, so that every row's
-    complementarity ``s lam`` starts at least here (the cost's unit; Ipopt's
+    complementarity ``s lam`` starts at least here (the cost's unit times the row's; Ipopt's
     ``warm_start_mult_bound_push``, here relative to the slack): near the end of the
-    previous barrier path, not at its start (:attr:`mu_init`)."""
+    previous barrier path, not at its start (:attr:`mu_init`); smaller values took more
+    iterations (benchmarks/README.md)."""
     centring_violation: float = 0.05
     """While the violation ``|c - s|`` exceeds this (row units), the centring target is held
     at least at the violation: Mehrotra's rule alone drives ``mu`` to zero while the
