@@ -595,7 +595,7 @@ iterations (benchmarks/README.md, "Measurements behind the solver constants").""
 WARM_START: dict[str, Any] = {"slack_floor": 3e-3, "mu_init": 1e-3}
 """The barrier path's start from the coarse solution or a given guess (a warm start; the
 correction loop's re-solves start from the last slacks and multipliers instead, with this as
-their fallback: :data:`DUAL_WARM_TOL`; :class:`interior_point.Options`): the
+their fallback, :data:`DUAL_WARM_MAX_ITER`; :class:`interior_point.Options`): the
 cold start's slack floor (:attr:`interior_point.Options.slack_floor`, 0.1) puts the nearly
 active rows 0.1 (m, rad) inside their bounds and drove the first iterations away from the
 coarse optimum; these values took fewest fine iterations over the bundled problems at 1 to
