@@ -11,15 +11,20 @@ blank is the same figure, byte for byte.
 
 from __future__ import annotations
 
+from io import BytesIO
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.gridspec import GridSpec, SubplotSpec
 from matplotlib.text import Text
+
+from optgait.plot import png
+from optgait.plot.agg import Canvas
 
 DPI = 100
 """Resolution of the saved PNG files [dots per inch]: a 10 in wide figure is 1000 px, enough
@@ -58,7 +63,7 @@ class Blank:
 
 def _agg_figure(width: float, height: float) -> Figure:
     fig = Figure(figsize=(width, height), dpi=DPI)
-    FigureCanvasAgg(fig)
+    Canvas(fig)
     return fig
 
 
@@ -130,14 +135,25 @@ def title(ax: Axes, text: str, **kwargs: Any) -> Text:
     return ax.set_title(text, y=1.0, **kwargs)
 
 
-def save(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG at :data:`DPI` (parent directories created); return the path.
+def png_bytes(fig: Figure) -> bytes:
+    """``fig`` drawn at :data:`DPI`, as the bytes of a PNG file (:func:`optgait.plot.png.encode`).
 
-    zlib level 3 instead of 6: a third less encoding time for files about 10 % larger.
+    The pixels of ``fig.savefig(..., dpi=DPI)``; a figure of another resolution or canvas
+    (not made by :func:`new_figure`) is saved by matplotlib.
     """
+    if fig.dpi != DPI or not isinstance(fig.canvas, FigureCanvasAgg):
+        buffer = BytesIO()
+        fig.savefig(buffer, dpi=DPI, format="png", pil_kwargs={"compress_level": png.LEVEL})
+        return buffer.getvalue()
+    fig.canvas.draw()
+    return png.encode(np.asarray(fig.canvas.buffer_rgba()), DPI)
+
+
+def save(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG at :data:`DPI` (parent directories created); return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": 3})
+    path.write_bytes(png_bytes(fig))
     return path
 
 
@@ -164,8 +180,6 @@ def warm_up() -> None:
     a process that draws figures later (:mod:`optgait.figure_workers`) pays that here,
     while the caller is still computing what the figures show.
     """
-    from io import BytesIO
-
     fig = new_figure(3.0, 2.0)
     spec = grid(fig, 2, 1, left=0.5, right=0.1, top=0.3, bottom=0.4, hspace=0.1)
     first = fig.add_subplot(spec[0])
@@ -180,4 +194,4 @@ def warm_up() -> None:
     second.set_xlabel("t [s]")
     fig.suptitle("warm-up", fontsize="medium")
     bottom_legend(fig, *figure_entries(fig), ncol=2)
-    fig.savefig(BytesIO(), dpi=DPI, format="png", pil_kwargs={"compress_level": 3})
+    png_bytes(fig)

@@ -1,0 +1,183 @@
+"""matplotlib's Agg canvas with its text measured, laid out and drawn with less repeated work.
+
+matplotlib 3.11's Agg renderer shapes every string twice (once to measure it, once to draw
+it), reads the font's OS/2 and head tables at every measure of a text's box, and sets the
+font size again before each glyph it renders (which makes FreeType prepare the size anew:
+that doubled the cost of rendering a glyph). The same strings recur across optgait's
+figures (tick labels such as "0.0" and "0.2", the same axis labels), so
+:class:`Renderer` keeps, for the life of the process, each string's measure and glyph
+layout and each font's line metrics, and sets a font's size only when it changes; forked
+copies of a process inherit what it has kept. The pixels are those of matplotlib's own
+renderer, byte for byte (tests/test_plot.py compares the two).
+
+What is kept is keyed on the string, the font properties, the resolution and the hinting
+setting; it is dropped when matplotlib's font settings (``rcParams`` ``font.*``,
+``text.hinting``) change. Strings with font features or a language set, mathtext and TeX
+take matplotlib's own path.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib import font_manager
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
+from matplotlib.font_manager import FontProperties, get_font
+from matplotlib.ft2font import FT2Font, RenderMode
+
+CACHE_LIMIT = 20_000
+"""Entries kept per table before it is emptied: a process that draws many figures (a sweep's
+report) does not grow without bound; one command's figures keep about a thousand."""
+
+_MEASURES: dict[tuple[Any, ...], tuple[float, float, float]] = {}
+"""(string, font key, dpi, hinting) -> width, height, descent [px] of a plain string."""
+_LAYOUTS: dict[tuple[Any, ...], tuple[tuple[FT2Font, int, float, float], ...]] = {}
+"""(string, font key, dpi, hinting) -> (font, glyph index, x, y) of each glyph."""
+_HEIGHTS: dict[tuple[Any, ...], tuple[float, float, float]] = {}
+"""(font key, dpi) -> ascent, descent, line gap [px] of the font (OS/2 or hhea table)."""
+_FONT_SETTINGS: list[tuple[Any, ...]] = []
+"""The font settings the tables were made under (at most one)."""
+
+
+def _font_settings() -> tuple[Any, ...]:
+    """The rcParams that decide which font a FontProperties names and how it is hinted."""
+    rc = mpl.rcParams
+    return (*(str(rc[key]) for key in rc if key.startswith("font.")), str(rc["text.hinting"]))
+
+
+def _check_settings() -> None:
+    """Empty the tables when the font settings changed since they were filled."""
+    settings = _font_settings()
+    if _FONT_SETTINGS != [settings]:
+        _MEASURES.clear()
+        _LAYOUTS.clear()
+        _HEIGHTS.clear()
+        _FONT_SETTINGS[:] = [settings]
+
+
+def _font_key(prop: FontProperties) -> tuple[Any, ...]:
+    """What decides the font and size a FontProperties stands for (as its hash does)."""
+    return (tuple(prop.get_family()), prop.get_style(), prop.get_variant(), prop.get_weight(),
+            prop.get_stretch(), prop.get_size(), prop.get_file(), prop.get_math_fontfamily())
+
+
+def _store(table: dict[tuple[Any, ...], Any], key: tuple[Any, ...], value: Any) -> None:
+    if len(table) >= CACHE_LIMIT:
+        table.clear()
+    table[key] = value
+
+
+class Renderer(RendererAgg):
+    """:class:`~matplotlib.backends.backend_agg.RendererAgg` reusing text work (see module)."""
+
+    def __init__(self, width: float, height: float, dpi: float) -> None:
+        super().__init__(width, height, dpi)
+        _check_settings()
+
+    def _get_font_height_metrics(self, prop: FontProperties
+                                 ) -> tuple[float | None, float | None, float | None]:
+        # matplotlib's Text._get_layout asks a renderer for these before reading the font's
+        # tables itself; the same tables and arithmetic as its own, read once per font
+        key = (_font_key(prop), self.dpi)
+        found = _HEIGHTS.get(key)
+        if found is None:
+            font = get_font(font_manager.fontManager._find_fonts_by_props(prop))
+            head = font.get_sfnt_table("head")
+            tables: list[tuple[Mapping[str, Any] | None, str, str, str]] = [
+                (font.get_sfnt_table("OS/2"), "sTypoLineGap", "sTypoAscender",
+                 "sTypoDescender"),
+                (font.get_sfnt_table("hhea"), "lineGap", "ascent", "descent")]
+            for table, gap_key, ascent_key, descent_key in tables:
+                if table is None or head is None:
+                    continue
+                scale = 1 / head["unitsPerEm"] * prop.get_size_in_points() * self.dpi / 72
+                found = (table[ascent_key] * scale, -table[descent_key] * scale,
+                         table[gap_key] * scale)
+                break
+            else:  # neither table: matplotlib measures the font instead
+                return None, None, None
+            _store(_HEIGHTS, key, found)
+        ascent, descent, gap = found
+        return ascent, descent, gap
+
+    def get_text_width_height_descent(self, s: str, prop: FontProperties,
+                                      ismath: Any) -> tuple[float, float, float]:
+        """Width, height and descent [px] of ``s``: matplotlib's, kept per process."""
+        if ismath:
+            return super().get_text_width_height_descent(s, prop, ismath)
+        key = (s, _font_key(prop), self.dpi, get_hinting_flag())
+        found = _MEASURES.get(key)
+        if found is None:
+            found = super().get_text_width_height_descent(s, prop, ismath)
+            _store(_MEASURES, key, found)
+        return found
+
+    def draw_text(self, gc: Any, x: float, y: float, s: str, prop: FontProperties,
+                  angle: float, ismath: Any = False, mtext: Any = None) -> None:
+        """Draw ``s`` as matplotlib does, its glyph layout kept per process."""
+        if ismath or (mtext is not None and (mtext.get_fontfeatures() is not None
+                                             or mtext.get_language() is not None)):
+            return super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
+        flags = get_hinting_flag()
+        key = (s, _font_key(prop), self.dpi, flags)
+        glyphs = _LAYOUTS.get(key)
+        if glyphs is None:
+            font = self._prepare_font(prop)
+            glyphs = tuple((item.ft_object, item.glyph_index, item.x, item.y)
+                           for item in font._layout(s, flags=flags))
+            _store(_LAYOUTS, key, glyphs)
+        size = prop.get_size_in_points()
+        self._draw_text_glyphs_and_boxes(
+            gc, x, y, angle, ((font, size, index, 0, 1, dx, dy)
+                              for font, index, dx, dy in glyphs), [])
+
+    def _draw_text_glyphs_and_boxes(self, gc: Any, x: float, y: float, angle: float,
+                                    glyphs: Any, boxes: Any) -> None:
+        # matplotlib's loop (the same positions and transforms), with a font's size set
+        # only when it changes and each glyph transform built once
+        cos = math.cos(math.radians(angle))
+        sin = math.sin(math.radians(angle))
+        flags = get_hinting_flag()
+        antialiased = gc.get_antialiased()
+        mode = RenderMode.NORMAL if antialiased else RenderMode.MONO
+        rotation = np.array([[cos, -sin], [sin, cos]])
+        transforms: dict[tuple[float, float], np.ndarray] = {}
+        sized: tuple[FT2Font, float] | None = None
+        height = self.height
+        draw = self._renderer.draw_text_image
+        for font, size, index, slant, extend, dx, dy in glyphs:  # dy is upwards
+            if sized is None or sized[0] is not font or sized[1] != size:
+                font.set_size(size, self.dpi)
+                sized = (font, size)
+            matrix = transforms.get((slant, extend))
+            if matrix is None:
+                matrix = transforms[slant, extend] = (
+                    0x10000 * rotation @ [[extend, extend * slant], [0, 1]]
+                ).round().astype(int)
+            font._set_transform(matrix, [round(0x40 * (x + dx * cos - dy * sin)),
+                                         round(0x40 * (height - y + dx * sin + dy * cos))])
+            bitmap = font._render_glyph(index, flags, mode)
+            buffer = bitmap.buffer
+            if not antialiased:
+                buffer *= 0xff
+            draw(buffer, bitmap.left, int(height) - bitmap.top + buffer.shape[0], 0, gc)
+        boxes = list(boxes)
+        if boxes:  # mathtext's rules: matplotlib's own code
+            super()._draw_text_glyphs_and_boxes(gc, x, y, angle, (), boxes)
+
+
+class Canvas(FigureCanvasAgg):
+    """:class:`~matplotlib.backends.backend_agg.FigureCanvasAgg` drawing with :class:`Renderer`."""
+
+    def get_renderer(self) -> Renderer:
+        """The canvas's :class:`Renderer`, made anew when its size or resolution changed."""
+        width, height = self.get_width_height(physical=True)
+        key = width, height, self.figure.dpi
+        if self._lastKey != key:
+            self.renderer = Renderer(width, height, self.figure.dpi)
+            self._lastKey = key
+        return self.renderer
