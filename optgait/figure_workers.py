@@ -1,13 +1,14 @@
 """Figures drawn by other processes, made ready while the main process solves.
 
 Importing matplotlib and optgait's figure modules takes a third of a second or more, the
-first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder, and
-making a figure's panels and their ticks is a large part of drawing it.
-:class:`FigureWorkers` starts a server process before the solve that does all three (one
-:class:`~optgait.plot.canvas.Blank` per figure) while the main process builds, solves and
-verifies; the figures are then drawn by forked copies of the server in parallel, each
-taking the next figure until none is left, while the main process writes the arrays. The
-main process never imports matplotlib.
+first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder,
+making a figure's panels and their ticks is a large part of drawing it, and so is measuring
+and laying out its texts. :class:`FigureWorkers` starts a server process before the solve
+that does the first three (one :class:`~optgait.plot.canvas.Blank` per figure), then lays
+out the likely tick labels (:func:`optgait.plot.canvas.learn_tick_labels`) while the main
+process builds, solves and verifies; the figures are then drawn by forked copies of the
+server in parallel, each taking the next figure until none is left, while the main process
+writes the arrays. The main process never imports matplotlib.
 
 The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
 it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
@@ -257,6 +258,7 @@ def serve(receive: int, send: int, drawers: int) -> None:
     blanks: dict[str, Blank] = {}
     _make_blanks(blanks, conn_in)  # and turns the collector on
     conn_out.send(READY)
+    _learn_tick_labels(conn_in)
     fork = multiprocessing.get_context("fork")
     while True:
         _make_blanks(blanks, conn_in)  # those a batch that came early left unmade
@@ -311,6 +313,20 @@ def _make_blanks(blanks: dict[str, Blank], conn: Connection) -> None:
     # the blanks (and the first time, the imports) live as long as the server: no
     # collection need scan them again
     gc.freeze()
+    gc.enable()
+
+
+def _learn_tick_labels(conn: Connection) -> None:
+    """Measure and lay out the likely tick labels, until a batch is waiting on ``conn``.
+
+    (:func:`optgait.plot.canvas.learn_tick_labels`: the copies then find most of their tick
+    labels' text work done.)
+    """
+    from optgait.plot.canvas import learn_tick_labels
+
+    gc.disable()
+    learn_tick_labels(stop=conn.poll)
+    gc.freeze()  # kept as long as the server, as the blanks
     gc.enable()
 
 

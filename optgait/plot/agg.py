@@ -13,13 +13,13 @@ renderer, byte for byte (tests/test_plot.py compares the two).
 What is kept is keyed on the string, the font properties, the resolution and the hinting
 setting; it is dropped when matplotlib's font settings (``rcParams`` ``font.*``,
 ``text.hinting``) change. Strings with font features or a language set, mathtext and TeX
-take matplotlib's own path.
+take matplotlib's own path (mathtext's parses are kept by one parser for the process).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import matplotlib as mpl
@@ -28,6 +28,7 @@ from matplotlib import font_manager
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
 from matplotlib.font_manager import FontProperties, get_font
 from matplotlib.ft2font import FT2Font, RenderMode
+from matplotlib.mathtext import MathTextParser
 
 CACHE_LIMIT = 20_000
 """Entries kept per table before it is emptied: a process that draws many figures (a sweep's
@@ -39,6 +40,8 @@ _LAYOUTS: dict[tuple[Any, ...], tuple[tuple[FT2Font, int, float, float], ...]] =
 """(string, font key, dpi, hinting) -> (font, glyph index, x, y) of each glyph."""
 _HEIGHTS: dict[tuple[Any, ...], tuple[float, float, float]] = {}
 """(font key, dpi) -> ascent, descent, line gap [px] of the font (OS/2 or hhea table)."""
+_MATH = MathTextParser("path")
+"""The mathtext parser of every :class:`Renderer` (matplotlib makes one per renderer)."""
 _FONT_SETTINGS: list[tuple[Any, ...]] = []
 """The font settings the tables were made under (at most one)."""
 
@@ -77,6 +80,7 @@ class Renderer(RendererAgg):
     def __init__(self, width: float, height: float, dpi: float) -> None:
         super().__init__(width, height, dpi)
         _check_settings()
+        self.mathtext_parser = _MATH  # its parses are kept per parser: one for the process
 
     def _get_font_height_metrics(self, prop: FontProperties
                                  ) -> tuple[float | None, float | None, float | None]:
@@ -126,14 +130,20 @@ class Renderer(RendererAgg):
         key = (s, _font_key(prop), self.dpi, flags)
         glyphs = _LAYOUTS.get(key)
         if glyphs is None:
-            font = self._prepare_font(prop)
-            glyphs = tuple((item.ft_object, item.glyph_index, item.x, item.y)
-                           for item in font._layout(s, flags=flags))
-            _store(_LAYOUTS, key, glyphs)
+            glyphs = self._layout(s, prop, key)
         size = prop.get_size_in_points()
         self._draw_text_glyphs_and_boxes(
             gc, x, y, angle, ((font, size, index, 0, 1, dx, dy)
                               for font, index, dx, dy in glyphs), [])
+
+    def _layout(self, s: str, prop: FontProperties, key: tuple[Any, ...]
+                ) -> tuple[tuple[FT2Font, int, float, float], ...]:
+        """(font, glyph index, x, y) of each glyph of ``s``, kept under ``key``."""
+        font = self._prepare_font(prop)
+        glyphs = tuple((item.ft_object, item.glyph_index, item.x, item.y)
+                       for item in font._layout(s, flags=key[3]))
+        _store(_LAYOUTS, key, glyphs)
+        return glyphs
 
     def _draw_text_glyphs_and_boxes(self, gc: Any, x: float, y: float, angle: float,
                                     glyphs: Any, boxes: Any) -> None:
@@ -181,3 +191,23 @@ class Canvas(FigureCanvasAgg):
             self.renderer = Renderer(width, height, self.figure.dpi)
             self._lastKey = key
         return self.renderer
+
+
+def learn_texts(strings: Iterable[str], prop: FontProperties, dpi: float,
+                stop: Callable[[], bool] | None = None) -> None:
+    """Measure and lay out each of ``strings`` in ``prop`` at ``dpi`` [dots per inch], ahead.
+
+    The figures that then draw one of them (in this process or a copy forked from it) find
+    its measure and glyph layout kept. ``stop``: asked before each string; learning ends
+    when it returns ``True``.
+    """
+    renderer = Renderer(1, 1, dpi)
+    flags = get_hinting_flag()
+    font_key = _font_key(prop)
+    for s in strings:
+        if stop is not None and stop():
+            return
+        renderer.get_text_width_height_descent(s, prop, False)
+        key = (s, font_key, dpi, flags)
+        if key not in _LAYOUTS:
+            renderer._layout(s, prop, key)

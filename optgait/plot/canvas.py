@@ -11,6 +11,7 @@ blank is the same figure, byte for byte.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from io import BytesIO
 from pathlib import Path
 from typing import Any
@@ -171,6 +172,37 @@ def figure_entries(fig: Figure) -> tuple[list[Artist], list[str]]:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             entries.setdefault(label, handle)
     return list(entries.values()), list(entries)
+
+
+def tick_labels() -> list[str]:
+    """Tick labels the figures' axes are likely to show, as matplotlib writes them.
+
+    Multiples of 1, 2, 2.5 and 5 times a power of ten over the ranges optgait's figures
+    span (metres, seconds, newtons, newton metres), with as many decimals as the step needs
+    and matplotlib's minus sign: measured and laid out ahead (:func:`learn_tick_labels`).
+    """
+    labels: dict[str, None] = {}
+    for decimals, unit, lo, hi in ((0, 1, -20, 20), (0, 10, -50, 50), (0, 100, -20, 20),
+                                   (1, 1, -10, 10), (1, 5, -10, 60), (2, 1, -30, 60),
+                                   (2, 5, -40, 40), (3, 5, -20, 20)):
+        for k in range(lo, hi + 1):  # k * unit in units of 10**-decimals (no -0.0)
+            value = k * unit
+            text = f"{abs(value) / 10 ** decimals:.{decimals}f}"
+            labels.setdefault(("\N{MINUS SIGN}" if value < 0 else "") + text)
+    return list(labels)
+
+
+def learn_tick_labels(stop: Callable[[], bool] | None = None) -> None:
+    """Measure and lay out :func:`tick_labels` in the tick labels' font, ahead of drawing.
+
+    ``stop``: asked between strings; learning ends when it returns ``True``.
+    """
+    from matplotlib import rcParams
+    from matplotlib.font_manager import FontProperties
+
+    from optgait.plot.agg import learn_texts
+
+    learn_texts(tick_labels(), FontProperties(size=rcParams["xtick.labelsize"]), DPI, stop)
 
 
 def warm_up() -> None:
