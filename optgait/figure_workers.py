@@ -330,11 +330,53 @@ def _learn_tick_labels(conn: Connection) -> None:
     gc.enable()
 
 
+FONT_SUFFIXES = (".ttf", ".otf", ".ttc", ".afm", ".pfa", ".pfb")
+"""Endings of the font files matplotlib keeps open (FreeType reads glyphs from them)."""
+
+
+def own_font_files(fd_dir: Path = Path("/proc/self/fd")) -> int:
+    """Give this process its own file offset in each font file it holds open; return how many.
+
+    matplotlib keeps a font's file open and FreeType reads each glyph from it by a seek and
+    a read; a forked copy shares the offset of its parent's open file, so two copies loading
+    glyphs at once read each other's places (FreeType then fails with "invalid outline").
+    Each such descriptor is replaced by a new open of the same file at the same offset.
+    ``fd_dir``: the directory listing this process's descriptors (Linux); without it
+    nothing is done.
+    """
+    try:
+        entries = list(fd_dir.iterdir())
+    except OSError:
+        return 0
+    count = 0
+    for entry in entries:
+        try:
+            fd = int(entry.name)
+            target = os.readlink(entry)
+        except (ValueError, OSError):  # not a descriptor, or closed since the listing
+            continue
+        if not target.lower().endswith(FONT_SUFFIXES):
+            continue
+        try:
+            offset = os.lseek(fd, 0, os.SEEK_CUR)
+            own = os.open(target, os.O_RDONLY)
+        except OSError:
+            continue
+        try:
+            os.lseek(own, offset, os.SEEK_SET)
+            os.dup2(own, fd, inheritable=False)
+            count += 1
+        finally:
+            os.close(own)
+    return count
+
+
 def _draw_copy(jobs: list[FigureJob], solution: Solution | None,
                wholebody: Mapping[str, np.ndarray] | None, blanks: Mapping[str, Blank],
                counter: Synchronized[int], send: Connection) -> None:
     """A forked copy of the server: draw jobs until none is left, send their outcomes."""
     gc.disable()  # figures make many cyclic objects, and this process ends after them
+    own_font_files()
     send.send(_take_jobs(jobs, solution, wholebody, blanks, counter))
     send.close()
 

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import multiprocessing
 import os
 import signal
 import subprocess
 import sys
 import time
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +29,7 @@ from optgait.figure_workers import (
     FigureWorkers,
     draw,
     figure_jobs,
+    own_font_files,
 )
 from optgait.pipeline import Outcome, run, write_outcome
 from optgait.plot.canvas import Blank
@@ -224,3 +227,40 @@ def test_solve_draws_figures_without_matplotlib_in_its_process(tmp_path: Path) -
     assert drawn == sorted([f"figures/{n}.png" for n in FIGURES]
                            + [f"figures/wholebody/{n}.png" for n in WHOLEBODY])
     assert not np.any([p.name.startswith(".") for p in tmp_path.iterdir()])
+
+
+def _offset_after_the_parent_seeks(fd: int, own: bool, ready: Connection,
+                                   moved: Connection) -> None:
+    """A forked child: (optionally) own its font files, then report fd's offset after the
+    parent moved its own."""
+    count = own_font_files() if own else 0
+    ready.send(count)
+    moved.recv()
+    ready.send(os.lseek(fd, 0, os.SEEK_CUR))
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc/self/fd")
+def test_a_forked_copy_reads_its_font_files_at_its_own_offset() -> None:
+    """Two processes forked from one share the offset of each file it held open, so glyphs
+    loaded at once by two copies were read from each other's places. After own_font_files
+    the child's offset no longer moves with the parent's; without it, it does (the control,
+    which shows the test would fail)."""
+    from matplotlib.font_manager import FontProperties, findfont
+
+    fork = multiprocessing.get_context("fork")
+    with open(findfont(FontProperties()), "rb", buffering=0) as font_file:
+        fd = font_file.fileno()
+        for own, expected in ((True, 100), (False, 5000)):
+            os.lseek(fd, 100, os.SEEK_SET)
+            ready_child, ready_parent = fork.Pipe()
+            moved_child, moved_parent = fork.Pipe()
+            child = fork.Process(target=_offset_after_the_parent_seeks,
+                                 args=(fd, own, ready_child, moved_child))
+            child.start()
+            count = ready_parent.recv()
+            assert count >= (1 if own else 0)  # this file at least (matplotlib's too)
+            os.lseek(fd, 5000, os.SEEK_SET)
+            moved_parent.send(None)
+            assert ready_parent.recv() == expected, own
+            child.join(timeout=10)
+            assert child.exitcode == 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import io
 import itertools
 import subprocess
 import sys
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import Collection, LineCollection
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
@@ -21,18 +23,30 @@ from matplotlib.patches import Circle, Patch
 from matplotlib.path import Path as MplPath
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
+from PIL import Image
 from scipy.spatial import ConvexHull
 
 from optgait.plot import (
     FIGURES,
+    agg,
     footholds,
     footprints_figure,
     gait_figures,
+    png,
     stability_circle_figure,
     style,
     time_series_figure,
 )
 from optgait.plot import wholebody as wb
+from optgait.plot.canvas import (
+    DPI,
+    grid,
+    learn_tick_labels,
+    new_figure,
+    panel,
+    save,
+    tick_labels,
+)
 from optgait.plot.gait import BAND_LABEL, circle_in_view
 from optgait.plot.support import SUPPORT_LABEL, support_track
 from optgait.solution import Solution
@@ -655,3 +669,78 @@ def test_stability_circle_leaves_no_empty_band(solution: Solution) -> None:
         assert 0.0 <= title.y0 - top < 0.35 * dpi  # under 0.35 in between title and panels
         assert 0.0 <= bottom - legend.y1 < 0.35 * dpi
         assert fig.get_size_inches()[1] * dpi - title.y1 < 0.3 * dpi
+
+
+# --------------------------------------------------------------------------------------
+# optgait's Agg canvas and PNG files: matplotlib's pixels, less work
+# --------------------------------------------------------------------------------------
+
+
+def _pixels(fig: Figure) -> np.ndarray:
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+
+def test_the_canvas_draws_matplotlibs_pixels(solution: Solution,
+                                             wholebody_data: dict[str, np.ndarray]) -> None:
+    """Oracle: the same figure on matplotlib's own FigureCanvasAgg. Drawn with nothing kept,
+    then with its texts and the tick labels kept (learned ahead), the pixels are equal byte
+    for byte; mathtext (the friction bound), rotated axis labels and legends included."""
+    for build in (lambda: wb.sole_forces_figure(wholebody_data),):
+        agg.forget_texts()
+        fresh = build()
+        assert isinstance(fresh.canvas, agg.Canvas)
+        first = _pixels(fresh)
+        assert agg.kept_texts() > 0
+        learn_tick_labels()
+        again = _pixels(build())
+        stock = build()
+        FigureCanvasAgg(stock)
+        assert np.array_equal(first, _pixels(stock))
+        assert np.array_equal(again, first)
+
+
+def test_saved_png_holds_the_pixels_of_savefig(wholebody_data: dict[str, np.ndarray],
+                                               tmp_path: Path) -> None:
+    """canvas.save's file decodes (Pillow) to the pixels of matplotlib's savefig, with the
+    same resolution and software records."""
+    path = save(wb.zmp_figure(wholebody_data), tmp_path / "zmp.png")
+    reference = wb.zmp_figure(wholebody_data)
+    FigureCanvasAgg(reference)
+    reference.savefig(tmp_path / "reference.png", dpi=DPI, format="png")
+    with Image.open(path) as ours, Image.open(tmp_path / "reference.png") as theirs:
+        assert ours.mode == theirs.mode == "RGBA" and ours.size == theirs.size
+        assert np.array_equal(np.asarray(ours), np.asarray(theirs))
+        assert ours.info["dpi"] == pytest.approx(theirs.info["dpi"])
+        assert ours.info["Software"] == theirs.info["Software"]
+
+
+def test_png_encode_round_trips_and_rejects_other_images() -> None:
+    rng = np.random.default_rng(3)
+    image = rng.integers(0, 256, size=(7, 5, 4), dtype=np.uint8)  # alpha varies too
+    for level in (0, png.LEVEL, 9):
+        with Image.open(io.BytesIO(png.encode(image, 72.0, level))) as decoded:
+            assert decoded.mode == "RGBA" and decoded.size == (5, 7)
+            assert np.array_equal(np.asarray(decoded), image)
+            # pHYs holds whole dots per metre: 2835 of them are 72.009 dpi
+            assert decoded.info["dpi"] == pytest.approx((72.0, 72.0), rel=2e-4)
+    with pytest.raises(ValueError, match="rgba"):
+        png.encode(image[..., :3], 72.0)
+    with pytest.raises(ValueError, match="rgba"):
+        png.encode(image.astype(np.float64), 72.0)
+    with pytest.raises(ValueError, match="level"):
+        png.encode(image, 72.0, 10)
+
+
+@pytest.mark.parametrize("low, high", [(0.0, 16.0), (-0.25, 0.6), (-0.12, 0.12),
+                                       (-30.0, 30.0), (0.0, 350.0), (-1.5, 2.5),
+                                       (0.3, 0.55), (-0.06, 0.04), (0.0, 0.9)])
+def test_learned_tick_labels_are_those_matplotlib_writes(low: float, high: float) -> None:
+    """Oracle: matplotlib's own locator and formatter on an axis of optgait's figures over
+    ranges they show (seconds, metres, newtons): every label is among canvas.tick_labels."""
+    fig = new_figure(6.0, 4.0)
+    ax = panel(fig, grid(fig, 1, 1)[0])
+    ax.set_ylim(low, high)
+    locs = [loc for loc in ax.yaxis.get_majorticklocs() if low <= loc <= high]
+    labels = ax.yaxis.major.formatter.format_ticks(locs)
+    assert labels and set(labels) <= set(tick_labels()), labels

@@ -52,13 +52,23 @@ def _font_settings() -> tuple[Any, ...]:
     return (*(str(rc[key]) for key in rc if key.startswith("font.")), str(rc["text.hinting"]))
 
 
+def forget_texts() -> None:
+    """Empty the tables of measures, layouts and line metrics kept by this process."""
+    _MEASURES.clear()
+    _LAYOUTS.clear()
+    _HEIGHTS.clear()
+
+
+def kept_texts() -> int:
+    """How many strings this process keeps the measure or the layout of."""
+    return len(_MEASURES.keys() | _LAYOUTS.keys())
+
+
 def _check_settings() -> None:
     """Empty the tables when the font settings changed since they were filled."""
     settings = _font_settings()
     if _FONT_SETTINGS != [settings]:
-        _MEASURES.clear()
-        _LAYOUTS.clear()
-        _HEIGHTS.clear()
+        forget_texts()
         _FONT_SETTINGS[:] = [settings]
 
 
