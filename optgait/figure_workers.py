@@ -5,10 +5,10 @@ first figure drawn in a process loads fonts, the mathtext parser and the PNG enc
 making a figure's panels and their ticks is a large part of drawing it, and so is measuring
 and laying out its texts. :class:`FigureWorkers` starts a server process before the solve
 that does the first three (one :class:`~optgait.plot.canvas.Blank` per figure), then lays
-out the likely tick labels (:func:`optgait.plot.canvas.learn_tick_labels`) while the main
-process builds, solves and verifies; the figures are then drawn by forked copies of the
-server in parallel, each taking the next figure until none is left, while the main process
-writes the arrays. The main process never imports matplotlib.
+out the figures' fixed texts and likely tick labels (:func:`optgait.plot.canvas.learn_texts`)
+while the main process builds, solves and verifies; the figures are then drawn by forked
+copies of the server in parallel, each taking the next figure until none is left, while the
+main process writes the arrays. The main process never imports matplotlib.
 
 The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
 it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
@@ -258,7 +258,7 @@ def serve(receive: int, send: int, drawers: int) -> None:
     blanks: dict[str, Blank] = {}
     _make_blanks(blanks, conn_in)  # and turns the collector on
     conn_out.send(READY)
-    _learn_tick_labels(conn_in)
+    _learn_texts(conn_in)
     fork = multiprocessing.get_context("fork")
     while True:
         _make_blanks(blanks, conn_in)  # those a batch that came early left unmade
@@ -316,16 +316,17 @@ def _make_blanks(blanks: dict[str, Blank], conn: Connection) -> None:
     gc.enable()
 
 
-def _learn_tick_labels(conn: Connection) -> None:
-    """Measure and lay out the likely tick labels, until a batch is waiting on ``conn``.
+def _learn_texts(conn: Connection) -> None:
+    """Measure and lay out the figures' fixed texts and likely tick labels, ahead.
 
-    (:func:`optgait.plot.canvas.learn_tick_labels`: the copies then find most of their tick
-    labels' text work done.)
+    Until a batch is waiting on ``conn``: the copies then find most of their text work done.
     """
-    from optgait.plot.canvas import learn_tick_labels
+    from optgait.plot import gait, wholebody
+    from optgait.plot.canvas import TICK_LABEL_SIZE, learn_texts, tick_labels
 
     gc.disable()
-    learn_tick_labels(stop=conn.poll)
+    learn_texts([*gait.fixed_texts(), *wholebody.fixed_texts(),
+                 *((label, TICK_LABEL_SIZE) for label in tick_labels())], stop=conn.poll)
     gc.freeze()  # kept as long as the server, as the blanks
     gc.enable()
 

@@ -40,8 +40,9 @@ from optgait.plot import (
 from optgait.plot import wholebody as wb
 from optgait.plot.canvas import (
     DPI,
+    TICK_LABEL_SIZE,
     grid,
-    learn_tick_labels,
+    learn_texts,
     new_figure,
     panel,
     save,
@@ -691,8 +692,9 @@ def test_the_canvas_draws_matplotlibs_pixels(solution: Solution,
         fresh = build()
         assert isinstance(fresh.canvas, agg.Canvas)
         first = _pixels(fresh)
-        assert agg.kept_texts() > 0
-        learn_tick_labels()
+        assert agg.kept_texts()
+        learn_texts([(label, TICK_LABEL_SIZE) for label in tick_labels()]
+                    + wb.fixed_texts())
         again = _pixels(build())
         stock = build()
         FigureCanvasAgg(stock)
@@ -744,3 +746,27 @@ def test_learned_tick_labels_are_those_matplotlib_writes(low: float, high: float
     locs = [loc for loc in ax.yaxis.get_majorticklocs() if low <= loc <= high]
     labels = ax.yaxis.major.formatter.format_ticks(locs)
     assert labels and set(labels) <= set(tick_labels()), labels
+
+
+def test_the_fixed_texts_are_every_text_the_figures_draw_whatever_the_data(
+        solution: Solution, wholebody_data: dict[str, np.ndarray]) -> None:
+    """Oracle: the texts each figure draws on the synthetic data. Those without a digit
+    (counts, times and values are the data's) and not named by the data (joints, sole
+    points) are all among fixed_texts at their sizes, so the figure server lays them out
+    ahead; and fixed_texts names no text at a size the figures do not draw it in."""
+    from optgait.plot import gait
+
+    learned = set(gait.fixed_texts()) | set(wb.fixed_texts())
+    names = {str(n) for key in ("joint_names", "sole_point_names")
+             for n in wholebody_data[key]}
+    drawn: set[tuple[str, float]] = set()
+    for build in (lambda: footprints_figure(solution), lambda: time_series_figure(solution),
+                  lambda: stability_circle_figure(solution),
+                  *(lambda build=build: build(wholebody_data) for build in wb.FIGURES.values())):
+        agg.forget_texts()
+        _pixels(build())
+        drawn |= agg.kept_texts()
+    fixed = {(text, size) for text, size in drawn
+             if not any(c.isdigit() for c in text) and text not in names}
+    assert fixed - learned == set()
+    assert {size for _, size in learned} <= {size for _, size in drawn}

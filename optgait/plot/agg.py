@@ -59,9 +59,9 @@ def forget_texts() -> None:
     _HEIGHTS.clear()
 
 
-def kept_texts() -> int:
-    """How many strings this process keeps the measure or the layout of."""
-    return len(_MEASURES.keys() | _LAYOUTS.keys())
+def kept_texts() -> set[tuple[str, float]]:
+    """(string, font size [pt]) of every plain string this process keeps work for."""
+    return {(key[0], key[1][5]) for key in _MEASURES.keys() | _LAYOUTS.keys()}
 
 
 def _check_settings() -> None:
@@ -203,9 +203,9 @@ class Canvas(FigureCanvasAgg):
         return self.renderer
 
 
-def learn_texts(strings: Iterable[str], prop: FontProperties, dpi: float,
+def learn_texts(texts: Iterable[tuple[str, FontProperties]], dpi: float,
                 stop: Callable[[], bool] | None = None) -> None:
-    """Measure and lay out each of ``strings`` in ``prop`` at ``dpi`` [dots per inch], ahead.
+    """Measure and lay out each string in its font properties at ``dpi`` [dots per inch].
 
     The figures that then draw one of them (in this process or a copy forked from it) find
     its measure and glyph layout kept. ``stop``: asked before each string; learning ends
@@ -213,11 +213,10 @@ def learn_texts(strings: Iterable[str], prop: FontProperties, dpi: float,
     """
     renderer = Renderer(1, 1, dpi)
     flags = get_hinting_flag()
-    font_key = _font_key(prop)
-    for s in strings:
+    for s, prop in texts:
         if stop is not None and stop():
             return
         renderer.get_text_width_height_descent(s, prop, False)
-        key = (s, font_key, dpi, flags)
+        key = (s, _font_key(prop), dpi, flags)
         if key not in _LAYOUTS:
             renderer._layout(s, prop, key)

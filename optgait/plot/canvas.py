@@ -11,7 +11,7 @@ blank is the same figure, byte for byte.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from io import BytesIO
 from pathlib import Path
 from typing import Any
@@ -179,7 +179,8 @@ def tick_labels() -> list[str]:
 
     Multiples of 1, 2, 2.5 and 5 times a power of ten over the ranges optgait's figures
     span (metres, seconds, newtons, newton metres), with as many decimals as the step needs
-    and matplotlib's minus sign: measured and laid out ahead (:func:`learn_tick_labels`).
+    and matplotlib's minus sign, in :data:`TICK_LABEL_SIZE`: measured and laid out ahead
+    (:func:`learn_texts`).
     """
     labels: dict[str, None] = {}
     for decimals, unit, lo, hi in ((0, 1, -20, 20), (0, 10, -50, 50), (0, 100, -20, 20),
@@ -192,17 +193,24 @@ def tick_labels() -> list[str]:
     return list(labels)
 
 
-def learn_tick_labels(stop: Callable[[], bool] | None = None) -> None:
-    """Measure and lay out :func:`tick_labels` in the tick labels' font, ahead of drawing.
+TICK_LABEL_SIZE = 10.0
+"""Font size of the tick labels (matplotlib's "medium") [pt]."""
 
-    ``stop``: asked between strings; learning ends when it returns ``True``.
+
+def learn_texts(texts: Iterable[tuple[str, float]],
+                stop: Callable[[], bool] | None = None) -> None:
+    """Measure and lay out each (text, font size [pt]) at :data:`DPI`, ahead of drawing.
+
+    (:func:`optgait.plot.agg.learn_texts`.) ``stop``: asked between texts; learning ends
+    when it returns ``True``.
     """
-    from matplotlib import rcParams
     from matplotlib.font_manager import FontProperties
 
-    from optgait.plot.agg import learn_texts
+    from optgait.plot.agg import learn_texts as learn
 
-    learn_texts(tick_labels(), FontProperties(size=rcParams["xtick.labelsize"]), DPI, stop)
+    props: dict[float, FontProperties] = {}
+    learn(((text, props.setdefault(size, FontProperties(size=size))) for text, size in texts),
+          DPI, stop)
 
 
 def warm_up() -> None:

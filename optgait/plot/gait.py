@@ -19,6 +19,7 @@ from matplotlib.patches import Annulus, Circle
 from numpy.typing import NDArray
 
 from optgait.plot.canvas import (
+    LEGEND_FONT,
     Blank,
     bottom_legend,
     figure_entries,
@@ -39,6 +40,8 @@ from optgait.plot.style import (
     ZMP_COLOUR,
 )
 from optgait.plot.support import (
+    EXIT_LABEL,
+    SUPPORT_LABEL,
     SupportTrack,
     draw_ground_support,
     exits_note,
@@ -72,7 +75,11 @@ def _held_zmp(sol: Solution) -> Array:
 
 
 def _zmp_label(sol: Solution) -> str:
-    return "ZMP" if not np.any(sol.zmp_correction) else "planned whole-body ZMP"
+    return "ZMP" if not np.any(sol.zmp_correction) else _zmp_label_corrected()
+
+
+def _zmp_label_corrected() -> str:
+    return "planned whole-body ZMP"
 
 
 def solution_support(sol: Solution) -> SupportTrack:
@@ -431,6 +438,32 @@ def plot_stability_circle(sol: Solution, path: Path, blank: Blank | None = None)
 # --------------------------------------------------------------------------------------
 # All figures
 # --------------------------------------------------------------------------------------
+
+LABEL_SIZE = 10.0
+"""Font size of the axis labels and the titles of "medium" size (matplotlib's 10 pt) [pt]."""
+
+
+def fixed_texts() -> list[tuple[str, float]]:
+    """The texts of this module's figures that do not depend on the data, with sizes [pt].
+
+    (A walk's ZMP inside its support throughout.) The figure server lays them out ahead
+    (:func:`optgait.plot.canvas.learn_texts`).
+    """
+    inside = exits_note(0, np.zeros(0), np.zeros(0, dtype=bool))
+    axes = ["x (forward) [m]", "y (left) [m]", "x [m]", "y [m]", "t [s]", "CoM z [m]",
+            "hip x \N{MINUS SIGN} ankle x [m]", "Left leg", "Right leg",
+            "\N{SQUARE ROOT}(dy\N{SUPERSCRIPT TWO} + dz\N{SUPERSCRIPT TWO}) [m]",
+            f"Footprints, support polygons, ZMP and CoM (top view); {inside}",
+            f"CoM and ZMP (shaded: single support; grey band: support polygon); {inside}",
+            "Hip relative to the stance ankle, in the leg plane"]
+    legend = ["lp", "double-support polygon", "left sole", "right sole", "CoM ground path",
+              "ZMP reference", "ZMP", POINT_MASS_ZMP, _zmp_label_corrected(), NOMINAL_LABEL,
+              "left toe / heel edge while rolling", "right toe / heel edge while rolling",
+              EXIT_LABEL, "left single support", "right single support", SUPPORT_LABEL,
+              "CoM", BAND_LABEL, "stance ankle", "left hip (foot in contact)",
+              "right hip (foot in contact)", TOUCHDOWN_OWN, TOUCHDOWN_OTHER]
+    return [(text, LABEL_SIZE) for text in axes] + [(text, LEGEND_FONT) for text in legend]
+
 
 FIGURES = {
     "footprints": plot_footprints,

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from optgait import geometry
 from optgait.plot.canvas import (
     DPI,
+    LEGEND_FONT,
     Blank,
     bottom_legend,
     figure_entries,
@@ -46,6 +47,7 @@ from optgait.plot.style import (
     ZMP_COLOUR,
 )
 from optgait.plot.support import (
+    SUPPORT_LABEL,
     SupportTrack,
     draw_ground_support,
     exits_note,
@@ -76,6 +78,19 @@ FRICTION_LABEL = "$\\mu F_n$ ($\\mu$ = {mu:g})"
 COM_LABEL = "CoM planned"
 PLANNED_LABEL = "planned (point mass)"
 WHOLEBODY_LABEL = "whole body"
+FRONT_TITLE = ("front (the robot faces you: its left leg on your right), one slot per "
+               "snapshot")
+"""Title of the front view of :func:`stick_figure`."""
+EXIT_MARKS = (("planned ZMP outside the support", "o"),
+              ("whole-body ZMP outside the support", "X"))
+"""Legend label and marker of the samples where the planned and the whole-body ZMP leave
+the support polygon (:func:`zmp_figure`)."""
+LABEL_SIZE = 10.0
+"""Font size of the axis labels and the titles of "medium" size (matplotlib's 10 pt) [pt]."""
+PANEL_TITLE = 9.0
+"""Font size of the panel titles [pt]."""
+TORQUE_LEGEND = 7.0
+"""Font size of the torque panels' legends [pt]."""
 GUIDE_GID = "guide"
 """``gid`` of the reference lines of the front views (ground, walking line): axis marks,
 without a legend entry."""
@@ -139,11 +154,11 @@ def torques_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -
             handles.append(Line2D([], [], color="0.3", ls=":", lw=0.8))
             labels.append(LIMIT_LABEL)
         ax.set_ylabel("torque [N m]")
-        title(ax, group, fontsize=9)
+        title(ax, group, fontsize=PANEL_TITLE)
         ax.grid(alpha=0.3)
         ax.margins(x=0.0)
-        ax.legend(handles, labels, fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5),
-                  frameon=False)
+        ax.legend(handles, labels, fontsize=TORQUE_LEGEND, loc="center left",
+                  bbox_to_anchor=(1.01, 0.5), frameon=False)
         if ax is not axes[-1]:
             ax.tick_params(labelbottom=False)
     axes[-1].set_xlabel("t [s]")
@@ -175,7 +190,7 @@ def sole_forces_figure(data: Mapping[str, np.ndarray],
             ax.plot(t, forces[:, j], lw=1.0, color=POINT_COLOURS[j % len(POINT_COLOURS)],
                     label=points[j] if j < len(points) else str(j))
         ax.axhline(0.0, color="black", lw=0.8, gid="zero")
-        title(ax, f"{side} sole: normal forces", fontsize=9)
+        title(ax, f"{side} sole: normal forces", fontsize=PANEL_TITLE)
         ax.set_ylabel("normal force [N]")
         ax.grid(alpha=0.3)
         wrench = np.asarray(data[f"wrench_{side}"])
@@ -186,7 +201,7 @@ def sole_forces_figure(data: Mapping[str, np.ndarray],
         ax.plot(t, bound, color="black", ls="--", lw=1.0, label=FRICTION_LABEL.format(mu=mu))
         ax.set_ylabel("force [N]")
         ax.set_xlabel("t [s]")
-        title(ax, f"{side} foot: friction", fontsize=9)
+        title(ax, f"{side} foot: friction", fontsize=PANEL_TITLE)
         ax.grid(alpha=0.3)
     handles, labels = figure_entries(fig)
     bottom_legend(fig, handles, labels, ncol=min(len(labels), 5))
@@ -359,7 +374,7 @@ def stick_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -> 
         side_ax.plot(com[:, 0], com[:, 2], color=COM_COLOUR, lw=1.2, label=COM_LABEL)
     side_ax.autoscale_view()
     title(side_ax, f"side: {len(points)} snapshots (light: early, dark: late)",
-                      fontsize=9)
+                      fontsize=PANEL_TITLE)
     side_ax.set_xlabel("x [m]")
     side_ax.set_ylabel("z [m]")
 
@@ -381,8 +396,7 @@ def stick_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -> 
                           (slots[-1] + 0.5 * spacing, ground)])
     front.margins(x=0.0)
     front.autoscale_view()
-    title(front, "front (the robot faces you: its left leg on your right), one slot per "
-                    "snapshot", fontsize=9)
+    title(front, FRONT_TITLE, fontsize=PANEL_TITLE)
     front.set_xlabel("snapshot time")
     front.set_ylabel("z [m]")
 
@@ -394,7 +408,7 @@ def stick_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -> 
     above.plot(*np.asarray(data["zmp_wholebody"])[:, :2].T, color=WHOLEBODY_COLOUR, lw=1.0,
                label="ZMP whole body")
     above.autoscale_view()
-    title(above, "above", fontsize=9)
+    title(above, "above", fontsize=PANEL_TITLE)
     above.set_xlabel("x [m]")
     above.set_ylabel("y [m]")
     for ax in (side_ax, above, front):
@@ -425,8 +439,8 @@ def zmp_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -> Fi
     track = wholebody_support(data)
     out_whole = track.outside(whole) if track else np.zeros(len(t), dtype=bool)
     out_planned = track.outside(planned) if track else np.zeros(len(t), dtype=bool)
-    marks = (("planned ZMP outside the support", planned, out_planned, "o"),
-             ("whole-body ZMP outside the support", whole, out_whole, "X"))
+    marks = ((EXIT_MARKS[0][0], planned, out_planned, EXIT_MARKS[0][1]),
+             (EXIT_MARKS[1][0], whole, out_whole, EXIT_MARKS[1][1]))
 
     fig = new_figure(10.5, 5.0, blank)
     spec = grid(fig, 2, 2, left=0.8, right=0.2, top=0.4, bottom=0.95, wspace=0.8,
@@ -462,6 +476,28 @@ def zmp_figure(data: Mapping[str, np.ndarray], blank: Blank | None = None) -> Fi
     handles, labels = figure_entries(fig)
     bottom_legend(fig, handles, labels, ncol=4)
     return fig
+
+
+def fixed_texts() -> list[tuple[str, float]]:
+    """The texts of this module's figures that do not depend on the data, with sizes [pt].
+
+    (The whole-body ZMP inside its support throughout.) The figure server lays them out
+    ahead (:func:`optgait.plot.canvas.learn_texts`).
+    """
+    inside = exits_note(0, np.zeros(0), np.zeros(0, dtype=bool)).replace(
+        "ZMP", "whole-body ZMP", 1)
+    axes = ["torque [N m]", "t [s]", "normal force [N]", "force [N]", "x [m]", "y [m]",
+            "z [m]", "snapshot time", "ZMP x [m]", "ZMP y [m]",
+            f"Planned and whole-body ZMP (grey: support polygon); {inside}"]
+    titles = ["left leg", "right leg", "balance weight", "other", "left sole: normal forces",
+              "right sole: normal forces", "left foot: friction", "right foot: friction",
+              "above", FRONT_TITLE]
+    legend = ["lp", *STICK_LABELS.values(), COM_LABEL, "left sole", "right sole",
+              "ZMP planned", "ZMP whole body", SUPPORT_LABEL, PLANNED_LABEL, WHOLEBODY_LABEL,
+              "double-support polygon", *(label for label, _ in EXIT_MARKS)]
+    return ([(text, LABEL_SIZE) for text in axes] + [(text, PANEL_TITLE) for text in titles]
+            + [(text, LEGEND_FONT) for text in legend]
+            + [(text, TORQUE_LEGEND) for text in ("lp", LIMIT_LABEL)])
 
 
 FIGURES = {
