@@ -8,7 +8,11 @@ they were at ``--baseline`` (read with ``git show`` and run in this process on t
 data, each figure drawn by the two in turn), so both are measured under the same load.
 Beside them, today's figures drawn into blanks (``optgait.plot.canvas.Blank``: the panels
 and their ticks made before the data, as the figure server makes them while the command
-solves), and the time that making the blanks took.
+solves), and the time that making the blanks took; and drawn into blanks with the texts the
+figure server lays out ahead (``served``: the figures' fixed texts and likely tick labels,
+``optgait.figure_workers``), and the time that learning them took. Before each figure is
+timed, the texts today's canvas keeps (``optgait.plot.agg``) are forgotten, or set to what
+the server keeps, so no path finds the texts the one before it drew.
 
     python benchmarks/figures.py                # full grids, median of 3 rounds
     python benchmarks/figures.py --smoke        # one coarse problem, one round (the tests)
@@ -46,9 +50,10 @@ from _common import machine
 import optgait
 from optgait.figure_workers import DRAWERS, PANELS, FigureWorkers, figure_jobs
 from optgait.pipeline import run
+from optgait.plot import agg
 from optgait.plot import gait as gait_plot
 from optgait.plot import wholebody as wholebody_plot
-from optgait.plot.canvas import Blank
+from optgait.plot.canvas import TICK_LABEL_SIZE, Blank, learn_texts, tick_labels
 from optgait.problem import load_problem
 from optgait.solution import Solution
 
@@ -151,6 +156,14 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
     sol, data = outcome.solution, outcome.verification.arrays()
     paths = {"new": figure_calls(gait_plot, wholebody_plot, sol, data)}
     paths["blank"] = paths["new"]  # the same calls, each given a blank made before it
+    paths["served"] = paths["new"]  # into a blank, with the server's texts kept
+    agg.forget_texts()
+    start_cpu = time.process_time()
+    learn_texts([*gait_plot.fixed_texts(), *wholebody_plot.fixed_texts(),
+                 *((label, TICK_LABEL_SIZE) for label in tick_labels())])
+    learn_cpu = time.process_time() - start_cpu
+    learned = len(agg.kept_texts())
+    served = agg.save_texts()
     if baseline is not None:
         paths["old"] = figure_calls(*baseline, sol, data)
     make_cpu: list[float] = []  # making each round's blanks [s]
@@ -167,9 +180,14 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
             blanks = {figure: Blank(PANELS[figure.rsplit("/", 1)[-1]])
                       for figure in paths["new"]}
             make_cpu.append(time.process_time() - start_cpu)
+            more = {figure: Blank(PANELS[figure.rsplit("/", 1)[-1]]) for figure in paths["new"]}
             for figure in paths["new"]:
                 for path, calls in paths.items():  # each figure's paths take turns
-                    blank = blanks[figure] if path == "blank" else None
+                    blank = {"blank": blanks, "served": more}.get(path, {}).get(figure)
+                    if path == "served":
+                        agg.restore_texts(served)
+                    else:
+                        agg.forget_texts()
                     start, start_cpu = time.perf_counter(), time.process_time()
                     calls[figure](out, blank)
                     wall[path][figure].append(time.perf_counter() - start)
@@ -189,7 +207,8 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
         outcome.solution.save(out / "solution.npz")
         outcome.verification.save(out)
         # (no blanks there: the figure server's; the smoke run: today's only)
-        cold_paths = [p for p in paths if p != "blank"] if rounds > 1 else ["new"]
+        cold_paths = [p for p in paths if p not in ("blank", "served")] if rounds > 1 \
+            else ["new"]
         cold_runs: dict[str, list[dict[str, float]]] = {path: [] for path in cold_paths}
         for _ in range(rounds):
             for path in cold_paths:  # the paths take turns here too
@@ -197,12 +216,15 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
     row: dict[str, Any] = {"problem": name, "samples": len(sol.t), "rounds": rounds,
                            "status": outcome.status,
                            "workers_s": statistics.median(workers_s),
-                           "blank_make_cpu_s": statistics.median(make_cpu)}
+                           "blank_make_cpu_s": statistics.median(make_cpu),
+                           "learn_cpu_s": learn_cpu, "learned_texts": learned}
     for path, found in cold_runs.items():
         row[f"{path}_cold"] = {key: statistics.median(r[key] for r in found)
                                for key in found[0]}
     for path in paths:
         row[path] = {figure: statistics.median(times) for figure, times in wall[path].items()}
+        row[f"{path}_cpu"] = {figure: statistics.median(times)
+                              for figure, times in cpu[path].items()}
         row[f"{path}_total_s"] = statistics.median(
             sum(times[k] for times in wall[path].values()) for k in range(rounds))
         row[f"{path}_cpu_total_s"] = statistics.median(
@@ -236,10 +258,14 @@ def main() -> None:
         print(f"  into blanks made ahead: {row['blank_total_s']:.3f} s (cpu "
               f"{row['blank_cpu_total_s']:.3f} s); making them: cpu "
               f"{row['blank_make_cpu_s']:.3f} s")
+        print(f"  into blanks with the server's texts: {row['served_total_s']:.3f} s (cpu "
+              f"{row['served_cpu_total_s']:.3f} s); learning {row['learned_texts']} texts: "
+              f"cpu {row['learn_cpu_s']:.3f} s")
         for figure, seconds in row["new"].items():
             before = f"  old {row['old'][figure]:.3f} s" if "old" in row else ""
             print(f"  {figure:34s} new {seconds:.3f} s  into a blank "
-                  f"{row['blank'][figure]:.3f} s{before}")
+                  f"{row['blank'][figure]:.3f} s  served {row['served'][figure]:.3f} s "
+                  f"(cpu {row['served_cpu'][figure]:.3f} s){before}")
         for path in ("new", "old"):
             if f"{path}_cold" in row:
                 c = row[f"{path}_cold"]

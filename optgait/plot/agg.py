@@ -59,6 +59,23 @@ def forget_texts() -> None:
     _HEIGHTS.clear()
 
 
+SavedTexts = tuple[dict[tuple[Any, ...], Any], ...]
+"""What :func:`save_texts` returns: copies of the tables."""
+
+
+def save_texts() -> SavedTexts:
+    """Copies of the tables kept by this process, for :func:`restore_texts`."""
+    return dict(_MEASURES), dict(_LAYOUTS), dict(_HEIGHTS)
+
+
+def restore_texts(saved: SavedTexts) -> None:
+    """Keep exactly what :func:`save_texts` returned (a benchmark's copy of a server)."""
+    forget_texts()
+    _MEASURES.update(saved[0])
+    _LAYOUTS.update(saved[1])
+    _HEIGHTS.update(saved[2])
+
+
 def kept_texts() -> set[tuple[str, float]]:
     """(string, font size [pt]) of every plain string this process keeps work for."""
     return {(key[0], key[1][5]) for key in _MEASURES.keys() | _LAYOUTS.keys()}
