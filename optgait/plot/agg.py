@@ -2,23 +2,25 @@
 
 matplotlib 3.11's Agg renderer shapes every string twice (once to measure it, once to draw
 it), reads the font's OS/2 and head tables at every measure of a text's box, and sets the
-font size again before each glyph it renders (which makes FreeType prepare the size anew:
-that doubled the cost of rendering a glyph). The same strings recur across optgait's
-figures (tick labels such as "0.0" and "0.2", the same axis labels), so
-:class:`Renderer` keeps, for the life of the process, each string's measure and glyph
-layout and each font's line metrics, and sets a font's size only when it changes; forked
-copies of a process inherit what it has kept. The pixels are those of matplotlib's own
-renderer, byte for byte (tests/test_plot.py compares the two).
+font size again before each glyph it renders (a glyph then takes about twice as long to
+render: benchmarks/README.md). The same strings recur across optgait's figures (tick labels
+such as "0.0" and "0.2", the same axis labels), so :class:`Renderer` keeps, for the life of
+the process, each string's measure and glyph layout and each font's line metrics, and sets
+a font's size only when it changes; forked copies of a process inherit what it has kept,
+and a process can lay out texts before it draws them (:func:`learn_texts`). The pixels are
+those of matplotlib's own renderer, byte for byte (tests/test_plot.py compares the two).
 
 What is kept is keyed on the string, the font properties, the resolution and the hinting
-setting; it is dropped when matplotlib's font settings (``rcParams`` ``font.*``,
-``text.hinting``) change. Strings with font features or a language set, mathtext and TeX
-take matplotlib's own path (mathtext's parses are kept by one parser for the process).
+setting (a layout also on the thread: it holds the thread's own font objects); it is
+dropped when matplotlib's font settings (``rcParams`` ``font.*``, ``text.hinting``) change.
+Strings with font features or a language set, mathtext and TeX take matplotlib's own path
+(mathtext's parses are kept by one parser per thread).
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
@@ -37,11 +39,14 @@ report) does not grow without bound; one command's figures keep about a thousand
 _MEASURES: dict[tuple[Any, ...], tuple[float, float, float]] = {}
 """(string, font key, dpi, hinting) -> width, height, descent [px] of a plain string."""
 _LAYOUTS: dict[tuple[Any, ...], tuple[tuple[FT2Font, int, float, float], ...]] = {}
-"""(string, font key, dpi, hinting) -> (font, glyph index, x, y) of each glyph."""
+"""(string, font key, dpi, hinting, thread) -> (font, glyph index, x, y) of each glyph (the
+fonts are the thread's own: matplotlib's ``get_font`` gives each thread its own objects,
+which are not safe to share)."""
 _HEIGHTS: dict[tuple[Any, ...], tuple[float, float, float]] = {}
 """(font key, dpi) -> ascent, descent, line gap [px] of the font (OS/2 or hhea table)."""
-_MATH = MathTextParser("path")
-"""The mathtext parser of every :class:`Renderer` (matplotlib makes one per renderer)."""
+_MATH: dict[int, MathTextParser] = {}
+"""Thread -> the mathtext parser of its every :class:`Renderer` (matplotlib makes one per
+renderer; its parses hold the thread's fonts)."""
 _FONT_SETTINGS: list[tuple[Any, ...]] = []
 """The font settings the tables were made under (at most one)."""
 
@@ -107,7 +112,12 @@ class Renderer(RendererAgg):
     def __init__(self, width: float, height: float, dpi: float) -> None:
         super().__init__(width, height, dpi)
         _check_settings()
-        self.mathtext_parser = _MATH  # its parses are kept per parser: one for the process
+        # its parses are kept per parser: one per thread of the process
+        thread = threading.get_ident()
+        parser = _MATH.get(thread)
+        if parser is None:
+            parser = _MATH[thread] = MathTextParser("path")
+        self.mathtext_parser = parser
 
     def _get_font_height_metrics(self, prop: FontProperties
                                  ) -> tuple[float | None, float | None, float | None]:
@@ -154,7 +164,7 @@ class Renderer(RendererAgg):
                                              or mtext.get_language() is not None)):
             return super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
         flags = get_hinting_flag()
-        key = (s, _font_key(prop), self.dpi, flags)
+        key = (s, _font_key(prop), self.dpi, flags, threading.get_ident())
         glyphs = _LAYOUTS.get(key)
         if glyphs is None:
             glyphs = self._layout(s, prop, key)
@@ -234,6 +244,6 @@ def learn_texts(texts: Iterable[tuple[str, FontProperties]], dpi: float,
         if stop is not None and stop():
             return
         renderer.get_text_width_height_descent(s, prop, False)
-        key = (s, _font_key(prop), dpi, flags)
+        key = (s, _font_key(prop), dpi, flags, threading.get_ident())
         if key not in _LAYOUTS:
             renderer._layout(s, prop, key)
