@@ -26,11 +26,17 @@ from typing import Any
 
 import matplotlib as mpl
 import numpy as np
-from matplotlib import font_manager
+from matplotlib import font_manager, ft2font
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
 from matplotlib.font_manager import FontProperties, get_font
-from matplotlib.ft2font import FT2Font, RenderMode
+from matplotlib.ft2font import FT2Font
 from matplotlib.mathtext import MathTextParser
+
+_RENDER_MODE: Any = getattr(ft2font, "RenderMode", None)  # matplotlib 3.10 and later
+GLYPH_PATH = _RENDER_MODE is not None and hasattr(FT2Font, "_layout") and hasattr(
+    RendererAgg, "_draw_text_glyphs_and_boxes")
+"""Whether this matplotlib draws text glyph by glyph (3.11), the path whose layouts and glyph
+loop :class:`Renderer` replaces; before it, only measures and line metrics are kept."""
 
 CACHE_LIMIT = 20_000
 """Entries kept per table before it is emptied: a process that draws many figures (a sweep's
@@ -160,7 +166,8 @@ class Renderer(RendererAgg):
     def draw_text(self, gc: Any, x: float, y: float, s: str, prop: FontProperties,
                   angle: float, ismath: Any = False, mtext: Any = None) -> None:
         """Draw ``s`` as matplotlib does, its glyph layout kept per process."""
-        if ismath or (mtext is not None and (mtext.get_fontfeatures() is not None
+        if not GLYPH_PATH or ismath or (mtext is not None and (
+                mtext.get_fontfeatures() is not None
                                              or mtext.get_language() is not None)):
             return super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
         flags = get_hinting_flag()
@@ -190,7 +197,7 @@ class Renderer(RendererAgg):
         sin = math.sin(math.radians(angle))
         flags = get_hinting_flag()
         antialiased = gc.get_antialiased()
-        mode = RenderMode.NORMAL if antialiased else RenderMode.MONO
+        mode = _RENDER_MODE.NORMAL if antialiased else _RENDER_MODE.MONO
         rotation = np.array([[cos, -sin], [sin, cos]])
         transforms: dict[tuple[float, float], np.ndarray] = {}
         sized: tuple[FT2Font, float] | None = None
@@ -246,4 +253,5 @@ def learn_texts(texts: Iterable[tuple[str, FontProperties]], dpi: float,
         renderer.get_text_width_height_descent(s, prop, False)
         key = (s, _font_key(prop), dpi, flags, threading.get_ident())
         if key not in _LAYOUTS:
-            renderer._layout(s, prop, key)
+            if GLYPH_PATH:
+                renderer._layout(s, prop, key)
