@@ -746,6 +746,9 @@ def test_learned_tick_labels_are_those_matplotlib_writes(low: float, high: float
     locs = [loc for loc in ax.yaxis.get_majorticklocs() if low <= loc <= high]
     labels = ax.yaxis.major.formatter.format_ticks(locs)
     assert labels and set(labels) <= set(tick_labels()), labels
+    agg.forget_texts()
+    _pixels(fig)  # and they are drawn in the size they are learned in
+    assert {(label, TICK_LABEL_SIZE) for label in labels} <= agg.kept_texts()
 
 
 def test_the_fixed_texts_are_every_text_the_figures_draw_whatever_the_data(

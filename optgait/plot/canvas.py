@@ -21,10 +21,11 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.font_manager import FontProperties
 from matplotlib.gridspec import GridSpec, SubplotSpec
 from matplotlib.text import Text
 
-from optgait.plot import png
+from optgait.plot import agg, png
 from optgait.plot.agg import Canvas
 
 DPI = 100
@@ -204,13 +205,14 @@ def learn_texts(texts: Iterable[tuple[str, float]],
     (:func:`optgait.plot.agg.learn_texts`.) ``stop``: asked between texts; learning ends
     when it returns ``True``.
     """
-    from matplotlib.font_manager import FontProperties
-
-    from optgait.plot.agg import learn_texts as learn
-
     props: dict[float, FontProperties] = {}
-    learn(((text, props.setdefault(size, FontProperties(size=size))) for text, size in texts),
-          DPI, stop)
+
+    def prop(size: float) -> FontProperties:
+        if size not in props:
+            props[size] = FontProperties(size=size)
+        return props[size]
+
+    agg.learn_texts(((text, prop(size)) for text, size in texts), DPI, stop)
 
 
 def warm_up() -> None:
