@@ -183,15 +183,17 @@ def tick_labels() -> list[str]:
     and matplotlib's minus sign, in :data:`TICK_LABEL_SIZE`: measured and laid out ahead
     (:func:`learn_texts`).
     """
-    labels: dict[str, None] = {}
+    labels: dict[str, tuple[float, int]] = {}
     for decimals, unit, lo, hi in ((0, 1, -20, 20), (0, 10, -50, 50), (0, 100, -20, 20),
                                    (1, 1, -10, 10), (1, 5, -10, 60), (2, 1, -30, 60),
                                    (2, 5, -40, 40), (3, 5, -20, 20)):
         for k in range(lo, hi + 1):  # k * unit in units of 10**-decimals (no -0.0)
-            value = k * unit
-            text = f"{abs(value) / 10 ** decimals:.{decimals}f}"
-            labels.setdefault(("\N{MINUS SIGN}" if value < 0 else "") + text)
-    return list(labels)
+            value = k * unit / 10 ** decimals
+            text = ("\N{MINUS SIGN}" if value < 0 else "") + f"{abs(value):.{decimals}f}"
+            labels.setdefault(text, (abs(value), decimals))
+    # the smallest magnitudes first: every axis through zero shows them, and learning may be
+    # cut short when the figures are asked for
+    return sorted(labels, key=labels.__getitem__)
 
 
 TICK_LABEL_SIZE = 10.0
