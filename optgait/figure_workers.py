@@ -1,13 +1,14 @@
 """Figures drawn by other processes, made ready while the main process solves.
 
 Importing matplotlib and optgait's figure modules takes a third of a second or more, the
-first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder, and
-making a figure's panels and their ticks is a large part of drawing it.
-:class:`FigureWorkers` starts a server process before the solve that does all three (one
-:class:`~optgait.plot.canvas.Blank` per figure) while the main process builds, solves and
-verifies; the figures are then drawn by forked copies of the server in parallel, each
-taking the next figure until none is left, while the main process writes the arrays. The
-main process never imports matplotlib.
+first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder,
+making a figure's panels and their ticks is a large part of drawing it, and so is measuring
+and laying out its texts. :class:`FigureWorkers` starts a server process before the solve
+that does the first three (one :class:`~optgait.plot.canvas.Blank` per figure), then lays
+out the figures' fixed texts and likely tick labels (:func:`optgait.plot.canvas.learn_texts`)
+while the main process builds, solves and verifies; the figures are then drawn by forked
+copies of the server in parallel, each taking the next figure until none is left, while the
+main process writes the arrays. The main process never imports matplotlib.
 
 The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
 it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
@@ -257,6 +258,7 @@ def serve(receive: int, send: int, drawers: int) -> None:
     blanks: dict[str, Blank] = {}
     _make_blanks(blanks, conn_in)  # and turns the collector on
     conn_out.send(READY)
+    _learn_texts(conn_in)
     fork = multiprocessing.get_context("fork")
     while True:
         _make_blanks(blanks, conn_in)  # those a batch that came early left unmade
@@ -314,11 +316,68 @@ def _make_blanks(blanks: dict[str, Blank], conn: Connection) -> None:
     gc.enable()
 
 
+def _learn_texts(conn: Connection) -> None:
+    """Measure and lay out the figures' fixed texts and likely tick labels, ahead.
+
+    Until a batch is waiting on ``conn``: the copies then find most of their text work done.
+    """
+    from optgait.plot import gait, wholebody
+    from optgait.plot.canvas import TICK_LABEL_SIZE, learn_texts, tick_labels
+
+    gc.disable()
+    learn_texts([*gait.fixed_texts(), *wholebody.fixed_texts(),
+                 *((label, TICK_LABEL_SIZE) for label in tick_labels())], stop=conn.poll)
+    gc.freeze()  # kept as long as the server, as the blanks
+    gc.enable()
+
+
+FONT_SUFFIXES = (".ttf", ".otf", ".ttc", ".afm", ".pfa", ".pfb")
+"""Endings of the font files matplotlib keeps open (FreeType reads glyphs from them)."""
+
+
+def own_font_files(fd_dir: Path = Path("/proc/self/fd")) -> int:
+    """Give this process its own file offset in each font file it holds open; return how many.
+
+    matplotlib keeps a font's file open and FreeType reads each glyph from it by a seek and
+    a read; a forked copy shares the offset of its parent's open file, so two copies loading
+    glyphs at once read each other's places (FreeType then fails with "invalid outline").
+    Each such descriptor is replaced by a new open of the same file at the same offset.
+    ``fd_dir``: the directory listing this process's descriptors (Linux); without it
+    nothing is done.
+    """
+    try:
+        entries = list(fd_dir.iterdir())
+    except OSError:
+        return 0
+    count = 0
+    for entry in entries:
+        try:
+            fd = int(entry.name)
+            target = os.readlink(entry)
+        except (ValueError, OSError):  # not a descriptor, or closed since the listing
+            continue
+        if not target.lower().endswith(FONT_SUFFIXES):
+            continue
+        try:
+            offset = os.lseek(fd, 0, os.SEEK_CUR)
+            own = os.open(target, os.O_RDONLY)
+        except OSError:
+            continue
+        try:
+            os.lseek(own, offset, os.SEEK_SET)
+            os.dup2(own, fd, inheritable=False)
+            count += 1
+        finally:
+            os.close(own)
+    return count
+
+
 def _draw_copy(jobs: list[FigureJob], solution: Solution | None,
                wholebody: Mapping[str, np.ndarray] | None, blanks: Mapping[str, Blank],
                counter: Synchronized[int], send: Connection) -> None:
     """A forked copy of the server: draw jobs until none is left, send their outcomes."""
     gc.disable()  # figures make many cyclic objects, and this process ends after them
+    own_font_files()
     send.send(_take_jobs(jobs, solution, wholebody, blanks, counter))
     send.close()
 

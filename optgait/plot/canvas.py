@@ -11,15 +11,22 @@ blank is the same figure, byte for byte.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
+from io import BytesIO
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.font_manager import FontProperties
 from matplotlib.gridspec import GridSpec, SubplotSpec
 from matplotlib.text import Text
+
+from optgait.plot import agg, png
+from optgait.plot.agg import Canvas
 
 DPI = 100
 """Resolution of the saved PNG files [dots per inch]: a 10 in wide figure is 1000 px, enough
@@ -58,7 +65,7 @@ class Blank:
 
 def _agg_figure(width: float, height: float) -> Figure:
     fig = Figure(figsize=(width, height), dpi=DPI)
-    FigureCanvasAgg(fig)
+    Canvas(fig)
     return fig
 
 
@@ -130,14 +137,25 @@ def title(ax: Axes, text: str, **kwargs: Any) -> Text:
     return ax.set_title(text, y=1.0, **kwargs)
 
 
-def save(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG at :data:`DPI` (parent directories created); return the path.
+def png_bytes(fig: Figure) -> bytes:
+    """``fig`` drawn at :data:`DPI`, as the bytes of a PNG file (:func:`optgait.plot.png.encode`).
 
-    zlib level 3 instead of 6: a third less encoding time for files about 10 % larger.
+    The pixels of ``fig.savefig(..., dpi=DPI)``; a figure of another resolution or canvas
+    (not made by :func:`new_figure`) is saved by matplotlib.
     """
+    if fig.dpi != DPI or not isinstance(fig.canvas, FigureCanvasAgg):
+        buffer = BytesIO()
+        fig.savefig(buffer, dpi=DPI, format="png", pil_kwargs={"compress_level": png.LEVEL})
+        return buffer.getvalue()
+    fig.canvas.draw()
+    return png.encode(np.asarray(fig.canvas.buffer_rgba()), DPI)
+
+
+def save(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG at :data:`DPI` (parent directories created); return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": 3})
+    path.write_bytes(png_bytes(fig))
     return path
 
 
@@ -157,6 +175,48 @@ def figure_entries(fig: Figure) -> tuple[list[Artist], list[str]]:
     return list(entries.values()), list(entries)
 
 
+def tick_labels() -> list[str]:
+    """Tick labels the figures' axes are likely to show, as matplotlib writes them.
+
+    Multiples of 1, 2, 2.5 and 5 times a power of ten over the ranges optgait's figures
+    span (metres, seconds, newtons, newton metres), with as many decimals as the step needs
+    and matplotlib's minus sign, in :data:`TICK_LABEL_SIZE`: measured and laid out ahead
+    (:func:`learn_texts`).
+    """
+    labels: dict[str, tuple[float, int]] = {}
+    for decimals, unit, lo, hi in ((0, 1, -20, 20), (0, 10, -50, 50), (0, 100, -20, 20),
+                                   (1, 1, -10, 10), (1, 5, -10, 60), (2, 1, -30, 60),
+                                   (2, 5, -40, 40), (3, 5, -20, 20)):
+        for k in range(lo, hi + 1):  # k * unit in units of 10**-decimals (no -0.0)
+            value = k * unit / 10 ** decimals
+            text = ("\N{MINUS SIGN}" if value < 0 else "") + f"{abs(value):.{decimals}f}"
+            labels.setdefault(text, (abs(value), decimals))
+    # the smallest magnitudes first: every axis through zero shows them, and learning may be
+    # cut short when the figures are asked for
+    return sorted(labels, key=labels.__getitem__)
+
+
+TICK_LABEL_SIZE = 10.0
+"""Font size of the tick labels (matplotlib's "medium") [pt]."""
+
+
+def learn_texts(texts: Iterable[tuple[str, float]],
+                stop: Callable[[], bool] | None = None) -> None:
+    """Measure and lay out each (text, font size [pt]) at :data:`DPI`, ahead of drawing.
+
+    (:func:`optgait.plot.agg.learn_texts`.) ``stop``: asked between texts; learning ends
+    when it returns ``True``.
+    """
+    props: dict[float, FontProperties] = {}
+
+    def prop(size: float) -> FontProperties:
+        if size not in props:
+            props[size] = FontProperties(size=size)
+        return props[size]
+
+    agg.learn_texts(((text, prop(size)) for text, size in texts), DPI, stop)
+
+
 def warm_up() -> None:
     """Draw a small figure with what optgait's figures use, into memory.
 
@@ -164,8 +224,6 @@ def warm_up() -> None:
     a process that draws figures later (:mod:`optgait.figure_workers`) pays that here,
     while the caller is still computing what the figures show.
     """
-    from io import BytesIO
-
     fig = new_figure(3.0, 2.0)
     spec = grid(fig, 2, 1, left=0.5, right=0.1, top=0.3, bottom=0.4, hspace=0.1)
     first = fig.add_subplot(spec[0])
@@ -180,4 +238,4 @@ def warm_up() -> None:
     second.set_xlabel("t [s]")
     fig.suptitle("warm-up", fontsize="medium")
     bottom_legend(fig, *figure_entries(fig), ncol=2)
-    fig.savefig(BytesIO(), dpi=DPI, format="png", pil_kwargs={"compress_level": 3})
+    png_bytes(fig)
