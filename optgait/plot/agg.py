@@ -33,10 +33,12 @@ from matplotlib.ft2font import FT2Font
 from matplotlib.mathtext import MathTextParser
 
 _RENDER_MODE: Any = getattr(ft2font, "RenderMode", None)  # matplotlib 3.10 and later
-GLYPH_PATH = _RENDER_MODE is not None and hasattr(FT2Font, "_layout") and hasattr(
-    RendererAgg, "_draw_text_glyphs_and_boxes")
-"""Whether this matplotlib draws text glyph by glyph (3.11), the path whose layouts and glyph
-loop :class:`Renderer` replaces; before it, only measures and line metrics are kept."""
+GLYPH_PATH = (tuple(int(part) for part in mpl.__version__.split(".")[:2]) == (3, 11)
+              and _RENDER_MODE is not None and hasattr(FT2Font, "_layout")
+              and hasattr(RendererAgg, "_draw_text_glyphs_and_boxes"))
+"""Whether this matplotlib draws text glyph by glyph as 3.11 does, the path whose layouts and
+glyph loop :class:`Renderer` replaces (private methods of that release: another release
+takes matplotlib's own path, and only measures and line metrics are kept)."""
 
 CACHE_LIMIT = 20_000
 """Entries kept per table before it is emptied: a process that draws many figures (a sweep's
