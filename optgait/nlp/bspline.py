@@ -21,11 +21,15 @@ form reaches the same by letting the jerk cost drive it to zero.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.linalg as sla
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
+
+from optgait import linalg
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 Array = NDArray[np.float64]
 
@@ -91,6 +95,8 @@ def refine(points: Array, h: float, factor: int) -> Array:
 
 def _operator(n: int, h: float, row: int) -> sp.csr_matrix:
     """The sparse (n, n + 3) map from control points to one node quantity (0: position...)."""
+    import scipy.sparse as sp  # (only the periodic and min_jerk heights: SciPy's import)
+
     w = node_weights(h)[row]
     diagonals = [np.full(n, w[i]) for i in range(WINDOW)]
     return sp.diags(diagonals, offsets=list(range(WINDOW)), shape=(n, n + 3), format="csr")
@@ -119,7 +125,7 @@ def fit(position: Array, velocity: Array, h: float) -> Array:
                 band[upper + i - (node + c), node + c] = coefs[c]
     rhs = np.concatenate([velocity[:1], position, velocity[-1:],
                           np.zeros((1, *position.shape[1:]))])
-    return np.asarray(sla.solve_banded((lower, upper), band, rhs, check_finite=False))
+    return linalg.solve_banded(lower, upper, band, rhs)
 
 
 HEIGHT_ENDS = ("rest", "periodic", "min_jerk")
@@ -133,7 +139,9 @@ def interpolate_heights(values: Array, h: float, ends: str) -> Array:
     last node's jerk, which starts no interval: zero). ``"rest"``: the velocity is zero at the
     first and the last node (the clamped spline). ``"periodic"``: the first and last node's
     velocity and acceleration agree. ``"min_jerk"``: the sum of squared interval jerks is
-    least. The map from ``values`` to the points is linear and keeps constants.
+    least. The map from ``values`` to the points is linear and keeps constants. ``"rest"``
+    is :func:`fit` with zero end velocities (a band solve); the other two solve sparse
+    systems by SciPy, imported then.
     """
     if ends not in HEIGHT_ENDS:
         raise ValueError(f"ends must be one of {', '.join(HEIGHT_ENDS)}, got {ends!r}")
@@ -141,6 +149,11 @@ def interpolate_heights(values: Array, h: float, ends: str) -> Array:
     n = len(values)
     if np.all(values == values[0]):  # a constant height: the constant spline, no jerk
         return np.full(n + 3, values[0])
+    if ends == "rest":
+        return fit(values[:, None], np.zeros((n, 1)), h)[:, 0]
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
     pos, vel = _operator(n, h, 0), _operator(n, h, 1)
     acc, jerk = _operator(n, h, 2), _operator(n, h, 3)
     if ends == "min_jerk":
@@ -148,10 +161,7 @@ def interpolate_heights(values: Array, h: float, ends: str) -> Array:
         kkt = sp.bmat([[jerk.T @ jerk, pos.T], [pos, None]], format="csc")
         rhs = np.concatenate([np.zeros(n + 3), values])
         return np.asarray(spla.spsolve(kkt, rhs))[: n + 3]
-    if ends == "periodic":
-        conditions = sp.vstack([vel[[n - 1]] - vel[[0]], acc[[n - 1]] - acc[[0]]])
-    else:
-        conditions = sp.vstack([vel[[0]], vel[[n - 1]]])
+    conditions = sp.vstack([vel[[n - 1]] - vel[[0]], acc[[n - 1]] - acc[[0]]])  # periodic
     rows = sp.vstack([pos, conditions, jerk[[n - 1]]], format="csc")
     rhs = np.concatenate([values, [0.0, 0.0, 0.0]])
     return np.asarray(spla.spsolve(rows, rhs))

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from optgait.nlp.layout import Layout, columns
@@ -77,6 +76,8 @@ def _assemble(rows: IntArray, cols: IntArray, shape: tuple[int, int]) -> tuple[c
     u_cols = (unique // shape[0]).astype(np.int64)
     colind = np.searchsorted(u_cols, np.arange(shape[1] + 1)).astype(np.int64)
     sparsity = ca.Sparsity(shape[0], shape[1], colind.tolist(), u_rows.tolist())
+    import scipy.sparse as sp  # only Ipopt's derivatives: every build imports Block from here
+
     summation = sp.csc_matrix((np.ones(len(inverse)), (inverse, np.arange(len(inverse)))),
                               shape=(len(unique), len(inverse)))
     pattern = ca.Sparsity(summation.shape[0], summation.shape[1], summation.indptr.tolist(),

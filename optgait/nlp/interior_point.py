@@ -65,7 +65,6 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
 
 from optgait.nlp import kernels
@@ -359,6 +358,34 @@ class Result:
         return self.status == INFEASIBLE
 
 
+def _sla() -> Any:
+    """``scipy.linalg``, imported where a solve first needs it.
+
+    The equalities' Schur complements (periodic walks) and the LAPACK fallbacks (no
+    compiler, a failed LDL^T): a process whose solves need none of them (the seed 002 walk's
+    ``optgait solve``) does not pay SciPy's import, 0.3 s of its start-up.
+    """
+    import scipy.linalg
+
+    return scipy.linalg
+
+
+def _cho_factor(matrix: Array) -> Any:
+    return _sla().cho_factor(matrix)
+
+
+def _cho_solve(factor: Any, rhs: Array) -> Array:
+    return np.asarray(_sla().cho_solve(factor, rhs))
+
+
+def _lu_factor(matrix: Array) -> Any:
+    return _sla().lu_factor(matrix)
+
+
+def _lu_solve(factor: Any, rhs: Array) -> Array:
+    return np.asarray(_sla().lu_solve(factor, rhs))
+
+
 class _Equalities:
     """``[K A^T; A 0]`` solved from a factorised ``K`` through the Schur complement of ``A``.
 
@@ -452,8 +479,8 @@ class _FoldedFactor(_Equalities):
             if self.ldl.negative:
                 raise np.linalg.LinAlgError("K is not positive definite (a negative pivot)")
         else:  # LAPACK's lower band storage, ab[d, j] = M[j + d, j], is ours transposed
-            self.chol = sla.cholesky_banded(band.T, lower=True, check_finite=False)
-        self._factor_equalities(eq, sla.cho_factor, sla.cho_solve)
+            self.chol = _sla().cholesky_banded(band.T, lower=True, check_finite=False)
+        self._factor_equalities(eq, _cho_factor, _cho_solve)
 
     def _assemble(self, band: Array, upper: Array, diagonal: Array) -> Array | None:
         """The scaled matrix into ``band`` by NumPy (no compiler); None if not positive."""
@@ -472,7 +499,7 @@ class _FoldedFactor(_Equalities):
         if self.ldl is not None:
             self.layout.check(self.generation)
             return d * self.ldl.solve(d * rhs)
-        return d * sla.cho_solve_banded((self.chol, True), d * rhs, check_finite=False)
+        return d * _sla().cho_solve_banded((self.chol, True), d * rhs, check_finite=False)
 
 
 class _AugmentedLayout(_Buffer):
@@ -569,13 +596,13 @@ class _AugmentedFactor(_Equalities):
             self._unchecked = self.ldl is not None
         if self.ldl is None:
             self._lu(lay.matrix if lay.ldl else lay.band)
-        self._factor_equalities(eq, sla.lu_factor, sla.lu_solve)
+        self._factor_equalities(eq, _lu_factor, _lu_solve)
 
     def _lu(self, lower: Array) -> None:
         """LAPACK's banded LU with partial pivoting of the matrix in ``lower``."""
         lay = self.layout
         self.ldl = None
-        self.lu, self.piv, info = sla.lapack.dgbtrf(lay.general_band(lower), lay.k, lay.k)
+        self.lu, self.piv, info = _sla().lapack.dgbtrf(lay.general_band(lower), lay.k, lay.k)
         if info != 0:
             raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
 
@@ -626,7 +653,7 @@ class _AugmentedFactor(_Equalities):
         self._variables(full)[:] = columns.reshape(lay.n_blocks, lay.nb, k)
         full *= self.scale[:, None]
         lay.check(self.generation)
-        x, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full, self.piv, overwrite_b=True)
+        x, _ = _sla().lapack.dgbtrs(self.lu, lay.k, lay.k, full, self.piv, overwrite_b=True)
         x *= self.scale[:, None]
         return self._variables(x).reshape(rhs.shape)
 
@@ -651,7 +678,7 @@ class _AugmentedFactor(_Equalities):
                 np.max([part[2] for part in parts]))
             if not residual <= lay.ldl_residual * size:
                 self._lu(lay.matrix)
-                lu, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full.T, self.piv,
+                lu, _ = _sla().lapack.dgbtrs(self.lu, lay.k, lay.k, full.T, self.piv,
                                           overwrite_b=True)
                 x = np.ascontiguousarray(lu.T)
         return kernels.block_gather(x, self.scale, lay.nb, lay.block).reshape(rhs.shape)

@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from optgait import linalg
+
 Array = NDArray[np.float64]
 
 
@@ -28,8 +30,9 @@ def bounded_solution(p: Array, h: float, omega: float) -> Array:
     d = exp(-omega h), normalised to sum to one, and the signal is held constant beyond both
     ends (a standing start and end). It is evaluated in O(N) as a forward plus a backward
     first-order recursion, ``y_k = p_k + d y_(k-1)``, each solved as a bidiagonal system
-    (scipy.linalg; ``scipy.signal.lfilter`` computes the same, tested, but importing
-    scipy.signal took 0.6 s of a 0.7 s first solve at 10 ms).
+    (:func:`optgait.linalg.solve_banded`, SciPy's to the bit; ``scipy.signal.lfilter``
+    computes the same, tested, but importing scipy.signal took 0.6 s of a 0.7 s first solve
+    at 10 ms).
     """
     p = np.asarray(p, dtype=float)
     d = float(np.exp(-omega * h))
@@ -41,10 +44,8 @@ def bounded_solution(p: Array, h: float, omega: float) -> Array:
 
 def _recursion(p: Array, d: float, start: Array) -> Array:
     """``y_0 = p_0 + start``, ``y_k = p_k + d y_(k-1)`` along the first axis of ``p``."""
-    from scipy.linalg import solve_banded
-
     rhs = np.array(p, dtype=float)
     rhs[0] = rhs[0] + start
     bidiagonal = np.ones((2, len(p)))
     bidiagonal[1] = -d
-    return np.asarray(solve_banded((1, 0), bidiagonal, rhs, check_finite=False))
+    return linalg.solve_banded(1, 0, bidiagonal, rhs)

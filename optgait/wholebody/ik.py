@@ -56,10 +56,10 @@ from typing import cast
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg.lapack
 from numpy.typing import NDArray
 
 from optgait.errors import OptgaitError
+from optgait.linalg import Cholesky
 from optgait.wholebody.base import WholeBodyModel
 from optgait.wholebody.kinematics import (
     BatchKinematics,
@@ -409,10 +409,6 @@ class _Kinematics:
         return out
 
 
-_POTRF = scipy.linalg.lapack.dpotrf
-_POTRS = scipy.linalg.lapack.dpotrs
-
-
 class _Factor:
     """The Cholesky factor of one damped normal matrix; chord steps reuse it."""
 
@@ -423,15 +419,14 @@ class _Factor:
         normal = jac.T @ jac if self.tall else jac @ jac.T
         normal.flat[:: normal.shape[0] + 1] += damping2
         self.normal = normal
-        self.chol, info = _POTRF(normal, lower=0, clean=0, overwrite_a=0)
-        self.ok = info == 0
+        self.chol = Cholesky(normal)  # LAPACK directly: np.linalg.solve's overhead dominates
 
     def step(self, e: Array) -> Array:
         rhs = self.jac.T @ e if self.tall else e
-        if self.ok:  # LAPACK directly: np.linalg.solve's overhead dominates at 20 x 20
-            x, info = _POTRS(self.chol, rhs, lower=0)
-        if not self.ok or info != 0:  # not positive definite to working precision
-            x = np.linalg.lstsq(self.normal, rhs, rcond=None)[0]
+        if self.chol.ok:
+            x = self.chol.solve(rhs)
+        else:  # not positive definite to working precision
+            x = cast(Array, np.linalg.lstsq(self.normal, rhs, rcond=None)[0])
         return cast(Array, x if self.tall else self.jac.T @ x)
 
 
