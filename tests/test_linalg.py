@@ -129,7 +129,9 @@ def test_cholesky_solves_and_refuses_indefinite_matrices(numpy_lapack: bool) -> 
 def test_optgait_solve_imports_no_scipy(tmp_path: Path) -> None:
     """``optgait solve`` on the seed 002 walk (auto: banded, whole-body verification with
     Pinocchio, the correction loop) in a fresh interpreter loads no SciPy module: importing
-    any costs the command about 0.3 s of start-up (issue 14)."""
+    any costs the command about 0.3 s of start-up (issue 14); nor NumPy's lazily imported
+    ``ma``, ``random``, ``f2py`` and ``testing`` (10-100 ms each: ``np.unique`` imports
+    ``numpy.ma``)."""
     script = (
         "import sys\n"
         "from optgait.cli import main\n"
@@ -137,6 +139,8 @@ def test_optgait_solve_imports_no_scipy(tmp_path: Path) -> None:
         f"'--set', 'discretisation.dt=0.05', '--no-figures', '--out', "
         f"{str(tmp_path / 'out')!r}])\n"
         "print('exit', code)\n"
+        "lazy = ('numpy.ma', 'numpy.random', 'numpy.f2py', 'numpy.testing')\n"
+        "print('numpy', sorted(m for m in sys.modules if m.startswith(lazy)))\n"
         "print('scipy', sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))\n")
     path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
@@ -144,4 +148,4 @@ def test_optgait_solve_imports_no_scipy(tmp_path: Path) -> None:
                           env={**os.environ, "PYTHONPATH": path})
     assert proc.returncode == 0, proc.stderr
     assert "verified" in proc.stdout and "exit 0" in proc.stdout, proc.stdout
-    assert proc.stdout.strip().splitlines()[-1] == "scipy []", proc.stdout
+    assert proc.stdout.strip().splitlines()[-2:] == ["numpy []", "scipy []"], proc.stdout

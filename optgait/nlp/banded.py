@@ -256,20 +256,35 @@ def _jerk_rows(nb: int) -> Array:
     return rows
 
 
+def _spread(n: int, start: int = 0) -> Array:
+    """``n`` pseudo-random numbers in [0, 1), the same every time.
+
+    SplitMix64 (Steele, Lea and Flood 2014) of the counters ``start + 1 ..``, without NumPy's
+    random module (10-20 ms of a process's start-up imports). A regular sequence would not
+    do: the second differences of a Weyl sequence vanish, so rows reading them would seem
+    constant (it moved the 1 ms seed 002 walk from 15 to 19 iterations).
+    """
+    z = (np.arange(n, dtype=np.uint64) + np.uint64(start + 1)) * np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)  # (wrapping products)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z ^= z >> np.uint64(31)
+    return (z >> np.uint64(11)).astype(np.float64) * 2.0**-53
+
+
 def _check_jerk_term(layout: Any, cost: ca.SX, cost_smooth: ca.SX, inputs: list[ca.SX],
                      nb: int) -> None:
     """Check that the cost less its jerk-free part is w_jerk h |jerk_xy|^2.
 
-    The solver's stiff rows stand for that term; it is checked at random inputs.
+    The solver's stiff rows stand for that term; it is checked at three scattered inputs.
     """
     zg = inputs[3]
     h = zg[layout.global_params["h"].start]
     w = zg[layout.global_params["w_jerk"].start]
     jerk = ca.mtimes(ca.DM(_jerk_rows(nb)), inputs[0]) / h**3
     fun = ca.Function("jerk_check", inputs, [cost - cost_smooth - h * w * ca.sumsqr(jerk)])
-    rng = np.random.default_rng(1)
-    for _ in range(3):
-        args = [rng.uniform(0.5, 1.5, v.shape[0]) for v in inputs]
+    sizes = [v.shape[0] for v in inputs]
+    for trial in range(3):
+        args = np.split(0.5 + _spread(sum(sizes), trial * sum(sizes)), np.cumsum(sizes)[:-1])
         if abs(float(fun(*args))) > 1e-9 * (1.0 + abs(float(ca.Function(
                 "c", inputs, [cost])(*args)))):
             raise SolveError("solver.name = 'banded': the cost's jerk term is not "
@@ -450,11 +465,11 @@ def _instance(nlp: Nlp, form: BandedForm, w0: Array, start: Array | None = None)
         ub[block.nodes, col:col + m] = nlp.ubg[rows]
     # Rows that read no variable (the padding edges 0 p <= 1 of the support polygons) drop
     # out when they hold; a violated one is left in for the solver to report. Such a row
-    # keeps its value at two random points (a row that reads a variable changes there with
-    # probability one); values cost a tenth of derivatives.
-    rng = np.random.default_rng(0)
+    # keeps its value at two scattered points (a row that reads a variable changes there
+    # unless the step happens to be orthogonal to its gradient); values cost a tenth of
+    # derivatives.
     r_a = evaluator.values(structure.gather(y0))[1]
-    r_b = evaluator.values(structure.gather(y0 + 1e-3 * rng.standard_normal(len(y0))))[1]
+    r_b = evaluator.values(structure.gather(y0 + 1e-3 * (2.0 * _spread(len(y0)) - 1.0)))[1]
     constant = r_a == r_b
     holds = (r_a >= lb) & (r_a <= ub)
     lb[constant & holds] = -np.inf

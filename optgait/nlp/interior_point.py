@@ -731,7 +731,9 @@ class _Substitution:
                 self.groups.append(group)
                 taken |= set(np.r_[group.elim, group.keep].tolist())
         done = np.concatenate([g.rows for g in self.groups] + [np.zeros(0, dtype=np.int64)])
-        self.rest = np.setdiff1d(np.arange(len(A)), done)
+        rest = np.ones(len(A), dtype=bool)  # np.setdiff1d (np.unique imports numpy.ma)
+        rest[done] = False
+        self.rest = np.flatnonzero(rest)
         self.elim = np.concatenate([g.elim for g in self.groups]
                                    + [np.zeros(0, dtype=np.int64)])
         # The remaining rows in the reduced variables: A (T z + e) = b.
@@ -749,7 +751,7 @@ class _Substitution:
                            for j in range(max(0, (v - width) // nb), min(st.n_nodes, v // nb + 1))
                            if 0 <= v - j * nb < width], dtype=np.int64).reshape(-1, 3)
         self._place_elim, place_node, self._place_pos = places.T
-        self.nodes = np.unique(place_node)
+        self.nodes = np.flatnonzero(np.bincount(place_node))  # np.unique imports numpy.ma
         self._place_row = np.searchsorted(self.nodes, place_node)
         """Each place's row in ``nodes`` and ``maps``."""
         # Each eliminated variable's row of y[elim] = E y[keep] + e: the kept variables, E's row.
@@ -1134,9 +1136,10 @@ class _Solver:
         self.m = int(active.sum())
         self.sub = sub = _Substitution(st, problem.eq_matrix, problem.eq_rhs)
         self.A, self.b = sub.eq, sub.eq_rhs
-        self.fixed = np.union1d(problem.fixed, sub.elim).astype(np.int64)
         fixed_diagonal = np.zeros(st.n_vars)  # unit diagonal of the variables no node reads
-        fixed_diagonal[self.fixed] = 1.0
+        fixed_diagonal[problem.fixed] = 1.0
+        fixed_diagonal[sub.elim] = 1.0
+        self.fixed = np.flatnonzero(fixed_diagonal)  # np.union1d (np.unique imports numpy.ma)
         stiff = sub.stiff(problem.stiff, st.n_nodes)
         self.compiled = ldl = opts.compiled and kernels.available()
         self.system = _System(st, fixed_diagonal, stiff, problem.stiff_weight, self.A, self.b,

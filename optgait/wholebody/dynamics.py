@@ -371,7 +371,8 @@ def _active_set(hess: Array, eq: Array, rows: Array, bounds: Array, totals: Arra
             break
         codes = active[pending] @ bits  # each active set as one integer
         still: list[NDArray[np.int64]] = []
-        for code in np.unique(codes):
+        ordered = np.sort(codes)  # the distinct codes (np.unique imports numpy.ma)
+        for code in ordered[np.r_[True, ordered[1:] != ordered[:-1]]]:
             idx = pending[codes == code]
             act = np.flatnonzero(active[idx[0]])
             size = n + n_eq + len(act)

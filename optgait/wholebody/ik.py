@@ -560,7 +560,9 @@ def _coarse_guess(kin: _Kinematics, goals: Array, pitch_left: Array, pitch_right
     IK's time on the bundled walks: not worth a second level.)
     """
     n = len(t)
-    knots = np.unique(np.r_[np.arange(0, n, stride), n - 1])
+    knots = np.arange(0, n, stride)
+    if n and knots[-1] != n - 1:
+        knots = np.append(knots, n - 1)
     coarse = _Solved.empty(len(knots), kin.model.nq, kin.rows)
     _sequential(kin, goals[knots], pitch_left[knots], pitch_right[knots], settings, q_start,
                 None, coarse)

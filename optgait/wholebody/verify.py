@@ -403,7 +403,8 @@ def verify(problem: GaitProblem, solution: Solution, model: WholeBodyModel | Non
     start = time.perf_counter()
     checks, reasons, violated = _checks(model, solution, ik, tau, forces, tol, poses)
     timing["checks_s"] = time.perf_counter() - start
-    stick_index = np.unique(np.linspace(0, len(solution.t) - 1, 41).round().astype(np.int64))
+    stick_index = np.linspace(0, len(solution.t) - 1, 41).round().astype(np.int64)
+    stick_index = stick_index[np.r_[True, stick_index[1:] != stick_index[:-1]]]  # increasing
     stick_points, stick_parents = stick_diagram(model, ik.q[stick_index])
     return Verification(
         com_planned=np.asarray(solution.com, dtype=float), stick_index=stick_index, notes=notes,
