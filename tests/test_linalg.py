@@ -139,8 +139,9 @@ def test_optgait_solve_imports_no_scipy(tmp_path: Path) -> None:
         f"'--set', 'discretisation.dt=0.05', '--no-figures', '--out', "
         f"{str(tmp_path / 'out')!r}])\n"
         "print('exit', code)\n"
-        "lazy = ('numpy.ma', 'numpy.random', 'numpy.f2py', 'numpy.testing')\n"
-        "print('numpy', sorted(m for m in sys.modules if m.startswith(lazy)))\n"
+        "lazy = ('ma', 'random', 'f2py', 'testing')\n"
+        "print('numpy', sorted(m for m in sys.modules if m.split('.')[:2] in\n"
+        "                      [['numpy', name] for name in lazy]))\n"
         "print('scipy', sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))\n")
     path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
