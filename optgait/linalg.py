@@ -1,7 +1,8 @@
 """The few LAPACK routines of optgait's default path, from NumPy's own LAPACK, without SciPy.
 
-Importing any part of SciPy costs a process about 0.3 s (``scipy._lib`` touches every lazy
-NumPy submodule), and ``optgait solve``'s path needs three of its LAPACK routines:
+Importing any part of SciPy is a large share of a process's start-up (``scipy._lib`` touches
+every lazy NumPy submodule; benchmarks/README.md, ``end_to_end.py``), and ``optgait
+solve``'s path needs three of its LAPACK routines:
 
 - :func:`solve_banded`: ``scipy.linalg.solve_banded``, LAPACK's ``dgbsv`` (the B-spline fit
   of the guess, the clamped height spline, the LIP warm start's recursions);

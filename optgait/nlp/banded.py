@@ -260,9 +260,9 @@ def _spread(n: int, start: int = 0) -> Array:
     """``n`` pseudo-random numbers in [0, 1), the same every time.
 
     SplitMix64 (Steele, Lea and Flood 2014) of the counters ``start + 1 ..``, without NumPy's
-    random module (10-20 ms of a process's start-up imports). A regular sequence would not
-    do: the second differences of a Weyl sequence vanish, so rows reading them would seem
-    constant (it moved the 1 ms seed 002 walk from 15 to 19 iterations).
+    random module, whose import the start-up would pay. A regular sequence would not do: the
+    second differences of a Weyl sequence vanish, so rows reading them would seem constant
+    (it changed which rows the seed 002 walk at 1 ms kept, and its iterations).
     """
     z = (np.arange(n, dtype=np.uint64) + np.uint64(start + 1)) * np.uint64(0x9E3779B97F4A7C15)
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)  # (wrapping products)

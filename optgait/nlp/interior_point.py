@@ -363,7 +363,7 @@ def _sla() -> Any:
 
     The equalities' Schur complements (periodic walks) and the LAPACK fallbacks (no
     compiler, a failed LDL^T): a process whose solves need none of them (the seed 002 walk's
-    ``optgait solve``) does not pay SciPy's import, 0.3 s of its start-up.
+    ``optgait solve``) does not pay SciPy's import, a large share of its start-up.
     """
     import scipy.linalg
 
