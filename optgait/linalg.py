@@ -40,6 +40,8 @@ class _Lapack:
     int_type: Any
     """``ctypes.c_int64`` (OpenBLAS built with 64-bit integers) or ``c_int32``."""
     int_dtype: Any
+    one: Any
+    """The integer 1 (read only by the routines)."""
     dgbsv: Any
     dpotrf: Any
     dpotrs: Any
@@ -67,15 +69,21 @@ def _find() -> _Lapack | None:
                         for name in ("dgbsv", "dpotrf", "dpotrs")]
         except (OSError, AttributeError):
             continue
-        for routine in routines:
-            routine.restype = None
-        return _Lapack(ctypes.c_int64 if wide else ctypes.c_int32,
-                       np.int64 if wide else np.int32, *routines)
+        integer = ctypes.c_int64 if wide else ctypes.c_int32
+        ref, address, text = ctypes.POINTER(integer), ctypes.c_void_p, ctypes.c_char_p
+        signatures = ([ref, ref, ref, ref, address, ref, address, address, ref, ref],  # dgbsv
+                      [text, ref, address, ref, ref, ctypes.c_size_t],  # dpotrf (uplo's length)
+                      [text, ref, ref, address, ref, address, ref, ref, ctypes.c_size_t])
+        for routine, args in zip(routines, signatures, strict=True):
+            routine.restype, routine.argtypes = None, args
+        return _Lapack(integer, np.int64 if wide else np.int32, integer(1), *routines)
     return None
 
 
 def _load() -> _Lapack | None:
     global _lapack, _tried
+    if _tried:  # (no lock once found: the IK asks for every step)
+        return _lapack
     with _lock:
         if not _tried:
             _tried = True
@@ -88,8 +96,9 @@ def available() -> bool:
     return _load() is not None
 
 
-def _ptr(array: Array) -> ctypes.c_void_p:
-    return ctypes.c_void_p(array.ctypes.data)
+def _ptr(array: Array) -> int:
+    """The address of a writeable array's data (a third of the time of ``.ctypes.data``)."""
+    return ctypes.addressof(ctypes.c_char.from_buffer(array))
 
 
 def solve_banded(lower: int, upper: int, band: Array, rhs: Array,
@@ -128,10 +137,8 @@ def solve_banded(lower: int, upper: int, band: Array, rhs: Array,
     pivots = np.empty(n, dtype=lapack.int_dtype)
     integer, info = lapack.int_type, lapack.int_type(0)
     size = integer(n)
-    lapack.dgbsv(ctypes.byref(size), ctypes.byref(integer(lower)),
-                 ctypes.byref(integer(upper)), ctypes.byref(integer(x.shape[0])), _ptr(ab),
-                 ctypes.byref(integer(ab.shape[1])), _ptr(pivots), _ptr(x),
-                 ctypes.byref(size), ctypes.byref(info))
+    lapack.dgbsv(size, integer(lower), integer(upper), integer(x.shape[0]), _ptr(ab),
+                 integer(ab.shape[1]), _ptr(pivots), _ptr(x), size, info)
     if info.value != 0:
         raise np.linalg.LinAlgError(f"singular matrix (dgbsv info {info.value})")
     return x.T.reshape(rhs.shape)
@@ -159,11 +166,10 @@ class Cholesky:
             self.factor, info = dpotrf(matrix, lower=0, clean=0, overwrite_a=0)
             self.ok = bool(info == 0)
             return
-        integer, info = self._lapack.int_type, self._lapack.int_type(0)
-        self.factor = np.array(matrix, order="F")
-        size = integer(self.n)
-        self._lapack.dpotrf(b"U", ctypes.byref(size), _ptr(self.factor), ctypes.byref(size),
-                            ctypes.byref(info), ctypes.c_size_t(1))
+        info = self._lapack.int_type(0)
+        self.factor = np.array(matrix.T, order="C")  # A by columns, as LAPACK reads it
+        self._size = size = self._lapack.int_type(self.n)
+        self._lapack.dpotrf(b"U", size, _ptr(self.factor), size, info, 1)
         self.ok = info.value == 0
         """Whether ``A`` is positive definite to working precision (else no solve)."""
 
@@ -180,11 +186,9 @@ class Cholesky:
             if x.shape != (self.n,):
                 raise ValueError(f"Cholesky.solve: a right-hand side ({self.n},) is needed, "
                                  f"not {x.shape}")
-            integer, status = self._lapack.int_type, self._lapack.int_type(0)
-            size = integer(self.n)
-            self._lapack.dpotrs(b"U", ctypes.byref(size), ctypes.byref(integer(1)),
-                                _ptr(self.factor), ctypes.byref(size), _ptr(x),
-                                ctypes.byref(size), ctypes.byref(status), ctypes.c_size_t(1))
+            status, size = self._lapack.int_type(0), self._size
+            self._lapack.dpotrs(b"U", size, self._lapack.one, _ptr(self.factor), size, _ptr(x),
+                                size, status, 1)
             info = status.value
         if info != 0:
             raise np.linalg.LinAlgError(f"dpotrs info {info}")
