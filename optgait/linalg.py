@@ -96,7 +96,7 @@ def available() -> bool:
     return _load() is not None
 
 
-def _ptr(array: Array) -> int:
+def _ptr(array: Any) -> int:
     """The address of a writeable array's data (a third of the time of ``.ctypes.data``)."""
     return ctypes.addressof(ctypes.c_char.from_buffer(array))
 
