@@ -314,3 +314,26 @@ def test_a_sweep_with_the_banded_backend_matches_ipopt(tmp_path: Path) -> None:
     assert list(rows["banded"]["status"]) == ["solved", "solved"]
     np.testing.assert_allclose(rows["banded"]["objective"], rows["ipopt"]["objective"],
                                rtol=1e-6)
+
+
+
+@pytest.mark.parametrize("name", ["seed002_biped14_walk", "seed000_wap2_exo"])
+def test_rows_that_read_no_variable_are_found_as_with_random_points(
+        name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The form drops the rows whose value stays put at a second point (the support
+    polygons' padding edges 0 p <= 1), reached by SplitMix64 numbers: the same rows as
+    with NumPy's generator. A regular sequence (a Weyl sequence, whose second differences
+    vanish) dropped rows of the seed 002 walk that read the spline."""
+    problem = load_problem(ROOT / "problems" / f"{name}.toml",
+                           {"discretisation.dt": 0.01, "solver.name": "banded"})
+    nlp = build_nlp(problem)
+    form = banded._form(nlp)
+    ours = banded._instance(nlp, form, nlp.w0).problem.sign
+    rng = np.random.default_rng(0)
+    monkeypatch.setattr(banded, "_spread", lambda n, start=0: rng.uniform(0.0, 1.0, n))
+    assert np.array_equal(ours, banded._instance(nlp, form, nlp.w0).problem.sign)
+    weyl = np.modf((np.arange(len(ours.ravel()) * 10) + 1) * 0.6180339887498949)[0]
+    monkeypatch.setattr(banded, "_spread", lambda n, start=0: weyl[:n])
+    if name == "seed002_biped14_walk":  # the oracle can tell: the Weyl sequence fails it
+        assert not np.array_equal(ours, banded._instance(nlp, form, nlp.w0).problem.sign)
+    assert (ours == 0.0).any()
