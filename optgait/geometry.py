@@ -18,9 +18,10 @@ def convex_hull(points: ArrayLike) -> NDArray[np.float64]:
 
     Andrew's monotone chain; exact for the handful of sole corners used here.
     """
+    # The distinct points by x, then y: np.unique(axis=0), whose first call imports numpy.ma.
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]  # by x, then y (np.unique, whose first
-    pts = pts[np.r_[True, np.any(pts[1:] != pts[:-1], axis=1)]]  # call imports numpy.ma)
+    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+    pts = pts[np.r_[True, np.any(pts[1:] != pts[:-1], axis=1)]]
     if len(pts) < 3:
         return pts
 
