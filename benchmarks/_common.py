@@ -7,6 +7,7 @@ import os
 import platform
 import statistics
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -65,7 +66,13 @@ def speed_probe() -> float:
 
 def export(revision: str, into: Path, root: Path) -> Path | None:
     """The tree of ``revision`` of the repository at ``root`` (``git archive``) under
-    ``into``; None without git history."""
+    ``into``, its package byte-compiled; None without git history.
+
+    Compiled as a checkout that has run once is: with ``PYTHONDONTWRITEBYTECODE`` set (as on
+    the shared machine) every run of an uncompiled tree compiles its modules again, a tenth
+    of a second or more of start-up; compile the checkout being measured too (``python -m
+    compileall optgait``).
+    """
     tree = into / f"optgait-{revision}"
     tree.mkdir()
     try:
@@ -74,6 +81,8 @@ def export(revision: str, into: Path, root: Path) -> Path | None:
         subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
     except (OSError, subprocess.CalledProcessError):
         return None
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(tree / "optgait")],
+                   check=False, capture_output=True)
     return tree
 
 
