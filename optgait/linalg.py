@@ -86,8 +86,8 @@ def _load() -> _Lapack | None:
         return _lapack
     with _lock:
         if not _tried:
-            _tried = True
             _lapack = _find()
+            _tried = True  # (after: another thread reads _lapack once it sees this)
         return _lapack
 
 
