@@ -69,7 +69,6 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
 
 from optgait.nlp import kernels
@@ -406,6 +405,34 @@ class Result:
         return self.status == INFEASIBLE
 
 
+def _sla() -> Any:
+    """``scipy.linalg``, imported where a solve first needs it.
+
+    The equalities' Schur complements (periodic walks) and the LAPACK fallbacks (no
+    compiler, a failed LDL^T): a process whose solves need none of them (the seed 002 walk's
+    ``optgait solve``) does not pay SciPy's import, a large share of its start-up.
+    """
+    import scipy.linalg
+
+    return scipy.linalg
+
+
+def _cho_factor(matrix: Array) -> Any:
+    return _sla().cho_factor(matrix)
+
+
+def _cho_solve(factor: Any, rhs: Array) -> Array:
+    return np.asarray(_sla().cho_solve(factor, rhs))
+
+
+def _lu_factor(matrix: Array) -> Any:
+    return _sla().lu_factor(matrix)
+
+
+def _lu_solve(factor: Any, rhs: Array) -> Array:
+    return np.asarray(_sla().lu_solve(factor, rhs))
+
+
 class _Equalities:
     """``[K A^T; A 0]`` solved from a factorised ``K`` through the Schur complement of ``A``.
 
@@ -499,8 +526,8 @@ class _FoldedFactor(_Equalities):
             if self.ldl.negative:
                 raise np.linalg.LinAlgError("K is not positive definite (a negative pivot)")
         else:  # LAPACK's lower band storage, ab[d, j] = M[j + d, j], is ours transposed
-            self.chol = sla.cholesky_banded(band.T, lower=True, check_finite=False)
-        self._factor_equalities(eq, sla.cho_factor, sla.cho_solve)
+            self.chol = _sla().cholesky_banded(band.T, lower=True, check_finite=False)
+        self._factor_equalities(eq, _cho_factor, _cho_solve)
 
     def _assemble(self, band: Array, upper: Array, diagonal: Array) -> Array | None:
         """The scaled matrix into ``band`` by NumPy (no compiler); None if not positive."""
@@ -519,7 +546,7 @@ class _FoldedFactor(_Equalities):
         if self.ldl is not None:
             self.layout.check(self.generation)
             return d * self.ldl.solve(d * rhs)
-        return d * sla.cho_solve_banded((self.chol, True), d * rhs, check_finite=False)
+        return d * _sla().cho_solve_banded((self.chol, True), d * rhs, check_finite=False)
 
 
 class _AugmentedLayout(_Buffer):
@@ -616,13 +643,13 @@ class _AugmentedFactor(_Equalities):
             self._unchecked = self.ldl is not None
         if self.ldl is None:
             self._lu(lay.matrix if lay.ldl else lay.band)
-        self._factor_equalities(eq, sla.lu_factor, sla.lu_solve)
+        self._factor_equalities(eq, _lu_factor, _lu_solve)
 
     def _lu(self, lower: Array) -> None:
         """LAPACK's banded LU with partial pivoting of the matrix in ``lower``."""
         lay = self.layout
         self.ldl = None
-        self.lu, self.piv, info = sla.lapack.dgbtrf(lay.general_band(lower), lay.k, lay.k)
+        self.lu, self.piv, info = _sla().lapack.dgbtrf(lay.general_band(lower), lay.k, lay.k)
         if info != 0:
             raise np.linalg.LinAlgError(f"singular Newton matrix (gbtrf info {info})")
 
@@ -673,7 +700,7 @@ class _AugmentedFactor(_Equalities):
         self._variables(full)[:] = columns.reshape(lay.n_blocks, lay.nb, k)
         full *= self.scale[:, None]
         lay.check(self.generation)
-        x, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full, self.piv, overwrite_b=True)
+        x, _ = _sla().lapack.dgbtrs(self.lu, lay.k, lay.k, full, self.piv, overwrite_b=True)
         x *= self.scale[:, None]
         return self._variables(x).reshape(rhs.shape)
 
@@ -698,7 +725,7 @@ class _AugmentedFactor(_Equalities):
                 np.max([part[2] for part in parts]))
             if not residual <= lay.ldl_residual * size:
                 self._lu(lay.matrix)
-                lu, _ = sla.lapack.dgbtrs(self.lu, lay.k, lay.k, full.T, self.piv,
+                lu, _ = _sla().lapack.dgbtrs(self.lu, lay.k, lay.k, full.T, self.piv,
                                           overwrite_b=True)
                 x = np.ascontiguousarray(lu.T)
         return kernels.block_gather(x, self.scale, lay.nb, lay.block).reshape(rhs.shape)
@@ -751,7 +778,9 @@ class _Substitution:
                 self.groups.append(group)
                 taken |= set(np.r_[group.elim, group.keep].tolist())
         done = np.concatenate([g.rows for g in self.groups] + [np.zeros(0, dtype=np.int64)])
-        self.rest = np.setdiff1d(np.arange(len(A)), done)
+        rest = np.ones(len(A), dtype=bool)  # np.setdiff1d (np.unique imports numpy.ma)
+        rest[done] = False
+        self.rest = np.flatnonzero(rest)
         self.elim = np.concatenate([g.elim for g in self.groups]
                                    + [np.zeros(0, dtype=np.int64)])
         # The remaining rows in the reduced variables: A (T z + e) = b.
@@ -769,7 +798,7 @@ class _Substitution:
                            for j in range(max(0, (v - width) // nb), min(st.n_nodes, v // nb + 1))
                            if 0 <= v - j * nb < width], dtype=np.int64).reshape(-1, 3)
         self._place_elim, place_node, self._place_pos = places.T
-        self.nodes = np.unique(place_node)
+        self.nodes = np.flatnonzero(np.bincount(place_node))  # np.unique imports numpy.ma
         self._place_row = np.searchsorted(self.nodes, place_node)
         """Each place's row in ``nodes`` and ``maps``."""
         # Each eliminated variable's row of y[elim] = E y[keep] + e: the kept variables, E's row.
@@ -1154,9 +1183,10 @@ class _Solver:
         self.m = int(active.sum())
         self.sub = sub = _Substitution(st, problem.eq_matrix, problem.eq_rhs)
         self.A, self.b = sub.eq, sub.eq_rhs
-        self.fixed = np.union1d(problem.fixed, sub.elim).astype(np.int64)
         fixed_diagonal = np.zeros(st.n_vars)  # unit diagonal of the variables no node reads
-        fixed_diagonal[self.fixed] = 1.0
+        fixed_diagonal[problem.fixed] = 1.0
+        fixed_diagonal[sub.elim] = 1.0
+        self.fixed = np.flatnonzero(fixed_diagonal)  # np.union1d (np.unique imports numpy.ma)
         stiff = sub.stiff(problem.stiff, st.n_nodes)
         self.compiled = ldl = opts.compiled and kernels.available()
         self.system = _System(st, fixed_diagonal, stiff, problem.stiff_weight, self.A, self.b,
