@@ -293,7 +293,7 @@ def entry() -> None:
 
     ``optgait solve``, a process that ends with its command, runs without the cyclic
     garbage collector, whose passes over the objects of every imported module (NumPy,
-    SciPy, CasADi, Pinocchio) found nothing to free (the same peak memory without it, on a
+    CasADi, Pinocchio) found nothing to free (the same peak memory without it, on a
     1 ms grid too), and ends without the interpreter's clean-up (freeing those objects),
     which nothing needs by then: every file is closed and the figure server has exited.
     benchmarks/README.md has the costs. The other commands (sweeps with their workers) run
