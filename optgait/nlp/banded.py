@@ -34,21 +34,29 @@ objectives from different starts differ by about 1e-3 relative: benchmarks/READM
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import hashlib
+import json
+import os
+import sys
+import tempfile
 import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from optgait import __version__
 from optgait.errors import ProblemError, SolveError
-from optgait.nlp import bspline, interior_point, kernels, start_projection
+from optgait.nlp import bspline, compiled, interior_point, kernels, start_projection
 from optgait.nlp.build import Nlp, build_nlp, structure_settings
-from optgait.nlp.compiled import NodeLoop, compile_functions, node_loops
+from optgait.nlp.compiled import NodeLoop, compile_library, library_loops
 from optgait.nlp.constraints.com_height import SHAPE_PARAMS
 from optgait.nlp.result import SolverCache, SolverResult
 from optgait.problem import banded_unsupported, validate
@@ -150,7 +158,21 @@ class BandedForm:
 
     @staticmethod
     def create(nlp: Nlp) -> BandedForm:
-        """Node functions of ``nlp``'s families composed with the spline's node map."""
+        """Node functions of ``nlp``'s families composed with the spline's node map.
+
+        A compiled form is kept on disk beside its library (:class:`_StoredForm`) and loaded
+        from there by later processes, without making the functions again.
+        """
+        store = _StoredForm.of(nlp) if nlp.problem.solver.compile else None
+        form = None if store is None else store.load()
+        if form is not None:
+            kernels.available()
+            return form
+        return BandedForm._make(nlp, store)
+
+    @staticmethod
+    def _make(nlp: Nlp, store: _StoredForm | None) -> BandedForm:
+        """:meth:`create` without a stored form (``store``: where to keep the one made)."""
         layout = nlp.layout
         slack = "zmp_slack" in layout.stage
         nb = 3 if slack else 2
@@ -234,17 +256,101 @@ class BandedForm:
         derivatives = ca.Function("optgait_node_derivatives", [y, q, zn, zg, lam, sigma],
                                   [cost_y, r_y, jac_y, grad_y, newton_y], CSE)
         _check_jerk_term(layout, cost_y, smooth_y, [y, q, zn, zg], nb)
-        compiled = False
+        library = None
         loops = None
         if nlp.problem.solver.compile:
             symbolic = [values, derivatives]
-            (values, derivatives), compiled = compile_functions(symbolic, "optgait_banded")
-            found = node_loops(symbolic, "optgait_banded") if compiled else None
+            (values, derivatives), library = compile_library(symbolic, LIBRARY)
+            found = None if library is None else library_loops(library, symbolic)
             loops = None if found is None else (found[0], found[1])
             kernels.available()  # the solver's kernels built or loaded now, in the set-up
-        return BandedForm(nb=nb, slack=slack, compiled=compiled, loops=loops,
+        form = BandedForm(nb=nb, slack=slack, compiled=library is not None, loops=loops,
                           values=values, derivatives=derivatives,
                           columns=tuple(columns), boundary=boundary, n_rows=col)
+        if store is not None and library is not None and loops is not None:
+            store.save(form, library)
+        return form
+
+
+LIBRARY = "optgait_banded"
+"""Name of the node functions' compiled library (:mod:`optgait.nlp.compiled`)."""
+
+STORE_FORMAT = 1
+"""Version of the stored form's file (:class:`_StoredForm`), part of its key."""
+
+
+@dataclass(frozen=True)
+class _StoredForm:
+    """A compiled :class:`BandedForm` kept on disk, so that a new process loads it.
+
+    Making the form (the symbolic node functions, their derivatives, the hash of the
+    library's functions) is most of a first solve's set-up; the form is a function of what
+    the key hashes: the NLP's node functions (serialised) and their layout, CasADi's and
+    optgait's versions, the compiler and the source of the modules that make the form from
+    them. The file names the library, itself named by the hash of its functions, so a file
+    never points at another library than the one its form was made with.
+    """
+
+    path: Path
+
+    @staticmethod
+    def of(nlp: Nlp) -> _StoredForm | None:
+        """Where ``nlp``'s form is kept; None without a compiler or a cache directory."""
+        cc, root = compiled.compiler(), compiled.cache_dir()
+        if cc is None or root is None:
+            return None
+        layout = nlp.layout
+        try:
+            sources = [Path(module.__file__ or "").read_bytes().decode()
+                       for module in (sys.modules[__name__], bspline, compiled)]
+        except OSError:  # e.g. imported from a zip: no source to key on
+            return None
+        parts = [str(STORE_FORMAT), __version__, ca.CasadiMeta.version(), *cc,
+                 *compiled.FLAGS, repr(sorted(compiled.CODEGEN.items())), repr(CSE),
+                 *sources, repr(form_key(nlp)), repr(list(layout.stage.blocks.values())),
+                 repr(list(layout.node_params.blocks.values())),
+                 repr(list(layout.global_params.blocks.values())),
+                 *(f"{b.name} {b.m} {b.row_offset is None} {b.fun.serialize()}"
+                   for b in nlp.blocks)]
+        key = hashlib.sha256("\n".join(parts).encode()).hexdigest()
+        return _StoredForm(root / "compiled" / f"{LIBRARY}_form_{key[:20]}.json")
+
+    def load(self) -> BandedForm | None:
+        """The stored form; None where there is none or it (or its library) does not load."""
+        try:
+            data = json.loads(self.path.read_text())
+            library = self.path.parent / data["library"]
+            values, derivatives = compiled.load_functions(library, data["functions"])
+            loops = compiled.library_loops(library, [values, derivatives])
+            if loops is None:
+                return None
+            boundary = (None if data["boundary"] is None
+                        else ca.Function.deserialize(data["boundary"]))
+            return BandedForm(nb=data["nb"], slack=data["slack"], compiled=True,
+                              loops=(loops[0], loops[1]), values=values,
+                              derivatives=derivatives,
+                              columns=tuple(tuple(c) for c in data["columns"]),
+                              boundary=boundary, n_rows=data["n_rows"])
+        except (OSError, RuntimeError, ValueError, KeyError, TypeError):
+            return None  # made again (and stored again) by the caller
+
+    def save(self, form: BandedForm, library: Path) -> None:
+        """Keep ``form`` (compiled, from ``library``), written atomically; best effort."""
+        data = {"library": library.name,
+                "functions": [form.values.name(), form.derivatives.name()],
+                "nb": form.nb, "slack": form.slack, "n_rows": form.n_rows,
+                "columns": [list(c) for c in form.columns],
+                "boundary": None if form.boundary is None else form.boundary.serialize()}
+        temporary = None
+        try:
+            handle, temporary = tempfile.mkstemp(dir=self.path.parent, suffix=".tmp")
+            with os.fdopen(handle, "w") as out:
+                json.dump(data, out)
+            os.replace(temporary, self.path)  # a reader sees the whole file or none
+        except OSError:  # a form not kept is made again by the next process
+            if temporary is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(temporary)
 
 
 def _jerk_rows(nb: int) -> Array:

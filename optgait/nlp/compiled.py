@@ -94,14 +94,29 @@ def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.
     or when compiling or loading fails, the functions are returned as they are, with False,
     and a warning says why.
     """
+    out, library = compile_library(functions, name)
+    return out, library is not None
+
+
+def compile_library(functions: list[ca.Function],
+                    name: str) -> tuple[list[ca.Function], Path | None]:
+    """As :func:`compile_functions`, with the library instead of the flag (None: not compiled)."""
     try:
-        library = _function_library(functions, name)
+        library = function_library(functions, name)
         if library is None:
-            return functions, False
-        return [ca.external(fun.name(), str(library)) for fun in functions], True
+            return functions, None
+        return load_functions(library, [fun.name() for fun in functions]), library
     except (OSError, RuntimeError) as exc:
-        warnings.warn(f"optgait: the node functions run interpreted ({exc})", stacklevel=2)
-        return functions, False
+        warnings.warn(f"optgait: the node functions run interpreted ({exc})", stacklevel=3)
+        return functions, None
+
+
+def load_functions(library: Path, names: list[str]) -> list[ca.Function]:
+    """The functions ``names`` of a library :func:`function_library` built.
+
+    Raises ``RuntimeError`` (CasADi's) when the library or a function does not load.
+    """
+    return [ca.external(name, str(library)) for name in names]
 
 
 class NodeLoop:
@@ -181,9 +196,19 @@ def node_loops(functions: list[ca.Function], name: str) -> list[NodeLoop] | None
     :func:`compile_functions` has said why).
     """
     try:
-        library = _function_library(functions, name)
-        if library is None:
-            return None
+        library = function_library(functions, name)
+    except (OSError, RuntimeError):
+        return None
+    return None if library is None else library_loops(library, functions)
+
+
+def library_loops(library: Path, functions: list[ca.Function]) -> list[NodeLoop] | None:
+    """The node loops of ``functions`` in ``library`` (:func:`function_library`).
+
+    ``functions`` give the loops' sizes (the symbolic functions or those loaded from the
+    library); None when the library or a loop does not load.
+    """
+    try:
         lib = ctypes.CDLL(str(library))
         loops = []
         for fun in functions:
@@ -193,7 +218,7 @@ def node_loops(functions: list[ca.Function], name: str) -> list[NodeLoop] | None
                              ctypes.c_void_p, ctypes.c_void_p]
             loops.append(NodeLoop(fun, call))
         return loops
-    except (OSError, RuntimeError, AttributeError):
+    except (OSError, AttributeError):
         return None
 
 
@@ -226,7 +251,7 @@ int {name}_loop(long long n, const casadi_real** arg, const long long* arg_step,
 """
 
 
-def _function_library(functions: list[ca.Function], name: str) -> Path | None:
+def function_library(functions: list[ca.Function], name: str) -> Path | None:
     """The library of ``functions`` and their node loops, built now unless cached.
 
     None without a compiler or a writable cache; a failed build raises.
