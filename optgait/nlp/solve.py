@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgait.errors import SolveError
-from optgait.nlp import banded, fatrop, interior_point, ipopt, timing
+from optgait.nlp import banded, interior_point, ipopt, timing
 from optgait.nlp.build import Nlp
 from optgait.nlp.result import SolverCache, SolverResult
 from optgait.problem import SolverName, banded_unsupported
@@ -73,6 +73,8 @@ def solve(nlp: Nlp, cache: SolverCache | None = None, w0: Array | None = None,
     cache = cache or SolverCache()
     name = nlp.problem.solver.name
     if name is SolverName.FATROP:
+        from optgait.nlp import fatrop  # asked for by name only: not imported by every solve
+
         return fatrop.solve(nlp, cache, w0)
     if name is SolverName.BANDED:
         return _banded(nlp, cache, w0, warm)
