@@ -680,7 +680,8 @@ _forms_lock = threading.RLock()
 
 
 def _form(nlp: Nlp) -> BandedForm:
-    """The form of ``nlp``'s structure, created once per process.
+    """The form of ``nlp``'s structure, created once per process (loaded from the disk
+    where an earlier process stored it, :meth:`BandedForm.create`).
 
     Creating it (the symbolic node functions, their derivatives, the compiled library's
     lookup) takes about 15 ms, as long as a third of a solve at 10 ms, and a notebook or a
