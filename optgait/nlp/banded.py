@@ -680,12 +680,13 @@ _forms_lock = threading.RLock()
 
 
 def _form(nlp: Nlp) -> BandedForm:
-    """The form of ``nlp``'s structure, created once per process (loaded from the disk
-    where an earlier process stored it, :meth:`BandedForm.create`).
+    """The form of ``nlp``'s structure, created once per process.
 
-    Creating it (the symbolic node functions, their derivatives, the compiled library's
-    lookup) takes about 15 ms, as long as a third of a solve at 10 ms, and a notebook or a
-    sweep builds many NLPs of one structure, each with a fresh :class:`SolverCache` unless
+    Created, or loaded from the disk where an earlier process stored it
+    (:meth:`BandedForm.create`). Creating it (the symbolic node functions, their
+    derivatives, the compiled library's lookup) takes about 15 ms, as long as a third of a
+    solve at 10 ms, and a notebook or a sweep builds many NLPs of one structure, each with
+    a fresh :class:`SolverCache` unless
     the caller keeps one. The forms hold nothing of any one NLP's numbers; threads share
     their functions, each evaluator with its own CasADi buffers. A form made interpreted
     (no compiler, or a failed build) stays so for the process. :func:`forget_forms` forgets
