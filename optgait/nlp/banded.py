@@ -686,11 +686,11 @@ def _form(nlp: Nlp) -> BandedForm:
     (:meth:`BandedForm.create`). Creating it (the symbolic node functions, their
     derivatives, the compiled library's lookup) takes about 15 ms, as long as a third of a
     solve at 10 ms, and a notebook or a sweep builds many NLPs of one structure, each with
-    a fresh :class:`SolverCache` unless
-    the caller keeps one. The forms hold nothing of any one NLP's numbers; threads share
-    their functions, each evaluator with its own CasADi buffers. A form made interpreted
-    (no compiler, or a failed build) stays so for the process. :func:`forget_forms` forgets
-    them all (the set-up benchmarks do, to time set-up).
+    a fresh :class:`SolverCache` unless the caller keeps one. The forms hold nothing of any
+    one NLP's numbers; threads share their functions, each evaluator with its own CasADi
+    buffers. A form made interpreted (no compiler, or a failed build) stays so for the
+    process. :func:`forget_forms` forgets them all (the set-up benchmarks do, to time
+    set-up; a stored form is then loaded, not made).
     """
     key = form_key(nlp)
     with _forms_lock:  # held while creating: threads of one process build a form once
