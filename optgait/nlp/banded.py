@@ -288,7 +288,8 @@ class _StoredForm:
     the key hashes: the NLP's node functions (serialised) and their layout, CasADi's and
     optgait's versions, the compiler and the source of the modules that make the form from
     them. The file names the library, itself named by the hash of its functions, so a file
-    never points at another library than the one its form was made with.
+    never points at another library than the one its form was made with. What was checked
+    when the form was made (the cost's jerk term) holds for the form loaded.
     """
 
     path: Path
@@ -319,6 +320,8 @@ class _StoredForm:
         """The stored form; None where there is none or it (or its library) does not load."""
         try:
             data = json.loads(self.path.read_text())
+            if Path(data["library"]).name != data["library"]:
+                return None  # a library beside the file only
             library = self.path.parent / data["library"]
             values, derivatives = compiled.load_functions(library, data["functions"])
             loops = compiled.library_loops(library, [values, derivatives])
