@@ -686,7 +686,9 @@ class _Batch:
         damping_min2, gain2 = settings.damping ** 2, settings.damping_gain ** 2
         ee_last = np.full(len(q), np.inf)
         n_cols = len(self.cols)
-        jt = np.zeros((len(q), n_cols, ns))  # J^T of each sample's last Newton step
+        # J of each sample's last Newton step, stored as computed: the rows a sample's
+        # departure drops are then contiguous to copy (J^T, a strided view, was slow to)
+        jac_last = np.zeros((len(q), ns, n_cols))
         low = np.zeros((len(q), n_cols, n_cols))  # the Cholesky factor of J^T J + lambda^2 I
         fresh = np.ones(len(q), dtype=bool)  # the next step needs a fresh Jacobian
         diagonal = np.arange(len(self.cols))
@@ -710,7 +712,7 @@ class _Batch:
             need = fresh & keep
             if not keep.all():
                 active, q, e, es, ee = active[keep], q[keep], e[keep], es[keep], ee[keep]
-                jt, low, fresh = jt[keep], low[keep], fresh[keep]
+                jac_last, low, fresh = jac_last[keep], low[keep], fresh[keep]
             if need.any():
                 jac = self.jacobian(poses, None if need.all() else np.flatnonzero(need))
                 normal = np.matmul(jac.transpose(0, 2, 1), jac)
@@ -720,11 +722,11 @@ class _Batch:
                 except np.linalg.LinAlgError:
                     return  # not positive definite to working precision: the per-sample path
                 if fresh.all():
-                    low, jt = factor, jac.transpose(0, 2, 1)
+                    low, jac_last = factor, jac
                 else:
-                    low[fresh], jt[fresh] = factor, jac.transpose(0, 2, 1)
+                    low[fresh], jac_last[fresh] = factor, jac
                 fresh[:] = False
-            dq = _cholesky_solve(low, np.einsum("mij,mj->mi", jt, es))
+            dq = _cholesky_solve(low, np.einsum("mij,mj->mi", jac_last.transpose(0, 2, 1), es))
             biggest = np.abs(dq).max(axis=1)
             dq *= np.minimum(1.0, settings.max_step / np.maximum(biggest, 1e-300))[:, None]
             if kin.lim_q.size:
@@ -732,7 +734,7 @@ class _Batch:
                 inside = ~((new > kin.upper) | (new < kin.lower)).any(axis=1)
                 if not inside.all():
                     active, q, dq, ee = active[inside], q[inside], dq[inside], ee[inside]
-                    jt, low, fresh = jt[inside], low[inside], fresh[inside]
+                    jac_last, low, fresh = jac_last[inside], low[inside], fresh[inside]
                     if not len(active):
                         return
             dv = np.zeros((len(q), kin.model.nv))
