@@ -639,16 +639,19 @@ class _Batch:
         """
         kin, bk, cols = self.kin, self.bk, self.cols
         j_com = bk.com_jacobian(poses, cols, index)
-        jac = np.empty((len(j_com), kin.n_solved, len(cols)))
+        # zeros: the frames' Jacobians are written into their rows, columns they lack left
+        jac = np.zeros((len(j_com), kin.n_solved, len(cols)))
         fl, fr, ft = kin.frames[:3]
         jac[:, 0:2] = j_com[:, :2]
-        jac[:, 2:8] = bk.frame_jacobian(poses, fl, cols, index)
-        jac[:, 8:14] = bk.frame_jacobian(poses, fr, cols, index)
-        jac[:, 14:17] = bk.frame_jacobian(poses, ft, cols, index)[:, 3:]
+        bk.frame_jacobian(poses, fl, cols, index, out=jac[:, 2:8])
+        bk.frame_jacobian(poses, fr, cols, index, out=jac[:, 8:14])
+        bk.frame_jacobian(poses, ft, cols, index, rows="angular", out=jac[:, 14:17])
         if kin.balance:
             hl, hr = kin.frames[3:]
-            jac[:, 17:20] = 0.5 * (bk.frame_jacobian(poses, hl, cols, index)[:, :3]
-                                   + bk.frame_jacobian(poses, hr, cols, index)[:, :3])
+            hips = jac[:, 17:20]
+            np.add(bk.frame_jacobian(poses, hl, cols, index, rows="linear"),
+                   bk.frame_jacobian(poses, hr, cols, index, rows="linear"), out=hips)
+            hips *= 0.5
         else:
             jac[:, 17] = j_com[:, 2]
         return jac

@@ -121,6 +121,8 @@ class BatchKinematics:
             for i in self.supports[j]:
                 self.subtree[i].append(j)
         self.subtree_mass = np.array([self.mass[s].sum() for s in self.subtree])
+        self._columns_cache: dict[tuple[tuple[int, ...], tuple[int, ...]],
+                                  tuple[list[int], list[int] | slice]] = {}
 
     def poses(self, q: Array) -> Poses:
         """Placements of every joint and requested frame, and the CoM, at ``q`` (M, nq)."""
@@ -172,37 +174,51 @@ class BatchKinematics:
                      body_moment=moment, axes=axes)
 
     def point_jacobian(self, poses: Poses, point: Array, joint: int,
-                       columns: Sequence[int], index: Index | None = None) -> Array:
+                       columns: Sequence[int], index: Index | None = None,
+                       rows: str = "both", out: Array | None = None) -> Array:
         """(M, 6, len(columns)) LWA Jacobian of a point (M, 3) fixed to ``joint``'s body.
 
         ``columns`` are velocity indices, the free flyer's six first; those of joints that
         do not support ``joint`` are 0.  ``index``: only these of the poses' configurations
         (``point`` is given for all of them), without :meth:`Poses.take`'s copies.
+        ``rows``: ``"linear"`` or ``"angular"`` for only those three rows ((M, 3,
+        len(columns))).  ``out``: the array to fill, of that shape and zero where the
+        Jacobian is (a view into a caller's stacked Jacobian saves a copy).
         """
         sel = slice(None) if index is None else index
         point = point[sel]
-        out = np.zeros((len(point), 6, len(columns)))
+        linear, angular = rows in ("both", "linear"), rows in ("both", "angular")
+        if rows not in ("both", "linear", "angular"):
+            raise ValueError(f"rows must be 'both', 'linear' or 'angular', got {rows!r}")
+        if out is None:
+            out = np.zeros((len(point), 6 if rows == "both" else 3, len(columns)))
+        lin = out[:, :3] if linear else None
+        ang = (out[:, 3:] if rows == "both" else out) if angular else None
         if 1 in self.supports[joint]:
             r1 = poses.rotation[1][sel]
-            out[:, :3, :3] = r1
-            out[:, :3, 3:6] = self._base_angular(r1, point - poses.position[1][sel])
-            out[:, 3:, 3:6] = r1
+            if lin is not None:
+                lin[:, :, :3] = r1
+                _base_angular(r1, point - poses.position[1][sel], lin[:, :, 3:6])
+            if ang is not None:
+                ang[:, :, 3:6] = r1
         joints, cols = self._columns(self.supports[joint], columns)
         if joints:
             axes = poses.axes[joints][:, sel]  # (k, M, 3)
-            lever = point[None] - poses.position[joints][:, sel]
-            out[:, :3, cols] = np.cross(axes, lever).transpose(1, 2, 0)
-            out[:, 3:, cols] = axes.transpose(1, 2, 0)
+            if lin is not None:
+                _cross_columns(axes, point[None] - poses.position[joints][:, sel], lin, cols)
+            if ang is not None:
+                ang[:, :, cols] = axes.transpose(1, 2, 0)
         return out
 
     def frame_jacobian(self, poses: Poses, frame: int, columns: Sequence[int],
-                       index: Index | None = None) -> Array:
+                       index: Index | None = None, rows: str = "both",
+                       out: Array | None = None) -> Array:
         """(M, 6, len(columns)) LWA Jacobian of a requested frame.
 
-        ``index``: as :meth:`point_jacobian`'s.
+        ``index``, ``rows``, ``out``: as :meth:`point_jacobian`'s.
         """
         return self.point_jacobian(poses, poses.frame_position[frame], self.frames[frame][0],
-                                   columns, index)
+                                   columns, index, rows, out)
 
     def com_jacobian(self, poses: Poses, columns: Sequence[int],
                      index: Index | None = None) -> Array:
@@ -215,7 +231,7 @@ class BatchKinematics:
         out = np.zeros((len(com), 3, len(columns)))
         r1 = poses.rotation[1][sel]
         out[:, :, :3] = r1
-        out[:, :, 3:6] = self._base_angular(r1, com - poses.position[1][sel])
+        _base_angular(r1, com - poses.position[1][sel], out[:, :, 3:6])
         joints, cols = self._columns(range(2, self.njoints), columns)
         if joints:
             moment = poses.body_moment[:, sel].copy()
@@ -224,23 +240,65 @@ class BatchKinematics:
             # mass of each subtree times (its CoM - the joint's origin), over the total mass
             lever = (moment[joints] - self.subtree_mass[joints, None, None]
                      * poses.position[joints][:, sel]) / self.total_mass
-            out[:, :, cols] = np.cross(poses.axes[joints][:, sel], lever).transpose(1, 2, 0)
+            _cross_columns(poses.axes[joints][:, sel], lever, out, cols)
         return out
 
     def _columns(self, joints: Sequence[int], columns: Sequence[int]
-                 ) -> tuple[list[int], list[int]]:
-        """The revolute ``joints`` whose velocity index is in ``columns``, and its position."""
+                 ) -> tuple[list[int], list[int] | slice]:
+        """The revolute ``joints`` whose velocity index is in ``columns``, and its position.
+
+        The positions as a slice where they are consecutive (a view to write, not a scatter).
+        """
+        key = (tuple(joints), tuple(columns))
+        cached = self._columns_cache.get(key)
+        if cached is not None:
+            return cached
         if list(columns[:6]) != list(range(6)):
             raise ValueError("the free flyer's six velocity columns must come first")
         where = {c: i for i, c in enumerate(columns)}
         found = [j for j in joints if j >= 2 and self.idx_v[j] in where]
-        return found, [where[self.idx_v[j]] for j in found]
+        cols = [where[self.idx_v[j]] for j in found]
+        result: tuple[list[int], list[int] | slice] = (
+            found, slice(cols[0], cols[-1] + 1)
+            if cols and cols == list(range(cols[0], cols[-1] + 1)) else cols)
+        self._columns_cache[key] = result
+        return result
 
-    @staticmethod
-    def _base_angular(r1: Array, lever: Array) -> Array:
-        """(M, 3, 3) velocity of a point at ``lever`` from the base per base-frame rate."""
-        # column c: (R1 e_c) x lever, i.e. -[lever]x R1
-        return np.cross(r1.transpose(0, 2, 1), lever[:, None, :]).transpose(0, 2, 1)
+
+def cross(a: Array, b: Array) -> Array:
+    """``np.cross(a, b)`` of arrays (..., 3), by its component formulas.
+
+    The same products and differences as NumPy's, hence the same bits, without its axis
+    handling (most of its time for short vectors).
+    """
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
+
+
+def _cross_columns(a: Array, b: Array, out: Array, cols: list[int] | slice) -> None:
+    """``out[:, :, cols] = np.cross(a, b).transpose(1, 2, 0)`` for ``a``, ``b`` (k, M, 3)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out[:, 0, cols] = (a1 * b2 - a2 * b1).T
+    out[:, 1, cols] = (a2 * b0 - a0 * b2).T
+    out[:, 2, cols] = (a0 * b1 - a1 * b0).T
+
+
+def _base_angular(r1: Array, lever: Array, out: Array) -> None:
+    """Fill ``out`` (M, 3, 3): the velocity of a point at ``lever`` from the base per
+    base-frame rate.
+
+    Column c: (R1 e_c) x lever, i.e. -[lever]x R1, by np.cross's component formulas.
+    """
+    b0, b1, b2 = lever[:, 0, None], lever[:, 1, None], lever[:, 2, None]
+    np.subtract(r1[:, 1] * b2, r1[:, 2] * b1, out=out[:, 0])
+    np.subtract(r1[:, 2] * b0, r1[:, 0] * b2, out=out[:, 1])
+    np.subtract(r1[:, 0] * b1, r1[:, 1] * b0, out=out[:, 2])
 
 
 BLOCK = 2048
