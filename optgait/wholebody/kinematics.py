@@ -113,6 +113,12 @@ class BatchKinematics:
                                 np.asarray(model.frames[f].placement.rotation),
                                 np.asarray(model.frames[f].placement.translation))
                        for f in frames}
+        # each frame's [rotation | translation] in its joint's frame, for one product
+        self.frame_placement = {f: np.hstack([r, p[:, None]])
+                                for f, (_, r, p) in self.frames.items()}
+        # the free flyer at the universe's origin, unrotated: its pose is q's own
+        self.root_at_origin = (self.parents[1] == 0 and self.aligned[1]
+                               and not np.any(self.local[1][3]))
         self.supports = [list(int(i) for i in model.supports[j])
                          for j in range(model.njoints)]
         # the subtree of each joint (itself and its descendants), for the CoM Jacobian
@@ -141,6 +147,11 @@ class BatchKinematics:
             rj = rot[j]
             flat = rj.reshape(3 * m, 3)  # a view: the products are written into rot[j]
             r0, rk, rkk, p0 = self.local[j]
+            if j == 1 and self.root_at_origin:  # the values of 0 + I q and I R(quat)
+                pos[j] = q[:, :3]
+                rj[:] = quaternion_matrix(q[:, 3:7])
+                moment[j] = self.mass[j] * (pos[j] + (flat @ self.lever[j]).reshape(m, 3))
+                continue
             pos[j] = pos[parent] + (rp @ p0).reshape(m, 3)
             coordinate = self.coordinate[j]
             if self.aligned[j]:  # the joint frame's axes are its parent's
@@ -165,8 +176,8 @@ class BatchKinematics:
                 axes[j] = rj @ self.axis[j]
             moment[j] = self.mass[j] * (pos[j] + (flat @ self.lever[j]).reshape(m, 3))
         frame_rot, frame_pos = {}, {}
-        for f, (joint, r, p) in self.frames.items():
-            prod = (rot[joint].reshape(3 * m, 3) @ np.hstack([r, p[:, None]])).reshape(m, 3, 4)
+        for f, (joint, _, _) in self.frames.items():
+            prod = (rot[joint].reshape(3 * m, 3) @ self.frame_placement[f]).reshape(m, 3, 4)
             frame_rot[f] = prod[:, :, :3]
             frame_pos[f] = pos[joint] + prod[:, :, 3]
         return Poses(rotation=rot, position=pos, frame_rotation=frame_rot,
