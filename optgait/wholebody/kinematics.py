@@ -154,22 +154,32 @@ class BatchKinematics:
                 continue
             pos[j] = pos[parent] + (rp @ p0).reshape(m, 3)
             coordinate = self.coordinate[j]
-            if self.aligned[j]:  # the joint frame's axes are its parent's
-                np.copyto(flat, rp)
-            else:
-                np.matmul(rp, r0, out=flat)
             if j == 1:  # the free flyer: base position and quaternion
+                if self.aligned[j]:
+                    np.copyto(flat, rp)
+                else:
+                    np.matmul(rp, r0, out=flat)
                 pos[j] += np.einsum("nij,nj->ni", rj, q[:, :3])
                 rj[:] = rj @ quaternion_matrix(q[:, 3:7])
             elif coordinate is not None:  # R_p R0 R_k(theta): columns a, b turn
                 i = self.idx_q[j] - 7
                 k, a, b, sign = coordinate
-                ca, cb = rj[:, :, a].copy(), rj[:, :, b].copy()
+                if self.aligned[j]:  # R_p's columns, read in place
+                    base = rot[parent]
+                    rj[:, :, k] = base[:, :, k]
+                    ca, cb = base[:, :, a], base[:, :, b]
+                else:
+                    np.matmul(rp, r0, out=flat)
+                    ca, cb = rj[:, :, a].copy(), rj[:, :, b].copy()
                 c, sn = cos[i][:, None], sign * sin[i][:, None]
                 rj[:, :, a] = c * ca + sn * cb
                 rj[:, :, b] = c * cb - sn * ca
                 axes[j] = sign * rj[:, :, k]  # R e_k: a column
             else:
+                if self.aligned[j]:
+                    np.copyto(flat, rp)
+                else:
+                    np.matmul(rp, r0, out=flat)
                 i = self.idx_q[j] - 7
                 rj += (sin[i][:, None, None] * (rp @ rk).reshape(m, 3, 3)
                        + (1.0 - cos[i])[:, None, None] * (rp @ rkk).reshape(m, 3, 3))
