@@ -694,7 +694,6 @@ class _Batch:
         jac_last = np.zeros((len(q), ns, n_cols))
         low = np.zeros((len(q), n_cols, n_cols))  # the Cholesky factor of J^T J + lambda^2 I
         fresh = np.ones(len(q), dtype=bool)  # the next step needs a fresh Jacobian
-        diagonal = np.arange(len(self.cols))
         for it in range(BATCH_ITERATIONS + 1):
             poses, e, angle = self.error(q, goals[active], pitch_left[active],
                                          pitch_right[active])
@@ -719,7 +718,9 @@ class _Batch:
             if need.any():
                 jac = self.jacobian(poses, None if need.all() else np.flatnonzero(need))
                 normal = np.matmul(jac.transpose(0, 2, 1), jac)
-                normal[:, diagonal, diagonal] += (damping_min2 + gain2 * ee[fresh])[:, None]
+                # the diagonal as a strided view (an indexed update gathers and scatters)
+                normal.reshape(len(normal), -1)[:, ::n_cols + 1] += (
+                    damping_min2 + gain2 * ee[fresh])[:, None]
                 try:
                     factor = np.linalg.cholesky(normal)
                 except np.linalg.LinAlgError:

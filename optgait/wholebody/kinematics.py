@@ -224,9 +224,10 @@ class BatchKinematics:
                 ang[:, :, 3:6] = r1
         joints, cols = self._columns(self.supports[joint], columns)
         if joints:
-            axes = poses.axes[joints][:, sel]  # (k, M, 3)
+            rows_k = _rows(joints, index)
+            axes = poses.axes[rows_k]  # (k, M, 3)
             if lin is not None:
-                _cross_columns(axes, point[None] - poses.position[joints][:, sel], lin, cols)
+                _cross_columns(axes, point[None] - poses.position[rows_k], lin, cols)
             if ang is not None:
                 ang[:, :, cols] = axes.transpose(1, 2, 0)
         return out
@@ -259,9 +260,10 @@ class BatchKinematics:
             for j in range(self.njoints - 1, 1, -1):  # each subtree's, leaves first
                 moment[self.parents[j]] += moment[j]
             # mass of each subtree times (its CoM - the joint's origin), over the total mass
+            rows_k = _rows(joints, index)
             lever = (moment[joints] - self.subtree_mass[joints, None, None]
-                     * poses.position[joints][:, sel]) / self.total_mass
-            _cross_columns(poses.axes[joints][:, sel], lever, out, cols)
+                     * poses.position[rows_k]) / self.total_mass
+            _cross_columns(poses.axes[rows_k], lever, out, cols)
         return out
 
     def _columns(self, joints: Sequence[int], columns: Sequence[int]
@@ -284,6 +286,15 @@ class BatchKinematics:
             if cols and cols == list(range(cols[0], cols[-1] + 1)) else cols)
         self._columns_cache[key] = result
         return result
+
+
+def _rows(joints: list[int], index: Index | None) -> tuple[Array, ...] | list[int]:
+    """The index of ``joints``' rows at the configurations ``index`` of a joint-major array,
+    in one gather (not all configurations first)."""
+    if index is None:
+        return joints
+    sel = np.flatnonzero(index) if index.dtype == np.bool_ else index
+    return (np.asarray(joints)[:, None], sel[None, :])
 
 
 def cross(a: Array, b: Array) -> Array:
