@@ -15,7 +15,7 @@ from test_ik import biped_urdf, simple_biped
 
 from optgait.wholebody.base import WholeBodyModel
 from optgait.wholebody.dynamics import joint_torques
-from optgait.wholebody.kinematics import batch_kinematics, integrate, log3
+from optgait.wholebody.kinematics import batch_kinematics, cross, integrate, log3
 from optgait.wholebody.models import seed000_wap2, seed001_biped12, seed002_biped14
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -30,8 +30,12 @@ def _tilted_biped() -> WholeBodyModel:
         '<child link="left_knee_link"/><origin xyz="0 0 -0.3"/><axis xyz="0 1 0"/>',
         '<joint name="left_knee" type="revolute"><parent link="left_hip_pitch_link"/>'
         '<child link="left_knee_link"/><origin xyz="0 0 -0.3" rpy="0.1 0.2 0.3"/>'
-        '<axis xyz="0.1 0.6 0.8"/>')
-    assert urdf != biped_urdf()
+        '<axis xyz="0.1 0.6 0.8"/>').replace(
+        '<joint name="right_knee" type="revolute"><parent link="right_hip_pitch_link"/>'
+        '<child link="right_knee_link"/><origin xyz="0 0 -0.3"/>',
+        '<joint name="right_knee" type="revolute"><parent link="right_hip_pitch_link"/>'
+        '<child link="right_knee_link"/><origin xyz="0 0 -0.3" rpy="-0.2 0.1 0.4"/>')
+    assert urdf.count('rpy="') == 2
     model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
     for side in ("left", "right"):
         for name, joint in ((f"{side}_ankle", f"{side}_ankle_roll"),
@@ -72,6 +76,8 @@ def test_poses_com_and_jacobians_match_pinocchio(wb: WholeBodyModel) -> None:
     if wb.name == "tilted_biped":  # the general branches are the ones under test here
         knee = model.getJointId("left_knee")
         assert batch.coordinate[knee] is None and not batch.aligned[knee]
+        knee = model.getJointId("right_knee")  # about y, in a turned joint frame
+        assert batch.coordinate[knee] is not None and not batch.aligned[knee]
     q = _configurations(wb, 12, seed=len(wb.name))
     poses = batch.poses(q)
     columns = list(range(model.nv))
@@ -265,3 +271,46 @@ def test_the_batched_ik_across_blocks_agrees_with_the_per_sample_path() -> None:
     slow = solve_ik(wb, targets, IkSettings(batch=False))
     assert fast.ok and slow.ok and fast.batched.all()
     np.testing.assert_allclose(fast.q, slow.q, atol=1e-7)
+
+
+def test_cross_is_numpys_to_the_bit() -> None:
+    """:func:`cross`'s component formulas against ``np.cross``: the same bits (sign of zero
+    included), broadcast shapes too, so that the batched Jacobians did not move."""
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(50, 3)) * 10.0 ** rng.integers(-8, 8, (50, 1))
+    b = rng.normal(size=(50, 3))
+    a[::7] = 0.0
+    b[3::5, 1] = -0.0
+    for x, y in ((a, b), (a[:, None], b[None, :10]), (b, a), (a[:1], b)):
+        got, want = cross(x, y), np.cross(x, y)
+        assert got.shape == want.shape
+        assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+
+
+def test_jacobian_rows_and_out_are_the_full_jacobian() -> None:
+    """``rows`` picks three rows of the full Jacobian, ``out`` fills a zeroed view with it,
+    bit for bit; an unknown ``rows`` is refused."""
+    wb = seed002_biped14()
+    model = wb.model
+    frames = [model.getFrameId(wb.left_ankle), model.getFrameId(wb.trunk)]
+    batch = batch_kinematics(model, frames)
+    assert batch is not None
+    q = _configurations(wb, 9, seed=3)
+    poses = batch.poses(q)
+    columns = [0, 1, 2, 3, 4, 5, *range(8, model.nv, 2)]  # not consecutive: the scatter path
+    some = np.array([0, 4, 5, 8])
+    mask = np.isin(np.arange(len(q)), some)
+    for f in frames:
+        for cols in (columns, list(range(model.nv))):
+            full = batch.frame_jacobian(poses, f, cols, some)
+            np.testing.assert_array_equal(batch.frame_jacobian(poses, f, cols, mask), full)
+            np.testing.assert_array_equal(batch.frame_jacobian(poses, f, cols, some, "linear"),
+                                          full[:, :3])
+            np.testing.assert_array_equal(batch.frame_jacobian(poses, f, cols, some, "angular"),
+                                          full[:, 3:])
+            stacked = np.zeros((len(some), 8, len(cols)))
+            batch.frame_jacobian(poses, f, cols, some, out=stacked[:, 1:7])
+            np.testing.assert_array_equal(stacked[:, 1:7], full)
+            assert not stacked[:, [0, 7]].any()
+    with pytest.raises(ValueError, match="rows must be"):
+        batch.frame_jacobian(poses, frames[0], columns, rows="both rows")
