@@ -889,10 +889,6 @@ def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
 
     Returns the step and, when no joint was stopped, the factor for chord steps.
     """
-    n = jac.shape[1]
-    free = np.ones(n, dtype=bool)
-    dq = np.zeros(n)
-    rhs = e.copy()
     if not kin.lim_q.size:
         step, factor = _step(jac, e, damping2)
         return step, factor
@@ -901,6 +897,10 @@ def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
     new = q_lim + step[kin.lim_col]
     if not ((new > kin.upper + 1e-12) | (new < kin.lower - 1e-12)).any():
         return step, factor
+    n = jac.shape[1]
+    free = np.ones(n, dtype=bool)
+    dq = np.zeros(n)
+    rhs = e.copy()
     for _ in range(n):
         dq_free, factor = _step(jac[:, free], rhs, damping2)
         trial = dq.copy()
