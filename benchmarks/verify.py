@@ -112,7 +112,8 @@ def main() -> None:
               f"{loop['resolves']} re-solves ({loop['stopped']})")
         times = loop["verify_s"]
         assert isinstance(times, list)
-        print("  verify   " + " + ".join(f"{t:.3f}" for t in times) + f" = {loop['verify_total_s']:.3f} s (medians of {loop['repeats']}); whole "
+        print("  verify   " + " + ".join(f"{t:.3f}" for t in times)
+              + f" = {loop['verify_total_s']:.3f} s (medians of {loop['repeats']}); whole "
               f"run {loop['run_cpu_median_s']:.2f} s CPU; load average "
               f"{loop['load_average_before']:.1f} before, {loop['load_average_after']:.1f} after")
         if args.out:

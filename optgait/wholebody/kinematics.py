@@ -288,13 +288,16 @@ class BatchKinematics:
         return result
 
 
-def _rows(joints: list[int], index: Index | None) -> tuple[Array, ...] | list[int]:
-    """The index of ``joints``' rows at the configurations ``index`` of a joint-major array,
-    in one gather (not all configurations first)."""
+def _rows(joints: list[int], index: Index | None
+          ) -> tuple[NDArray[np.intp], NDArray[np.intp]] | list[int]:
+    """The rows of ``joints`` at the configurations ``index`` of a joint-major array.
+
+    One gather, not all configurations first and then the selection.
+    """
     if index is None:
         return joints
-    sel = np.flatnonzero(index) if index.dtype == np.bool_ else index
-    return (np.asarray(joints)[:, None], sel[None, :])
+    sel = np.flatnonzero(index) if index.dtype == np.bool_ else np.asarray(index, np.intp)
+    return np.asarray(joints, np.intp)[:, None], sel[None, :]
 
 
 def cross(a: Array, b: Array) -> Array:
@@ -322,8 +325,7 @@ def _cross_columns(a: Array, b: Array, out: Array, cols: list[int] | slice) -> N
 
 
 def _base_angular(r1: Array, lever: Array, out: Array) -> None:
-    """Fill ``out`` (M, 3, 3): the velocity of a point at ``lever`` from the base per
-    base-frame rate.
+    """Fill ``out`` (M, 3, 3): a point's velocity per base-frame rate, at ``lever`` from it.
 
     Column c: (R1 e_c) x lever, i.e. -[lever]x R1, by np.cross's component formulas.
     """
