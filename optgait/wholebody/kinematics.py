@@ -109,6 +109,9 @@ class BatchKinematics:
         self.lever = [np.asarray(model.inertias[j].lever, dtype=float)
                       for j in range(model.njoints)]
         self.total_mass = float(self.mass.sum())
+        # which joints sit off their parent's origin, which bodies' CoM off their joint's
+        self.offset = [bool(np.any(p0)) for *_, p0 in self.local]
+        self.centred = [not np.any(lever) for lever in self.lever]
         self.frames = {int(f): (int(model.frames[f].parentJoint),
                                 np.asarray(model.frames[f].placement.rotation),
                                 np.asarray(model.frames[f].placement.translation))
@@ -150,9 +153,12 @@ class BatchKinematics:
             if j == 1 and self.root_at_origin:  # the values of 0 + I q and I R(quat)
                 pos[j] = q[:, :3]
                 rj[:] = quaternion_matrix(q[:, 3:7])
-                moment[j] = self.mass[j] * (pos[j] + (flat @ self.lever[j]).reshape(m, 3))
+                self._moment(j, pos, flat, moment)
                 continue
-            pos[j] = pos[parent] + (rp @ p0).reshape(m, 3)
+            if self.offset[j]:
+                pos[j] = pos[parent] + (rp @ p0).reshape(m, 3)
+            else:  # at its parent's origin: the value of pos[parent] + R_p 0
+                pos[j] = pos[parent]
             coordinate = self.coordinate[j]
             if j == 1:  # the free flyer: base position and quaternion
                 if self.aligned[j]:
@@ -184,7 +190,7 @@ class BatchKinematics:
                 rj += (sin[i][:, None, None] * (rp @ rk).reshape(m, 3, 3)
                        + (1.0 - cos[i])[:, None, None] * (rp @ rkk).reshape(m, 3, 3))
                 axes[j] = rj @ self.axis[j]
-            moment[j] = self.mass[j] * (pos[j] + (flat @ self.lever[j]).reshape(m, 3))
+            self._moment(j, pos, flat, moment)
         frame_rot, frame_pos = {}, {}
         for f, (joint, _, _) in self.frames.items():
             prod = (rot[joint].reshape(3 * m, 3) @ self.frame_placement[f]).reshape(m, 3, 4)
@@ -193,6 +199,20 @@ class BatchKinematics:
         return Poses(rotation=rot, position=pos, frame_rotation=frame_rot,
                      frame_position=frame_pos, com=moment.sum(axis=0) / self.total_mass,
                      body_moment=moment, axes=axes)
+
+    def _moment(self, j: int, pos: Array, flat: Array, moment: Array) -> None:
+        """``moment[j]``, zero on entry: mass times the CoM of joint ``j``'s body.
+
+        The same values as ``m (p + R c)`` without the products that give exact zeros: a
+        massless body's stays 0, a body with its CoM at the joint's origin is ``m p``.
+        """
+        mass = self.mass[j]
+        if not mass:
+            return
+        if self.centred[j]:
+            np.multiply(mass, pos[j], out=moment[j])
+        else:
+            moment[j] = mass * (pos[j] + (flat @ self.lever[j]).reshape(len(pos[j]), 3))
 
     def point_jacobian(self, poses: Poses, point: Array, joint: int,
                        columns: Sequence[int], index: Index | None = None,
