@@ -119,6 +119,8 @@ class BatchKinematics:
         # each frame's [rotation | translation] in its joint's frame, for one product
         self.frame_placement = {f: np.hstack([r, p[:, None]])
                                 for f, (_, r, p) in self.frames.items()}
+        self.frame_at_joint = {f: bool(np.array_equal(r, np.eye(3)) and not np.any(p))
+                               for f, (_, r, p) in self.frames.items()}
         # the free flyer at the universe's origin, unrotated: its pose is q's own
         self.root_at_origin = (self.parents[1] == 0 and self.aligned[1]
                                and not np.any(self.local[1][3]))
@@ -193,6 +195,9 @@ class BatchKinematics:
             self._moment(j, pos, flat, moment)
         frame_rot, frame_pos = {}, {}
         for f, (joint, _, _) in self.frames.items():
+            if self.frame_at_joint[f]:  # the values of R [I | 0] and p + R 0
+                frame_rot[f], frame_pos[f] = rot[joint], pos[joint]
+                continue
             prod = (rot[joint].reshape(3 * m, 3) @ self.frame_placement[f]).reshape(m, 3, 4)
             frame_rot[f] = prod[:, :, :3]
             frame_pos[f] = pos[joint] + prod[:, :, 3]
