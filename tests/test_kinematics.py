@@ -15,7 +15,14 @@ from test_ik import biped_urdf, simple_biped
 
 from optgait.wholebody.base import WholeBodyModel
 from optgait.wholebody.dynamics import joint_torques
-from optgait.wholebody.kinematics import batch_kinematics, cross, integrate, log3
+from optgait.wholebody.kinematics import (
+    _base_angular,
+    _cross_columns,
+    batch_kinematics,
+    cross,
+    integrate,
+    log3,
+)
 from optgait.wholebody.models import seed000_wap2, seed001_biped12, seed002_biped14
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -285,6 +292,19 @@ def test_cross_is_numpys_to_the_bit() -> None:
         got, want = cross(x, y), np.cross(x, y)
         assert got.shape == want.shape
         assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    # the Jacobians' forms: columns of (k, M, 3) pairs, and (R1 e_c) x lever
+    a3, b3 = a[:48].reshape(4, 12, 3), b[:48].reshape(4, 12, 3)
+    for cols in ([0, 2, 3, 5], slice(1, 5)):
+        out = np.zeros((12, 3, 6))
+        _cross_columns(a3, b3, out, cols)
+        want = np.zeros((12, 3, 6))
+        want[:, :, cols] = np.cross(a3, b3).transpose(1, 2, 0)
+        assert np.array_equal(out, want) and np.array_equal(np.signbit(out), np.signbit(want))
+    r1 = a[:36].reshape(12, 3, 3)
+    out = np.empty((12, 3, 3))
+    _base_angular(r1, b[:12], out)
+    want = np.cross(r1.transpose(0, 2, 1), b[:12, None, :]).transpose(0, 2, 1)
+    assert np.array_equal(out, want) and np.array_equal(np.signbit(out), np.signbit(want))
 
 
 def test_jacobian_rows_and_out_are_the_full_jacobian() -> None:

@@ -46,7 +46,12 @@ from numpy.typing import NDArray
 
 from optgait.geometry import convex_hull, ground_contact, halfplanes, pitched
 from optgait.wholebody.base import WholeBodyModel
-from optgait.wholebody.kinematics import TrajectoryPoses, quaternion_matrix, trajectory_poses
+from optgait.wholebody.kinematics import (
+    TrajectoryPoses,
+    cross,
+    quaternion_matrix,
+    trajectory_poses,
+)
 from optgait.zmp import zmp_from_wrench
 
 Array = NDArray[np.float64]
@@ -119,14 +124,14 @@ def total_contact_wrench(q: Array, rnea: Array) -> Array:
     """
     rot = quaternion_matrix(q[:, 3:7])
     force = np.einsum("nij,nj->ni", rot, rnea[:, :3])
-    moment = np.einsum("nij,nj->ni", rot, rnea[:, 3:6]) + np.cross(q[:, :3], force)
+    moment = np.einsum("nij,nj->ni", rot, rnea[:, 3:6]) + cross(q[:, :3], force)
     return np.hstack([force, moment])
 
 
 def shift_wrench(wrench: Array, point: Array) -> Array:
     """The wrench (N, 6) about the origin moved to ``point`` (N, 3): ``n_p = n - p x f``."""
     f = wrench[:, :3]
-    return np.hstack([f, wrench[:, 3:] - np.cross(point, f)])
+    return np.hstack([f, wrench[:, 3:] - cross(point, f)])
 
 
 class _FootGeometry:
@@ -432,7 +437,7 @@ def proportional_share(total: Array, left: Array, right: Array, ankle_left: Arra
         df = np.zeros((int(good.sum()), 3))
         df[:, :2] = part[:, None] * total[good, :2] - w[good, :2]
         out[good, :2] = w[good, :2] + df[:, :2]
-        out[good, 3:] = w[good, 3:] - np.cross(ankle[good], df)
+        out[good, 3:] = w[good, 3:] - cross(ankle[good], df)
     return out_l, out_r
 
 
