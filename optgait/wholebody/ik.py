@@ -639,16 +639,19 @@ class _Batch:
         """
         kin, bk, cols = self.kin, self.bk, self.cols
         j_com = bk.com_jacobian(poses, cols, index)
-        jac = np.empty((len(j_com), kin.n_solved, len(cols)))
+        # zeros: the frames' Jacobians are written into their rows, columns they lack left
+        jac = np.zeros((len(j_com), kin.n_solved, len(cols)))
         fl, fr, ft = kin.frames[:3]
         jac[:, 0:2] = j_com[:, :2]
-        jac[:, 2:8] = bk.frame_jacobian(poses, fl, cols, index)
-        jac[:, 8:14] = bk.frame_jacobian(poses, fr, cols, index)
-        jac[:, 14:17] = bk.frame_jacobian(poses, ft, cols, index)[:, 3:]
+        bk.frame_jacobian(poses, fl, cols, index, out=jac[:, 2:8])
+        bk.frame_jacobian(poses, fr, cols, index, out=jac[:, 8:14])
+        bk.frame_jacobian(poses, ft, cols, index, rows="angular", out=jac[:, 14:17])
         if kin.balance:
             hl, hr = kin.frames[3:]
-            jac[:, 17:20] = 0.5 * (bk.frame_jacobian(poses, hl, cols, index)[:, :3]
-                                   + bk.frame_jacobian(poses, hr, cols, index)[:, :3])
+            hips = jac[:, 17:20]
+            np.add(bk.frame_jacobian(poses, hl, cols, index, rows="linear"),
+                   bk.frame_jacobian(poses, hr, cols, index, rows="linear"), out=hips)
+            hips *= 0.5
         else:
             jac[:, 17] = j_com[:, 2]
         return jac
@@ -686,10 +689,11 @@ class _Batch:
         damping_min2, gain2 = settings.damping ** 2, settings.damping_gain ** 2
         ee_last = np.full(len(q), np.inf)
         n_cols = len(self.cols)
-        jt = np.zeros((len(q), n_cols, ns))  # J^T of each sample's last Newton step
+        # J of each sample's last Newton step, stored as computed: the rows a sample's
+        # departure drops are then contiguous to copy (J^T, a strided view, was slow to)
+        jac_last = np.zeros((len(q), ns, n_cols))
         low = np.zeros((len(q), n_cols, n_cols))  # the Cholesky factor of J^T J + lambda^2 I
         fresh = np.ones(len(q), dtype=bool)  # the next step needs a fresh Jacobian
-        diagonal = np.arange(len(self.cols))
         for it in range(BATCH_ITERATIONS + 1):
             poses, e, angle = self.error(q, goals[active], pitch_left[active],
                                          pitch_right[active])
@@ -710,21 +714,23 @@ class _Batch:
             need = fresh & keep
             if not keep.all():
                 active, q, e, es, ee = active[keep], q[keep], e[keep], es[keep], ee[keep]
-                jt, low, fresh = jt[keep], low[keep], fresh[keep]
+                jac_last, low, fresh = jac_last[keep], low[keep], fresh[keep]
             if need.any():
                 jac = self.jacobian(poses, None if need.all() else np.flatnonzero(need))
                 normal = np.matmul(jac.transpose(0, 2, 1), jac)
-                normal[:, diagonal, diagonal] += (damping_min2 + gain2 * ee[fresh])[:, None]
+                # the diagonal as a strided view (an indexed update gathers and scatters)
+                normal.reshape(len(normal), -1)[:, ::n_cols + 1] += (
+                    damping_min2 + gain2 * ee[fresh])[:, None]
                 try:
                     factor = np.linalg.cholesky(normal)
                 except np.linalg.LinAlgError:
                     return  # not positive definite to working precision: the per-sample path
                 if fresh.all():
-                    low, jt = factor, jac.transpose(0, 2, 1)
+                    low, jac_last = factor, jac
                 else:
-                    low[fresh], jt[fresh] = factor, jac.transpose(0, 2, 1)
+                    low[fresh], jac_last[fresh] = factor, jac
                 fresh[:] = False
-            dq = _cholesky_solve(low, np.einsum("mij,mj->mi", jt, es))
+            dq = _cholesky_solve(low, np.einsum("mij,mj->mi", jac_last.transpose(0, 2, 1), es))
             biggest = np.abs(dq).max(axis=1)
             dq *= np.minimum(1.0, settings.max_step / np.maximum(biggest, 1e-300))[:, None]
             if kin.lim_q.size:
@@ -732,7 +738,7 @@ class _Batch:
                 inside = ~((new > kin.upper) | (new < kin.lower)).any(axis=1)
                 if not inside.all():
                     active, q, dq, ee = active[inside], q[inside], dq[inside], ee[inside]
-                    jt, low, fresh = jt[inside], low[inside], fresh[inside]
+                    jac_last, low, fresh = jac_last[inside], low[inside], fresh[inside]
                     if not len(active):
                         return
             dv = np.zeros((len(q), kin.model.nv))
@@ -883,10 +889,6 @@ def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
 
     Returns the step and, when no joint was stopped, the factor for chord steps.
     """
-    n = jac.shape[1]
-    free = np.ones(n, dtype=bool)
-    dq = np.zeros(n)
-    rhs = e.copy()
     if not kin.lim_q.size:
         step, factor = _step(jac, e, damping2)
         return step, factor
@@ -895,6 +897,10 @@ def _clamped_step(kin: _Kinematics, q: Array, jac: Array, e: Array,
     new = q_lim + step[kin.lim_col]
     if not ((new > kin.upper + 1e-12) | (new < kin.lower - 1e-12)).any():
         return step, factor
+    n = jac.shape[1]
+    free = np.ones(n, dtype=bool)
+    dq = np.zeros(n)
+    rhs = e.copy()
     for _ in range(n):
         dq_free, factor = _step(jac[:, free], rhs, damping2)
         trial = dq.copy()
