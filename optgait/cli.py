@@ -24,7 +24,7 @@ import math
 import os
 import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, MutableMapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
@@ -288,8 +288,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     return _run(_parser().parse_args(argv))
 
 
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+"""The environment variables OpenBLAS (NumPy's BLAS) reads for its thread count, in its order."""
+
+
+def single_threaded_blas(environ: MutableMapping[str, str]) -> bool:
+    """Set ``OPENBLAS_NUM_THREADS=1`` in ``environ`` unless one of its thread variables is set.
+
+    optgait's BLAS calls are small (node blocks, batched 20 x 20 matrices), and OpenBLAS's
+    threads spin between them on the core that the figure process or a sweep's other
+    worker needs: on one thread the seed 002 walk's ``optgait solve`` takes less CPU and
+    wall time, with the same results to the bit (benchmarks/README.md). Returns whether it
+    set the variable; a user's own setting is kept.
+    """
+    if any(name in environ for name in BLAS_THREAD_VARIABLES):
+        return False
+    environ["OPENBLAS_NUM_THREADS"] = "1"
+    return True
+
+
 def entry() -> None:
     """The ``optgait`` console script: :func:`main`, then the process exits.
+
+    NumPy's BLAS runs on one thread (:func:`single_threaded_blas`; set before anything
+    imports NumPy, and inherited by the figure server and a sweep's workers).
 
     ``optgait solve``, a process that ends with its command, runs without the cyclic
     garbage collector, whose passes over the objects of every imported module (NumPy,
@@ -299,6 +321,7 @@ def entry() -> None:
     benchmarks/README.md has the costs. The other commands (sweeps with their workers) run
     and exit as usual.
     """
+    single_threaded_blas(os.environ)  # before NumPy is imported: OpenBLAS reads it then
     args = _parser().parse_args()
     if getattr(args, "quick_exit", False):
         gc.disable()
