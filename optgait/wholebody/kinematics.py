@@ -342,22 +342,15 @@ def cross(a: Array, b: Array) -> Array:
 
 def _cross_columns(a: Array, b: Array, out: Array, cols: list[int] | slice) -> None:
     """``out[:, :, cols] = np.cross(a, b).transpose(1, 2, 0)`` for ``a``, ``b`` (k, M, 3)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out[:, 0, cols] = (a1 * b2 - a2 * b1).T
-    out[:, 1, cols] = (a2 * b0 - a0 * b2).T
-    out[:, 2, cols] = (a0 * b1 - a1 * b0).T
+    out[:, :, cols] = cross(a, b).transpose(1, 2, 0)
 
 
 def _base_angular(r1: Array, lever: Array, out: Array) -> None:
     """Fill ``out`` (M, 3, 3): a point's velocity per base-frame rate, at ``lever`` from it.
 
-    Column c: (R1 e_c) x lever, i.e. -[lever]x R1, by np.cross's component formulas.
+    Column c: (R1 e_c) x lever, i.e. -[lever]x R1.
     """
-    b0, b1, b2 = lever[:, 0, None], lever[:, 1, None], lever[:, 2, None]
-    np.subtract(r1[:, 1] * b2, r1[:, 2] * b1, out=out[:, 0])
-    np.subtract(r1[:, 2] * b0, r1[:, 0] * b2, out=out[:, 1])
-    np.subtract(r1[:, 0] * b1, r1[:, 1] * b0, out=out[:, 2])
+    out[:] = cross(r1.transpose(0, 2, 1), lever[:, None, :]).transpose(0, 2, 1)
 
 
 BLOCK = 2048
