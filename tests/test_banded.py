@@ -183,7 +183,9 @@ def test_node_loops_evaluate_as_casadi_does(tmp_path: Path,
     x, p = ca.SX.sym("x", 3), ca.SX.sym("p", 2)
     fun = ca.Function("optgait_test_loop", [x, p],
                       [ca.sin(x) * p[0], ca.vertcat(ca.dot(x, x) + p[1], x[0] * x[2])])
-    loops = compiled.node_loops([fun], "optgait_test")
+    _, library = compiled.compile_library([fun], "optgait_test")
+    assert library is not None
+    loops = compiled.library_loops(library, [fun])
     assert loops is not None
     rng = np.random.default_rng(3)
     n = 37
@@ -206,8 +208,8 @@ def test_without_a_compiler_the_functions_stay_interpreted(monkeypatch: pytest.M
     monkeypatch.setenv("CC", "no-such-compiler-optgait")
     x = ca.SX.sym("x")
     fun = ca.Function("optgait_test_square", [x], [x**2])
-    out, is_compiled = compiled.compile_functions([fun], "optgait_test")
-    assert not is_compiled and out == [fun]
+    out, library = compiled.compile_library([fun], "optgait_test")
+    assert library is None and out == [fun]
 
 
 def test_a_failing_compiler_leaves_the_functions_interpreted(
@@ -218,8 +220,8 @@ def test_a_failing_compiler_leaves_the_functions_interpreted(
     x = ca.SX.sym("x")
     fun = ca.Function("optgait_test_cube", [x], [x**3])
     with pytest.warns(UserWarning, match="interpreted"):
-        out, is_compiled = compiled.compile_functions([fun], "optgait_test")
-    assert not is_compiled and out == [fun]
+        out, library = compiled.compile_library([fun], "optgait_test")
+    assert library is None and out == [fun]
     assert not list(tmp_path.rglob("*.so"))
 
 

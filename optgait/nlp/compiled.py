@@ -1,6 +1,6 @@
 """C compiled to a shared library once per machine, kept in a disk cache.
 
-Two users: CasADi functions (:func:`compile_functions`) and optgait's own C kernels
+Two users: CasADi functions (:func:`compile_library`) and optgait's own C kernels
 (:func:`compile_source`, the banded LDL^T of :mod:`optgait.nlp.kernels`).
 
 CasADi's own ``jit`` compiles at every solver creation. The per-node functions of the
@@ -12,8 +12,8 @@ place, so concurrent processes (sweep workers) never load a half-written file.
 
 Without a C compiler (``cc``, or ``$CC``), without a writable cache directory, or when
 compiling or loading fails, the functions stay interpreted by CasADi's virtual machine;
-:func:`compile_functions` then returns them unchanged, says so with a warning (no compiler
-or no cache directory: silently) and returns False.
+:func:`compile_library` then returns them unchanged, says so with a warning (no compiler
+or no cache directory: silently) and returns no library.
 """
 
 from __future__ import annotations
@@ -87,27 +87,21 @@ def compiler() -> list[str] | None:
     return [shutil.which(command[0]) or command[0], *command[1:]]
 
 
-def compile_functions(functions: list[ca.Function], name: str) -> tuple[list[ca.Function], bool]:
-    """``functions`` loaded from a compiled library, and whether they are compiled.
-
-    The library is built now unless cached. Without a C compiler, without a writable cache,
-    or when compiling or loading fails, the functions are returned as they are, with False,
-    and a warning says why.
-    """
-    out, library = compile_library(functions, name)
-    return out, library is not None
-
-
 def compile_library(functions: list[ca.Function],
                     name: str) -> tuple[list[ca.Function], Path | None]:
-    """As :func:`compile_functions`, with the library instead of the flag (None: not compiled)."""
+    """``functions`` loaded from a compiled library, and that library (None: not compiled).
+
+    The library is built now unless cached. Without a C compiler, without a writable cache,
+    or when compiling or loading fails, the functions are returned as they are, with None,
+    and a warning says why.
+    """
     try:
         library = function_library(functions, name)
         if library is None:
             return functions, None
         return load_functions(library, [fun.name() for fun in functions]), library
     except (OSError, RuntimeError) as exc:
-        warnings.warn(f"optgait: the node functions run interpreted ({exc})", stacklevel=3)
+        warnings.warn(f"optgait: the node functions run interpreted ({exc})", stacklevel=2)
         return functions, None
 
 
@@ -124,7 +118,7 @@ class NodeLoop:
 
     CasADi's ``Function.map`` of an external function spends about 200 ns per node calling
     it (on the seed 002 walk's node functions, as long as the values themselves); the loop
-    in the library (:func:`node_loops`) calls the generated C function directly.
+    in the library (:func:`library_loops`) calls the generated C function directly.
     """
 
     def __init__(self, function: ca.Function, call: Any) -> None:
@@ -187,19 +181,6 @@ def _loop_step(array: NDArray[np.float64], size: int, n: int, what: str,
     if array.ndim != 2 or array.shape[1] != size or array.shape[0] < n:
         raise ValueError(f"{what}: shape (>= {n}, {size}) is needed, not {array.shape}")
     return size
-
-
-def node_loops(functions: list[ca.Function], name: str) -> list[NodeLoop] | None:
-    """Node loops of ``functions`` from the library :func:`compile_functions` builds.
-
-    None without a compiler or a cache, or when the library cannot be built or loaded (then
-    :func:`compile_functions` has said why).
-    """
-    try:
-        library = function_library(functions, name)
-    except (OSError, RuntimeError):
-        return None
-    return None if library is None else library_loops(library, functions)
 
 
 def library_loops(library: Path, functions: list[ca.Function]) -> list[NodeLoop] | None:
