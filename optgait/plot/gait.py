@@ -62,6 +62,8 @@ TOUCHDOWN_OWN = "touchdown of this foot"
 TOUCHDOWN_OTHER = "touchdown of the other foot"
 POINT_MASS_ZMP = "point-mass ZMP"
 """Legend label of the NLP's own ZMP where a whole-body correction moved the one it held."""
+CORRECTED_ZMP = "planned whole-body ZMP"
+"""Legend label of the ZMP the support polygons held, where a whole-body correction moved it."""
 
 
 def _held_zmp(sol: Solution) -> Array:
@@ -75,11 +77,7 @@ def _held_zmp(sol: Solution) -> Array:
 
 
 def _zmp_label(sol: Solution) -> str:
-    return "ZMP" if not np.any(sol.zmp_correction) else _zmp_label_corrected()
-
-
-def _zmp_label_corrected() -> str:
-    return "planned whole-body ZMP"
+    return "ZMP" if not np.any(sol.zmp_correction) else CORRECTED_ZMP
 
 
 def solution_support(sol: Solution) -> SupportTrack:
@@ -457,7 +455,7 @@ def fixed_texts() -> list[tuple[str, float]]:
             f"CoM and ZMP (shaded: single support; grey band: support polygon); {inside}",
             "Hip relative to the stance ankle, in the leg plane"]
     legend = ["lp", "double-support polygon", "left sole", "right sole", "CoM ground path",
-              "ZMP reference", "ZMP", POINT_MASS_ZMP, _zmp_label_corrected(), NOMINAL_LABEL,
+              "ZMP reference", "ZMP", POINT_MASS_ZMP, CORRECTED_ZMP, NOMINAL_LABEL,
               "left toe / heel edge while rolling", "right toe / heel edge while rolling",
               EXIT_LABEL, "left single support", "right single support", SUPPORT_LABEL,
               "CoM", BAND_LABEL, "stance ankle", "left hip (foot in contact)",
