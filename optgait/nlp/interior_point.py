@@ -1292,9 +1292,8 @@ class _Solver:
 
     def fits(self, warm: WarmStart) -> bool:
         """``warm`` is of these rows: the same active rows and equalities, finite values."""
-        return bool(np.array_equal(warm.index, self.rows.index) and len(warm.nu) == len(self.b)
-                    and warm.n_eq == len(self.problem.eq_rhs) and _finite(warm.s, warm.lam,
-                                                                          warm.nu))
+        return (warm_fits(self.problem, warm) and len(warm.nu) == len(self.b)
+                and _finite(warm.s, warm.lam, warm.nu))
 
     def linearise(self, it: _Iterate) -> _Point:
         """Derivatives and residuals at an iterate."""
