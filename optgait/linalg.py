@@ -70,10 +70,10 @@ def _find() -> _Lapack | None:
         except (OSError, AttributeError):
             continue
         integer = ctypes.c_int64 if wide else ctypes.c_int32
-        ref, address, text = ctypes.POINTER(integer), ctypes.c_void_p, ctypes.c_char_p
-        signatures = ([ref, ref, ref, ref, address, ref, address, address, ref, ref],  # dgbsv
-                      [text, ref, address, ref, ref, ctypes.c_size_t],  # dpotrf (uplo's length)
-                      [text, ref, ref, address, ref, address, ref, ref, ctypes.c_size_t])
+        ref, pointer, text = ctypes.POINTER(integer), ctypes.c_void_p, ctypes.c_char_p
+        signatures = ([ref, ref, ref, ref, pointer, ref, pointer, pointer, ref, ref],  # dgbsv
+                      [text, ref, pointer, ref, ref, ctypes.c_size_t],  # dpotrf (uplo's length)
+                      [text, ref, ref, pointer, ref, pointer, ref, ref, ctypes.c_size_t])
         for routine, args in zip(routines, signatures, strict=True):
             routine.restype, routine.argtypes = None, args
         return _Lapack(integer, np.int64 if wide else np.int32, integer(1), *routines)
@@ -96,9 +96,18 @@ def available() -> bool:
     return _load() is not None
 
 
-def _ptr(array: Any) -> int:
-    """The address of a writeable array's data (a third of the time of ``.ctypes.data``)."""
-    return ctypes.addressof(ctypes.c_char.from_buffer(array))
+def address(array: Any) -> int:
+    """The address of a C-contiguous NumPy array's data (``array.ctypes.data``, faster).
+
+    By ctypes' buffer interface where the array is writable (a third of the time of
+    NumPy's ``ctypes`` attribute, which the compiled kernels' calls read about 90 times an
+    interior-point iteration), else by that attribute.
+    """
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(array))
+    except (TypeError, ValueError, BufferError):
+        return int(array.ctypes.data)
+
 
 
 def solve_banded(lower: int, upper: int, band: Array, rhs: Array,
@@ -137,8 +146,8 @@ def solve_banded(lower: int, upper: int, band: Array, rhs: Array,
     pivots = np.empty(n, dtype=lapack.int_dtype)
     integer, info = lapack.int_type, lapack.int_type(0)
     size = integer(n)
-    lapack.dgbsv(size, integer(lower), integer(upper), integer(x.shape[0]), _ptr(ab),
-                 integer(ab.shape[1]), _ptr(pivots), _ptr(x), size, info)
+    lapack.dgbsv(size, integer(lower), integer(upper), integer(x.shape[0]), address(ab),
+                 integer(ab.shape[1]), address(pivots), address(x), size, info)
     if info.value != 0:
         raise np.linalg.LinAlgError(f"singular matrix (dgbsv info {info.value})")
     return x.T.reshape(rhs.shape)
@@ -169,7 +178,7 @@ class Cholesky:
         info = self._lapack.int_type(0)
         self.factor = np.array(matrix.T, order="C")  # A by columns, as LAPACK reads it
         self._size = size = self._lapack.int_type(self.n)
-        self._lapack.dpotrf(b"U", size, _ptr(self.factor), size, info, 1)
+        self._lapack.dpotrf(b"U", size, address(self.factor), size, info, 1)
         self.ok = info.value == 0
         """Whether ``A`` is positive definite to working precision (else no solve)."""
 
@@ -187,8 +196,8 @@ class Cholesky:
                 raise ValueError(f"Cholesky.solve: a right-hand side ({self.n},) is needed, "
                                  f"not {x.shape}")
             status, size = self._lapack.int_type(0), self._size
-            self._lapack.dpotrs(b"U", size, self._lapack.one, _ptr(self.factor), size, _ptr(x),
-                                size, status, 1)
+            self._lapack.dpotrs(b"U", size, self._lapack.one, address(self.factor), size,
+                                address(x), size, status, 1)
             info = status.value
         if info != 0:
             raise np.linalg.LinAlgError(f"dpotrs info {info}")

@@ -54,11 +54,11 @@ import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from optgait.linalg import address as _ptr
 from optgait.nlp.compiled import compile_source
 
 Array = NDArray[np.float64]
@@ -118,19 +118,6 @@ def _load() -> ctypes.CDLL | None:
                 warnings.warn(f"optgait: the banded kernels are not compiled, LAPACK and NumPy "
                               f"serve instead ({exc})", stacklevel=3)
         return _library
-
-
-def _ptr(array: Any) -> int:
-    """The address of a C-contiguous NumPy array's data (``array.ctypes.data``, faster).
-
-    By ctypes' buffer interface where the array is writable (a third of the time of
-    NumPy's ``ctypes`` attribute, which the kernels' calls read about 90 times an
-    iteration), else by that attribute.
-    """
-    try:
-        return ctypes.addressof(ctypes.c_char.from_buffer(array))
-    except (TypeError, ValueError, BufferError):
-        return int(array.ctypes.data)
 
 
 def available() -> bool:
