@@ -168,9 +168,11 @@ def _solve(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         workers = None
         if not args.no_figures:  # matplotlib imported and warmed while this process solves
-            from optgait.figure_workers import FigureWorkers  # imports no NumPy: started first
+            from optgait.figure_workers import FigureWorkers, can_fork  # imports no NumPy
 
-            workers = stack.enter_context(FigureWorkers())
+            if can_fork():  # a fork of this process, which then shares NumPy and these
+                import optgait.solution  # noqa: F401
+            workers = stack.enter_context(FigureWorkers(fork=True))
         from optgait.io import atomic_directory, check_writable
         from optgait.problem import load_problem, parse_override
 

@@ -12,8 +12,11 @@ main process writes the arrays. The main process never imports matplotlib.
 
 The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
 it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
-again); its copies are forked from the server, which has no threads, and so inherit its
-imports and caches, draw with the cyclic garbage collector off (figures make many cyclic
+again), or, asked for by a caller that knows it holds none (``optgait solve``:
+``FigureWorkers(fork=True)``, :func:`can_fork`), a fork of the caller: the server then
+skips an interpreter's start and the imports the two share (NumPy, optgait's problem and
+solution modules). Its copies are forked from the server, which has no threads, and so
+inherit its imports and caches, draw with the cyclic garbage collector off (figures make many cyclic
 objects; it cost about 15 % of the drawing) and exit, leaving the server as it was. Jobs
 and outcomes travel pickled through two pipes. The server and its copies ignore Ctrl-C,
 which is the caller's to handle. A server that died is replaced by drawing
@@ -33,13 +36,14 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 import traceback
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, Literal, TypeAlias
+from typing import TYPE_CHECKING, Any, Literal, NoReturn, TypeAlias
 
 if TYPE_CHECKING:  # the caller starts the server before it imports NumPy: this module does not
     from multiprocessing.sharedctypes import Synchronized
@@ -128,17 +132,35 @@ class FigureWorkers:
     :meth:`submit` and :meth:`results` the caller is free to do other work.
     """
 
-    def __init__(self, drawers: int = DRAWERS) -> None:
+    def __init__(self, drawers: int = DRAWERS, fork: bool = False) -> None:
+        """Start the server.
+
+        ``fork``: fork this process for it, where :func:`can_fork` allows, instead of
+        starting a fresh interpreter (the caller should have imported what the figures
+        need and it needs too, ``optgait.solution``, before: the server then has it).
+        """
         self._reader, server_writes = _pipe()
         server_reads, self._writer = _pipe()
         drawers = max(1, min(drawers, _usable_cpus()))
+        self._pending: Batch | None = None
+        self._ready = False
+        self._process: subprocess.Popen[bytes] | _Forked | None = None
+        if fork and can_fork():
+            try:
+                self._process = _Forked.start(server_reads, server_writes, (
+                    self._reader, self._writer), drawers)
+            except OSError:  # no fork here after all: the fresh interpreter below
+                pass
+            if self._process is not None:
+                server_reads.close()
+                server_writes.close()
+                return
         # the collector off while the server imports and warms up (serve turns it on)
         code = (f"import gc, sys; gc.disable(); sys.path[:0] = {[p for p in sys.path if p]!r}; "
                 f"from optgait.figure_workers import serve; serve({server_reads.fileno()}, "
                 f"{server_writes.fileno()}, {drawers})")
         main = threading.current_thread() is threading.main_thread()  # signals: main only
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None  # exec keeps
-        self._process: subprocess.Popen[bytes] | None = None
         try:
             self._process = subprocess.Popen(
                 [sys.executable, "-c", code], stdin=subprocess.DEVNULL,
@@ -150,8 +172,6 @@ class FigureWorkers:
                 signal.signal(signal.SIGINT, previous)
             server_reads.close()  # the server's ends: its death then ends our reads
             server_writes.close()
-        self._pending: Batch | None = None
-        self._ready = False
 
     def wait_ready(self) -> bool:
         """Wait until the server has warmed up and made its blanks; ``False`` if it is gone.
@@ -227,6 +247,91 @@ class FigureWorkers:
         if kind is not None:  # no figures will be asked for: do not wait for the warm-up
             self._stop()
         self.close()
+
+
+def can_fork() -> bool:
+    """Whether :class:`FigureWorkers` may fork this process for its server.
+
+    Only a process with one thread (a fork keeps only the calling one, and with it any lock
+    another held) and NumPy's BLAS on one thread (OpenBLAS starts its own threads when NumPy
+    is imported, which the ``threading`` module does not count; ``optgait solve`` sets
+    ``OPENBLAS_NUM_THREADS=1``), on a system with ``fork``.
+    """
+    return (hasattr(os, "fork") and threading.active_count() == 1
+            and os.environ.get("OPENBLAS_NUM_THREADS") == "1")
+
+
+class _Forked:
+    """The server as a fork of this process.
+
+    What :class:`FigureWorkers` needs of a ``Popen``: ``pid``, ``kill``, ``wait``.
+    """
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self._code: int | None = None
+
+    @classmethod
+    def start(cls, reads: Connection, writes: Connection, callers: tuple[Connection, ...],
+              drawers: int) -> _Forked:
+        """Fork the server, serving on ``reads`` and ``writes``.
+
+        It closes the ``callers`` ends (else its reads would never see the caller close its).
+        """
+        sys.stdout.flush()  # what is buffered would be written twice
+        sys.stderr.flush()
+        # born ignoring Ctrl-C (the caller's to handle), so that none can reach it before
+        # it is inside _serve_forked
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            pid = os.fork()
+            if pid == 0:
+                _serve_forked(reads, writes, callers, drawers)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        return cls(pid)
+
+    def kill(self) -> None:
+        if self._code is None:
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+    def wait(self, timeout: float | None = None) -> int:
+        """Its exit status, once it has exited.
+
+        Raises ``subprocess.TimeoutExpired`` after ``timeout`` seconds.
+        """
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self._code is None:
+            pid, status = os.waitpid(self.pid, 0 if deadline is None else os.WNOHANG)
+            if pid:
+                self._code = os.waitstatus_to_exitcode(status)
+            elif deadline is not None and time.monotonic() > deadline:
+                raise subprocess.TimeoutExpired(f"figure server {self.pid}", timeout or 0.0)
+            else:
+                time.sleep(0.005)
+        return self._code
+
+
+def _serve_forked(reads: Connection, writes: Connection, callers: tuple[Connection, ...],
+                  drawers: int) -> NoReturn:
+    """The forked server (:class:`_Forked`): serve, then exit; never back into the caller."""
+    code = 1
+    try:
+        for conn in callers:
+            conn.close()
+        devnull = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(devnull, 0)
+        os.close(devnull)
+        gc.disable()  # as the fresh interpreter's: serve turns it on
+        serve(reads.fileno(), writes.fileno(), drawers)
+        code = 0
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        os._exit(code)
 
 
 def _usable_cpus() -> int:

@@ -264,3 +264,75 @@ def test_a_forked_copy_reads_its_font_files_at_its_own_offset() -> None:
             assert ready_parent.recv() == expected, own
             child.join(timeout=10)
             assert child.exitcode == 0
+
+
+FORKED_SERVER = """
+import json, os, signal, sys, threading, time
+from pathlib import Path
+os.environ["OPENBLAS_NUM_THREADS"] = "1"  # as the console script sets it, before NumPy
+import numpy as np
+from optgait.figure_workers import FigureJob, FigureWorkers, can_fork, draw, figure_jobs
+from optgait.solution import Solution
+
+out, data = Path(sys.argv[1]), Path(sys.argv[2])
+solution = Solution.load(data / "solution.npz")
+arrays = dict(np.load(data / "wholebody.npz"))
+found = {"can_fork": can_fork()}
+with FigureWorkers(fork=True) as workers:
+    pid = workers.pid
+    found["forked"] = (Path(f"/proc/{pid}/cmdline").read_bytes()
+                       == Path("/proc/self/cmdline").read_bytes())
+    os.kill(pid, signal.SIGINT)  # ignored, as by the fresh interpreter's server
+    jobs = figure_jobs(solution, arrays, out / "served")
+    workers.submit(jobs, solution, arrays)
+    served = workers.results()
+    found["still_served"] = workers.pid == pid
+here = [draw(FigureJob(j.family, j.name, out / "here" / j.path.name), solution, arrays)
+        for j in jobs]
+found["same_files"] = [a.read_bytes() == b.read_bytes() for a, b in zip(served, here)]
+with FigureWorkers(fork=True) as workers:  # a dead forked server: drawn here instead
+    os.kill(workers.pid, signal.SIGKILL)
+    time.sleep(0.2)
+    jobs = figure_jobs(solution, None, out / "dead")
+    workers.submit(jobs, solution, None)
+    found["dead_drawn_here"] = [p.read_bytes() for p in workers.results()] == [
+        p.read_bytes() for p in here[:len(jobs)]]
+    found["dead_gone"] = workers.pid is None
+thread = threading.Thread(target=time.sleep, args=(0.5,))
+thread.start()
+found["can_fork_with_a_thread"] = can_fork()
+with FigureWorkers(fork=True) as workers:  # a fresh interpreter instead
+    found["exec_with_a_thread"] = (Path(f"/proc/{workers.pid}/cmdline").read_bytes()
+                                   != Path("/proc/self/cmdline").read_bytes())
+thread.join()
+print(json.dumps(found))
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork") or not Path("/proc/self/cmdline").is_file(),
+                    reason="needs fork and /proc")
+def test_a_forked_server_draws_the_same_files(verified: Outcome, tmp_path: Path) -> None:
+    """``FigureWorkers(fork=True)`` (as ``optgait solve`` starts it) in a fresh interpreter
+    with one thread: the server is a fork of it (its command line), ignores Ctrl-C, draws
+    the files this process draws, byte for byte; killed, the caller draws them; with a
+    second thread running, a fresh interpreter serves instead."""
+    write_outcome(verified, tmp_path / "data", figures=False)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop("OPENBLAS_NUM_THREADS", None)
+    proc = subprocess.run([sys.executable, "-c", FORKED_SERVER, str(tmp_path),
+                           str(tmp_path / "data")], capture_output=True, text=True,
+                          timeout=120, check=False, env=env)
+    assert proc.returncode == 0, proc.stderr
+    found = json.loads(proc.stdout)
+    assert found == {"can_fork": True, "forked": True, "still_served": True,
+                     "same_files": [True] * 7, "dead_drawn_here": True, "dead_gone": True,
+                     "can_fork_with_a_thread": False, "exec_with_a_thread": True}, found
+
+
+def test_can_fork_asks_for_a_single_threaded_blas(monkeypatch: pytest.MonkeyPatch) -> None:
+    from optgait.figure_workers import can_fork
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    assert not can_fork()  # OpenBLAS may have started threads of its own
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "4")
+    assert not can_fork()
