@@ -1,7 +1,7 @@
 """Figures drawn by other processes, made ready while the main process solves.
 
 Importing matplotlib and optgait's figure modules takes a third of a second or more, the
-first figure drawn in a process loads fonts, the mathtext parser and the PNG encoder,
+first figure drawn in a process loads fonts and the PNG encoder,
 making a figure's panels and their ticks is a large part of drawing it, and so is measuring
 and laying out its texts. :class:`FigureWorkers` starts a server process before the solve
 that does the first three (one :class:`~optgait.plot.canvas.Blank` per figure), then lays

@@ -645,16 +645,24 @@ def test_time_series_shades_the_support_bounds(solution: Solution) -> None:
         assert np.asarray(marks.get_xdata()) == pytest.approx(solution.t[outside])
 
 
-def test_sole_forces_legend_writes_the_friction_bound_in_math(
+def test_sole_forces_legend_writes_the_friction_bound_in_symbols(
         wholebody_data: dict[str, np.ndarray]) -> None:
+    """mu F_n and |F_t| in Greek letters and subscripts, as plain text (not mathtext, whose
+    parser a figure process would have to build), every character a glyph of the font."""
+    from matplotlib.font_manager import FontProperties, findfont
+    from matplotlib.ft2font import FT2Font
+
     fig = wb.sole_forces_figure(wholebody_data)
     labels = _legend_labels(fig)
-    assert "$\\mu F_n$ ($\\mu$ = 0.6)" in labels
+    assert ("\N{GREEK SMALL LETTER MU}F\N{LATIN SUBSCRIPT SMALL LETTER N} "
+            "(\N{GREEK SMALL LETTER MU} = 0.6)") in labels
+    assert "|F\N{LATIN SUBSCRIPT SMALL LETTER T}| left" in labels
     assert not any(lab.startswith("mu ") for lab in labels)
     (legend,) = fig.legends
-    (text,) = [t for t in legend.get_texts() if "mu" in t.get_text()]
-    assert text._preprocess_math(text.get_text())[1] is True  # rendered as mathtext
-    fig.canvas.draw()  # and it parses
+    font = FT2Font(findfont(FontProperties()))
+    for text in legend.get_texts():
+        assert text._preprocess_math(text.get_text())[1] is False, text.get_text()
+        assert all(font.get_char_index(ord(ch)) for ch in text.get_text()), text.get_text()
 
 
 def test_stability_circle_leaves_no_empty_band(solution: Solution) -> None:

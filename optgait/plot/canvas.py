@@ -27,6 +27,7 @@ from matplotlib.text import Text
 
 from optgait.plot import agg, png
 from optgait.plot.agg import Canvas
+from optgait.plot.style import MU_FN
 
 DPI = 100
 """Resolution of the saved PNG files [dots per inch]: a 10 in wide figure is 1000 px, enough
@@ -220,15 +221,16 @@ def learn_texts(texts: Iterable[tuple[str, float]],
 def warm_up() -> None:
     """Draw a small figure with what optgait's figures use, into memory.
 
-    The first drawing in a process loads fonts, the mathtext parser and the PNG encoder;
-    a process that draws figures later (:mod:`optgait.figure_workers`) pays that here,
-    while the caller is still computing what the figures show.
+    The first drawing in a process loads fonts and the PNG encoder (optgait's figures write
+    no mathtext, whose parser would cost as much again); a process that draws figures
+    later (:mod:`optgait.figure_workers`) pays that here, while the caller is still
+    computing what the figures show.
     """
     fig = new_figure(3.0, 2.0)
     spec = grid(fig, 2, 1, left=0.5, right=0.1, top=0.3, bottom=0.4, hspace=0.1)
     first = fig.add_subplot(spec[0])
     second = fig.add_subplot(spec[1], sharex=first)
-    first.plot([0.0, 1.0], [0.0, 1.0], marker="X", label="$\\mu F_n$ \N{MINUS SIGN}")
+    first.plot([0.0, 1.0], [0.0, 1.0], marker="X", label=f"{MU_FN} \N{MINUS SIGN}")
     first.fill_between([0.0, 1.0], [0.0, 0.5], [1.0, 1.5], alpha=0.2, label="band")
     first.axvspan(0.2, 0.4, color="0.9", linewidth=0)
     first.legend(fontsize=7, frameon=False)

@@ -20,7 +20,7 @@ from matplotlib.gridspec import GridSpec
 from optgait.contact import ContactCheck
 from optgait.patterns.fft_trunk import FftTrunkResult, Seed002Walk
 from optgait.plot.canvas import bottom_legend, figure_entries, grid, new_figure, title
-from optgait.plot.style import LEFT_COLOUR, REF_COLOUR, RIGHT_COLOUR, ZMP_COLOUR
+from optgait.plot.style import F_T, LEFT_COLOUR, MU_FN, REF_COLOUR, RIGHT_COLOUR, ZMP_COLOUR
 from optgait.plot.support import mark_exits, shade_support_bounds, support_track
 from optgait.plot.wholebody import torque_groups
 
@@ -243,9 +243,9 @@ def sole_forces_comparison_figure(motions: Mapping[str, Mapping[str, np.ndarray]
                         label=f"normal force at {point}")
             wrench = np.asarray(data[f"wrench_{side}"])
             ax.plot(t, np.where(on, np.hypot(wrench[:, 0], wrench[:, 1]), np.nan),
-                    color="0.45", lw=0.9, ls=":", label="$|F_t|$ of the foot")
+                    color="0.45", lw=0.9, ls=":", label=f"{F_T} of the foot")
             ax.plot(t, np.where(on, mu * wrench[:, 2], np.nan), color="k", lw=0.8, ls="--",
-                    label="$\\mu F_n$ of the foot")
+                    label=f"{MU_FN} of the foot")
             _comparison_cell(ax, r, c, 2, f"{name}: ({'ab'[r]}) {side} foot (mu = {mu:g})",
                              "force [N]")
     handles, labels = figure_entries(fig)

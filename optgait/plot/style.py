@@ -1,4 +1,4 @@
-"""Colours shared by every figure and view of a gait, defined once.
+"""Colours and symbols shared by every figure and view of a gait, defined once.
 
 Left and right are told apart by the same colour in every figure (footprints, time series,
 stability circle, whole-body figures) and in the animation, so a reader learns them once.
@@ -30,3 +30,9 @@ TRUNK_COLOUR = "#4d4d4d"
 EXIT_COLOUR = "#f5c400"
 """Marks where a ZMP leaves its support polygon (yellow, drawn with a black edge: no foot's
 colour, visible on the grey support and on both feet's shades)."""
+
+MU_FN = "\N{GREEK SMALL LETTER MU}F\N{LATIN SUBSCRIPT SMALL LETTER N}"
+"""mu F_n, the friction bound, in plain text: mathtext would cost a figure process its
+parser (a tenth of a second to build), and the font has these glyphs."""
+F_T = "|F\N{LATIN SUBSCRIPT SMALL LETTER T}|"
+"""|F_t|, the tangential force's magnitude, in plain text (as :data:`MU_FN`)."""

@@ -40,7 +40,9 @@ from optgait.plot.canvas import (
 )
 from optgait.plot.style import (
     COM_COLOUR,
+    F_T,
     LEFT_COLOUR,
+    MU_FN,
     RIGHT_COLOUR,
     TRUNK_COLOUR,
     WHOLEBODY_COLOUR,
@@ -73,8 +75,10 @@ STICK_SNAPSHOTS = 8
 """Most snapshots drawn by :func:`stick_figure`: few enough to tell apart."""
 STICK_LABELS = {"left": "left leg", "right": "right leg", "trunk": "trunk and pelvis"}
 """Legend label of the bones of each part of the stick diagram."""
-FRICTION_LABEL = "$\\mu F_n$ ($\\mu$ = {mu:g})"
-"""Legend label of the friction bound of :func:`sole_forces_figure` (mathtext)."""
+FRICTION_LABEL = MU_FN + " (\N{GREEK SMALL LETTER MU} = {mu:g})"
+"""Legend label of the friction bound of :func:`sole_forces_figure`."""
+TANGENTIAL_LABEL = F_T + " {side}"
+"""Legend label of a foot's tangential force in :func:`sole_forces_figure`."""
 COM_LABEL = "CoM planned"
 PLANNED_LABEL = "planned (point mass)"
 WHOLEBODY_LABEL = "whole body"
@@ -197,7 +201,7 @@ def sole_forces_figure(data: Mapping[str, np.ndarray],
         tangential = np.where(contact, np.hypot(wrench[:, 0], wrench[:, 1]), np.nan)
         bound = np.where(contact, mu * wrench[:, 2], np.nan)
         ax = axes[1, col]
-        ax.plot(t, tangential, color=colour, lw=1.0, label=f"$|F_t|$ {side}")
+        ax.plot(t, tangential, color=colour, lw=1.0, label=TANGENTIAL_LABEL.format(side=side))
         ax.plot(t, bound, color="black", ls="--", lw=1.0, label=FRICTION_LABEL.format(mu=mu))
         ax.set_ylabel("force [N]")
         ax.set_xlabel("t [s]")
@@ -494,7 +498,8 @@ def fixed_texts() -> list[tuple[str, float]]:
               "above", FRONT_TITLE]
     legend = ["lp", *STICK_LABELS.values(), COM_LABEL, "left sole", "right sole",
               "ZMP planned", "ZMP whole body", SUPPORT_LABEL, PLANNED_LABEL, WHOLEBODY_LABEL,
-              "double-support polygon", *(label for label, _ in EXIT_MARKS)]
+              "double-support polygon", *(label for label, _ in EXIT_MARKS),
+              *(TANGENTIAL_LABEL.format(side=side) for side in ("left", "right"))]
     return ([(text, LABEL_SIZE) for text in axes] + [(text, PANEL_TITLE) for text in titles]
             + [(text, LEGEND_FONT) for text in legend]
             + [(text, TORQUE_LEGEND) for text in ("lp", LIMIT_LABEL)])
