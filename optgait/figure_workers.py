@@ -1,14 +1,14 @@
 """Figures drawn by other processes, made ready while the main process solves.
 
 Importing matplotlib and optgait's figure modules takes a third of a second or more, the
-first figure drawn in a process loads fonts and the PNG encoder,
-making a figure's panels and their ticks is a large part of drawing it, and so is measuring
-and laying out its texts. :class:`FigureWorkers` starts a server process before the solve
-that does the first three (one :class:`~optgait.plot.canvas.Blank` per figure), then lays
-out the figures' fixed texts and likely tick labels (:func:`optgait.plot.canvas.learn_texts`)
-while the main process builds, solves and verifies; the figures are then drawn by forked
-copies of the server in parallel, each taking the next figure until none is left, while the
-main process writes the arrays. The main process never imports matplotlib.
+first figure drawn in a process loads fonts and the PNG encoder, making a figure's panels
+and their ticks is a large part of drawing it, and so is measuring and laying out its
+texts. :class:`FigureWorkers` starts a server process before the solve that does the first
+three (one :class:`~optgait.plot.canvas.Blank` per figure), then lays out the figures' fixed
+texts and likely tick labels (:func:`optgait.plot.canvas.learn_texts`) while the main
+process builds, solves and verifies; the figures are then drawn by forked copies of the
+server in parallel, each taking the next figure until none is left, while the main process
+writes the arrays. The main process never imports matplotlib.
 
 The server is a fresh interpreter (the caller may hold threads, which make a ``fork`` of
 it unsafe, and ``multiprocessing``'s ``spawn`` would import the caller's main script
@@ -16,14 +16,14 @@ again), or, asked for by a caller that knows it holds none (``optgait solve``:
 ``FigureWorkers(fork=True)``, :func:`can_fork`), a fork of the caller: the server then
 skips an interpreter's start and the imports the two share (NumPy, optgait's problem and
 solution modules). Its copies are forked from the server, which has no threads, and so
-inherit its imports and caches, draw with the cyclic garbage collector off (figures make many cyclic
-objects; it cost about 15 % of the drawing) and exit, leaving the server as it was. Jobs
-and outcomes travel pickled through two pipes. The server and its copies ignore Ctrl-C,
-which is the caller's to handle. A server that died is replaced by drawing
-in the calling process; an error inside a figure is raised in the caller, as if it had
-drawn the figure itself, with a note that names the figure and holds the traceback of the
-process that drew it. This module imports neither NumPy nor matplotlib, so that
-``optgait solve`` starts the server before it imports anything heavy itself.
+inherit its imports and caches, draw with the cyclic garbage collector off (figures make
+many cyclic objects; it cost about 15 % of the drawing) and exit, leaving the server as it
+was. Jobs and outcomes travel pickled through two pipes. The server and its copies ignore
+Ctrl-C, which is the caller's to handle. A server that died is replaced by drawing in the
+calling process; an error inside a figure is raised in the caller, as if it had drawn the
+figure itself, with a note that names the figure and holds the traceback of the process
+that drew it. This module imports neither NumPy nor matplotlib, so that ``optgait solve``
+starts the server before it imports anything heavy itself.
 """
 
 from __future__ import annotations
@@ -278,8 +278,11 @@ class _Forked:
 
         It closes the ``callers`` ends (else its reads would never see the caller close its).
         """
-        sys.stdout.flush()  # what is buffered would be written twice
-        sys.stderr.flush()
+        for stream in (sys.stdout, sys.stderr):  # what is buffered would be written twice
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # a closed pipe or stream: nothing to write twice
+                pass
         # born ignoring Ctrl-C (the caller's to handle), so that none can reach it before
         # it is inside _serve_forked
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -305,7 +308,11 @@ class _Forked:
         """
         deadline = None if timeout is None else time.monotonic() + timeout
         while self._code is None:
-            pid, status = os.waitpid(self.pid, 0 if deadline is None else os.WNOHANG)
+            try:
+                pid, status = os.waitpid(self.pid, 0 if deadline is None else os.WNOHANG)
+            except ChildProcessError:  # reaped elsewhere (e.g. a SIGCHLD handler): gone
+                self._code = -1
+                break
             if pid:
                 self._code = os.waitstatus_to_exitcode(status)
             elif deadline is not None and time.monotonic() > deadline:
