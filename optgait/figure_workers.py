@@ -22,8 +22,9 @@ was. Jobs and outcomes travel pickled through two pipes. The server and its copi
 Ctrl-C, which is the caller's to handle. A server that died is replaced by drawing in the
 calling process; an error inside a figure is raised in the caller, as if it had drawn the
 figure itself, with a note that names the figure and holds the traceback of the process
-that drew it. This module imports neither NumPy nor matplotlib, so that ``optgait solve``
-starts the server before it imports anything heavy itself.
+that drew it. This module imports neither NumPy nor matplotlib, so that a caller can start
+the server before it imports anything heavy itself (``optgait solve`` imports NumPy and
+``optgait.solution`` first only when it forks the server, which then has them).
 """
 
 from __future__ import annotations
