@@ -21,7 +21,8 @@ idle machine with a core to spare) and of all its processes (``cpu+``) follow it
 
     python benchmarks/end_to_end.py                 # seed 002 walk, 3 runs per path
     python benchmarks/end_to_end.py --baseline 1e721b2 d8738a6   # two older commits too
-    python benchmarks/end_to_end.py --smoke         # 50 ms grid, 1 run per path (tests)
+    python benchmarks/end_to_end.py --smoke         # 50 ms grid, 1 run per path, no warm-up
+                                                    # (tests)
 """
 
 from __future__ import annotations
@@ -136,7 +137,7 @@ def main() -> None:
     parser.add_argument("--problem", default=str(ROOT / "problems" / "seed002_biped14_walk.toml"))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--smoke", action="store_true",
-                        help="50 ms grid, one run per path, no baseline")
+                        help="50 ms grid, one run per path, no warm-up, no baseline")
     parser.add_argument("--baseline", nargs="*", default=[BASELINE],
                         help="git revisions whose default command is timed too (none: only "
                              "this tree)")
@@ -159,8 +160,9 @@ def main() -> None:
         runs: dict[str, list[dict[str, Any]]] = {name: [] for name in paths}
         starts: dict[Path, list[float]] = {tree: [] for tree, _ in paths.values()}
         # One unrecorded run per path first: compiled node functions and .pyc files exist
-        # after it, as they do for a user from the second solve on.
-        for tree, flags in paths.values():
+        # after it, as they do for a user from the second solve on (the smoke mode's times
+        # are not compared, so it runs none).
+        for tree, flags in ([] if args.smoke else paths.values()):
             one_run(tree, problem, [*extra, *flags], Path(tmp) / "warm")
         for i in range(repeats):
             for tree in starts:
