@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import subprocess
@@ -39,6 +40,30 @@ def run_benchmark_smoke(script: str, out: Path, *args: str) -> tuple[str, Any]:
     return proc.stdout, json.loads(out.read_text())
 
 
+def shared_benchmark_smoke(factory: pytest.TempPathFactory, script: str,
+                           *args: str) -> tuple[str, Any, Path]:
+    """:func:`run_benchmark_smoke` once per test run, whichever tests and workers ask for it.
+
+    The first to ask runs it under a lock in pytest-xdist's workers' common temporary folder
+    (the session's own without xdist); the others read what it wrote. Returns the standard
+    output, the JSON and the JSON's path (its folder holds whatever else the script wrote).
+    """
+    base = factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the workers' common folder
+    stem = "_".join([Path(script).stem, *(a.strip("-") for a in args)])
+    folder = base / f"smoke_{stem}"
+    out = folder / f"{Path(script).stem}.json"
+    with open(base / f"smoke_{stem}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        stdout_file = folder / "stdout.txt"
+        if not stdout_file.is_file():  # a failed run leaves none: the next asker retries
+            folder.mkdir(exist_ok=True)
+            stdout, _ = run_benchmark_smoke(script, out, *args)
+            stdout_file.write_text(stdout, encoding="utf-8")
+    return stdout_file.read_text(encoding="utf-8"), json.loads(out.read_text()), out
+
+
 def coarse_problem(name: str, overrides: dict[str, Any] | None = None) -> GaitProblem:
     """A bundled problem on the coarse grid, with extra dotted overrides."""
     return load_problem(PROBLEM_DIR / f"{name}.toml", {**COARSE, **(overrides or {})})
@@ -52,6 +77,22 @@ class Solved:
     problem: GaitProblem
     outcome: Outcome
     npz: Path
+
+
+NLP_SCALING_FLAGS = ("--fatrop-max-nodes", "200", "--jit-max-nodes", "200")
+"""``nlp_scaling.py --smoke`` with fatrop and compiled rows on its 161-node grid as well."""
+
+
+@pytest.fixture(scope="session")
+def nlp_scaling_smoke(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Any]:
+    """``benchmarks/nlp_scaling.py --smoke`` with :data:`NLP_SCALING_FLAGS`, run once.
+
+    Its rows are the plain smoke run's (prescribed height, not compiled) and the fatrop,
+    free-height Ipopt and compiled rows beside them; the tests of either read this one run.
+    """
+    stdout, data, _ = shared_benchmark_smoke(tmp_path_factory, "nlp_scaling.py",
+                                             *NLP_SCALING_FLAGS)
+    return stdout, data
 
 
 @pytest.fixture(scope="session")

@@ -1,21 +1,20 @@
 """benchmarks/scaling.py in smoke mode: rows, fitted exponents and the figure."""
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
-from conftest import run_benchmark_smoke
+from conftest import run_benchmark_smoke, shared_benchmark_smoke
 
 from optgait.problem import load_problem, total_duration
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def smoke(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict, Path]:
-    out = tmp_path_factory.mktemp("scaling") / "scaling.json"
-    stdout, data = run_benchmark_smoke("scaling.py", out)
-    return stdout, data, out
+    return shared_benchmark_smoke(tmp_path_factory, "scaling.py")
 
 
 def test_rows_cover_both_sweeps_and_solve(smoke: tuple[str, dict, Path]) -> None:
@@ -92,9 +91,8 @@ def test_fatrop_rows_on_the_free_height_variant(tmp_path: Path) -> None:
         ("fatrop", "free height"), ("ipopt", "free height"), ("ipopt", "prescribed height")}
 
 
-def test_nlp_scaling_fatrop_and_jit_rows(tmp_path: Path) -> None:
-    _, data = run_benchmark_smoke("nlp_scaling.py", tmp_path / "nlp_scaling.json",
-                                  "--fatrop-max-nodes", "200", "--jit-max-nodes", "200")
+def test_nlp_scaling_fatrop_and_jit_rows(nlp_scaling_smoke: tuple[str, Any]) -> None:
+    _, data = nlp_scaling_smoke  # --fatrop-max-nodes 200 --jit-max-nodes 200
     rows = data["rows"]
     fatrop = [r for r in rows if r["solver"] == "fatrop"]
     # Smoke grids are 161 and 321 nodes: fatrop (and its Ipopt companion) on the first only.
