@@ -187,7 +187,7 @@ def seed002_ratio(dt: float, repeats: int) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true",
-                        help="2 x 1 points at 50 ms and seed 002 at 50 ms (seconds)")
+                        help="2 x 1 points at 100 ms and seed 002 at 100 ms (seconds)")
     parser.add_argument("--dt", type=float, default=0.02, help="grid of the sweep [s]")
     parser.add_argument("--repeats", type=int, default=3, help="seed 002 runs (medians)")
     parser.add_argument("--free-nominal", choices=["target", "file"], default="target",
@@ -197,7 +197,7 @@ def main() -> None:
     args = parser.parse_args()
     extra: dict[str, Any] = {}
     if args.smoke:  # no re-solve of the correction loop: seconds, not minutes
-        lengths, periods, dt, seed_dt, repeats = [0.25, 0.6], [1.0], 0.05, 0.05, 1
+        lengths, periods, dt, seed_dt, repeats = [0.25, 0.6], [1.0], 0.1, 0.1, 1
         extra = {"wholebody.correction_iterations": 0}
     else:
         lengths = [float(x) for x in np.round(np.linspace(0.2, 0.65, 8), 4)]

@@ -1,4 +1,4 @@
-"""benchmarks/free_steps.py in smoke mode (2 sweep points, 3 variants, seed 002 at 50 ms)."""
+"""benchmarks/free_steps.py in smoke mode (2 sweep points, 3 variants, seed 002 at 100 ms)."""
 
 from pathlib import Path
 
@@ -38,4 +38,4 @@ def test_free_steps_benchmark_smoke(tmp_path: Path) -> None:
     assert seed["ratio_free_to_fixed_ipopt"] > 0.0
     # free footholds within 5 cm of the nominal steps cannot do worse than the fixed ones
     assert seed["objective"]["free"] <= seed["objective"]["fixed"] * (1 + 1e-5)
-    assert "seed 002 at 50 ms" in stdout
+    assert "seed 002 at 100 ms" in stdout
