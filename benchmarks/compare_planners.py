@@ -110,13 +110,13 @@ CASES = (
          "0.88 m, swing reach off: at constant height the stance legs leave the stability "
          "circle (the whole-body model's flat-footed swing leg reaches no sample at this "
          "height, for any planner: only the point-mass checks tell them apart)",
-         smoke_dt=0.01),
+         smoke_dt=0.02),
     Case("wap2_low_mu", "seed000_wap2_exo.toml", {"constraints.friction.mu": 0.08},
          ("banded", "nlp", "preview", "drake"), "WAP-2 exoskeleton walk, mu = 0.08 instead of "
          "0.6 (the whole-body split gives the unloading foot of each double support more than "
          "0.2 F_n tangentially, for any planner: only the point-mass friction tells them "
          "apart)",
-         smoke_dt=0.01),
+         smoke_dt=0.02),
 )
 
 
