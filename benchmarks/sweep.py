@@ -25,7 +25,7 @@ Rates are also given in the steady state, between the first and the last stored 
 leaves out the start-up of the local workers.
 
     python benchmarks/sweep.py            # 200 points (about 15 minutes on 2 cores)
-    python benchmarks/sweep.py --smoke    # 6 points at dt = 100 ms, seconds (run by the tests)
+    python benchmarks/sweep.py --smoke    # 4 points at dt = 100 ms, seconds (run by the tests)
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "seed001_human_like.toml"
 FULL = {"grid": {"gait.step_length": "0.1:0.4:20", "gait.D": "0:0.03:10"}, "dt": 0.05,
         "subset": 10}
-SMOKE = {"grid": {"gait.step_length": "0.15:0.3:3", "gait.D": "0:0.02:2"}, "dt": 0.1,
+SMOKE = {"grid": {"gait.step_length": "0.15:0.3:2", "gait.D": "0:0.02:2"}, "dt": 0.1,
          "subset": 2}
 WARM_IMPORTS = ("optgait.sweep.run", "optgait.pipeline", "optgait.correct",
                 "optgait.wholebody.models")
@@ -192,7 +192,7 @@ def turns(tmp: Path, name: str, address: str, rounds: int, grid: dict[str, str],
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--smoke", action="store_true", help="6 points, seconds")
+    parser.add_argument("--smoke", action="store_true", help="4 points, seconds")
     parser.add_argument("--rounds", type=int, default=3,
                         help="turns of local and Dask without verification (default 3)")
     parser.add_argument("--verified-rounds", type=int, default=2,

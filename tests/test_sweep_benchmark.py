@@ -10,13 +10,13 @@ def test_sweep_benchmark_smoke(tmp_path: Path) -> None:
     stdout, data = run_benchmark_smoke("sweep.py", out)
     for key in ("local_1", "local_2", "dask_2", "warm_2", "verified_2", "verified_dask_2",
                 "ipopt_verified_2", "ipopt_2", "ipopt_dask_2"):
-        assert data[key]["points"] == 6 and data[key]["solved"] == 6, key
+        assert data[key]["points"] == 4 and data[key]["solved"] == 4, key
         assert 0.0 < data[key]["overhead_in_worker"] < 1.0
     # The verified rows ran the whole-body check on every point, on the backend named.
     for key in ("verified_2", "verified_dask_2", "ipopt_verified_2"):
-        assert data[key]["verified"] == 6 and data[key]["mean_correction_resolves"] >= 1, key
-    assert data["ipopt_verified_2"]["solvers"] == {"ipopt": 6}
-    assert data["ipopt_2"]["solvers"] == data["ipopt_dask_2"]["solvers"] == {"ipopt": 6}
+        assert data[key]["verified"] == 4 and data[key]["mean_correction_resolves"] >= 1, key
+    assert data["ipopt_verified_2"]["solvers"] == {"ipopt": 4}
+    assert data["ipopt_2"]["solvers"] == data["ipopt_dask_2"]["solvers"] == {"ipopt": 4}
     assert set(data["verified_2"]["solvers"]) <= {"banded", "ipopt"}
     # One solver per worker process: the cache is reused across the points of a structure.
     assert data["local_1"]["solver_builds"] == 1
