@@ -365,13 +365,16 @@ INFEASIBLE = {"constraints.friction.min_normal_force": 600.0}
 """600 N exceeds the weight (48.112 kg x 9.81 = 472 N), so c_z'' >= 2.66 m/s^2 at every node.
 The acceleration is linear within an interval, so c_z is strictly convex on every interval,
 while the com_height family prescribes c_z = 0.35 m at every node (D = 0): a strictly convex
-cubic cannot take the same value at both ends of an interval. Truly infeasible, and Ipopt
-finds it out in ~60 iterations (mu = 0.005, also infeasible, runs into the iteration
-limit after 30 s)."""
+cubic cannot take the same value at both ends of an interval. Truly infeasible on any grid,
+and Ipopt finds it out in ~60 iterations (mu = 0.005, also infeasible, runs into the
+iteration limit after 30 s)."""
+INFEASIBLE_DT = 0.1
+"""The infeasible walk's grid [s]: Ipopt confirms it in about a second here, 4-5 s at 50 ms."""
 
 
 def test_infeasible_problem_is_not_solved(coarse: Coarse) -> None:
-    outcome = run(coarse("seed002_biped14_walk", INFEASIBLE))
+    outcome = run(coarse("seed002_biped14_walk",
+                         {**INFEASIBLE, "discretisation.dt": INFEASIBLE_DT}))
     assert outcome.status in {"infeasible", "failed"}, outcome.message()
     names = [fc.name for fc in outcome.check.violated()]
     assert names and set(names) <= FAMILIES
@@ -380,7 +383,7 @@ def test_infeasible_problem_is_not_solved(coarse: Coarse) -> None:
 
 def test_cli_infeasible_exit_1_and_report(tmp_path: Path) -> None:
     out = tmp_path / "x"
-    code = main(["solve", SEED002, "--set", DT, "--set",
+    code = main(["solve", SEED002, "--set", f"discretisation.dt={INFEASIBLE_DT}", "--set",
                  "constraints.friction.min_normal_force=600", "--out", str(out),
                  "--no-figures"])
     assert code == 1
