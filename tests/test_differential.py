@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 from conftest import PROBLEM_DIR
-from variants import INFEASIBLE_VARIANTS, cause
+from variants import INFEASIBLE_DT, INFEASIBLE_VARIANTS, cause
 
 from optgait.cli import main
 from optgait.nlp import banded
@@ -103,7 +103,7 @@ def test_auto_reports_infeasible_variants_through_the_command(
     """``optgait solve`` with the default solver: exit 1, ``infeasible``, found by the banded
     backend and confirmed by Ipopt, the family the override targets named, all finite."""
     out = tmp_path / "res"
-    sets = [arg for key, value in {"discretisation.dt": 0.05, **overrides}.items()
+    sets = [arg for key, value in {"discretisation.dt": INFEASIBLE_DT, **overrides}.items()
             for arg in ("--set", f"{key}={value}")]
     code = main(["solve", str(PROBLEM_DIR / f"{name}.toml"), *sets, "--out", str(out),
                  "--no-figures", "--quiet"])

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from variants import INFEASIBLE_VARIANTS, cause
+from variants import INFEASIBLE_DT, INFEASIBLE_VARIANTS, cause
 
 from optgait.nlp import banded
 from optgait.nlp import interior_point as ip
@@ -79,7 +79,7 @@ def test_infeasible_variants_are_reported_infeasible_by_both(
     """Both backends say infeasible; the banded one returns finite arrays without a warning,
     names the family the override made infeasible, and every family Ipopt's iterate
     violates that the spline form can violate at all."""
-    grid: dict[str, Any] = {"discretisation.dt": 0.05, **overrides}
+    grid: dict[str, Any] = {"discretisation.dt": INFEASIBLE_DT, **overrides}
     ipopt = run(_problem(name, "ipopt", **grid))
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # an overflow warning fails the test

@@ -12,7 +12,7 @@ INFEASIBLE_VARIANTS: list[tuple[str, dict[str, Any]]] = [
     ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 500}),
     ("seed001_human_like_sec4", {"constraints.friction.min_normal_force": 300}),
     ("seed000_wap2_exo", {"constraints.friction.min_normal_force": 1000}),
-    # The seed 002 walk on a 100 ms grid (at 50 ms Ipopt takes 7 s or more).
+    # The seed 002 walk on a 100 ms grid in any case (at 50 ms Ipopt takes 7 s or more).
     ("seed002_biped14_walk", {"constraints.friction.min_normal_force": 600,
                               "discretisation.dt": 0.1}),
     # Friction usage held below 0.01 (mu 0.7, margin 0.69): Ipopt names friction alone.
@@ -20,11 +20,16 @@ INFEASIBLE_VARIANTS: list[tuple[str, dict[str, Any]]] = [
     # An 8 cm margin inside the stability annulus: Ipopt names the stability circle.
     ("seed001_human_like", {"constraints.stability_circle.margin": 0.08}),
 ]
-"""Infeasible on a 50 ms grid (unless the variant sets its own): both backends say so.
+"""Infeasible on the 100 ms grid (:data:`INFEASIBLE_DT`, unless the variant sets its own) as
+on the 50 ms grid: both backends say so, the family the override targets named.
 
 Both backends also said infeasible on seed 000 with 1500 N, seed 002 with 500 and 900 N,
 seed 001 with 300 N (2026-12-21, before the swing-reach rows were on by default).
 """
+
+INFEASIBLE_DT = 0.1
+"""The grid the infeasible variants are solved on unless they set their own [s]: each is
+infeasible on it as on the 50 ms grid, and Ipopt proves it 2-4 times sooner."""
 
 
 def cause(overrides: dict[str, Any]) -> str:
