@@ -25,6 +25,23 @@ COARSE: dict[str, Any] = {"discretisation.dt": 0.05}
 """A 50 ms grid: every bundled problem solves in about a second."""
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Keep the tests of a module that defines a wider-scoped fixture on one xdist worker.
+
+    With ``--dist loadgroup`` (pyproject's addopts) the fixture (a module's solve, a
+    notebook's execution) is then made once per run instead of once on each worker that runs
+    one of its tests; the other tests are still handed out one by one.
+    """
+    for item in items:
+        module = item.nodeid.split("::")[0]
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None:
+            continue
+        if any(d.scope != "function" and d.baseid == module
+               for defs in info.name2fixturedefs.values() for d in defs):
+            item.add_marker(pytest.mark.xdist_group(module))
+
+
 def run_benchmark_smoke(script: str, out: Path, *args: str) -> tuple[str, Any]:
     """Run ``benchmarks/SCRIPT --smoke --out OUT`` in a fresh interpreter.
 
