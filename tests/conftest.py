@@ -25,6 +25,11 @@ COARSE: dict[str, Any] = {"discretisation.dt": 0.05}
 """A 50 ms grid: every bundled problem solves in about a second."""
 
 
+GROUPED_FIXTURES = ("nlp_scaling_smoke",)
+"""Session fixtures of this file whose tests are in several modules: one xdist worker runs
+them all, so none waits on another worker's run (:func:`shared_benchmark_smoke`)."""
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Keep the tests of a module that defines a wider-scoped fixture on one xdist worker.
 
@@ -40,6 +45,9 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
         if any(d.scope != "function" and d.baseid == module
                for defs in info.name2fixturedefs.values() for d in defs):
             item.add_marker(pytest.mark.xdist_group(module))
+        for name in GROUPED_FIXTURES:  # shared across modules: one worker runs their tests
+            if name in item.fixturenames:
+                item.add_marker(pytest.mark.xdist_group(name))
 
 
 def run_benchmark_smoke(script: str, out: Path, *args: str) -> tuple[str, Any]:
