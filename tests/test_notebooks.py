@@ -6,6 +6,7 @@ computes read its results from that run.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -15,8 +16,12 @@ from typing import Any
 
 import pytest
 
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
+if not (importlib.util.find_spec("nbformat") and importlib.util.find_spec("nbclient")):
+    pytest.skip("nbformat and nbclient are not installed", allow_module_level=True)
+# Imported by the tests that use them (nbformat brings jsonschema, whose import takes 1-2 s),
+# and all of this module's tests on one xdist worker (tests/conftest.py), so that only that
+# worker pays for it.
+pytestmark = pytest.mark.xdist_group("tests/test_notebooks.py")  # the group conftest gives it
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -34,6 +39,9 @@ STATUSES = {"solved", "infeasible", "failed"}
 
 def _execute(path: Path, work: Path) -> tuple[Any, Path]:
     """Run a copy of ``path`` (its folder copied to ``work``); the notebook and ``work``."""
+    import nbclient
+    import nbformat
+
     shutil.copytree(path.parent, work)
     nb = nbformat.read(work / path.name, as_version=4)
     if path.name in PROBES:
@@ -67,6 +75,8 @@ def test_there_are_notebooks() -> None:
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
 def test_outputs_are_cleared(path: Path) -> None:
+    import nbformat
+
     nb = nbformat.read(path, as_version=4)
     for cell in nb.cells:
         if cell.cell_type == "code":
