@@ -165,7 +165,7 @@ def test_a_whole_body_model_that_cannot_load_is_refused_up_front(tmp_path: Path,
 
 def test_an_unreachable_scheduler_leaves_no_database(tmp_path: Path, capsys,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(sweep_run, "CONNECT_TIMEOUT", 2.0)  # the real connection attempt
+    monkeypatch.setattr(sweep_run, "CONNECT_TIMEOUT", 0.5)  # the real connection attempt
     db = tmp_path / "s.sqlite"
     assert main(sweep_args(db, "--no-verify", "--scheduler", "tcp://127.0.0.1:1")) == 2
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
