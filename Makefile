@@ -15,11 +15,12 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/optgait solve problems/seed001_human_like.toml --out out/seed001_human_like --force
 
-# pytest-xdist spreads the tests over one process per core (-n auto).
+# pytest-xdist spreads the tests over one process per core (-n auto); loadgroup keeps the tests
+# of a module's own solve (or notebook run) on one of them (tests/conftest.py).
 test: $(STAMP)
 	$(BIN)/ruff check optgait tests benchmarks docs
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 # Talos (example-robot-data: a 131 MB download, 414 MB installed) is an optional extra, installed here only.
 test-talos: $(STAMP)

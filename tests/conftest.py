@@ -33,7 +33,7 @@ them all, so none waits on another worker's run (:func:`shared_benchmark_smoke`)
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Keep the tests of a module that defines a wider-scoped fixture on one xdist worker.
 
-    With ``--dist loadgroup`` (pyproject's addopts) the fixture (a module's solve, a
+    With ``--dist loadgroup`` (``make test``) the fixture (a module's solve, a
     notebook's execution) is then made once per run instead of once on each worker that runs
     one of its tests; the other tests are still handed out one by one.
     """
