@@ -1,6 +1,7 @@
 """benchmarks/compare_planners.py in smoke mode, and its numbers against recomputations."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -23,7 +24,8 @@ def smoke(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str, Path]:
     out = tmp_path_factory.mktemp("compare")
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "compare_planners.py"),
                            "--smoke", "--out", str(out)], capture_output=True, text=True,
-                          timeout=600, check=False)
+                          timeout=600, check=False,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})  # this checkout's
     assert proc.returncode == 0, proc.stderr
     return json.loads((out / "compare_planners.json").read_text()), proc.stdout, out
 
