@@ -718,8 +718,8 @@ class _AugmentedFactor(_Equalities):
         self.ldl.solve_columns(x)
         if full is not None:  # the first solve checks the factorisation's backward error
             # max |M x - b| over the columns, max |M| max |x| + max |b| (NaN propagates)
-            parts = [kernels.backward_error_parts(lay.matrix, x[c], full[c])
-                     for c in range(len(x))]
+            # (every column in one pass over the band: it is read once)
+            parts = kernels.backward_error_columns(lay.matrix, x, full)
             residual = float(np.max([part[0] for part in parts]))  # (NaN propagates)
             size = self.largest * float(np.max([part[1] for part in parts])) + float(
                 np.max([part[2] for part in parts]))
@@ -886,7 +886,11 @@ def _curvature(st: WindowStructure, upper: Array, diagonal: Array, stiff: Array,
     windows = st.gather(dy)
     rows, cols = np.triu_indices(st.width)
     twice = np.where(rows == cols, 1.0, 2.0)
-    value = float(np.sum(upper * windows[:, rows] * windows[:, cols] * twice))
+    # upper windows_rows windows_cols twice, left to right, in one buffer (no temporaries)
+    terms = np.multiply(upper, np.take(windows, rows, axis=1))
+    terms *= np.take(windows, cols, axis=1)
+    terms *= twice
+    value = float(np.sum(terms))
     if stiff.shape[1]:
         value += float(np.sum(weight * np.einsum("nqa,na->nq", stiff, windows) ** 2))
     return value + float(np.sum(diagonal * dy**2))
@@ -1064,6 +1068,9 @@ class _Iterate:
     s: Array
     lam: Array
     nu: Array
+    log_s_sum: float | None = None
+    """``sum(log s)`` where a trial point computed it (the barrier term of the next line
+    search's reference, the same number)."""
 
 
 @dataclass(frozen=True)
@@ -1200,8 +1207,9 @@ class _Solver:
         self.theta_max = self.theta_min = math.nan
         self.iterations = self.feasibility_iterations = self.trial_evaluations = 0
         self.skipped = self.feasibility_runs = 0
-        self.pending: tuple[_Iterate, Evaluation] | None = None
-        """The derivatives at the full step's trial point, and the iterate it would be."""
+        self.pending: tuple[_Iterate, Evaluation, kernels.RowResiduals | None] | None = None
+        """The derivatives at the full step's trial point, the iterate it would be, and its
+        rows' residuals (None until computed)."""
         self.error = math.inf
         self.warm_started = False
         self._lam_rows, self._sigma_rows = np.zeros(active.shape), np.zeros(active.shape)
@@ -1299,14 +1307,20 @@ class _Solver:
         """Derivatives and residuals at an iterate."""
         st, rows, sub = self.st, self.rows, self.sub
         pending, self.pending = self.pending, None
-        ev = (pending[1] if pending is not None and pending[0] is it
+        if pending is not None and pending[0] is not it:
+            pending = None
+        ev = (pending[1] if pending is not None
               else self.derivatives(it.y, it.lam, it.lam / it.s))
-        # (A non-finite Jacobian entry reaches the Lagrangian's gradient: 0 NaN is NaN.)
-        if not _finite(ev.f, ev.r, ev.grad_lagrangian, ev.newton):
+        # (A non-finite Jacobian entry reaches the Lagrangian's gradient: 0 NaN is NaN. The
+        # full step's costs and rows were checked as its trial point's, the same arrays.)
+        if not _finite(*(() if pending is not None else (ev.f, ev.r)), ev.grad_lagrangian,
+                       ev.newton):
             raise _Stop(f"Invalid_Number_Detected: a node function is not finite at "
                         f"iteration {self.iterations}")
-        res = kernels.row_residuals(ev.r, rows.index, rows.sign, rows.bound, it.s, it.lam,
-                                    self.compiled)
+        # (the full step's residuals were computed by its trial point: the same numbers)
+        res = pending[2] if pending is not None and pending[2] is not None else (
+            kernels.row_residuals(ev.r, rows.index, rows.sign, rows.bound, it.s, it.lam,
+                                  self.compiled))
         re = self.A @ it.y - self.b
         bound_viol = res.bound_viol
         self.best.offer(max(bound_viol, float(np.max(np.abs(re), initial=0.0))), it.y,
@@ -1417,7 +1431,9 @@ class _Solver:
 
         With ``nxt`` (the iterate the trial point would become) the derivatives are
         evaluated there, not just the values, and kept for :meth:`linearise` (the full step
-        is accepted in most iterations, and then costs no evaluation of its own).
+        is accepted in most iterations, and then costs no evaluation of its own), with its
+        rows' residuals and ``sum(log s)``; its rows ``r`` are then the evaluator's buffer,
+        which the next evaluation refills.
         """
         if nxt is None:
             y_t = self.sub.expand(y + alpha * dy)
@@ -1426,16 +1442,23 @@ class _Solver:
         else:
             y_t, s_t = nxt.y, nxt.s
             ev = self.derivatives(y_t, nxt.lam, nxt.lam / s_t)
-            self.pending = (nxt, ev)
-            f_t, r_t = float(np.sum(ev.f)), ev.r.copy()  # (the buffers may be refilled)
+            self.pending = (nxt, ev, None)
+            f_t, r_t = float(np.sum(ev.f)), ev.r  # (the buffer: copied before a refill)
             self.trial_evaluations += 1
         if not (math.isfinite(f_t) and _finite(r_t)) or not np.all(s_t > 0.0):
             return None
-        rows = self.rows  # |c - s|_1 by the residuals' pass (the multipliers' parts unused)
-        violation = kernels.row_residuals(r_t, rows.index, rows.sign, rows.bound, s_t, s_t,
-                                          self.compiled).rp_abs_sum
-        theta = float(np.float64(violation) + np.abs(self.A @ y_t - self.b).sum())
-        phi = f_t - mu * float(np.log(s_t).sum())
+        rows = self.rows  # |c - s|_1 by the residuals' pass
+        # (at the full step with the iterate's multipliers: its residuals are the next
+        # linearisation's, the same numbers from the same rows)
+        res = kernels.row_residuals(r_t, rows.index, rows.sign, rows.bound, s_t,
+                                    s_t if nxt is None else nxt.lam, self.compiled)
+        if nxt is not None:
+            self.pending = (nxt, ev, res)
+        theta = float(np.float64(res.rp_abs_sum) + np.abs(self.A @ y_t - self.b).sum())
+        log_s_sum = float(np.log(s_t).sum())
+        if nxt is not None:  # (the next line search's barrier term, if this step is taken)
+            nxt.log_s_sum = log_s_sum
+        phi = f_t - mu * log_s_sum
         if not (math.isfinite(theta) and math.isfinite(phi)):
             return None
         return y_t, s_t, theta, phi, f_t, r_t
@@ -1490,7 +1513,8 @@ class _Solver:
         if not opts.line_search:
             return self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha_max, d.target, tau)
         mu = d.target
-        phi0 = point.objective - mu * float(np.log(it.s).sum())
+        phi0 = point.objective - mu * (float(np.log(it.s).sum()) if it.log_s_sum is None
+                                       else it.log_s_sum)
         theta0 = point.theta
         # grad phi^T d: grad f^T dy from the Lagrangian's gradient (J_c dy = ds - rp, A dy
         # = -re), less the barrier's mu sum ds / s.
@@ -1517,6 +1541,7 @@ class _Solver:
                 return full if first else self._accept(point, d.dy, d.ds, d.dl, d.dnu, alpha,
                                                        mu, tau, alpha / alpha_max)
             if first and trial is not None and trial[2] >= theta0 and opts.max_soc:
+                trial = (*trial[:5], trial[5].copy())  # (the evaluator's buffer, refilled now)
                 self._relinearise(point)
                 soc = self.second_order_correction(point, d, alpha, trial, ref, tau)
                 if soc is not None:

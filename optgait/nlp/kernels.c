@@ -132,6 +132,43 @@ void optgait_band_residual(int64_t n, int64_t k, const double *a, const double *
     out[2] = abs_max(n, b);
 }
 
+/* optgait_band_residual for r solutions at once: x, b and y hold r vectors one after the
+ * other (x[c n + i]), out[3 c .. 3 c + 2] the parts of solution c. The band is read once for
+ * all of them; each product is summed as optgait_band_symv sums it, so every part equals
+ * optgait_band_residual's. */
+void optgait_band_residual_columns(int64_t n, int64_t k, const double *a, int64_t r,
+                                   const double *x, const double *b, double *y, double *out) {
+    for (int64_t t = 0; t < r * n; ++t) {
+        y[t] = 0.0;
+    }
+    for (int64_t j = 0; j < n; ++j) {
+        const double *col = a + j * (k + 1);
+        int64_t m = n - 1 - j < k ? n - 1 - j : k;
+        for (int64_t c = 0; c < r; ++c) {
+            const double *xc = x + c * n;
+            double *yc = y + c * n;
+            double sum = col[0] * xc[j];
+            for (int64_t d = 1; d <= m; ++d) {
+                sum += col[d] * xc[j + d];
+                yc[j + d] += col[d] * xc[j];
+            }
+            yc[j] += sum;
+        }
+    }
+    for (int64_t c = 0; c < r; ++c) {
+        double best = 0.0;
+        int nan = 0;
+        for (int64_t i = 0; i < n; ++i) {
+            double t = fabs(y[c * n + i] - b[c * n + i]);
+            nan |= isnan(t);
+            best = t > best ? t : best;
+        }
+        out[3 * c] = nan ? NAN : best;
+        out[3 * c + 1] = abs_max(n, x + c * n);
+        out[3 * c + 2] = abs_max(n, b + c * n);
+    }
+}
+
 /* Adds per-node values into the band: for node j = 0 .. n_nodes - 1 and pair e,
  * a[(pairs[3e] + j step) (k + 1) + pairs[3e + 1]] += values[j stride + pairs[3e + 2]],
  * i.e. entry (column + distance, column) of the matrix, the column moving by step per node.

@@ -6,8 +6,9 @@
   reference);
 - :func:`folded_assemble`, :func:`augmented_assemble`: the interior point's Newton
   matrices (folded; augmented on fine grids) assembled and scaled in one call each, with
-  the augmented matrix's copy for the backward-error check (:func:`backward_error_parts`)
-  and :func:`block_spread`, :func:`block_gather` for its right-hand sides and solutions;
+  the augmented matrix's copy for the backward-error check (:func:`backward_error_parts`,
+  :func:`backward_error_columns`) and :func:`block_spread`, :func:`block_gather` for its
+  right-hand sides and solutions;
 - :func:`window_jy`: ``J y``, the rows' change along a step, from the nodes' window
   Jacobians (twice as fast as NumPy's batched product at 16,001 nodes), and
   :func:`row_steps`, the slack and multiplier steps that follow from it, in one pass;
@@ -92,6 +93,7 @@ _SIGNATURES = {
     "optgait_scatter_rhs": (None, [_I, _I, _I, _P, _I, _P, _I, _P, _P]),
     "optgait_window_scatter": (None, [_I, _I, _I, _P, _I, _P]),
     "optgait_band_residual": (None, [_I, _I, _P, _P, _P, _P, _P]),
+    "optgait_band_residual_columns": (None, [_I, _I, _P, _I, _P, _P, _P, _P]),
     "optgait_augmented_assemble": (ctypes.c_double, [_I, _I, _I, _I, _I, _I, _I, _P, _I, _P,
                                                      _I, _P, _I, _P, _P, _P, _P, _P, _P, _P,
                                                      _P]),
@@ -220,6 +222,28 @@ def backward_error_parts(band: Array, x: Array, b: Array) -> tuple[float, float,
     lib.optgait_band_residual(n, k, _ptr(band), _ptr(x), _ptr(b),
                               _ptr(y), _ptr(out))
     return float(out[0]), float(out[1]), float(out[2])
+
+
+def backward_error_columns(band: Array, x: Array, b: Array) -> list[tuple[float, float, float]]:
+    """:func:`backward_error_parts` of each row of ``x`` (r, n) against that of ``b``.
+
+    One pass over the band for every solution (it is read once); the same numbers as one
+    call per solution.
+    """
+    lib = _load()
+    if lib is None:
+        raise RuntimeError("backward_error_columns: the kernels are not compiled")
+    n, k = _band_arg(band, "band")
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] != n or b.shape != x.shape:
+        raise ValueError(f"backward_error_columns: solutions and right-hand sides (r, {n}) "
+                         f"are needed, not {x.shape} and {b.shape}")
+    r = x.shape[0]
+    y, out = np.empty((r, n)), np.empty((r, 3))
+    lib.optgait_band_residual_columns(n, k, _ptr(band), r, _ptr(x), _ptr(b), _ptr(y),
+                                      _ptr(out))
+    return [(float(v[0]), float(v[1]), float(v[2])) for v in out]
 
 
 def _pairs_arg(band: Array, pairs: NDArray[np.int64], values: Array, step: int,
