@@ -332,9 +332,10 @@ def test_backward_error_parts_equal_numpy() -> None:
     assert np.isnan(parts[0]) and np.isnan(parts[1]) and parts[2] == expected[2]
     with pytest.raises(ValueError, match="x of shape"):
         kernels.backward_error_parts(band, x[1:], b)
-    # Several solutions in one pass over the band: each one's parts, NaN included.
+    # Several solutions in one pass over the band (a pair and an odd one out): each one's
+    # parts, NaN included.
     xs, bs = rng.standard_normal((3, len(M))), rng.standard_normal((3, len(M)))
-    xs[1, 4] = np.nan
+    xs[1, 4] = bs[2, 9] = np.nan  # (the pair's second solution; the odd one's right side)
     for got, c in zip(kernels.backward_error_columns(band, xs, bs), range(3), strict=True):
         np.testing.assert_array_equal(got, kernels.backward_error_parts(band, xs[c], bs[c]))
     with pytest.raises(ValueError, match="solutions and right-hand sides"):

@@ -133,29 +133,38 @@ void optgait_band_residual(int64_t n, int64_t k, const double *a, const double *
 }
 
 /* optgait_band_residual for r solutions at once: x, b and y hold r vectors one after the
- * other (x[c n + i]), out[3 c .. 3 c + 2] the parts of solution c. The band is read once for
- * all of them; each product is summed as optgait_band_symv sums it, so every part equals
- * optgait_band_residual's. */
+ * other (x[c n + i]), out[3 c .. 3 c + 2] the parts of solution c. Solutions go in pairs,
+ * each column of the band read once for both: their two sums are independent chains that
+ * the CPU overlaps (one solution's chain alone waits on each addition). Each product is
+ * summed as optgait_band_symv sums it, so every part equals optgait_band_residual's. */
 void optgait_band_residual_columns(int64_t n, int64_t k, const double *a, int64_t r,
                                    const double *x, const double *b, double *y, double *out) {
     for (int64_t t = 0; t < r * n; ++t) {
         y[t] = 0.0;
     }
-    for (int64_t j = 0; j < n; ++j) {
-        const double *col = a + j * (k + 1);
-        int64_t m = n - 1 - j < k ? n - 1 - j : k;
-        for (int64_t c = 0; c < r; ++c) {
-            const double *xc = x + c * n;
-            double *yc = y + c * n;
-            double sum = col[0] * xc[j];
+    int64_t c = 0;
+    for (; c + 1 < r; c += 2) {
+        const double *x0 = x + c * n, *x1 = x0 + n;
+        double *y0 = y + c * n, *y1 = y0 + n;
+        for (int64_t j = 0; j < n; ++j) {
+            const double *col = a + j * (k + 1);
+            int64_t m = n - 1 - j < k ? n - 1 - j : k;
+            double x0j = x0[j], x1j = x1[j];
+            double sum0 = col[0] * x0j, sum1 = col[0] * x1j;
             for (int64_t d = 1; d <= m; ++d) {
-                sum += col[d] * xc[j + d];
-                yc[j + d] += col[d] * xc[j];
+                sum0 += col[d] * x0[j + d];
+                sum1 += col[d] * x1[j + d];
+                y0[j + d] += col[d] * x0j;
+                y1[j + d] += col[d] * x1j;
             }
-            yc[j] += sum;
+            y0[j] += sum0;
+            y1[j] += sum1;
         }
     }
-    for (int64_t c = 0; c < r; ++c) {
+    if (c < r) { /* an odd one out */
+        optgait_band_symv(n, k, a, x + c * n, y + c * n);
+    }
+    for (c = 0; c < r; ++c) {
         double best = 0.0;
         int nan = 0;
         for (int64_t i = 0; i < n; ++i) {

@@ -227,8 +227,9 @@ def backward_error_parts(band: Array, x: Array, b: Array) -> tuple[float, float,
 def backward_error_columns(band: Array, x: Array, b: Array) -> list[tuple[float, float, float]]:
     """:func:`backward_error_parts` of each row of ``x`` (r, n) against that of ``b``.
 
-    One pass over the band for every solution (it is read once); the same numbers as one
-    call per solution.
+    The solutions in pairs, one pass over the band for both: their products' sums overlap
+    in the CPU, where one solution's waits on each addition (a fifth less time than two
+    calls, benchmarks/README.md). The same numbers as one call per solution.
     """
     lib = _load()
     if lib is None:
