@@ -228,8 +228,8 @@ def backward_error_columns(band: Array, x: Array, b: Array) -> list[tuple[float,
     """:func:`backward_error_parts` of each row of ``x`` (r, n) against that of ``b``.
 
     The solutions in pairs, one pass over the band for both: their products' sums overlap
-    in the CPU, where one solution's waits on each addition (a fifth less time than two
-    calls, benchmarks/README.md). The same numbers as one call per solution.
+    in the CPU, where one solution's waits on each addition (less time than two calls,
+    benchmarks/README.md). The same numbers as one call per solution.
     """
     lib = _load()
     if lib is None:
