@@ -72,13 +72,15 @@ COMMAND = """
 import os, resource, runpy, sys
 cpu_file = sys.argv.pop(1)
 sys.argv[0] = "optgait"
+command_pid = os.getpid()
 def record():
     own = resource.getrusage(resource.RUSAGE_SELF)
     with open(cpu_file, "w") as f:
         f.write(str(own.ru_utime + own.ru_stime))
 exit_now = os._exit
 def timed_exit(code):
-    record()
+    if os.getpid() == command_pid:  # (a forked figure server exits by os._exit too)
+        record()
     exit_now(code)
 os._exit = timed_exit
 try:
@@ -89,7 +91,7 @@ except SystemExit:
 """
 """``python -m optgait.cli ARGS`` that also writes the CPU time of its own process [s]: at
 its ``os._exit`` (``optgait solve`` ends so, ``cli.entry``) or at ``sys.exit`` (older
-trees)."""
+trees); not at that of a process forked from it (the figure server, its copies)."""
 
 
 def _children_cpu() -> float:
