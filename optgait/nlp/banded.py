@@ -34,13 +34,10 @@ objectives from different starts differ by about 1e-3 relative: benchmarks/READM
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import hashlib
 import json
-import os
 import sys
-import tempfile
 import threading
 import time
 from collections import OrderedDict
@@ -53,7 +50,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optgait import __version__
-from optgait.errors import ProblemError, SolveError
+from optgait.errors import OutputError, ProblemError, SolveError
+from optgait.io import atomic_file
 from optgait.nlp import bspline, compiled, interior_point, kernels, start_projection
 from optgait.nlp.build import Nlp, build_nlp, structure_settings
 from optgait.nlp.compiled import NodeLoop, compile_library, library_loops
@@ -344,16 +342,10 @@ class _StoredForm:
                 "nb": form.nb, "slack": form.slack, "n_rows": form.n_rows,
                 "columns": [list(c) for c in form.columns],
                 "boundary": None if form.boundary is None else form.boundary.serialize()}
-        temporary = None
-        try:
-            handle, temporary = tempfile.mkstemp(dir=self.path.parent, suffix=".tmp")
-            with os.fdopen(handle, "w") as out:
-                json.dump(data, out)
-            os.replace(temporary, self.path)  # a reader sees the whole file or none
-        except OSError:  # a form not kept is made again by the next process
-            if temporary is not None:
-                with contextlib.suppress(OSError):
-                    os.unlink(temporary)
+        try:  # (a reader sees the whole file or none)
+            atomic_file(self.path, json.dumps(data))
+        except OutputError:  # a form not kept is made again by the next process
+            pass
 
 
 def _jerk_rows(nb: int) -> Array:
