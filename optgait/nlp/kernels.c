@@ -114,12 +114,9 @@ void optgait_band_symv(int64_t n, int64_t k, const double *a, const double *x, d
     }
 }
 
-/* The backward error's parts of a solution x of M x = b: out[0] = max |M x - b| (M x as
- * optgait_band_symv sums it, into y), out[1] = max |x|, out[2] = max |b|; NaN where NumPy's
- * max would be. */
-void optgait_band_residual(int64_t n, int64_t k, const double *a, const double *x,
-                           const double *b, double *y, double *out) {
-    optgait_band_symv(n, k, a, x, y);
+/* out[0] = max |y - b|, out[1] = max |x|, out[2] = max |b|; NaN where NumPy's max would be. */
+static void residual_parts(int64_t n, const double *x, const double *b, const double *y,
+                           double *out) {
     double best = 0.0;
     int nan = 0;
     for (int64_t i = 0; i < n; ++i) {
@@ -130,6 +127,15 @@ void optgait_band_residual(int64_t n, int64_t k, const double *a, const double *
     out[0] = nan ? NAN : best;
     out[1] = abs_max(n, x);
     out[2] = abs_max(n, b);
+}
+
+/* The backward error's parts of a solution x of M x = b: out[0] = max |M x - b| (M x as
+ * optgait_band_symv sums it, into y), out[1] = max |x|, out[2] = max |b|; NaN where NumPy's
+ * max would be. */
+void optgait_band_residual(int64_t n, int64_t k, const double *a, const double *x,
+                           const double *b, double *y, double *out) {
+    optgait_band_symv(n, k, a, x, y);
+    residual_parts(n, x, b, y, out);
 }
 
 /* optgait_band_residual for r solutions at once: x, b and y hold r vectors one after the
@@ -165,16 +171,7 @@ void optgait_band_residual_columns(int64_t n, int64_t k, const double *a, int64_
         optgait_band_symv(n, k, a, x + c * n, y + c * n);
     }
     for (c = 0; c < r; ++c) {
-        double best = 0.0;
-        int nan = 0;
-        for (int64_t i = 0; i < n; ++i) {
-            double t = fabs(y[c * n + i] - b[c * n + i]);
-            nan |= isnan(t);
-            best = t > best ? t : best;
-        }
-        out[3 * c] = nan ? NAN : best;
-        out[3 * c + 1] = abs_max(n, x + c * n);
-        out[3 * c + 2] = abs_max(n, b + c * n);
+        residual_parts(n, x + c * n, b + c * n, y + c * n, out + 3 * c);
     }
 }
 
