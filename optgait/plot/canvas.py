@@ -36,6 +36,9 @@ for 10 pt text and 1 px lines, at less than half the pixels (and time) of 150 dp
 LEGEND_FONT = 8.5
 """Font size of the figure legends [pt]."""
 
+LABEL_SIZE = 10.0
+"""Font size of the axis labels and the titles of "medium" size (matplotlib's 10 pt) [pt]."""
+
 
 TICKS = 10
 """Ticks made ahead on each axis of a :class:`Blank`'s panels: the figures' axes show up to

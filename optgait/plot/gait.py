@@ -19,6 +19,7 @@ from matplotlib.patches import Annulus, Circle
 from numpy.typing import NDArray
 
 from optgait.plot.canvas import (
+    LABEL_SIZE,
     LEGEND_FONT,
     Blank,
     bottom_legend,
@@ -436,9 +437,6 @@ def plot_stability_circle(sol: Solution, path: Path, blank: Blank | None = None)
 # --------------------------------------------------------------------------------------
 # All figures
 # --------------------------------------------------------------------------------------
-
-LABEL_SIZE = 10.0
-"""Font size of the axis labels and the titles of "medium" size (matplotlib's 10 pt) [pt]."""
 
 
 def fixed_texts() -> list[tuple[str, float]]:

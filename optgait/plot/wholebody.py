@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from optgait import geometry
 from optgait.plot.canvas import (
     DPI,
+    LABEL_SIZE,
     LEGEND_FONT,
     Blank,
     bottom_legend,
@@ -89,8 +90,6 @@ EXIT_MARKS = (("planned ZMP outside the support", "o"),
               ("whole-body ZMP outside the support", "X"))
 """Legend label and marker of the samples where the planned and the whole-body ZMP leave
 the support polygon (:func:`zmp_figure`)."""
-LABEL_SIZE = 10.0
-"""Font size of the axis labels and the titles of "medium" size (matplotlib's 10 pt) [pt]."""
 PANEL_TITLE = 9.0
 """Font size of the panel titles [pt]."""
 TORQUE_LEGEND = 7.0
