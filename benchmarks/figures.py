@@ -48,12 +48,12 @@ import numpy as np
 from _common import machine
 
 import optgait
-from optgait.figure_workers import DRAWERS, PANELS, FigureWorkers, figure_jobs
+from optgait.figure_workers import DRAWERS, PANELS, FigureWorkers, figure_jobs, served_texts
 from optgait.pipeline import run
 from optgait.plot import agg
 from optgait.plot import gait as gait_plot
 from optgait.plot import wholebody as wholebody_plot
-from optgait.plot.canvas import TICK_LABEL_SIZE, Blank, learn_texts, tick_labels
+from optgait.plot.canvas import Blank, learn_texts
 from optgait.problem import load_problem
 from optgait.solution import Solution
 
@@ -159,8 +159,7 @@ def measure(name: str, overrides: dict[str, Any], rounds: int,
     paths["served"] = paths["new"]  # into a blank, with the server's texts kept
     agg.forget_texts()
     start_cpu = time.process_time()
-    learn_texts([*gait_plot.fixed_texts(), *wholebody_plot.fixed_texts(),
-                 *((label, TICK_LABEL_SIZE) for label in tick_labels())])
+    learn_texts(served_texts())
     learn_cpu = time.process_time() - start_cpu
     learned = len(agg.kept_texts())
     served = agg.save_texts()

@@ -429,17 +429,27 @@ def _make_blanks(blanks: dict[str, Blank], conn: Connection) -> None:
     gc.enable()
 
 
+def served_texts() -> list[tuple[str, float]]:
+    """What the server lays out ahead, each as (text, font size [pt]).
+
+    The figures' fixed texts, then the likely tick labels, the smallest first.
+    """
+    from optgait.plot import gait, wholebody
+    from optgait.plot.canvas import TICK_LABEL_SIZE, tick_labels
+
+    return [*gait.fixed_texts(), *wholebody.fixed_texts(),
+            *((label, TICK_LABEL_SIZE) for label in tick_labels())]
+
+
 def _learn_texts(conn: Connection) -> None:
-    """Measure and lay out the figures' fixed texts and likely tick labels, ahead.
+    """Measure and lay out :func:`served_texts`, ahead.
 
     Until a batch is waiting on ``conn``: the copies then find most of their text work done.
     """
-    from optgait.plot import gait, wholebody
-    from optgait.plot.canvas import TICK_LABEL_SIZE, learn_texts, tick_labels
+    from optgait.plot.canvas import learn_texts
 
     gc.disable()
-    learn_texts([*gait.fixed_texts(), *wholebody.fixed_texts(),
-                 *((label, TICK_LABEL_SIZE) for label in tick_labels())], stop=conn.poll)
+    learn_texts(served_texts(), stop=conn.poll)
     gc.freeze()  # kept as long as the server, as the blanks
     gc.enable()
 
