@@ -145,29 +145,14 @@ class FigureWorkers:
         drawers = max(1, min(drawers, _usable_cpus()))
         self._pending: Batch | None = None
         self._ready = False
-        self._process: subprocess.Popen[bytes] | _Forked | None = None
-        if fork and can_fork():
-            try:
-                self._process = _Forked.start(server_reads, server_writes, (
-                    self._reader, self._writer), drawers)
-            except OSError:  # no fork here after all: the fresh interpreter below
-                pass
-            if self._process is not None:
-                server_reads.close()
-                server_writes.close()
-                return
-        # the collector off while the server imports and warms up (serve turns it on)
-        code = (f"import gc, sys; gc.disable(); sys.path[:0] = {[p for p in sys.path if p]!r}; "
-                f"from optgait.figure_workers import serve; serve({server_reads.fileno()}, "
-                f"{server_writes.fileno()}, {drawers})")
-        main = threading.current_thread() is threading.main_thread()  # signals: main only
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None  # exec keeps
+        # The server is born ignoring Ctrl-C, the caller's to handle (an exec keeps the
+        # setting; a fork cannot be reached before it is inside _serve_forked). Signals:
+        # the main thread only (a fork happens only there, can_fork).
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
-            self._process = subprocess.Popen(
-                [sys.executable, "-c", code], stdin=subprocess.DEVNULL,
-                pass_fds=(server_reads.fileno(), server_writes.fileno()))
-        except (OSError, ValueError):  # no server here (no pass_fds): drawn by the caller
-            pass
+            self._process = _start(server_reads, server_writes, (self._reader, self._writer),
+                                   drawers, fork and can_fork())
         finally:
             if main:
                 signal.signal(signal.SIGINT, previous)
@@ -250,6 +235,29 @@ class FigureWorkers:
         self.close()
 
 
+def _start(reads: Connection, writes: Connection, callers: tuple[Connection, ...],
+           drawers: int, fork: bool) -> subprocess.Popen[bytes] | _Forked | None:
+    """The server, serving on ``reads`` and ``writes``.
+
+    A fork of this process (``fork``), else a fresh interpreter; None where neither starts
+    (the figures are then drawn by the caller).
+    """
+    if fork:
+        try:
+            return _Forked.start(reads, writes, callers, drawers)
+        except OSError:  # no fork here after all: the fresh interpreter
+            pass
+    # the collector off while the server imports and warms up (serve turns it on)
+    code = (f"import gc, sys; gc.disable(); sys.path[:0] = {[p for p in sys.path if p]!r}; "
+            f"from optgait.figure_workers import serve; serve({reads.fileno()}, "
+            f"{writes.fileno()}, {drawers})")
+    try:
+        return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                                pass_fds=(reads.fileno(), writes.fileno()))
+    except (OSError, ValueError):  # no server here (no pass_fds)
+        return None
+
+
 def can_fork() -> bool:
     """Whether :class:`FigureWorkers` may fork this process for its server.
 
@@ -284,15 +292,9 @@ class _Forked:
                 stream.flush()
             except (OSError, ValueError):  # a closed pipe or stream: nothing to write twice
                 pass
-        # born ignoring Ctrl-C (the caller's to handle), so that none can reach it before
-        # it is inside _serve_forked
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        try:
-            pid = os.fork()
-            if pid == 0:
-                _serve_forked(reads, writes, callers, drawers)
-        finally:
-            signal.signal(signal.SIGINT, previous)
+        pid = os.fork()
+        if pid == 0:
+            _serve_forked(reads, writes, callers, drawers)
         return cls(pid)
 
     def kill(self) -> None:
