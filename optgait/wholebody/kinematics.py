@@ -163,10 +163,7 @@ class BatchKinematics:
                 pos[j] = pos[parent]
             coordinate = self.coordinate[j]
             if j == 1:  # the free flyer: base position and quaternion
-                if self.aligned[j]:
-                    np.copyto(flat, rp)
-                else:
-                    np.matmul(rp, r0, out=flat)
+                self._joint_axes(j, rp, flat)
                 pos[j] += np.einsum("nij,nj->ni", rj, q[:, :3])
                 rj[:] = rj @ quaternion_matrix(q[:, 3:7])
             elif coordinate is not None:  # R_p R0 R_k(theta): columns a, b turn
@@ -184,10 +181,7 @@ class BatchKinematics:
                 rj[:, :, b] = c * cb - sn * ca
                 axes[j] = sign * rj[:, :, k]  # R e_k: a column
             else:
-                if self.aligned[j]:
-                    np.copyto(flat, rp)
-                else:
-                    np.matmul(rp, r0, out=flat)
+                self._joint_axes(j, rp, flat)
                 i = self.idx_q[j] - 7
                 rj += (sin[i][:, None, None] * (rp @ rk).reshape(m, 3, 3)
                        + (1.0 - cos[i])[:, None, None] * (rp @ rkk).reshape(m, 3, 3))
@@ -204,6 +198,16 @@ class BatchKinematics:
         return Poses(rotation=rot, position=pos, frame_rotation=frame_rot,
                      frame_position=frame_pos, com=moment.sum(axis=0) / self.total_mass,
                      body_moment=moment, axes=axes)
+
+    def _joint_axes(self, j: int, rp: Array, flat: Array) -> None:
+        """``flat`` (3 M, 3) = ``R_p R0``, joint ``j``'s frame before its own motion.
+
+        A copy of ``R_p`` where the joint frame's axes are its parent's (``R0 = I``).
+        """
+        if self.aligned[j]:
+            np.copyto(flat, rp)
+        else:
+            np.matmul(rp, self.local[j][0], out=flat)
 
     def _moment(self, j: int, pos: Array, flat: Array, moment: Array) -> None:
         """``moment[j]``, zero on entry: mass times the CoM of joint ``j``'s body.
