@@ -257,8 +257,10 @@ T = TypeVar("T")
 def _interruptible(task: Callable[[], T]) -> T:
     """Run ``task``; a Ctrl-C during it raises KeyboardInterrupt afterwards.
 
-    Ipopt turns an interrupt inside a callback into a failed solve that returns normally;
-    without this, that half-finished iterate would be written over a good result.
+    A solver in compiled code may turn an interrupt inside one of its callbacks into a
+    failed solve that returns normally (fatrop through CasADi; Ipopt's solve raises itself,
+    :mod:`optgait.nlp.ipopt`); without this, that half-finished iterate would be written
+    over a good result.
     """
     interrupted = []
 

@@ -4,11 +4,20 @@ The solver object (derivative functions and sparsity) costs more to create than 
 coarse grids, so :class:`~optgait.nlp.result.SolverCache` keeps one per NLP structure: NLPs
 whose values differ (step length, D, mu, weights...) but whose structure matches reuse it,
 with the new values passed as parameters.
+
+Ctrl-C during a solve stops Ipopt at its next iteration and then raises
+``KeyboardInterrupt`` (:class:`_Interrupt`, in the main thread). Left to Python's own
+handler, the interrupt surfaces inside one of CasADi's function evaluations: Ipopt then
+returned a failed solve (``NonIpopt_Exception_Thrown``) as if nothing had been asked, or,
+where CasADi swallows it (its issue 2006), ran on to its end, minutes on a fine grid.
 """
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
+from types import FrameType, TracebackType
 from typing import Any
 
 import casadi as ca
@@ -69,10 +78,87 @@ def solver_for(nlp: Nlp, cache: SolverCache, expect_infeasible: bool = False,
             jit = jit_options()
             derivs = {name: _compiled(fun, jit) for name, fun in derivs.items()}
             opts.update(jit)
-        return ca.nlpsol("gait", "ipopt", {"x": nlp.w, "f": nlp.f, "g": nlp.g, "p": nlp.p},
-                         {**opts, **derivs})
+        stop = _StopRequest()
+        solver = ca.nlpsol("gait", "ipopt", {"x": nlp.w, "f": nlp.f, "g": nlp.g, "p": nlp.p},
+                           {**opts, **derivs, "iteration_callback": stop})
+        setattr(solver, STOP_ATTRIBUTE, stop)  # (CasADi keeps no reference to the callback)
+        return solver
 
     return cache.get_or_create(key, create)
+
+
+STOP_ATTRIBUTE = "optgait_stop"
+"""The attribute of a solver of :func:`solver_for` that holds its :class:`_StopRequest`."""
+
+
+class _StopRequest(ca.Callback):
+    """Ipopt's iteration callback: 1 (stop the solve) once ``event`` is set.
+
+    It reads none of the iterate (its inputs are empty), so an iteration costs one Python
+    call.
+    """
+
+    def __init__(self) -> None:
+        ca.Callback.__init__(self)
+        self.event: threading.Event | None = None
+        """Set by :class:`_Interrupt` on Ctrl-C during the solve (None: no solve running)."""
+        self.construct("optgait_stop_request", {})
+
+    def get_n_in(self) -> int:
+        return int(ca.nlpsol_n_out())
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return str(ca.nlpsol_out(i))
+
+    def get_name_out(self, i: int) -> str:
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg: Any) -> list[int]:
+        return [int(self.event is not None and self.event.is_set())]
+
+
+class _Interrupt:
+    """Ctrl-C during one solve of a solver of :func:`solver_for`: stop, then raise.
+
+    In the main thread, with SIGINT not ignored, SIGINT also sets the solver's stop request
+    for the duration: where CasADi turns the interrupt into a failed evaluation that Ipopt
+    survives, Ipopt stops at its next iteration; and the exit raises ``KeyboardInterrupt``,
+    whatever the solve returned or raised meanwhile. Elsewhere (a sweep's worker thread: no
+    signals there) it does nothing.
+    """
+
+    def __init__(self, solver: ca.Function) -> None:
+        self.stop: _StopRequest | None = getattr(solver, STOP_ATTRIBUTE, None)
+        self.event = threading.Event()
+        self.previous: Any = None
+        self.installed = False
+
+    def _handler(self, signum: int, frame: FrameType | None) -> None:
+        self.event.set()
+        raise KeyboardInterrupt  # as Python's own: an evaluation it reaches fails at once
+
+    def __enter__(self) -> _Interrupt:
+        if (self.stop is not None and threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):
+            self.previous = signal.signal(signal.SIGINT, self._handler)
+            self.stop.event = self.event
+            self.installed = True
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if self.installed:
+            assert self.stop is not None
+            self.stop.event = None
+            signal.signal(signal.SIGINT, self.previous)
+        if self.event.is_set():  # whatever the solve made of it (a failed or raised solve)
+            raise KeyboardInterrupt from exc
 
 
 def jit_options() -> dict[str, Any]:
@@ -115,12 +201,13 @@ def solve(nlp: Nlp, cache: SolverCache, w0: Array | None = None,
     constraint multipliers (lam_x, lam_g) of a solution ``w0`` of a nearby problem, for a
     warm start (:data:`WARM_START`).
     """
-    solver, setup_s = solver_for(nlp, cache, expect_infeasible, multipliers is not None)
-    start = time.perf_counter()
     extra = {} if multipliers is None else {"lam_x0": multipliers[0],
                                             "lam_g0": multipliers[1]}
-    out = solver(x0=nlp.w0 if w0 is None else np.clip(w0, nlp.lbw, nlp.ubw), p=nlp.p_value,
-                 lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
+    solver, setup_s = solver_for(nlp, cache, expect_infeasible, multipliers is not None)
+    start = time.perf_counter()
+    with _Interrupt(solver):  # Ctrl-C: Ipopt stops at its next iteration, then this raises
+        out = solver(x0=nlp.w0 if w0 is None else np.clip(w0, nlp.lbw, nlp.ubw),
+                     p=nlp.p_value, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
     solve_s = time.perf_counter() - start
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
